@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypenamespace="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hopper_actuator</name>
+  <version>0.1.0</version>
+  <description>
+    Hydraulic servo actuator with a miniature gas accumulator for a hopping leg:
+    physics core, simulator and ROS 2 node (Rust), and the package's ROS 2 interfaces.
+  </description>
+  <maintainer email="hopper-actuator@example.com">hopper_actuator maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <!-- msg/*.msg and srv/*.srv use std_msgs/Header (builtin_interfaces/Time). -->
+  <depend>std_msgs</depend>
+  <depend>builtin_interfaces</depend>
+
+  <!-- The Rust node serves the standard parameter services and follows /clock. -->
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>

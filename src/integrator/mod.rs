@@ -1,0 +1,14 @@
+//! Numerical integration: an adaptive Dormand-Prince 5(4) stepper with dense output,
+//! and event location on the dense output by Brent's method.
+//!
+//! Why hand-written: the hybrid jump needs to stop exactly at a switch (the accumulator
+//! starts or stops holding oil, the load separates, the stroke ends), change the
+//! right-hand side there and restart, thousands of times per second in the optimiser.
+//! That needs the step, its dense polynomial and the restart under our control, on a
+//! fixed-size stack state with no allocation per step. See README "Numerics".
+
+pub mod dopri5;
+pub mod events;
+
+pub use dopri5::{Dopri5, Step, Tolerances};
+pub use events::find_root;

@@ -1,0 +1,14 @@
+//! hopper_actuator: a hydraulic servo actuator with a miniature gas accumulator, after
+//! "Work Amplification of the Hydraulic Servo Actuator with a Miniature Accumulator".
+//!
+//! The physics core (`params`, `model`, `integrator`, `jump`, `optimize`) is plain Rust:
+//! no I/O, no clocks, no ROS. The simulator CLI and the ROS 2 node are adapters on top.
+
+pub mod integrator;
+pub mod jump;
+pub mod model;
+pub mod params;
+pub mod units;
+
+pub use jump::{simulate, simulate_with_baseline, EndReason, Jump, JumpSummary, Sample, SimOptions};
+pub use params::ActuatorParams;

@@ -1,0 +1,97 @@
+//! Gas-charged accumulator on chamber A (paper eq. 9-12).
+//!
+//! ```text
+//!   P0*V0^n = P_gas*V_gas^n = const                 (eq. 9)
+//!   q_c = dV_gas/dt                                 (eq. 10; q_c > 0 when it gives oil)
+//!   dP_gas/dt = -n*P_gas/V_gas * q_c                (eq. 12)
+//! ```
+//! The gas volume V_gas is the state; the pressure follows from eq. 9, so it is exact at
+//! every switch (no drift between P and V). The accumulator holds oil only while
+//! V_gas < V0; at V_gas = V0 it is out of the circuit until the chamber pressure rises
+//! above P0 again.
+
+use crate::params::AccumulatorParams;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Accumulator {
+    /// V0 (m^3)
+    pub volume: f64,
+    /// P0 (Pa)
+    pub precharge: f64,
+    /// n (-)
+    pub polytropic_index: f64,
+}
+
+impl From<&AccumulatorParams> for Accumulator {
+    fn from(p: &AccumulatorParams) -> Self {
+        Accumulator {
+            volume: p.volume,
+            precharge: p.precharge_pressure,
+            polytropic_index: p.polytropic_index,
+        }
+    }
+}
+
+impl Accumulator {
+    /// P_gas(V_gas) from eq. 9 (Pa).
+    #[inline]
+    pub fn gas_pressure(&self, gas_volume: f64) -> f64 {
+        self.precharge * (self.volume / gas_volume).powf(self.polytropic_index)
+    }
+
+    /// Gas volume at pressure `p` (Pa) on the same polytrope (m^3), for p >= P0.
+    pub fn gas_volume_at(&self, p: f64) -> f64 {
+        self.volume * (self.precharge / p).powf(1.0 / self.polytropic_index)
+    }
+
+    /// Oil held (m^3).
+    #[inline]
+    pub fn oil_volume(&self, gas_volume: f64) -> f64 {
+        self.volume - gas_volume
+    }
+
+    /// Energy stored in the gas relative to precharge: -integral of P dV from V0 (J).
+    /// n != 1: P0*V0/(n-1) * ((V0/V)^(n-1) - 1); n = 1: P0*V0*ln(V0/V).
+    pub fn stored_energy(&self, gas_volume: f64) -> f64 {
+        let n = self.polytropic_index;
+        let r = self.volume / gas_volume;
+        let pv = self.precharge * self.volume;
+        if (n - 1.0).abs() < 1e-12 {
+            pv * r.ln()
+        } else {
+            // expm1/ln_1p keep precision when V is close to V0.
+            pv / (n - 1.0) * ((n - 1.0) * r.ln()).exp_m1()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polytrope_and_energy() {
+        let a = Accumulator {
+            volume: 40e-6,
+            precharge: 92.3e5,
+            polytropic_index: 1.4,
+        };
+        assert_eq!(a.gas_pressure(40e-6), 92.3e5);
+        let v = a.gas_volume_at(150e5);
+        assert!((a.gas_pressure(v) - 150e5).abs() < 1e-6);
+        // Stored energy equals the numerical integral of P dV.
+        let n = 20_000;
+        let mut e = 0.0;
+        for k in 0..n {
+            let v0 = 40e-6 - (40e-6 - v) * k as f64 / n as f64;
+            let v1 = 40e-6 - (40e-6 - v) * (k + 1) as f64 / n as f64;
+            e += 0.5 * (a.gas_pressure(v0) + a.gas_pressure(v1)) * (v0 - v1);
+        }
+        assert!((a.stored_energy(v) - e).abs() < 1e-6 * e);
+        let iso = Accumulator {
+            polytropic_index: 1.0,
+            ..a
+        };
+        assert!((iso.stored_energy(20e-6) - 92.3e5 * 40e-6 * 2f64.ln()).abs() < 1e-9);
+    }
+}

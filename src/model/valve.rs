@@ -1,0 +1,90 @@
+//! Servo valve: a critically lapped 4-way flow valve, each metering edge a turbulent
+//! orifice (paper eq. 1-5).
+//!
+//! ```text
+//!   q = C_d*w*x_v*sqrt(2/rho*dp)                      (eq. 1, 2)
+//!   q_n = C_d*w*x_vmax*sqrt(2/rho*p_n)                (eq. 3)
+//!   => q = u*q_n*sqrt(dp/p_n),  u = x_v/x_vmax        (u in [-1, 1])
+//!   => dp = (q/(u*q_n))^2 * p_n                       (eq. 4, 5; eq. 5's denominator is q_n^2)
+//! ```
+//! For u > 0 the valve connects P->A and B->T, for u < 0 P->B and A->T. A closed valve
+//! (u = 0) passes no flow. Flow reverses with the sign of the pressure drop, so the
+//! square root never sees a negative argument.
+
+use crate::params::ValveParams;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoValve {
+    /// q_n (m^3/s)
+    pub rated_flow: f64,
+    /// p_n (Pa)
+    pub rated_pressure_drop: f64,
+}
+
+impl From<&ValveParams> for ServoValve {
+    fn from(p: &ValveParams) -> Self {
+        ServoValve {
+            rated_flow: p.rated_flow,
+            rated_pressure_drop: p.rated_pressure_drop,
+        }
+    }
+}
+
+impl ServoValve {
+    /// Flow (m^3/s) through one metering edge of opening |u| from `p_up` to `p_down` (Pa).
+    /// Positive from `p_up` to `p_down`.
+    #[inline]
+    pub fn edge_flow(&self, opening: f64, p_up: f64, p_down: f64) -> f64 {
+        let dp = p_up - p_down;
+        let q = opening.abs() * self.rated_flow * (dp.abs() / self.rated_pressure_drop).sqrt();
+        q.copysign(dp)
+    }
+
+    /// Pressure drop (Pa) that drives `flow` (m^3/s) through one edge of opening |u| (eq. 4, 5).
+    /// Signed like the flow. Infinite when the edge is closed and a flow is asked of it.
+    #[inline]
+    pub fn edge_pressure_drop(&self, opening: f64, flow: f64) -> f64 {
+        let open_flow = opening.abs() * self.rated_flow;
+        if flow == 0.0 {
+            return 0.0;
+        }
+        if open_flow == 0.0 {
+            return f64::INFINITY.copysign(flow);
+        }
+        let r = flow / open_flow;
+        r * r.abs() * self.rated_pressure_drop
+    }
+
+    /// The pressure-flow limit of the fully open valve into a chamber at pressure `p`
+    /// from supply `p_s`: q_max(p) = q_n*sqrt((p_s - p)/p_n) (the green line of Fig. 4).
+    pub fn limit_flow(&self, p_supply: f64, p_chamber: f64) -> f64 {
+        self.edge_flow(1.0, p_supply, p_chamber)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn valve() -> ServoValve {
+        ServoValve {
+            rated_flow: 5e-4,
+            rated_pressure_drop: 210e5,
+        }
+    }
+
+    #[test]
+    fn rated_point_and_inverse() {
+        let v = valve();
+        assert!((v.edge_flow(1.0, 210e5, 0.0) - 5e-4).abs() < 1e-15);
+        assert!((v.edge_flow(0.5, 210e5, 0.0) - 2.5e-4).abs() < 1e-15);
+        assert!((v.edge_flow(1.0, 0.0, 210e5) + 5e-4).abs() < 1e-15);
+        assert_eq!(v.edge_flow(0.0, 210e5, 0.0), 0.0);
+        for &(u, q) in &[(1.0, 3e-4), (0.3, -1e-4), (-0.7, 2e-4)] {
+            let dp = v.edge_pressure_drop(u, q);
+            let back = v.edge_flow(u, dp, 0.0);
+            assert!((back - q).abs() < 1e-15, "u={u} q={q} back={back}");
+        }
+        assert!(v.edge_pressure_drop(0.0, 1e-4).is_infinite());
+    }
+}
