@@ -26,6 +26,7 @@ if [[ "${BASH_SOURCE[0]}" != "$0" ]]; then
   bash "${BASH_SOURCE[0]}" "$@" || return $?
   # shellcheck source=launch_scripts/ros_env.sh
   source "$(dirname "${BASH_SOURCE[0]}")/ros_env.sh"
+  # shellcheck disable=SC2317  # reached when sourced
   return $?
 fi
 
@@ -100,8 +101,9 @@ else
   else
     PYTHON="$(command -v python3 || true)"
   fi
-  [[ -n "$PYTHON" ]] && python_is_311 "$PYTHON" ||
+  if [[ -z "$PYTHON" ]] || ! python_is_311 "$PYTHON"; then
     die "need Python 3.11 for the ROS 2 kilted wheels (set HOPPER_PYTHON=/path/to/python3.11)"
+  fi
 
   # A venv whose interpreter no longer runs (moved repo, removed base Python) is rebuilt.
   if [[ -e "$VENV" ]] && ! python_is_311 "$VENV/bin/python"; then

@@ -333,16 +333,33 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         let g1 = event_functions(&sys, &step.y1, m, u);
         let mut hit: Option<(f64, usize)> = None;
         for i in 0..3 {
-            if g0[i] > 0.0 && g1[i] <= 0.0 {
-                let te = find_root(
-                    |tt| event_functions(&sys, &step.eval(tt), m, u)[i],
-                    step.t0,
-                    step.t1(),
-                    EVENT_TIME_TOL,
-                );
-                if hit.is_none_or(|(th, _)| te < th) {
-                    hit = Some((te, i));
+            if g0[i] < 0.0 || g1[i] > 0.0 {
+                continue;
+            }
+            let g = |tt: f64| event_functions(&sys, &step.eval(tt), m, u)[i];
+            // A phase that starts exactly on its boundary (the accumulator has just begun
+            // to take oil at V0) can leave it again within the first step: find a point
+            // inside the step where g > 0 to bracket the crossing. If there is none, the
+            // phase ends where it started.
+            let mut a = step.t0;
+            if g0[i] == 0.0 {
+                let mut tm = step.t0 + 0.5 * step.h;
+                a = f64::NAN;
+                for _ in 0..60 {
+                    if g(tm) > 0.0 {
+                        a = tm;
+                        break;
+                    }
+                    tm = step.t0 + 0.5 * (tm - step.t0);
                 }
+            }
+            let te = if a.is_nan() {
+                step.t0
+            } else {
+                find_root(g, a, step.t1(), EVENT_TIME_TOL)
+            };
+            if hit.is_none_or(|(th, _)| te < th) {
+                hit = Some((te, i));
             }
         }
         let t_end = hit.map_or(step.t1(), |(te, _)| te);

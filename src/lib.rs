@@ -4,9 +4,12 @@
 //! The physics core (`params`, `model`, `integrator`, `jump`, `optimize`) is plain Rust:
 //! no I/O, no clocks, no ROS. The simulator CLI and the ROS 2 node are adapters on top.
 
+pub mod actuator;
+pub mod config;
 pub mod integrator;
 pub mod jump;
 pub mod model;
+pub mod optimize;
 pub mod params;
 pub mod units;
 

@@ -1,0 +1,453 @@
+//! Named settings: every physical parameter and the node's own settings, under the names
+//! the ROS 2 node declares and `params/*.yaml` uses, each with its unit, range and
+//! description. One table serves the simulator's `--params-file`, the node's parameter
+//! services and the README.
+//!
+//! Setting values is transactional: a batch is applied to a copy, the copy is checked
+//! as a whole, and only then replaces the current settings. A rejected batch changes
+//! nothing and says why.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use serde::Serialize;
+
+use crate::params::ActuatorParams;
+
+/// Settings of the node that are not physics.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NodeSettings {
+    /// Trace sample rate published on the state topics (Hz).
+    pub state_rate_hz: f64,
+    /// Simulated seconds per wall-clock second; 0 = as fast as possible.
+    pub real_time_factor: f64,
+}
+
+impl Default for NodeSettings {
+    fn default() -> Self {
+        NodeSettings {
+            state_rate_hz: 1000.0,
+            real_time_factor: 1.0,
+        }
+    }
+}
+
+/// Everything a parameter file or the node's parameters can set.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Settings {
+    pub actuator: ActuatorParams,
+    pub node: NodeSettings,
+}
+
+/// A parameter value, as ROS 2 types them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ParamValue {
+    Bool(bool),
+    Integer(i64),
+    Double(f64),
+    String(String),
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Integer(i) => write!(f, "{i}"),
+            ParamValue::Double(d) => write!(f, "{d}"),
+            ParamValue::String(s) => write!(f, "'{s}'"),
+        }
+    }
+}
+
+/// The type of a parameter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamKind {
+    Bool,
+    Double,
+}
+
+#[derive(Clone, Copy)]
+enum Access {
+    Double(fn(&Settings) -> f64, fn(&mut Settings, f64)),
+    Bool(fn(&Settings) -> bool, fn(&mut Settings, bool)),
+}
+
+/// One named setting.
+#[derive(Clone, Copy)]
+pub struct ParamSpec {
+    /// Dotted ROS 2 parameter name.
+    pub name: &'static str,
+    /// Unit of the value ("" for booleans and ratios).
+    pub unit: &'static str,
+    /// What it is, for `ros2 param describe` and the README.
+    pub description: &'static str,
+    /// Inclusive range for doubles.
+    pub min: f64,
+    pub max: f64,
+    access: Access,
+}
+
+impl fmt::Debug for ParamSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("ParamSpec").field("name", &self.name).finish()
+    }
+}
+
+impl ParamSpec {
+    pub fn kind(&self) -> ParamKind {
+        match self.access {
+            Access::Double(..) => ParamKind::Double,
+            Access::Bool(..) => ParamKind::Bool,
+        }
+    }
+
+    /// The value of this setting in `s`.
+    pub fn get(&self, s: &Settings) -> ParamValue {
+        match self.access {
+            Access::Double(get, _) => ParamValue::Double(get(s)),
+            Access::Bool(get, _) => ParamValue::Bool(get(s)),
+        }
+    }
+
+    /// Description with unit and range, as `ros2 param describe` shows it.
+    pub fn full_description(&self) -> String {
+        match self.kind() {
+            ParamKind::Double => format!(
+                "{} [{}], range {} to {}",
+                self.description,
+                if self.unit.is_empty() { "-" } else { self.unit },
+                self.min,
+                self.max
+            ),
+            ParamKind::Bool => self.description.to_string(),
+        }
+    }
+
+    /// Type and range check of one value, then writes it into `s`.
+    fn apply(&self, s: &mut Settings, value: &ParamValue) -> Result<(), String> {
+        match (self.access, value) {
+            (Access::Double(_, set), ParamValue::Double(_) | ParamValue::Integer(_)) => {
+                let v = match value {
+                    ParamValue::Double(d) => *d,
+                    ParamValue::Integer(i) => *i as f64,
+                    _ => unreachable!(),
+                };
+                if !v.is_finite() {
+                    return Err(format!("{} must be a finite number, got {v}", self.name));
+                }
+                if v < self.min || v > self.max {
+                    return Err(format!(
+                        "{} = {v} {} is out of range [{}, {}] {}",
+                        self.name, self.unit, self.min, self.max, self.unit
+                    ));
+                }
+                set(s, v);
+                Ok(())
+            }
+            (Access::Bool(_, set), ParamValue::Bool(b)) => {
+                set(s, *b);
+                Ok(())
+            }
+            _ => Err(format!(
+                "{} expects a {}, got {value}",
+                self.name,
+                match self.kind() {
+                    ParamKind::Double => "double",
+                    ParamKind::Bool => "bool",
+                }
+            )),
+        }
+    }
+}
+
+macro_rules! double {
+    ($name:literal, $($field:ident).+, $unit:literal, $min:expr, $max:expr, $desc:literal) => {
+        ParamSpec {
+            name: $name,
+            unit: $unit,
+            description: $desc,
+            min: $min,
+            max: $max,
+            access: Access::Double(|s| s.$($field).+, |s, v| s.$($field).+ = v),
+        }
+    };
+}
+
+/// Every setting, in the order the node declares them.
+pub static PARAMETERS: &[ParamSpec] = &[
+    double!("supply_pressure", actuator.supply_pressure, "Pa", 1e5, 1e8,
+        "Supply pressure p_s at the servo valve's P port"),
+    double!("tank_pressure", actuator.tank_pressure, "Pa", 0.0, 1e7,
+        "Return pressure p_t at the servo valve's T port"),
+    double!("valve.rated_flow", actuator.valve.rated_flow, "m^3/s", 1e-7, 1e-1,
+        "Servo valve rated flow q_n per metering edge at the rated pressure drop (30 L/min = 5e-4)"),
+    double!("valve.rated_pressure_drop", actuator.valve.rated_pressure_drop, "Pa", 1e4, 1e8,
+        "Pressure drop p_n per metering edge at which the rated flow is given"),
+    double!("cylinder.piston_diameter", actuator.cylinder.piston_diameter, "m", 1e-3, 0.5,
+        "Piston diameter D (chamber A side)"),
+    double!("cylinder.rod_diameter", actuator.cylinder.rod_diameter, "m", 0.0, 0.5,
+        "Rod diameter d (chamber B side); must be smaller than the piston diameter"),
+    double!("cylinder.stroke", actuator.cylinder.stroke, "m", 1e-3, 2.0,
+        "Usable piston stroke"),
+    double!("load.mass", actuator.load.mass, "kg", 1e-3, 1e5,
+        "Mass m of the load pushed by the piston"),
+    double!("load.viscous_friction", actuator.load.viscous_friction, "N/(m/s)", 0.0, 1e6,
+        "Viscous friction coefficient B, f = B*v"),
+    ParamSpec {
+        name: "accumulator.enabled",
+        unit: "",
+        description: "Connect the gas accumulator to chamber A",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.actuator.accumulator.enabled, |s, v| s.actuator.accumulator.enabled = v),
+    },
+    double!("accumulator.volume", actuator.accumulator.volume, "m^3", 1e-8, 1e-2,
+        "Accumulator size V0: gas volume at precharge (40 mL = 4e-5)"),
+    double!("accumulator.precharge_pressure", actuator.accumulator.precharge_pressure, "Pa", 1e4, 1e8,
+        "Gas precharge pressure P0; must be below supply_pressure while the accumulator is enabled"),
+    double!("accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
+        "Polytropic index n of the gas, P*V^n = const (1.0 isothermal, 1.4 adiabatic)"),
+    double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
+        "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
+    double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
+        "Simulated seconds per wall-clock second when publishing a jump; 0 = as fast as possible"),
+];
+
+/// The spec of a setting by name.
+pub fn spec(name: &str) -> Option<&'static ParamSpec> {
+    PARAMETERS.iter().find(|p| p.name == name)
+}
+
+impl Settings {
+    /// Cross-field checks for user-facing settings (on top of each value's range).
+    pub fn validate(&self) -> Result<(), String> {
+        self.actuator.check_physical()?;
+        let a = &self.actuator;
+        if a.accumulator.enabled && a.accumulator.precharge_pressure >= a.supply_pressure {
+            return Err(format!(
+                "accumulator.precharge_pressure ({:.2} bar) must be below supply_pressure ({:.2} bar): \
+                 at or above it the accumulator never takes oil (set accumulator.enabled to false instead)",
+                a.accumulator.precharge_pressure / 1e5,
+                a.supply_pressure / 1e5
+            ));
+        }
+        Ok(())
+    }
+
+    /// The value of a named setting.
+    pub fn get(&self, name: &str) -> Option<ParamValue> {
+        spec(name).map(|p| p.get(self))
+    }
+
+    /// Applies all `changes` or none: each must name a known setting with a value of the
+    /// right type and range, and the result must pass [`Settings::validate`].
+    pub fn set_all(&mut self, changes: &[(String, ParamValue)]) -> Result<(), String> {
+        let next = self.with_changes(changes)?;
+        *self = next;
+        Ok(())
+    }
+
+    /// The settings that `changes` would give, or why they are refused.
+    pub fn with_changes(&self, changes: &[(String, ParamValue)]) -> Result<Settings, String> {
+        let mut next = self.clone();
+        for (name, value) in changes {
+            let p = spec(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
+            p.apply(&mut next, value)?;
+        }
+        next.validate()?;
+        Ok(next)
+    }
+
+    /// All settings by name.
+    pub fn to_map(&self) -> BTreeMap<&'static str, ParamValue> {
+        PARAMETERS.iter().map(|p| (p.name, p.get(self))).collect()
+    }
+}
+
+/// A parameter file could not be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ConfigError(pub String);
+
+/// Reads a ROS 2 parameter file (`node_name: ros__parameters: {...}`) and returns the
+/// parameters that apply to the node `node_fqn` (e.g. `/hopper_actuator` or
+/// `/left_leg/hopper_actuator`), in file order, wildcard entries (`/**`) first. Nested maps
+/// and dotted names are both flattened to dotted names, as the ROS 2 parser does.
+pub fn parse_params_yaml(text: &str, node_fqn: &str) -> Result<Vec<(String, ParamValue)>, ConfigError> {
+    use serde_yaml_ng::Value;
+    let root: Value = serde_yaml_ng::from_str(text)
+        .map_err(|e| ConfigError(format!("not valid YAML: {e}")))?;
+    let Value::Mapping(nodes) = root else {
+        return Err(ConfigError("a parameter file must be a mapping of node names".into()));
+    };
+    let fqn = if node_fqn.starts_with('/') {
+        node_fqn.to_string()
+    } else {
+        format!("/{node_fqn}")
+    };
+    let base = fqn.rsplit('/').next().unwrap_or("").to_string();
+    let mut wildcard = Vec::new();
+    let mut specific = Vec::new();
+    for (key, body) in &nodes {
+        let Some(key) = key.as_str() else {
+            return Err(ConfigError("node names must be strings".into()));
+        };
+        let is_wild = key == "/**" || key == "**";
+        let matches = is_wild || key == fqn || key == base || format!("/{key}") == fqn;
+        if !matches {
+            continue;
+        }
+        let params = body
+            .get("ros__parameters")
+            .ok_or_else(|| ConfigError(format!("'{key}' has no 'ros__parameters' map")))?;
+        let out = if is_wild { &mut wildcard } else { &mut specific };
+        flatten("", params, out)?;
+    }
+    wildcard.extend(specific);
+    Ok(wildcard)
+}
+
+fn flatten(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<(String, ParamValue)>) -> Result<(), ConfigError> {
+    use serde_yaml_ng::Value;
+    match v {
+        Value::Mapping(m) => {
+            for (k, child) in m {
+                let k = match k {
+                    Value::String(s) => s.clone(),
+                    other => serde_yaml_ng::to_string(other)
+                        .map(|s| s.trim().to_string())
+                        .unwrap_or_default(),
+                };
+                let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+                flatten(&name, child, out)?;
+            }
+            Ok(())
+        }
+        Value::Bool(b) => {
+            out.push((prefix.to_string(), ParamValue::Bool(*b)));
+            Ok(())
+        }
+        Value::Number(n) => {
+            let pv = if let Some(i) = n.as_i64() {
+                ParamValue::Integer(i)
+            } else {
+                ParamValue::Double(n.as_f64().unwrap_or(f64::NAN))
+            };
+            out.push((prefix.to_string(), pv));
+            Ok(())
+        }
+        Value::String(s) => {
+            out.push((prefix.to_string(), ParamValue::String(s.clone())));
+            Ok(())
+        }
+        Value::Tagged(t) => flatten(prefix, &t.value, out),
+        Value::Null | Value::Sequence(_) => Err(ConfigError(format!(
+            "parameter '{prefix}' has an unsupported value (null or list)"
+        ))),
+    }
+}
+
+/// Reads a parameter file and applies it on top of `base` for the node `node_fqn`.
+/// Unknown names, wrong types, out-of-range or inconsistent values are errors naming
+/// the file and the parameter.
+pub fn load_params_file(path: &std::path::Path, node_fqn: &str, base: &Settings) -> Result<Settings, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError(format!("cannot read {}: {e}", path.display())))?;
+    let changes = parse_params_yaml(&text, node_fqn)
+        .map_err(|e| ConfigError(format!("{}: {}", path.display(), e.0)))?;
+    base.with_changes(&changes)
+        .map_err(|e| ConfigError(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DEFAULT_YAML: &str = include_str!("../params/default.yaml");
+
+    #[test]
+    fn default_file_is_table_ii() {
+        let s = Settings::default()
+            .with_changes(&parse_params_yaml(DEFAULT_YAML, "/hopper_actuator").unwrap())
+            .unwrap();
+        assert_eq!(s, Settings::default());
+        // Every setting is in the file.
+        let names: Vec<String> = parse_params_yaml(DEFAULT_YAML, "hopper_actuator")
+            .unwrap()
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
+        for p in PARAMETERS {
+            assert!(names.iter().any(|n| n == p.name), "{} missing from default.yaml", p.name);
+        }
+    }
+
+    #[test]
+    fn nested_and_dotted_names_agree() {
+        let nested = "hopper_actuator:\n  ros__parameters:\n    load:\n      mass: 150\n";
+        let dotted = "/hopper_actuator:\n  ros__parameters:\n    load.mass: 150.0\n";
+        let wild = "/**:\n  ros__parameters:\n    load.mass: 150.0\n";
+        for y in [nested, dotted, wild] {
+            let s = Settings::default()
+                .with_changes(&parse_params_yaml(y, "/hopper_actuator").unwrap())
+                .unwrap();
+            assert_eq!(s.actuator.load.mass, 150.0);
+        }
+        // Another node's section does not apply.
+        let other = "other_node:\n  ros__parameters:\n    load.mass: 1.0\n";
+        assert!(parse_params_yaml(other, "/hopper_actuator").unwrap().is_empty());
+        // Namespaced node.
+        let ns = "/left_leg/hopper_actuator:\n  ros__parameters:\n    load.mass: 90.0\n";
+        assert_eq!(parse_params_yaml(ns, "/left_leg/hopper_actuator").unwrap().len(), 1);
+    }
+
+    #[test]
+    fn refusals_change_nothing() {
+        let mut s = Settings::default();
+        let before = s.clone();
+        let cases: Vec<(&str, ParamValue, &str)> = vec![
+            ("load.mass", ParamValue::Double(-1.0), "out of range"),
+            ("load.mass", ParamValue::Double(f64::NAN), "finite"),
+            ("load.mass", ParamValue::Bool(true), "expects a double"),
+            ("cylinder.rod_diameter", ParamValue::Double(0.03), "smaller than"),
+            ("accumulator.precharge_pressure", ParamValue::Double(250e5), "below supply_pressure"),
+            ("supply_pressure", ParamValue::Double(90e5), "below supply_pressure"),
+            ("no.such.thing", ParamValue::Double(1.0), "unknown parameter"),
+            ("accumulator.polytropic_index", ParamValue::Double(2.0), "out of range"),
+        ];
+        for (name, value, why) in cases {
+            let err = s.set_all(&[(name.to_string(), value)]).unwrap_err();
+            assert!(err.contains(why), "{name}: '{err}' should say '{why}'");
+            assert_eq!(s, before);
+        }
+        // A batch is atomic: one bad entry refuses the good one too.
+        let err = s
+            .set_all(&[
+                ("load.mass".into(), ParamValue::Double(100.0)),
+                ("load.viscous_friction".into(), ParamValue::Double(-5.0)),
+            ])
+            .unwrap_err();
+        assert!(err.contains("load.viscous_friction"));
+        assert_eq!(s, before);
+        // Precharge above supply is fine with the accumulator off.
+        s.set_all(&[
+            ("accumulator.enabled".into(), ParamValue::Bool(false)),
+            ("accumulator.precharge_pressure".into(), ParamValue::Double(250e5)),
+        ])
+        .unwrap();
+        assert!(!s.actuator.accumulator.enabled);
+        // Integers are taken for doubles, as users type them.
+        s.set_all(&[("load.mass".into(), ParamValue::Integer(150))]).unwrap();
+        assert_eq!(s.actuator.load.mass, 150.0);
+    }
+
+    #[test]
+    fn bad_files() {
+        assert!(parse_params_yaml("[1, 2", "/hopper_actuator").is_err());
+        assert!(parse_params_yaml("hopper_actuator: {}", "/hopper_actuator").is_err());
+        let unknown = "hopper_actuator:\n  ros__parameters:\n    load.weight: 1.0\n";
+        let changes = parse_params_yaml(unknown, "/hopper_actuator").unwrap();
+        assert!(Settings::default().with_changes(&changes).unwrap_err().contains("load.weight"));
+    }
+}

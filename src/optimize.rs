@@ -1,0 +1,184 @@
+//! Optimal precharge (bounded 1-D maximisation of the load's kinetic energy) and the
+//! volume x precharge sweep of the paper's Fig. 3.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::jump::{simulate, EndReason, SimError, SimOptions};
+use crate::params::ActuatorParams;
+
+/// Precharge search settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OptimizeOptions {
+    /// Lowest precharge tried (Pa).
+    pub min_precharge: f64,
+    /// Highest precharge tried (Pa); capped just below the supply pressure.
+    pub max_precharge: f64,
+    /// Points of the coarse scan that brackets the optimum.
+    pub scan_points: usize,
+    /// Width of the final bracket (Pa).
+    pub tolerance: f64,
+}
+
+impl Default for OptimizeOptions {
+    fn default() -> Self {
+        OptimizeOptions {
+            min_precharge: 1e5,
+            max_precharge: f64::INFINITY,
+            scan_points: 32,
+            tolerance: 1e3, // 0.01 bar
+        }
+    }
+}
+
+/// The best precharge for one accumulator volume.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Optimum {
+    /// m^3
+    pub volume: f64,
+    /// Pa
+    pub optimal_precharge: f64,
+    /// J at the optimum
+    pub kinetic_energy: f64,
+    /// m/s at the optimum
+    pub takeoff_velocity: f64,
+    /// J without accumulator
+    pub baseline_kinetic_energy: f64,
+    pub work_amplification: f64,
+    /// Jumps simulated to find it.
+    pub evaluations: usize,
+}
+
+fn kinetic_energy(base: &ActuatorParams, volume: f64, p0: f64, opts: &SimOptions) -> Result<(f64, f64), SimError> {
+    let s = simulate(&base.with_accumulator(volume, p0), opts)?.summary;
+    Ok((s.kinetic_energy, s.takeoff_velocity))
+}
+
+/// Finds the precharge in [min, max] that maximises the load's kinetic energy for an
+/// accumulator of `volume` (m^3): a coarse scan brackets the best point (the function has
+/// a second, low-pressure hump, so a scan first), then golden-section search narrows the
+/// bracket to `tolerance`.
+pub fn optimal_precharge(
+    base: &ActuatorParams,
+    volume: f64,
+    sim: &SimOptions,
+    opts: &OptimizeOptions,
+) -> Result<Optimum, SimError> {
+    if !(volume.is_finite() && volume > 0.0) {
+        return Err(SimError::InvalidParameters(format!(
+            "accumulator volume must be a finite number > 0 m^3, got {volume}"
+        )));
+    }
+    let sim = SimOptions {
+        sample_rate: None,
+        ..*sim
+    };
+    let lo = opts.min_precharge.max(1.0);
+    // At or above supply the accumulator never takes oil: no point searching there.
+    let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
+    if !(lo < hi) || opts.scan_points < 3 || !(opts.tolerance > 0.0) {
+        return Err(SimError::InvalidOptions(format!(
+            "precharge search needs min < max (< supply), >= 3 scan points and tolerance > 0; got [{lo}, {hi}] Pa"
+        )));
+    }
+    let n = opts.scan_points;
+    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    let mut evaluations = 0;
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for (k, &p) in grid.iter().enumerate() {
+        let (e, _) = kinetic_energy(base, volume, p, &sim)?;
+        evaluations += 1;
+        if e > best.1 {
+            best = (k, e);
+        }
+    }
+    let (mut a, mut b) = (grid[best.0.saturating_sub(1)], grid[(best.0 + 1).min(n - 1)]);
+
+    // Golden-section search on [a, b].
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - inv_phi * (b - a);
+    let mut d = a + inv_phi * (b - a);
+    let mut fc = kinetic_energy(base, volume, c, &sim)?.0;
+    let mut fd = kinetic_energy(base, volume, d, &sim)?.0;
+    evaluations += 2;
+    while b - a > opts.tolerance {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - inv_phi * (b - a);
+            fc = kinetic_energy(base, volume, c, &sim)?.0;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + inv_phi * (b - a);
+            fd = kinetic_energy(base, volume, d, &sim)?.0;
+        }
+        evaluations += 1;
+    }
+    let p_opt = 0.5 * (a + b);
+    let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
+    let baseline = simulate(&base.without_accumulator(), &sim)?.summary.kinetic_energy;
+    evaluations += 2;
+    Ok(Optimum {
+        volume,
+        optimal_precharge: p_opt,
+        kinetic_energy: e_opt,
+        takeoff_velocity: v_opt,
+        baseline_kinetic_energy: baseline,
+        work_amplification: e_opt / baseline,
+        evaluations,
+    })
+}
+
+/// One point of the Fig. 3 grid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SweepPoint {
+    /// m^3
+    pub volume: f64,
+    /// Pa
+    pub precharge: f64,
+    /// J
+    pub kinetic_energy: f64,
+    /// m/s
+    pub takeoff_velocity: f64,
+    pub work_amplification: f64,
+    pub end_reason: EndReason,
+    /// s
+    pub separation_time: f64,
+}
+
+/// Kinetic energy over a volume x precharge grid (Fig. 3), in parallel across cores.
+/// Rows come out volume-major, in the order given.
+pub fn sweep(
+    base: &ActuatorParams,
+    volumes: &[f64],
+    precharges: &[f64],
+    sim: &SimOptions,
+) -> Result<Vec<SweepPoint>, SimError> {
+    let sim = SimOptions {
+        sample_rate: None,
+        ..*sim
+    };
+    let baseline = simulate(&base.without_accumulator(), &sim)?.summary.kinetic_energy;
+    let grid: Vec<(f64, f64)> = volumes
+        .iter()
+        .flat_map(|&v| precharges.iter().map(move |&p| (v, p)))
+        .collect();
+    grid.par_iter()
+        .with_min_len(16)
+        .map(|&(volume, precharge)| {
+            let s = simulate(&base.with_accumulator(volume, precharge), &sim)?.summary;
+            Ok(SweepPoint {
+                volume,
+                precharge,
+                kinetic_energy: s.kinetic_energy,
+                takeoff_velocity: s.takeoff_velocity,
+                work_amplification: s.kinetic_energy / baseline,
+                end_reason: s.end_reason,
+                separation_time: s.separation_time,
+            })
+        })
+        .collect()
+}
