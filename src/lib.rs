@@ -11,6 +11,7 @@ pub mod jump;
 pub mod model;
 pub mod optimize;
 pub mod params;
+pub mod plot;
 pub mod units;
 
 pub use jump::{simulate, simulate_with_baseline, EndReason, Jump, JumpSummary, Sample, SimOptions};

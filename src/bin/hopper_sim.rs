@@ -1,18 +1,362 @@
-use hopper_actuator::*;
-use hopper_actuator::optimize::*;
-fn main() {
-    let p = ActuatorParams::default();
-    for k in 0..32 {
-        let p0 = 1e5 + (210e5*(1.0-1e-9) - 1e5) * k as f64 / 31.0;
-        let s = simulate(&p.with_accumulator(40e-6, p0), &SimOptions::default()).unwrap().summary;
-        if k > 28 {println!("{p0} {} {:?} {} {:?} {}", s.kinetic_energy, s.end_reason, s.separation_time, s.events.iter().map(|e| (e.kind, e.time)).collect::<Vec<_>>(), s.energy.residual);}
+//! `hopper_sim`: the physics core on the command line. Jumps, the optimal precharge, the
+//! Fig. 3 sweep and the paper's figures, with SI units inside and units on every flag.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use hopper_actuator::config::{load_params_file, ParamValue, Settings};
+use hopper_actuator::jump::{simulate_with_baseline, JumpReport, Sample, SimOptions};
+use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use hopper_actuator::plot;
+use hopper_actuator::units::{parse_list, parse_quantity, parse_range, Dimension};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "hopper_sim",
+    version,
+    about = "Hydraulic servo actuator with a miniature accumulator: jumps, optimal precharge, sweeps and the paper's figures",
+    long_about = "Quantities take an optional unit: pressures 92.3bar, 9.23MPa, 9.23e6 (Pa); volumes 40mL, 0.04L, 4e-5 (m^3); rates 10kHz. A bare number is SI."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args, Debug, Clone)]
+struct ModelArgs {
+    /// ROS 2 parameter file with the model settings (SI units), e.g. params/default.yaml
+    #[arg(long, value_name = "FILE")]
+    params_file: Option<PathBuf>,
+    /// Supply pressure p_s (Pa; e.g. 210bar)
+    #[arg(long, value_name = "PRESSURE", value_parser = pressure)]
+    supply: Option<f64>,
+    /// Load mass m (kg)
+    #[arg(long, value_name = "KG", value_parser = mass)]
+    mass: Option<f64>,
+    /// Polytropic index n of the gas (1.0 isothermal .. 1.67)
+    #[arg(long, value_name = "N", value_parser = ratio)]
+    polytropic_index: Option<f64>,
+    /// Relative tolerance of the integrator
+    #[arg(long, value_name = "RTOL", default_value_t = 1e-10)]
+    rtol: f64,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Simulate one jump from rest with the valve fully open and print its result
+    Jump {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Disconnect the accumulator
+        #[arg(long)]
+        no_accumulator: bool,
+        /// Accumulator precharge P0 (Pa; e.g. 92.3bar)
+        #[arg(long, value_name = "PRESSURE", value_parser = pressure)]
+        precharge: Option<f64>,
+        /// Accumulator volume V0 (m^3; e.g. 40mL)
+        #[arg(long, value_name = "VOLUME", value_parser = volume)]
+        volume: Option<f64>,
+        /// Print one JSON object instead of text
+        #[arg(long, conflicts_with = "csv")]
+        json: bool,
+        /// Write the sampled trace to this CSV file (columns in SI units)
+        #[arg(long, value_name = "TRACE.csv")]
+        csv: Option<PathBuf>,
+        /// Trace sample rate for --csv (Hz; e.g. 10kHz)
+        #[arg(long, value_name = "RATE", value_parser = frequency, default_value = "10kHz")]
+        rate: f64,
+    },
+    /// Find the precharge that maximises the load's kinetic energy for a volume
+    Optimize {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Accumulator volume V0 (m^3; e.g. 40mL); default: the settings' volume
+        #[arg(long, value_name = "VOLUME", value_parser = volume)]
+        volume: Option<f64>,
+        /// Lowest precharge searched (Pa)
+        #[arg(long, value_name = "PRESSURE", value_parser = pressure, default_value = "1bar")]
+        min: f64,
+        /// Highest precharge searched (Pa); default just below supply
+        #[arg(long, value_name = "PRESSURE", value_parser = pressure)]
+        max: Option<f64>,
+        /// Print one JSON object instead of text
+        #[arg(long)]
+        json: bool,
+    },
+    /// Kinetic energy over a volume x precharge grid (the paper's Fig. 3)
+    Sweep {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Comma-separated accumulator volumes (m^3; e.g. 10mL,20mL,40mL,80mL)
+        #[arg(long, value_name = "LIST", default_value = "10mL,20mL,40mL,80mL")]
+        volumes: String,
+        /// Precharge range start:stop:step (Pa; e.g. 10bar:200bar:1bar)
+        #[arg(long, value_name = "RANGE", default_value = "10bar:200bar:1bar")]
+        precharge: String,
+        /// Write the grid to this CSV file (default: stdout)
+        #[arg(long, value_name = "OUT.csv")]
+        csv: Option<PathBuf>,
+    },
+    /// Render the paper's figures 3, 4, 6, 7 and 8 as PNG files from simulations
+    Plot {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Output directory (created if missing)
+        #[arg(long, value_name = "DIR", default_value = "figures")]
+        out: PathBuf,
+        /// Accumulator volume for figures 4, 6, 7, 8 (m^3)
+        #[arg(long, value_name = "VOLUME", value_parser = volume)]
+        volume: Option<f64>,
+        /// Precharge for figures 4, 6, 7, 8 (Pa); default: the optimum for the volume
+        #[arg(long, value_name = "PRESSURE", value_parser = pressure)]
+        precharge: Option<f64>,
+        /// Volumes for figure 3 (m^3)
+        #[arg(long, value_name = "LIST", default_value = "10mL,20mL,40mL,80mL")]
+        volumes: String,
+    },
+}
+
+fn quantity(s: &str, d: Dimension) -> Result<f64, String> {
+    parse_quantity(s, d).map_err(|e| e.to_string())
+}
+fn pressure(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Pressure)
+}
+fn volume(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Volume)
+}
+fn frequency(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Frequency)
+}
+fn mass(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Mass)
+}
+fn ratio(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Ratio)
+}
+
+/// Settings from defaults, the parameter file and the flags, validated as a whole.
+fn settings(m: &ModelArgs, extra: Vec<(&str, ParamValue)>) -> Result<Settings, String> {
+    let base = match &m.params_file {
+        Some(p) => load_params_file(p, "/hopper_actuator", &Settings::default()).map_err(|e| e.to_string())?,
+        None => Settings::default(),
+    };
+    let mut changes: Vec<(String, ParamValue)> = Vec::new();
+    let mut add = |name: &str, v: Option<f64>| {
+        if let Some(v) = v {
+            changes.push((name.to_string(), ParamValue::Double(v)));
+        }
+    };
+    add("supply_pressure", m.supply);
+    add("load.mass", m.mass);
+    add("accumulator.polytropic_index", m.polytropic_index);
+    changes.extend(extra.into_iter().map(|(n, v)| (n.to_string(), v)));
+    base.with_changes(&changes)
+}
+
+fn sim_options(m: &ModelArgs) -> SimOptions {
+    SimOptions {
+        rtol: m.rtol,
+        ..SimOptions::default()
     }
-    for vol in [10e-6, 20e-6, 40e-6, 80e-6] {
-        let t = std::time::Instant::now();
-        let o = optimal_precharge(&p, vol, &SimOptions::default(), &OptimizeOptions::default()).unwrap();
-        println!("{:?} {:?}", o, t.elapsed());
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+                let _ = e.print();
+                return ExitCode::SUCCESS;
+            }
+            // One line: clap's first line names the flag and the reason.
+            let text = e.render().to_string();
+            eprintln!("hopper_sim: {}", text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: "));
+            return ExitCode::from(2);
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hopper_sim: {e}");
+            ExitCode::from(1)
+        }
     }
-    let t = std::time::Instant::now();
-    for _ in 0..1000 { std::hint::black_box(simulate(&p, &SimOptions::default()).unwrap()); }
-    println!("jump {:?}", t.elapsed()/1000);
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::Jump { model, no_accumulator, precharge, volume, json, csv, rate } => {
+            let mut extra = vec![];
+            if let Some(p) = precharge {
+                extra.push(("accumulator.precharge_pressure", ParamValue::Double(p)));
+            }
+            if let Some(v) = volume {
+                extra.push(("accumulator.volume", ParamValue::Double(v)));
+            }
+            if no_accumulator {
+                extra.push(("accumulator.enabled", ParamValue::Bool(false)));
+            } else if precharge.is_some() || volume.is_some() {
+                extra.push(("accumulator.enabled", ParamValue::Bool(true)));
+            }
+            let s = settings(&model, extra)?;
+            let mut opts = sim_options(&model);
+            if csv.is_some() {
+                opts.sample_rate = Some(rate);
+            }
+            let report = simulate_with_baseline(&s.actuator, &opts).map_err(|e| e.to_string())?;
+            if let Some(path) = &csv {
+                write_trace_csv(path, &report.jump.trace)?;
+            }
+            if json {
+                println!("{}", jump_json(&report));
+            } else {
+                print_jump(&report);
+                if let Some(path) = &csv {
+                    println!("  trace              {} samples at {} Hz -> {}", report.jump.trace.len(), rate, path.display());
+                }
+            }
+            Ok(())
+        }
+        Command::Optimize { model, volume, min, max, json } => {
+            let s = settings(&model, vec![])?;
+            let vol = volume.unwrap_or(s.actuator.accumulator.volume);
+            let o = optimal_precharge(
+                &s.actuator,
+                vol,
+                &sim_options(&model),
+                &OptimizeOptions {
+                    min_precharge: min,
+                    max_precharge: max.unwrap_or(f64::INFINITY),
+                    ..OptimizeOptions::default()
+                },
+            )
+            .map_err(|e| e.to_string())?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&o).map_err(|e| e.to_string())?);
+            } else {
+                println!("optimal precharge for {:.1} mL: {:.2} bar", vol * 1e6, o.optimal_precharge / 1e5);
+                println!("  kinetic energy     {:.2} J ({:.4} m/s)", o.kinetic_energy, o.takeoff_velocity);
+                println!("  work amplification {:.4} (without accumulator {:.2} J)", o.work_amplification, o.baseline_kinetic_energy);
+                println!("  jumps simulated    {}", o.evaluations);
+            }
+            Ok(())
+        }
+        Command::Sweep { model, volumes, precharge, csv } => {
+            let s = settings(&model, vec![])?;
+            let vols = parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+            let pres = parse_range(&precharge, Dimension::Pressure).map_err(|e| format!("--precharge: {e}"))?;
+            if let Some(v) = vols.iter().find(|v| **v <= 0.0) {
+                return Err(format!("--volumes: volumes must be > 0, got {v} m^3"));
+            }
+            if let Some(p) = pres.iter().find(|p| **p <= 0.0) {
+                return Err(format!("--precharge: precharges must be > 0, got {p} Pa"));
+            }
+            let grid = sweep(&s.actuator, &vols, &pres, &sim_options(&model)).map_err(|e| e.to_string())?;
+            let out: Box<dyn std::io::Write> = match &csv {
+                Some(p) => Box::new(std::fs::File::create(p).map_err(|e| format!("cannot write {}: {e}", p.display()))?),
+                None => Box::new(std::io::stdout()),
+            };
+            let mut w = csv::Writer::from_writer(out);
+            let io = |e: csv::Error| e.to_string();
+            w.write_record(["volume_m3", "precharge_Pa", "kinetic_energy_J", "takeoff_velocity_m_per_s", "work_amplification", "end_reason", "separation_time_s"]).map_err(io)?;
+            for p in &grid {
+                w.write_record([
+                    p.volume.to_string(),
+                    p.precharge.to_string(),
+                    p.kinetic_energy.to_string(),
+                    p.takeoff_velocity.to_string(),
+                    p.work_amplification.to_string(),
+                    p.end_reason.as_str().to_string(),
+                    p.separation_time.to_string(),
+                ])
+                .map_err(io)?;
+            }
+            w.flush().map_err(|e| e.to_string())?;
+            if let Some(p) = &csv {
+                eprintln!("{} points ({} volumes x {} precharges) -> {}", grid.len(), vols.len(), pres.len(), p.display());
+            }
+            Ok(())
+        }
+        Command::Plot { model, out, volume, precharge, volumes } => {
+            let s = settings(&model, vec![])?;
+            let vols = parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+            let files = plot::paper_figures(&s.actuator, &sim_options(&model), volume, precharge, &vols, &out)?;
+            for f in files {
+                println!("{}", f.display());
+            }
+            Ok(())
+        }
+    }
+}
+
+fn jump_json(r: &JumpReport) -> String {
+    let s = &r.jump.summary;
+    let v = serde_json::json!({
+        "takeoff_velocity": s.takeoff_velocity,
+        "kinetic_energy": s.kinetic_energy,
+        "separation_time": s.separation_time,
+        "separation_position": s.separation_position,
+        "end_reason": s.end_reason.as_str(),
+        "supply_energy": s.energy.supply,
+        "energy_residual": s.energy.residual,
+        "energy": s.energy,
+        "peak_power": s.peak_power,
+        "peak_chamber_a_pressure": s.peak_chamber_a_pressure,
+        "peak_chamber_b_pressure": s.peak_chamber_b_pressure,
+        "peak_gas_pressure": s.peak_gas_pressure,
+        "peak_oil_volume": s.peak_oil_volume,
+        "accumulator_enabled": s.accumulator_enabled,
+        "accumulator_empty_time": s.accumulator_empty_time,
+        "precharge_pressure": s.precharge_pressure,
+        "accumulator_volume": s.accumulator_volume,
+        "work_amplification": r.work_amplification,
+        "baseline_kinetic_energy": r.baseline_kinetic_energy,
+        "events": s.events,
+        "steps": s.steps,
+    });
+    serde_json::to_string_pretty(&v).expect("plain numbers serialise")
+}
+
+fn print_jump(r: &JumpReport) {
+    let s = &r.jump.summary;
+    if s.accumulator_enabled {
+        println!("jump with a {:.1} mL accumulator at {:.2} bar", s.accumulator_volume * 1e6, s.precharge_pressure / 1e5);
+    } else {
+        println!("jump without accumulator");
+    }
+    println!("  takeoff velocity   {:.4} m/s", s.takeoff_velocity);
+    println!("  kinetic energy     {:.2} J (work amplification {:.4}; without accumulator {:.2} J)", s.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy);
+    println!("  ended by           {} at {:.5} s, x = {:.2} mm", s.end_reason.as_str(), s.separation_time, s.separation_position * 1e3);
+    if let Some(t) = s.accumulator_empty_time {
+        println!("  accumulator empty  at {t:.5} s (held at most {:.3} mL of oil)", s.peak_oil_volume * 1e6);
+    }
+    let e = &s.energy;
+    println!("  supply energy      {:.2} J = throttling {:.2} + friction {:.2} + tank {:.2} + gas {:.2} + kinetic {:.2} J", e.supply, e.throttling, e.friction, e.tank, e.gas_stored, e.kinetic);
+    println!("  energy residual    {:.2e} J ({:.1e} of supply)", e.residual, e.residual / e.supply);
+    println!("  peak power         {:.1} W", s.peak_power);
+    println!("  peak pressures     A {:.1} bar, B {:.1} bar, gas {:.1} bar", s.peak_chamber_a_pressure / 1e5, s.peak_chamber_b_pressure / 1e5, s.peak_gas_pressure / 1e5);
+}
+
+fn write_trace_csv(path: &Path, trace: &[Sample]) -> Result<(), String> {
+    let err = |e: csv::Error| format!("cannot write {}: {e}", path.display());
+    let mut w = csv::Writer::from_path(path).map_err(err)?;
+    w.write_record([
+        "time_s", "p_supply_Pa", "p_tank_Pa", "p_a_Pa", "p_b_Pa", "p_gas_Pa", "q_valve_m3_per_s", "q_accumulator_m3_per_s",
+        "q_a_m3_per_s", "q_b_m3_per_s", "gas_volume_m3", "position_m", "velocity_m_per_s", "acceleration_m_per_s2",
+        "force_N", "power_W", "valve_opening", "in_contact", "accumulator_holding",
+    ])
+    .map_err(err)?;
+    for s in trace {
+        let f = |x: f64| x.to_string();
+        w.write_record([
+            f(s.time), f(s.p_supply), f(s.p_tank), f(s.p_a), f(s.p_b), f(s.p_gas), f(s.q_valve), f(s.q_accumulator),
+            f(s.q_a), f(s.q_b), f(s.gas_volume), f(s.position), f(s.velocity), f(s.acceleration), f(s.force), f(s.power),
+            f(s.valve_opening), s.in_contact.to_string(), s.accumulator_holding.to_string(),
+        ])
+        .map_err(err)?;
+    }
+    w.flush().map_err(|e| format!("cannot write {}: {e}", path.display()))
 }

@@ -1,0 +1,236 @@
+//! PNG figures (plotters): generic line charts, and the paper's Fig. 3, 4, 6, 7 and 8
+//! computed from the core. An adapter: it writes files; the physics stays elsewhere.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use crate::jump::{simulate, Jump, SimOptions};
+use crate::model::ServoValve;
+use crate::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use crate::params::ActuatorParams;
+
+/// One line on a chart.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub dashed: bool,
+}
+
+impl Series {
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Series { label: label.into(), points, dashed: false }
+    }
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
+    }
+}
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(23, 190, 207),
+];
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        return ((0.0, 1.0), (0.0, 1.0));
+    }
+    let pad = |a: f64, b: f64| {
+        let d = if b > a { 0.05 * (b - a) } else { 1.0_f64.max(a.abs() * 0.05) };
+        (a - d, b + d)
+    };
+    let (x0, x1) = if x1 > x0 { (x0, x1) } else { pad(x0, x1) };
+    (((x0), (x1)), pad(y0, y1))
+}
+
+/// Draws `series` as a 1200x800 PNG at `path` with a legend and labelled axes.
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let ((x0, x1), (y0, y1)) = bounds(series);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 30))
+        .margin(20)
+        .x_label_area_size(60)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| err(&e))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .axis_desc_style(("sans-serif", 24))
+        .label_style(("sans-serif", 18))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (i, s) in series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let style = color.stroke_width(3);
+        let anno = if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(s.points.iter().copied(), 12, 8, style))
+                .map_err(|e| err(&e))?
+        } else {
+            chart
+                .draw_series(LineSeries::new(s.points.iter().copied(), style))
+                .map_err(|e| err(&e))?
+        };
+        anno.label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 20))
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+const L_PER_MIN: f64 = 60_000.0;
+const BAR: f64 = 1e5;
+
+/// The jumps a set of figures shows, with a label each (e.g. with and without accumulator).
+pub struct LabelledJump<'a> {
+    pub label: String,
+    pub jump: &'a Jump,
+}
+
+fn trace_series(j: &LabelledJump, f: impl Fn(&crate::jump::Sample) -> (f64, f64)) -> Vec<(f64, f64)> {
+    j.jump.trace.iter().map(f).collect()
+}
+
+/// Fig. 4: chamber-A flow against chamber-A pressure, with the fully open valve's limit.
+pub fn fig4(path: &Path, jumps: &[LabelledJump], valve: &ServoValve, supply: f64) -> Result<(), String> {
+    let mut series: Vec<Series> = jumps
+        .iter()
+        .map(|j| Series::new(j.label.clone(), trace_series(j, |s| (s.p_a / BAR, s.q_a * L_PER_MIN))))
+        .collect();
+    let limit = (0..=200).map(|k| {
+        let p = supply * k as f64 / 200.0;
+        (p / BAR, valve.limit_flow(supply, p) * L_PER_MIN)
+    });
+    series.push(Series::new("valve limit (fully open)", limit.collect()).dashed());
+    line_chart(path, "Fig. 4  Chamber A flow vs pressure", "chamber A pressure p_a (bar)", "chamber A flow q_a (L/min)", &series)
+}
+
+/// Fig. 6: load velocity against time. A separated load keeps its velocity, drawn on to
+/// the end of the longest jump.
+pub fn fig6(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
+    let t_end = jumps.iter().map(|j| j.jump.summary.separation_time).fold(0.0, f64::max);
+    let series: Vec<Series> = jumps
+        .iter()
+        .map(|j| {
+            let mut pts = trace_series(j, |s| (s.time, s.velocity));
+            let s = &j.jump.summary;
+            pts.push((s.separation_time, s.takeoff_velocity));
+            pts.push((t_end, s.takeoff_velocity));
+            Series::new(format!("{} ({:.3} m/s)", j.label, s.takeoff_velocity), pts)
+        })
+        .collect();
+    line_chart(path, "Fig. 6  Load velocity", "time (s)", "load velocity (m/s)", &series)
+}
+
+/// Fig. 7: valve, accumulator and chamber-A flows of the first jump, and chamber-A flow
+/// of the others.
+pub fn fig7(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
+    let mut series = Vec::new();
+    if let Some(first) = jumps.first() {
+        series.push(Series::new(format!("valve q_v, {}", first.label), trace_series(first, |s| (s.time, s.q_valve * L_PER_MIN))));
+        series.push(Series::new(format!("accumulator q_c, {}", first.label), trace_series(first, |s| (s.time, s.q_accumulator * L_PER_MIN))).dashed());
+        series.push(Series::new(format!("chamber A q_a, {}", first.label), trace_series(first, |s| (s.time, s.q_a * L_PER_MIN))));
+    }
+    for j in jumps.iter().skip(1) {
+        series.push(Series::new(format!("chamber A q_a, {}", j.label), trace_series(j, |s| (s.time, s.q_a * L_PER_MIN))).dashed());
+    }
+    line_chart(path, "Fig. 7  System flows", "time (s)", "flow (L/min)", &series)
+}
+
+/// Fig. 8: hydraulic power delivered to the piston, F*v.
+pub fn fig8(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
+    let series: Vec<Series> = jumps
+        .iter()
+        .map(|j| Series::new(format!("{} (peak {:.0} W)", j.label, j.jump.summary.peak_power), trace_series(j, |s| (s.time, s.power))))
+        .collect();
+    line_chart(path, "Fig. 8  Cylinder power", "time (s)", "power F*v (W)", &series)
+}
+
+/// Simulates the paper's cases and writes fig3/4/6/7/8 PNGs into `out`.
+pub fn paper_figures(
+    base: &ActuatorParams,
+    opts: &SimOptions,
+    volume: Option<f64>,
+    precharge: Option<f64>,
+    fig3_volumes: &[f64],
+    out: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let e = |e: crate::jump::SimError| e.to_string();
+    let mut files = Vec::new();
+
+    // Fig. 3: kinetic energy over precharge for each volume.
+    let pres: Vec<f64> = (10..=200).map(|b| b as f64 * BAR).collect();
+    let grid = sweep(base, fig3_volumes, &pres, opts).map_err(e)?;
+    let baseline = simulate(&base.without_accumulator(), opts).map_err(e)?.summary.kinetic_energy;
+    let mut series: Vec<Series> = fig3_volumes
+        .iter()
+        .map(|&v| {
+            let pts = grid.iter().filter(|p| p.volume == v).map(|p| (p.precharge / BAR, p.kinetic_energy)).collect();
+            Series::new(format!("{:.0} mL", v * 1e6), pts)
+        })
+        .collect();
+    series.push(Series::new(format!("no accumulator ({baseline:.1} J)"), vec![(10.0, baseline), (200.0, baseline)]).dashed());
+    let f3 = out.join("fig3_energy_vs_precharge.png");
+    line_chart(&f3, "Fig. 3  Load kinetic energy vs precharge", "precharge P0 (bar)", "kinetic energy (J)", &series)?;
+    files.push(f3);
+
+    // Figs. 4, 6, 7, 8: the optimal (or given) precharge against no accumulator.
+    let vol = volume.unwrap_or(base.accumulator.volume);
+    let p0 = match precharge {
+        Some(p) => p,
+        None => optimal_precharge(base, vol, opts, &OptimizeOptions::default()).map_err(e)?.optimal_precharge,
+    };
+    let traced = SimOptions { sample_rate: Some(10_000.0), ..*opts };
+    let with = simulate(&base.with_accumulator(vol, p0), &traced).map_err(e)?;
+    let without = simulate(&base.without_accumulator(), &traced).map_err(e)?;
+    let jumps = [
+        LabelledJump { label: format!("{:.0} mL at {:.1} bar", vol * 1e6, p0 / BAR), jump: &with },
+        LabelledJump { label: "no accumulator".into(), jump: &without },
+    ];
+    let valve = ServoValve::from(&base.valve);
+    for (name, draw) in [
+        ("fig4_flow_vs_pressure.png", 4),
+        ("fig6_load_velocity.png", 6),
+        ("fig7_flows.png", 7),
+        ("fig8_power.png", 8),
+    ] {
+        let path = out.join(name);
+        match draw {
+            4 => fig4(&path, &jumps, &valve, base.supply_pressure)?,
+            6 => fig6(&path, &jumps)?,
+            7 => fig7(&path, &jumps)?,
+            _ => fig8(&path, &jumps)?,
+        }
+        files.push(path);
+    }
+    Ok(files)
+}
