@@ -1,0 +1,90 @@
+//! `hopper_sim` as a user runs it.
+
+use std::process::Command;
+
+fn sim(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim")).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let (code, out, err) = sim(args);
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+#[test]
+fn jump_json_has_the_documented_fields() {
+    let v = json(&["jump", "--json"]);
+    for key in [
+        "takeoff_velocity", "kinetic_energy", "separation_time", "separation_position", "end_reason",
+        "supply_energy", "energy_residual", "peak_power", "precharge_pressure", "accumulator_volume",
+        "work_amplification",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["end_reason"], "separation");
+    assert!((v["takeoff_velocity"].as_f64().unwrap() - 1.152).abs() < 5e-4);
+    assert_eq!(v["precharge_pressure"].as_f64().unwrap(), 92.3e5);
+    assert_eq!(v["accumulator_volume"].as_f64().unwrap(), 40e-6);
+    let none = json(&["jump", "--no-accumulator", "--json"]);
+    assert_eq!(none["end_reason"], "stroke_end");
+    assert_eq!(none["work_amplification"].as_f64().unwrap(), 1.0);
+}
+
+#[test]
+fn units_on_flags() {
+    let a = json(&["jump", "--precharge", "92.3bar", "--volume", "40mL", "--json"]);
+    let b = json(&["jump", "--precharge", "9.23MPa", "--volume", "0.04L", "--json"]);
+    let c = json(&["jump", "--precharge", "9.23e6", "--volume", "4e-5", "--json"]);
+    let e = |v: &serde_json::Value| v["kinetic_energy"].as_f64().unwrap();
+    // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only.
+    assert!((e(&a) - e(&b)).abs() < 1e-9 * e(&a));
+    assert!((e(&a) - e(&c)).abs() < 1e-9 * e(&a));
+    let other = json(&["jump", "--precharge", "120bar", "--json"]);
+    assert!(other["kinetic_energy"].as_f64().unwrap() < a["kinetic_energy"].as_f64().unwrap());
+}
+
+#[test]
+fn params_file_is_the_default() {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/params/default.yaml");
+    assert_eq!(json(&["jump", "--json"]), json(&["jump", "--params-file", file, "--json"]));
+}
+
+#[test]
+fn optimize_and_sweep() {
+    let o = json(&["optimize", "--volume", "40mL", "--json"]);
+    assert!((o["optimal_precharge"].as_f64().unwrap() - 92.3e5).abs() < 0.5e5);
+    let csv = std::env::temp_dir().join(format!("hopper_sweep_{}.csv", std::process::id()));
+    let (code, _, err) = sim(&["sweep", "--volumes", "10mL,40mL", "--precharge", "10bar:200bar:10bar", "--csv", csv.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 2 * 20);
+    assert!(text.starts_with("volume_m3,precharge_Pa,kinetic_energy_J"));
+    std::fs::remove_file(csv).ok();
+}
+
+#[test]
+fn bad_input_is_one_line_and_non_zero() {
+    for args in [
+        vec!["jump", "--precharge", "92.3furlong"],
+        vec!["jump", "--precharge", "NaN"],
+        vec!["jump", "--mass", "-200"],
+        vec!["jump", "--precharge", "300bar"],
+        vec!["jump", "--params-file", "/nonexistent.yaml"],
+        vec!["sweep", "--volumes", "10mL,abc"],
+        vec!["jump", "--rate", "10kbar", "--csv", "/tmp/x.csv"],
+        vec!["optimize", "--volume", "-1mL"],
+    ] {
+        let (code, out, err) = sim(&args);
+        assert_ne!(code, 0, "{args:?} should fail");
+        assert!(out.is_empty(), "{args:?} printed {out}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line expected, got {err}");
+        assert!(err.starts_with("hopper_sim: "), "{err}");
+        assert!(!err.contains("panicked"));
+    }
+}
