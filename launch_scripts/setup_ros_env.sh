@@ -15,7 +15,7 @@
 # msg/, srv/, params/, launch_scripts/, package.xml and CMakeLists.txt are unchanged
 # (always run with HOPPER_BUILD_RUST=ON: cargo decides what is out of date).
 #
-# Options: --force  reinstall the Python packages and rebuild; -h/--help.
+# Options: --force  run pip and colcon even when the stamps say nothing changed; -h/--help.
 # Environment: HOPPER_BUILD_RUST=ON|OFF (default OFF), HOPPER_PYTHON (interpreter for the
 # venv, must be 3.11), HOPPER_VENV (default $REPO/.venv), HOPPER_ROS_UNPINNED=1 (ignore the
 # version pins, to refresh the lock), HOPPER_COLCON_ARGS (extra `colcon build` arguments).
@@ -78,6 +78,7 @@ fi
 # ---------------------------------------------------------------- Python / ROS 2
 if [[ -n "${ROS_DISTRO:-}" ]]; then
   MODE="ros-$ROS_DISTRO"
+  TOOLCHAIN_ID="ros-$ROS_DISTRO:${AMENT_PREFIX_PATH}:$(command -v python3 || true)"
   log "ROS_DISTRO=$ROS_DISTRO is set: using the sourced ROS 2 install, no venv"
   command -v colcon >/dev/null 2>&1 ||
     die "colcon not found (apt-get install python3-colcon-common-extensions)"
@@ -185,6 +186,7 @@ PYEOF
   if [[ -f "$PIP_STAMP.new" ]]; then mv -f "$PIP_STAMP.new" "$PIP_STAMP"; fi
 
   MODE="venv-$want_stamp"
+  TOOLCHAIN_ID="venv:$VENV:$("$PY" -c 'import sys; print(sys.version.split()[0])')"
   COLCON=("$VENV/bin/colcon")
   # The wheels don't set these for command-line tools; start from the venv alone so an
   # earlier `source launch_scripts/ros_env.sh` in this shell doesn't leak in.
@@ -215,6 +217,15 @@ if [[ "$FORCE" == 0 && "$BUILD_RUST" == OFF && "$want_build" == "$have_build" &&
   log "interfaces up to date (nothing changed since the last colcon build): skipping colcon"
 else
   rm -f "$COLCON_STAMP"
+  # A CMake cache made against another ROS 2 (venv <-> system install, another venv or
+  # interpreter) would keep pointing at it: start that package's build directory afresh.
+  toolchain_file="$BUILD_BASE/.hopper-toolchain"
+  if [[ -d "$BUILD_BASE/hopper_actuator" && "$(cat "$toolchain_file" 2>/dev/null || true)" != "$TOOLCHAIN_ID" ]]; then
+    log "ROS 2 / Python environment changed since the last build: clearing $BUILD_BASE/hopper_actuator"
+    rm -rf "$BUILD_BASE/hopper_actuator"
+  fi
+  mkdir -p "$BUILD_BASE"
+  printf '%s\n' "$TOOLCHAIN_ID" > "$toolchain_file"
   log "colcon build (HOPPER_BUILD_RUST=$BUILD_RUST) -> $INSTALL_BASE"
   extra_args=()
   if [[ -n "${HOPPER_COLCON_ARGS:-}" ]]; then
@@ -229,7 +240,6 @@ else
       ${extra_args[@]+"${extra_args[@]}"} \
       --cmake-args "-DHOPPER_BUILD_RUST=$BUILD_RUST" -DCMAKE_BUILD_TYPE=Release
   ) || die "colcon build failed; see $LOG_BASE/latest_build/hopper_actuator/stdout_stderr.log"
-  mkdir -p "$BUILD_BASE"
   printf '%s\n' "$want_build" > "$COLCON_STAMP"
 fi
 
