@@ -21,5 +21,28 @@ hopper_actuator:
       volume: 4.0e-5                   # m^3 (40 mL)
       precharge_pressure: 9230000.0    # Pa (92.3 bar)
       polytropic_index: 1.4            # adiabatic
+    # Effects beyond the paper's equations (README "Fidelity"), all off: with every
+    # *.enabled false the paper's incompressible model runs unchanged. The values are
+    # the physical defaults used once an effect is switched on.
+    fidelity:
+      compressibility:
+        enabled: false
+        bulk_modulus: 1400000000.0     # Pa (1.4 GPa), air-free mineral oil
+        air_fraction: 0.0              # - entrained air at atmospheric pressure
+        air_polytropic_index: 1.4      # -
+      dead_volume_a: 2.0e-6            # m^3 (2 mL) chamber A at x = 0 with passage
+      dead_volume_b: 2.0e-6            # m^3 (2 mL) chamber B at the stroke end
+      line_volume: 1.0e-6              # m^3 (1 mL) line to the accumulator
+      spool:
+        enabled: false
+        natural_frequency: 150.0       # Hz
+        damping_ratio: 0.7             # -
+      accumulator_throttle:
+        enabled: false
+        rated_flow: 0.0005             # m^3/s (30 L/min) ...
+        rated_pressure_drop: 500000.0  # Pa (5 bar) ... at this drop
+      leakage:
+        enabled: false
+        coefficient: 1.0e-13           # m^3/(s*Pa)
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible

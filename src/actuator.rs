@@ -45,7 +45,13 @@ pub struct JumpRequest {
 
 impl JumpRequest {
     /// Checks a command's fields; the reason comes back to the user as it is.
-    pub fn new(mode: u8, target: f64, hops: u32, auto_precharge: bool, sample_rate: f64) -> Result<Self, String> {
+    pub fn new(
+        mode: u8,
+        target: f64,
+        hops: u32,
+        auto_precharge: bool,
+        sample_rate: f64,
+    ) -> Result<Self, String> {
         let mode = JumpMode::from_code(mode)?;
         if !target.is_finite() {
             return Err(format!("target must be a finite number, got {target}"));

@@ -90,7 +90,9 @@ pub struct ParamSpec {
 
 impl fmt::Debug for ParamSpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("ParamSpec").field("name", &self.name).finish()
+        f.debug_struct("ParamSpec")
+            .field("name", &self.name)
+            .finish()
     }
 }
 
@@ -208,6 +210,62 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Gas precharge pressure P0; must be below supply_pressure while the accumulator is enabled"),
     double!("accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
         "Polytropic index n of the gas, P*V^n = const (1.0 isothermal, 1.4 adiabatic)"),
+    ParamSpec {
+        name: "fidelity.compressibility.enabled",
+        unit: "",
+        description: "Compressible oil: chamber pressures become states (co-simulation grade model, RODAS3 \
+            integrator); needed by the spool, accumulator_throttle and leakage effects. Off = the paper's \
+            incompressible model, unchanged",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.actuator.fidelity.compressibility.enabled, |s, v| s.actuator.fidelity.compressibility.enabled = v),
+    },
+    double!("fidelity.compressibility.bulk_modulus", actuator.fidelity.compressibility.bulk_modulus, "Pa", 1e8, 1e10,
+        "Bulk modulus of the air-free oil (mineral oil ~1.4e9)"),
+    double!("fidelity.compressibility.air_fraction", actuator.fidelity.compressibility.air_fraction, "", 0.0, 0.2,
+        "Volume fraction of entrained air at atmospheric pressure (0.005 = 0.5 %); lowers the effective bulk modulus at low pressure"),
+    double!("fidelity.compressibility.air_polytropic_index", actuator.fidelity.compressibility.air_polytropic_index, "", 1.0, 1.67,
+        "Polytropic index of the entrained air (1.0 isothermal, 1.4 adiabatic)"),
+    double!("fidelity.dead_volume_a", actuator.fidelity.dead_volume_a, "m^3", 1e-9, 1e-3,
+        "Oil volume of chamber A at x = 0, with its passage to the valve (compressible model)"),
+    double!("fidelity.dead_volume_b", actuator.fidelity.dead_volume_b, "m^3", 1e-9, 1e-3,
+        "Oil volume of chamber B at the stroke end, with its passage to the valve (compressible model)"),
+    double!("fidelity.line_volume", actuator.fidelity.line_volume, "m^3", 0.0, 1e-3,
+        "Oil volume of the line from chamber A to the accumulator, added to chamber A while the accumulator is enabled (compressible model)"),
+    ParamSpec {
+        name: "fidelity.spool.enabled",
+        unit: "",
+        description: "Second-order servo-valve spool dynamics (command held at the opening from t = 0); needs fidelity.compressibility.enabled",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.actuator.fidelity.spool.enabled, |s, v| s.actuator.fidelity.spool.enabled = v),
+    },
+    double!("fidelity.spool.natural_frequency", actuator.fidelity.spool.natural_frequency, "Hz", 1.0, 10_000.0,
+        "Natural frequency of the spool response (a 30 L/min servo valve: ~100-200 Hz)"),
+    double!("fidelity.spool.damping_ratio", actuator.fidelity.spool.damping_ratio, "", 0.05, 5.0,
+        "Damping ratio of the spool response"),
+    ParamSpec {
+        name: "fidelity.accumulator_throttle.enabled",
+        unit: "",
+        description: "Turbulent orifice at the accumulator inlet (the gas volume becomes a state); needs fidelity.compressibility.enabled",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.actuator.fidelity.accumulator_throttle.enabled, |s, v| s.actuator.fidelity.accumulator_throttle.enabled = v),
+    },
+    double!("fidelity.accumulator_throttle.rated_flow", actuator.fidelity.accumulator_throttle.rated_flow, "m^3/s", 1e-7, 1e-1,
+        "Flow through the accumulator inlet at its rated pressure drop, q = q_r*sqrt(dp/dp_r) (30 L/min = 5e-4)"),
+    double!("fidelity.accumulator_throttle.rated_pressure_drop", actuator.fidelity.accumulator_throttle.rated_pressure_drop, "Pa", 1e3, 1e8,
+        "Pressure drop at which the accumulator inlet passes its rated flow"),
+    ParamSpec {
+        name: "fidelity.leakage.enabled",
+        unit: "",
+        description: "Laminar internal leakage across the piston, A <-> B; needs fidelity.compressibility.enabled",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.actuator.fidelity.leakage.enabled, |s, v| s.actuator.fidelity.leakage.enabled = v),
+    },
+    double!("fidelity.leakage.coefficient", actuator.fidelity.leakage.coefficient, "m^3/(s*Pa)", 0.0, 1e-9,
+        "Internal leakage coefficient c_l, q_l = c_l*(p_a - p_b) (1e-13 = 0.06 L/min at 100 bar)"),
     double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
@@ -274,12 +332,17 @@ pub struct ConfigError(pub String);
 /// parameters that apply to the node `node_fqn` (e.g. `/hopper_actuator` or
 /// `/left_leg/hopper_actuator`), in file order, wildcard entries (`/**`) first. Nested maps
 /// and dotted names are both flattened to dotted names, as the ROS 2 parser does.
-pub fn parse_params_yaml(text: &str, node_fqn: &str) -> Result<Vec<(String, ParamValue)>, ConfigError> {
+pub fn parse_params_yaml(
+    text: &str,
+    node_fqn: &str,
+) -> Result<Vec<(String, ParamValue)>, ConfigError> {
     use serde_yaml_ng::Value;
-    let root: Value = serde_yaml_ng::from_str(text)
-        .map_err(|e| ConfigError(format!("not valid YAML: {e}")))?;
+    let root: Value =
+        serde_yaml_ng::from_str(text).map_err(|e| ConfigError(format!("not valid YAML: {e}")))?;
     let Value::Mapping(nodes) = root else {
-        return Err(ConfigError("a parameter file must be a mapping of node names".into()));
+        return Err(ConfigError(
+            "a parameter file must be a mapping of node names".into(),
+        ));
     };
     let fqn = if node_fqn.starts_with('/') {
         node_fqn.to_string()
@@ -301,14 +364,22 @@ pub fn parse_params_yaml(text: &str, node_fqn: &str) -> Result<Vec<(String, Para
         let params = body
             .get("ros__parameters")
             .ok_or_else(|| ConfigError(format!("'{key}' has no 'ros__parameters' map")))?;
-        let out = if is_wild { &mut wildcard } else { &mut specific };
+        let out = if is_wild {
+            &mut wildcard
+        } else {
+            &mut specific
+        };
         flatten("", params, out)?;
     }
     wildcard.extend(specific);
     Ok(wildcard)
 }
 
-fn flatten(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<(String, ParamValue)>) -> Result<(), ConfigError> {
+fn flatten(
+    prefix: &str,
+    v: &serde_yaml_ng::Value,
+    out: &mut Vec<(String, ParamValue)>,
+) -> Result<(), ConfigError> {
     use serde_yaml_ng::Value;
     match v {
         Value::Mapping(m) => {
@@ -319,7 +390,11 @@ fn flatten(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<(String, ParamV
                         .map(|s| s.trim().to_string())
                         .unwrap_or_default(),
                 };
-                let name = if prefix.is_empty() { k } else { format!("{prefix}.{k}") };
+                let name = if prefix.is_empty() {
+                    k
+                } else {
+                    format!("{prefix}.{k}")
+                };
                 flatten(&name, child, out)?;
             }
             Ok(())
@@ -351,7 +426,11 @@ fn flatten(prefix: &str, v: &serde_yaml_ng::Value, out: &mut Vec<(String, ParamV
 /// Reads a parameter file and applies it on top of `base` for the node `node_fqn`.
 /// Unknown names, wrong types, out-of-range or inconsistent values are errors naming
 /// the file and the parameter.
-pub fn load_params_file(path: &std::path::Path, node_fqn: &str, base: &Settings) -> Result<Settings, ConfigError> {
+pub fn load_params_file(
+    path: &std::path::Path,
+    node_fqn: &str,
+    base: &Settings,
+) -> Result<Settings, ConfigError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| ConfigError(format!("cannot read {}: {e}", path.display())))?;
     let changes = parse_params_yaml(&text, node_fqn)
@@ -379,7 +458,11 @@ mod tests {
             .map(|(n, _)| n)
             .collect();
         for p in PARAMETERS {
-            assert!(names.iter().any(|n| n == p.name), "{} missing from default.yaml", p.name);
+            assert!(
+                names.iter().any(|n| n == p.name),
+                "{} missing from default.yaml",
+                p.name
+            );
         }
     }
 
@@ -396,10 +479,17 @@ mod tests {
         }
         // Another node's section does not apply.
         let other = "other_node:\n  ros__parameters:\n    load.mass: 1.0\n";
-        assert!(parse_params_yaml(other, "/hopper_actuator").unwrap().is_empty());
+        assert!(parse_params_yaml(other, "/hopper_actuator")
+            .unwrap()
+            .is_empty());
         // Namespaced node.
         let ns = "/left_leg/hopper_actuator:\n  ros__parameters:\n    load.mass: 90.0\n";
-        assert_eq!(parse_params_yaml(ns, "/left_leg/hopper_actuator").unwrap().len(), 1);
+        assert_eq!(
+            parse_params_yaml(ns, "/left_leg/hopper_actuator")
+                .unwrap()
+                .len(),
+            1
+        );
     }
 
     #[test]
@@ -410,11 +500,46 @@ mod tests {
             ("load.mass", ParamValue::Double(-1.0), "out of range"),
             ("load.mass", ParamValue::Double(f64::NAN), "finite"),
             ("load.mass", ParamValue::Bool(true), "expects a double"),
-            ("cylinder.rod_diameter", ParamValue::Double(0.03), "smaller than"),
-            ("accumulator.precharge_pressure", ParamValue::Double(250e5), "below supply_pressure"),
-            ("supply_pressure", ParamValue::Double(90e5), "below supply_pressure"),
-            ("no.such.thing", ParamValue::Double(1.0), "unknown parameter"),
-            ("accumulator.polytropic_index", ParamValue::Double(2.0), "out of range"),
+            (
+                "cylinder.rod_diameter",
+                ParamValue::Double(0.03),
+                "smaller than",
+            ),
+            (
+                "accumulator.precharge_pressure",
+                ParamValue::Double(250e5),
+                "below supply_pressure",
+            ),
+            (
+                "supply_pressure",
+                ParamValue::Double(90e5),
+                "below supply_pressure",
+            ),
+            (
+                "no.such.thing",
+                ParamValue::Double(1.0),
+                "unknown parameter",
+            ),
+            (
+                "accumulator.polytropic_index",
+                ParamValue::Double(2.0),
+                "out of range",
+            ),
+            (
+                "fidelity.spool.enabled",
+                ParamValue::Bool(true),
+                "needs fidelity.compressibility.enabled",
+            ),
+            (
+                "fidelity.leakage.enabled",
+                ParamValue::Bool(true),
+                "needs fidelity.compressibility.enabled",
+            ),
+            (
+                "fidelity.compressibility.air_fraction",
+                ParamValue::Double(0.5),
+                "out of range",
+            ),
         ];
         for (name, value, why) in cases {
             let err = s.set_all(&[(name.to_string(), value)]).unwrap_err();
@@ -433,12 +558,16 @@ mod tests {
         // Precharge above supply is fine with the accumulator off.
         s.set_all(&[
             ("accumulator.enabled".into(), ParamValue::Bool(false)),
-            ("accumulator.precharge_pressure".into(), ParamValue::Double(250e5)),
+            (
+                "accumulator.precharge_pressure".into(),
+                ParamValue::Double(250e5),
+            ),
         ])
         .unwrap();
         assert!(!s.actuator.accumulator.enabled);
         // Integers are taken for doubles, as users type them.
-        s.set_all(&[("load.mass".into(), ParamValue::Integer(150))]).unwrap();
+        s.set_all(&[("load.mass".into(), ParamValue::Integer(150))])
+            .unwrap();
         assert_eq!(s.actuator.load.mass, 150.0);
     }
 
@@ -448,6 +577,9 @@ mod tests {
         assert!(parse_params_yaml("hopper_actuator: {}", "/hopper_actuator").is_err());
         let unknown = "hopper_actuator:\n  ros__parameters:\n    load.weight: 1.0\n";
         let changes = parse_params_yaml(unknown, "/hopper_actuator").unwrap();
-        assert!(Settings::default().with_changes(&changes).unwrap_err().contains("load.weight"));
+        assert!(Settings::default()
+            .with_changes(&changes)
+            .unwrap_err()
+            .contains("load.weight"));
     }
 }

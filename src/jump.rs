@@ -105,6 +105,14 @@ pub struct EnergyAudit {
     pub friction: f64,
     pub gas_stored: f64,
     pub kinetic: f64,
+    /// Accumulator inlet throttle loss (compressible model only).
+    pub inlet_throttling: f64,
+    /// Internal leakage loss (compressible model only).
+    pub leakage: f64,
+    /// Compressibility work of the oil, integral of sum p*(V/beta_eff)*dp over the chambers
+    /// (compressible model only): what the oil holds compressed at the end, less what it
+    /// gave back expanding in a larger volume than it was compressed in; may be < 0.
+    pub oil_compression: f64,
     pub residual: f64,
 }
 
@@ -225,7 +233,14 @@ fn event_functions(sys: &Actuator, y: &State, mode: AccumulatorMode, u: f64) -> 
     [sys.cylinder.stroke - y[idx::X], o.net_push, acc]
 }
 
-fn sample_of(sys: &Actuator, t: f64, y: &State, o: &Outputs, mode: AccumulatorMode, u: f64) -> Sample {
+fn sample_of(
+    sys: &Actuator,
+    t: f64,
+    y: &State,
+    o: &Outputs,
+    mode: AccumulatorMode,
+    u: f64,
+) -> Sample {
     let v = y[idx::V];
     Sample {
         time: t,
@@ -274,7 +289,9 @@ impl Peaks {
 /// Simulates one jump of the actuator from rest with the valve held at
 /// `opts.valve_opening`.
 pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
-    params.check_physical().map_err(SimError::InvalidParameters)?;
+    params
+        .check_physical()
+        .map_err(SimError::InvalidParameters)?;
     let u = opts.valve_opening;
     if !(u.is_finite() && u > 0.0 && u <= 1.0) {
         return Err(SimError::InvalidOptions(format!(
@@ -293,6 +310,9 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
                 "sample rate must be in (0, 10 MHz], got {rate} Hz"
             )));
         }
+    }
+    if params.fidelity.any_enabled() {
+        return crate::jump_compressible::simulate(params, opts);
     }
     let sys = Actuator::from(params);
     let mut y = sys.initial_state();
@@ -448,6 +468,7 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         gas_stored: gas,
         kinetic,
         residual: supply - (tank + throttling + friction + gas + kinetic),
+        ..EnergyAudit::default()
     };
     let acc = params.accumulator;
     Ok(Jump {
@@ -465,7 +486,11 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             peak_oil_volume: peaks.oil,
             accumulator_empty_time: empty_time,
             accumulator_enabled: acc.enabled,
-            precharge_pressure: if acc.enabled { acc.precharge_pressure } else { 0.0 },
+            precharge_pressure: if acc.enabled {
+                acc.precharge_pressure
+            } else {
+                0.0
+            },
             accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
             events,
             steps: stepper.accepted,
@@ -494,7 +519,9 @@ pub fn simulate_with_baseline(
         ..*opts
     };
     let baseline = if params.accumulator.enabled {
-        simulate(&params.without_accumulator(), &base_opts)?.summary.kinetic_energy
+        simulate(&params.without_accumulator(), &base_opts)?
+            .summary
+            .kinetic_energy
     } else {
         jump.summary.kinetic_energy
     };

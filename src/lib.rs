@@ -6,13 +6,21 @@
 
 pub mod actuator;
 pub mod config;
+pub mod fidelity;
+pub mod hop;
 pub mod integrator;
 pub mod jump;
+mod jump_compressible;
 pub mod model;
+#[cfg(feature = "ros")]
+pub mod node;
 pub mod optimize;
 pub mod params;
 pub mod plot;
+pub mod record;
 pub mod units;
 
-pub use jump::{simulate, simulate_with_baseline, EndReason, Jump, JumpSummary, Sample, SimOptions};
+pub use jump::{
+    simulate, simulate_with_baseline, EndReason, Jump, JumpSummary, Sample, SimOptions,
+};
 pub use params::ActuatorParams;

@@ -49,7 +49,12 @@ pub struct Optimum {
     pub evaluations: usize,
 }
 
-fn kinetic_energy(base: &ActuatorParams, volume: f64, p0: f64, opts: &SimOptions) -> Result<(f64, f64), SimError> {
+fn kinetic_energy(
+    base: &ActuatorParams,
+    volume: f64,
+    p0: f64,
+    opts: &SimOptions,
+) -> Result<(f64, f64), SimError> {
     let s = simulate(&base.with_accumulator(volume, p0), opts)?.summary;
     Ok((s.kinetic_energy, s.takeoff_velocity))
 }
@@ -76,13 +81,16 @@ pub fn optimal_precharge(
     let lo = opts.min_precharge.max(1.0);
     // At or above supply the accumulator never takes oil: no point searching there.
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
-    if !(lo < hi) || opts.scan_points < 3 || !(opts.tolerance > 0.0) {
+    let ordered = matches!(lo.partial_cmp(&hi), Some(std::cmp::Ordering::Less));
+    if !ordered || opts.scan_points < 3 || opts.tolerance.is_nan() || opts.tolerance <= 0.0 {
         return Err(SimError::InvalidOptions(format!(
             "precharge search needs min < max (< supply), >= 3 scan points and tolerance > 0; got [{lo}, {hi}] Pa"
         )));
     }
     let n = opts.scan_points;
-    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    let grid: Vec<f64> = (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect();
     let mut evaluations = 0;
     let mut best = (0usize, f64::NEG_INFINITY);
     for (k, &p) in grid.iter().enumerate() {
@@ -92,7 +100,10 @@ pub fn optimal_precharge(
             best = (k, e);
         }
     }
-    let (mut a, mut b) = (grid[best.0.saturating_sub(1)], grid[(best.0 + 1).min(n - 1)]);
+    let (mut a, mut b) = (
+        grid[best.0.saturating_sub(1)],
+        grid[(best.0 + 1).min(n - 1)],
+    );
 
     // Golden-section search on [a, b].
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
@@ -119,7 +130,9 @@ pub fn optimal_precharge(
     }
     let p_opt = 0.5 * (a + b);
     let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
-    let baseline = simulate(&base.without_accumulator(), &sim)?.summary.kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), &sim)?
+        .summary
+        .kinetic_energy;
     evaluations += 2;
     Ok(Optimum {
         volume,
@@ -161,7 +174,9 @@ pub fn sweep(
         sample_rate: None,
         ..*sim
     };
-    let baseline = simulate(&base.without_accumulator(), &sim)?.summary.kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), &sim)?
+        .summary
+        .kinetic_energy;
     let grid: Vec<(f64, f64)> = volumes
         .iter()
         .flat_map(|&v| precharges.iter().map(move |&p| (v, p)))
@@ -181,4 +196,102 @@ pub fn sweep(
             })
         })
         .collect()
+}
+
+/// What the best precharge is for a commanded motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MotionOptimum {
+    /// Pa
+    pub precharge: f64,
+    /// Max effort: the largest takeoff kinetic energy (J). Target modes: the supply energy
+    /// (J) of the cheapest precharge that still reaches the target.
+    pub objective: f64,
+    pub evaluations: usize,
+}
+
+/// The precharge for a commanded motion of the leg: for max effort the one that gives the
+/// most takeoff energy; for a target velocity or height the one that reaches it with the
+/// least supply energy (precharges that cannot reach it are skipped). Same scan + golden
+/// section as [`optimal_precharge`], over one hop.
+pub fn optimal_precharge_for_motion(
+    base: &ActuatorParams,
+    leg: &crate::hop::LegParams,
+    target: crate::hop::Target,
+    sim: &SimOptions,
+    opts: &OptimizeOptions,
+) -> Result<MotionOptimum, SimError> {
+    use crate::hop::{simulate_hops, Target};
+    let sim = SimOptions {
+        sample_rate: None,
+        ..*sim
+    };
+    let volume = base.accumulator.volume;
+    // Score to maximise; unreachable targets score -inf.
+    let score = |p0: f64| -> Result<f64, SimError> {
+        let run = match simulate_hops(&base.with_accumulator(volume, p0), leg, target, 1, &sim) {
+            Ok(r) => r,
+            // Too low a precharge to lift the body at all: not a candidate.
+            Err(SimError::NoMotion(_)) => return Ok(f64::NEG_INFINITY),
+            Err(e) => return Err(e),
+        };
+        let h = &run.hops[0];
+        Ok(match target {
+            Target::MaxEffort => h.kinetic_energy,
+            Target::Velocity(v) if h.takeoff_velocity < v * (1.0 - 1e-9) => f64::NEG_INFINITY,
+            Target::Height(z) if h.apex_height < z * (1.0 - 1e-9) => f64::NEG_INFINITY,
+            _ => -h.supply_energy,
+        })
+    };
+    let lo = opts.min_precharge.max(1.0);
+    let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
+    let n = opts.scan_points.max(3);
+    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    let mut evaluations = 0;
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for (k, &p) in grid.iter().enumerate() {
+        let s = score(p)?;
+        evaluations += 1;
+        if s > best.1 {
+            best = (k, s);
+        }
+    }
+    if best.1 == f64::NEG_INFINITY {
+        return Err(SimError::InvalidOptions(
+            "no precharge reaches the target with these settings".into(),
+        ));
+    }
+    let (mut a, mut b) = (grid[best.0.saturating_sub(1)], grid[(best.0 + 1).min(n - 1)]);
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - inv_phi * (b - a);
+    let mut d = a + inv_phi * (b - a);
+    let (mut fc, mut fd) = (score(c)?, score(d)?);
+    evaluations += 2;
+    while b - a > opts.tolerance {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - inv_phi * (b - a);
+            fc = score(c)?;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + inv_phi * (b - a);
+            fd = score(d)?;
+        }
+        evaluations += 1;
+    }
+    // The bracket's best point (the midpoint may sit just past a feasibility edge).
+    let mut cands = [(grid[best.0], best.1), (c, fc), (d, fd)];
+    cands.sort_by(|x, y| y.1.total_cmp(&x.1));
+    let (p, s) = cands[0];
+    Ok(MotionOptimum {
+        precharge: p,
+        objective: match target {
+            Target::MaxEffort => s,
+            _ => -s,
+        },
+        evaluations,
+    })
 }

@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::fidelity::FidelityParams;
+
 /// 4-way flow servo valve rated by its nominal flow at a nominal pressure drop (eq. 3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ValveParams {
@@ -56,6 +58,9 @@ pub struct ActuatorParams {
     pub cylinder: CylinderParams,
     pub load: LoadParams,
     pub accumulator: AccumulatorParams,
+    /// Effects beyond the paper's equations; all off by default (paper fidelity).
+    #[serde(default)]
+    pub fidelity: FidelityParams,
 }
 
 impl Default for ActuatorParams {
@@ -83,6 +88,7 @@ impl Default for ActuatorParams {
                 precharge_pressure: 92.3e5,
                 polytropic_index: 1.4,
             },
+            fidelity: FidelityParams::default(),
         }
     }
 }
@@ -165,6 +171,7 @@ impl ActuatorParams {
                 ));
             }
         }
+        self.fidelity.check()?;
         Ok(())
     }
 }

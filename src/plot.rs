@@ -20,7 +20,11 @@ pub struct Series {
 
 impl Series {
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Series { label: label.into(), points, dashed: false }
+        Series {
+            label: label.into(),
+            points,
+            dashed: false,
+        }
     }
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
@@ -38,8 +42,16 @@ const PALETTE: [RGBColor; 6] = [
 ];
 
 fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
-    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let pts = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &(x, y) in pts {
         x0 = x0.min(x);
         x1 = x1.max(x);
@@ -50,7 +62,11 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
         return ((0.0, 1.0), (0.0, 1.0));
     }
     let pad = |a: f64, b: f64| {
-        let d = if b > a { 0.05 * (b - a) } else { 1.0_f64.max(a.abs() * 0.05) };
+        let d = if b > a {
+            0.05 * (b - a)
+        } else {
+            1.0_f64.max(a.abs() * 0.05)
+        };
         (a - d, b + d)
     };
     let (x0, x1) = if x1 > x0 { (x0, x1) } else { pad(x0, x1) };
@@ -58,7 +74,13 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
 }
 
 /// Draws `series` as a 1200x800 PNG at `path` with a legend and labelled axes.
-pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), String> {
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
@@ -84,15 +106,21 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
         let style = color.stroke_width(3);
         let anno = if s.dashed {
             chart
-                .draw_series(DashedLineSeries::new(s.points.iter().copied(), 12, 8, style))
+                .draw_series(DashedLineSeries::new(
+                    s.points.iter().copied(),
+                    12,
+                    8,
+                    style,
+                ))
                 .map_err(|e| err(&e))?
         } else {
             chart
                 .draw_series(LineSeries::new(s.points.iter().copied(), style))
                 .map_err(|e| err(&e))?
         };
-        anno.label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3)));
+        anno.label(s.label.clone()).legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 30, y)], color.stroke_width(3))
+        });
     }
     chart
         .configure_series_labels()
@@ -109,69 +137,221 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
 const L_PER_MIN: f64 = 60_000.0;
 const BAR: f64 = 1e5;
 
-/// The jumps a set of figures shows, with a label each (e.g. with and without accumulator).
-pub struct LabelledJump<'a> {
+/// One jump's traces as plain series (SI), from a simulation or a recorded bag.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JumpSeries {
+    /// Legend label.
     pub label: String,
-    pub jump: &'a Jump,
+    /// s since the jump started
+    pub time: Vec<f64>,
+    /// load velocity (m/s)
+    pub velocity: Vec<f64>,
+    /// q_v, q_c, q_a (m^3/s)
+    pub q_valve: Vec<f64>,
+    pub q_accumulator: Vec<f64>,
+    pub q_a: Vec<f64>,
+    /// F*v (W)
+    pub power: Vec<f64>,
+    /// chamber A pressure (Pa)
+    pub p_a: Vec<f64>,
+    /// (separation time s, takeoff velocity m/s), when known: Fig. 6 draws the free
+    /// load at that velocity after it.
+    pub takeoff: Option<(f64, f64)>,
+    /// W; `None` = the largest traced power
+    pub peak_power: Option<f64>,
 }
 
-fn trace_series(j: &LabelledJump, f: impl Fn(&crate::jump::Sample) -> (f64, f64)) -> Vec<(f64, f64)> {
-    j.jump.trace.iter().map(f).collect()
+impl JumpSeries {
+    /// The traces of a simulated jump.
+    pub fn from_jump(label: impl Into<String>, jump: &Jump) -> Self {
+        let t = &jump.trace;
+        let col = |f: fn(&crate::jump::Sample) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+        let s = &jump.summary;
+        JumpSeries {
+            label: label.into(),
+            time: col(|s| s.time),
+            velocity: col(|s| s.velocity),
+            q_valve: col(|s| s.q_valve),
+            q_accumulator: col(|s| s.q_accumulator),
+            q_a: col(|s| s.q_a),
+            power: col(|s| s.power),
+            p_a: col(|s| s.p_a),
+            takeoff: Some((s.separation_time, s.takeoff_velocity)),
+            peak_power: Some(s.peak_power),
+        }
+    }
+
+    fn xy(&self, x: &[f64], y: &[f64], ys: f64) -> Vec<(f64, f64)> {
+        x.iter().zip(y).map(|(a, b)| (*a, b * ys)).collect()
+    }
+
+    fn over_time(&self, y: &[f64], scale: f64) -> Vec<(f64, f64)> {
+        self.xy(&self.time, y, scale)
+    }
+
+    fn peak(&self) -> f64 {
+        self.peak_power
+            .unwrap_or_else(|| self.power.iter().copied().fold(0.0, f64::max))
+    }
 }
 
-/// Fig. 4: chamber-A flow against chamber-A pressure, with the fully open valve's limit.
-pub fn fig4(path: &Path, jumps: &[LabelledJump], valve: &ServoValve, supply: f64) -> Result<(), String> {
+/// Fig. 4: chamber-A flow against chamber-A pressure, with the fully open valve's limit
+/// from `supply` (Pa).
+pub fn fig4(
+    path: &Path,
+    jumps: &[JumpSeries],
+    valve: &ServoValve,
+    supply: f64,
+) -> Result<(), String> {
     let mut series: Vec<Series> = jumps
         .iter()
-        .map(|j| Series::new(j.label.clone(), trace_series(j, |s| (s.p_a / BAR, s.q_a * L_PER_MIN))))
+        .map(|j| {
+            let pts = j
+                .p_a
+                .iter()
+                .zip(&j.q_a)
+                .map(|(p, q)| (p / BAR, q * L_PER_MIN))
+                .collect();
+            Series::new(j.label.clone(), pts)
+        })
         .collect();
     let limit = (0..=200).map(|k| {
         let p = supply * k as f64 / 200.0;
         (p / BAR, valve.limit_flow(supply, p) * L_PER_MIN)
     });
-    series.push(Series::new("valve limit (fully open)", limit.collect()).dashed());
-    line_chart(path, "Fig. 4  Chamber A flow vs pressure", "chamber A pressure p_a (bar)", "chamber A flow q_a (L/min)", &series)
+    series.push(
+        Series::new(
+            format!("valve limit (fully open, p_s {:.0} bar)", supply / BAR),
+            limit.collect(),
+        )
+        .dashed(),
+    );
+    line_chart(
+        path,
+        "Fig. 4  Chamber A flow vs pressure",
+        "chamber A pressure p_a (bar)",
+        "chamber A flow q_a (L/min)",
+        &series,
+    )
 }
 
 /// Fig. 6: load velocity against time. A separated load keeps its velocity, drawn on to
 /// the end of the longest jump.
-pub fn fig6(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
-    let t_end = jumps.iter().map(|j| j.jump.summary.separation_time).fold(0.0, f64::max);
+pub fn fig6(path: &Path, jumps: &[JumpSeries]) -> Result<(), String> {
+    let end = |j: &JumpSeries| {
+        j.takeoff
+            .map_or(0.0, |(t, _)| t)
+            .max(j.time.last().copied().unwrap_or(0.0))
+    };
+    let t_end = jumps.iter().map(end).fold(0.0, f64::max);
     let series: Vec<Series> = jumps
         .iter()
         .map(|j| {
-            let mut pts = trace_series(j, |s| (s.time, s.velocity));
-            let s = &j.jump.summary;
-            pts.push((s.separation_time, s.takeoff_velocity));
-            pts.push((t_end, s.takeoff_velocity));
-            Series::new(format!("{} ({:.3} m/s)", j.label, s.takeoff_velocity), pts)
+            let mut pts = j.over_time(&j.velocity, 1.0);
+            let label = match j.takeoff {
+                Some((t, v)) => {
+                    pts.push((t, v));
+                    pts.push((t_end, v));
+                    format!("{} ({v:.3} m/s)", j.label)
+                }
+                None => j.label.clone(),
+            };
+            Series::new(label, pts)
         })
         .collect();
-    line_chart(path, "Fig. 6  Load velocity", "time (s)", "load velocity (m/s)", &series)
+    line_chart(
+        path,
+        "Fig. 6  Load velocity",
+        "time (s)",
+        "load velocity (m/s)",
+        &series,
+    )
 }
 
 /// Fig. 7: valve, accumulator and chamber-A flows of the first jump, and chamber-A flow
 /// of the others.
-pub fn fig7(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
+pub fn fig7(path: &Path, jumps: &[JumpSeries]) -> Result<(), String> {
     let mut series = Vec::new();
     if let Some(first) = jumps.first() {
-        series.push(Series::new(format!("valve q_v, {}", first.label), trace_series(first, |s| (s.time, s.q_valve * L_PER_MIN))));
-        series.push(Series::new(format!("accumulator q_c, {}", first.label), trace_series(first, |s| (s.time, s.q_accumulator * L_PER_MIN))).dashed());
-        series.push(Series::new(format!("chamber A q_a, {}", first.label), trace_series(first, |s| (s.time, s.q_a * L_PER_MIN))));
+        series.push(Series::new(
+            format!("valve q_v, {}", first.label),
+            first.over_time(&first.q_valve, L_PER_MIN),
+        ));
+        series.push(
+            Series::new(
+                format!("accumulator q_c, {}", first.label),
+                first.over_time(&first.q_accumulator, L_PER_MIN),
+            )
+            .dashed(),
+        );
+        series.push(Series::new(
+            format!("chamber A q_a, {}", first.label),
+            first.over_time(&first.q_a, L_PER_MIN),
+        ));
     }
     for j in jumps.iter().skip(1) {
-        series.push(Series::new(format!("chamber A q_a, {}", j.label), trace_series(j, |s| (s.time, s.q_a * L_PER_MIN))).dashed());
+        series.push(
+            Series::new(
+                format!("chamber A q_a, {}", j.label),
+                j.over_time(&j.q_a, L_PER_MIN),
+            )
+            .dashed(),
+        );
     }
-    line_chart(path, "Fig. 7  System flows", "time (s)", "flow (L/min)", &series)
+    line_chart(
+        path,
+        "Fig. 7  System flows",
+        "time (s)",
+        "flow (L/min)",
+        &series,
+    )
 }
 
 /// Fig. 8: hydraulic power delivered to the piston, F*v.
-pub fn fig8(path: &Path, jumps: &[LabelledJump]) -> Result<(), String> {
+pub fn fig8(path: &Path, jumps: &[JumpSeries]) -> Result<(), String> {
     let series: Vec<Series> = jumps
         .iter()
-        .map(|j| Series::new(format!("{} (peak {:.0} W)", j.label, j.jump.summary.peak_power), trace_series(j, |s| (s.time, s.power))))
+        .map(|j| {
+            Series::new(
+                format!("{} (peak {:.0} W)", j.label, j.peak()),
+                j.over_time(&j.power, 1.0),
+            )
+        })
         .collect();
-    line_chart(path, "Fig. 8  Cylinder power", "time (s)", "power F*v (W)", &series)
+    line_chart(
+        path,
+        "Fig. 8  Cylinder power",
+        "time (s)",
+        "power F*v (W)",
+        &series,
+    )
+}
+
+/// Writes Figs. 4, 6, 7 and 8 of `jumps` into `out`; returns the files.
+pub fn jump_figures(
+    out: &Path,
+    jumps: &[JumpSeries],
+    valve: &ServoValve,
+    supply: f64,
+) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut files = Vec::new();
+    for (name, draw) in [
+        ("fig4_flow_vs_pressure.png", 4),
+        ("fig6_load_velocity.png", 6),
+        ("fig7_flows.png", 7),
+        ("fig8_power.png", 8),
+    ] {
+        let path = out.join(name);
+        match draw {
+            4 => fig4(&path, jumps, valve, supply)?,
+            6 => fig6(&path, jumps)?,
+            7 => fig7(&path, jumps)?,
+            _ => fig8(&path, jumps)?,
+        }
+        files.push(path);
+    }
+    Ok(files)
 }
 
 /// Simulates the paper's cases and writes fig3/4/6/7/8 PNGs into `out`.
@@ -190,47 +370,59 @@ pub fn paper_figures(
     // Fig. 3: kinetic energy over precharge for each volume.
     let pres: Vec<f64> = (10..=200).map(|b| b as f64 * BAR).collect();
     let grid = sweep(base, fig3_volumes, &pres, opts).map_err(e)?;
-    let baseline = simulate(&base.without_accumulator(), opts).map_err(e)?.summary.kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), opts)
+        .map_err(e)?
+        .summary
+        .kinetic_energy;
     let mut series: Vec<Series> = fig3_volumes
         .iter()
         .map(|&v| {
-            let pts = grid.iter().filter(|p| p.volume == v).map(|p| (p.precharge / BAR, p.kinetic_energy)).collect();
+            let pts = grid
+                .iter()
+                .filter(|p| p.volume == v)
+                .map(|p| (p.precharge / BAR, p.kinetic_energy))
+                .collect();
             Series::new(format!("{:.0} mL", v * 1e6), pts)
         })
         .collect();
-    series.push(Series::new(format!("no accumulator ({baseline:.1} J)"), vec![(10.0, baseline), (200.0, baseline)]).dashed());
+    series.push(
+        Series::new(
+            format!("no accumulator ({baseline:.1} J)"),
+            vec![(10.0, baseline), (200.0, baseline)],
+        )
+        .dashed(),
+    );
     let f3 = out.join("fig3_energy_vs_precharge.png");
-    line_chart(&f3, "Fig. 3  Load kinetic energy vs precharge", "precharge P0 (bar)", "kinetic energy (J)", &series)?;
+    line_chart(
+        &f3,
+        "Fig. 3  Load kinetic energy vs precharge",
+        "precharge P0 (bar)",
+        "kinetic energy (J)",
+        &series,
+    )?;
     files.push(f3);
 
     // Figs. 4, 6, 7, 8: the optimal (or given) precharge against no accumulator.
     let vol = volume.unwrap_or(base.accumulator.volume);
     let p0 = match precharge {
         Some(p) => p,
-        None => optimal_precharge(base, vol, opts, &OptimizeOptions::default()).map_err(e)?.optimal_precharge,
+        None => {
+            optimal_precharge(base, vol, opts, &OptimizeOptions::default())
+                .map_err(e)?
+                .optimal_precharge
+        }
     };
-    let traced = SimOptions { sample_rate: Some(10_000.0), ..*opts };
+    let traced = SimOptions {
+        sample_rate: Some(10_000.0),
+        ..*opts
+    };
     let with = simulate(&base.with_accumulator(vol, p0), &traced).map_err(e)?;
     let without = simulate(&base.without_accumulator(), &traced).map_err(e)?;
     let jumps = [
-        LabelledJump { label: format!("{:.0} mL at {:.1} bar", vol * 1e6, p0 / BAR), jump: &with },
-        LabelledJump { label: "no accumulator".into(), jump: &without },
+        JumpSeries::from_jump(format!("{:.0} mL at {:.1} bar", vol * 1e6, p0 / BAR), &with),
+        JumpSeries::from_jump("no accumulator", &without),
     ];
     let valve = ServoValve::from(&base.valve);
-    for (name, draw) in [
-        ("fig4_flow_vs_pressure.png", 4),
-        ("fig6_load_velocity.png", 6),
-        ("fig7_flows.png", 7),
-        ("fig8_power.png", 8),
-    ] {
-        let path = out.join(name);
-        match draw {
-            4 => fig4(&path, &jumps, &valve, base.supply_pressure)?,
-            6 => fig6(&path, &jumps)?,
-            7 => fig7(&path, &jumps)?,
-            _ => fig8(&path, &jumps)?,
-        }
-        files.push(path);
-    }
+    files.extend(jump_figures(out, &jumps, &valve, base.supply_pressure)?);
     Ok(files)
 }

@@ -178,7 +178,9 @@ pub fn parse_range(text: &str, dim: Dimension) -> Result<Vec<f64>, UnitError> {
     }
     let n = ((stop - start) / step + 1e-9).floor() as usize + 1;
     if n > 1_000_000 {
-        return Err(UnitError(format!("range '{text}' has more than 1e6 points")));
+        return Err(UnitError(format!(
+            "range '{text}' has more than 1e6 points"
+        )));
     }
     Ok((0..n).map(|k| start + k as f64 * step).collect())
 }
@@ -196,8 +198,14 @@ mod tests {
     fn pressures() {
         assert!((parse_quantity("92.3bar", Dimension::Pressure).unwrap() - 9.23e6).abs() < 1e-6);
         assert!((parse_quantity("9.23MPa", Dimension::Pressure).unwrap() - 9.23e6).abs() < 1e-6);
-        assert_eq!(parse_quantity("9.23e6", Dimension::Pressure).unwrap(), 9.23e6);
-        assert_eq!(parse_quantity(" 210 bar ", Dimension::Pressure).unwrap(), 2.1e7);
+        assert_eq!(
+            parse_quantity("9.23e6", Dimension::Pressure).unwrap(),
+            9.23e6
+        );
+        assert_eq!(
+            parse_quantity(" 210 bar ", Dimension::Pressure).unwrap(),
+            2.1e7
+        );
     }
 
     #[test]

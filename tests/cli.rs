@@ -3,7 +3,10 @@
 use std::process::Command;
 
 fn sim(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim")).args(args).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
+        .args(args)
+        .output()
+        .unwrap();
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8(out.stdout).unwrap(),
@@ -21,8 +24,16 @@ fn json(args: &[&str]) -> serde_json::Value {
 fn jump_json_has_the_documented_fields() {
     let v = json(&["jump", "--json"]);
     for key in [
-        "takeoff_velocity", "kinetic_energy", "separation_time", "separation_position", "end_reason",
-        "supply_energy", "energy_residual", "peak_power", "precharge_pressure", "accumulator_volume",
+        "takeoff_velocity",
+        "kinetic_energy",
+        "separation_time",
+        "separation_position",
+        "end_reason",
+        "supply_energy",
+        "energy_residual",
+        "peak_power",
+        "precharge_pressure",
+        "accumulator_volume",
         "work_amplification",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
@@ -38,9 +49,30 @@ fn jump_json_has_the_documented_fields() {
 
 #[test]
 fn units_on_flags() {
-    let a = json(&["jump", "--precharge", "92.3bar", "--volume", "40mL", "--json"]);
-    let b = json(&["jump", "--precharge", "9.23MPa", "--volume", "0.04L", "--json"]);
-    let c = json(&["jump", "--precharge", "9.23e6", "--volume", "4e-5", "--json"]);
+    let a = json(&[
+        "jump",
+        "--precharge",
+        "92.3bar",
+        "--volume",
+        "40mL",
+        "--json",
+    ]);
+    let b = json(&[
+        "jump",
+        "--precharge",
+        "9.23MPa",
+        "--volume",
+        "0.04L",
+        "--json",
+    ]);
+    let c = json(&[
+        "jump",
+        "--precharge",
+        "9.23e6",
+        "--volume",
+        "4e-5",
+        "--json",
+    ]);
     let e = |v: &serde_json::Value| v["kinetic_energy"].as_f64().unwrap();
     // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only.
     assert!((e(&a) - e(&b)).abs() < 1e-9 * e(&a));
@@ -52,7 +84,10 @@ fn units_on_flags() {
 #[test]
 fn params_file_is_the_default() {
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/params/default.yaml");
-    assert_eq!(json(&["jump", "--json"]), json(&["jump", "--params-file", file, "--json"]));
+    assert_eq!(
+        json(&["jump", "--json"]),
+        json(&["jump", "--params-file", file, "--json"])
+    );
 }
 
 #[test]
@@ -60,7 +95,15 @@ fn optimize_and_sweep() {
     let o = json(&["optimize", "--volume", "40mL", "--json"]);
     assert!((o["optimal_precharge"].as_f64().unwrap() - 92.3e5).abs() < 0.5e5);
     let csv = std::env::temp_dir().join(format!("hopper_sweep_{}.csv", std::process::id()));
-    let (code, _, err) = sim(&["sweep", "--volumes", "10mL,40mL", "--precharge", "10bar:200bar:10bar", "--csv", csv.to_str().unwrap()]);
+    let (code, _, err) = sim(&[
+        "sweep",
+        "--volumes",
+        "10mL,40mL",
+        "--precharge",
+        "10bar:200bar:10bar",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1 + 2 * 20);
@@ -83,7 +126,11 @@ fn bad_input_is_one_line_and_non_zero() {
         let (code, out, err) = sim(&args);
         assert_ne!(code, 0, "{args:?} should fail");
         assert!(out.is_empty(), "{args:?} printed {out}");
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: one line expected, got {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "{args:?}: one line expected, got {err}"
+        );
         assert!(err.starts_with("hopper_sim: "), "{err}");
         assert!(!err.contains("panicked"));
     }

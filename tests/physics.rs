@@ -16,9 +16,19 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn no_accumulator_matches_paper() {
-    let s = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap().summary;
-    assert!(rel(s.takeoff_velocity, 0.887) < 0.003, "v = {}", s.takeoff_velocity);
-    assert!(rel(s.kinetic_energy, 78.7) < 0.005, "E = {}", s.kinetic_energy);
+    let s = simulate(&paper().without_accumulator(), &SimOptions::default())
+        .unwrap()
+        .summary;
+    assert!(
+        rel(s.takeoff_velocity, 0.887) < 0.003,
+        "v = {}",
+        s.takeoff_velocity
+    );
+    assert!(
+        rel(s.kinetic_energy, 78.7) < 0.005,
+        "E = {}",
+        s.kinetic_energy
+    );
     assert_eq!(s.end_reason, EndReason::StrokeEnd);
     assert!((s.separation_position - 0.1).abs() < 1e-12);
 }
@@ -27,17 +37,32 @@ fn no_accumulator_matches_paper() {
 fn optimal_accumulator_matches_paper() {
     let r = simulate_with_baseline(&paper(), &SimOptions::default()).unwrap();
     let s = &r.jump.summary;
-    assert!((1.66..=1.70).contains(&r.work_amplification), "amplification {}", r.work_amplification);
+    assert!(
+        (1.66..=1.70).contains(&r.work_amplification),
+        "amplification {}",
+        r.work_amplification
+    );
     // The independent incompressible solution: 132.7 J, 1.152 m/s.
-    assert!((s.kinetic_energy - 132.7).abs() < 0.1, "E = {}", s.kinetic_energy);
-    assert!((s.takeoff_velocity - 1.152).abs() < 5e-4, "v = {}", s.takeoff_velocity);
+    assert!(
+        (s.kinetic_energy - 132.7).abs() < 0.1,
+        "E = {}",
+        s.kinetic_energy
+    );
+    assert!(
+        (s.takeoff_velocity - 1.152).abs() < 5e-4,
+        "v = {}",
+        s.takeoff_velocity
+    );
     // Separation before the stroke end, once the accumulator is empty.
     assert_eq!(s.end_reason, EndReason::Separation);
     assert!(s.separation_position < 0.1);
     let empty = s.accumulator_empty_time.expect("accumulator empties");
     assert!((empty - s.separation_time).abs() < 1e-12);
     let kinds: Vec<SwitchKind> = s.events.iter().map(|e| e.kind).collect();
-    assert_eq!(kinds, vec![SwitchKind::AccumulatorEmpty, SwitchKind::Separation]);
+    assert_eq!(
+        kinds,
+        vec![SwitchKind::AccumulatorEmpty, SwitchKind::Separation]
+    );
     // It separates because the valve alone cannot feed chamber A at that speed:
     // A_p*v > q_n, so chamber A would cavitate.
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
@@ -46,15 +71,28 @@ fn optimal_accumulator_matches_paper() {
 
 #[test]
 fn optimal_precharge_for_40ml() {
-    let o = optimal_precharge(&paper(), 40e-6, &SimOptions::default(), &OptimizeOptions::default()).unwrap();
-    assert!((o.optimal_precharge - 92.3e5).abs() < 0.5e5, "P0* = {} bar", o.optimal_precharge / 1e5);
+    let o = optimal_precharge(
+        &paper(),
+        40e-6,
+        &SimOptions::default(),
+        &OptimizeOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        (o.optimal_precharge - 92.3e5).abs() < 0.5e5,
+        "P0* = {} bar",
+        o.optimal_precharge / 1e5
+    );
     assert!((1.66..=1.70).contains(&o.work_amplification));
     // It is a maximum: 1 bar either side gives less.
     for dp in [-1e5, 1e5] {
-        let e = simulate(&paper().with_accumulator(40e-6, o.optimal_precharge + dp), &SimOptions::default())
-            .unwrap()
-            .summary
-            .kinetic_energy;
+        let e = simulate(
+            &paper().with_accumulator(40e-6, o.optimal_precharge + dp),
+            &SimOptions::default(),
+        )
+        .unwrap()
+        .summary
+        .kinetic_energy;
         assert!(e < o.kinetic_energy);
     }
 }
@@ -66,17 +104,32 @@ fn fig3_trends() {
     let mut last_amp = 1.0;
     let mut gains = vec![];
     for &v in &vols {
-        let o = optimal_precharge(&paper(), v, &SimOptions::default(), &OptimizeOptions::default()).unwrap();
+        let o = optimal_precharge(
+            &paper(),
+            v,
+            &SimOptions::default(),
+            &OptimizeOptions::default(),
+        )
+        .unwrap();
         // Interior optimum: well inside (1 bar, supply).
         assert!(o.optimal_precharge > 20e5 && o.optimal_precharge < 190e5);
-        assert!(o.optimal_precharge > last_p, "optimal precharge grows with volume");
-        assert!(o.work_amplification > last_amp, "amplification grows with volume");
+        assert!(
+            o.optimal_precharge > last_p,
+            "optimal precharge grows with volume"
+        );
+        assert!(
+            o.work_amplification > last_amp,
+            "amplification grows with volume"
+        );
         gains.push(o.work_amplification - last_amp);
         last_p = o.optimal_precharge;
         last_amp = o.work_amplification;
     }
     // Saturating: each doubling of volume gains less than the one before.
-    assert!(gains[1] < gains[0] && gains[2] < gains[1] && gains[3] < gains[2], "{gains:?}");
+    assert!(
+        gains[1] < gains[0] && gains[2] < gains[1] && gains[3] < gains[2],
+        "{gains:?}"
+    );
     // The sweep grid agrees with single jumps and peaks in the interior for every volume.
     let pres: Vec<f64> = (10..=200).map(|b| b as f64 * 1e5).collect();
     let grid = sweep(&paper(), &vols, &pres, &SimOptions::default()).unwrap();
@@ -91,7 +144,11 @@ fn fig3_trends() {
         assert!(k_best > 0 && k_best < row.len() - 1);
     }
     let p = grid[50];
-    let single = simulate(&paper().with_accumulator(p.volume, p.precharge), &SimOptions::default()).unwrap();
+    let single = simulate(
+        &paper().with_accumulator(p.volume, p.precharge),
+        &SimOptions::default(),
+    )
+    .unwrap();
     assert_eq!(single.summary.kinetic_energy, p.kinetic_energy);
 }
 
@@ -104,12 +161,26 @@ fn fig4_valve_limit() {
     let none = simulate(&paper().without_accumulator(), &opts).unwrap();
     for s in &none.trace {
         let limit = valve.limit_flow(p_s, s.p_a);
-        assert!((s.q_a - limit).abs() < 1e-9 * 5e-4 + 1e-9 * limit, "t={} q_a={} limit={}", s.time, s.q_a, limit);
+        assert!(
+            (s.q_a - limit).abs() < 1e-9 * 5e-4 + 1e-9 * limit,
+            "t={} q_a={} limit={}",
+            s.time,
+            s.q_a,
+            limit
+        );
     }
     // With the accumulator: it exceeds the limit late in the stroke.
     let with = simulate(&paper(), &opts).unwrap();
-    let beyond = with.trace.iter().filter(|s| s.q_a > valve.limit_flow(p_s, s.p_a) * 1.01).count();
-    assert!(beyond > with.trace.len() / 4, "{beyond} of {} samples beyond the limit", with.trace.len());
+    let beyond = with
+        .trace
+        .iter()
+        .filter(|s| s.q_a > valve.limit_flow(p_s, s.p_a) * 1.01)
+        .count();
+    assert!(
+        beyond > with.trace.len() / 4,
+        "{beyond} of {} samples beyond the limit",
+        with.trace.len()
+    );
 }
 
 #[test]
@@ -123,7 +194,12 @@ fn energy_balance_closes() {
     ] {
         let s = simulate(&p, &SimOptions::default()).unwrap().summary;
         let e = &s.energy;
-        assert!(e.residual.abs() < 1e-6 * e.supply, "residual {} of supply {}", e.residual, e.supply);
+        assert!(
+            e.residual.abs() < 1e-6 * e.supply,
+            "residual {} of supply {}",
+            e.residual,
+            e.supply
+        );
         // Every term is a loss or a store, so none is negative.
         for x in [e.throttling, e.friction, e.gas_stored, e.kinetic, e.tank] {
             assert!(x >= -1e-9);
@@ -134,7 +210,15 @@ fn energy_balance_closes() {
 #[test]
 fn converges_as_tolerance_tightens() {
     let run = |rtol: f64| {
-        simulate(&paper(), &SimOptions { rtol, ..SimOptions::default() }).unwrap().summary
+        simulate(
+            &paper(),
+            &SimOptions {
+                rtol,
+                ..SimOptions::default()
+            },
+        )
+        .unwrap()
+        .summary
     };
     let reference = run(1e-13);
     let mut errs = vec![];
@@ -156,10 +240,19 @@ fn converges_as_tolerance_tightens() {
 
 #[test]
 fn precharge_at_or_above_supply_is_no_accumulator() {
-    let base = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap().summary;
+    let base = simulate(&paper().without_accumulator(), &SimOptions::default())
+        .unwrap()
+        .summary;
     for p0 in [210e5, 250e5, 210e5 * (1.0 - 1e-9)] {
-        let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default()).unwrap().summary;
-        assert!(rel(s.kinetic_energy, base.kinetic_energy) < 1e-6, "P0 = {p0}: {} vs {}", s.kinetic_energy, base.kinetic_energy);
+        let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default())
+            .unwrap()
+            .summary;
+        assert!(
+            rel(s.kinetic_energy, base.kinetic_energy) < 1e-6,
+            "P0 = {p0}: {} vs {}",
+            s.kinetic_energy,
+            base.kinetic_energy
+        );
         assert_eq!(s.end_reason, EndReason::StrokeEnd);
         assert!(s.energy.residual.abs() < 1e-6 * s.energy.supply);
     }
@@ -167,12 +260,21 @@ fn precharge_at_or_above_supply_is_no_accumulator() {
 
 #[test]
 fn tiny_volume_tends_to_no_accumulator() {
-    let base = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap().summary.kinetic_energy;
+    let base = simulate(&paper().without_accumulator(), &SimOptions::default())
+        .unwrap()
+        .summary
+        .kinetic_energy;
     let mut last = f64::INFINITY;
     for v in [1e-6, 1e-7, 1e-8, 1e-9] {
-        let e = simulate(&paper().with_accumulator(v, 92.3e5), &SimOptions::default()).unwrap().summary.kinetic_energy;
+        let e = simulate(&paper().with_accumulator(v, 92.3e5), &SimOptions::default())
+            .unwrap()
+            .summary
+            .kinetic_energy;
         let d = (e - base).abs();
-        assert!(d < last, "difference must shrink with volume: {d} at {v} m^3");
+        assert!(
+            d < last,
+            "difference must shrink with volume: {d} at {v} m^3"
+        );
         last = d;
     }
     assert!(last / base < 1e-3);
@@ -199,11 +301,17 @@ fn trace_is_uniform_and_consistent() {
 fn invalid_parameters_are_refused() {
     let mut p = paper();
     p.cylinder.rod_diameter = 0.03;
-    assert!(simulate(&p, &SimOptions::default()).unwrap_err().to_string().contains("rod_diameter"));
+    assert!(simulate(&p, &SimOptions::default())
+        .unwrap_err()
+        .to_string()
+        .contains("rod_diameter"));
     let mut p = paper();
     p.load.mass = f64::NAN;
     assert!(simulate(&p, &SimOptions::default()).is_err());
-    let opts = SimOptions { valve_opening: 0.0, ..SimOptions::default() };
+    let opts = SimOptions {
+        valve_opening: 0.0,
+        ..SimOptions::default()
+    };
     assert!(simulate(&paper(), &opts).is_err());
 }
 

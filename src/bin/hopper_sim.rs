@@ -98,8 +98,14 @@ enum Command {
         #[arg(long, value_name = "OUT.csv")]
         csv: Option<PathBuf>,
     },
-    /// Render the paper's figures 3, 4, 6, 7 and 8 as PNG files from simulations
+    /// Render the paper's figures 3, 4, 6, 7 and 8 as PNG files from simulations, or
+    /// figures 4, 6, 7 and 8 of the jumps in a recorded rosbag2 bag (BAG_DIR)
     Plot {
+        /// A bag directory recorded from the node (metadata.yaml + .mcap); plots its jumps,
+        /// overlaid, instead of simulating. The valve limit of Fig. 4 uses the recorded
+        /// supply pressure (--supply overrides it) and the settings' valve rating.
+        #[arg(value_name = "BAG_DIR")]
+        bag: Option<PathBuf>,
         #[command(flatten)]
         model: ModelArgs,
         /// Output directory (created if missing)
@@ -139,7 +145,8 @@ fn ratio(s: &str) -> Result<f64, String> {
 /// Settings from defaults, the parameter file and the flags, validated as a whole.
 fn settings(m: &ModelArgs, extra: Vec<(&str, ParamValue)>) -> Result<Settings, String> {
     let base = match &m.params_file {
-        Some(p) => load_params_file(p, "/hopper_actuator", &Settings::default()).map_err(|e| e.to_string())?,
+        Some(p) => load_params_file(p, "/hopper_actuator", &Settings::default())
+            .map_err(|e| e.to_string())?,
         None => Settings::default(),
     };
     let mut changes: Vec<(String, ParamValue)> = Vec::new();
@@ -167,13 +174,24 @@ fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand) {
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
             // One line: clap's first line names the flag and the reason.
             let text = e.render().to_string();
-            eprintln!("hopper_sim: {}", text.lines().next().unwrap_or("invalid arguments").trim_start_matches("error: "));
+            eprintln!(
+                "hopper_sim: {}",
+                text.lines()
+                    .next()
+                    .unwrap_or("invalid arguments")
+                    .trim_start_matches("error: ")
+            );
             return ExitCode::from(2);
         }
     };
@@ -188,7 +206,15 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Jump { model, no_accumulator, precharge, volume, json, csv, rate } => {
+        Command::Jump {
+            model,
+            no_accumulator,
+            precharge,
+            volume,
+            json,
+            csv,
+            rate,
+        } => {
             let mut extra = vec![];
             if let Some(p) = precharge {
                 extra.push(("accumulator.precharge_pressure", ParamValue::Double(p)));
@@ -215,12 +241,23 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 print_jump(&report);
                 if let Some(path) = &csv {
-                    println!("  trace              {} samples at {} Hz -> {}", report.jump.trace.len(), rate, path.display());
+                    println!(
+                        "  trace              {} samples at {} Hz -> {}",
+                        report.jump.trace.len(),
+                        rate,
+                        path.display()
+                    );
                 }
             }
             Ok(())
         }
-        Command::Optimize { model, volume, min, max, json } => {
+        Command::Optimize {
+            model,
+            volume,
+            min,
+            max,
+            json,
+        } => {
             let s = settings(&model, vec![])?;
             let vol = volume.unwrap_or(s.actuator.accumulator.volume);
             let o = optimal_precharge(
@@ -235,33 +272,66 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             if json {
-                println!("{}", serde_json::to_string_pretty(&o).map_err(|e| e.to_string())?);
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&o).map_err(|e| e.to_string())?
+                );
             } else {
-                println!("optimal precharge for {:.1} mL: {:.2} bar", vol * 1e6, o.optimal_precharge / 1e5);
-                println!("  kinetic energy     {:.2} J ({:.4} m/s)", o.kinetic_energy, o.takeoff_velocity);
-                println!("  work amplification {:.4} (without accumulator {:.2} J)", o.work_amplification, o.baseline_kinetic_energy);
+                println!(
+                    "optimal precharge for {:.1} mL: {:.2} bar",
+                    vol * 1e6,
+                    o.optimal_precharge / 1e5
+                );
+                println!(
+                    "  kinetic energy     {:.2} J ({:.4} m/s)",
+                    o.kinetic_energy, o.takeoff_velocity
+                );
+                println!(
+                    "  work amplification {:.4} (without accumulator {:.2} J)",
+                    o.work_amplification, o.baseline_kinetic_energy
+                );
                 println!("  jumps simulated    {}", o.evaluations);
             }
             Ok(())
         }
-        Command::Sweep { model, volumes, precharge, csv } => {
+        Command::Sweep {
+            model,
+            volumes,
+            precharge,
+            csv,
+        } => {
             let s = settings(&model, vec![])?;
-            let vols = parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
-            let pres = parse_range(&precharge, Dimension::Pressure).map_err(|e| format!("--precharge: {e}"))?;
+            let vols =
+                parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+            let pres = parse_range(&precharge, Dimension::Pressure)
+                .map_err(|e| format!("--precharge: {e}"))?;
             if let Some(v) = vols.iter().find(|v| **v <= 0.0) {
                 return Err(format!("--volumes: volumes must be > 0, got {v} m^3"));
             }
             if let Some(p) = pres.iter().find(|p| **p <= 0.0) {
                 return Err(format!("--precharge: precharges must be > 0, got {p} Pa"));
             }
-            let grid = sweep(&s.actuator, &vols, &pres, &sim_options(&model)).map_err(|e| e.to_string())?;
+            let grid = sweep(&s.actuator, &vols, &pres, &sim_options(&model))
+                .map_err(|e| e.to_string())?;
             let out: Box<dyn std::io::Write> = match &csv {
-                Some(p) => Box::new(std::fs::File::create(p).map_err(|e| format!("cannot write {}: {e}", p.display()))?),
+                Some(p) => Box::new(
+                    std::fs::File::create(p)
+                        .map_err(|e| format!("cannot write {}: {e}", p.display()))?,
+                ),
                 None => Box::new(std::io::stdout()),
             };
             let mut w = csv::Writer::from_writer(out);
             let io = |e: csv::Error| e.to_string();
-            w.write_record(["volume_m3", "precharge_Pa", "kinetic_energy_J", "takeoff_velocity_m_per_s", "work_amplification", "end_reason", "separation_time_s"]).map_err(io)?;
+            w.write_record([
+                "volume_m3",
+                "precharge_Pa",
+                "kinetic_energy_J",
+                "takeoff_velocity_m_per_s",
+                "work_amplification",
+                "end_reason",
+                "separation_time_s",
+            ])
+            .map_err(io)?;
             for p in &grid {
                 w.write_record([
                     p.volume.to_string(),
@@ -276,20 +346,103 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             w.flush().map_err(|e| e.to_string())?;
             if let Some(p) = &csv {
-                eprintln!("{} points ({} volumes x {} precharges) -> {}", grid.len(), vols.len(), pres.len(), p.display());
+                eprintln!(
+                    "{} points ({} volumes x {} precharges) -> {}",
+                    grid.len(),
+                    vols.len(),
+                    pres.len(),
+                    p.display()
+                );
             }
             Ok(())
         }
-        Command::Plot { model, out, volume, precharge, volumes } => {
+        Command::Plot {
+            bag: Some(bag),
+            model,
+            out,
+            ..
+        } => {
             let s = settings(&model, vec![])?;
-            let vols = parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
-            let files = plot::paper_figures(&s.actuator, &sim_options(&model), volume, precharge, &vols, &out)?;
+            for f in plot_bag(&bag, &s, model.supply, &out)? {
+                println!("{}", f.display());
+            }
+            Ok(())
+        }
+        Command::Plot {
+            bag: None,
+            model,
+            out,
+            volume,
+            precharge,
+            volumes,
+        } => {
+            let s = settings(&model, vec![])?;
+            let vols =
+                parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+            let files = plot::paper_figures(
+                &s.actuator,
+                &sim_options(&model),
+                volume,
+                precharge,
+                &vols,
+                &out,
+            )?;
             for f in files {
                 println!("{}", f.display());
             }
             Ok(())
         }
     }
+}
+
+/// Figs. 4, 6, 7, 8 of every jump in a recorded bag.
+#[cfg(feature = "ros")]
+fn plot_bag(
+    bag: &Path,
+    s: &Settings,
+    supply: Option<f64>,
+    out: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    use hopper_actuator::model::ServoValve;
+    use hopper_actuator::record::{jumps::recorded_jumps, read::read_bag};
+    let b = read_bag(bag).map_err(|e| e.to_string())?;
+    let jumps = recorded_jumps(&b)?;
+    if jumps.is_empty() {
+        return Err(format!(
+            "{}: no jumps recorded (no Pressures/Flows/PistonState messages)",
+            bag.display()
+        ));
+    }
+    let supply = supply
+        .or_else(|| jumps.iter().find_map(|j| j.supply_pressure()))
+        .unwrap_or(s.actuator.supply_pressure);
+    let series: Vec<_> = jumps.iter().map(|j| j.series()).collect();
+    for j in &jumps {
+        eprintln!(
+            "{}: {} samples{}",
+            j.label(),
+            j.piston.len(),
+            if j.result.is_some() {
+                ""
+            } else {
+                ", no JumpResult"
+            }
+        );
+    }
+    plot::jump_figures(out, &series, &ServoValve::from(&s.actuator.valve), supply)
+}
+
+#[cfg(not(feature = "ros"))]
+fn plot_bag(
+    bag: &Path,
+    _s: &Settings,
+    _supply: Option<f64>,
+    _out: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    Err(format!(
+        "cannot plot {}: hopper_sim was built without the `ros` feature (CDR messages)",
+        bag.display()
+    ))
 }
 
 fn jump_json(r: &JumpReport) -> String {
@@ -323,40 +476,97 @@ fn jump_json(r: &JumpReport) -> String {
 fn print_jump(r: &JumpReport) {
     let s = &r.jump.summary;
     if s.accumulator_enabled {
-        println!("jump with a {:.1} mL accumulator at {:.2} bar", s.accumulator_volume * 1e6, s.precharge_pressure / 1e5);
+        println!(
+            "jump with a {:.1} mL accumulator at {:.2} bar",
+            s.accumulator_volume * 1e6,
+            s.precharge_pressure / 1e5
+        );
     } else {
         println!("jump without accumulator");
     }
     println!("  takeoff velocity   {:.4} m/s", s.takeoff_velocity);
-    println!("  kinetic energy     {:.2} J (work amplification {:.4}; without accumulator {:.2} J)", s.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy);
-    println!("  ended by           {} at {:.5} s, x = {:.2} mm", s.end_reason.as_str(), s.separation_time, s.separation_position * 1e3);
+    println!(
+        "  kinetic energy     {:.2} J (work amplification {:.4}; without accumulator {:.2} J)",
+        s.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy
+    );
+    println!(
+        "  ended by           {} at {:.5} s, x = {:.2} mm",
+        s.end_reason.as_str(),
+        s.separation_time,
+        s.separation_position * 1e3
+    );
     if let Some(t) = s.accumulator_empty_time {
-        println!("  accumulator empty  at {t:.5} s (held at most {:.3} mL of oil)", s.peak_oil_volume * 1e6);
+        println!(
+            "  accumulator empty  at {t:.5} s (held at most {:.3} mL of oil)",
+            s.peak_oil_volume * 1e6
+        );
     }
     let e = &s.energy;
     println!("  supply energy      {:.2} J = throttling {:.2} + friction {:.2} + tank {:.2} + gas {:.2} + kinetic {:.2} J", e.supply, e.throttling, e.friction, e.tank, e.gas_stored, e.kinetic);
-    println!("  energy residual    {:.2e} J ({:.1e} of supply)", e.residual, e.residual / e.supply);
+    println!(
+        "  energy residual    {:.2e} J ({:.1e} of supply)",
+        e.residual,
+        e.residual / e.supply
+    );
     println!("  peak power         {:.1} W", s.peak_power);
-    println!("  peak pressures     A {:.1} bar, B {:.1} bar, gas {:.1} bar", s.peak_chamber_a_pressure / 1e5, s.peak_chamber_b_pressure / 1e5, s.peak_gas_pressure / 1e5);
+    println!(
+        "  peak pressures     A {:.1} bar, B {:.1} bar, gas {:.1} bar",
+        s.peak_chamber_a_pressure / 1e5,
+        s.peak_chamber_b_pressure / 1e5,
+        s.peak_gas_pressure / 1e5
+    );
 }
 
 fn write_trace_csv(path: &Path, trace: &[Sample]) -> Result<(), String> {
     let err = |e: csv::Error| format!("cannot write {}: {e}", path.display());
     let mut w = csv::Writer::from_path(path).map_err(err)?;
     w.write_record([
-        "time_s", "p_supply_Pa", "p_tank_Pa", "p_a_Pa", "p_b_Pa", "p_gas_Pa", "q_valve_m3_per_s", "q_accumulator_m3_per_s",
-        "q_a_m3_per_s", "q_b_m3_per_s", "gas_volume_m3", "position_m", "velocity_m_per_s", "acceleration_m_per_s2",
-        "force_N", "power_W", "valve_opening", "in_contact", "accumulator_holding",
+        "time_s",
+        "p_supply_Pa",
+        "p_tank_Pa",
+        "p_a_Pa",
+        "p_b_Pa",
+        "p_gas_Pa",
+        "q_valve_m3_per_s",
+        "q_accumulator_m3_per_s",
+        "q_a_m3_per_s",
+        "q_b_m3_per_s",
+        "gas_volume_m3",
+        "position_m",
+        "velocity_m_per_s",
+        "acceleration_m_per_s2",
+        "force_N",
+        "power_W",
+        "valve_opening",
+        "in_contact",
+        "accumulator_holding",
     ])
     .map_err(err)?;
     for s in trace {
         let f = |x: f64| x.to_string();
         w.write_record([
-            f(s.time), f(s.p_supply), f(s.p_tank), f(s.p_a), f(s.p_b), f(s.p_gas), f(s.q_valve), f(s.q_accumulator),
-            f(s.q_a), f(s.q_b), f(s.gas_volume), f(s.position), f(s.velocity), f(s.acceleration), f(s.force), f(s.power),
-            f(s.valve_opening), s.in_contact.to_string(), s.accumulator_holding.to_string(),
+            f(s.time),
+            f(s.p_supply),
+            f(s.p_tank),
+            f(s.p_a),
+            f(s.p_b),
+            f(s.p_gas),
+            f(s.q_valve),
+            f(s.q_accumulator),
+            f(s.q_a),
+            f(s.q_b),
+            f(s.gas_volume),
+            f(s.position),
+            f(s.velocity),
+            f(s.acceleration),
+            f(s.force),
+            f(s.power),
+            f(s.valve_opening),
+            s.in_contact.to_string(),
+            s.accumulator_holding.to_string(),
         ])
         .map_err(err)?;
     }
-    w.flush().map_err(|e| format!("cannot write {}: {e}", path.display()))
+    w.flush()
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }

@@ -71,6 +71,48 @@ pub fn find_root<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, xtol: f64) -> f
     b
 }
 
+/// The earliest crossing in (t0, t1] of any of K event functions from > 0 to <= 0, given
+/// their values at both ends of a step and `g(t, i)` on its dense output. A function
+/// that starts exactly at 0 (a phase that begins on its own boundary) is bracketed by
+/// searching inward for a point where it is positive; if there is none, the crossing is
+/// at t0.
+pub fn earliest_crossing<const K: usize, G: FnMut(f64, usize) -> f64>(
+    t0: f64,
+    t1: f64,
+    g0: &[f64; K],
+    g1: &[f64; K],
+    mut g: G,
+    xtol: f64,
+) -> Option<(f64, usize)> {
+    let mut hit: Option<(f64, usize)> = None;
+    for i in 0..K {
+        if g0[i] < 0.0 || g1[i] > 0.0 {
+            continue;
+        }
+        let mut a = t0;
+        if g0[i] == 0.0 {
+            let mut tm = t0 + 0.5 * (t1 - t0);
+            a = f64::NAN;
+            for _ in 0..60 {
+                if g(tm, i) > 0.0 {
+                    a = tm;
+                    break;
+                }
+                tm = t0 + 0.5 * (tm - t0);
+            }
+        }
+        let te = if a.is_nan() {
+            t0
+        } else {
+            find_root(|t| g(t, i), a, t1, xtol)
+        };
+        if hit.is_none_or(|(th, _)| te < th) {
+            hit = Some((te, i));
+        }
+    }
+    hit
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,6 @@
 //! Numerical integration: an adaptive Dormand-Prince 5(4) stepper with dense output,
-//! and event location on the dense output by Brent's method.
+//! a stiffly stable Rosenbrock RODAS3 stepper (for the compressible model), and event
+//! location on the dense output by Brent's method.
 //!
 //! Why hand-written: the hybrid jump needs to stop exactly at a switch (the accumulator
 //! starts or stops holding oil, the load separates, the stroke ends), change the
@@ -9,6 +10,8 @@
 
 pub mod dopri5;
 pub mod events;
+pub mod rosenbrock;
 
 pub use dopri5::{Dopri5, Step, Tolerances};
-pub use events::find_root;
+pub use events::{earliest_crossing, find_root};
+pub use rosenbrock::{fd_jacobian, RosStep, Rosenbrock};

@@ -2,6 +2,7 @@
 //! [`system::Actuator`], which composes them into one hybrid ODE.
 
 pub mod accumulator;
+pub mod compressible;
 pub mod cylinder;
 pub mod load;
 pub mod system;

@@ -121,7 +121,18 @@ impl Actuator {
     #[inline]
     pub fn valve_only_chamber_a_pressure(&self, v: f64, u: f64) -> f64 {
         let q_a = self.cylinder.flow_a(v);
-        if u >= 0.0 {
+        if u == 0.0 {
+            // Closed valve: chamber A is sealed. Pushing oil in or out of it is a lock
+            // (+inf) or cavitation (-inf); at rest it sits at the tank reference.
+            return if q_a > 0.0 {
+                f64::NEG_INFINITY
+            } else if q_a < 0.0 {
+                f64::INFINITY
+            } else {
+                self.tank_pressure
+            };
+        }
+        if u > 0.0 {
             self.supply_pressure - self.valve.edge_pressure_drop(u, q_a)
         } else {
             // A drains to tank: flow A->T is -q_a.
@@ -178,7 +189,12 @@ impl Actuator {
         let q_c = q_a - q_v;
 
         // Chamber B drains through the valve's other edge.
-        let p_b_raw = if u >= 0.0 {
+        let p_b_raw = if u == 0.0 {
+            // Sealed chamber B: only met while the leg lands (piston retracting, the
+            // chamber expands and holds vapour). Kept at 0 also for trial steps just past
+            // the landing's bottom, so the right-hand side stays finite there.
+            0.0
+        } else if u > 0.0 {
             p_t + self.valve.edge_pressure_drop(u, q_b)
         } else {
             p_s + self.valve.edge_pressure_drop(u, q_b)
@@ -190,7 +206,11 @@ impl Actuator {
 
         let force = self.cylinder.force(p_a, p_b);
         let net_push = self.load.net_push(force, v);
-        let (q_supply, q_tank, throttle) = if u >= 0.0 {
+        // A closed valve (u = 0) passes nothing: chamber flows are then the accumulator's
+        // or cavitation's, never the supply's or the tank's.
+        let (q_supply, q_tank, throttle) = if u == 0.0 {
+            (0.0, 0.0, 0.0)
+        } else if u > 0.0 {
             (q_v, q_b, (p_s - p_a) * q_v + (p_b - p_t) * q_b)
         } else {
             (-q_b, -q_v, (p_s - p_b) * (-q_b) + (p_a - p_t) * (-q_v))

@@ -1,0 +1,579 @@
+//! RODAS3: a 4-stage, L-stable, stiffly accurate Rosenbrock method of order 3 with an
+//! embedded order-2 error estimate (Sandu, Verwer, Blom, Spee, Carmichael, Potra,
+//! "Benchmarking stiff ODE solvers for atmospheric chemistry problems II: Rosenbrock
+//! solvers", Atmos. Environ. 31 (1997); coefficients as in KPP/FATODE).
+//!
+//! ```text
+//!   G = I/(h*gamma) - J,  J = df/dy(t0, y0)
+//!   Y_i = y0 + sum_{j<i} A_ij*K_j,   T_i = t0 + alpha_i*h
+//!   G*K_i = f(T_i, Y_i) + sum_{j<i} C_ij/h*K_j + h*gamma_i*df/dt
+//!   y1 = y0 + sum M_i*K_i,   err = sum E_i*K_i
+//! ```
+//! Dense output: cubic Hermite through (y0, f0) and (y1, f1), third order like the
+//! method; f1 is the first stage of the next step.
+//!
+//! The state's first `D` components are the dynamic ones; the remaining `N - D` are
+//! quadratures (energy integrals) whose values the right-hand side does not read. The
+//! Jacobian then has zero columns beyond `D`, and the linear solve splits into an LU of
+//! the D x D block and an explicit update of the quadrature rows.
+
+use nalgebra::{SMatrix, SVector};
+
+use super::dopri5::{StepFailure, Tolerances};
+
+type V<const N: usize> = SVector<f64, N>;
+
+const GAMMA: f64 = 0.5;
+const A31: f64 = 2.0;
+const A41: f64 = 2.0;
+const A43: f64 = 1.0;
+const C21: f64 = 4.0;
+const C31: f64 = 1.0;
+const C32: f64 = -1.0;
+const C41: f64 = 1.0;
+const C42: f64 = -1.0;
+const C43: f64 = -8.0 / 3.0;
+const M1: f64 = 2.0;
+const M3: f64 = 1.0;
+const M4: f64 = 1.0;
+// E = (0, 0, 0, 1): err = K4. alpha = (0, 0, 1, 1), gamma_i = (0.5, 1.5, 0, 0).
+const ALPHA3: f64 = 1.0;
+const ALPHA4: f64 = 1.0;
+const GAMMA1: f64 = 0.5;
+const GAMMA2: f64 = 1.5;
+/// Order of the error estimate's leading term + 1 (KPP's ELO).
+const ELO: f64 = 3.0;
+
+/// One accepted step with its cubic Hermite dense output.
+#[derive(Debug, Clone, Copy)]
+pub struct RosStep<const N: usize> {
+    pub t0: f64,
+    pub h: f64,
+    pub y0: V<N>,
+    pub y1: V<N>,
+    pub f0: V<N>,
+    pub f1: V<N>,
+}
+
+impl<const N: usize> RosStep<N> {
+    pub fn t1(&self) -> f64 {
+        self.t0 + self.h
+    }
+
+    /// State at t in [t0, t0 + h] (cubic Hermite).
+    #[inline]
+    pub fn eval(&self, t: f64) -> V<N> {
+        let s = (t - self.t0) / self.h;
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        self.y0 * h00 + self.f0 * (h10 * self.h) + self.y1 * h01 + self.f1 * (h11 * self.h)
+    }
+
+    /// State at `t`, exactly y1 at or past the step's end.
+    pub fn truncated_state(&self, t: f64) -> V<N> {
+        if t >= self.t1() {
+            self.y1
+        } else {
+            self.eval(t)
+        }
+    }
+}
+
+/// LU factors with partial pivoting of a small dense matrix (nalgebra's `lu()` needs
+/// typenum bounds that a generic const dimension cannot name).
+struct Lu<const D: usize> {
+    m: SMatrix<f64, D, D>,
+    perm: [usize; D],
+}
+
+impl<const D: usize> Lu<D> {
+    /// None when the matrix is singular or not finite.
+    fn new(mut m: SMatrix<f64, D, D>) -> Option<Self> {
+        let mut perm = [0usize; D];
+        for k in 0..D {
+            let mut p = k;
+            let mut best = m[(k, k)].abs();
+            for i in k + 1..D {
+                if m[(i, k)].abs() > best {
+                    best = m[(i, k)].abs();
+                    p = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return None;
+            }
+            perm[k] = p;
+            if p != k {
+                m.swap_rows(k, p);
+            }
+            let inv = 1.0 / m[(k, k)];
+            for i in k + 1..D {
+                let l = m[(i, k)] * inv;
+                m[(i, k)] = l;
+                if l != 0.0 {
+                    for j in k + 1..D {
+                        m[(i, j)] -= l * m[(k, j)];
+                    }
+                }
+            }
+        }
+        Some(Lu { m, perm })
+    }
+
+    fn solve(&self, mut b: SVector<f64, D>) -> SVector<f64, D> {
+        for k in 0..D {
+            b.swap_rows(k, self.perm[k]);
+        }
+        for i in 0..D {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= self.m[(i, j)] * b[j];
+            }
+            b[i] = s;
+        }
+        for i in (0..D).rev() {
+            let mut s = b[i];
+            for j in i + 1..D {
+                s -= self.m[(i, j)] * b[j];
+            }
+            b[i] = s / self.m[(i, i)];
+        }
+        b
+    }
+}
+
+/// Forward-difference Jacobian of the first `D` columns of f at (t, y), f0 = f(t, y).
+/// `scale[j]` is a typical magnitude of y_j (the increment is sqrt(eps)*max(|y_j|, scale_j));
+/// columns with `active[j] == false` are left zero (states the right-hand side ignores).
+pub fn fd_jacobian<const N: usize, const D: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+    f: &mut F,
+    t: f64,
+    y: &V<N>,
+    f0: &V<N>,
+    scale: &V<N>,
+    active: &[bool; D],
+) -> SMatrix<f64, N, D> {
+    let mut j = SMatrix::<f64, N, D>::zeros();
+    let sq = f64::EPSILON.sqrt();
+    for c in 0..D {
+        if !active[c] {
+            continue;
+        }
+        let mut yp = *y;
+        let d = sq * y[c].abs().max(scale[c]);
+        yp[c] += d;
+        let d = yp[c] - y[c];
+        let fp = f(t, &yp);
+        j.set_column(c, &((fp - f0) / d));
+    }
+    j
+}
+
+/// Adaptive RODAS3 stepper. `autonomous = true` skips the df/dt term. Call
+/// [`Rosenbrock::reset`] after any discontinuity of the right-hand side.
+#[derive(Debug, Clone)]
+pub struct Rosenbrock<const N: usize, const D: usize> {
+    pub tol: Tolerances<N>,
+    pub max_step: f64,
+    pub min_step: f64,
+    pub autonomous: bool,
+    h: f64,
+    f0: Option<V<N>>,
+    pub accepted: usize,
+    pub rejected: usize,
+    pub evaluations: usize,
+    pub jacobians: usize,
+}
+
+impl<const N: usize, const D: usize> Rosenbrock<N, D> {
+    pub fn new(tol: Tolerances<N>, max_step: f64) -> Self {
+        assert!(D <= N, "dynamic part larger than the state");
+        Rosenbrock {
+            tol,
+            max_step,
+            min_step: 1e-14,
+            autonomous: true,
+            h: 0.0,
+            f0: None,
+            accepted: 0,
+            rejected: 0,
+            evaluations: 0,
+            jacobians: 0,
+        }
+    }
+
+    /// Forget f0 and pick a new first step at the next call.
+    pub fn reset(&mut self) {
+        self.f0 = None;
+    }
+
+    /// The step size the next call starts from (0 before the first step).
+    pub fn next_step_size(&self) -> f64 {
+        self.h
+    }
+
+    fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
+        let mut s = 0.0;
+        for i in 0..N {
+            let sc = self.tol.atol[i] + self.tol.rtol * y0[i].abs().max(y1[i].abs());
+            let r = e[i] / sc;
+            s += r * r;
+        }
+        (s / N as f64).sqrt()
+    }
+
+    /// Hairer's starting step (Solving ODEs I, II.4) for a method of order 3.
+    fn initial_step<F: FnMut(f64, &V<N>) -> V<N>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+    ) -> f64 {
+        let sc = |i: usize| self.tol.atol[i] + self.tol.rtol * y[i].abs();
+        let (mut d0, mut d1) = (0.0, 0.0);
+        for i in 0..N {
+            d0 += (y[i] / sc(i)).powi(2);
+            d1 += (f0[i] / sc(i)).powi(2);
+        }
+        let (d0, d1) = ((d0 / N as f64).sqrt(), (d1 / N as f64).sqrt());
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let h0 = h0.min(self.max_step);
+        let f1 = f(t + h0, &(y + f0 * h0));
+        self.evaluations += 1;
+        let mut d2 = 0.0;
+        for i in 0..N {
+            d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);
+        }
+        let d2 = (d2 / N as f64).sqrt() / h0;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / 4.0)
+        };
+        (100.0 * h0).min(h1).min(self.max_step)
+    }
+
+    /// One RODAS3 step of size h from (t, y) with Jacobian `jac` and f0 = f(t, y); returns
+    /// y1 and the error estimate, or None when the iteration matrix is singular.
+    #[allow(clippy::too_many_arguments)]
+    pub fn attempt<F: FnMut(f64, &V<N>) -> V<N>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+        jac: &SMatrix<f64, N, D>,
+        dfdt: &V<N>,
+        h: f64,
+    ) -> Option<(V<N>, V<N>)> {
+        let hg = h * GAMMA;
+        let mut g = -jac.fixed_rows::<D>(0).into_owned();
+        for i in 0..D {
+            g[(i, i)] += 1.0 / hg;
+        }
+        let lu = Lu::new(g)?;
+        // Solves G*K = r with the quadrature rows K_q = h*gamma*(r_q + J_q*K_d).
+        let solve = |r: V<N>| -> Option<V<N>> {
+            let kd = lu.solve(r.fixed_rows::<D>(0).into_owned());
+            let jk = jac * kd;
+            let mut k = V::<N>::zeros();
+            for i in 0..N {
+                k[i] = if i < D { kd[i] } else { hg * (r[i] + jk[i]) };
+            }
+            k.iter().all(|x| x.is_finite()).then_some(k)
+        };
+        let nonaut = !self.autonomous;
+        let dt = |gi: f64| {
+            if nonaut {
+                dfdt * (h * gi)
+            } else {
+                V::<N>::zeros()
+            }
+        };
+        let k1 = solve(f0 + dt(GAMMA1))?;
+        // A21 = 0: stage 2 evaluates f at y0 again.
+        let k2 = solve(f0 + k1 * (C21 / h) + dt(GAMMA2))?;
+        let y3 = y + k1 * A31;
+        let f3 = f(t + ALPHA3 * h, &y3);
+        let k3 = solve(f3 + (k1 * C31 + k2 * C32) / h)?;
+        let y4 = y + k1 * A41 + k3 * A43;
+        let f4 = f(t + ALPHA4 * h, &y4);
+        let k4 = solve(f4 + (k1 * C41 + k2 * C42 + k3 * C43) / h)?;
+        self.evaluations += 2;
+        let y1 = y + k1 * M1 + k3 * M3 + k4 * M4;
+        Some((y1, k4))
+    }
+
+    /// Takes one accepted step from (t, y), no further than `t_end`. `jac(t, y, f0)`
+    /// gives the Jacobian's first D columns.
+    pub fn step<F, J>(
+        &mut self,
+        f: &mut F,
+        jac: &mut J,
+        t: f64,
+        y: &V<N>,
+        t_end: f64,
+    ) -> Result<RosStep<N>, StepFailure>
+    where
+        F: FnMut(f64, &V<N>) -> V<N>,
+        J: FnMut(&mut F, f64, &V<N>, &V<N>) -> SMatrix<f64, N, D>,
+    {
+        let f0 = match self.f0 {
+            Some(k) => k,
+            None => {
+                let k = f(t, y);
+                self.evaluations += 1;
+                self.h = self.initial_step(f, t, y, &k);
+                k
+            }
+        };
+        let j = jac(f, t, y, &f0);
+        self.jacobians += 1;
+        let dfdt = if self.autonomous {
+            V::<N>::zeros()
+        } else {
+            let dt = f64::EPSILON.sqrt() * t.abs().max(1e-5);
+            self.evaluations += 1;
+            (f(t + dt, y) - f0) / dt
+        };
+        let mut h = self.h.min(self.max_step);
+        loop {
+            let mut last = false;
+            if t + h >= t_end {
+                h = t_end - t;
+                last = true;
+            }
+            if h < self.min_step && !last {
+                return Err(StepFailure { t, h });
+            }
+            let res = self.attempt(f, t, y, &f0, &j, &dfdt, h);
+            let err = match &res {
+                Some((y1, e)) => self.err_norm(y, y1, e),
+                None => f64::INFINITY,
+            };
+            if err <= 1.0 {
+                let (y1, _) = res.expect("finite error implies a solution");
+                let f1 = f(t + h, &y1);
+                self.evaluations += 1;
+                if f1.iter().all(|x| x.is_finite()) {
+                    let fac = if err == 0.0 {
+                        6.0
+                    } else {
+                        (0.9 * err.powf(-1.0 / ELO)).clamp(0.2, 6.0)
+                    };
+                    self.accepted += 1;
+                    if !last {
+                        self.h = (h * fac).min(self.max_step);
+                    }
+                    self.f0 = Some(f1);
+                    return Ok(RosStep {
+                        t0: t,
+                        h,
+                        y0: *y,
+                        y1,
+                        f0,
+                        f1,
+                    });
+                }
+            }
+            self.rejected += 1;
+            let fac = if err.is_finite() {
+                (0.9 * err.powf(-1.0 / ELO)).clamp(0.1, 0.9)
+            } else {
+                0.1
+            };
+            h *= fac;
+            if h < self.min_step {
+                return Err(StepFailure { t, h });
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fd<const N: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+    ) -> SMatrix<f64, N, N> {
+        fd_jacobian::<N, N, F>(f, t, y, f0, &V::<N>::repeat(1e-3), &[true; N])
+    }
+
+    /// Global error at t = 1 with n fixed steps.
+    fn fixed_steps<const N: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+        mut f: F,
+        y0: V<N>,
+        n: usize,
+        autonomous: bool,
+    ) -> V<N> {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: V::<N>::repeat(1e-6),
+        };
+        let mut r = Rosenbrock::<N, N>::new(tol, 1.0);
+        r.autonomous = autonomous;
+        let h = 1.0 / n as f64;
+        let mut y = y0;
+        for k in 0..n {
+            let t = k as f64 * h;
+            let f0 = f(t, &y);
+            let j = fd(&mut f, t, &y, &f0);
+            let dt = 1e-7;
+            let dfdt = (f(t + dt, &y) - f0) / dt;
+            y = r.attempt(&mut f, t, &y, &f0, &j, &dfdt, h).unwrap().0;
+        }
+        y
+    }
+
+    /// Observed global order on a nonlinear problem with a known solution:
+    /// y' = -y^2 + [0, y_1 - y_2], y_1 = 1/(1 + t).
+    #[test]
+    fn third_order_convergence() {
+        let f = |_t: f64, y: &V<2>| V::<2>::new(-y[0] * y[0], y[0] - y[1]);
+        // y_2' = 1/(1+t) - y_2, y_2(0) = 0: y_2 = e^{-t} * integral e^s/(1+s) ds;
+        // reference from a very fine run.
+        let reference = fixed_steps(f, V::<2>::new(1.0, 0.0), 4096, true);
+        assert!((reference[0] - 0.5).abs() < 1e-9);
+        let mut errs = vec![];
+        for n in [8, 16, 32, 64] {
+            let y = fixed_steps(f, V::<2>::new(1.0, 0.0), n, true);
+            errs.push((y - reference).amax());
+        }
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(
+                (2.7..3.5).contains(&order),
+                "observed order {order}, errors {errs:?}"
+            );
+        }
+    }
+
+    /// Prothero-Robinson y' = lambda*(y - g) + g', g = sin t, lambda = -1e6: large steps
+    /// (h*|lambda| = 1e5) stay stable and accurate (stiffly accurate, L-stable).
+    #[test]
+    fn prothero_robinson_stiff() {
+        let lam = -1e6;
+        let f = move |t: f64, y: &V<1>| V::<1>::new(lam * (y[0] - t.sin()) + t.cos());
+        for n in [10, 20, 40] {
+            let y = fixed_steps(f, V::<1>::new(0.0), n, false);
+            let e = (y[0] - 1f64.sin()).abs();
+            assert!(e < 1e-6, "n = {n}: error {e}");
+        }
+    }
+
+    /// Van der Pol, mu = 1000, over one relaxation period: the adaptive stepper finishes
+    /// in a bounded number of steps and agrees with itself at a tighter tolerance.
+    #[test]
+    fn van_der_pol_stiff() {
+        let mu = 1000.0;
+        let run = |rtol: f64| {
+            let tol = Tolerances {
+                rtol,
+                atol: V::<2>::repeat(rtol),
+            };
+            let mut r = Rosenbrock::<2, 2>::new(tol, 100.0);
+            let mut f =
+                |_t: f64, y: &V<2>| V::<2>::new(y[1], mu * (1.0 - y[0] * y[0]) * y[1] - y[0]);
+            let mut jac = |f: &mut _, t, y: &V<2>, f0: &V<2>| fd(f, t, y, f0);
+            let (mut t, mut y) = (0.0, V::<2>::new(2.0, 0.0));
+            while t < 3000.0 {
+                let s = r.step(&mut f, &mut jac, t, &y, 3000.0).unwrap();
+                // The dense output stays between the step's ends' neighbourhood.
+                let ym = s.eval(s.t0 + 0.5 * s.h);
+                assert!(ym[0].abs() < 2.1);
+                t = s.t1();
+                y = s.y1;
+            }
+            (y, r.accepted + r.rejected)
+        };
+        let (y6, n6) = run(1e-6);
+        let (y8, n8) = run(1e-8);
+        assert!(n6 < 5_000 && n8 < 20_000, "steps {n6}, {n8}");
+        assert!((y6[0] - y8[0]).abs() < 1e-2, "{} vs {}", y6[0], y8[0]);
+        assert!(y8[0].abs() < 2.1);
+    }
+
+    /// The split solve (LU of the dynamic block, quadrature rows explicit) gives the full
+    /// solve's step: y' = -y^2 with the quadrature e' = y^2 (so y + e stays 1).
+    #[test]
+    fn quadrature_split_matches_full_solve() {
+        let mut f = |_t: f64, y: &V<2>| V::<2>::new(-y[0] * y[0], y[0] * y[0]);
+        let y0 = V::<2>::new(1.0, 0.0);
+        let f0 = f(0.0, &y0);
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: V::<2>::repeat(1e-6),
+        };
+        let jf = fd(&mut f, 0.0, &y0, &f0);
+        let js = fd_jacobian::<2, 1, _>(&mut f, 0.0, &y0, &f0, &V::<2>::repeat(1e-3), &[true]);
+        let z = V::<2>::zeros();
+        let full = Rosenbrock::<2, 2>::new(tol, 1.0)
+            .attempt(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
+            .unwrap();
+        let split = Rosenbrock::<2, 1>::new(tol, 1.0)
+            .attempt(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
+            .unwrap();
+        assert!(
+            (full.0 - split.0).amax() < 1e-14,
+            "{:?} vs {:?}",
+            full.0,
+            split.0
+        );
+        assert!((split.0[0] + split.0[1] - 1.0).abs() < 1e-14);
+        assert!((split.0[0] - 1.0 / 1.1).abs() < 1e-4);
+    }
+
+    /// The small LU agrees with nalgebra's on a pivoting-heavy 7 x 7 system.
+    #[test]
+    fn lu_solves() {
+        let m = SMatrix::<f64, 7, 7>::from_fn(|i, j| {
+            if i == j {
+                1e-3 * (i + 1) as f64
+            } else {
+                ((i * 7 + j) as f64 * 0.37).sin()
+            }
+        });
+        let b = SVector::<f64, 7>::from_fn(|i, _| (i as f64).cos());
+        let x = Lu::new(m).unwrap().solve(b);
+        assert!((m * x - b).amax() < 1e-12);
+        let x_ref = m.lu().solve(&b).unwrap();
+        assert!((x - x_ref).amax() < 1e-10 * x_ref.amax());
+        assert!(Lu::new(SMatrix::<f64, 7, 7>::zeros()).is_none());
+    }
+
+    /// The dense output is third order: the mid-step error of the harmonic oscillator
+    /// shrinks ~16x per halving of h (local error O(h^4)).
+    #[test]
+    fn dense_output_order() {
+        let mut errs = vec![];
+        for h in [0.1, 0.05, 0.025] {
+            let y0 = V::<2>::new(1.0, 0.0);
+            let y1 = V::<2>::new(f64::cos(h), -f64::sin(h));
+            let s = RosStep {
+                t0: 0.0,
+                h,
+                y0,
+                y1,
+                f0: V::<2>::new(0.0, -1.0),
+                f1: V::<2>::new(-f64::sin(h), -f64::cos(h)),
+            };
+            errs.push((s.eval(0.5 * h)[0] - f64::cos(0.5 * h)).abs());
+        }
+        for w in errs.windows(2) {
+            assert!(w[0] / w[1] > 12.0, "{errs:?}");
+        }
+    }
+}

@@ -1,0 +1,357 @@
+//! One jump of the compressible model ([`crate::model::compressible`]), integrated by
+//! RODAS3 with event location on its dense output. [`crate::jump::simulate`] calls this
+//! when any fidelity effect is on; the outputs are the same types as the paper model's.
+//!
+//! Events (each when its function falls from > 0 to <= 0), located to `EVENT_TIME_TOL`:
+//! - stroke end: L - x;
+//! - separation: net push F - B*v (armed once it has been positive: the jump starts
+//!   from rest with zero chamber pressures);
+//! - the accumulator starts holding oil (P0 - p_a) or gives back the last of it
+//!   (p_a - P0 without throttle, V0 - V_gas with one): the right-hand side switches
+//!   and the stepper restarts.
+
+use std::cell::Cell;
+
+use crate::integrator::{fd_jacobian, find_root, Rosenbrock, Tolerances};
+use crate::jump::{
+    EndReason, EnergyAudit, Jump, JumpSummary, Sample, SimError, SimOptions, SwitchEvent,
+    SwitchKind, EVENT_TIME_TOL,
+};
+use crate::model::compressible::{idx, CompressibleActuator, Outputs, State, N, ND};
+use crate::model::AccumulatorMode;
+use crate::params::ActuatorParams;
+
+/// Typical magnitudes of the state components (for tolerances and FD increments).
+fn scales(sys: &CompressibleActuator) -> State {
+    let x = sys.cylinder.stroke;
+    let v = sys.valve.rated_flow / sys.cylinder.area_a;
+    let p = sys.supply_pressure;
+    let omega = sys.spool.map_or(1.0, |s| s.omega);
+    let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
+    let e = sys.supply_pressure * sys.cylinder.area_a * sys.cylinder.stroke;
+    State::from_column_slice(&[x, v, p, p, 1.0, omega, vol, e, e, e, e, e, e, e])
+}
+
+fn accumulator_event(sys: &CompressibleActuator, y: &State, mode: AccumulatorMode) -> f64 {
+    match (mode, sys.accumulator) {
+        (AccumulatorMode::Empty, Some(a)) => a.precharge - y[idx::P_A],
+        (AccumulatorMode::Holding, Some(a)) => {
+            if sys.throttle.is_some() {
+                a.volume - y[idx::GAS_VOLUME]
+            } else {
+                y[idx::P_A] - a.precharge
+            }
+        }
+        _ => 1.0,
+    }
+}
+
+#[inline]
+fn event_functions(
+    sys: &CompressibleActuator,
+    y: &State,
+    o: &Outputs,
+    mode: AccumulatorMode,
+    armed: bool,
+) -> [f64; 3] {
+    [
+        sys.cylinder.stroke - y[idx::X],
+        if armed { o.net_push } else { 1.0 },
+        accumulator_event(sys, y, mode),
+    ]
+}
+
+fn sample_of(
+    sys: &CompressibleActuator,
+    t: f64,
+    y: &State,
+    o: &Outputs,
+    mode: AccumulatorMode,
+) -> Sample {
+    let v = y[idx::V];
+    Sample {
+        time: t,
+        p_supply: sys.supply_pressure,
+        p_tank: sys.tank_pressure,
+        p_a: o.p_a,
+        p_b: o.p_b,
+        p_gas: o.p_gas,
+        q_valve: o.q_v,
+        q_accumulator: o.q_c,
+        q_a: o.q_a,
+        q_b: o.q_b,
+        gas_volume: o.gas_volume,
+        position: y[idx::X],
+        velocity: v,
+        acceleration: o.acceleration,
+        force: o.force,
+        power: o.force * v,
+        valve_opening: o.opening,
+        in_contact: true,
+        accumulator_holding: mode == AccumulatorMode::Holding,
+    }
+}
+
+#[derive(Default)]
+struct Peaks {
+    power: f64,
+    p_a: f64,
+    p_b: f64,
+    p_gas: f64,
+    oil: f64,
+}
+
+impl Peaks {
+    fn update(&mut self, sys: &CompressibleActuator, y: &State, o: &Outputs) {
+        self.power = self.power.max(o.force * y[idx::V]);
+        self.p_a = self.p_a.max(o.p_a);
+        self.p_b = self.p_b.max(o.p_b);
+        self.p_gas = self.p_gas.max(o.p_gas);
+        if let Some(a) = sys.accumulator {
+            self.oil = self.oil.max(a.volume - o.gas_volume);
+        }
+    }
+}
+
+/// Most accumulator switches in one jump before the run is declared chattering.
+const MAX_SWITCHES: usize = 10_000;
+
+/// The jump with compressible oil; `params` and `opts` are already checked.
+pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
+    let sys = CompressibleActuator::new(params, opts.valve_opening);
+    // Stalled, fully pressurised: can the actuator push at all?
+    let stall = sys.cylinder.force(sys.supply_pressure, sys.tank_pressure);
+    if stall <= 0.0 {
+        return Err(SimError::NoMotion(stall));
+    }
+    let mut y = sys.initial_state();
+    let mut t = 0.0;
+    let mut mode = sys.mode_for(&y);
+    let o0 = sys.outputs(&y, mode);
+    let mut armed = o0.net_push > 0.0;
+
+    let sc = scales(&sys);
+    let tol = Tolerances {
+        rtol: opts.rtol,
+        atol: sc * opts.rtol,
+    };
+    let active = sys.fd_states();
+    // The outputs of the last right-hand side evaluation: after an accepted step that is
+    // f(y1), which gives the next step's Jacobian and this step's events without
+    // another evaluation.
+    let last: Cell<Option<(State, Outputs)>> = Cell::new(None);
+    let outputs_at = |y: &State, m: AccumulatorMode| match last.get() {
+        Some((yl, o)) if yl == *y => o,
+        _ => sys.outputs(y, m),
+    };
+    let mut stepper = Rosenbrock::<N, ND>::new(tol, opts.max_step);
+    let mut trace = Vec::new();
+    let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
+    if let Some(rate) = opts.sample_rate {
+        trace.reserve((0.15 * rate) as usize + 1);
+        trace.push(sample_of(&sys, 0.0, &y, &o0, mode));
+    }
+    let mut next_sample: u64 = 1;
+    let mut peaks = Peaks::default();
+    peaks.update(&sys, &y, &o0);
+    let mut events = Vec::new();
+    let mut empty_time = None;
+    let mut switches = 0usize;
+    let mut g_prev: Option<[f64; 3]> = None;
+
+    let end_reason = loop {
+        let m = mode;
+        last.set(None);
+        let mut rhs = |_t: f64, y: &State| {
+            let o = sys.outputs(y, m);
+            last.set(Some((*y, o)));
+            sys.derivative_from(y, &o, m)
+        };
+        let mut jac = |f: &mut _, t: f64, y: &State, f0: &State| {
+            let o = outputs_at(y, m);
+            let mut j = fd_jacobian::<N, ND, _>(f, t, y, f0, &sc, &active);
+            sys.analytic_columns(y, &o, &mut j);
+            j
+        };
+        let step = stepper
+            .step(&mut rhs, &mut jac, t, &y, opts.max_time)
+            .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
+
+        // Earliest event in this step; g at the start is the last step's g at its end.
+        let g0 = match g_prev {
+            Some(g) => g,
+            None => event_functions(&sys, &step.y0, &sys.outputs(&step.y0, m), m, armed),
+        };
+        let o1 = outputs_at(&step.y1, m);
+        let g1 = event_functions(&sys, &step.y1, &o1, m, armed);
+        let mut hit: Option<(f64, usize)> = None;
+        for i in 0..3 {
+            if g0[i] < 0.0 || g1[i] > 0.0 {
+                continue;
+            }
+            let g = |tt: f64| {
+                let ys = step.eval(tt);
+                event_functions(&sys, &ys, &sys.outputs(&ys, m), m, armed)[i]
+            };
+            // A phase that starts on its boundary: bracket from a point inside where g > 0.
+            let mut a = step.t0;
+            if g0[i] == 0.0 {
+                let mut tm = step.t0 + 0.5 * step.h;
+                a = f64::NAN;
+                for _ in 0..60 {
+                    if g(tm) > 0.0 {
+                        a = tm;
+                        break;
+                    }
+                    tm = step.t0 + 0.5 * (tm - step.t0);
+                }
+            }
+            let te = if a.is_nan() {
+                step.t0
+            } else {
+                find_root(g, a, step.t1(), EVENT_TIME_TOL)
+            };
+            if hit.is_none_or(|(th, _)| te < th) {
+                hit = Some((te, i));
+            }
+        }
+        let t_end = hit.map_or(step.t1(), |(te, _)| te);
+
+        if let Some(dt) = dt_sample {
+            loop {
+                let ts = next_sample as f64 * dt;
+                if ts > t_end {
+                    break;
+                }
+                let ys = step.eval(ts);
+                let o = sys.outputs(&ys, m);
+                peaks.update(&sys, &ys, &o);
+                trace.push(sample_of(&sys, ts, &ys, &o, m));
+                next_sample += 1;
+            }
+        }
+
+        t = t_end;
+        g_prev = None;
+        if hit.is_none() {
+            y = step.y1;
+            peaks.update(&sys, &y, &o1);
+            if !armed && o1.net_push > 0.0 {
+                armed = true;
+            } else {
+                g_prev = Some(g1);
+            }
+        } else {
+            y = step.truncated_state(t_end);
+            let o = sys.outputs(&y, m);
+            peaks.update(&sys, &y, &o);
+            armed |= o.net_push > 0.0;
+        }
+        let Some((_, which)) = hit else {
+            if t >= opts.max_time {
+                return Err(SimError::Timeout(opts.max_time));
+            }
+            continue;
+        };
+        let push = |events: &mut Vec<SwitchEvent>, y: &State, kind| {
+            events.push(SwitchEvent {
+                time: t,
+                kind,
+                position: y[idx::X],
+                velocity: y[idx::V],
+            })
+        };
+        match which {
+            0 => {
+                y[idx::X] = sys.cylinder.stroke;
+                push(&mut events, &y, SwitchKind::StrokeEnd);
+                break EndReason::StrokeEnd;
+            }
+            1 => {
+                push(&mut events, &y, SwitchKind::Separation);
+                break EndReason::Separation;
+            }
+            _ => {
+                let a = sys
+                    .accumulator
+                    .expect("accumulator events need an accumulator");
+                switches += 1;
+                if switches > MAX_SWITCHES {
+                    return Err(SimError::StepFailure {
+                        t,
+                        h: stepper.next_step_size(),
+                    });
+                }
+                if mode == AccumulatorMode::Holding {
+                    // Exactly empty: gas back at V0 (and chamber A at P0 without throttle).
+                    if sys.throttle.is_some() {
+                        y[idx::GAS_VOLUME] = a.volume;
+                    } else {
+                        y[idx::P_A] = a.precharge;
+                    }
+                    mode = AccumulatorMode::Empty;
+                    empty_time.get_or_insert(t);
+                    push(&mut events, &y, SwitchKind::AccumulatorEmpty);
+                } else {
+                    // Starts taking oil at p_a = P0 with the gas at V0.
+                    y[idx::P_A] = a.precharge;
+                    y[idx::GAS_VOLUME] = a.volume;
+                    mode = AccumulatorMode::Holding;
+                    push(&mut events, &y, SwitchKind::AccumulatorCharging);
+                }
+                stepper.reset();
+            }
+        }
+    };
+
+    let v = y[idx::V];
+    let kinetic = sys.load.kinetic_energy(v);
+    let gas = sys.gas_energy(&y, mode);
+    let energy = EnergyAudit {
+        supply: y[idx::E_SUPPLY],
+        tank: y[idx::E_TANK],
+        throttling: y[idx::E_VALVE],
+        friction: y[idx::E_FRICTION],
+        gas_stored: gas,
+        kinetic,
+        inlet_throttling: y[idx::E_INLET],
+        leakage: y[idx::E_LEAKAGE],
+        oil_compression: y[idx::E_COMPRESSION],
+        residual: y[idx::E_SUPPLY]
+            - (y[idx::E_TANK]
+                + y[idx::E_VALVE]
+                + y[idx::E_FRICTION]
+                + y[idx::E_INLET]
+                + y[idx::E_LEAKAGE]
+                + y[idx::E_COMPRESSION]
+                + gas
+                + kinetic),
+    };
+    let acc = params.accumulator;
+    Ok(Jump {
+        summary: JumpSummary {
+            takeoff_velocity: v,
+            kinetic_energy: kinetic,
+            separation_time: t,
+            separation_position: y[idx::X],
+            end_reason,
+            energy,
+            peak_power: peaks.power,
+            peak_chamber_a_pressure: peaks.p_a,
+            peak_chamber_b_pressure: peaks.p_b,
+            peak_gas_pressure: peaks.p_gas,
+            peak_oil_volume: peaks.oil,
+            accumulator_empty_time: empty_time,
+            accumulator_enabled: acc.enabled,
+            precharge_pressure: if acc.enabled {
+                acc.precharge_pressure
+            } else {
+                0.0
+            },
+            accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
+            events,
+            steps: stepper.accepted,
+        },
+        trace,
+    })
+}

@@ -1,0 +1,589 @@
+//! The actuator with compressible oil (co-simulation grade; beyond the paper's Section II
+//! assumptions 2 and 3). Chamber pressures are states; optional spool dynamics,
+//! accumulator inlet throttle and internal leakage. Settings: [`crate::fidelity`].
+//!
+//! ```text
+//! Oil with entrained air (mixture law, e.g. Merritt, "Hydraulic Control Systems" (1967)
+//! sec. 2.5; Gholizadeh, Burton & Schoenau, "Fluid bulk modulus: a literature survey",
+//! Int. J. Fluid Power 12(3) (2011)), p_abs = p + p_atm, R = X0/(1 - X0)*(p_atm/p_abs)^(1/n_air):
+//!   beta_eff(p) = (1 + R) / (1/beta_l + R/(n_air*p_abs))          (X0 = 0: beta_l)
+//! Chamber nodes (volumes V_A = V_dA + V_line + A_p*x, V_B = V_dB + alpha*A_p*(L - x)):
+//!   C_A*dp_a/dt = q_v + q_c - q_l - A_p*v          C_A = V_A/beta_eff(p_a) [+ C_gas]
+//!   C_B*dp_b/dt = q_l + alpha*A_p*v - q_bt         C_B = V_B/beta_eff(p_b)
+//!   p >= 0 (cavitation: dp/dt is clipped at 0 while p <= 0)
+//! Valve edges (eq. 1-3 with a laminar region of width p_lam around dp = 0):
+//!   q = u*K_v*dp/(dp^2 + p_lam^2)^(1/4),  K_v = q_n/sqrt(p_n),  u = clamp(x_v/x_vmax, -1, 1)
+//! Spool (optional): u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u'; otherwise u = u_cmd.
+//! Accumulator (eq. 9-12), while it holds oil (p_a > P0, or V_gas < V0 with a throttle):
+//!   no throttle: V_gas = V0*(P0/p_a)^(1/n) exactly, C_gas = V_gas/(n*p_a),
+//!                q_c = dV_gas/dt = -C_gas*dp_a/dt                   (eq. 10, 12)
+//!   throttle:    q_c = dV_gas/dt = -K_t*dp/(dp^2 + p_lam^2)^(1/4), dp = p_a - P_gas(V_gas)
+//!   empty (V_gas = V0 and p_a <= P0): q_c = 0
+//! Leakage: q_l = c_l*(p_a - p_b).
+//! Load (eq. 13, 14): F = p_a*A_p - p_b*alpha*A_p, m*dv/dt = F - B*v while F - B*v > 0.
+//! Energy: the oil's compression work is integrated as sum p*(V/beta_eff)*dp/dt, so
+//!   supply = tank + valve + friction + inlet throttle + leakage + compression + gas + kinetic.
+//! ```
+
+use nalgebra::SVector;
+
+use super::{Accumulator, AccumulatorMode, Cylinder, Load, ServoValve};
+use crate::params::ActuatorParams;
+
+/// Dynamic states (the Rosenbrock Jacobian's columns).
+pub const ND: usize = 7;
+/// All states: dynamic + energy integrals.
+pub const N: usize = 14;
+pub type State = SVector<f64, N>;
+
+/// Indices into [`State`].
+pub mod idx {
+    pub const X: usize = 0;
+    pub const V: usize = 1;
+    pub const P_A: usize = 2;
+    pub const P_B: usize = 3;
+    /// Spool opening u = x_v/x_vmax (constant u_cmd without spool dynamics).
+    pub const SPOOL: usize = 4;
+    pub const SPOOL_RATE: usize = 5;
+    /// V_gas; a state only with the inlet throttle (else it follows p_a).
+    pub const GAS_VOLUME: usize = 6;
+    pub const E_SUPPLY: usize = 7;
+    pub const E_TANK: usize = 8;
+    pub const E_VALVE: usize = 9;
+    pub const E_FRICTION: usize = 10;
+    pub const E_INLET: usize = 11;
+    pub const E_LEAKAGE: usize = 12;
+    pub const E_COMPRESSION: usize = 13;
+}
+
+/// Atmospheric pressure for the entrained-air law (Pa); model pressures are gauge.
+pub const P_ATM: f64 = 101_325.0;
+
+/// Oil with optional entrained air.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Oil {
+    /// beta_l (Pa)
+    pub bulk_modulus: f64,
+    /// X0/(1 - X0): air-to-liquid volume ratio at p_atm (-)
+    pub air_ratio: f64,
+    /// n_air (-)
+    pub air_index: f64,
+}
+
+impl Oil {
+    /// beta_eff(p) (Pa) at gauge pressure p >= 0.
+    #[inline]
+    pub fn bulk_modulus_at(&self, p: f64) -> f64 {
+        if self.air_ratio == 0.0 {
+            return self.bulk_modulus;
+        }
+        let p_abs = p + P_ATM;
+        let r = self.air_ratio * (P_ATM / p_abs).powf(1.0 / self.air_index);
+        (1.0 + r) / (1.0 / self.bulk_modulus + r / (self.air_index * p_abs))
+    }
+}
+
+/// Orifice flow with a laminar region: K*dp/(dp^2 + p_lam^2)^(1/4); turbulent K*sqrt(|dp|)
+/// for |dp| >> p_lam, linear with finite slope K/sqrt(p_lam) at dp = 0.
+#[inline]
+fn orifice(k: f64, dp: f64, p_lam: f64) -> f64 {
+    k * dp / (dp * dp + p_lam * p_lam).sqrt().sqrt()
+}
+
+/// Second-order spool.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Spool {
+    /// w_n (rad/s)
+    pub omega: f64,
+    /// zeta (-)
+    pub zeta: f64,
+}
+
+/// Every algebraic quantity at one instant (SI; flows with the paper's signs).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outputs {
+    pub p_a: f64,
+    pub p_b: f64,
+    /// P_gas (Pa); P0 while empty, 0 when disabled
+    pub p_gas: f64,
+    /// V_gas (m^3); 0 when disabled
+    pub gas_volume: f64,
+    /// Effective opening u (-)
+    pub opening: f64,
+    /// Valve flow into chamber A (m^3/s)
+    pub q_v: f64,
+    /// Accumulator flow, > 0 when it gives oil (m^3/s)
+    pub q_c: f64,
+    /// q_v + q_c: into chamber A's port (m^3/s)
+    pub q_a: f64,
+    /// Valve flow out of chamber B (m^3/s)
+    pub q_b: f64,
+    /// Leakage A -> B (m^3/s)
+    pub q_leak: f64,
+    pub force: f64,
+    pub net_push: f64,
+    pub acceleration: f64,
+    pub dp_a: f64,
+    pub dp_b: f64,
+    pub supply_power: f64,
+    pub tank_power: f64,
+    pub valve_power: f64,
+    pub friction_power: f64,
+    pub inlet_power: f64,
+    pub leakage_power: f64,
+    pub compression_power: f64,
+    /// Gas compliance C_gas (m^3/Pa) of the throttle-free accumulator, 0 otherwise.
+    pub gas_compliance: f64,
+    /// Oil compliances V/beta_eff of chambers A and B (m^3/Pa).
+    pub compliance_a: f64,
+    pub compliance_b: f64,
+    /// Chamber A (B) is at the cavitation floor with dp/dt clipped to 0.
+    pub cavitating_a: bool,
+    pub cavitating_b: bool,
+    pub cavitating: bool,
+}
+
+/// The compressible actuator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompressibleActuator {
+    pub supply_pressure: f64,
+    pub tank_pressure: f64,
+    pub valve: ServoValve,
+    pub cylinder: Cylinder,
+    pub load: Load,
+    pub accumulator: Option<Accumulator>,
+    pub oil: Oil,
+    /// V_dA + V_line (m^3)
+    pub dead_volume_a: f64,
+    /// V_dB (m^3)
+    pub dead_volume_b: f64,
+    pub spool: Option<Spool>,
+    /// K_t = q_r/sqrt(dp_r) (m^3/(s*Pa^0.5)) of the inlet throttle
+    pub throttle: Option<f64>,
+    /// c_l (m^3/(s*Pa)), 0 without leakage
+    pub leakage: f64,
+    /// Commanded opening u_cmd (-)
+    pub command: f64,
+    /// K_v = q_n/sqrt(p_n)
+    k_valve: f64,
+    /// Laminar transition of the valve edges (Pa)
+    p_lam_valve: f64,
+    /// Laminar transition of the inlet throttle (Pa)
+    p_lam_throttle: f64,
+}
+
+/// Width p_lam of the orifices' laminar region (Pa): a short orifice turns laminar below
+/// a critical Reynolds number, i.e. a drop of the order of 0.1 bar. It keeps the
+/// Jacobian finite where a flow reverses (and the throttle's gas-chamber mode tame).
+pub const LAMINAR_PRESSURE: f64 = 1e4;
+
+impl CompressibleActuator {
+    /// From the settings, with the valve commanded to `command` from t = 0.
+    pub fn new(p: &ActuatorParams, command: f64) -> Self {
+        let f = &p.fidelity;
+        let accumulator = p
+            .accumulator
+            .enabled
+            .then(|| Accumulator::from(&p.accumulator));
+        let x0 = f.compressibility.air_fraction;
+        let throttle = (f.accumulator_throttle.enabled && accumulator.is_some()).then(|| {
+            f.accumulator_throttle.rated_flow / f.accumulator_throttle.rated_pressure_drop.sqrt()
+        });
+        CompressibleActuator {
+            supply_pressure: p.supply_pressure,
+            tank_pressure: p.tank_pressure,
+            valve: ServoValve::from(&p.valve),
+            cylinder: Cylinder::from(&p.cylinder),
+            load: Load::from(&p.load),
+            accumulator,
+            oil: Oil {
+                bulk_modulus: f.compressibility.bulk_modulus,
+                air_ratio: x0 / (1.0 - x0),
+                air_index: f.compressibility.air_polytropic_index,
+            },
+            dead_volume_a: f.dead_volume_a
+                + if accumulator.is_some() {
+                    f.line_volume
+                } else {
+                    0.0
+                },
+            dead_volume_b: f.dead_volume_b,
+            spool: f.spool.enabled.then_some(Spool {
+                omega: 2.0 * std::f64::consts::PI * f.spool.natural_frequency,
+                zeta: f.spool.damping_ratio,
+            }),
+            throttle,
+            leakage: if f.leakage.enabled {
+                f.leakage.coefficient
+            } else {
+                0.0
+            },
+            command,
+            k_valve: p.valve.rated_flow / p.valve.rated_pressure_drop.sqrt(),
+            p_lam_valve: LAMINAR_PRESSURE,
+            p_lam_throttle: LAMINAR_PRESSURE,
+        }
+    }
+
+    /// At rest at x = 0, both chambers at tank pressure, spool closed (or at u_cmd without
+    /// spool dynamics), gas at V0, zero energies.
+    pub fn initial_state(&self) -> State {
+        let mut y = State::zeros();
+        y[idx::P_A] = self.tank_pressure;
+        y[idx::P_B] = self.tank_pressure;
+        y[idx::SPOOL] = if self.spool.is_some() {
+            0.0
+        } else {
+            self.command
+        };
+        y[idx::GAS_VOLUME] = self.accumulator.map_or(0.0, |a| {
+            a.gas_volume_at(self.tank_pressure.max(a.precharge))
+        });
+        y
+    }
+
+    /// The accumulator's mode: holding while p_a > P0 (no throttle) or V_gas < V0.
+    pub fn mode_for(&self, y: &State) -> AccumulatorMode {
+        match self.accumulator {
+            None => AccumulatorMode::Disabled,
+            Some(a) => {
+                let holding = if self.throttle.is_some() {
+                    y[idx::GAS_VOLUME] < a.volume || y[idx::P_A] > a.precharge
+                } else {
+                    y[idx::P_A] > a.precharge
+                };
+                if holding {
+                    AccumulatorMode::Holding
+                } else {
+                    AccumulatorMode::Empty
+                }
+            }
+        }
+    }
+
+    /// V_A(x), V_B(x) (m^3).
+    #[inline]
+    pub fn chamber_volumes(&self, x: f64) -> (f64, f64) {
+        let c = &self.cylinder;
+        (
+            self.dead_volume_a + c.area_a * x,
+            self.dead_volume_b + c.area_b() * (c.stroke - x),
+        )
+    }
+
+    /// All algebraic quantities at state y in accumulator `mode`.
+    #[inline]
+    pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {
+        let (x, v) = (y[idx::X], y[idx::V]);
+        let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
+        let p_a = y[idx::P_A].max(0.0);
+        let p_b = y[idx::P_B].max(0.0);
+        let u = y[idx::SPOOL].clamp(-1.0, 1.0);
+        let (k, pl) = (self.k_valve, self.p_lam_valve);
+        let au = u.abs();
+
+        // Valve edges: u >= 0 P->A, B->T; u < 0 A->T, P->B.
+        let (q_v, q_b, q_supply, q_tank, valve_power) = if u >= 0.0 {
+            let q_v = au * orifice(k, p_s - p_a, pl);
+            let q_b = au * orifice(k, p_b - p_t, pl);
+            (q_v, q_b, q_v, q_b, (p_s - p_a) * q_v + (p_b - p_t) * q_b)
+        } else {
+            let q_at = au * orifice(k, p_a - p_t, pl);
+            let q_pb = au * orifice(k, p_s - p_b, pl);
+            (
+                -q_at,
+                -q_pb,
+                q_pb,
+                q_at,
+                (p_a - p_t) * q_at + (p_s - p_b) * q_pb,
+            )
+        };
+        let q_leak = self.leakage * (p_a - p_b);
+
+        let (v_a, v_b) = self.chamber_volumes(x);
+        let c_oil_a = v_a / self.oil.bulk_modulus_at(p_a);
+        let c_oil_b = v_b / self.oil.bulk_modulus_at(p_b);
+        let area_a = self.cylinder.area_a;
+        let area_b = self.cylinder.area_b();
+
+        // Accumulator: gas pressure, volume, throttled flow and gas compliance.
+        let (mut p_gas, mut gas_volume, mut q_c, mut c_gas, mut inlet_power) =
+            (0.0, 0.0, 0.0, 0.0, 0.0);
+        if let Some(acc) = self.accumulator {
+            p_gas = acc.precharge;
+            gas_volume = acc.volume;
+            if mode == AccumulatorMode::Holding {
+                match self.throttle {
+                    Some(kt) => {
+                        gas_volume = y[idx::GAS_VOLUME];
+                        p_gas = acc.gas_pressure(gas_volume);
+                        let q_in = orifice(kt, p_a - p_gas, self.p_lam_throttle);
+                        q_c = -q_in;
+                        inlet_power = (p_a - p_gas) * q_in;
+                    }
+                    None => {
+                        // On the polytrope at p_a (eq. 9); a stage slightly below P0 stays
+                        // on its continuation.
+                        let pg = p_a.max(1e-3 * acc.precharge);
+                        gas_volume = acc.gas_volume_at(pg);
+                        p_gas = pg;
+                        c_gas = gas_volume / (acc.polytropic_index * pg);
+                    }
+                }
+            }
+        }
+
+        // Node pressures.
+        let (mut cav_a, mut cav_b) = (false, false);
+        let net_a = if self.throttle.is_some() {
+            q_v + q_c - q_leak - area_a * v
+        } else {
+            q_v - q_leak - area_a * v
+        };
+        let mut dp_a = net_a / (c_oil_a + c_gas);
+        if y[idx::P_A] <= 0.0 && dp_a < 0.0 {
+            dp_a = 0.0;
+            cav_a = true;
+        }
+        if self.throttle.is_none() && c_gas > 0.0 {
+            q_c = -c_gas * dp_a;
+        }
+        let mut dp_b = (q_leak + area_b * v - q_b) / c_oil_b;
+        if y[idx::P_B] <= 0.0 && dp_b < 0.0 {
+            dp_b = 0.0;
+            cav_b = true;
+        }
+
+        let force = self.cylinder.force(p_a, p_b);
+        let net_push = self.load.net_push(force, v);
+        // At rest on the end stop the piston cannot be pulled back.
+        let acceleration = if x <= 0.0 && v <= 0.0 && net_push < 0.0 {
+            0.0
+        } else {
+            net_push / self.load.mass
+        };
+        Outputs {
+            p_a,
+            p_b,
+            p_gas,
+            gas_volume,
+            opening: u,
+            q_v,
+            q_c,
+            q_a: q_v + q_c,
+            q_b,
+            q_leak,
+            force,
+            net_push,
+            acceleration,
+            dp_a,
+            dp_b,
+            supply_power: p_s * q_supply,
+            tank_power: p_t * q_tank,
+            valve_power,
+            friction_power: self.load.friction(v) * v,
+            inlet_power,
+            leakage_power: (p_a - p_b) * q_leak,
+            compression_power: p_a * c_oil_a * dp_a + p_b * c_oil_b * dp_b,
+            gas_compliance: c_gas,
+            compliance_a: c_oil_a,
+            compliance_b: c_oil_b,
+            cavitating_a: cav_a,
+            cavitating_b: cav_b,
+            cavitating: cav_a || cav_b,
+        }
+    }
+
+    /// dy/dt while the piston pushes the load.
+    #[inline]
+    pub fn derivative(&self, y: &State, mode: AccumulatorMode) -> State {
+        self.derivative_from(y, &self.outputs(y, mode), mode)
+    }
+
+    /// dy/dt from the outputs `o` at y.
+    #[inline]
+    pub fn derivative_from(&self, y: &State, o: &Outputs, mode: AccumulatorMode) -> State {
+        let mut d = State::zeros();
+        d[idx::X] = y[idx::V];
+        d[idx::V] = o.acceleration;
+        d[idx::P_A] = o.dp_a;
+        d[idx::P_B] = o.dp_b;
+        if let Some(s) = self.spool {
+            d[idx::SPOOL] = y[idx::SPOOL_RATE];
+            d[idx::SPOOL_RATE] = s.omega * s.omega * (self.command - y[idx::SPOOL])
+                - 2.0 * s.zeta * s.omega * y[idx::SPOOL_RATE];
+        }
+        if self.throttle.is_some() && mode == AccumulatorMode::Holding {
+            d[idx::GAS_VOLUME] = o.q_c;
+        }
+        d[idx::E_SUPPLY] = o.supply_power;
+        d[idx::E_TANK] = o.tank_power;
+        d[idx::E_VALVE] = o.valve_power;
+        d[idx::E_FRICTION] = o.friction_power;
+        d[idx::E_INLET] = o.inlet_power;
+        d[idx::E_LEAKAGE] = o.leakage_power;
+        d[idx::E_COMPRESSION] = o.compression_power;
+        d
+    }
+
+    /// Jacobian columns to form by finite differences: p_a, p_b and, when they are
+    /// states, the spool opening and V_gas. x, v and the spool rate are analytic
+    /// ([`CompressibleActuator::analytic_columns`]).
+    pub fn fd_states(&self) -> [bool; ND] {
+        [
+            false,
+            false,
+            true,
+            true,
+            self.spool.is_some(),
+            false,
+            self.throttle.is_some(),
+        ]
+    }
+
+    /// Writes the Jacobian columns of x, v and the spool rate at y (outputs `o`) into `j`.
+    /// x enters through the chamber volumes only, v through the piston flows and friction:
+    /// ```text
+    ///   d(dp_a)/dx = -dp_a*(A_p/beta_a)/C_A        d(dp_b)/dx = dp_b*alpha*A_p/V_B
+    ///   d(dp_a)/dv = -A_p/C_A                       d(dp_b)/dv = alpha*A_p/C_B
+    ///   d(a)/dv = -B/m,  d(B*v^2)/dv = 2*B*v,  compression power by the product rule
+    /// ```
+    pub fn analytic_columns(&self, y: &State, o: &Outputs, j: &mut nalgebra::SMatrix<f64, N, ND>) {
+        let (x, v) = (y[idx::X], y[idx::V]);
+        let (v_a, v_b) = self.chamber_volumes(x);
+        let a_a = self.cylinder.area_a;
+        let a_b = self.cylinder.area_b();
+        let (ca, cb) = (o.compliance_a, o.compliance_b);
+        let c_a = ca + o.gas_compliance;
+        let dca_dx = a_a * ca / v_a;
+        let dcb_dx = -a_b * cb / v_b;
+        let (ddpa_dx, ddpa_dv) = if o.cavitating_a {
+            (0.0, 0.0)
+        } else {
+            (-o.dp_a * dca_dx / c_a, -a_a / c_a)
+        };
+        let (ddpb_dx, ddpb_dv) = if o.cavitating_b {
+            (0.0, 0.0)
+        } else {
+            (-o.dp_b * dcb_dx / cb, a_b / cb)
+        };
+        let mut cx = State::zeros();
+        cx[idx::P_A] = ddpa_dx;
+        cx[idx::P_B] = ddpb_dx;
+        cx[idx::E_COMPRESSION] =
+            o.p_a * (dca_dx * o.dp_a + ca * ddpa_dx) + o.p_b * (dcb_dx * o.dp_b + cb * ddpb_dx);
+        j.set_column(idx::X, &cx);
+        let mut cv = State::zeros();
+        cv[idx::X] = 1.0;
+        let stopped = x <= 0.0 && v <= 0.0 && o.net_push < 0.0;
+        let b = self.load.viscous_friction;
+        cv[idx::V] = if stopped { 0.0 } else { -b / self.load.mass };
+        cv[idx::P_A] = ddpa_dv;
+        cv[idx::P_B] = ddpb_dv;
+        cv[idx::E_FRICTION] = 2.0 * b * v;
+        cv[idx::E_COMPRESSION] = o.p_a * ca * ddpa_dv + o.p_b * cb * ddpb_dv;
+        j.set_column(idx::V, &cv);
+        if let Some(sp) = self.spool {
+            // Only the spool equations read the spool rate (linear).
+            j[(idx::SPOOL, idx::SPOOL_RATE)] = 1.0;
+            j[(idx::SPOOL_RATE, idx::SPOOL_RATE)] = -2.0 * sp.zeta * sp.omega;
+        }
+    }
+
+    /// Gas energy relative to precharge (J) in `mode`.
+    pub fn gas_energy(&self, y: &State, mode: AccumulatorMode) -> f64 {
+        match (self.accumulator, mode) {
+            (Some(a), AccumulatorMode::Holding) => {
+                a.stored_energy(self.outputs(y, mode).gas_volume)
+            }
+            _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn air_lowers_the_bulk_modulus_most_at_low_pressure() {
+        let pure = Oil {
+            bulk_modulus: 1.4e9,
+            air_ratio: 0.0,
+            air_index: 1.4,
+        };
+        assert_eq!(pure.bulk_modulus_at(1e7), 1.4e9);
+        let airy = Oil {
+            air_ratio: 0.005 / 0.995,
+            ..pure
+        };
+        let (b0, b100) = (airy.bulk_modulus_at(0.0), airy.bulk_modulus_at(100e5));
+        assert!(b0 < 0.1 * 1.4e9, "{b0}");
+        assert!(b100 > 0.8 * 1.4e9 && b100 < 1.4e9, "{b100}");
+        // The law is -V*dp/dV of oil + polytropic air: check by finite differences.
+        let vol = |p: f64| {
+            let v_air = 0.005 / 0.995 * (P_ATM / (p + P_ATM)).powf(1.0 / 1.4);
+            let v_liq = (-p / 1.4e9).exp();
+            v_air + v_liq
+        };
+        let p = 20e5;
+        let dp = 1.0;
+        let beta_fd = -vol(p) * 2.0 * dp / (vol(p + dp) - vol(p - dp));
+        let rel = (beta_fd - airy.bulk_modulus_at(p)).abs() / beta_fd;
+        assert!(rel < 5e-3, "{beta_fd} vs {}", airy.bulk_modulus_at(p));
+    }
+
+    /// The analytic x, v and spool-rate columns agree with central differences.
+    #[test]
+    fn analytic_columns_match_finite_differences() {
+        let mut p = ActuatorParams::default();
+        p.fidelity = crate::fidelity::FidelityParams::compressible();
+        p.fidelity.compressibility.air_fraction = 0.005;
+        p.fidelity.spool.enabled = true;
+        for throttle in [false, true] {
+            p.fidelity.accumulator_throttle.enabled = throttle;
+            let sys = CompressibleActuator::new(&p, 1.0);
+            let mut y = sys.initial_state();
+            y[idx::X] = 0.03;
+            y[idx::V] = 0.8;
+            y[idx::P_A] = 120e5;
+            y[idx::P_B] = 40e5;
+            y[idx::SPOOL] = 0.9;
+            y[idx::SPOOL_RATE] = 50.0;
+            y[idx::GAS_VOLUME] = 30e-6;
+            for mode in [AccumulatorMode::Holding, AccumulatorMode::Empty] {
+                let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
+                sys.analytic_columns(&y, &sys.outputs(&y, mode), &mut j);
+                for (c, h) in [(idx::X, 1e-7), (idx::V, 1e-6), (idx::SPOOL_RATE, 1e-3)] {
+                    let (mut yp, mut ym) = (y, y);
+                    yp[c] += h;
+                    ym[c] -= h;
+                    let fd = (sys.derivative(&yp, mode) - sys.derivative(&ym, mode)) / (2.0 * h);
+                    let f0 = sys.derivative(&y, mode);
+                    for r in 0..N {
+                        // Round-off of the central difference: ~eps*|f|/h.
+                        let noise = 1e3 * f64::EPSILON * f0[r].abs() / h;
+                        let scale = fd[r].abs().max(j[(r, c)].abs());
+                        assert!(
+                            (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
+                            "throttle {throttle}, {mode:?}: d f[{r}]/d y[{c}] = {} (FD {})",
+                            j[(r, c)],
+                            fd[r]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn orifice_is_turbulent_far_from_zero_and_smooth_at_zero() {
+        let k = 5e-4 / 210e5f64.sqrt();
+        let pl = LAMINAR_PRESSURE;
+        let q = orifice(k, 210e5, pl);
+        assert!((q - 5e-4).abs() < 1e-6 * 5e-4);
+        assert_eq!(orifice(k, 0.0, pl), 0.0);
+        let slope = (orifice(k, 1.0, pl) - orifice(k, -1.0, pl)) / 2.0;
+        assert!((slope - k / pl.sqrt()).abs() < 1e-6 * slope);
+    }
+}

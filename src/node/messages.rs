@@ -1,0 +1,390 @@
+//! The package's messages and service as serde structs, field for field in `.msg` order
+//! (CDR is positional), and their conversion from the physics core's results.
+
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::Message;
+use serde::{Deserialize, Serialize};
+
+use crate::jump::{JumpReport, Sample};
+
+/// ROS 2 package that owns the interfaces.
+pub const PACKAGE: &str = "hopper_actuator";
+
+/// `std_msgs/Header`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+
+impl Header {
+    /// Stamped with the wall clock now.
+    pub fn now(frame_id: &str) -> Self {
+        Header {
+            stamp: Time::now(),
+            frame_id: frame_id.to_string(),
+        }
+    }
+}
+
+impl Default for Header {
+    fn default() -> Self {
+        Header {
+            stamp: Time::ZERO,
+            frame_id: String::new(),
+        }
+    }
+}
+
+/// `JumpCommand.msg`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct JumpCommand {
+    pub header: Header,
+    pub mode: u8,
+    pub target: f64,
+    pub hops: u32,
+    pub auto_precharge: bool,
+}
+impl Message for JumpCommand {}
+
+impl JumpCommand {
+    pub const MODE_MAX_EFFORT: u8 = 0;
+    pub const MODE_TARGET_VELOCITY: u8 = 1;
+    pub const MODE_TARGET_HEIGHT: u8 = 2;
+}
+
+/// `Pressures.msg` (Pa).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pressures {
+    pub header: Header,
+    pub jump_id: u32,
+    pub time: f64,
+    pub supply: f64,
+    pub chamber_a: f64,
+    pub chamber_b: f64,
+    pub gas: f64,
+    pub tank: f64,
+}
+impl Message for Pressures {}
+
+/// `Flows.msg` (m^3/s, gas volume m^3).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Flows {
+    pub header: Header,
+    pub jump_id: u32,
+    pub time: f64,
+    pub valve: f64,
+    pub accumulator: f64,
+    pub chamber_a: f64,
+    pub chamber_b: f64,
+    pub gas_volume: f64,
+}
+impl Message for Flows {}
+
+/// `PistonState.msg`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct PistonState {
+    pub header: Header,
+    pub jump_id: u32,
+    pub time: f64,
+    pub position: f64,
+    pub velocity: f64,
+    pub acceleration: f64,
+    pub force: f64,
+    pub power: f64,
+    pub valve_opening: f64,
+    pub in_contact: bool,
+    pub phase: u8,
+    pub height: f64,
+}
+impl Message for PistonState {}
+
+impl PistonState {
+    pub const PHASE_STANCE: u8 = 0;
+    pub const PHASE_FLIGHT: u8 = 1;
+    pub const PHASE_LANDING: u8 = 2;
+}
+
+/// `JumpResult.msg`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct JumpResult {
+    pub header: Header,
+    pub jump_id: u32,
+    pub success: bool,
+    pub message: String,
+    pub end_reason: String,
+    pub takeoff_velocity: f64,
+    pub kinetic_energy: f64,
+    pub supply_energy: f64,
+    pub energy_residual: f64,
+    pub work_amplification: f64,
+    pub separation_time: f64,
+    pub separation_position: f64,
+    pub peak_power: f64,
+    pub precharge_pressure: f64,
+    pub accumulator_volume: f64,
+    pub accumulator_enabled: bool,
+    pub peak_chamber_a_pressure: f64,
+    pub peak_chamber_b_pressure: f64,
+    pub peak_gas_pressure: f64,
+    pub sample_count: u32,
+}
+impl Message for JumpResult {}
+
+/// `OptimizePrecharge.srv` request.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OptimizePrechargeRequest {
+    pub volume: f64,
+    pub apply: bool,
+}
+impl Message for OptimizePrechargeRequest {}
+
+/// `OptimizePrecharge.srv` response.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct OptimizePrechargeResponse {
+    pub success: bool,
+    pub message: String,
+    pub optimal_precharge: f64,
+    pub kinetic_energy: f64,
+    pub work_amplification: f64,
+}
+impl Message for OptimizePrechargeResponse {}
+
+/// The three state messages of one trace sample.
+pub fn state_messages(
+    s: &Sample,
+    jump_id: u32,
+    header: &Header,
+) -> (Pressures, Flows, PistonState) {
+    let pressures = Pressures {
+        header: header.clone(),
+        jump_id,
+        time: s.time,
+        supply: s.p_supply,
+        chamber_a: s.p_a,
+        chamber_b: s.p_b,
+        gas: s.p_gas,
+        tank: s.p_tank,
+    };
+    let flows = Flows {
+        header: header.clone(),
+        jump_id,
+        time: s.time,
+        valve: s.q_valve,
+        accumulator: s.q_accumulator,
+        chamber_a: s.q_a,
+        chamber_b: s.q_b,
+        gas_volume: s.gas_volume,
+    };
+    let piston = PistonState {
+        header: header.clone(),
+        jump_id,
+        time: s.time,
+        position: s.position,
+        velocity: s.velocity,
+        acceleration: s.acceleration,
+        force: s.force,
+        power: s.power,
+        valve_opening: s.valve_opening,
+        in_contact: s.in_contact,
+        phase: if s.in_contact {
+            PistonState::PHASE_STANCE
+        } else {
+            PistonState::PHASE_FLIGHT
+        },
+        // The load rides on the piston until it separates.
+        height: s.position,
+    };
+    (pressures, flows, piston)
+}
+
+impl JumpResult {
+    /// A finished jump.
+    pub fn from_report(report: &JumpReport, jump_id: u32, header: Header) -> Self {
+        let s = &report.jump.summary;
+        let mut r = JumpResult {
+            header,
+            jump_id,
+            success: true,
+            message: String::new(),
+            end_reason: s.end_reason.as_str().to_string(),
+            takeoff_velocity: s.takeoff_velocity,
+            kinetic_energy: s.kinetic_energy,
+            supply_energy: s.energy.supply,
+            energy_residual: s.energy.residual,
+            work_amplification: report.work_amplification,
+            separation_time: s.separation_time,
+            separation_position: s.separation_position,
+            peak_power: s.peak_power,
+            precharge_pressure: s.precharge_pressure,
+            accumulator_volume: s.accumulator_volume,
+            accumulator_enabled: s.accumulator_enabled,
+            peak_chamber_a_pressure: s.peak_chamber_a_pressure,
+            peak_chamber_b_pressure: s.peak_chamber_b_pressure,
+            peak_gas_pressure: s.peak_gas_pressure,
+            sample_count: u32::try_from(report.jump.trace.len()).unwrap_or(u32::MAX),
+        };
+        r.message = r.summary_line();
+        r
+    }
+
+    /// A refused command: jump_id 0, numbers zero, `reason` in `message`.
+    pub fn refused(reason: &str, header: Header) -> Self {
+        JumpResult {
+            header,
+            jump_id: 0,
+            success: false,
+            message: reason.to_string(),
+            ..Default::default()
+        }
+    }
+
+    /// One line with the result's numbers, for `message` and the log.
+    pub fn summary_line(&self) -> String {
+        let acc = if self.accumulator_enabled {
+            format!(
+                "accumulator {:.1} mL at {:.2} bar",
+                self.accumulator_volume * 1e6,
+                self.precharge_pressure / 1e5
+            )
+        } else {
+            "no accumulator".to_string()
+        };
+        format!(
+            "jump {}: {} at t={:.4} s x={:.4} m, v={:.4} m/s, E_k={:.2} J, supply {:.2} J, \
+             amplification {:.3}, peak p_a {:.2} bar, {}, {} samples",
+            self.jump_id,
+            self.end_reason,
+            self.separation_time,
+            self.separation_position,
+            self.takeoff_velocity,
+            self.kinetic_energy,
+            self.supply_energy,
+            self.work_amplification,
+            self.peak_chamber_a_pressure / 1e5,
+            acc,
+            self.sample_count
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::jump::{simulate_with_baseline, SimOptions};
+    use crate::params::ActuatorParams;
+
+    #[test]
+    fn sample_conversion_keeps_every_field() {
+        let report = simulate_with_baseline(
+            &ActuatorParams::default(),
+            &SimOptions::default().with_rate(1000.0),
+        )
+        .unwrap();
+        let s = report.jump.trace[10];
+        let h = Header::now("hopper_actuator");
+        let (p, f, x) = state_messages(&s, 7, &h);
+        assert_eq!((p.jump_id, f.jump_id, x.jump_id), (7, 7, 7));
+        assert_eq!((p.time, f.time, x.time), (s.time, s.time, s.time));
+        assert_eq!(p.header.frame_id, "hopper_actuator");
+        assert_eq!(
+            (p.supply, p.chamber_a, p.chamber_b, p.gas, p.tank),
+            (s.p_supply, s.p_a, s.p_b, s.p_gas, s.p_tank)
+        );
+        assert_eq!(
+            (
+                f.valve,
+                f.accumulator,
+                f.chamber_a,
+                f.chamber_b,
+                f.gas_volume
+            ),
+            (s.q_valve, s.q_accumulator, s.q_a, s.q_b, s.gas_volume)
+        );
+        assert_eq!(
+            (
+                x.position,
+                x.velocity,
+                x.acceleration,
+                x.force,
+                x.power,
+                x.valve_opening
+            ),
+            (
+                s.position,
+                s.velocity,
+                s.acceleration,
+                s.force,
+                s.power,
+                s.valve_opening
+            )
+        );
+        assert!(x.in_contact);
+        assert_eq!(x.phase, PistonState::PHASE_STANCE);
+        assert_eq!(x.height, s.position);
+    }
+
+    #[test]
+    fn result_from_report() {
+        let report = simulate_with_baseline(
+            &ActuatorParams::default(),
+            &SimOptions::default().with_rate(1000.0),
+        )
+        .unwrap();
+        let s = &report.jump.summary;
+        let r = JumpResult::from_report(&report, 3, Header::default());
+        assert!(r.success);
+        assert_eq!(r.jump_id, 3);
+        assert_eq!(r.end_reason, s.end_reason.as_str());
+        assert_eq!(r.takeoff_velocity, s.takeoff_velocity);
+        assert_eq!(r.kinetic_energy, s.kinetic_energy);
+        assert_eq!(r.supply_energy, s.energy.supply);
+        assert_eq!(r.energy_residual, s.energy.residual);
+        assert_eq!(r.work_amplification, report.work_amplification);
+        assert_eq!(r.separation_time, s.separation_time);
+        assert_eq!(r.precharge_pressure, 92.3e5);
+        assert_eq!(r.accumulator_volume, 40e-6);
+        assert!(r.accumulator_enabled);
+        assert_eq!(r.sample_count as usize, report.jump.trace.len());
+        // The paper's jump.
+        assert!(
+            (r.takeoff_velocity - 1.152).abs() < 0.005,
+            "{}",
+            r.takeoff_velocity
+        );
+        assert!(
+            r.message.contains("jump 3") && r.message.contains("m/s"),
+            "{}",
+            r.message
+        );
+
+        let refused = JumpResult::refused("bad mode", Header::default());
+        assert!(!refused.success);
+        assert_eq!(refused.jump_id, 0);
+        assert_eq!(refused.message, "bad mode");
+        assert_eq!(refused.takeoff_velocity, 0.0);
+    }
+
+    #[test]
+    fn cdr_layout_matches_msg_order() {
+        // Pressures: header (sec i32, nanosec u32, frame_id string) then u32 + six f64.
+        let p = Pressures {
+            header: Header {
+                stamp: Time::from_nanos(1_500_000_000),
+                frame_id: "ab".into(),
+            },
+            jump_id: 5,
+            time: 1.0,
+            ..Default::default()
+        };
+        use rustdds::no_key::SerializerAdapter;
+        let bytes = rustdds::CDRSerializerAdapter::<Pressures>::to_bytes(&p).unwrap();
+        assert_eq!(&bytes[0..4], &1i32.to_le_bytes()); // sec
+        assert_eq!(&bytes[4..8], &500_000_000u32.to_le_bytes()); // nanosec
+        assert_eq!(&bytes[8..12], &3u32.to_le_bytes()); // "ab\0"
+        assert_eq!(&bytes[12..15], b"ab\0");
+        assert_eq!(&bytes[16..20], &5u32.to_le_bytes()); // jump_id, aligned to 4
+        assert_eq!(&bytes[24..32], &1.0f64.to_le_bytes()); // time, aligned to 8
+        assert_eq!(bytes.len(), 24 + 6 * 8);
+    }
+}

@@ -1,0 +1,14 @@
+//! The ROS 2 adapter: the `hopper_actuator` node over the physics core.
+//!
+//! - [`ros_args`]: `--ros-args` parsing, name resolution and remapping, `ROS_DOMAIN_ID`.
+//! - [`messages`]: the package's messages and service as serde structs.
+//! - [`runner`]: the node itself.
+//! - [`parameters`]: the rcl_interfaces parameter services.
+
+pub mod messages;
+pub mod parameters;
+pub mod rcl_interfaces;
+pub mod ros_args;
+pub mod runner;
+
+pub use runner::{run, HopperNode, NodeConfig, NODE_NAME};

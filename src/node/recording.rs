@@ -1,0 +1,584 @@
+//! The node's own recorder (`record.path`, `record.split_per_jump`): every message the
+//! node publishes or receives on `~/jump`, `~/pressures`, `~/flows`, `~/piston_state`,
+//! `~/jump_result` and its own `/rosout` lines, in order, stamped with the publish time.
+//!
+//! - `record.path` empty: off. Otherwise it is the bag directory (as `ros2 bag record -o`),
+//!   created by the node; it must not exist yet or be empty.
+//! - `record.split_per_jump`: `record.path` holds one bag per jump, `jump_0001`, ...; a
+//!   bag opens with a jump command and closes after that jump's JumpResult. What is
+//!   published between jumps (log lines, refusals) goes into the next jump's bag, with
+//!   its own time; what is left after the last jump is not recorded.
+//!
+//! A failure (unwritable directory, full disk) switches recording off and is handed back
+//! once as a message for the caller to log; the node keeps running jumps. Setting
+//! `record.path` again (or to a new value) starts over.
+//!
+//! Calls take a `&self` and a short lock; the bytes are the wire bytes (see
+//! [`crate::record::cdr`]). Nothing here logs, so the logger can record its own lines.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use ros2_client::log::Log;
+use serde::Serialize;
+
+use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures};
+use super::ros_args::{NameKind, NodeIdentity};
+use super::runner::STATE_DEPTH;
+use crate::record::cdr::to_cdr;
+use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
+use crate::record::{now_ns, BagOptions, BagWriter, OfferedQos, RecordError, INFINITE};
+
+/// What the settings ask for.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct RecordConfig {
+    /// Bag directory (or directory of bags when split); empty = off.
+    pub path: String,
+    pub split_per_jump: bool,
+}
+
+/// Fully resolved names of the recorded topics.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicNames {
+    pub jump: String,
+    pub pressures: String,
+    pub flows: String,
+    pub piston_state: String,
+    pub jump_result: String,
+    pub rosout: String,
+}
+
+impl TopicNames {
+    /// The node's topics after namespace and remapping.
+    pub fn resolve(identity: &NodeIdentity) -> Result<Self, String> {
+        let r = |n: &str| identity.resolve(n, NameKind::Topic);
+        Ok(TopicNames {
+            jump: r("~/jump")?,
+            pressures: r("~/pressures")?,
+            flows: r("~/flows")?,
+            piston_state: r("~/piston_state")?,
+            jump_result: r("~/jump_result")?,
+            rosout: "/rosout".into(),
+        })
+    }
+}
+
+/// The channels of one open bag.
+struct Session {
+    bag: BagWriter,
+    jump: u16,
+    pressures: u16,
+    flows: u16,
+    piston: u16,
+    result: u16,
+    rosout: u16,
+}
+
+/// Chooses a message's channel in a session.
+type Pick = fn(&Session) -> u16;
+
+/// Most messages held between two jumps in split mode (then the oldest are dropped).
+const PENDING_MAX: usize = 10_000;
+
+#[derive(Default)]
+struct State {
+    config: RecordConfig,
+    session: Option<Session>,
+    /// Split mode: bags finished so far (the next is `jump_{n+1}`).
+    bags_done: u32,
+    /// Split mode: messages between two jumps, for the next bag: (channel picker, time, bytes).
+    pending: Vec<(Pick, u64, Vec<u8>)>,
+    /// Last timestamp written: the bag's times never step back with the wall clock.
+    last_ns: u64,
+    /// Recording stopped by this error until reconfigured.
+    failed: Option<String>,
+    /// Where the single (unsplit) bag went; it is not reopened after finishing.
+    used_single: bool,
+}
+
+/// What happened to a bag, for the log.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Note {
+    Started(PathBuf),
+    Finished { dir: PathBuf, messages: u64 },
+    Failed(String),
+}
+
+impl std::fmt::Display for Note {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Note::Started(d) => write!(f, "recording to the bag {}", d.display()),
+            Note::Finished { dir, messages } => {
+                write!(f, "bag {} finished: {messages} messages", dir.display())
+            }
+            Note::Failed(e) => write!(f, "recording stopped: {e}; jumps go on without recording"),
+        }
+    }
+}
+
+/// The node's recorder. Cheap when off: one atomic load per call.
+pub struct Recorder {
+    topics: TopicNames,
+    options: BagOptions,
+    active: AtomicBool,
+    state: Mutex<State>,
+}
+
+fn state_qos() -> [OfferedQos; 1] {
+    [OfferedQos::reliable_volatile(STATE_DEPTH as u32)]
+}
+
+impl Recorder {
+    pub fn new(topics: TopicNames, options: BagOptions) -> Self {
+        Recorder {
+            topics,
+            options,
+            active: AtomicBool::new(false),
+            state: Mutex::new(State::default()),
+        }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        match self.state.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        }
+    }
+
+    /// Whether messages are being recorded (or will be, for split mode).
+    pub fn is_active(&self) -> bool {
+        self.active.load(Ordering::Relaxed)
+    }
+
+    /// Applies `config` if it differs from the current one: finishes the open bag and
+    /// starts recording to the new path. Returns what to log.
+    pub fn configure(&self, config: &RecordConfig) -> Vec<Note> {
+        let mut st = self.lock();
+        if st.config == *config {
+            return Vec::new();
+        }
+        let mut notes = self.close(&mut st);
+        st.config = config.clone();
+        st.failed = None;
+        st.used_single = false;
+        st.bags_done = 0;
+        st.pending.clear();
+        if config.path.is_empty() {
+            self.active.store(false, Ordering::Relaxed);
+            return notes;
+        }
+        if config.split_per_jump {
+            // The parent must be creatable now, so a bad path is reported at once.
+            if let Err(e) = std::fs::create_dir_all(&config.path) {
+                let e = RecordError::CreateDir {
+                    path: PathBuf::from(&config.path),
+                    source: e,
+                };
+                notes.push(self.stop(&mut st, e));
+                return notes;
+            }
+            self.active.store(true, Ordering::Relaxed);
+            return notes;
+        }
+        self.active.store(true, Ordering::Relaxed);
+        if let Some(n) = self.ensure_open(&mut st) {
+            notes.push(n);
+        }
+        notes
+    }
+
+    fn stop(&self, st: &mut State, e: RecordError) -> Note {
+        st.failed = Some(e.to_string());
+        if let Some(mut s) = st.session.take() {
+            // A bag that failed is left as it is; one that is only being given up is finished.
+            let _ = s.bag.finish();
+        }
+        self.active.store(false, Ordering::Relaxed);
+        Note::Failed(e.to_string())
+    }
+
+    fn open(&self, dir: &Path) -> Result<Session, RecordError> {
+        let mut bag = BagWriter::create(dir, self.options.clone())?;
+        let t = &self.topics;
+        let sq = state_qos();
+        let jump = bag.add_topic(&t.jump, JUMP_COMMAND, &[OfferedQos::reliable_volatile(10)])?;
+        let pressures = bag.add_topic(&t.pressures, PRESSURES, &sq)?;
+        let flows = bag.add_topic(&t.flows, FLOWS, &sq)?;
+        let piston = bag.add_topic(&t.piston_state, PISTON_STATE, &sq)?;
+        let result = bag.add_topic(
+            &t.jump_result,
+            JUMP_RESULT,
+            &[OfferedQos::reliable_transient_local(1)],
+        )?;
+        // ros2-client's rosout writer: reliable, transient local, keep_last(1), lifespan 10 s.
+        let rosout_qos = OfferedQos {
+            deadline: Some(INFINITE),
+            lifespan: Some((10, 0)),
+            ..OfferedQos::reliable_transient_local(1)
+        };
+        let rosout = bag.add_topic(&t.rosout, LOG, &[rosout_qos])?;
+        bag.flush()?;
+        Ok(Session {
+            bag,
+            jump,
+            pressures,
+            flows,
+            piston,
+            result,
+            rosout,
+        })
+    }
+
+    /// Opens the bag messages go to, if none is open. Returns a note when it opened one
+    /// or failed to.
+    fn ensure_open(&self, st: &mut State) -> Option<Note> {
+        if st.session.is_some() || st.failed.is_some() || st.config.path.is_empty() {
+            return None;
+        }
+        let dir = if st.config.split_per_jump {
+            Path::new(&st.config.path).join(format!("jump_{:04}", st.bags_done + 1))
+        } else if st.used_single {
+            return None;
+        } else {
+            PathBuf::from(&st.config.path)
+        };
+        match self.open(&dir) {
+            Ok(s) => {
+                st.used_single = !st.config.split_per_jump;
+                st.session = Some(s);
+                Some(Note::Started(dir))
+            }
+            Err(e) => Some(self.stop(st, e)),
+        }
+    }
+
+    fn close(&self, st: &mut State) -> Vec<Note> {
+        let Some(mut s) = st.session.take() else {
+            return Vec::new();
+        };
+        let dir = s.bag.dir().to_path_buf();
+        match s.bag.finish() {
+            Ok(info) => vec![Note::Finished {
+                dir,
+                messages: info.message_count,
+            }],
+            Err(e) => {
+                st.failed = Some(e.to_string());
+                self.active.store(false, Ordering::Relaxed);
+                vec![Note::Failed(e.to_string())]
+            }
+        }
+    }
+
+    /// Writes messages to the open bag, each on the channel its function picks. In split
+    /// mode a jump command (`opens`) starts the next bag, and messages with no bag open
+    /// wait for it.
+    fn write(&self, items: &[(Pick, &[u8])], opens: bool) -> Vec<Note> {
+        let mut st = self.lock();
+        let mut notes = Vec::new();
+        if !st.config.split_per_jump || opens {
+            notes.extend(self.ensure_open(&mut st));
+        }
+        let t = now_ns().max(st.last_ns);
+        st.last_ns = t;
+        if st.session.is_none() {
+            if st.config.split_per_jump && st.failed.is_none() {
+                if st.pending.len() + items.len() > PENDING_MAX {
+                    st.pending.drain(..items.len());
+                }
+                st.pending
+                    .extend(items.iter().map(|(pick, b)| (*pick, t, b.to_vec())));
+            }
+            return notes;
+        }
+        let pending = std::mem::take(&mut st.pending);
+        let Some(s) = st.session.as_mut() else {
+            return notes;
+        };
+        let earlier = pending
+            .iter()
+            .map(|(pick, t0, b)| (*pick, *t0, b.as_slice()));
+        let now = items.iter().map(|(pick, b)| (*pick, t, *b));
+        let failed = earlier.chain(now).find_map(|(pick, t, bytes)| {
+            let ch = pick(s);
+            s.bag.write(ch, t, bytes).err()
+        });
+        if let Some(e) = failed {
+            notes.push(self.stop(&mut st, e));
+        }
+        notes
+    }
+
+    fn encode<T: Serialize>(&self, v: &T, notes: &mut Vec<Note>) -> Option<Vec<u8>> {
+        match to_cdr(v) {
+            Ok(b) => Some(b),
+            Err(e) => {
+                let mut st = self.lock();
+                notes.push(self.stop(&mut st, e));
+                None
+            }
+        }
+    }
+
+    /// A command received on `~/jump`.
+    pub fn command(&self, cmd: &JumpCommand) -> Vec<Note> {
+        if !self.is_active() {
+            return Vec::new();
+        }
+        let mut notes = Vec::new();
+        let Some(b) = self.encode(cmd, &mut notes) else {
+            return notes;
+        };
+        notes.extend(self.write(&[(|s| s.jump, b.as_slice())], true));
+        notes
+    }
+
+    /// One sample's three state messages, about to be published.
+    pub fn state(&self, p: &Pressures, f: &Flows, x: &PistonState) -> Vec<Note> {
+        if !self.is_active() {
+            return Vec::new();
+        }
+        let mut notes = Vec::new();
+        let (Some(bp), Some(bf), Some(bx)) = (
+            self.encode(p, &mut notes),
+            self.encode(f, &mut notes),
+            self.encode(x, &mut notes),
+        ) else {
+            return notes;
+        };
+        let items: [(Pick, &[u8]); 3] = [
+            (|s| s.pressures, &bp),
+            (|s| s.flows, &bf),
+            (|s| s.piston, &bx),
+        ];
+        notes.extend(self.write(&items, false));
+        notes
+    }
+
+    /// A JumpResult about to be published. In split mode a finished jump's result
+    /// closes its bag.
+    pub fn result(&self, r: &JumpResult) -> Vec<Note> {
+        if !self.is_active() {
+            return Vec::new();
+        }
+        let mut notes = Vec::new();
+        let Some(b) = self.encode(r, &mut notes) else {
+            return notes;
+        };
+        notes.extend(self.write(&[(|s| s.result, b.as_slice())], false));
+        let mut st = self.lock();
+        if st.config.split_per_jump && r.jump_id != 0 && st.session.is_some() {
+            notes.extend(self.close(&mut st));
+            st.bags_done += 1;
+        } else if let Some(s) = st.session.as_mut() {
+            // A jump is a natural point to make the bag durable.
+            if let Err(e) = s.bag.flush() {
+                notes.push(self.stop(&mut st, e));
+            }
+        }
+        notes
+    }
+
+    /// One of the node's own `/rosout` lines, about to be published.
+    pub fn log(&self, l: &Log) -> Vec<Note> {
+        if !self.is_active() {
+            return Vec::new();
+        }
+        let mut notes = Vec::new();
+        let Some(b) = self.encode(l, &mut notes) else {
+            return notes;
+        };
+        notes.extend(self.write(&[(|s| s.rosout, b.as_slice())], false));
+        notes
+    }
+
+    /// Finishes the open bag (shutdown: SIGINT/SIGTERM). Safe to call more than once.
+    pub fn finish(&self) -> Vec<Note> {
+        let mut st = self.lock();
+        let notes = self.close(&mut st);
+        st.used_single = true;
+        st.pending.clear();
+        self.active.store(false, Ordering::Relaxed);
+        notes
+    }
+
+    /// Why recording is off although `record.path` asks for it.
+    pub fn failure(&self) -> Option<String> {
+        self.lock().failed.clone()
+    }
+
+    /// The bag being written, if any.
+    pub fn current_bag(&self) -> Option<PathBuf> {
+        self.lock()
+            .session
+            .as_ref()
+            .map(|s| s.bag.dir().to_path_buf())
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        let _ = self.finish();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::messages::Header;
+    use crate::record::cdr::from_cdr;
+    use crate::record::read::read_bag;
+
+    fn topics() -> TopicNames {
+        TopicNames {
+            jump: "/hopper_actuator/jump".into(),
+            pressures: "/hopper_actuator/pressures".into(),
+            flows: "/hopper_actuator/flows".into(),
+            piston_state: "/hopper_actuator/piston_state".into(),
+            jump_result: "/hopper_actuator/jump_result".into(),
+            rosout: "/rosout".into(),
+        }
+    }
+
+    fn tmp(tag: &str) -> PathBuf {
+        std::env::temp_dir().join(format!(
+            "hopper_recording_{tag}_{}_{}",
+            std::process::id(),
+            now_ns()
+        ))
+    }
+
+    fn one_jump(rec: &Recorder, id: u32, samples: usize) {
+        rec.command(&JumpCommand::default());
+        for k in 0..samples {
+            let p = Pressures {
+                jump_id: id,
+                time: k as f64 * 1e-3,
+                chamber_a: k as f64,
+                ..Default::default()
+            };
+            let f = Flows {
+                jump_id: id,
+                time: p.time,
+                ..Default::default()
+            };
+            let x = PistonState {
+                jump_id: id,
+                time: p.time,
+                ..Default::default()
+            };
+            assert!(rec.state(&p, &f, &x).is_empty());
+        }
+        let r = JumpResult {
+            header: Header::default(),
+            jump_id: id,
+            success: true,
+            ..Default::default()
+        };
+        rec.result(&r);
+    }
+
+    fn log_line(msg: &str) -> Log {
+        Log {
+            stamp: ros2_client::builtin_interfaces::Time::now(),
+            level: 20,
+            name: "hopper_actuator".into(),
+            msg: msg.into(),
+            file: String::new(),
+            function: String::new(),
+            line: 1,
+        }
+    }
+
+    #[test]
+    fn off_by_default_and_single_bag() {
+        let dir = tmp("single");
+        let rec = Recorder::new(topics(), BagOptions::default());
+        assert!(!rec.is_active());
+        assert!(rec.command(&JumpCommand::default()).is_empty());
+        let notes = rec.configure(&RecordConfig {
+            path: dir.to_string_lossy().into(),
+            split_per_jump: false,
+        });
+        assert_eq!(notes, vec![Note::Started(dir.clone())]);
+        one_jump(&rec, 1, 5);
+        one_jump(&rec, 2, 3);
+        rec.log(&log_line("hello"));
+        let notes = rec.finish();
+        assert_eq!(
+            notes,
+            vec![Note::Finished {
+                dir: dir.clone(),
+                messages: 2 + 3 * 8 + 2 + 1
+            }]
+        );
+        assert!(rec.finish().is_empty());
+        let bag = read_bag(&dir).unwrap();
+        assert_eq!(bag.info.message_count, 2 + 3 * 8 + 2 + 1);
+        let times: Vec<u64> = bag.messages.iter().map(|m| m.log_time).collect();
+        assert!(times.windows(2).all(|w| w[0] <= w[1]));
+        let p: Vec<Pressures> = bag
+            .on("/hopper_actuator/pressures")
+            .map(|m| from_cdr(&m.data).unwrap())
+            .collect();
+        assert_eq!(
+            p.iter()
+                .map(|p| (p.jump_id, p.chamber_a))
+                .collect::<Vec<_>>()[..6],
+            [(1, 0.0), (1, 1.0), (1, 2.0), (1, 3.0), (1, 4.0), (2, 0.0)]
+        );
+        let l: Log = from_cdr(&bag.on("/rosout").next().unwrap().data).unwrap();
+        assert_eq!(l.msg, "hello");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn split_per_jump_and_failures() {
+        let dir = tmp("split");
+        let rec = Recorder::new(topics(), BagOptions::default());
+        rec.configure(&RecordConfig {
+            path: dir.to_string_lossy().into(),
+            split_per_jump: true,
+        });
+        // Nothing is open before the first command; a line logged now goes into jump 1's bag.
+        assert!(rec.log(&log_line("before")).is_empty());
+        assert!(!dir.join("jump_0001").exists());
+        one_jump(&rec, 1, 4);
+        rec.log(&log_line("between"));
+        one_jump(&rec, 2, 2);
+        rec.log(&log_line("after"));
+        rec.finish();
+        let b1 = read_bag(&dir.join("jump_0001")).unwrap();
+        let b2 = read_bag(&dir.join("jump_0002")).unwrap();
+        assert_eq!(
+            (b1.info.message_count, b2.info.message_count),
+            (1 + 1 + 12 + 1, 1 + 1 + 6 + 1)
+        );
+        let first: Log = from_cdr(&b1.messages[0].data).unwrap();
+        assert_eq!(first.msg, "before");
+        assert_eq!(b1.messages[1].topic, "/hopper_actuator/jump");
+        let between: Log = from_cdr(&b2.messages[0].data).unwrap();
+        assert_eq!(between.msg, "between");
+        assert!(b2
+            .messages
+            .windows(2)
+            .all(|w| w[0].log_time <= w[1].log_time));
+        assert!(!dir.join("jump_0003").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+
+        // Unwritable: reported once, then off; jumps (calls) go on.
+        let rec = Recorder::new(topics(), BagOptions::default());
+        let notes = rec.configure(&RecordConfig {
+            path: "/proc/hopper_no_bag".into(),
+            split_per_jump: false,
+        });
+        assert!(
+            matches!(notes.as_slice(), [Note::Failed(e)] if e.contains("/proc/hopper_no_bag")),
+            "{notes:?}"
+        );
+        assert!(!rec.is_active());
+        one_jump(&rec, 1, 2);
+        assert!(rec.finish().is_empty());
+    }
+}

@@ -1,0 +1,613 @@
+//! The `hopper_actuator` ROS 2 node: jump commands in, paced state streams and a result
+//! out, the precharge optimiser as a service, parameters through [`ParameterServer`].
+//!
+//! Everything runs as futures joined in one task, so nothing needs to be `Send`; the
+//! physics runs on tokio's blocking pool so the node keeps answering during a jump.
+
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use futures::{pin_mut, StreamExt};
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::ros2::LogLevel;
+use ros2_client::{
+    Context, ContextOptions, MessageTypeName, Name, NodeLoggingHandle, NodeName, NodeOptions,
+    Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
+use tokio::sync::mpsc;
+use tokio::time::Instant;
+
+use super::messages::*;
+use super::parameters::ParameterServer;
+use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
+use crate::actuator::{Actuator, JumpRequest, SimulatedActuator};
+use crate::config::{spec, ParamValue, Settings};
+use crate::jump::{JumpReport, SimOptions};
+use crate::optimize::{optimal_precharge, OptimizeOptions};
+
+/// Default node name.
+pub const NODE_NAME: &str = "hopper_actuator";
+
+/// History depth of the state topics: a whole jump's burst at real_time_factor 0 (a
+/// 0.1 s jump is 100 samples at 1 kHz) fits many times over.
+pub const STATE_DEPTH: usize = 1000;
+
+/// State topics: reliable, volatile, keep_last(STATE_DEPTH). A full send window waits
+/// up to 1 s for acknowledgements before a sample is reported as not sent.
+pub fn state_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Wait(Duration::from_secs(1)))
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: STATE_DEPTH })
+}
+
+/// `~/jump_result`: reliable, transient_local, keep_last(1): late joiners get the last.
+pub fn result_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Wait(Duration::from_secs(1)))
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 })
+}
+
+/// `~/jump` subscription: reliable, volatile, keep_last(10).
+pub fn command_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// Services: as rclcpp's default (reliable, volatile, keep_last(10)).
+pub fn service_qos() -> QosProfile {
+    command_qos()
+}
+
+/// Everything the command line and environment decide before the node starts.
+#[derive(Debug, Clone)]
+pub struct NodeConfig {
+    pub args: RosArgs,
+    pub identity: NodeIdentity,
+    pub settings: Settings,
+    pub domain_id: u16,
+    pub log_level: Severity,
+}
+
+impl NodeConfig {
+    /// From the arguments after the program name. User (non-ROS) arguments are left in
+    /// `args.user_args` for the caller.
+    pub fn from_args<I, S>(args: I) -> Result<Self, String>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        let args = RosArgs::parse(args)?;
+        let identity = args.identity(NODE_NAME, "/");
+        let settings = args.settings(&identity.fully_qualified_name())?;
+        let domain_id = domain_id_from_env()?;
+        let log_level = args.log_level_for(&identity.logger_name(), &identity.name);
+        Ok(NodeConfig {
+            args,
+            identity,
+            settings,
+            domain_id,
+            log_level,
+        })
+    }
+}
+
+/// Writes log lines to stderr (rclcpp's console format) and to `/rosout`.
+pub struct Logger {
+    rosout: Option<NodeLoggingHandle>,
+    name: String,
+    min: Severity,
+    stdout: bool,
+}
+
+impl Logger {
+    pub fn log(&self, severity: Severity, msg: &str) {
+        if severity < self.min {
+            return;
+        }
+        if self.stdout {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .unwrap_or_default();
+            eprintln!(
+                "[{}] [{}.{:09}] [{}]: {msg}",
+                severity.as_str(),
+                now.as_secs(),
+                now.subsec_nanos(),
+                self.name
+            );
+        }
+        if let Some(h) = &self.rosout {
+            let level = match severity {
+                Severity::Debug => LogLevel::Debug,
+                Severity::Info => LogLevel::Info,
+                Severity::Warn => LogLevel::Warn,
+                Severity::Error => LogLevel::Error,
+                Severity::Fatal => LogLevel::Fatal,
+            };
+            h.rosout_raw(
+                ros2_client::builtin_interfaces::Time::now(),
+                level,
+                &self.name,
+                msg,
+                file!(),
+                "",
+                line!(),
+            );
+        }
+    }
+    pub fn debug(&self, msg: &str) {
+        self.log(Severity::Debug, msg)
+    }
+    pub fn info(&self, msg: &str) {
+        self.log(Severity::Info, msg)
+    }
+    pub fn warn(&self, msg: &str) {
+        self.log(Severity::Warn, msg)
+    }
+    pub fn error(&self, msg: &str) {
+        self.log(Severity::Error, msg)
+    }
+}
+
+/// An accepted jump command with the settings it runs with.
+struct Job {
+    request: JumpRequest,
+    settings: Settings,
+}
+
+/// The node's endpoints and state.
+pub struct HopperNode {
+    identity: NodeIdentity,
+    log: Logger,
+    settings: Arc<Mutex<Settings>>,
+    actuator: Arc<dyn Actuator>,
+    params: ParameterServer,
+    jump_sub: Subscription<JumpCommand>,
+    pressures: Publisher<Pressures>,
+    flows: Publisher<Flows>,
+    piston: Publisher<PistonState>,
+    result: Publisher<JumpResult>,
+    optimize: Server<OptimizePrechargeRequest, OptimizePrechargeResponse>,
+    busy: AtomicBool,
+    jumps_done: AtomicU32,
+}
+
+fn ros_name(identity: &NodeIdentity, name: &str, kind: NameKind) -> Result<(String, Name), String> {
+    let full = identity.resolve(name, kind)?;
+    let n = Name::parse(&full).map_err(|e| format!("name '{full}': {e}"))?;
+    Ok((full, n))
+}
+
+impl HopperNode {
+    /// Creates the endpoints on `node`.
+    pub fn new(
+        node: &mut ros2_client::Node,
+        identity: NodeIdentity,
+        settings: Arc<Mutex<Settings>>,
+        log: Logger,
+        actuator: Arc<dyn Actuator>,
+    ) -> Result<Self, String> {
+        let err = |what: &str, e: &dyn std::fmt::Display| format!("cannot create {what}: {e}");
+
+        let topic = |node: &mut ros2_client::Node, name: &str, ty: &str, qos: &QosProfile| {
+            let (full, n) = ros_name(&identity, name, NameKind::Topic)?;
+            let t = node
+                .create_topic(&n, MessageTypeName::new(PACKAGE, ty), qos)
+                .map_err(|e| err(&full, &e))?;
+            Ok::<_, String>((full, t))
+        };
+        let sq = state_qos();
+        let (_, t) = topic(node, "~/pressures", "Pressures", &sq)?;
+        let pressures = node
+            .create_publisher(&t, None)
+            .map_err(|e| err("~/pressures", &e))?;
+        let (_, t) = topic(node, "~/flows", "Flows", &sq)?;
+        let flows = node
+            .create_publisher(&t, None)
+            .map_err(|e| err("~/flows", &e))?;
+        let (_, t) = topic(node, "~/piston_state", "PistonState", &sq)?;
+        let piston = node
+            .create_publisher(&t, None)
+            .map_err(|e| err("~/piston_state", &e))?;
+        let (_, t) = topic(node, "~/jump_result", "JumpResult", &result_qos())?;
+        let result = node
+            .create_publisher(&t, None)
+            .map_err(|e| err("~/jump_result", &e))?;
+        let (_, t) = topic(node, "~/jump", "JumpCommand", &command_qos())?;
+        let jump_sub = node
+            .create_subscription(&t, None)
+            .map_err(|e| err("~/jump", &e))?;
+
+        let (full, n) = ros_name(&identity, "~/optimize_precharge", NameKind::Service)?;
+        let optimize = node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &n,
+                &ServiceTypeName::new(PACKAGE, "OptimizePrecharge"),
+                service_qos(),
+                service_qos(),
+            )
+            .map_err(|e| err(&full, &e))?;
+
+        let params = ParameterServer::new(node, Arc::clone(&settings))?;
+        Ok(HopperNode {
+            identity,
+            log,
+            settings,
+            actuator,
+            params,
+            jump_sub,
+            pressures,
+            flows,
+            piston,
+            result,
+            optimize,
+            busy: AtomicBool::new(false),
+            jumps_done: AtomicU32::new(0),
+        })
+    }
+
+    fn snapshot(&self) -> Settings {
+        match self.settings.lock() {
+            Ok(s) => s.clone(),
+            Err(p) => p.into_inner().clone(),
+        }
+    }
+
+    fn header(&self) -> Header {
+        Header::now(&self.identity.name)
+    }
+
+    /// Serves everything until the future is dropped.
+    pub async fn serve(&self) {
+        let (tx, rx) = mpsc::unbounded_channel();
+        futures::join!(
+            self.command_loop(tx),
+            self.jump_loop(rx),
+            self.optimize_loop(),
+            self.params.serve()
+        );
+    }
+
+    async fn publish_result(&self, r: JumpResult) {
+        if let Err(e) = self.result.async_publish(r).await {
+            self.log
+                .error(&format!("cannot publish on ~/jump_result: {e:?}"));
+        }
+    }
+
+    async fn refuse(&self, reason: String) {
+        self.log.warn(&format!("jump command refused: {reason}"));
+        self.publish_result(JumpResult::refused(&reason, self.header()))
+            .await;
+    }
+
+    async fn command_loop(&self, jobs: mpsc::UnboundedSender<Job>) {
+        let stream = self.jump_sub.async_stream();
+        pin_mut!(stream);
+        while let Some(item) = stream.next().await {
+            let cmd = match item {
+                Ok((cmd, _info)) => cmd,
+                Err(e) => {
+                    // The reader has already moved past the bad sample.
+                    self.log.warn(&format!(
+                        "skipped a ~/jump message that could not be read: {e}"
+                    ));
+                    continue;
+                }
+            };
+            self.log.debug(&format!("jump command: {cmd:?}"));
+            if self.busy.load(Ordering::SeqCst) {
+                let running = self.jumps_done.load(Ordering::SeqCst) + 1;
+                self.refuse(format!(
+                    "a jump is running (jump {running}); wait for its JumpResult before sending another"
+                ))
+                .await;
+                continue;
+            }
+            let settings = self.snapshot();
+            let request = match JumpRequest::new(
+                cmd.mode,
+                cmd.target,
+                cmd.hops,
+                cmd.auto_precharge,
+                settings.node.state_rate_hz,
+            ) {
+                Ok(r) => r,
+                Err(reason) => {
+                    self.refuse(reason).await;
+                    continue;
+                }
+            };
+            self.busy.store(true, Ordering::SeqCst);
+            if jobs.send(Job { request, settings }).is_err() {
+                self.busy.store(false, Ordering::SeqCst);
+                return;
+            }
+        }
+    }
+
+    async fn jump_loop(&self, mut jobs: mpsc::UnboundedReceiver<Job>) {
+        while let Some(job) = jobs.recv().await {
+            self.run_jump(job).await;
+            self.busy.store(false, Ordering::SeqCst);
+        }
+    }
+
+    async fn run_jump(&self, job: Job) {
+        let actuator = Arc::clone(&self.actuator);
+        let params = job.settings.actuator;
+        let request = job.request;
+        let outcome = tokio::task::spawn_blocking(move || actuator.jump(&params, &request))
+            .await
+            .unwrap_or_else(|e| Err(format!("the simulation task failed: {e}")));
+        let report = match outcome {
+            Ok(r) => r,
+            Err(reason) => {
+                self.refuse(format!("the jump cannot be simulated: {reason}"))
+                    .await;
+                return;
+            }
+        };
+        let jump_id = self.jumps_done.load(Ordering::SeqCst) + 1;
+        self.publish_trace(&report, jump_id, job.settings.node.real_time_factor)
+            .await;
+        self.jumps_done.store(jump_id, Ordering::SeqCst);
+        let result = JumpResult::from_report(&report, jump_id, self.header());
+        self.log.info(&result.message);
+        self.publish_result(result).await;
+    }
+
+    /// Publishes each sample at `start + time / rtf` (absolute deadlines: no drift);
+    /// rtf = 0 publishes as fast as the writers take them.
+    async fn publish_trace(&self, report: &JumpReport, jump_id: u32, rtf: f64) {
+        let start = Instant::now();
+        let mut failures = 0usize;
+        let mut first_error = None;
+        for (k, s) in report.jump.trace.iter().enumerate() {
+            let deadline = (rtf > 0.0).then(|| start + Duration::from_secs_f64(s.time / rtf));
+            match deadline {
+                Some(d) if d > Instant::now() => tokio::time::sleep_until(d).await,
+                // Behind schedule or unpaced: let the other loops run now and then.
+                _ if k % 64 == 63 => tokio::task::yield_now().await,
+                _ => {}
+            }
+            let (p, f, x) = state_messages(s, jump_id, &self.header());
+            let results = [
+                self.pressures
+                    .async_publish(p)
+                    .await
+                    .err()
+                    .map(|e| format!("pressures: {e:?}")),
+                self.flows
+                    .async_publish(f)
+                    .await
+                    .err()
+                    .map(|e| format!("flows: {e:?}")),
+                self.piston
+                    .async_publish(x)
+                    .await
+                    .err()
+                    .map(|e| format!("piston_state: {e:?}")),
+            ];
+            for e in results.into_iter().flatten() {
+                failures += 1;
+                first_error.get_or_insert(e);
+            }
+        }
+        if let Some(e) = first_error {
+            self.log.error(&format!(
+                "jump {jump_id}: {failures} state messages not sent; first: {e}"
+            ));
+        }
+    }
+
+    async fn optimize_loop(&self) {
+        let stream = self.optimize.receive_request_stream();
+        pin_mut!(stream);
+        while let Some(item) = stream.next().await {
+            match item {
+                Ok((id, req)) => {
+                    let resp = self.optimize_precharge(req).await;
+                    if let Err(e) = self.optimize.async_send_response(id, resp).await {
+                        self.log
+                            .error(&format!("cannot answer ~/optimize_precharge: {e:?}"));
+                    }
+                }
+                Err(e) => self.log.warn(&format!(
+                    "skipped an ~/optimize_precharge request that could not be read: {e}"
+                )),
+            }
+        }
+    }
+
+    async fn optimize_precharge(&self, req: OptimizePrechargeRequest) -> OptimizePrechargeResponse {
+        let fail = |message: String| OptimizePrechargeResponse {
+            success: false,
+            message,
+            ..Default::default()
+        };
+        let settings = self.snapshot();
+        let volume = if req.volume == 0.0 {
+            settings.actuator.accumulator.volume
+        } else {
+            req.volume
+        };
+        if let Some(vs) = spec("accumulator.volume") {
+            if !(volume.is_finite() && volume >= vs.min && volume <= vs.max) {
+                let reason = format!(
+                    "volume {volume} m^3 is out of range [{}, {}] m^3 (0 = the current accumulator.volume)",
+                    vs.min, vs.max
+                );
+                self.log
+                    .warn(&format!("~/optimize_precharge refused: {reason}"));
+                return fail(reason);
+            }
+        }
+        let base = settings.actuator;
+        let outcome = tokio::task::spawn_blocking(move || {
+            optimal_precharge(
+                &base,
+                volume,
+                &SimOptions::default(),
+                &OptimizeOptions::default(),
+            )
+        })
+        .await;
+        let opt = match outcome {
+            Ok(Ok(o)) => o,
+            Ok(Err(e)) => {
+                self.log.warn(&format!("~/optimize_precharge failed: {e}"));
+                return fail(format!("optimisation failed: {e}"));
+            }
+            Err(e) => return fail(format!("the optimisation task failed: {e}")),
+        };
+        let mut resp = OptimizePrechargeResponse {
+            success: true,
+            message: format!(
+                "optimal precharge {:.2} bar for {:.1} mL: E_k {:.2} J, v {:.4} m/s, amplification {:.3}",
+                opt.optimal_precharge / 1e5,
+                volume * 1e6,
+                opt.kinetic_energy,
+                opt.takeoff_velocity,
+                opt.work_amplification
+            ),
+            optimal_precharge: opt.optimal_precharge,
+            kinetic_energy: opt.kinetic_energy,
+            work_amplification: opt.work_amplification,
+        };
+        if req.apply {
+            let mut changes = vec![(
+                "accumulator.precharge_pressure".to_string(),
+                ParamValue::Double(opt.optimal_precharge),
+            )];
+            if req.volume != 0.0 {
+                changes.push(("accumulator.volume".to_string(), ParamValue::Double(volume)));
+            }
+            changes.push(("accumulator.enabled".to_string(), ParamValue::Bool(true)));
+            match self.params.set_internal(changes).await {
+                Ok(()) => resp.message.push_str("; applied"),
+                Err(reason) => {
+                    resp.success = false;
+                    resp.message = format!("{}; not applied: {reason}", resp.message);
+                }
+            }
+        }
+        if resp.success {
+            self.log
+                .info(&format!("~/optimize_precharge: {}", resp.message));
+        } else {
+            self.log
+                .warn(&format!("~/optimize_precharge: {}", resp.message));
+        }
+        resp
+    }
+}
+
+/// Waits for SIGINT or SIGTERM and names it.
+async fn shutdown_signal() -> Result<&'static str, String> {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut int =
+        signal(SignalKind::interrupt()).map_err(|e| format!("cannot handle SIGINT: {e}"))?;
+    let mut term =
+        signal(SignalKind::terminate()).map_err(|e| format!("cannot handle SIGTERM: {e}"))?;
+    Ok(tokio::select! {
+        _ = int.recv() => "SIGINT",
+        _ = term.recv() => "SIGTERM",
+    })
+}
+
+fn describe(s: &Settings) -> String {
+    let a = &s.actuator;
+    let acc = if a.accumulator.enabled {
+        format!(
+            "accumulator {:.1} mL at {:.2} bar (n={})",
+            a.accumulator.volume * 1e6,
+            a.accumulator.precharge_pressure / 1e5,
+            a.accumulator.polytropic_index
+        )
+    } else {
+        "no accumulator".into()
+    };
+    format!(
+        "supply {:.1} bar, load {} kg, piston {} mm / rod {} mm, stroke {} m, {acc}; \
+         state_rate_hz {}, real_time_factor {}",
+        a.supply_pressure / 1e5,
+        a.load.mass,
+        a.cylinder.piston_diameter * 1e3,
+        a.cylinder.rod_diameter * 1e3,
+        a.cylinder.stroke,
+        s.node.state_rate_hz,
+        s.node.real_time_factor
+    )
+}
+
+/// Runs the node until SIGINT or SIGTERM, then tears it down so the DDS participant
+/// announces its departure.
+pub fn run(config: NodeConfig) -> Result<(), String> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| format!("cannot start the async runtime: {e}"))?;
+    runtime.block_on(run_async(config))
+}
+
+async fn run_async(config: NodeConfig) -> Result<(), String> {
+    // Handlers first, so an early signal is not fatal.
+    let signal = shutdown_signal();
+    pin_mut!(signal);
+
+    let context = Context::with_options(ContextOptions::new().domain_id(config.domain_id))
+        .map_err(|e| format!("cannot create the DDS participant: {e}"))?;
+    let id = &config.identity;
+    let node_name =
+        NodeName::new(&id.namespace, &id.name).map_err(|e| format!("node name: {e}"))?;
+    let mut node = context
+        .new_node(
+            node_name,
+            NodeOptions::new()
+                .enable_rosout(config.args.rosout_logs)
+                .start_parameter_services(false),
+        )
+        .map_err(|e| format!("cannot create the node: {e:?}"))?;
+    let log = Logger {
+        rosout: config.args.rosout_logs.then(|| node.logging_handle()),
+        name: id.logger_name(),
+        min: config.log_level,
+        stdout: config.args.stdout_logs,
+    };
+    let settings = Arc::new(Mutex::new(config.settings.clone()));
+    let actuator: Arc<dyn Actuator> = Arc::new(SimulatedActuator::default());
+    let hopper = HopperNode::new(&mut node, id.clone(), settings, log, actuator)?;
+    let spinner = node
+        .spinner()
+        .map_err(|e| format!("cannot start the node's spinner: {e}"))?;
+
+    hopper.log.info(&format!(
+        "{} started on ROS_DOMAIN_ID {}: {}",
+        id.fully_qualified_name(),
+        config.domain_id,
+        describe(&config.settings)
+    ));
+
+    let outcome = tokio::select! {
+        s = &mut signal => s.map(|name| format!("{name} received, shutting down")),
+        r = spinner.spin() => Err(format!("the node's spinner stopped: {r:?}")),
+        _ = hopper.serve() => Err("the node's loops ended".to_string()),
+    };
+    match &outcome {
+        Ok(msg) => hopper.log.info(msg),
+        Err(msg) => hopper.log.error(msg),
+    }
+    // Endpoints, then the node, then the participant: RustDDS sends its goodbyes on drop.
+    drop(hopper);
+    drop(node);
+    drop(context);
+    outcome.map(|_| ())
+}

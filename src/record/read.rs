@@ -1,0 +1,180 @@
+//! Reading a rosbag2 MCAP bag back: metadata.yaml, the `rosbag2` metadata record, and
+//! every message in log-time order, through the `mcap` crate's reader.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::{BagInformation, MetadataFile};
+
+/// A bag could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not rosbag2 metadata: {reason}")]
+    Metadata { path: PathBuf, reason: String },
+    #[error("{path}: storage '{storage}' is not supported (only mcap)")]
+    Storage { path: PathBuf, storage: String },
+    #[error("{path}: {source}")]
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
+}
+
+/// One message of a bag.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagMessage {
+    pub topic: String,
+    /// `pkg/msg/Type`
+    pub type_name: String,
+    pub sequence: u32,
+    /// ns since the epoch
+    pub log_time: u64,
+    pub publish_time: u64,
+    /// CDR with its encapsulation header
+    pub data: Vec<u8>,
+}
+
+/// One channel of a bag's MCAP file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BagChannel {
+    pub topic: String,
+    pub type_name: String,
+    pub message_encoding: String,
+    pub schema_encoding: String,
+    pub schema: String,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// A whole bag in memory.
+#[derive(Debug, Clone)]
+pub struct Bag {
+    pub dir: PathBuf,
+    pub info: BagInformation,
+    /// By channel id.
+    pub channels: BTreeMap<u16, BagChannel>,
+    /// MCAP metadata records by name.
+    pub records: BTreeMap<String, BTreeMap<String, String>>,
+    /// MCAP header profile.
+    pub profile: String,
+    /// In file order (the writer appends in publish order).
+    pub messages: Vec<BagMessage>,
+}
+
+impl Bag {
+    /// Messages on `topic`.
+    pub fn on<'a>(&'a self, topic: &'a str) -> impl Iterator<Item = &'a BagMessage> + 'a {
+        self.messages.iter().filter(move |m| m.topic == topic)
+    }
+}
+
+/// Reads the bag directory `dir` (or the directory holding a given metadata.yaml).
+pub fn read_bag(dir: &Path) -> Result<Bag, ReadError> {
+    let dir = if dir.is_file() {
+        dir.parent().unwrap_or(Path::new("."))
+    } else {
+        dir
+    };
+    let meta_path = dir.join("metadata.yaml");
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ReadError::Io { path, source }
+    };
+    let text = std::fs::read_to_string(&meta_path).map_err(io(&meta_path))?;
+    let meta: MetadataFile = serde_yaml_ng::from_str(&text).map_err(|e| ReadError::Metadata {
+        path: meta_path.clone(),
+        reason: e.to_string(),
+    })?;
+    let info = meta.rosbag2_bagfile_information;
+    if info.storage_identifier != "mcap" {
+        return Err(ReadError::Storage {
+            path: meta_path,
+            storage: info.storage_identifier,
+        });
+    }
+    let mut channels = BTreeMap::new();
+    let mut records = BTreeMap::new();
+    let mut messages = Vec::new();
+    let mut profile = String::new();
+    for rel in &info.relative_file_paths {
+        let name = Path::new(rel)
+            .file_name()
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from(rel));
+        let path = dir.join(name);
+        let bytes = std::fs::read(&path).map_err(io(&path))?;
+        let err = |source| ReadError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        for record in mcap::read::LinearReader::new(&bytes).map_err(err)? {
+            match record.map_err(err)? {
+                mcap::records::Record::Header(h) => profile = h.profile,
+                mcap::records::Record::Metadata(m) => {
+                    records.insert(m.name, m.metadata);
+                }
+                _ => {}
+            }
+        }
+        for m in mcap::MessageStream::new(&bytes).map_err(err)? {
+            let m = m.map_err(err)?;
+            let schema = m.channel.schema.as_ref();
+            let type_name = schema.map(|s| s.name.clone()).unwrap_or_default();
+            channels.entry(m.channel.id).or_insert_with(|| BagChannel {
+                topic: m.channel.topic.clone(),
+                type_name: type_name.clone(),
+                message_encoding: m.channel.message_encoding.clone(),
+                schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                schema: schema
+                    .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                    .unwrap_or_default(),
+                metadata: m.channel.metadata.clone(),
+            });
+            messages.push(BagMessage {
+                topic: m.channel.topic.clone(),
+                type_name,
+                sequence: m.sequence,
+                log_time: m.log_time,
+                publish_time: m.publish_time,
+                data: m.data.into_owned(),
+            });
+        }
+        // Channels without messages are only in the summary.
+        if let Some(summary) = mcap::Summary::read(&bytes).map_err(err)? {
+            for (id, c) in &summary.channels {
+                channels.entry(*id).or_insert_with(|| BagChannel {
+                    topic: c.topic.clone(),
+                    type_name: c
+                        .schema
+                        .as_ref()
+                        .map(|s| s.name.clone())
+                        .unwrap_or_default(),
+                    message_encoding: c.message_encoding.clone(),
+                    schema_encoding: c
+                        .schema
+                        .as_ref()
+                        .map(|s| s.encoding.clone())
+                        .unwrap_or_default(),
+                    schema: c
+                        .schema
+                        .as_ref()
+                        .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                        .unwrap_or_default(),
+                    metadata: c.metadata.clone(),
+                });
+            }
+        }
+    }
+    Ok(Bag {
+        dir: dir.to_path_buf(),
+        info,
+        channels,
+        records,
+        profile,
+        messages,
+    })
+}

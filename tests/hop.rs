@@ -1,0 +1,239 @@
+//! The jump controller and the vertical hopping leg.
+
+use hopper_actuator::hop::{
+    check_target, reachable_maximum, simulate_hops, LegParams, Orientation, Phase, TakeoffReason,
+    Target,
+};
+use hopper_actuator::jump::{simulate, SimOptions};
+use hopper_actuator::ActuatorParams;
+
+fn vertical() -> LegParams {
+    LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    }
+}
+
+fn opts() -> SimOptions {
+    SimOptions::default()
+}
+
+#[test]
+fn max_effort_horizontal_is_the_paper_jump() {
+    for p in [
+        ActuatorParams::default(),
+        ActuatorParams::default().without_accumulator(),
+    ] {
+        let hop = simulate_hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).unwrap();
+        let jump = simulate(&p, &opts()).unwrap().summary;
+        let h = &hop.hops[0];
+        assert!((h.takeoff_velocity - jump.takeoff_velocity).abs() < 1e-9);
+        assert!((h.takeoff_time - jump.separation_time).abs() < 1e-9);
+        assert!((h.supply_energy - jump.energy.supply).abs() < 1e-6 * jump.energy.supply);
+    }
+}
+
+#[test]
+fn target_velocity_within_one_percent() {
+    let p = ActuatorParams::default();
+    let (v_max, _) = reachable_maximum(&p, &LegParams::default(), &opts()).unwrap();
+    assert!((v_max - 1.1518).abs() < 1e-3);
+    for k in 1..=10 {
+        let target = v_max * k as f64 / 10.0;
+        let run = simulate_hops(
+            &p,
+            &LegParams::default(),
+            Target::Velocity(target),
+            1,
+            &opts(),
+        )
+        .unwrap();
+        let h = run.hops[0];
+        assert!(
+            (h.takeoff_velocity - target).abs() < 0.01 * target,
+            "target {target}: got {}",
+            h.takeoff_velocity
+        );
+        if k < 10 {
+            // Reached by closing the valve, with the accumulator's help still in.
+            assert_eq!(h.takeoff_reason, TakeoffReason::ValveCutoff);
+        }
+    }
+}
+
+#[test]
+fn cutoff_keeps_the_amplification() {
+    // A target below the valve-alone maximum is reached sooner and with less supply
+    // energy with the accumulator than without it.
+    let p = ActuatorParams::default();
+    let with = simulate_hops(
+        &p,
+        &LegParams::default(),
+        Target::Velocity(0.85),
+        1,
+        &opts(),
+    )
+    .unwrap()
+    .hops[0];
+    let without = simulate_hops(
+        &p.without_accumulator(),
+        &LegParams::default(),
+        Target::Velocity(0.85),
+        1,
+        &opts(),
+    )
+    .unwrap()
+    .hops[0];
+    assert!(with.takeoff_extension < without.takeoff_extension);
+    assert!(
+        with.gas_energy_at_takeoff > 0.0,
+        "the accumulator keeps energy for the landing"
+    );
+}
+
+#[test]
+fn target_height_within_a_millimetre() {
+    let p = ActuatorParams::default();
+    let (_, h_max) = reachable_maximum(&p, &vertical(), &opts()).unwrap();
+    assert!(h_max > 0.03 && h_max < 0.07, "h_max {h_max}");
+    for k in 1..=8 {
+        let target = h_max * k as f64 / 8.0;
+        let run = simulate_hops(&p, &vertical(), Target::Height(target), 1, &opts()).unwrap();
+        let h = run.hops[0];
+        assert!(
+            (h.apex_height - target).abs() < 1e-3,
+            "target {target}: apex {}",
+            h.apex_height
+        );
+        // Ballistic flight: apex = v^2 / (2 g).
+        let ballistic = h.takeoff_velocity.powi(2) / (2.0 * 9.80665);
+        assert!((h.apex_height - ballistic).abs() < 1e-7);
+    }
+}
+
+#[test]
+fn refused_targets_say_why() {
+    let p = ActuatorParams::default();
+    let err = check_target(&p, &LegParams::default(), Target::Velocity(5.0), &opts()).unwrap_err();
+    assert!(err.contains("reachable maximum 1.15"), "{err}");
+    let err = check_target(&p, &vertical(), Target::Height(1.0), &opts()).unwrap_err();
+    assert!(err.contains("reachable maximum"), "{err}");
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(check_target(&p, &LegParams::default(), Target::Velocity(bad), &opts()).is_err());
+        assert!(check_target(&p, &vertical(), Target::Height(bad), &opts()).is_err());
+    }
+    let err = check_target(&p, &LegParams::default(), Target::Height(0.02), &opts()).unwrap_err();
+    assert!(err.contains("vertical"), "{err}");
+    assert!(check_target(&p, &LegParams::default(), Target::Velocity(0.5), &opts()).is_ok());
+    assert!(simulate_hops(&p, &LegParams::default(), Target::MaxEffort, 3, &opts()).is_err());
+}
+
+#[test]
+fn five_hops_energy_and_phases() {
+    let p = ActuatorParams::default();
+    let run = simulate_hops(
+        &p,
+        &vertical(),
+        Target::MaxEffort,
+        5,
+        &opts().with_rate(1000.0),
+    )
+    .unwrap();
+    assert_eq!(run.hops.len(), 5);
+    let e = &run.energy;
+    assert!(
+        e.residual.abs() < 1e-6 * e.supply,
+        "residual {} of {}",
+        e.residual,
+        e.supply
+    );
+    // Phases run stance -> flight -> landing -> stance ..., with no other order.
+    let mut order = vec![run.trace[0].phase];
+    for s in &run.trace {
+        if *order.last().unwrap() != s.phase {
+            order.push(s.phase);
+        }
+    }
+    assert_eq!(order.len(), 3 * 5);
+    for (k, ph) in order.iter().enumerate() {
+        assert_eq!(*ph, [Phase::Stance, Phase::Flight, Phase::Landing][k % 3]);
+    }
+    for h in &run.hops {
+        // Plausible: a few centimetres for a 200 kg body on a 25 mm cylinder.
+        assert!(
+            h.apex_height > 0.02 && h.apex_height < 0.2,
+            "apex {}",
+            h.apex_height
+        );
+        // The air spring takes the landing and gives the energy back in the next push.
+        assert!(h.landing_energy_recovered.unwrap() > 0.0);
+        assert!(h.peak_landing_force.unwrap() > 200.0 * 9.80665);
+        assert!(h.touchdown_velocity.unwrap() < 0.0);
+    }
+    // The energetic bounce: later hops go higher than the first, for less supply energy.
+    assert!(run.hops[4].apex_height > run.hops[0].apex_height);
+    assert!(run.hops[4].supply_energy < run.hops[0].supply_energy);
+    // Flight samples are ballistic.
+    for w in run.trace.windows(2) {
+        if w[0].phase == Phase::Flight && w[1].phase == Phase::Flight {
+            let dv = w[1].body_velocity - w[0].body_velocity;
+            assert!((dv + 9.80665 * (w[1].sample.time - w[0].sample.time)).abs() < 1e-9);
+        }
+    }
+}
+
+#[test]
+fn hops_converge_with_tolerance() {
+    let p = ActuatorParams::default();
+    let run = |rtol| {
+        simulate_hops(
+            &p,
+            &vertical(),
+            Target::MaxEffort,
+            3,
+            &SimOptions { rtol, ..opts() },
+        )
+        .unwrap()
+    };
+    let reference = run(1e-12);
+    let mut last = f64::INFINITY;
+    for rtol in [1e-6, 1e-8, 1e-10] {
+        let r = run(rtol);
+        let d = (r.hops[2].apex_height - reference.hops[2].apex_height).abs();
+        assert!(
+            d <= last,
+            "apex error must not grow as rtol tightens: {d} at {rtol}"
+        );
+        last = d;
+    }
+    assert!(last < 1e-8);
+}
+
+#[test]
+fn without_accumulator_lands_through_the_valve() {
+    let p = ActuatorParams::default().without_accumulator();
+    let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &opts()).unwrap();
+    assert!(!run.hops.is_empty());
+    assert!(run.energy.residual.abs() < 1e-6 * run.energy.supply);
+    assert_eq!(run.hops[0].landing_energy_recovered.unwrap_or(0.0), 0.0);
+}
+
+#[test]
+fn auto_precharge_for_the_motion() {
+    use hopper_actuator::optimize::{optimal_precharge, optimal_precharge_for_motion, OptimizeOptions};
+    let p = ActuatorParams::default();
+    let oo = OptimizeOptions::default();
+    // Max effort, horizontal: the same optimum as the paper's optimiser.
+    let m = optimal_precharge_for_motion(&p, &LegParams::default(), Target::MaxEffort, &opts(), &oo).unwrap();
+    let o = optimal_precharge(&p, p.accumulator.volume, &opts(), &oo).unwrap();
+    assert!((m.precharge - o.optimal_precharge).abs() < 2e3, "{} vs {}", m.precharge, o.optimal_precharge);
+    // A target height: the chosen precharge reaches it for less supply energy than the
+    // default precharge does.
+    let target = Target::Height(0.03);
+    let best = optimal_precharge_for_motion(&p, &vertical(), target, &opts(), &oo).unwrap();
+    let at_default = simulate_hops(&p, &vertical(), target, 1, &opts()).unwrap().hops[0];
+    let at_best = simulate_hops(&p.with_accumulator(p.accumulator.volume, best.precharge), &vertical(), target, 1, &opts()).unwrap().hops[0];
+    assert!((at_best.apex_height - 0.03).abs() < 1e-3);
+    assert!(at_best.supply_energy <= at_default.supply_energy, "{} > {}", at_best.supply_energy, at_default.supply_energy);
+    assert!((at_best.supply_energy - best.objective).abs() < 1e-6 * best.objective);
+}

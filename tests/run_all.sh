@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Every check of hopper_actuator, as CI runs it (`.ci/run` calls this):
+#   1. the ROS 2 Python environment from PyPI and the interfaces built with colcon
+#      (launch_scripts/setup_ros_env.sh; uses a sourced ROS 2 install if ROS_DISTRO is set),
+#   2. cargo fmt --check and cargo clippy -D warnings,
+#   3. cargo test (physics, CLI, controller, fidelity, node unit tests),
+#   4. the rclpy integration tests in tests/*.py against the real hopper_node.
+# Usage: bash tests/run_all.sh [extra pytest args]
+set -euo pipefail
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$REPO"
+step() { printf '\n=== %s\n' "$*"; }
+
+step "system packages"
+# plotters renders text through fontconfig/freetype; the Rust kind of machine has them,
+# a bare Debian does not.
+if ! pkg-config --exists fontconfig freetype2 2>/dev/null || ! fc-list 2>/dev/null | grep -qi dejavu; then
+  if [[ $(id -u) -eq 0 ]] && command -v apt-get >/dev/null; then
+    apt-get update -qq && apt-get install -y -qq libfontconfig1-dev libfreetype-dev fonts-dejavu-core pkg-config >/dev/null
+  else
+    echo "need libfontconfig1-dev libfreetype-dev fonts-dejavu-core (apt-get install ...)" >&2
+    exit 1
+  fi
+fi
+
+step "ROS 2 environment and interfaces"
+bash launch_scripts/setup_ros_env.sh
+
+step "format and lint"
+cargo fmt --all -- --check
+cargo clippy --locked --all-targets -- -D warnings
+
+step "cargo test"
+cargo test --locked --release
+
+step "rclpy integration tests"
+cargo build --locked --release --bins
+# shellcheck source=launch_scripts/ros_env.sh
+source launch_scripts/ros_env.sh
+export HOPPER_REQUIRE_ROS=1
+python -m pytest tests -q -p no:cacheprovider "$@"

@@ -1,0 +1,286 @@
+"""The node's built-in rosbag2 recorder (`record.path`), checked with two independent
+readers: rosbags' AnyReader (types from the bag's own definitions) and the mcap package
+with mcap_ros2's decoder. Uses the node fixtures of conftest.py.
+"""
+
+import dataclasses
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from conftest import isclose, sim_jump, wait_for
+
+AnyReader = pytest.importorskip("rosbags.highlevel", reason="rosbags missing").AnyReader
+mcap_reader = pytest.importorskip("mcap.reader", reason="mcap missing")
+DecoderFactory = pytest.importorskip("mcap_ros2.decoder", reason="mcap-ros2-support missing").DecoderFactory
+
+from rcl_interfaces.msg import Log  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+
+NS = "/hopper_actuator"
+TOPIC_TYPES = {
+    f"{NS}/jump": "hopper_actuator/msg/JumpCommand",
+    f"{NS}/pressures": "hopper_actuator/msg/Pressures",
+    f"{NS}/flows": "hopper_actuator/msg/Flows",
+    f"{NS}/piston_state": "hopper_actuator/msg/PistonState",
+    f"{NS}/jump_result": "hopper_actuator/msg/JumpResult",
+    "/rosout": "rcl_interfaces/msg/Log",
+}
+ROSOUT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+)
+
+
+def as_plain(msg):
+    """An rclpy message, a rosbags dataclass or an mcap_ros2 object as nested dicts."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        names = list(msg.get_fields_and_field_types())
+    elif dataclasses.is_dataclass(msg):
+        names = [f.name for f in dataclasses.fields(msg)]
+    elif hasattr(type(msg), "__slots__") and not isinstance(msg, (str, bytes)):
+        names = list(type(msg).__slots__)
+    else:
+        return msg
+    # Fields only: not the readers' type tags (__msgtype__) or constants (UPPER_CASE).
+    return {n: as_plain(getattr(msg, n)) for n in names if not n.startswith("__") and not n.isupper()}
+
+
+def read_metadata(bag):
+    return yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+
+
+def read_rosbags(bag):
+    """{topic: [(log_time, msg dict)]} and the connections' types, with AnyReader's own
+    typestore filled from the bag's definitions."""
+    out = {}
+    types = {}
+    with AnyReader([bag]) as reader:
+        for c in reader.connections:
+            types[c.topic] = c.msgtype
+        for conn, t, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((t, as_plain(reader.deserialize(raw, conn.msgtype))))
+    return out, types
+
+
+def read_mcap(bag):
+    """{topic: [(log_time, publish_time, sequence, msg dict)]}, schema names and encodings,
+    and the summary's per-topic counts."""
+    (mcap_file,) = sorted(bag.glob("*.mcap"))
+    out = {}
+    schemas = {}
+    with mcap_file.open("rb") as f:
+        reader = mcap_reader.make_reader(f, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        summary = reader.get_summary()
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            schemas[channel.topic] = (schema.name, schema.encoding, channel.message_encoding)
+            out.setdefault(channel.topic, []).append(
+                (message.log_time, message.publish_time, message.sequence, as_plain(decoded))
+            )
+        by_id = {c.id: c.topic for c in summary.channels.values()}
+        counts = {by_id[i]: n for i, n in summary.statistics.channel_message_counts.items()}
+        records = {m.name: m.metadata for m in reader.iter_metadata()}
+    return out, schemas, counts, header.profile, records
+
+
+def check_bag(bag):
+    """Both readers open the bag, agree with each other and with metadata.yaml; returns
+    {topic: [msg dict]} in file order."""
+    meta = read_metadata(bag)
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    meta_counts = {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]}
+    for t in meta["topics_with_message_count"]:
+        tm = t["topic_metadata"]
+        assert tm["type"] == TOPIC_TYPES[tm["name"]]
+        assert tm["serialization_format"] == "cdr"
+        assert tm["type_description_hash"].startswith("RIHS01_")
+        assert tm["offered_qos_profiles"][0]["reliability"] == "reliable"
+    assert set(meta_counts) == set(TOPIC_TYPES)
+
+    rb, rb_types = read_rosbags(bag)
+    mc, schemas, summary_counts, profile, records = read_mcap(bag)
+    assert profile == "ros2"
+    assert records["rosbag2"]["ROS_DISTRO"] == meta["ros_distro"]
+    assert yaml.safe_load(records["rosbag2"]["serialized_metadata"])["message_count"] == meta["message_count"]
+    assert rb_types == {t: TOPIC_TYPES[t] for t in rb_types}
+    for topic, (name, enc, msg_enc) in schemas.items():
+        assert (name, enc, msg_enc) == (TOPIC_TYPES[topic], "ros2msg", "cdr")
+
+    total = 0
+    for topic, n in meta_counts.items():
+        assert len(rb.get(topic, [])) == n, topic
+        assert len(mc.get(topic, [])) == n, topic
+        assert summary_counts.get(topic, 0) == n, topic
+        total += n
+        # Same values from both readers; times monotonic; publish = log time; sequence 1..n.
+        for (t1, m1), (t2, p2, seq, m2) in zip(rb.get(topic, []), mc.get(topic, [])):
+            assert t1 == t2 == p2
+            assert m1 == m2
+        seqs = [s for _, _, s, _ in mc.get(topic, [])]
+        assert seqs == list(range(1, n + 1))
+    assert total == meta["message_count"]
+    times = [t for msgs in mc.values() for t, *_ in msgs]
+    file_order = []
+    (mcap_file,) = sorted(bag.glob("*.mcap"))
+    with mcap_file.open("rb") as f:
+        for _, _, message in mcap_reader.make_reader(f).iter_messages(log_time_order=False):
+            file_order.append(message.log_time)
+    assert file_order == sorted(file_order), "log times step back in file order"
+    if times:
+        assert meta["starting_time"]["nanoseconds_since_epoch"] == min(times)
+        assert meta["duration"]["nanoseconds"] == max(times) - min(times)
+    return {topic: [m for _, m in rb.get(topic, [])] for topic in TOPIC_TYPES}
+
+
+@pytest.fixture
+def rosout(ros):
+    """Collects /rosout lines of the hopper node; created before the node starts."""
+    node = ros.new_node("hopper_rosout")
+    lines = []
+    lock = threading.Lock()
+
+    def cb(msg):
+        if msg.name == "hopper_actuator":
+            with lock:
+                lines.append(msg)
+
+    node.create_subscription(Log, "/rosout", cb, ROSOUT_QOS)
+
+    def snapshot():
+        with lock:
+            return list(lines)
+
+    yield snapshot
+    ros.remove_node(node)
+
+
+def test_bag_holds_everything_published(start_node, tmp_path, rosout):
+    bag = tmp_path / "run"
+    h = start_node("-p", f"record.path:={bag}", "-p", "real_time_factor:=0.0")
+    first = h.jump()
+    second = h.jump()
+    results = [first[0], second[0]]
+    code, err = h.stop()
+    assert code == 0, err
+    assert (bag / "metadata.yaml").exists(), err
+
+    msgs = check_bag(bag)
+    # Two commands, two results, and exactly the samples each result counts.
+    assert len(msgs[f"{NS}/jump"]) == 2
+    bag_results = msgs[f"{NS}/jump_result"]
+    assert [r["jump_id"] for r in bag_results] == [1, 2]
+    assert bag_results == [as_plain(r) for r in results]
+    for k, (result, pressures, flows, piston) in enumerate((first, second)):
+        assert result.success
+        n = result.sample_count
+        for topic, received in (("pressures", pressures), ("flows", flows), ("piston_state", piston)):
+            in_bag = [m for m in msgs[f"{NS}/{topic}"] if m["jump_id"] == result.jump_id]
+            assert len(in_bag) == n
+            # Every value as the rclpy subscriber received it, header stamps included.
+            assert in_bag == [as_plain(m) for m in received]
+    # The result against the simulator.
+    sim = sim_jump()
+    if sim is not None:
+        r = bag_results[0]
+        for key in ("takeoff_velocity", "kinetic_energy", "separation_time", "work_amplification"):
+            assert isclose(r[key], sim[key], rel=1e-9), key
+        # Peaks also see the node's trace samples.
+        assert isclose(r["peak_power"], sim["peak_power"], rel=1e-3)
+        assert r["end_reason"] == sim["end_reason"]
+    # The node's own rosout lines: those rclpy saw are in the bag (plus earlier ones).
+    in_bag = [m["msg"] for m in msgs["/rosout"]]
+    assert any(bag_results[1]["message"] in line for line in in_bag)
+    seen = [m.msg for m in rosout()]
+    assert seen, "no rosout line from the node"
+    missing = [line for line in seen if line not in in_bag]
+    # The shutdown line may be published after the bag closed; nothing else.
+    assert all("shutting down" in line or "bag" in line for line in missing), missing
+
+
+def test_sigint_mid_jump_leaves_a_complete_bag(start_node, tmp_path):
+    bag = tmp_path / "cut"
+    h = start_node("-p", f"record.path:={bag}", "-p", "real_time_factor:=1.0")
+    h.send()
+    time.sleep(0.03)
+    received = len(h.pressures)
+    code, err = h.stop(signal.SIGINT)
+    assert code == 0, err
+    msgs = check_bag(bag)
+    assert len(msgs[f"{NS}/jump"]) == 1
+    n = [len(msgs[f"{NS}/{t}"]) for t in ("pressures", "flows", "piston_state")]
+    # A sample's three messages are written together, before they are published.
+    assert max(n) - min(n) <= 1 and min(n) >= received
+    assert msgs[f"{NS}/jump_result"] == [] or n[0] == msgs[f"{NS}/jump_result"][0]["sample_count"]
+    times = [m["time"] for m in msgs[f"{NS}/pressures"]]
+    assert times == sorted(times)
+
+
+@pytest.mark.parametrize("path", ["/proc/hopper_no_bag", "FILE/bag"])
+def test_unwritable_path_is_reported_and_jumps_go_on(start_node, tmp_path, rosout, path):
+    if path.startswith("FILE"):
+        blocker = tmp_path / "file"
+        blocker.write_text("x")
+        path = str(blocker / "bag")
+    h = start_node("-p", f"record.path:={path}", "-p", "real_time_factor:=0.0")
+    result, pressures, _, _ = h.jump()
+    assert result.success and len(pressures) == result.sample_count
+    wait_for(
+        lambda: any(m.level >= 40 and path in m.msg for m in rosout()),
+        5.0,
+        "the recording error on /rosout",
+    )
+    # Still serving jumps.
+    again, _, _, _ = h.jump()
+    assert again.success and again.jump_id == 2
+    assert not Path(path).exists()
+
+
+def test_split_per_jump(start_node, tmp_path):
+    root = tmp_path / "jumps"
+    h = start_node("-p", f"record.path:={root}", "-p", "record.split_per_jump:=true", "-p", "real_time_factor:=0.0")
+    results = [h.jump()[0] for _ in range(2)]
+    code, err = h.stop()
+    assert code == 0, err
+    for k, result in enumerate(results, start=1):
+        msgs = check_bag(root / f"jump_{k:04d}")
+        assert [r["jump_id"] for r in msgs[f"{NS}/jump_result"]] == [k]
+        assert len(msgs[f"{NS}/pressures"]) == result.sample_count
+        assert len(msgs[f"{NS}/jump"]) == 1
+        # The node's start-up lines wait for the first bag; each later bag starts with the
+        # line that closed the one before.
+        assert msgs["/rosout"], k
+    assert not (root / "jump_0003").exists()
+
+
+def test_plot_a_recorded_bag(start_node, tmp_path):
+    from conftest import SIM_BIN
+    import subprocess
+
+    if not SIM_BIN.exists():
+        pytest.skip("hopper_sim not built")
+    bag = tmp_path / "plot"
+    h = start_node("-p", f"record.path:={bag}", "-p", "real_time_factor:=0.0")
+    h.jump()
+    h.jump()
+    code, err = h.stop()
+    assert code == 0, err
+    out = tmp_path / "figs"
+    run = subprocess.run([str(SIM_BIN), "plot", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    files = [Path(line) for line in run.stdout.split()]
+    assert [f.name for f in files] == [
+        "fig4_flow_vs_pressure.png",
+        "fig6_load_velocity.png",
+        "fig7_flows.png",
+        "fig8_power.png",
+    ]
+    for f in files:
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f.stat().st_size > 10_000
+    assert "jump 1" in run.stderr and "jump 2" in run.stderr
