@@ -37,13 +37,13 @@ node_bin="${HOPPER_NODE_BIN:-$repo/target/release/hopper_node}"
 if [[ ! -x "$node_bin" ]]; then
   (cd "$repo" && cargo build --release --bin hopper_node >&2)
 fi
-# Send the jump with the node helper's script when there is one.
-jump_py="$repo/launch_scripts/jump.py"
-[[ -f "$jump_py" ]] || jump_py="$repo/launch_scripts/send_jump.py"
+# Sends the jump and waits for its JumpResult (printed to stderr here).
+jump_py="$repo/launch_scripts/send_jump.py"
 
 ns=/hopper_actuator
 rec_pid=""
 node_pid=""
+# shellcheck disable=SC2317  # runs from the EXIT trap
 cleanup() {
   [[ -n "$node_pid" ]] && kill -INT "$node_pid" 2>/dev/null && wait "$node_pid" 2>/dev/null
   [[ -n "$rec_pid" ]] && kill -INT "$rec_pid" 2>/dev/null && wait "$rec_pid" 2>/dev/null
@@ -66,7 +66,7 @@ else
 fi
 
 status=0
-python3 "$jump_py" --ns "$ns" --timeout 60 || status=$?
+python3 "$jump_py" --ns "$ns" --timeout 60 >&2 || status=$?
 kill -INT "$node_pid"
 wait "$node_pid" || status=$?
 node_pid=""

@@ -70,6 +70,12 @@ def main():
                 return 2
             rclpy.spin_once(node, timeout_sec=0.05)
         r = results[-1]
+        # The whole JumpResult, as `ros2 topic echo` would show it.
+        for field in r.get_fields_and_field_types():
+            value = getattr(r, field)
+            if field == "header":
+                value = f"{{stamp: {value.stamp.sec}.{value.stamp.nanosec:09d}, frame_id: '{value.frame_id}'}}"
+            print(f"{field}: {value}")
         print(r.message if r.success else f"refused: {r.message}", file=sys.stderr)
         return 0 if r.success else 1
     finally:

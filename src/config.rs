@@ -119,8 +119,8 @@ impl ParamSpec {
                 "{} [{}], range {} to {}",
                 self.description,
                 if self.unit.is_empty() { "-" } else { self.unit },
-                self.min,
-                self.max
+                num(self.min),
+                num(self.max)
             ),
             ParamKind::Bool => self.description.to_string(),
         }
@@ -213,9 +213,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     ParamSpec {
         name: "fidelity.compressibility.enabled",
         unit: "",
-        description: "Compressible oil: chamber pressures become states (co-simulation grade model, RODAS3 \
-            integrator); needed by the spool, accumulator_throttle and leakage effects. Off = the paper's \
-            incompressible model, unchanged",
+        description: "Compressible oil with pressure states (needed by the other effects); off = paper model",
         min: 0.0,
         max: 1.0,
         access: Access::Bool(|s| s.actuator.fidelity.compressibility.enabled, |s, v| s.actuator.fidelity.compressibility.enabled = v),
@@ -223,49 +221,49 @@ pub static PARAMETERS: &[ParamSpec] = &[
     double!("fidelity.compressibility.bulk_modulus", actuator.fidelity.compressibility.bulk_modulus, "Pa", 1e8, 1e10,
         "Bulk modulus of the air-free oil (mineral oil ~1.4e9)"),
     double!("fidelity.compressibility.air_fraction", actuator.fidelity.compressibility.air_fraction, "", 0.0, 0.2,
-        "Volume fraction of entrained air at atmospheric pressure (0.005 = 0.5 %); lowers the effective bulk modulus at low pressure"),
+        "Entrained air volume fraction at atmospheric pressure (0.005 = 0.5 %)"),
     double!("fidelity.compressibility.air_polytropic_index", actuator.fidelity.compressibility.air_polytropic_index, "", 1.0, 1.67,
         "Polytropic index of the entrained air (1.0 isothermal, 1.4 adiabatic)"),
     double!("fidelity.dead_volume_a", actuator.fidelity.dead_volume_a, "m^3", 1e-9, 1e-3,
-        "Oil volume of chamber A at x = 0, with its passage to the valve (compressible model)"),
+        "Oil volume of chamber A at x = 0, with its passage to the valve"),
     double!("fidelity.dead_volume_b", actuator.fidelity.dead_volume_b, "m^3", 1e-9, 1e-3,
-        "Oil volume of chamber B at the stroke end, with its passage to the valve (compressible model)"),
+        "Oil volume of chamber B at the stroke end, with its passage to the valve"),
     double!("fidelity.line_volume", actuator.fidelity.line_volume, "m^3", 0.0, 1e-3,
-        "Oil volume of the line from chamber A to the accumulator, added to chamber A while the accumulator is enabled (compressible model)"),
+        "Oil in the line from chamber A to the accumulator (counts while it is enabled)"),
     ParamSpec {
         name: "fidelity.spool.enabled",
         unit: "",
-        description: "Second-order servo-valve spool dynamics (command held at the opening from t = 0); needs fidelity.compressibility.enabled",
+        description: "Second-order servo-valve spool dynamics; needs fidelity.compressibility.enabled",
         min: 0.0,
         max: 1.0,
         access: Access::Bool(|s| s.actuator.fidelity.spool.enabled, |s, v| s.actuator.fidelity.spool.enabled = v),
     },
     double!("fidelity.spool.natural_frequency", actuator.fidelity.spool.natural_frequency, "Hz", 1.0, 10_000.0,
-        "Natural frequency of the spool response (a 30 L/min servo valve: ~100-200 Hz)"),
+        "Natural frequency of the spool (a 30 L/min servo valve: ~100-200 Hz)"),
     double!("fidelity.spool.damping_ratio", actuator.fidelity.spool.damping_ratio, "", 0.05, 5.0,
         "Damping ratio of the spool response"),
     ParamSpec {
         name: "fidelity.accumulator_throttle.enabled",
         unit: "",
-        description: "Turbulent orifice at the accumulator inlet (the gas volume becomes a state); needs fidelity.compressibility.enabled",
+        description: "Turbulent orifice at the accumulator inlet; needs fidelity.compressibility.enabled",
         min: 0.0,
         max: 1.0,
         access: Access::Bool(|s| s.actuator.fidelity.accumulator_throttle.enabled, |s, v| s.actuator.fidelity.accumulator_throttle.enabled = v),
     },
     double!("fidelity.accumulator_throttle.rated_flow", actuator.fidelity.accumulator_throttle.rated_flow, "m^3/s", 1e-7, 1e-1,
-        "Flow through the accumulator inlet at its rated pressure drop, q = q_r*sqrt(dp/dp_r) (30 L/min = 5e-4)"),
+        "Accumulator inlet flow at its rated pressure drop, q = q_r*sqrt(dp/dp_r) (30 L/min = 5e-4)"),
     double!("fidelity.accumulator_throttle.rated_pressure_drop", actuator.fidelity.accumulator_throttle.rated_pressure_drop, "Pa", 1e3, 1e8,
         "Pressure drop at which the accumulator inlet passes its rated flow"),
     ParamSpec {
         name: "fidelity.leakage.enabled",
         unit: "",
-        description: "Laminar internal leakage across the piston, A <-> B; needs fidelity.compressibility.enabled",
+        description: "Laminar leakage across the piston, A <-> B; needs fidelity.compressibility.enabled",
         min: 0.0,
         max: 1.0,
         access: Access::Bool(|s| s.actuator.fidelity.leakage.enabled, |s, v| s.actuator.fidelity.leakage.enabled = v),
     },
     double!("fidelity.leakage.coefficient", actuator.fidelity.leakage.coefficient, "m^3/(s*Pa)", 0.0, 1e-9,
-        "Internal leakage coefficient c_l, q_l = c_l*(p_a - p_b) (1e-13 = 0.06 L/min at 100 bar)"),
+        "Leakage coefficient c_l, q_l = c_l*(p_a - p_b) (1e-13 = 0.06 L/min at 100 bar)"),
     double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
@@ -321,6 +319,43 @@ impl Settings {
     pub fn to_map(&self) -> BTreeMap<&'static str, ParamValue> {
         PARAMETERS.iter().map(|p| (p.name, p.get(self))).collect()
     }
+}
+
+/// A number as a person reads it: 2.1e7 rather than 21000000, 0.025 as it is.
+fn num(v: f64) -> String {
+    if v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e5) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The parameters as a Markdown table (name, type, unit, default, range, description),
+/// for the README.
+pub fn markdown_table() -> String {
+    let defaults = Settings::default();
+    let mut out = String::from(
+        "| parameter | type | unit | default | range | description |\n|---|---|---|---|---|---|\n",
+    );
+    for p in PARAMETERS {
+        let (kind, range) = match p.kind() {
+            ParamKind::Double => ("double", format!("{} .. {}", num(p.min), num(p.max))),
+            ParamKind::Bool => ("bool", "true, false".to_string()),
+            #[allow(unreachable_patterns)]
+            _ => ("string", "".to_string()),
+        };
+        let default = match p.get(&defaults) {
+            ParamValue::String(s) => format!("`{s}`"),
+            ParamValue::Double(d) => num(d),
+            v => format!("{v}"),
+        };
+        let unit = if p.unit.is_empty() { "-" } else { p.unit };
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} | {} | {} |\n",
+            p.name, kind, unit, default, range, p.description
+        ));
+    }
+    out
 }
 
 /// A parameter file could not be used.

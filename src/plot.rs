@@ -81,6 +81,25 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
 ) -> Result<(), String> {
+    line_chart_at(
+        path,
+        title,
+        x_label,
+        y_label,
+        series,
+        SeriesLabelPosition::UpperRight,
+    )
+}
+
+/// [`line_chart`] with the legend at `legend` (where the curves leave room).
+pub fn line_chart_at(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    legend: SeriesLabelPosition,
+) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
@@ -124,7 +143,7 @@ pub fn line_chart(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 20))
@@ -259,12 +278,14 @@ pub fn fig6(path: &Path, jumps: &[JumpSeries]) -> Result<(), String> {
             Series::new(label, pts)
         })
         .collect();
-    line_chart(
+    // Velocities rise to the upper right; the lower right stays empty.
+    line_chart_at(
         path,
         "Fig. 6  Load velocity",
         "time (s)",
         "load velocity (m/s)",
         &series,
+        SeriesLabelPosition::LowerRight,
     )
 }
 
@@ -298,12 +319,14 @@ pub fn fig7(path: &Path, jumps: &[JumpSeries]) -> Result<(), String> {
             .dashed(),
         );
     }
-    line_chart(
+    // Flows start spread out and converge to the upper middle; the lower right is empty.
+    line_chart_at(
         path,
         "Fig. 7  System flows",
         "time (s)",
         "flow (L/min)",
         &series,
+        SeriesLabelPosition::LowerRight,
     )
 }
 

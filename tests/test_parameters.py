@@ -303,12 +303,7 @@ def test_dump_all(params):
     assert dump["use_sim_time"] is False
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="RustDDS 0.15.1 writes a stray Option tag byte before the inline QoS of DATA_FRAG "
-    "submessages (messages/submessages/data_frag.rs), so a service reply above ~1.35 kB "
-    "(fragmented, with related_sample_identity) is malformed and never reaches rmw_fastrtps",
-)
+# Replies above one DDS fragment (~1.35 kB): needs the patched RustDDS in vendor/rustdds.
 def test_large_replies(params):
     """`ros2 param dump` and `ros2 param describe` of everything use one request each."""
     client = params.client

@@ -4,7 +4,9 @@ with mcap_ros2's decoder. Uses the node fixtures of conftest.py.
 """
 
 import dataclasses
+import os
 import signal
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -204,13 +206,14 @@ def test_bag_holds_everything_published(start_node, tmp_path, rosout):
     assert all("shutting down" in line or "bag" in line for line in missing), missing
 
 
-def test_sigint_mid_jump_leaves_a_complete_bag(start_node, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_mid_jump_leaves_a_complete_bag(start_node, tmp_path, sig):
     bag = tmp_path / "cut"
     h = start_node("-p", f"record.path:={bag}", "-p", "real_time_factor:=1.0")
     h.send()
     time.sleep(0.03)
     received = len(h.pressures)
-    code, err = h.stop(signal.SIGINT)
+    code, err = h.stop(sig)
     assert code == 0, err
     msgs = check_bag(bag)
     assert len(msgs[f"{NS}/jump"]) == 1
@@ -231,8 +234,9 @@ def test_unwritable_path_is_reported_and_jumps_go_on(start_node, tmp_path, rosou
     h = start_node("-p", f"record.path:={path}", "-p", "real_time_factor:=0.0")
     result, pressures, _, _ = h.jump()
     assert result.success and len(pressures) == result.sample_count
+    # The error at start-up (ERROR), and a WARN at each jump while recording is off.
     wait_for(
-        lambda: any(m.level >= 40 and path in m.msg for m in rosout()),
+        lambda: any(m.level >= 30 and path in m.msg and "record" in m.msg for m in rosout()),
         5.0,
         "the recording error on /rosout",
     )
@@ -240,6 +244,9 @@ def test_unwritable_path_is_reported_and_jumps_go_on(start_node, tmp_path, rosou
     again, _, _, _ = h.jump()
     assert again.success and again.jump_id == 2
     assert not Path(path).exists()
+    code, err = h.stop()
+    assert code == 0, err
+    assert any(line.startswith("[ERROR]") and path in line for line in err.splitlines()), err
 
 
 def test_split_per_jump(start_node, tmp_path):
@@ -259,9 +266,28 @@ def test_split_per_jump(start_node, tmp_path):
     assert not (root / "jump_0003").exists()
 
 
+def test_record_jump_script(tmp_path):
+    """launch_scripts/record_jump.sh without a ROS 2 install: the node records itself."""
+    from conftest import DOMAIN_ID, NODE_BIN, REPO
+
+    if os.environ.get("ROS_DISTRO"):
+        pytest.skip("a ROS 2 install is sourced: the script would use ros2 bag record")
+    bag = tmp_path / "scripted"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(1 + (DOMAIN_ID + 49) % 100), HOPPER_NODE_BIN=str(NODE_BIN))
+    run = subprocess.run(
+        ["bash", str(REPO / "launch_scripts" / "record_jump.sh"), str(bag)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip().splitlines()[-1] == str(bag)
+    msgs = check_bag(bag)
+    assert len(msgs[f"{NS}/jump"]) == 1
+    (result,) = msgs[f"{NS}/jump_result"]
+    assert result["success"] and len(msgs[f"{NS}/pressures"]) == result["sample_count"]
+
+
 def test_plot_a_recorded_bag(start_node, tmp_path):
     from conftest import SIM_BIN
-    import subprocess
 
     if not SIM_BIN.exists():
         pytest.skip("hopper_sim not built")

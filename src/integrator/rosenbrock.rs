@@ -83,23 +83,32 @@ impl<const N: usize> RosStep<N> {
     }
 }
 
-/// LU factors with partial pivoting of a small dense matrix (nalgebra's `lu()` needs
-/// typenum bounds that a generic const dimension cannot name).
+/// LU factors with partial pivoting of a small dense matrix, row-major on the stack
+/// (nalgebra's `lu()` needs typenum bounds that a generic const dimension cannot name).
 struct Lu<const D: usize> {
-    m: SMatrix<f64, D, D>,
+    m: [[f64; D]; D],
     perm: [usize; D],
+    /// 1/U_ii: the back substitution multiplies (a division's latency is ~4x).
+    inv_diag: [f64; D],
 }
 
 impl<const D: usize> Lu<D> {
     /// None when the matrix is singular or not finite.
-    fn new(mut m: SMatrix<f64, D, D>) -> Option<Self> {
+    fn new(g: SMatrix<f64, D, D>) -> Option<Self> {
+        let mut m = [[0.0; D]; D];
+        for (i, row) in m.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = g[(i, j)];
+            }
+        }
         let mut perm = [0usize; D];
+        let mut inv_diag = [0.0; D];
         for k in 0..D {
             let mut p = k;
-            let mut best = m[(k, k)].abs();
-            for i in k + 1..D {
-                if m[(i, k)].abs() > best {
-                    best = m[(i, k)].abs();
+            let mut best = m[k][k].abs();
+            for (i, row) in m.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
                     p = i;
                 }
             }
@@ -107,42 +116,46 @@ impl<const D: usize> Lu<D> {
                 return None;
             }
             perm[k] = p;
-            if p != k {
-                m.swap_rows(k, p);
-            }
-            let inv = 1.0 / m[(k, k)];
-            for i in k + 1..D {
-                let l = m[(i, k)] * inv;
-                m[(i, k)] = l;
+            m.swap(k, p);
+            let pivot = m[k];
+            let inv = 1.0 / pivot[k];
+            inv_diag[k] = inv;
+            for row in m.iter_mut().skip(k + 1) {
+                let l = row[k] * inv;
+                row[k] = l;
                 if l != 0.0 {
                     for j in k + 1..D {
-                        m[(i, j)] -= l * m[(k, j)];
+                        row[j] -= l * pivot[j];
                     }
                 }
             }
         }
-        Some(Lu { m, perm })
+        Some(Lu { m, perm, inv_diag })
     }
 
-    fn solve(&self, mut b: SVector<f64, D>) -> SVector<f64, D> {
+    fn solve(&self, b: SVector<f64, D>) -> SVector<f64, D> {
+        let mut x = [0.0; D];
+        x.copy_from_slice(b.as_slice());
         for k in 0..D {
-            b.swap_rows(k, self.perm[k]);
+            x.swap(k, self.perm[k]);
         }
         for i in 0..D {
-            let mut s = b[i];
+            let row = &self.m[i];
+            let mut s = x[i];
             for j in 0..i {
-                s -= self.m[(i, j)] * b[j];
+                s -= row[j] * x[j];
             }
-            b[i] = s;
+            x[i] = s;
         }
         for i in (0..D).rev() {
-            let mut s = b[i];
+            let row = &self.m[i];
+            let mut s = x[i];
             for j in i + 1..D {
-                s -= self.m[(i, j)] * b[j];
+                s -= row[j] * x[j];
             }
-            b[i] = s / self.m[(i, i)];
+            x[i] = s * self.inv_diag[i];
         }
-        b
+        SVector::<f64, D>::from_column_slice(&x)
     }
 }
 
@@ -282,14 +295,18 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
         }
         let lu = Lu::new(g)?;
         // Solves G*K = r with the quadrature rows K_q = h*gamma*(r_q + J_q*K_d).
-        let solve = |r: V<N>| -> Option<V<N>> {
+        let solve = |r: V<N>| -> V<N> {
             let kd = lu.solve(r.fixed_rows::<D>(0).into_owned());
-            let jk = jac * kd;
-            let mut k = V::<N>::zeros();
-            for i in 0..N {
-                k[i] = if i < D { kd[i] } else { hg * (r[i] + jk[i]) };
+            let mut k = r;
+            k.fixed_rows_mut::<D>(0).copy_from(&kd);
+            for i in D..N {
+                let mut s = r[i];
+                for (j, kdj) in kd.iter().enumerate() {
+                    s += jac[(i, j)] * kdj;
+                }
+                k[i] = hg * s;
             }
-            k.iter().all(|x| x.is_finite()).then_some(k)
+            k
         };
         let nonaut = !self.autonomous;
         let dt = |gi: f64| {
@@ -299,18 +316,18 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
                 V::<N>::zeros()
             }
         };
-        let k1 = solve(f0 + dt(GAMMA1))?;
+        let k1 = solve(f0 + dt(GAMMA1));
         // A21 = 0: stage 2 evaluates f at y0 again.
-        let k2 = solve(f0 + k1 * (C21 / h) + dt(GAMMA2))?;
+        let k2 = solve(f0 + k1 * (C21 / h) + dt(GAMMA2));
         let y3 = y + k1 * A31;
         let f3 = f(t + ALPHA3 * h, &y3);
-        let k3 = solve(f3 + (k1 * C31 + k2 * C32) / h)?;
+        let k3 = solve(f3 + (k1 * C31 + k2 * C32) / h);
         let y4 = y + k1 * A41 + k3 * A43;
         let f4 = f(t + ALPHA4 * h, &y4);
-        let k4 = solve(f4 + (k1 * C41 + k2 * C42 + k3 * C43) / h)?;
+        let k4 = solve(f4 + (k1 * C41 + k2 * C42 + k3 * C43) / h);
         self.evaluations += 2;
         let y1 = y + k1 * M1 + k3 * M3 + k4 * M4;
-        Some((y1, k4))
+        (y1.iter().chain(k4.iter()).all(|x| x.is_finite())).then_some((y1, k4))
     }
 
     /// Takes one accepted step from (t, y), no further than `t_end`. `jac(t, y, f0)`

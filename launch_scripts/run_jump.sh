@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The main job: set up the ROS 2 environment (first run: ~1 min), build hopper_node, start
+# it with params/default.yaml (the paper's Table II, 40 mL at 92.3 bar), send one default
+# JumpCommand (MODE_MAX_EFFORT, the paper's jump) from launch_scripts/send_jump.py, print
+# the JumpResult, and stop the node with SIGINT.
+#
+#   bash launch_scripts/run_jump.sh [--mode M --target T --hops N --auto-precharge] [-- NODE_ROS_ARGS...]
+#
+# e.g. bash launch_scripts/run_jump.sh -- -p accumulator.precharge_pressure:=100e5
+# ROS_DOMAIN_ID is honoured (default 0).
+set -euo pipefail
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+send_args=()
+node_args=()
+while [[ $# -gt 0 ]]; do
+  if [[ "$1" == "--" ]]; then
+    shift
+    node_args=("$@")
+    break
+  fi
+  send_args+=("$1")
+  shift
+done
+
+bash "$repo/launch_scripts/setup_ros_env.sh" >&2
+(cd "$repo" && cargo build --release --bins --quiet)
+# shellcheck source=launch_scripts/ros_env.sh
+source "$repo/launch_scripts/ros_env.sh"
+
+"$repo/target/release/hopper_node" --ros-args --params-file "$repo/params/default.yaml" "${node_args[@]}" &
+node_pid=$!
+stop_node() {
+  kill -INT "$node_pid" 2>/dev/null || true
+  wait "$node_pid" 2>/dev/null || true
+}
+trap stop_node EXIT
+python3 "$repo/launch_scripts/send_jump.py" "${send_args[@]}"

@@ -1,0 +1,160 @@
+//! `hopper_sim plot BAG_DIR`: a bag written the way the node records (BagWriter + the
+//! node's messages in CDR) is read back and drawn, one line per jump.
+#![cfg(feature = "ros")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
+use hopper_actuator::node::messages::{state_messages, Header, JumpResult};
+use hopper_actuator::record::cdr::{from_cdr, to_cdr};
+use hopper_actuator::record::jumps::recorded_jumps;
+use hopper_actuator::record::read::read_bag;
+use hopper_actuator::record::{BagOptions, BagWriter, OfferedQos};
+use hopper_actuator::ActuatorParams;
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hopper_plot_bag_{tag}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Two jumps (40 mL at 92.3 bar, and no accumulator) at 2 kHz, as the node publishes them.
+fn write_bag(dir: &Path) -> Vec<JumpResult> {
+    let mut bag = BagWriter::create(dir, BagOptions::default()).unwrap();
+    let q = [OfferedQos::reliable_volatile(1000)];
+    let p = bag
+        .add_topic(
+            "/hopper_actuator/pressures",
+            "hopper_actuator/msg/Pressures",
+            &q,
+        )
+        .unwrap();
+    let f = bag
+        .add_topic("/hopper_actuator/flows", "hopper_actuator/msg/Flows", &q)
+        .unwrap();
+    let x = bag
+        .add_topic(
+            "/hopper_actuator/piston_state",
+            "hopper_actuator/msg/PistonState",
+            &q,
+        )
+        .unwrap();
+    let r = bag
+        .add_topic(
+            "/hopper_actuator/jump_result",
+            "hopper_actuator/msg/JumpResult",
+            &[OfferedQos::reliable_transient_local(1)],
+        )
+        .unwrap();
+    let mut t = 1_700_000_000_000_000_000u64;
+    let mut results = Vec::new();
+    for (id, params) in [
+        (1, ActuatorParams::default()),
+        (2, ActuatorParams::default().without_accumulator()),
+    ] {
+        let report =
+            simulate_with_baseline(&params, &SimOptions::default().with_rate(2000.0)).unwrap();
+        for s in &report.jump.trace {
+            let (mp, mf, mx) = state_messages(s, id, &Header::default());
+            t += 500_000;
+            bag.write(p, t, &to_cdr(&mp).unwrap()).unwrap();
+            bag.write(f, t, &to_cdr(&mf).unwrap()).unwrap();
+            bag.write(x, t, &to_cdr(&mx).unwrap()).unwrap();
+        }
+        let result = JumpResult::from_report(&report, id, Header::default());
+        bag.write(r, t, &to_cdr(&result).unwrap()).unwrap();
+        results.push(result);
+    }
+    bag.finish().unwrap();
+    results
+}
+
+#[test]
+fn recorded_jumps_decode_to_what_was_written() {
+    let dir = tmp("decode");
+    let results = write_bag(&dir);
+    let bag = read_bag(&dir).unwrap();
+    let jumps = recorded_jumps(&bag).unwrap();
+    assert_eq!(jumps.len(), 2);
+    for (j, r) in jumps.iter().zip(&results) {
+        assert_eq!(j.result.as_ref(), Some(r));
+        assert_eq!(j.pressures.len() as u32, r.sample_count);
+        let s = j.series();
+        assert_eq!(s.time.len() as u32, r.sample_count);
+        assert_eq!(s.takeoff, Some((r.separation_time, r.takeoff_velocity)));
+    }
+    assert_eq!(jumps[0].label(), "jump 1: 40 mL at 92.3 bar");
+    assert_eq!(jumps[1].label(), "jump 2: no accumulator");
+    assert_eq!(
+        jumps[0].supply_pressure(),
+        Some(ActuatorParams::default().supply_pressure)
+    );
+    let first: JumpResult =
+        from_cdr(&bag.on("/hopper_actuator/jump_result").next().unwrap().data).unwrap();
+    assert_eq!(&first, &results[0]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn plot_subcommand_draws_a_bag() {
+    let dir = tmp("plot");
+    write_bag(&dir.join("bag"));
+    let out = dir.join("figs");
+    let run = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
+        .args([
+            "plot",
+            dir.join("bag").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    let files: Vec<PathBuf> = String::from_utf8_lossy(&run.stdout)
+        .lines()
+        .map(PathBuf::from)
+        .collect();
+    let names: Vec<&str> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "fig4_flow_vs_pressure.png",
+            "fig6_load_velocity.png",
+            "fig7_flows.png",
+            "fig8_power.png"
+        ]
+    );
+    for f in &files {
+        let bytes = std::fs::read(f).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(
+            bytes.len() > 10_000,
+            "{} is {} bytes",
+            f.display(),
+            bytes.len()
+        );
+    }
+    assert!(
+        stderr.contains("jump 1: 40 mL at 92.3 bar") && stderr.contains("jump 2: no accumulator"),
+        "{stderr}"
+    );
+
+    // Not a bag: a clear error, exit 1.
+    let run = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
+        .args([
+            "plot",
+            dir.join("figs").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("metadata.yaml"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
