@@ -1,4 +1,5 @@
-# Outcome of one jump command. success=false answers a refused command;
+# Outcome of one jump command (one per hop of a hop sequence). success=false answers a
+# refused command;
 # `message` then says why, and the numeric fields are zero.
 std_msgs/Header header
 uint32 jump_id                # 0 for a refused command
@@ -20,3 +21,10 @@ float64 peak_chamber_a_pressure  # Pa
 float64 peak_chamber_b_pressure  # Pa
 float64 peak_gas_pressure        # Pa
 uint32 sample_count           # samples published on each state stream
+uint8 mode                    # the command's mode (JumpCommand.MODE_*)
+float64 target                # the command's target (m/s or m)
+uint32 hop                    # 1-based hop of a hop sequence (1 for a single jump)
+uint32 hops                   # hops the command asked for
+float64 apex_height           # m above the takeoff point (vertical leg; 0 horizontal)
+float64 peak_landing_force    # N during the landing after this hop (0 without landing)
+float64 landing_energy_recovered  # J put back into the accumulator by that landing

@@ -44,5 +44,10 @@ hopper_actuator:
       leakage:
         enabled: false
         coefficient: 1.0e-13           # m^3/(s*Pa)
+    leg:
+      orientation: horizontal          # horizontal (the paper) or vertical (hopping leg)
+      gravity: 9.80665                 # m/s^2, vertical only
+      landing_extension: 0.08          # m, leg extension set during flight
+      reposition_opening: 1.0          # valve opening used to retract the leg in flight
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible

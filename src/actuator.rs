@@ -2,17 +2,23 @@
 //! [`Actuator`], and [`SimulatedActuator`] implements it with the physics core. A real
 //! hydraulic leg would implement the same trait over its hardware interface.
 
-use crate::jump::{simulate_with_baseline, JumpReport, SimOptions};
-use crate::params::ActuatorParams;
+use serde::Serialize;
+
+use crate::config::Settings;
+use crate::hop::{
+    check_target, simulate_hops, HopResult, HopSample, Orientation, Phase, Target,
+};
+use crate::jump::{simulate_with_baseline, SimOptions};
+use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
 
 /// Jump modes of `JumpCommand.mode`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub enum JumpMode {
     /// The paper's jump: valve fully open from t = 0 until the load leaves.
     MaxEffort,
     /// Reach takeoff velocity `target` (m/s).
     TargetVelocity,
-    /// Reach apex height `target` (m), vertical leg.
+    /// Reach apex height `target` (m above the takeoff point), vertical leg.
     TargetHeight,
 }
 
@@ -28,9 +34,21 @@ impl JumpMode {
             )),
         }
     }
+
+    pub fn code(self) -> u8 {
+        match self {
+            JumpMode::MaxEffort => 0,
+            JumpMode::TargetVelocity => 1,
+            JumpMode::TargetHeight => 2,
+        }
+    }
 }
 
-/// A validated jump request.
+/// Most hop cycles one command may ask for.
+pub const MAX_HOPS: u32 = 100;
+
+/// A jump command whose fields make sense on their own (what the settings allow is
+/// checked when it runs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JumpRequest {
     pub mode: JumpMode,
@@ -45,35 +63,17 @@ pub struct JumpRequest {
 
 impl JumpRequest {
     /// Checks a command's fields; the reason comes back to the user as it is.
-    pub fn new(
-        mode: u8,
-        target: f64,
-        hops: u32,
-        auto_precharge: bool,
-        sample_rate: f64,
-    ) -> Result<Self, String> {
+    pub fn new(mode: u8, target: f64, hops: u32, auto_precharge: bool, sample_rate: f64) -> Result<Self, String> {
         let mode = JumpMode::from_code(mode)?;
         if !target.is_finite() {
             return Err(format!("target must be a finite number, got {target}"));
         }
-        match mode {
-            JumpMode::MaxEffort => {}
-            JumpMode::TargetVelocity | JumpMode::TargetHeight => {
-                return Err(format!(
-                    "mode {mode:?} is not available yet: only MODE_MAX_EFFORT (0) is implemented"
-                ));
-            }
+        if mode != JumpMode::MaxEffort && target <= 0.0 {
+            let unit = if mode == JumpMode::TargetHeight { "m" } else { "m/s" };
+            return Err(format!("target must be > 0 {unit} for {mode:?}, got {target}"));
         }
-        if hops > 1 {
-            return Err(format!(
-                "hops = {hops}: continuous hopping needs the vertical leg, which is not available yet; use 0 or 1"
-            ));
-        }
-        if auto_precharge {
-            return Err(
-                "auto_precharge is not available on jump commands yet; call ~/optimize_precharge with apply=true"
-                    .into(),
-            );
+        if hops > MAX_HOPS {
+            return Err(format!("hops = {hops}: at most {MAX_HOPS} hop cycles per command"));
         }
         Ok(JumpRequest {
             mode,
@@ -83,12 +83,69 @@ impl JumpRequest {
             sample_rate,
         })
     }
+
+    pub fn target(&self) -> Target {
+        match self.mode {
+            JumpMode::MaxEffort => Target::MaxEffort,
+            JumpMode::TargetVelocity => Target::Velocity(self.target),
+            JumpMode::TargetHeight => Target::Height(self.target),
+        }
+    }
+}
+
+/// The outcome of one hop (or of the single jump), as the node reports it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HopReport {
+    /// 1-based.
+    pub hop: u32,
+    /// "separation", "stroke_end" or "valve_cutoff".
+    pub end_reason: &'static str,
+    /// m/s
+    pub takeoff_velocity: f64,
+    /// J
+    pub kinetic_energy: f64,
+    /// J
+    pub supply_energy: f64,
+    /// J: the energy balance error (of the whole run, for hop sequences)
+    pub energy_residual: f64,
+    pub work_amplification: f64,
+    /// s since the command's run started
+    pub separation_time: f64,
+    /// m
+    pub separation_position: f64,
+    /// W
+    pub peak_power: f64,
+    /// Pa
+    pub precharge_pressure: f64,
+    /// m^3
+    pub accumulator_volume: f64,
+    pub accumulator_enabled: bool,
+    /// Pa
+    pub peak_chamber_a_pressure: f64,
+    pub peak_chamber_b_pressure: f64,
+    pub peak_gas_pressure: f64,
+    /// m above the takeoff point (0 horizontal)
+    pub apex_height: f64,
+    /// N (0 when there was no landing)
+    pub peak_landing_force: f64,
+    /// J put back into the accumulator by the landing
+    pub landing_energy_recovered: f64,
+    /// The trace samples that belong to this hop: [first, end).
+    pub samples: std::ops::Range<usize>,
+}
+
+/// What a command produced: the trace and one report per hop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JumpRun {
+    pub trace: Vec<HopSample>,
+    pub hops: Vec<HopReport>,
 }
 
 /// Something that can jump.
 pub trait Actuator: Send + Sync {
-    /// Runs one jump with `params` and returns its sampled trace and result.
-    fn jump(&self, params: &ActuatorParams, request: &JumpRequest) -> Result<JumpReport, String>;
+    /// Runs a command with `settings` and returns its sampled trace and results, or why it
+    /// cannot run (a target above the reachable maximum names the maximum).
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, String>;
 }
 
 /// The physics core as an actuator.
@@ -98,11 +155,166 @@ pub struct SimulatedActuator {
 }
 
 impl Actuator for SimulatedActuator {
-    fn jump(&self, params: &ActuatorParams, request: &JumpRequest) -> Result<JumpReport, String> {
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, String> {
         let opts = SimOptions {
             sample_rate: Some(request.sample_rate),
             ..self.options
         };
-        simulate_with_baseline(params, &opts).map_err(|e| e.to_string())
+        let mut params = settings.actuator;
+        let leg = settings.leg;
+        let target = request.target();
+        if request.auto_precharge {
+            if !params.accumulator.enabled {
+                return Err("auto_precharge needs accumulator.enabled = true".into());
+            }
+            let best = optimal_precharge_for_motion(&params, &leg, target, &opts, &OptimizeOptions::default())
+                .map_err(|e| format!("auto_precharge: {e}"))?;
+            params.accumulator.precharge_pressure = best.precharge;
+        }
+        let paper_jump = request.mode == JumpMode::MaxEffort
+            && request.hops == 1
+            && leg.orientation == Orientation::Horizontal;
+        if paper_jump {
+            // The paper's jump, at whatever fidelity the settings ask for.
+            let r = simulate_with_baseline(&params, &opts).map_err(|e| e.to_string())?;
+            let s = &r.jump.summary;
+            let n = r.jump.trace.len();
+            return Ok(JumpRun {
+                hops: vec![HopReport {
+                    hop: 1,
+                    end_reason: s.end_reason.as_str(),
+                    takeoff_velocity: s.takeoff_velocity,
+                    kinetic_energy: s.kinetic_energy,
+                    supply_energy: s.energy.supply,
+                    energy_residual: s.energy.residual,
+                    work_amplification: r.work_amplification,
+                    separation_time: s.separation_time,
+                    separation_position: s.separation_position,
+                    peak_power: s.peak_power,
+                    precharge_pressure: s.precharge_pressure,
+                    accumulator_volume: s.accumulator_volume,
+                    accumulator_enabled: s.accumulator_enabled,
+                    peak_chamber_a_pressure: s.peak_chamber_a_pressure,
+                    peak_chamber_b_pressure: s.peak_chamber_b_pressure,
+                    peak_gas_pressure: s.peak_gas_pressure,
+                    apex_height: 0.0,
+                    peak_landing_force: 0.0,
+                    landing_energy_recovered: 0.0,
+                    samples: 0..n,
+                }],
+                trace: r
+                    .jump
+                    .trace
+                    .into_iter()
+                    .map(|sample| HopSample {
+                        sample,
+                        phase: Phase::Stance,
+                        height: sample.position,
+                        body_velocity: sample.velocity,
+                    })
+                    .collect(),
+            });
+        }
+        if params.fidelity.any_enabled() {
+            return Err(
+                "target modes, hops and the vertical leg run at paper fidelity for now: switch fidelity.* off".into(),
+            );
+        }
+        check_target(&params, &leg, target, &opts)?;
+        let run = simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
+        // Work amplification against the same command's max effort without accumulator.
+        let base_opts = SimOptions { sample_rate: None, ..opts };
+        let baseline = simulate_hops(&params.without_accumulator(), &leg, Target::MaxEffort, 1, &base_opts)
+            .map(|b| b.hops[0].kinetic_energy)
+            .unwrap_or(f64::NAN);
+        let mut hops = Vec::with_capacity(run.hops.len());
+        for (k, h) in run.hops.iter().enumerate() {
+            // A hop's samples run until the next push starts; the last one takes the rest.
+            let end_time = run.hops.get(k + 1).map_or(f64::INFINITY, |n| n.push_start_time);
+            hops.push(report_of(h, &run.trace, end_time, baseline, run.energy.residual, &params));
+        }
+        Ok(JumpRun { trace: run.trace, hops })
+    }
+}
+
+fn report_of(
+    h: &HopResult,
+    trace: &[HopSample],
+    end_time: f64,
+    baseline: f64,
+    residual: f64,
+    params: &crate::params::ActuatorParams,
+) -> HopReport {
+    let first = trace.partition_point(|s| s.sample.time < h.push_start_time);
+    let end = trace.partition_point(|s| s.sample.time < end_time);
+    let window = &trace[first..end.max(first)];
+    let peak = |f: fn(&HopSample) -> f64| window.iter().map(f).fold(0.0, f64::max);
+    let acc = params.accumulator;
+    HopReport {
+        hop: h.index,
+        end_reason: h.takeoff_reason.as_str(),
+        takeoff_velocity: h.takeoff_velocity,
+        kinetic_energy: h.kinetic_energy,
+        supply_energy: h.supply_energy,
+        energy_residual: residual,
+        work_amplification: h.kinetic_energy / baseline,
+        separation_time: h.takeoff_time,
+        separation_position: h.takeoff_extension,
+        peak_power: peak(|s| s.sample.power),
+        precharge_pressure: if acc.enabled { acc.precharge_pressure } else { 0.0 },
+        accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
+        accumulator_enabled: acc.enabled,
+        peak_chamber_a_pressure: peak(|s| s.sample.p_a),
+        peak_chamber_b_pressure: peak(|s| s.sample.p_b),
+        peak_gas_pressure: peak(|s| s.sample.p_gas),
+        apex_height: h.apex_height,
+        peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
+        landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),
+        samples: first..end.max(first),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn requests() {
+        assert!(JumpRequest::new(0, 0.0, 0, false, 1000.0).is_ok());
+        assert_eq!(JumpRequest::new(0, 0.0, 0, false, 1000.0).unwrap().hops, 1);
+        assert!(JumpRequest::new(7, 0.0, 0, false, 1000.0).unwrap_err().contains("unknown mode 7"));
+        assert!(JumpRequest::new(1, f64::NAN, 0, false, 1000.0).is_err());
+        assert!(JumpRequest::new(1, 0.0, 0, false, 1000.0).unwrap_err().contains("> 0 m/s"));
+        assert!(JumpRequest::new(2, -1.0, 0, false, 1000.0).unwrap_err().contains("> 0 m"));
+        assert!(JumpRequest::new(0, 0.0, 1000, false, 1000.0).is_err());
+    }
+
+    #[test]
+    fn simulated_runs() {
+        let act = SimulatedActuator::default();
+        let mut s = Settings::default();
+        // The paper's jump.
+        let r = act.jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap()).unwrap();
+        assert_eq!(r.hops.len(), 1);
+        assert!((r.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
+        assert_eq!(r.hops[0].samples, 0..r.trace.len());
+        // A target above the reachable maximum says the maximum.
+        let err = act.jump(&s, &JumpRequest::new(1, 3.0, 1, false, 1000.0).unwrap()).unwrap_err();
+        assert!(err.contains("reachable maximum"), "{err}");
+        // Three hops of the vertical leg, each with its own report and samples.
+        s.leg.orientation = Orientation::Vertical;
+        let r = act.jump(&s, &JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap()).unwrap();
+        assert_eq!(r.hops.len(), 3);
+        for (k, h) in r.hops.iter().enumerate() {
+            assert_eq!(h.hop, k as u32 + 1);
+            assert!((h.apex_height - 0.03).abs() < 1e-3);
+            assert!(!h.samples.is_empty());
+            assert!(h.landing_energy_recovered > 0.0);
+        }
+        assert_eq!(r.hops[2].samples.end, r.trace.len());
+        // Auto precharge picks one for the motion.
+        let r = act.jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap()).unwrap();
+        assert!((r.hops[0].apex_height - 0.03).abs() < 1e-3);
+        assert_ne!(r.hops[0].precharge_pressure, s.actuator.accumulator.precharge_pressure);
     }
 }

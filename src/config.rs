@@ -12,6 +12,7 @@ use std::fmt;
 
 use serde::Serialize;
 
+use crate::hop::Orientation;
 use crate::params::ActuatorParams;
 
 /// Settings of the node that are not physics.
@@ -36,6 +37,7 @@ impl Default for NodeSettings {
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Settings {
     pub actuator: ActuatorParams,
+    pub leg: crate::hop::LegParams,
     pub node: NodeSettings,
 }
 
@@ -65,12 +67,15 @@ impl fmt::Display for ParamValue {
 pub enum ParamKind {
     Bool,
     Double,
+    String,
 }
 
 #[derive(Clone, Copy)]
 enum Access {
     Double(fn(&Settings) -> f64, fn(&mut Settings, f64)),
     Bool(fn(&Settings) -> bool, fn(&mut Settings, bool)),
+    /// Getter, and a setter that refuses values it does not know.
+    Str(fn(&Settings) -> String, fn(&mut Settings, &str) -> Result<(), String>),
 }
 
 /// One named setting.
@@ -101,6 +106,7 @@ impl ParamSpec {
         match self.access {
             Access::Double(..) => ParamKind::Double,
             Access::Bool(..) => ParamKind::Bool,
+            Access::Str(..) => ParamKind::String,
         }
     }
 
@@ -109,6 +115,7 @@ impl ParamSpec {
         match self.access {
             Access::Double(get, _) => ParamValue::Double(get(s)),
             Access::Bool(get, _) => ParamValue::Bool(get(s)),
+            Access::Str(get, _) => ParamValue::String(get(s)),
         }
     }
 
@@ -122,7 +129,7 @@ impl ParamSpec {
                 num(self.min),
                 num(self.max)
             ),
-            ParamKind::Bool => self.description.to_string(),
+            ParamKind::Bool | ParamKind::String => self.description.to_string(),
         }
     }
 
@@ -151,12 +158,16 @@ impl ParamSpec {
                 set(s, *b);
                 Ok(())
             }
+            (Access::Str(_, set), ParamValue::String(v)) => {
+                set(s, v).map_err(|e| format!("{}: {e}", self.name))
+            }
             _ => Err(format!(
                 "{} expects a {}, got {value}",
                 self.name,
                 match self.kind() {
                     ParamKind::Double => "double",
                     ParamKind::Bool => "bool",
+                    ParamKind::String => "string",
                 }
             )),
         }
@@ -264,6 +275,33 @@ pub static PARAMETERS: &[ParamSpec] = &[
     },
     double!("fidelity.leakage.coefficient", actuator.fidelity.leakage.coefficient, "m^3/(s*Pa)", 0.0, 1e-9,
         "Leakage coefficient c_l, q_l = c_l*(p_a - p_b) (1e-13 = 0.06 L/min at 100 bar)"),
+    ParamSpec {
+        name: "leg.orientation",
+        unit: "",
+        description: "How the cylinder is mounted: 'horizontal' (the paper: pushes a load, no gravity) or 'vertical' (a hopping leg: gravity, ground contact, flight, landing)",
+        min: 0.0,
+        max: 0.0,
+        access: Access::Str(
+            |s| match s.leg.orientation {
+                Orientation::Horizontal => "horizontal".into(),
+                Orientation::Vertical => "vertical".into(),
+            },
+            |s, v| {
+                s.leg.orientation = match v {
+                    "horizontal" => Orientation::Horizontal,
+                    "vertical" => Orientation::Vertical,
+                    other => return Err(format!("'{other}' is not an orientation (horizontal or vertical)")),
+                };
+                Ok(())
+            },
+        ),
+    },
+    double!("leg.gravity", leg.gravity, "m/s^2", 0.0, 100.0,
+        "Gravitational acceleration on the body when the leg is vertical"),
+    double!("leg.landing_extension", leg.landing_extension, "m", 1e-3, 2.0,
+        "Leg extension the controller retracts to during flight, ready to land; at most the stroke"),
+    double!("leg.reposition_opening", leg.reposition_opening, "", 0.01, 1.0,
+        "Valve opening |u| used to retract the leg during flight (and to land without accumulator)"),
     double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
@@ -280,6 +318,12 @@ impl Settings {
     pub fn validate(&self) -> Result<(), String> {
         self.actuator.check_physical()?;
         let a = &self.actuator;
+        if self.leg.landing_extension > a.cylinder.stroke {
+            return Err(format!(
+                "leg.landing_extension ({} m) must not exceed cylinder.stroke ({} m)",
+                self.leg.landing_extension, a.cylinder.stroke
+            ));
+        }
         if a.accumulator.enabled && a.accumulator.precharge_pressure >= a.supply_pressure {
             return Err(format!(
                 "accumulator.precharge_pressure ({:.2} bar) must be below supply_pressure ({:.2} bar): \
@@ -341,8 +385,7 @@ pub fn markdown_table() -> String {
         let (kind, range) = match p.kind() {
             ParamKind::Double => ("double", format!("{} .. {}", num(p.min), num(p.max))),
             ParamKind::Bool => ("bool", "true, false".to_string()),
-            #[allow(unreachable_patterns)]
-            _ => ("string", "".to_string()),
+            ParamKind::String => ("string", "see description".to_string()),
         };
         let default = match p.get(&defaults) {
             ParamValue::String(s) => format!("`{s}`"),
@@ -604,6 +647,26 @@ mod tests {
         s.set_all(&[("load.mass".into(), ParamValue::Integer(150))])
             .unwrap();
         assert_eq!(s.actuator.load.mass, 150.0);
+    }
+
+    #[test]
+    fn string_settings() {
+        let mut s = Settings::default();
+        assert_eq!(s.get("leg.orientation"), Some(ParamValue::String("horizontal".into())));
+        s.set_all(&[("leg.orientation".into(), ParamValue::String("vertical".into()))]).unwrap();
+        assert_eq!(s.leg.orientation, Orientation::Vertical);
+        let before = s.clone();
+        let err = s
+            .set_all(&[("leg.orientation".into(), ParamValue::String("upside_down".into()))])
+            .unwrap_err();
+        assert!(err.contains("leg.orientation") && err.contains("horizontal or vertical"), "{err}");
+        let err = s.set_all(&[("leg.orientation".into(), ParamValue::Double(1.0))]).unwrap_err();
+        assert!(err.contains("expects a string"), "{err}");
+        let err = s
+            .set_all(&[("leg.landing_extension".into(), ParamValue::Double(0.5))])
+            .unwrap_err();
+        assert!(err.contains("cylinder.stroke"), "{err}");
+        assert_eq!(s, before);
     }
 
     #[test]

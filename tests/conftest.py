@@ -236,10 +236,13 @@ class HopperNode:
 
 @pytest.fixture(scope="session")
 def ros():
+    # tests/run_all.sh sets HOPPER_REQUIRE_ROS: there a missing environment is a failure,
+    # not a skip.
+    required = bool(os.environ.get("HOPPER_REQUIRE_ROS"))
     if ROS_MISSING:
-        pytest.skip(ROS_MISSING)
+        (pytest.fail if required else pytest.skip)(ROS_MISSING)
     if not NODE_BIN.exists():
-        pytest.skip(f"{NODE_BIN} missing: cargo build --release")
+        (pytest.fail if required else pytest.skip)(f"{NODE_BIN} missing: cargo build --release")
     r = Ros(single_threaded=True)
     yield r
     r.shutdown()

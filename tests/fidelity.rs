@@ -331,3 +331,27 @@ fn robust_across_sizes_precharges_and_masses() {
         }
     }
 }
+
+#[test]
+fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
+    use hopper_actuator::optimize::{optimal_precharge, OptimizeOptions};
+    let mut f = FidelityParams::compressible();
+    f.spool.enabled = true;
+    let o = optimal_precharge(&with(f), 40e-6, &opts(1e-7), &OptimizeOptions::default()).unwrap();
+    println!(
+        "compressible + spool: optimum {:.2} bar, {:.2} J, amplification {:.4}",
+        o.optimal_precharge / 1e5,
+        o.kinetic_energy,
+        o.work_amplification
+    );
+    assert!(
+        (o.optimal_precharge - 92.3e5).abs() < 5e5,
+        "{} bar",
+        o.optimal_precharge / 1e5
+    );
+    assert!(
+        (1.6..=1.72).contains(&o.work_amplification),
+        "{}",
+        o.work_amplification
+    );
+}

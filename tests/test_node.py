@@ -169,9 +169,11 @@ def test_refusals_leave_the_node_running(start_node):
     bad = [
         (dict(mode=7), "mode"),
         (dict(target=float("nan")), "finite"),
-        (dict(hops=3), "hops"),
-        (dict(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.1), "not available"),
-        (dict(auto_precharge=True), "auto_precharge"),
+        (dict(hops=3), "vertical"),  # hopping needs the vertical leg
+        (dict(hops=1000), "at most"),
+        (dict(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.1), "vertical"),
+        (dict(mode=JumpCommand.MODE_TARGET_VELOCITY, target=5.0), "reachable maximum 1.15"),
+        (dict(mode=JumpCommand.MODE_TARGET_VELOCITY, target=-1.0), "> 0"),
     ]
     for i, (cmd, why) in enumerate(bad):
         h.send(**cmd)

@@ -8,9 +8,10 @@
 //! Int. J. Fluid Power 12(3) (2011)), p_abs = p + p_atm, R = X0/(1 - X0)*(p_atm/p_abs)^(1/n_air):
 //!   beta_eff(p) = (1 + R) / (1/beta_l + R/(n_air*p_abs))          (X0 = 0: beta_l)
 //! Chamber nodes (volumes V_A = V_dA + V_line + A_p*x, V_B = V_dB + alpha*A_p*(L - x)):
-//!   C_A*dp_a/dt = q_v + q_c - q_l - A_p*v          C_A = V_A/beta_eff(p_a) [+ C_gas]
+//!   C_A*dp_a/dt = q_v + q_c - q_l - A_p*v          C_A = V_A/beta_eff(p_a)
+//!     (no throttle, holding: q_c = -C_gas*dp_a/dt, i.e. (C_A + C_gas)*dp_a/dt = q_v - q_l - A_p*v)
 //!   C_B*dp_b/dt = q_l + alpha*A_p*v - q_bt         C_B = V_B/beta_eff(p_b)
-//!   p >= 0 (cavitation: dp/dt is clipped at 0 while p <= 0)
+//!   p >= 0 gauge, as the paper's p_t = 0 (cavitation: dp/dt is clipped at 0 while p <= 0)
 //! Valve edges (eq. 1-3 with a laminar region of width p_lam around dp = 0):
 //!   q = u*K_v*dp/(dp^2 + p_lam^2)^(1/4),  K_v = q_n/sqrt(p_n),  u = clamp(x_v/x_vmax, -1, 1)
 //! Spool (optional): u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u'; otherwise u = u_cmd.

@@ -5,6 +5,8 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
+use crate::actuator::{HopReport, JumpRequest};
+use crate::hop::{HopSample, Phase};
 use crate::jump::{JumpReport, Sample};
 
 /// ROS 2 package that owns the interfaces.
@@ -128,6 +130,13 @@ pub struct JumpResult {
     pub peak_chamber_b_pressure: f64,
     pub peak_gas_pressure: f64,
     pub sample_count: u32,
+    pub mode: u8,
+    pub target: f64,
+    pub hop: u32,
+    pub hops: u32,
+    pub apex_height: f64,
+    pub peak_landing_force: f64,
+    pub landing_energy_recovered: f64,
 }
 impl Message for JumpResult {}
 
@@ -198,7 +207,61 @@ pub fn state_messages(
     (pressures, flows, piston)
 }
 
+/// The three state messages of one sample of a jump or hop sequence, with the leg's
+/// phase and the body's height.
+pub fn hop_state_messages(h: &HopSample, jump_id: u32, header: &Header) -> (Pressures, Flows, PistonState) {
+    let (p, f, mut x) = state_messages(&h.sample, jump_id, header);
+    x.phase = match h.phase {
+        Phase::Stance => PistonState::PHASE_STANCE,
+        Phase::Flight => PistonState::PHASE_FLIGHT,
+        Phase::Landing => PistonState::PHASE_LANDING,
+    };
+    x.height = h.height;
+    (p, f, x)
+}
+
 impl JumpResult {
+    /// One hop (or the single jump) of a command.
+    pub fn from_hop(r: &HopReport, request: &JumpRequest, jump_id: u32, header: Header) -> Self {
+        let mut m = JumpResult {
+            header,
+            jump_id,
+            success: true,
+            message: String::new(),
+            end_reason: r.end_reason.to_string(),
+            takeoff_velocity: r.takeoff_velocity,
+            kinetic_energy: r.kinetic_energy,
+            supply_energy: r.supply_energy,
+            energy_residual: r.energy_residual,
+            work_amplification: r.work_amplification,
+            separation_time: r.separation_time,
+            separation_position: r.separation_position,
+            peak_power: r.peak_power,
+            precharge_pressure: r.precharge_pressure,
+            accumulator_volume: r.accumulator_volume,
+            accumulator_enabled: r.accumulator_enabled,
+            peak_chamber_a_pressure: r.peak_chamber_a_pressure,
+            peak_chamber_b_pressure: r.peak_chamber_b_pressure,
+            peak_gas_pressure: r.peak_gas_pressure,
+            sample_count: u32::try_from(r.samples.len()).unwrap_or(u32::MAX),
+            mode: request.mode.code(),
+            target: request.target,
+            hop: r.hop,
+            hops: request.hops,
+            apex_height: r.apex_height,
+            peak_landing_force: r.peak_landing_force,
+            landing_energy_recovered: r.landing_energy_recovered,
+        };
+        m.message = m.summary_line();
+        if request.hops > 1 || r.apex_height > 0.0 {
+            m.message = format!(
+                "{}; hop {}/{}: apex {:.4} m, landing peak {:.0} N, {:.2} J back into the accumulator",
+                m.message, r.hop, request.hops, r.apex_height, r.peak_landing_force, r.landing_energy_recovered
+            );
+        }
+        m
+    }
+
     /// A finished jump.
     pub fn from_report(report: &JumpReport, jump_id: u32, header: Header) -> Self {
         let s = &report.jump.summary;
@@ -223,6 +286,9 @@ impl JumpResult {
             peak_chamber_b_pressure: s.peak_chamber_b_pressure,
             peak_gas_pressure: s.peak_gas_pressure,
             sample_count: u32::try_from(report.jump.trace.len()).unwrap_or(u32::MAX),
+            hop: 1,
+            hops: 1,
+            ..Default::default()
         };
         r.message = r.summary_line();
         r

@@ -103,6 +103,7 @@ fn declared_type(d: Declared) -> u8 {
         Declared::Setting(p) => match p.kind() {
             ParamKind::Bool => ParameterType::PARAMETER_BOOL,
             ParamKind::Double => ParameterType::PARAMETER_DOUBLE,
+            ParamKind::String => ParameterType::PARAMETER_STRING,
         },
     }
 }
@@ -287,6 +288,9 @@ fn requested_change(p: &Parameter) -> Result<Option<ParamValue>, String> {
             // Coerced to double by `Settings::with_changes`.
             (ParamKind::Double, ParameterType::PARAMETER_INTEGER) => {
                 Ok(Some(ParamValue::Integer(v.integer_value)))
+            }
+            (ParamKind::String, ParameterType::PARAMETER_STRING) => {
+                Ok(Some(ParamValue::String(v.string_value.clone())))
             }
             _ => Err(wrong_type()),
         },
@@ -790,7 +794,7 @@ mod tests {
         assert_eq!(mass.r#type, ParameterType::PARAMETER_DOUBLE);
         assert!(mass.description.contains("[kg]"), "{}", mass.description);
         assert!(
-            mass.description.contains("range 0.001 to 100000"),
+            mass.description.contains("range 0.001 to 1e5"),
             "{}",
             mass.description
         );

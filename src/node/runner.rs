@@ -21,9 +21,9 @@ use tokio::time::Instant;
 use super::messages::*;
 use super::parameters::ParameterServer;
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
-use crate::actuator::{Actuator, JumpRequest, SimulatedActuator};
+use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
-use crate::jump::{JumpReport, SimOptions};
+use crate::jump::SimOptions;
 use crate::optimize::{optimal_precharge, OptimizeOptions};
 
 /// Default node name.
@@ -341,43 +341,46 @@ impl HopperNode {
 
     async fn run_jump(&self, job: Job) {
         let actuator = Arc::clone(&self.actuator);
-        let params = job.settings.actuator;
+        let settings = job.settings.clone();
         let request = job.request;
-        let outcome = tokio::task::spawn_blocking(move || actuator.jump(&params, &request))
+        let outcome = tokio::task::spawn_blocking(move || actuator.jump(&settings, &request))
             .await
             .unwrap_or_else(|e| Err(format!("the simulation task failed: {e}")));
-        let report = match outcome {
+        let run = match outcome {
             Ok(r) => r,
             Err(reason) => {
-                self.refuse(format!("the jump cannot be simulated: {reason}"))
-                    .await;
+                self.refuse(format!("the jump cannot be run: {reason}")).await;
                 return;
             }
         };
         let jump_id = self.jumps_done.load(Ordering::SeqCst) + 1;
-        self.publish_trace(&report, jump_id, job.settings.node.real_time_factor)
+        self.publish_run(&run, &request, jump_id, job.settings.node.real_time_factor)
             .await;
         self.jumps_done.store(jump_id, Ordering::SeqCst);
-        let result = JumpResult::from_report(&report, jump_id, self.header());
-        self.log.info(&result.message);
-        self.publish_result(result).await;
     }
 
-    /// Publishes each sample at `start + time / rtf` (absolute deadlines: no drift);
-    /// rtf = 0 publishes as fast as the writers take them.
-    async fn publish_trace(&self, report: &JumpReport, jump_id: u32, rtf: f64) {
+    /// Publishes each sample at `start + time / rtf` (absolute deadlines: no drift), and
+    /// each hop's JumpResult right after that hop's last sample; rtf = 0 publishes as fast
+    /// as the writers take them.
+    async fn publish_run(&self, run: &JumpRun, request: &JumpRequest, jump_id: u32, rtf: f64) {
         let start = Instant::now();
         let mut failures = 0usize;
         let mut first_error = None;
-        for (k, s) in report.jump.trace.iter().enumerate() {
-            let deadline = (rtf > 0.0).then(|| start + Duration::from_secs_f64(s.time / rtf));
+        let mut next_hop = 0usize;
+        for (k, s) in run.trace.iter().enumerate() {
+            // Hops whose samples are all out (none for a hop with no samples of its own).
+            while next_hop < run.hops.len() && run.hops[next_hop].samples.end <= k {
+                self.publish_hop(&run.hops[next_hop], request, jump_id).await;
+                next_hop += 1;
+            }
+            let deadline = (rtf > 0.0).then(|| start + Duration::from_secs_f64(s.sample.time / rtf));
             match deadline {
                 Some(d) if d > Instant::now() => tokio::time::sleep_until(d).await,
                 // Behind schedule or unpaced: let the other loops run now and then.
                 _ if k % 64 == 63 => tokio::task::yield_now().await,
                 _ => {}
             }
-            let (p, f, x) = state_messages(s, jump_id, &self.header());
+            let (p, f, x) = hop_state_messages(s, jump_id, &self.header());
             let results = [
                 self.pressures
                     .async_publish(p)
@@ -400,11 +403,20 @@ impl HopperNode {
                 first_error.get_or_insert(e);
             }
         }
+        for h in &run.hops[next_hop..] {
+            self.publish_hop(h, request, jump_id).await;
+        }
         if let Some(e) = first_error {
             self.log.error(&format!(
                 "jump {jump_id}: {failures} state messages not sent; first: {e}"
             ));
         }
+    }
+
+    async fn publish_hop(&self, hop: &HopReport, request: &JumpRequest, jump_id: u32) {
+        let result = JumpResult::from_hop(hop, request, jump_id, self.header());
+        self.log.info(&result.message);
+        self.publish_result(result).await;
     }
 
     async fn optimize_loop(&self) {
