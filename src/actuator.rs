@@ -5,9 +5,7 @@
 use serde::Serialize;
 
 use crate::config::Settings;
-use crate::hop::{
-    check_target, simulate_hops, HopResult, HopSample, Orientation, Phase, Target,
-};
+use crate::hop::{check_target, simulate_hops, HopResult, HopSample, Orientation, Phase, Target};
 use crate::jump::{simulate_with_baseline, SimOptions};
 use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
 
@@ -63,17 +61,31 @@ pub struct JumpRequest {
 
 impl JumpRequest {
     /// Checks a command's fields; the reason comes back to the user as it is.
-    pub fn new(mode: u8, target: f64, hops: u32, auto_precharge: bool, sample_rate: f64) -> Result<Self, String> {
+    pub fn new(
+        mode: u8,
+        target: f64,
+        hops: u32,
+        auto_precharge: bool,
+        sample_rate: f64,
+    ) -> Result<Self, String> {
         let mode = JumpMode::from_code(mode)?;
         if !target.is_finite() {
             return Err(format!("target must be a finite number, got {target}"));
         }
         if mode != JumpMode::MaxEffort && target <= 0.0 {
-            let unit = if mode == JumpMode::TargetHeight { "m" } else { "m/s" };
-            return Err(format!("target must be > 0 {unit} for {mode:?}, got {target}"));
+            let unit = if mode == JumpMode::TargetHeight {
+                "m"
+            } else {
+                "m/s"
+            };
+            return Err(format!(
+                "target must be > 0 {unit} for {mode:?}, got {target}"
+            ));
         }
         if hops > MAX_HOPS {
-            return Err(format!("hops = {hops}: at most {MAX_HOPS} hop cycles per command"));
+            return Err(format!(
+                "hops = {hops}: at most {MAX_HOPS} hop cycles per command"
+            ));
         }
         Ok(JumpRequest {
             mode,
@@ -167,8 +179,14 @@ impl Actuator for SimulatedActuator {
             if !params.accumulator.enabled {
                 return Err("auto_precharge needs accumulator.enabled = true".into());
             }
-            let best = optimal_precharge_for_motion(&params, &leg, target, &opts, &OptimizeOptions::default())
-                .map_err(|e| format!("auto_precharge: {e}"))?;
+            let best = optimal_precharge_for_motion(
+                &params,
+                &leg,
+                target,
+                &opts,
+                &OptimizeOptions::default(),
+            )
+            .map_err(|e| format!("auto_precharge: {e}"))?;
             params.accumulator.precharge_pressure = best.precharge;
         }
         let paper_jump = request.mode == JumpMode::MaxEffort
@@ -221,19 +239,42 @@ impl Actuator for SimulatedActuator {
             );
         }
         check_target(&params, &leg, target, &opts)?;
-        let run = simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
+        let run =
+            simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
         // Work amplification against the same command's max effort without accumulator.
-        let base_opts = SimOptions { sample_rate: None, ..opts };
-        let baseline = simulate_hops(&params.without_accumulator(), &leg, Target::MaxEffort, 1, &base_opts)
-            .map(|b| b.hops[0].kinetic_energy)
-            .unwrap_or(f64::NAN);
+        let base_opts = SimOptions {
+            sample_rate: None,
+            ..opts
+        };
+        let baseline = simulate_hops(
+            &params.without_accumulator(),
+            &leg,
+            Target::MaxEffort,
+            1,
+            &base_opts,
+        )
+        .map(|b| b.hops[0].kinetic_energy)
+        .unwrap_or(f64::NAN);
         let mut hops = Vec::with_capacity(run.hops.len());
         for (k, h) in run.hops.iter().enumerate() {
             // A hop's samples run until the next push starts; the last one takes the rest.
-            let end_time = run.hops.get(k + 1).map_or(f64::INFINITY, |n| n.push_start_time);
-            hops.push(report_of(h, &run.trace, end_time, baseline, run.energy.residual, &params));
+            let end_time = run
+                .hops
+                .get(k + 1)
+                .map_or(f64::INFINITY, |n| n.push_start_time);
+            hops.push(report_of(
+                h,
+                &run.trace,
+                end_time,
+                baseline,
+                run.energy.residual,
+                &params,
+            ));
         }
-        Ok(JumpRun { trace: run.trace, hops })
+        Ok(JumpRun {
+            trace: run.trace,
+            hops,
+        })
     }
 }
 
@@ -261,7 +302,11 @@ fn report_of(
         separation_time: h.takeoff_time,
         separation_position: h.takeoff_extension,
         peak_power: peak(|s| s.sample.power),
-        precharge_pressure: if acc.enabled { acc.precharge_pressure } else { 0.0 },
+        precharge_pressure: if acc.enabled {
+            acc.precharge_pressure
+        } else {
+            0.0
+        },
         accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
         accumulator_enabled: acc.enabled,
         peak_chamber_a_pressure: peak(|s| s.sample.p_a),
@@ -282,10 +327,16 @@ mod tests {
     fn requests() {
         assert!(JumpRequest::new(0, 0.0, 0, false, 1000.0).is_ok());
         assert_eq!(JumpRequest::new(0, 0.0, 0, false, 1000.0).unwrap().hops, 1);
-        assert!(JumpRequest::new(7, 0.0, 0, false, 1000.0).unwrap_err().contains("unknown mode 7"));
+        assert!(JumpRequest::new(7, 0.0, 0, false, 1000.0)
+            .unwrap_err()
+            .contains("unknown mode 7"));
         assert!(JumpRequest::new(1, f64::NAN, 0, false, 1000.0).is_err());
-        assert!(JumpRequest::new(1, 0.0, 0, false, 1000.0).unwrap_err().contains("> 0 m/s"));
-        assert!(JumpRequest::new(2, -1.0, 0, false, 1000.0).unwrap_err().contains("> 0 m"));
+        assert!(JumpRequest::new(1, 0.0, 0, false, 1000.0)
+            .unwrap_err()
+            .contains("> 0 m/s"));
+        assert!(JumpRequest::new(2, -1.0, 0, false, 1000.0)
+            .unwrap_err()
+            .contains("> 0 m"));
         assert!(JumpRequest::new(0, 0.0, 1000, false, 1000.0).is_err());
     }
 
@@ -294,16 +345,22 @@ mod tests {
         let act = SimulatedActuator::default();
         let mut s = Settings::default();
         // The paper's jump.
-        let r = act.jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap()).unwrap();
+        let r = act
+            .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
+            .unwrap();
         assert_eq!(r.hops.len(), 1);
         assert!((r.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
         assert_eq!(r.hops[0].samples, 0..r.trace.len());
         // A target above the reachable maximum says the maximum.
-        let err = act.jump(&s, &JumpRequest::new(1, 3.0, 1, false, 1000.0).unwrap()).unwrap_err();
+        let err = act
+            .jump(&s, &JumpRequest::new(1, 3.0, 1, false, 1000.0).unwrap())
+            .unwrap_err();
         assert!(err.contains("reachable maximum"), "{err}");
         // Three hops of the vertical leg, each with its own report and samples.
         s.leg.orientation = Orientation::Vertical;
-        let r = act.jump(&s, &JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap()).unwrap();
+        let r = act
+            .jump(&s, &JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap())
+            .unwrap();
         assert_eq!(r.hops.len(), 3);
         for (k, h) in r.hops.iter().enumerate() {
             assert_eq!(h.hop, k as u32 + 1);
@@ -313,8 +370,13 @@ mod tests {
         }
         assert_eq!(r.hops[2].samples.end, r.trace.len());
         // Auto precharge picks one for the motion.
-        let r = act.jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap()).unwrap();
+        let r = act
+            .jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap())
+            .unwrap();
         assert!((r.hops[0].apex_height - 0.03).abs() < 1e-3);
-        assert_ne!(r.hops[0].precharge_pressure, s.actuator.accumulator.precharge_pressure);
+        assert_ne!(
+            r.hops[0].precharge_pressure,
+            s.actuator.accumulator.precharge_pressure
+        );
     }
 }

@@ -75,7 +75,10 @@ enum Access {
     Double(fn(&Settings) -> f64, fn(&mut Settings, f64)),
     Bool(fn(&Settings) -> bool, fn(&mut Settings, bool)),
     /// Getter, and a setter that refuses values it does not know.
-    Str(fn(&Settings) -> String, fn(&mut Settings, &str) -> Result<(), String>),
+    Str(
+        fn(&Settings) -> String,
+        fn(&mut Settings, &str) -> Result<(), String>,
+    ),
 }
 
 /// One named setting.
@@ -652,15 +655,30 @@ mod tests {
     #[test]
     fn string_settings() {
         let mut s = Settings::default();
-        assert_eq!(s.get("leg.orientation"), Some(ParamValue::String("horizontal".into())));
-        s.set_all(&[("leg.orientation".into(), ParamValue::String("vertical".into()))]).unwrap();
+        assert_eq!(
+            s.get("leg.orientation"),
+            Some(ParamValue::String("horizontal".into()))
+        );
+        s.set_all(&[(
+            "leg.orientation".into(),
+            ParamValue::String("vertical".into()),
+        )])
+        .unwrap();
         assert_eq!(s.leg.orientation, Orientation::Vertical);
         let before = s.clone();
         let err = s
-            .set_all(&[("leg.orientation".into(), ParamValue::String("upside_down".into()))])
+            .set_all(&[(
+                "leg.orientation".into(),
+                ParamValue::String("upside_down".into()),
+            )])
             .unwrap_err();
-        assert!(err.contains("leg.orientation") && err.contains("horizontal or vertical"), "{err}");
-        let err = s.set_all(&[("leg.orientation".into(), ParamValue::Double(1.0))]).unwrap_err();
+        assert!(
+            err.contains("leg.orientation") && err.contains("horizontal or vertical"),
+            "{err}"
+        );
+        let err = s
+            .set_all(&[("leg.orientation".into(), ParamValue::Double(1.0))])
+            .unwrap_err();
         assert!(err.contains("expects a string"), "{err}");
         let err = s
             .set_all(&[("leg.landing_extension".into(), ParamValue::Double(0.5))])

@@ -286,6 +286,30 @@ impl Peaks {
     }
 }
 
+/// Where f is largest on [a, b] (f unimodal there), by golden-section search to `tol`.
+pub(crate) fn golden_max<F: Fn(f64) -> f64>(f: F, mut a: f64, mut b: f64, tol: f64) -> f64 {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > tol {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
 /// Simulates one jump of the actuator from rest with the valve held at
 /// `opts.valve_opening`.
 pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
@@ -393,12 +417,31 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
                 }
                 let ys = step.eval(ts);
                 let o = sys.outputs(&ys, m, u);
-                peaks.update(&sys, &ys, &o);
                 trace.push(sample_of(&sys, ts, &ys, &o, m, u));
                 next_sample += 1;
             }
         }
 
+        // Peaks from the step's dense output, so they do not depend on whether (or how
+        // finely) a trace is sampled: a quantity that is higher inside the step than at
+        // its ends has its maximum located by golden-section search.
+        {
+            let quantity = |tt: f64, k: usize| {
+                let yp = step.eval(tt);
+                let o = sys.outputs(&yp, m, u);
+                [o.force * yp[idx::V], o.p_a, o.p_b, o.p_gas][k]
+            };
+            let (a, b) = (step.t0, t_end);
+            for k in 0..4 {
+                let ends = quantity(a, k).max(quantity(b, k));
+                let mid = quantity(0.5 * (a + b), k);
+                if mid > ends {
+                    let tp = golden_max(|tt| quantity(tt, k), a, b, 1e-4 * (b - a));
+                    let yp = step.eval(tp);
+                    peaks.update(&sys, &yp, &sys.outputs(&yp, m, u));
+                }
+            }
+        }
         t = t_end;
         y = step.truncated_state(t_end);
         peaks.update(&sys, &y, &sys.outputs(&y, m, u));

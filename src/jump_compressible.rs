@@ -225,12 +225,16 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
                 }
                 let ys = step.eval(ts);
                 let o = sys.outputs(&ys, m);
-                peaks.update(&sys, &ys, &o);
                 trace.push(sample_of(&sys, ts, &ys, &o, m));
                 next_sample += 1;
             }
         }
 
+        // Peaks at the step's end and inside it, independent of the trace's sampling.
+        for frac in [1.0 / 3.0, 2.0 / 3.0] {
+            let yp = step.eval(step.t0 + frac * (t_end - step.t0));
+            peaks.update(&sys, &yp, &sys.outputs(&yp, m));
+        }
         t = t_end;
         g_prev = None;
         if hit.is_none() {

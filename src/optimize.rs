@@ -245,7 +245,9 @@ pub fn optimal_precharge_for_motion(
     let lo = opts.min_precharge.max(1.0);
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
     let n = opts.scan_points.max(3);
-    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    let grid: Vec<f64> = (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect();
     let mut evaluations = 0;
     let mut best = (0usize, f64::NEG_INFINITY);
     for (k, &p) in grid.iter().enumerate() {
@@ -260,7 +262,10 @@ pub fn optimal_precharge_for_motion(
             "no precharge reaches the target with these settings".into(),
         ));
     }
-    let (mut a, mut b) = (grid[best.0.saturating_sub(1)], grid[(best.0 + 1).min(n - 1)]);
+    let (mut a, mut b) = (
+        grid[best.0.saturating_sub(1)],
+        grid[(best.0 + 1).min(n - 1)],
+    );
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
     let mut c = b - inv_phi * (b - a);
     let mut d = a + inv_phi * (b - a);

@@ -220,20 +220,44 @@ fn without_accumulator_lands_through_the_valve() {
 
 #[test]
 fn auto_precharge_for_the_motion() {
-    use hopper_actuator::optimize::{optimal_precharge, optimal_precharge_for_motion, OptimizeOptions};
+    use hopper_actuator::optimize::{
+        optimal_precharge, optimal_precharge_for_motion, OptimizeOptions,
+    };
     let p = ActuatorParams::default();
     let oo = OptimizeOptions::default();
     // Max effort, horizontal: the same optimum as the paper's optimiser.
-    let m = optimal_precharge_for_motion(&p, &LegParams::default(), Target::MaxEffort, &opts(), &oo).unwrap();
+    let m =
+        optimal_precharge_for_motion(&p, &LegParams::default(), Target::MaxEffort, &opts(), &oo)
+            .unwrap();
     let o = optimal_precharge(&p, p.accumulator.volume, &opts(), &oo).unwrap();
-    assert!((m.precharge - o.optimal_precharge).abs() < 2e3, "{} vs {}", m.precharge, o.optimal_precharge);
+    assert!(
+        (m.precharge - o.optimal_precharge).abs() < 2e3,
+        "{} vs {}",
+        m.precharge,
+        o.optimal_precharge
+    );
     // A target height: the chosen precharge reaches it for less supply energy than the
     // default precharge does.
     let target = Target::Height(0.03);
     let best = optimal_precharge_for_motion(&p, &vertical(), target, &opts(), &oo).unwrap();
-    let at_default = simulate_hops(&p, &vertical(), target, 1, &opts()).unwrap().hops[0];
-    let at_best = simulate_hops(&p.with_accumulator(p.accumulator.volume, best.precharge), &vertical(), target, 1, &opts()).unwrap().hops[0];
+    let at_default = simulate_hops(&p, &vertical(), target, 1, &opts())
+        .unwrap()
+        .hops[0];
+    let at_best = simulate_hops(
+        &p.with_accumulator(p.accumulator.volume, best.precharge),
+        &vertical(),
+        target,
+        1,
+        &opts(),
+    )
+    .unwrap()
+    .hops[0];
     assert!((at_best.apex_height - 0.03).abs() < 1e-3);
-    assert!(at_best.supply_energy <= at_default.supply_energy, "{} > {}", at_best.supply_energy, at_default.supply_energy);
+    assert!(
+        at_best.supply_energy <= at_default.supply_energy,
+        "{} > {}",
+        at_best.supply_energy,
+        at_default.supply_energy
+    );
     assert!((at_best.supply_energy - best.objective).abs() < 1e-6 * best.objective);
 }

@@ -334,3 +334,19 @@ proptest! {
         prop_assert!(s.kinetic_energy < s.energy.supply);
     }
 }
+
+#[test]
+fn peaks_do_not_depend_on_sampling() {
+    let plain = simulate(&paper(), &SimOptions::default()).unwrap().summary;
+    for rate in [100.0, 1000.0, 100_000.0] {
+        let traced = simulate(&paper(), &SimOptions::default().with_rate(rate)).unwrap();
+        let s = &traced.summary;
+        assert_eq!(s.peak_power, plain.peak_power);
+        assert_eq!(s.peak_chamber_a_pressure, plain.peak_chamber_a_pressure);
+        assert_eq!(s.peak_chamber_b_pressure, plain.peak_chamber_b_pressure);
+        // And the sampled trace never exceeds them by more than the dense output's error.
+        for x in &traced.trace {
+            assert!(x.power <= s.peak_power * (1.0 + 1e-6));
+        }
+    }
+}

@@ -537,8 +537,10 @@ mod tests {
     /// The analytic x, v and spool-rate columns agree with central differences.
     #[test]
     fn analytic_columns_match_finite_differences() {
-        let mut p = ActuatorParams::default();
-        p.fidelity = crate::fidelity::FidelityParams::compressible();
+        let mut p = ActuatorParams {
+            fidelity: crate::fidelity::FidelityParams::compressible(),
+            ..ActuatorParams::default()
+        };
         p.fidelity.compressibility.air_fraction = 0.005;
         p.fidelity.spool.enabled = true;
         for throttle in [false, true] {

@@ -209,7 +209,11 @@ pub fn state_messages(
 
 /// The three state messages of one sample of a jump or hop sequence, with the leg's
 /// phase and the body's height.
-pub fn hop_state_messages(h: &HopSample, jump_id: u32, header: &Header) -> (Pressures, Flows, PistonState) {
+pub fn hop_state_messages(
+    h: &HopSample,
+    jump_id: u32,
+    header: &Header,
+) -> (Pressures, Flows, PistonState) {
     let (p, f, mut x) = state_messages(&h.sample, jump_id, header);
     x.phase = match h.phase {
         Phase::Stance => PistonState::PHASE_STANCE,

@@ -349,7 +349,8 @@ impl HopperNode {
         let run = match outcome {
             Ok(r) => r,
             Err(reason) => {
-                self.refuse(format!("the jump cannot be run: {reason}")).await;
+                self.refuse(format!("the jump cannot be run: {reason}"))
+                    .await;
                 return;
             }
         };
@@ -370,10 +371,12 @@ impl HopperNode {
         for (k, s) in run.trace.iter().enumerate() {
             // Hops whose samples are all out (none for a hop with no samples of its own).
             while next_hop < run.hops.len() && run.hops[next_hop].samples.end <= k {
-                self.publish_hop(&run.hops[next_hop], request, jump_id).await;
+                self.publish_hop(&run.hops[next_hop], request, jump_id)
+                    .await;
                 next_hop += 1;
             }
-            let deadline = (rtf > 0.0).then(|| start + Duration::from_secs_f64(s.sample.time / rtf));
+            let deadline =
+                (rtf > 0.0).then(|| start + Duration::from_secs_f64(s.sample.time / rtf));
             match deadline {
                 Some(d) if d > Instant::now() => tokio::time::sleep_until(d).await,
                 // Behind schedule or unpaced: let the other loops run now and then.
