@@ -300,3 +300,37 @@ pub fn optimal_precharge_for_motion(
         evaluations,
     })
 }
+
+/// [`optimal_precharge`] for the leg as mounted: horizontal is the paper's optimum;
+/// vertical maximises the first hop's takeoff energy against gravity.
+pub fn optimal_precharge_for_leg(
+    base: &ActuatorParams,
+    leg: &crate::hop::LegParams,
+    volume: f64,
+    sim: &SimOptions,
+    opts: &OptimizeOptions,
+) -> Result<Optimum, SimError> {
+    use crate::hop::{simulate_hops, Orientation, Target};
+    if leg.orientation == Orientation::Horizontal {
+        return optimal_precharge(base, volume, sim, opts);
+    }
+    let sim = SimOptions {
+        sample_rate: None,
+        ..*sim
+    };
+    let with_volume = base.with_accumulator(volume, base.accumulator.precharge_pressure);
+    let best = optimal_precharge_for_motion(&with_volume, leg, Target::MaxEffort, &sim, opts)?;
+    let hop =
+        |p: &ActuatorParams| simulate_hops(p, leg, Target::MaxEffort, 1, &sim).map(|r| r.hops[0]);
+    let at_best = hop(&base.with_accumulator(volume, best.precharge))?;
+    let baseline = hop(&base.without_accumulator())?.kinetic_energy;
+    Ok(Optimum {
+        volume,
+        optimal_precharge: best.precharge,
+        kinetic_energy: at_best.kinetic_energy,
+        takeoff_velocity: at_best.takeoff_velocity,
+        baseline_kinetic_energy: baseline,
+        work_amplification: at_best.kinetic_energy / baseline,
+        evaluations: best.evaluations + 2,
+    })
+}

@@ -261,3 +261,25 @@ fn auto_precharge_for_the_motion() {
     );
     assert!((at_best.supply_energy - best.objective).abs() < 1e-6 * best.objective);
 }
+
+#[test]
+fn vertical_optimum_beats_its_neighbours() {
+    use hopper_actuator::optimize::{optimal_precharge_for_leg, OptimizeOptions};
+    let p = ActuatorParams::default();
+    let o = optimal_precharge_for_leg(&p, &vertical(), 40e-6, &opts(), &OptimizeOptions::default())
+        .unwrap();
+    assert!(o.work_amplification > 1.0);
+    for dp in [-2e5, 2e5] {
+        let e = simulate_hops(
+            &p.with_accumulator(40e-6, o.optimal_precharge + dp),
+            &vertical(),
+            Target::MaxEffort,
+            1,
+            &opts(),
+        )
+        .unwrap()
+        .hops[0]
+            .kinetic_energy;
+        assert!(e <= o.kinetic_energy, "{dp}: {e} > {}", o.kinetic_energy);
+    }
+}

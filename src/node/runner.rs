@@ -24,7 +24,7 @@ use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Sever
 use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
 use crate::jump::SimOptions;
-use crate::optimize::{optimal_precharge, OptimizeOptions};
+use crate::optimize::{optimal_precharge_for_leg, OptimizeOptions};
 
 /// Default node name.
 pub const NODE_NAME: &str = "hopper_actuator";
@@ -465,9 +465,11 @@ impl HopperNode {
             }
         }
         let base = settings.actuator;
+        let leg = settings.leg;
         let outcome = tokio::task::spawn_blocking(move || {
-            optimal_precharge(
+            optimal_precharge_for_leg(
                 &base,
+                &leg,
                 volume,
                 &SimOptions::default(),
                 &OptimizeOptions::default(),
