@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use crate::integrator::{find_root, Dopri5, Tolerances};
+use crate::integrator::{earliest_crossing, Dopri5, Tolerances};
 use crate::model::system::{idx, N};
 use crate::model::{AccumulatorMode, Actuator, Outputs, State};
 use crate::params::ActuatorParams;
@@ -286,30 +286,6 @@ impl Peaks {
     }
 }
 
-/// Where f is largest on [a, b] (f unimodal there), by golden-section search to `tol`.
-pub(crate) fn golden_max<F: Fn(f64) -> f64>(f: F, mut a: f64, mut b: f64, tol: f64) -> f64 {
-    let r = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - r * (b - a);
-    let mut d = a + r * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    while b - a > tol {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - r * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + r * (b - a);
-            fd = f(d);
-        }
-    }
-    0.5 * (a + b)
-}
-
 /// Simulates one jump of the actuator from rest with the valve held at
 /// `opts.valve_opening`.
 pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
@@ -375,37 +351,17 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         // Earliest event in this step.
         let g0 = event_functions(&sys, &step.y0, m, u);
         let g1 = event_functions(&sys, &step.y1, m, u);
-        let mut hit: Option<(f64, usize)> = None;
-        for i in 0..3 {
-            if g0[i] < 0.0 || g1[i] > 0.0 {
-                continue;
-            }
-            let g = |tt: f64| event_functions(&sys, &step.eval(tt), m, u)[i];
-            // A phase that starts exactly on its boundary (the accumulator has just begun
-            // to take oil at V0) can leave it again within the first step: find a point
-            // inside the step where g > 0 to bracket the crossing. If there is none, the
-            // phase ends where it started.
-            let mut a = step.t0;
-            if g0[i] == 0.0 {
-                let mut tm = step.t0 + 0.5 * step.h;
-                a = f64::NAN;
-                for _ in 0..60 {
-                    if g(tm) > 0.0 {
-                        a = tm;
-                        break;
-                    }
-                    tm = step.t0 + 0.5 * (tm - step.t0);
-                }
-            }
-            let te = if a.is_nan() {
-                step.t0
-            } else {
-                find_root(g, a, step.t1(), EVENT_TIME_TOL)
-            };
-            if hit.is_none_or(|(th, _)| te < th) {
-                hit = Some((te, i));
-            }
-        }
+        // A phase that starts exactly on its boundary (the accumulator has just begun to
+        // take oil at V0) can leave it again within the first step; earliest_crossing
+        // brackets that from inside the step.
+        let hit = earliest_crossing(
+            step.t0,
+            step.t1(),
+            &g0,
+            &g1,
+            |tt, i| event_functions(&sys, &step.eval(tt), m, u)[i],
+            EVENT_TIME_TOL,
+        );
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
 
         // Samples on the uniform grid inside this step.
@@ -436,7 +392,7 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
                 let ends = quantity(a, k).max(quantity(b, k));
                 let mid = quantity(0.5 * (a + b), k);
                 if mid > ends {
-                    let tp = golden_max(|tt| quantity(tt, k), a, b, 1e-4 * (b - a));
+                    let tp = crate::search::golden_max(|tt| quantity(tt, k), a, b, 1e-4 * (b - a));
                     let yp = step.eval(tp);
                     peaks.update(&sys, &yp, &sys.outputs(&yp, m, u));
                 }

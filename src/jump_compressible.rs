@@ -12,7 +12,7 @@
 
 use std::cell::Cell;
 
-use crate::integrator::{fd_jacobian, find_root, Rosenbrock, Tolerances};
+use crate::integrator::{earliest_crossing, fd_jacobian, Rosenbrock, Tolerances};
 use crate::jump::{
     EndReason, EnergyAudit, Jump, JumpSummary, Sample, SimError, SimOptions, SwitchEvent,
     SwitchKind, EVENT_TIME_TOL,
@@ -184,37 +184,18 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         };
         let o1 = outputs_at(&step.y1, m);
         let g1 = event_functions(&sys, &step.y1, &o1, m, armed);
-        let mut hit: Option<(f64, usize)> = None;
-        for i in 0..3 {
-            if g0[i] < 0.0 || g1[i] > 0.0 {
-                continue;
-            }
-            let g = |tt: f64| {
+        // A phase that starts on its boundary is bracketed from inside the step.
+        let hit = earliest_crossing(
+            step.t0,
+            step.t1(),
+            &g0,
+            &g1,
+            |tt, i| {
                 let ys = step.eval(tt);
                 event_functions(&sys, &ys, &sys.outputs(&ys, m), m, armed)[i]
-            };
-            // A phase that starts on its boundary: bracket from a point inside where g > 0.
-            let mut a = step.t0;
-            if g0[i] == 0.0 {
-                let mut tm = step.t0 + 0.5 * step.h;
-                a = f64::NAN;
-                for _ in 0..60 {
-                    if g(tm) > 0.0 {
-                        a = tm;
-                        break;
-                    }
-                    tm = step.t0 + 0.5 * (tm - step.t0);
-                }
-            }
-            let te = if a.is_nan() {
-                step.t0
-            } else {
-                find_root(g, a, step.t1(), EVENT_TIME_TOL)
-            };
-            if hit.is_none_or(|(th, _)| te < th) {
-                hit = Some((te, i));
-            }
-        }
+            },
+            EVENT_TIME_TOL,
+        );
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
 
         if let Some(dt) = dt_sample {

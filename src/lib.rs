@@ -18,6 +18,7 @@ pub mod optimize;
 pub mod params;
 pub mod plot;
 pub mod record;
+pub mod search;
 pub mod units;
 
 pub use jump::{

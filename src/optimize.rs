@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::jump::{simulate, EndReason, SimError, SimOptions};
 use crate::params::ActuatorParams;
+use crate::search::scan_golden_max;
 
 /// Precharge search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -87,48 +88,13 @@ pub fn optimal_precharge(
             "precharge search needs min < max (< supply), >= 3 scan points and tolerance > 0; got [{lo}, {hi}] Pa"
         )));
     }
-    let n = opts.scan_points;
-    let grid: Vec<f64> = (0..n)
-        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
-        .collect();
-    let mut evaluations = 0;
-    let mut best = (0usize, f64::NEG_INFINITY);
-    for (k, &p) in grid.iter().enumerate() {
-        let (e, _) = kinetic_energy(base, volume, p, &sim)?;
-        evaluations += 1;
-        if e > best.1 {
-            best = (k, e);
-        }
-    }
-    let (mut a, mut b) = (
-        grid[best.0.saturating_sub(1)],
-        grid[(best.0 + 1).min(n - 1)],
-    );
-
-    // Golden-section search on [a, b].
-    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - inv_phi * (b - a);
-    let mut d = a + inv_phi * (b - a);
-    let mut fc = kinetic_energy(base, volume, c, &sim)?.0;
-    let mut fd = kinetic_energy(base, volume, d, &sim)?.0;
-    evaluations += 2;
-    while b - a > opts.tolerance {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - inv_phi * (b - a);
-            fc = kinetic_energy(base, volume, c, &sim)?.0;
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + inv_phi * (b - a);
-            fd = kinetic_energy(base, volume, d, &sim)?.0;
-        }
-        evaluations += 1;
-    }
-    let p_opt = 0.5 * (a + b);
+    let (p_opt, _, mut evaluations) = scan_golden_max(
+        |p| kinetic_energy(base, volume, p, &sim).map(|(e, _)| e),
+        lo,
+        hi,
+        opts.scan_points,
+        opts.tolerance,
+    )?;
     let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
     let baseline = simulate(&base.without_accumulator(), &sim)?
         .summary
@@ -244,53 +210,12 @@ pub fn optimal_precharge_for_motion(
     };
     let lo = opts.min_precharge.max(1.0);
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
-    let n = opts.scan_points.max(3);
-    let grid: Vec<f64> = (0..n)
-        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
-        .collect();
-    let mut evaluations = 0;
-    let mut best = (0usize, f64::NEG_INFINITY);
-    for (k, &p) in grid.iter().enumerate() {
-        let s = score(p)?;
-        evaluations += 1;
-        if s > best.1 {
-            best = (k, s);
-        }
-    }
-    if best.1 == f64::NEG_INFINITY {
+    let (p, s, evaluations) = scan_golden_max(score, lo, hi, opts.scan_points, opts.tolerance)?;
+    if s == f64::NEG_INFINITY {
         return Err(SimError::InvalidOptions(
             "no precharge reaches the target with these settings".into(),
         ));
     }
-    let (mut a, mut b) = (
-        grid[best.0.saturating_sub(1)],
-        grid[(best.0 + 1).min(n - 1)],
-    );
-    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - inv_phi * (b - a);
-    let mut d = a + inv_phi * (b - a);
-    let (mut fc, mut fd) = (score(c)?, score(d)?);
-    evaluations += 2;
-    while b - a > opts.tolerance {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - inv_phi * (b - a);
-            fc = score(c)?;
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + inv_phi * (b - a);
-            fd = score(d)?;
-        }
-        evaluations += 1;
-    }
-    // The bracket's best point (the midpoint may sit just past a feasibility edge).
-    let mut cands = [(grid[best.0], best.1), (c, fc), (d, fd)];
-    cands.sort_by(|x, y| y.1.total_cmp(&x.1));
-    let (p, s) = cands[0];
     Ok(MotionOptimum {
         precharge: p,
         objective: match target {

@@ -1,0 +1,93 @@
+//! Bounded 1-D maximisation: golden-section search, and a scan that brackets the best of
+//! a function with more than one hump before the golden section narrows it.
+
+/// Where f is largest on [a, b] (f unimodal there), to a bracket of width `tol`.
+pub fn golden_max<F: Fn(f64) -> f64>(f: F, a: f64, b: f64, tol: f64) -> f64 {
+    let r: Result<_, ()> = golden(|x| Ok(f(x)), a, b, tol);
+    r.map(|(x, _, _)| x).unwrap_or(0.5 * (a + b))
+}
+
+/// Golden-section search on [a, b]; returns the best point seen, its value and the
+/// number of evaluations.
+fn golden<E, F: FnMut(f64) -> Result<f64, E>>(
+    mut f: F,
+    mut a: f64,
+    mut b: f64,
+    tol: f64,
+) -> Result<(f64, f64, usize), E> {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut fc, mut fd) = (f(c)?, f(d)?);
+    let mut n = 2;
+    while b - a > tol {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(c)?;
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(d)?;
+        }
+        n += 1;
+    }
+    Ok(if fc > fd { (c, fc, n) } else { (d, fd, n) })
+}
+
+/// Maximises f over [lo, hi]: `n` evenly spaced points find the best, and golden-section
+/// search narrows the bracket around it to `tol`. Returns (x, f(x), evaluations).
+/// -inf marks points that do not qualify; an error from f ends the search.
+pub fn scan_golden_max<E, F: FnMut(f64) -> Result<f64, E>>(
+    mut f: F,
+    lo: f64,
+    hi: f64,
+    n: usize,
+    tol: f64,
+) -> Result<(f64, f64, usize), E> {
+    let n = n.max(3);
+    let grid: Vec<f64> = (0..n)
+        .map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64)
+        .collect();
+    let mut best = (0usize, f64::NEG_INFINITY);
+    for (k, &x) in grid.iter().enumerate() {
+        let v = f(x)?;
+        if v > best.1 {
+            best = (k, v);
+        }
+    }
+    let (a, b) = (
+        grid[best.0.saturating_sub(1)],
+        grid[(best.0 + 1).min(n - 1)],
+    );
+    let (x, v, m) = golden(&mut f, a, b, tol)?;
+    // The scan's best point can beat the bracket's (next to a feasibility edge).
+    Ok(if best.1 > v {
+        (grid[best.0], best.1, n + m)
+    } else {
+        (x, v, n + m)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_maxima() {
+        let x = golden_max(|x| -(x - 0.3) * (x - 0.3), 0.0, 1.0, 1e-9);
+        assert!((x - 0.3).abs() < 1e-8);
+        // Two humps: the scan finds the higher one.
+        let f = |x: f64| -> Result<f64, ()> {
+            Ok((-(x - 1.0).powi(2)).exp() + 2.0 * (-(x - 4.0).powi(2)).exp())
+        };
+        let (x, v, n) = scan_golden_max(f, 0.0, 5.0, 11, 1e-6).unwrap();
+        assert!((x - 4.0).abs() < 1e-3 && v > 2.0 && n > 11);
+        // Errors propagate.
+        assert!(scan_golden_max(|_| Err::<f64, _>("no"), 0.0, 1.0, 5, 1e-3).is_err());
+    }
+}
