@@ -382,17 +382,17 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         // finely) a trace is sampled: a quantity that is higher inside the step than at
         // its ends has its maximum located by golden-section search.
         {
-            let quantity = |tt: f64, k: usize| {
+            let quantities = |tt: f64| {
                 let yp = step.eval(tt);
                 let o = sys.outputs(&yp, m, u);
-                [o.force * yp[idx::V], o.p_a, o.p_b, o.p_gas][k]
+                [o.force * yp[idx::V], o.p_a, o.p_b, o.p_gas]
             };
             let (a, b) = (step.t0, t_end);
+            let (qa, qb, qm) = (quantities(a), quantities(b), quantities(0.5 * (a + b)));
             for k in 0..4 {
-                let ends = quantity(a, k).max(quantity(b, k));
-                let mid = quantity(0.5 * (a + b), k);
-                if mid > ends {
-                    let tp = crate::search::golden_max(|tt| quantity(tt, k), a, b, 1e-4 * (b - a));
+                if qm[k] > qa[k].max(qb[k]) {
+                    let tp =
+                        crate::search::golden_max(|tt| quantities(tt)[k], a, b, 1e-4 * (b - a));
                     let yp = step.eval(tp);
                     peaks.update(&sys, &yp, &sys.outputs(&yp, m, u));
                 }
