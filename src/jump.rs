@@ -34,6 +34,9 @@ pub struct SimOptions {
     pub max_time: f64,
     /// Largest integration step (s).
     pub max_step: f64,
+    /// Close the valve when the load reaches this velocity (m/s): the jump controller's
+    /// cutoff. `None` keeps the valve open until the load leaves (the paper's jump).
+    pub valve_cutoff_velocity: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -44,6 +47,7 @@ impl Default for SimOptions {
             valve_opening: 1.0,
             max_time: 10.0,
             max_step: 5e-3,
+            valve_cutoff_velocity: None,
         }
     }
 }
@@ -63,6 +67,9 @@ pub enum EndReason {
     Separation,
     /// The piston reached the end of its stroke.
     StrokeEnd,
+    /// The controller closed the valve at the commanded takeoff velocity; with an ideal
+    /// valve and incompressible oil the piston stops there and the load leaves.
+    ValveCutoff,
 }
 
 impl EndReason {
@@ -70,6 +77,7 @@ impl EndReason {
         match self {
             EndReason::Separation => "separation",
             EndReason::StrokeEnd => "stroke_end",
+            EndReason::ValveCutoff => "valve_cutoff",
         }
     }
 }
@@ -93,6 +101,7 @@ pub enum SwitchKind {
     AccumulatorCharging,
     Separation,
     StrokeEnd,
+    ValveCutoff,
 }
 
 /// Where the energy from the supply went (J). `residual` = supply minus the rest: the
@@ -219,7 +228,13 @@ fn atol(sys: &Actuator, rtol: f64) -> State {
 
 /// Event functions; each ends or switches the phase when it falls from > 0 to <= 0.
 #[inline]
-fn event_functions(sys: &Actuator, y: &State, mode: AccumulatorMode, u: f64) -> [f64; 3] {
+fn event_functions(
+    sys: &Actuator,
+    y: &State,
+    mode: AccumulatorMode,
+    u: f64,
+    v_cut: Option<f64>,
+) -> [f64; 4] {
     let o = sys.outputs(y, mode, u);
     let acc = match (mode, sys.accumulator) {
         // Holding: V0 - V_gas reaches 0 when it has given back all its oil.
@@ -230,7 +245,12 @@ fn event_functions(sys: &Actuator, y: &State, mode: AccumulatorMode, u: f64) -> 
         }
         _ => 1.0,
     };
-    [sys.cylinder.stroke - y[idx::X], o.net_push, acc]
+    [
+        sys.cylinder.stroke - y[idx::X],
+        o.net_push,
+        acc,
+        v_cut.map_or(1.0, |vc| vc - y[idx::V]),
+    ]
 }
 
 fn sample_of(
@@ -314,6 +334,14 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
     if params.fidelity.any_enabled() {
         return crate::jump_compressible::simulate(params, opts);
     }
+    let v_cut = opts.valve_cutoff_velocity;
+    if let Some(vc) = v_cut {
+        if !(vc.is_finite() && vc > 0.0) {
+            return Err(SimError::InvalidOptions(format!(
+                "valve cutoff velocity must be > 0 m/s, got {vc}"
+            )));
+        }
+    }
     let sys = Actuator::from(params);
     let mut y = sys.initial_state();
     let mut t = 0.0;
@@ -349,8 +377,8 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
 
         // Earliest event in this step.
-        let g0 = event_functions(&sys, &step.y0, m, u);
-        let g1 = event_functions(&sys, &step.y1, m, u);
+        let g0 = event_functions(&sys, &step.y0, m, u, v_cut);
+        let g1 = event_functions(&sys, &step.y1, m, u, v_cut);
         // A phase that starts exactly on its boundary (the accumulator has just begun to
         // take oil at V0) can leave it again within the first step; earliest_crossing
         // brackets that from inside the step.
@@ -359,7 +387,7 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             step.t1(),
             &g0,
             &g1,
-            |tt, i| event_functions(&sys, &step.eval(tt), m, u)[i],
+            |tt, i| event_functions(&sys, &step.eval(tt), m, u, v_cut)[i],
             EVENT_TIME_TOL,
         );
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
@@ -424,6 +452,10 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             1 => {
                 push(&mut events, &y, SwitchKind::Separation);
                 break EndReason::Separation;
+            }
+            3 => {
+                push(&mut events, &y, SwitchKind::ValveCutoff);
+                break EndReason::ValveCutoff;
             }
             _ => {
                 if mode == AccumulatorMode::Holding {
@@ -513,8 +545,10 @@ pub fn simulate_with_baseline(
     opts: &SimOptions,
 ) -> Result<JumpReport, SimError> {
     let jump = simulate(params, opts)?;
+    // The baseline is the paper's jump without accumulator: valve open, no cutoff.
     let base_opts = SimOptions {
         sample_rate: None,
+        valve_cutoff_velocity: None,
         ..*opts
     };
     let baseline = if params.accumulator.enabled {

@@ -53,11 +53,13 @@ fn event_functions(
     o: &Outputs,
     mode: AccumulatorMode,
     armed: bool,
-) -> [f64; 3] {
+    v_cut: Option<f64>,
+) -> [f64; 4] {
     [
         sys.cylinder.stroke - y[idx::X],
         if armed { o.net_push } else { 1.0 },
         accumulator_event(sys, y, mode),
+        v_cut.map_or(1.0, |vc| vc - y[idx::V]),
     ]
 }
 
@@ -118,7 +120,9 @@ const MAX_SWITCHES: usize = 10_000;
 
 /// The jump with compressible oil; `params` and `opts` are already checked.
 pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
-    let sys = CompressibleActuator::new(params, opts.valve_opening);
+    let mut sys = CompressibleActuator::new(params, opts.valve_opening);
+    // The controller's cutoff: armed until the load first reaches this velocity.
+    let mut v_cut = opts.valve_cutoff_velocity;
     // Stalled, fully pressurised: can the actuator push at all?
     let stall = sys.cylinder.force(sys.supply_pressure, sys.tank_pressure);
     if stall <= 0.0 {
@@ -140,10 +144,6 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
     // f(y1), which gives the next step's Jacobian and this step's events without
     // another evaluation.
     let last: Cell<Option<(State, Outputs)>> = Cell::new(None);
-    let outputs_at = |y: &State, m: AccumulatorMode| match last.get() {
-        Some((yl, o)) if yl == *y => o,
-        _ => sys.outputs(y, m),
-    };
     let mut stepper = Rosenbrock::<N, ND>::new(tol, opts.max_step);
     let mut trace = Vec::new();
     let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
@@ -157,11 +157,15 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
     let mut events = Vec::new();
     let mut empty_time = None;
     let mut switches = 0usize;
-    let mut g_prev: Option<[f64; 3]> = None;
+    let mut g_prev: Option<[f64; 4]> = None;
 
     let end_reason = loop {
         let m = mode;
         last.set(None);
+        let outputs_at = |y: &State, m: AccumulatorMode| match last.get() {
+            Some((yl, o)) if yl == *y => o,
+            _ => sys.outputs(y, m),
+        };
         let mut rhs = |_t: f64, y: &State| {
             let o = sys.outputs(y, m);
             last.set(Some((*y, o)));
@@ -180,10 +184,10 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         // Earliest event in this step; g at the start is the last step's g at its end.
         let g0 = match g_prev {
             Some(g) => g,
-            None => event_functions(&sys, &step.y0, &sys.outputs(&step.y0, m), m, armed),
+            None => event_functions(&sys, &step.y0, &sys.outputs(&step.y0, m), m, armed, v_cut),
         };
         let o1 = outputs_at(&step.y1, m);
-        let g1 = event_functions(&sys, &step.y1, &o1, m, armed);
+        let g1 = event_functions(&sys, &step.y1, &o1, m, armed, v_cut);
         // A phase that starts on its boundary is bracketed from inside the step.
         let hit = earliest_crossing(
             step.t0,
@@ -192,7 +196,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             &g1,
             |tt, i| {
                 let ys = step.eval(tt);
-                event_functions(&sys, &ys, &sys.outputs(&ys, m), m, armed)[i]
+                event_functions(&sys, &ys, &sys.outputs(&ys, m), m, armed, v_cut)[i]
             },
             EVENT_TIME_TOL,
         );
@@ -255,6 +259,14 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             1 => {
                 push(&mut events, &y, SwitchKind::Separation);
                 break EndReason::Separation;
+            }
+            3 => {
+                // The controller closes the valve (through the spool's dynamics when
+                // they are on); the push goes on until the load separates.
+                push(&mut events, &y, SwitchKind::ValveCutoff);
+                v_cut = None;
+                sys = CompressibleActuator::new(params, 0.0);
+                stepper.reset();
             }
             _ => {
                 let a = sys

@@ -355,3 +355,46 @@ fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
         o.work_amplification
     );
 }
+
+/// MODE_TARGET_VELOCITY with compressible oil and spool dynamics: closing the valve no
+/// longer stops the load at once, so the controller shoots for the cutoff velocity.
+#[test]
+fn target_velocity_with_compressibility_and_spool() {
+    use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
+    use hopper_actuator::config::Settings;
+    let mut s = Settings::default();
+    s.actuator.fidelity = FidelityParams::compressible();
+    s.actuator.fidelity.spool.enabled = true;
+    let act = SimulatedActuator::default();
+    let max = act
+        .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
+        .unwrap()
+        .hops[0]
+        .takeoff_velocity;
+    for k in [2, 5, 8, 10] {
+        let target = max * k as f64 / 10.0 * 0.999;
+        let run = act
+            .jump(&s, &JumpRequest::new(1, target, 1, false, 1000.0).unwrap())
+            .unwrap();
+        let h = &run.hops[0];
+        assert!(
+            (h.takeoff_velocity - target).abs() < 0.01 * target,
+            "target {target}: got {}",
+            h.takeoff_velocity
+        );
+        assert!(h.energy_residual.abs() < 1e-6 * h.supply_energy);
+    }
+    let err = act
+        .jump(
+            &s,
+            &JumpRequest::new(1, max * 1.1, 1, false, 1000.0).unwrap(),
+        )
+        .unwrap_err();
+    assert!(err.contains("reachable maximum"), "{err}");
+    // Hops and heights are refused with the reason at this fidelity.
+    s.leg.orientation = hopper_actuator::hop::Orientation::Vertical;
+    let err = act
+        .jump(&s, &JumpRequest::new(2, 0.02, 1, false, 1000.0).unwrap())
+        .unwrap_err();
+    assert!(err.contains("paper fidelity"), "{err}");
+}

@@ -78,7 +78,7 @@ fn recorded_jumps_decode_to_what_was_written() {
     let jumps = recorded_jumps(&bag).unwrap();
     assert_eq!(jumps.len(), 2);
     for (j, r) in jumps.iter().zip(&results) {
-        assert_eq!(j.result.as_ref(), Some(r));
+        assert_eq!(j.results, vec![r.clone()]);
         assert_eq!(j.pressures.len() as u32, r.sample_count);
         let s = j.series();
         assert_eq!(s.time.len() as u32, r.sample_count);

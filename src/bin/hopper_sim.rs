@@ -422,7 +422,7 @@ fn plot_bag(
             "{}: {} samples{}",
             j.label(),
             j.piston.len(),
-            if j.result.is_some() {
+            if !j.results.is_empty() {
                 ""
             } else {
                 ", no JumpResult"

@@ -5,7 +5,7 @@
 //! - `record.path` empty: off. Otherwise it is the bag directory (as `ros2 bag record -o`),
 //!   created by the node; it must not exist yet or be empty.
 //! - `record.split_per_jump`: `record.path` holds one bag per jump, `jump_0001`, ...; a
-//!   bag opens with a jump command and closes after that jump's JumpResult. What is
+//!   bag opens with a jump command and closes after that jump's (last hop's) JumpResult. What is
 //!   published between jumps (log lines, refusals) goes into the next jump's bag, with
 //!   its own time; what is left after the last jump is not recorded.
 //!
@@ -356,8 +356,8 @@ impl Recorder {
         notes
     }
 
-    /// A JumpResult about to be published. In split mode a finished jump's result
-    /// closes its bag.
+    /// A JumpResult about to be published. In split mode the result of a jump's last
+    /// hop closes its bag.
     pub fn result(&self, r: &JumpResult) -> Vec<Note> {
         if !self.is_active() {
             return Vec::new();
@@ -368,7 +368,8 @@ impl Recorder {
         };
         notes.extend(self.write(&[(|s| s.result, b.as_slice())], false));
         let mut st = self.lock();
-        if st.config.split_per_jump && r.jump_id != 0 && st.session.is_some() {
+        let last_hop = r.hop >= r.hops.max(1);
+        if st.config.split_per_jump && r.jump_id != 0 && last_hop && st.session.is_some() {
             notes.extend(self.close(&mut st));
             st.bags_done += 1;
         } else if let Some(s) = st.session.as_mut() {
@@ -449,8 +450,24 @@ mod tests {
         ))
     }
 
-    fn one_jump(rec: &Recorder, id: u32, samples: usize) {
+    /// A command, then for each hop its samples and its JumpResult.
+    fn one_jump(rec: &Recorder, id: u32, samples: usize, hops: u32) {
         rec.command(&JumpCommand::default());
+        for hop in 1..=hops {
+            hop_samples(rec, id, samples);
+            let r = JumpResult {
+                header: Header::default(),
+                jump_id: id,
+                success: true,
+                hop,
+                hops,
+                ..Default::default()
+            };
+            rec.result(&r);
+        }
+    }
+
+    fn hop_samples(rec: &Recorder, id: u32, samples: usize) {
         for k in 0..samples {
             let p = Pressures {
                 jump_id: id,
@@ -470,13 +487,6 @@ mod tests {
             };
             assert!(rec.state(&p, &f, &x).is_empty());
         }
-        let r = JumpResult {
-            header: Header::default(),
-            jump_id: id,
-            success: true,
-            ..Default::default()
-        };
-        rec.result(&r);
     }
 
     fn log_line(msg: &str) -> Log {
@@ -502,8 +512,8 @@ mod tests {
             split_per_jump: false,
         });
         assert_eq!(notes, vec![Note::Started(dir.clone())]);
-        one_jump(&rec, 1, 5);
-        one_jump(&rec, 2, 3);
+        one_jump(&rec, 1, 5, 1);
+        one_jump(&rec, 2, 3, 1);
         rec.log(&log_line("hello"));
         let notes = rec.finish();
         assert_eq!(
@@ -544,16 +554,17 @@ mod tests {
         // Nothing is open before the first command; a line logged now goes into jump 1's bag.
         assert!(rec.log(&log_line("before")).is_empty());
         assert!(!dir.join("jump_0001").exists());
-        one_jump(&rec, 1, 4);
+        one_jump(&rec, 1, 4, 1);
         rec.log(&log_line("between"));
-        one_jump(&rec, 2, 2);
+        // Two hops: the first hop's result does not close the bag.
+        one_jump(&rec, 2, 2, 2);
         rec.log(&log_line("after"));
         rec.finish();
         let b1 = read_bag(&dir.join("jump_0001")).unwrap();
         let b2 = read_bag(&dir.join("jump_0002")).unwrap();
         assert_eq!(
             (b1.info.message_count, b2.info.message_count),
-            (1 + 1 + 12 + 1, 1 + 1 + 6 + 1)
+            (1 + 1 + 12 + 1, 1 + 1 + 2 * (6 + 1))
         );
         let first: Log = from_cdr(&b1.messages[0].data).unwrap();
         assert_eq!(first.msg, "before");
@@ -578,7 +589,7 @@ mod tests {
             "{notes:?}"
         );
         assert!(!rec.is_active());
-        one_jump(&rec, 1, 2);
+        one_jump(&rec, 1, 2, 1);
         assert!(rec.finish().is_empty());
     }
 }

@@ -25,8 +25,9 @@ pub struct RecordedJump {
     pub pressures: Vec<Pressures>,
     pub flows: Vec<Flows>,
     pub piston: Vec<PistonState>,
-    /// `None` when recording stopped before the jump ended.
-    pub result: Option<JumpResult>,
+    /// One per hop (a single jump has one); empty when recording stopped before the
+    /// first hop ended.
+    pub results: Vec<JumpResult>,
 }
 
 fn decode_all<T: DeserializeOwned>(bag: &Bag, type_name: &str) -> Result<Vec<T>, String> {
@@ -62,23 +63,36 @@ pub fn recorded_jumps(bag: &Bag) -> Result<Vec<RecordedJump>, String> {
     for r in decode_all::<JumpResult>(bag, JUMP_RESULT)? {
         if r.success && r.jump_id != 0 {
             let id = r.jump_id;
-            entry(&mut jumps, id).result = Some(r);
+            entry(&mut jumps, id).results.push(r);
         }
     }
     Ok(jumps.into_values().collect())
 }
 
 impl RecordedJump {
-    /// Legend label: the jump id and its accumulator (from the JumpResult).
+    /// The JumpResult of a single jump (not of a hop sequence).
+    pub fn single_result(&self) -> Option<&JumpResult> {
+        match self.results.as_slice() {
+            [r] if r.hops <= 1 => Some(r),
+            _ => None,
+        }
+    }
+
+    /// Legend label: the jump id and its accumulator (from the first JumpResult), the
+    /// hops of a hop sequence.
     pub fn label(&self) -> String {
-        match &self.result {
+        let hops = match self.results.first() {
+            Some(r) if r.hops > 1 => format!(", {} of {} hops", self.results.len(), r.hops),
+            _ => String::new(),
+        };
+        match self.results.first() {
             Some(r) if r.accumulator_enabled => format!(
-                "jump {}: {:.0} mL at {:.1} bar",
+                "jump {}: {:.0} mL at {:.1} bar{hops}",
                 self.jump_id,
                 r.accumulator_volume * 1e6,
                 r.precharge_pressure / 1e5
             ),
-            Some(_) => format!("jump {}: no accumulator", self.jump_id),
+            Some(_) => format!("jump {}: no accumulator{hops}", self.jump_id),
             None => format!("jump {} (interrupted)", self.jump_id),
         }
     }
@@ -106,11 +120,16 @@ impl RecordedJump {
             q_a: f.iter().map(|s| s.chamber_a).collect(),
             power: x.iter().map(|s| s.power).collect(),
             p_a: p.iter().map(|s| s.chamber_a).collect(),
+            // The free load at its takeoff velocity: a single jump only.
             takeoff: self
-                .result
-                .as_ref()
+                .single_result()
                 .map(|r| (r.separation_time, r.takeoff_velocity)),
-            peak_power: self.result.as_ref().map(|r| r.peak_power),
+            peak_power: (!self.results.is_empty()).then(|| {
+                self.results
+                    .iter()
+                    .map(|r| r.peak_power)
+                    .fold(0.0, f64::max)
+            }),
         }
     }
 }
