@@ -18,6 +18,7 @@ fn jumps(c: &mut Criterion) {
     for rtol in [1e-6, 1e-7, 1e-8] {
         let opts = SimOptions {
             rtol,
+            stiff_rtol: rtol,
             ..SimOptions::default()
         };
         for (name, p) in [

@@ -9,6 +9,7 @@ use hopper_actuator::ActuatorParams;
 fn main() {
     let opts = SimOptions {
         rtol: 1e-8,
+        stiff_rtol: 1e-8,
         ..SimOptions::default()
     };
     let paper = ActuatorParams::default();

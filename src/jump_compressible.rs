@@ -136,8 +136,8 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
 
     let sc = scales(&sys);
     let tol = Tolerances {
-        rtol: opts.rtol,
-        atol: sc * opts.rtol,
+        rtol: opts.stiff_rtol,
+        atol: sc * opts.stiff_rtol,
     };
     let active = sys.fd_states();
     // The outputs of the last right-hand side evaluation: after an accepted step that is

@@ -51,6 +51,7 @@ fn effect_cases() -> Vec<(&'static str, FidelityParams)> {
 fn opts(rtol: f64) -> SimOptions {
     SimOptions {
         rtol,
+        stiff_rtol: rtol,
         ..SimOptions::default()
     }
 }
@@ -269,6 +270,7 @@ fn compressible_trace_is_consistent() {
             &p,
             &SimOptions {
                 rtol: 1e-8,
+                stiff_rtol: 1e-8,
                 ..SimOptions::default()
             }
             .with_rate(rate),

@@ -37,9 +37,13 @@ struct ModelArgs {
     /// Polytropic index n of the gas (1.0 isothermal .. 1.67)
     #[arg(long, value_name = "N", value_parser = ratio)]
     polytropic_index: Option<f64>,
-    /// Relative tolerance of the integrator
+    /// Relative tolerance of the paper model's integrator (DOPRI5)
     #[arg(long, value_name = "RTOL", default_value_t = 1e-10)]
     rtol: f64,
+    /// Relative tolerance of the compressible model's integrator (RODAS3), used when any
+    /// fidelity.* effect is on
+    #[arg(long, value_name = "RTOL", default_value_t = 1e-7)]
+    stiff_rtol: f64,
 }
 
 #[derive(Subcommand, Debug)]
@@ -165,6 +169,7 @@ fn settings(m: &ModelArgs, extra: Vec<(&str, ParamValue)>) -> Result<Settings, S
 fn sim_options(m: &ModelArgs) -> SimOptions {
     SimOptions {
         rtol: m.rtol,
+        stiff_rtol: m.stiff_rtol,
         ..SimOptions::default()
     }
 }
