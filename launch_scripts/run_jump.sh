@@ -6,7 +6,7 @@
 #
 #   bash launch_scripts/run_jump.sh [--mode M --target T --hops N --auto-precharge] [-- NODE_ROS_ARGS...]
 #
-# e.g. bash launch_scripts/run_jump.sh -- -p accumulator.precharge_pressure:=100e5
+# e.g. bash launch_scripts/run_jump.sh -- -p accumulator.precharge_pressure:=10000000.0
 # ROS_DOMAIN_ID is honoured (default 0).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
