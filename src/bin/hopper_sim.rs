@@ -508,6 +508,12 @@ fn print_jump(r: &JumpReport) {
     }
     let e = &s.energy;
     println!("  supply energy      {:.2} J = throttling {:.2} + friction {:.2} + tank {:.2} + gas {:.2} + kinetic {:.2} J", e.supply, e.throttling, e.friction, e.tank, e.gas_stored, e.kinetic);
+    if e.inlet_throttling != 0.0 || e.leakage != 0.0 || e.oil_compression != 0.0 {
+        println!(
+            "                     + accumulator inlet {:.2} + leakage {:.2} + oil compression {:.2} J",
+            e.inlet_throttling, e.leakage, e.oil_compression
+        );
+    }
     println!(
         "  energy residual    {:.2e} J ({:.1e} of supply)",
         e.residual,
