@@ -51,3 +51,6 @@ hopper_actuator:
       reposition_opening: 1.0          # valve opening used to retract the leg in flight
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
+    record:
+      path: ""                         # rosbag2 bag directory to record to; "" = off
+      split_per_jump: false            # true: one bag per jump under record.path

@@ -22,6 +22,10 @@ pub struct NodeSettings {
     pub state_rate_hz: f64,
     /// Simulated seconds per wall-clock second; 0 = as fast as possible.
     pub real_time_factor: f64,
+    /// rosbag2 bag directory the node records to; empty = no recording.
+    pub record_path: String,
+    /// One bag per jump under `record_path`.
+    pub record_split_per_jump: bool,
 }
 
 impl Default for NodeSettings {
@@ -29,6 +33,8 @@ impl Default for NodeSettings {
         NodeSettings {
             state_rate_hz: 1000.0,
             real_time_factor: 1.0,
+            record_path: String::new(),
+            record_split_per_jump: false,
         }
     }
 }
@@ -309,6 +315,28 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
         "Simulated seconds per wall-clock second when publishing a jump; 0 = as fast as possible"),
+    ParamSpec {
+        name: "record.path",
+        unit: "",
+        description: "rosbag2 (MCAP) bag directory the node records its topics and /rosout lines to, created by the node (new or empty); empty = no recording. With record.split_per_jump: the directory of one bag per jump (jump_0001, ...)",
+        min: 0.0,
+        max: 0.0,
+        access: Access::Str(
+            |s| s.node.record_path.clone(),
+            |s, v| {
+                s.node.record_path = v.to_string();
+                Ok(())
+            },
+        ),
+    },
+    ParamSpec {
+        name: "record.split_per_jump",
+        unit: "",
+        description: "Record one bag per jump under record.path instead of one bag per node run",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.node.record_split_per_jump, |s, v| s.node.record_split_per_jump = v),
+    },
 ];
 
 /// The spec of a setting by name.
@@ -391,6 +419,7 @@ pub fn markdown_table() -> String {
             ParamKind::String => ("string", "see description".to_string()),
         };
         let default = match p.get(&defaults) {
+            ParamValue::String(s) if s.is_empty() => "\"\" (empty)".to_string(),
             ParamValue::String(s) => format!("`{s}`"),
             ParamValue::Double(d) => num(d),
             v => format!("{v}"),
@@ -685,6 +714,54 @@ mod tests {
             .unwrap_err();
         assert!(err.contains("cylinder.stroke"), "{err}");
         assert_eq!(s, before);
+    }
+
+    #[test]
+    fn record_settings_are_typed() {
+        let mut s = Settings::default();
+        assert_eq!(
+            s.get("record.path"),
+            Some(ParamValue::String(String::new()))
+        );
+        assert_eq!(
+            s.get("record.split_per_jump"),
+            Some(ParamValue::Bool(false))
+        );
+        assert_eq!(spec("record.path").unwrap().kind(), ParamKind::String);
+        s.set_all(&[
+            (
+                "record.path".into(),
+                ParamValue::String("/tmp/bags/run".into()),
+            ),
+            ("record.split_per_jump".into(), ParamValue::Bool(true)),
+        ])
+        .unwrap();
+        assert_eq!(
+            (s.node.record_path.as_str(), s.node.record_split_per_jump),
+            ("/tmp/bags/run", true)
+        );
+        let before = s.clone();
+        let err = s
+            .set_all(&[("record.path".into(), ParamValue::Double(1.0))])
+            .unwrap_err();
+        assert!(err.contains("expects a string"), "{err}");
+        let err = s
+            .set_all(&[(
+                "record.split_per_jump".into(),
+                ParamValue::String("yes".into()),
+            )])
+            .unwrap_err();
+        assert!(err.contains("expects a bool"), "{err}");
+        assert_eq!(s, before);
+        // From a parameter file, nested as params/default.yaml has it.
+        let y = "hopper_actuator:\n  ros__parameters:\n    record:\n      path: out/bag\n      split_per_jump: true\n";
+        let s = Settings::default()
+            .with_changes(&parse_params_yaml(y, "/hopper_actuator").unwrap())
+            .unwrap();
+        assert_eq!(
+            (s.node.record_path.as_str(), s.node.record_split_per_jump),
+            ("out/bag", true)
+        );
     }
 
     #[test]

@@ -4,10 +4,12 @@
 //! - [`messages`]: the package's messages and service as serde structs.
 //! - [`runner`]: the node itself.
 //! - [`parameters`]: the rcl_interfaces parameter services.
+//! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 
 pub mod messages;
 pub mod parameters;
 pub mod rcl_interfaces;
+pub mod recording;
 pub mod ros_args;
 pub mod runner;
 

@@ -26,6 +26,7 @@ use serde::Serialize;
 use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures};
 use super::ros_args::{NameKind, NodeIdentity};
 use super::runner::STATE_DEPTH;
+use crate::config::NodeSettings;
 use crate::record::cdr::to_cdr;
 use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
 use crate::record::{now_ns, BagOptions, BagWriter, OfferedQos, RecordError, INFINITE};
@@ -36,6 +37,15 @@ pub struct RecordConfig {
     /// Bag directory (or directory of bags when split); empty = off.
     pub path: String,
     pub split_per_jump: bool,
+}
+
+impl From<&NodeSettings> for RecordConfig {
+    fn from(s: &NodeSettings) -> Self {
+        RecordConfig {
+            path: s.record_path.clone(),
+            split_per_jump: s.record_split_per_jump,
+        }
+    }
 }
 
 /// Fully resolved names of the recorded topics.

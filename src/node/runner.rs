@@ -20,6 +20,7 @@ use tokio::time::Instant;
 
 use super::messages::*;
 use super::parameters::ParameterServer;
+use super::recording::{Note, RecordConfig, Recorder, TopicNames};
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
 use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
@@ -102,6 +103,8 @@ pub struct Logger {
     name: String,
     min: Severity,
     stdout: bool,
+    /// Records the `/rosout` lines (and, through [`HopperNode`], every topic).
+    recorder: Arc<Recorder>,
 }
 
 impl Logger {
@@ -129,17 +132,40 @@ impl Logger {
                 Severity::Error => LogLevel::Error,
                 Severity::Fatal => LogLevel::Fatal,
             };
+            // The line as rosout_raw publishes it, recorded first.
+            let line = ros2_client::log::Log {
+                stamp: ros2_client::builtin_interfaces::Time::now(),
+                level: level as u8,
+                name: self.name.clone(),
+                msg: msg.to_string(),
+                file: file!().to_string(),
+                function: String::new(),
+                line: line!(),
+            };
+            let notes = self.recorder.log(&line);
             h.rosout_raw(
-                ros2_client::builtin_interfaces::Time::now(),
+                line.stamp,
                 level,
-                &self.name,
-                msg,
-                file!(),
-                "",
-                line!(),
+                &line.name,
+                &line.msg,
+                &line.file,
+                &line.function,
+                line.line,
             );
+            self.notes(notes);
         }
     }
+    /// Logs what happened to the recording (after the recorder's lock is released; a
+    /// failure has switched recording off, so this cannot recurse further).
+    pub fn notes(&self, notes: Vec<Note>) {
+        for n in notes {
+            match n {
+                Note::Failed(_) => self.error(&n.to_string()),
+                _ => self.info(&n.to_string()),
+            }
+        }
+    }
+
     pub fn debug(&self, msg: &str) {
         self.log(Severity::Debug, msg)
     }
@@ -275,6 +301,7 @@ impl HopperNode {
     }
 
     async fn publish_result(&self, r: JumpResult) {
+        self.log.notes(self.log.recorder.result(&r));
         if let Err(e) = self.result.async_publish(r).await {
             self.log
                 .error(&format!("cannot publish on ~/jump_result: {e:?}"));
@@ -302,6 +329,7 @@ impl HopperNode {
                 }
             };
             self.log.debug(&format!("jump command: {cmd:?}"));
+            self.record_command(&cmd);
             if self.busy.load(Ordering::SeqCst) {
                 let running = self.jumps_done.load(Ordering::SeqCst) + 1;
                 self.refuse(format!(
@@ -330,6 +358,19 @@ impl HopperNode {
                 return;
             }
         }
+    }
+
+    /// Applies the current record.* settings (a changed path starts a new bag), records
+    /// the command, and says when a requested recording is off.
+    fn record_command(&self, cmd: &JumpCommand) {
+        let rec = &self.log.recorder;
+        self.log
+            .notes(rec.configure(&RecordConfig::from(&self.snapshot().node)));
+        if let Some(reason) = rec.failure() {
+            self.log
+                .warn(&format!("this jump is not recorded: {reason}"));
+        }
+        self.log.notes(rec.command(cmd));
     }
 
     async fn jump_loop(&self, mut jobs: mpsc::UnboundedReceiver<Job>) {
@@ -384,6 +425,7 @@ impl HopperNode {
                 _ => {}
             }
             let (p, f, x) = hop_state_messages(s, jump_id, &self.header());
+            self.log.notes(self.log.recorder.state(&p, &f, &x));
             let results = [
                 self.pressures
                     .async_publish(p)
@@ -593,15 +635,23 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
                 .start_parameter_services(false),
         )
         .map_err(|e| format!("cannot create the node: {e:?}"))?;
+    let recorder = Arc::new(Recorder::new(
+        TopicNames::resolve(id)?,
+        crate::record::BagOptions::default(),
+    ));
     let log = Logger {
         rosout: config.args.rosout_logs.then(|| node.logging_handle()),
         name: id.logger_name(),
         min: config.log_level,
         stdout: config.args.stdout_logs,
+        recorder: Arc::clone(&recorder),
     };
     let settings = Arc::new(Mutex::new(config.settings.clone()));
     let actuator: Arc<dyn Actuator> = Arc::new(SimulatedActuator::default());
     let hopper = HopperNode::new(&mut node, id.clone(), settings, log, actuator)?;
+    hopper
+        .log
+        .notes(recorder.configure(&RecordConfig::from(&config.settings.node)));
     let spinner = node
         .spinner()
         .map_err(|e| format!("cannot start the node's spinner: {e}"))?;
@@ -622,6 +672,8 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
         Ok(msg) => hopper.log.info(msg),
         Err(msg) => hopper.log.error(msg),
     }
+    // The bag is complete before the node goes: summary, footer, metadata.yaml.
+    hopper.log.notes(recorder.finish());
     // Endpoints, then the node, then the participant: RustDDS sends its goodbyes on drop.
     drop(hopper);
     drop(node);
