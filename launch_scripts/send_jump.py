@@ -18,6 +18,32 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from hopper_actuator.msg import JumpCommand, JumpResult
 
 
+def set_parameters(node, ns, assignments, timeout):
+    """Sets NAME:=VALUE parameters on the node through its parameter services."""
+    import yaml
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    params = []
+    for a in assignments:
+        name, sep, value = a.partition(":=")
+        if not sep:
+            print(f"send_jump: --set needs NAME:=VALUE, got {a!r}", file=sys.stderr)
+            return 2
+        params.append(Parameter(name, value=yaml.safe_load(value)))
+    client = AsyncParameterClient(node, ns)
+    if not client.wait_for_services(timeout_sec=timeout):
+        print(f"send_jump: no parameter services on {ns}", file=sys.stderr)
+        return 2
+    future = client.set_parameters(params)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    for p, r in zip(params, future.result().results):
+        if not r.successful:
+            print(f"send_jump: {p.name} refused: {r.reason}", file=sys.stderr)
+            return 1
+    return 0
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ns", default="/hopper_actuator", help="node namespace + name")
@@ -26,6 +52,13 @@ def main():
     ap.add_argument("--hops", type=int, default=0)
     ap.add_argument("--auto-precharge", action="store_true")
     ap.add_argument("--timeout", type=float, default=30.0, help="s for discovery and the result")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="set a node parameter before the jump (YAML value, e.g. accumulator.enabled:=false); repeatable",
+    )
     args = ap.parse_args()
     ns = args.ns.rstrip("/")
 
@@ -47,6 +80,10 @@ def main():
     node.create_subscription(JumpResult, f"{ns}/jump_result", results.append, result_qos)
     pub = node.create_publisher(JumpCommand, f"{ns}/jump", command_qos)
     deadline = time.monotonic() + args.timeout
+    if args.set and set_parameters(node, ns, args.set, args.timeout) != 0:
+        node.destroy_node()
+        rclpy.shutdown()
+        return 1
     try:
         while pub.get_subscription_count() == 0:
             if time.monotonic() > deadline:
