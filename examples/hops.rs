@@ -1,10 +1,30 @@
 //! Five hops of the vertical leg at max effort, and a 0.05 m target-height hop.
+//!   cargo run --release --example hops [-- compressible | all]
+//! `compressible` switches oil compressibility on, `all` every fidelity effect
+//! (0.5 % air, 150 Hz spool, inlet throttle, leakage).
+use hopper_actuator::fidelity::FidelityParams;
 use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Target};
 use hopper_actuator::jump::SimOptions;
 use hopper_actuator::ActuatorParams;
 
 fn main() {
-    let p = ActuatorParams::default();
+    let mut p = ActuatorParams::default();
+    match std::env::args().nth(1).as_deref() {
+        None | Some("paper") => {}
+        Some("compressible") => p.fidelity = FidelityParams::compressible(),
+        Some("all") => {
+            let f = &mut p.fidelity;
+            *f = FidelityParams::compressible();
+            f.compressibility.air_fraction = 0.005;
+            f.spool.enabled = true;
+            f.accumulator_throttle.enabled = true;
+            f.leakage.enabled = true;
+        }
+        Some(other) => {
+            eprintln!("hops: unknown fidelity '{other}' (paper, compressible or all)");
+            std::process::exit(2);
+        }
+    }
     let leg = LegParams {
         orientation: Orientation::Vertical,
         ..LegParams::default()
@@ -19,11 +39,12 @@ fn main() {
         )
         .unwrap();
         println!(
-            "{target:?}: {} hops, end {:.3} s, residual {:.2e} J of {:.1} J",
+            "{target:?}: {} hops, end {:.3} s, residual {:.2e} J of {:.1} J, impacts {:.2} J",
             run.hops.len(),
             run.end_time,
             run.energy.residual,
-            run.energy.supply
+            run.energy.supply,
+            run.impact_loss
         );
         for h in &run.hops {
             println!(

@@ -49,6 +49,8 @@ hopper_actuator:
       gravity: 9.80665                 # m/s^2, vertical only
       landing_extension: 0.08          # m, leg extension set during flight
       reposition_opening: 1.0          # valve opening used to retract the leg in flight
+      foot_mass: 0.5                   # kg, piston + rod + foot (compressible model only)
+      position_gain: 200.0             # 1/m, flight position loop (compressible model only)
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
     record:

@@ -197,17 +197,6 @@ impl Actuator for SimulatedActuator {
             let r = simulate_with_baseline(&params, &opts).map_err(|e| e.to_string())?;
             return Ok(run_of_jump(r));
         }
-        let horizontal_velocity = request.mode == JumpMode::TargetVelocity
-            && request.hops == 1
-            && leg.orientation == Orientation::Horizontal;
-        if params.fidelity.any_enabled() && horizontal_velocity {
-            return target_velocity_shooting(&params, request.target, &opts);
-        }
-        if params.fidelity.any_enabled() {
-            return Err(
-                "hop sequences, the vertical leg and MODE_TARGET_HEIGHT run at paper fidelity for now: switch fidelity.* off (MODE_TARGET_VELOCITY and MODE_MAX_EFFORT run at any fidelity)".into(),
-            );
-        }
         check_target(&params, &leg, target, &opts)?;
         let run =
             simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
@@ -287,63 +276,6 @@ fn run_of_jump(r: JumpReport) -> JumpRun {
             })
             .collect(),
     }
-}
-
-/// MODE_TARGET_VELOCITY on a model where closing the valve does not stop the load at
-/// once (compressible oil, spool dynamics): the cutoff velocity is found by the secant
-/// method on the achieved takeoff velocity, to 0.01 % of the target.
-fn target_velocity_shooting(
-    params: &crate::params::ActuatorParams,
-    target: f64,
-    opts: &SimOptions,
-) -> Result<JumpRun, String> {
-    let quiet = SimOptions {
-        sample_rate: None,
-        ..*opts
-    };
-    let takeoff = |cut: Option<f64>| {
-        crate::jump::simulate(
-            params,
-            &SimOptions {
-                valve_cutoff_velocity: cut,
-                ..quiet
-            },
-        )
-        .map(|j| j.summary.takeoff_velocity)
-        .map_err(|e| e.to_string())
-    };
-    let v_max = takeoff(None)?;
-    if target > v_max {
-        return Err(format!(
-            "target takeoff velocity {target:.4} m/s is above the reachable maximum {v_max:.4} m/s with these settings"
-        ));
-    }
-    let (mut c0, mut a0) = (target, takeoff(Some(target))?);
-    let mut c1 = (target + (target - a0)).max(1e-3);
-    for _ in 0..12 {
-        if (a0 - target).abs() <= 1e-4 * target {
-            c1 = c0;
-            break;
-        }
-        let a1 = takeoff(Some(c1))?;
-        let slope = if (a1 - a0).abs() > 1e-12 {
-            (c1 - c0) / (a1 - a0)
-        } else {
-            1.0
-        };
-        let next = (c1 + (target - a1) * slope).clamp(1e-3, 2.0 * v_max);
-        (c0, a0) = (c1, a1);
-        c1 = next;
-    }
-    let r = simulate_with_baseline(
-        params,
-        &SimOptions {
-            valve_cutoff_velocity: Some(c1),
-            ..*opts
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(run_of_jump(r))
 }
 
 fn report_of(

@@ -1,5 +1,6 @@
 //! The jump controller and the vertical hopping leg (paper fidelity: incompressible oil,
-//! massless piston and leg).
+//! massless piston and leg). With any `fidelity.*` effect on, [`simulate_hops`] runs
+//! [`crate::hop_compressible`] instead (foot mass, compressible chambers).
 //!
 //! Controller: the valve is fully open from t = 0, so the accumulator stores and returns
 //! energy exactly as in the paper, and it closes when the load reaches the takeoff
@@ -54,6 +55,13 @@ pub struct LegParams {
     pub landing_extension: f64,
     /// |u| used to move the leg during flight (-).
     pub reposition_opening: f64,
+    /// m_f: moving mass below the cylinder, piston + rod + foot (kg). Compressible model
+    /// only: the paper-fidelity leg is massless.
+    pub foot_mass: f64,
+    /// K_x: gain of the flight position loop, u_cmd = K_x*(x_ref - x) limited to
+    /// `reposition_opening` (1/m). Compressible model only: the paper-fidelity leg moves
+    /// at full `reposition_opening` and stops dead.
+    pub position_gain: f64,
 }
 
 impl Default for LegParams {
@@ -63,6 +71,8 @@ impl Default for LegParams {
             gravity: 9.80665,
             landing_extension: 0.08,
             reposition_opening: 1.0,
+            foot_mass: 0.5,
+            position_gain: 200.0,
         }
     }
 }
@@ -159,7 +169,35 @@ pub struct HopRun {
     /// m*g*z relative to the start.
     pub energy: EnergyAudit,
     pub potential_energy: f64,
+    /// Energy lost in plastic impacts (J): touchdowns of the foot and end stops
+    /// (compressible model; 0 at paper fidelity, whose leg is massless).
+    pub impact_loss: f64,
     pub end_time: f64,
+}
+
+impl HopResult {
+    /// A hop that starts its push at `t`, with nothing measured yet.
+    pub(crate) fn starting(index: u32, t: f64) -> Self {
+        HopResult {
+            index,
+            push_start_time: t,
+            takeoff_time: t,
+            takeoff_velocity: 0.0,
+            takeoff_reason: TakeoffReason::Separation,
+            takeoff_extension: 0.0,
+            takeoff_height: 0.0,
+            kinetic_energy: 0.0,
+            apex_height: 0.0,
+            apex_time: t,
+            supply_energy: 0.0,
+            gas_energy_at_takeoff: 0.0,
+            touchdown_time: None,
+            touchdown_velocity: None,
+            peak_landing_force: None,
+            landing_energy_recovered: None,
+            landing_bottom_extension: None,
+        }
+    }
 }
 
 // State: leg x, leg/body velocity in contact, gas volume, body z, body velocity, energies.
@@ -362,7 +400,7 @@ pub fn reachable_maximum(
 }
 
 /// Checks a target against what the actuator can reach, before any jump; the error
-/// says the reachable maximum.
+/// says the reachable maximum (and, with fidelity effects, the smallest hop).
 pub fn check_target(
     params: &ActuatorParams,
     leg: &LegParams,
@@ -373,7 +411,30 @@ pub fn check_target(
         return Ok(());
     };
     let (v_max, h_max) = reachable_maximum(params, leg, opts).map_err(|e| e.to_string())?;
-    if v_cut > v_max {
+    // Heights against the reachable apex (with a foot mass the apex is not v^2/(2g)).
+    let too_high = match target {
+        Target::Height(h) => h > h_max,
+        _ => v_cut > v_max,
+    };
+    if params.fidelity.any_enabled() && !too_high {
+        // Spool lag and oil compliance: even a cutoff at once gives a small hop.
+        let (v_min, h_min) =
+            crate::hop_compressible::smallest_hop(params, leg, opts).map_err(|e| e.to_string())?;
+        match target {
+            Target::Height(h) if h < h_min - 1e-3 => {
+                return Err(format!(
+                    "target apex height {h:.4} m is below the smallest hop {h_min:.4} m the valve can make with these settings (spool lag and oil compliance)"
+                ))
+            }
+            Target::Velocity(v) if v < v_min * (1.0 - 0.01) => {
+                return Err(format!(
+                    "target takeoff velocity {v:.4} m/s is below the smallest push {v_min:.4} m/s the valve can make with these settings (spool lag and oil compliance)"
+                ))
+            }
+            _ => {}
+        }
+    }
+    if too_high {
         return Err(match target {
             Target::Height(h) => format!(
                 "target apex height {h:.4} m is above the reachable maximum {h_max:.4} m with these settings"
@@ -413,6 +474,13 @@ pub fn simulate_hops(
         )));
     }
     let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
+    if params.fidelity.any_enabled() {
+        params
+            .fidelity
+            .check()
+            .map_err(SimError::InvalidParameters)?;
+        return crate::hop_compressible::simulate_hops(params, leg, target, hops, opts);
+    }
     let sys = Actuator::from(params);
     let lg = Leg {
         sys,
@@ -451,25 +519,7 @@ pub fn simulate_hops(
     }
     let mut next_sample: u64 = 1;
     let mut results: Vec<HopResult> = Vec::new();
-    let mut cur = HopResult {
-        index: 1,
-        push_start_time: 0.0,
-        takeoff_time: 0.0,
-        takeoff_velocity: 0.0,
-        takeoff_reason: TakeoffReason::Separation,
-        takeoff_extension: 0.0,
-        takeoff_height: 0.0,
-        kinetic_energy: 0.0,
-        apex_height: 0.0,
-        apex_time: 0.0,
-        supply_energy: 0.0,
-        gas_energy_at_takeoff: 0.0,
-        touchdown_time: None,
-        touchdown_velocity: None,
-        peak_landing_force: None,
-        landing_energy_recovered: None,
-        landing_bottom_extension: None,
-    };
+    let mut cur = HopResult::starting(1, 0.0);
     let mut supply_at_push = 0.0;
     let mut gas_at_touchdown = 0.0;
     let mut leg_locked = false;
@@ -725,6 +775,7 @@ pub fn simulate_hops(
         trace,
         energy,
         potential_energy: potential,
+        impact_loss: 0.0,
         end_time: t,
     })
 }

@@ -8,6 +8,7 @@ pub mod actuator;
 pub mod config;
 pub mod fidelity;
 pub mod hop;
+mod hop_compressible;
 pub mod integrator;
 pub mod jump;
 mod jump_compressible;

@@ -393,10 +393,13 @@ fn target_velocity_with_compressibility_and_spool() {
         )
         .unwrap_err();
     assert!(err.contains("reachable maximum"), "{err}");
-    // Hops and heights are refused with the reason at this fidelity.
+    // Heights and hops run at this fidelity too (tests/hop_fidelity.rs checks them).
     s.leg.orientation = hopper_actuator::hop::Orientation::Vertical;
-    let err = act
-        .jump(&s, &JumpRequest::new(2, 0.02, 1, false, 1000.0).unwrap())
-        .unwrap_err();
-    assert!(err.contains("paper fidelity"), "{err}");
+    let run = act
+        .jump(&s, &JumpRequest::new(2, 0.02, 3, false, 1000.0).unwrap())
+        .unwrap();
+    assert_eq!(run.hops.len(), 3);
+    for h in &run.hops {
+        assert!((h.apex_height - 0.02).abs() < 1e-3, "{}", h.apex_height);
+    }
 }
