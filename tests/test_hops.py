@@ -70,3 +70,34 @@ def test_target_velocity_and_auto_precharge(start_node):
     r, *_ = h.jump(auto_precharge=True)
     assert r.success and abs(r.precharge_pressure - 92.39e5) < 0.5e5, r
     assert 1.66 <= r.work_amplification <= 1.70
+
+
+def test_compressible_leg_target_height_hops(start_node):
+    """The same commands with oil compressibility and the 150 Hz spool on: each hop's
+    cutoff is shot from its own landing, the foot mass flies with the leg, and the
+    energy balance (with impacts and oil compression) still closes."""
+    h = vertical(
+        start_node,
+        "-p", "fidelity.compressibility.enabled:=true",
+        "-p", "fidelity.spool.enabled:=true",
+    )
+    h.clear()
+    h.send(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.03, hops=3)
+    results = h.wait_results(3, timeout=30)
+    assert [r.hop for r in results] == [1, 2, 3]
+    for r in results:
+        assert r.success, r.message
+        assert abs(r.apex_height - 0.03) < 1e-3, r
+        assert r.end_reason == "valve_cutoff"
+        assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0
+        assert abs(r.energy_residual) < 1e-6 * sum(x.supply_energy for x in results)
+    total = sum(r.sample_count for r in results)
+    wait_for(lambda: len(h.piston) >= total, 10, f"{total} piston samples")
+    phases = [p.phase for p in h.piston.snapshot()]
+    order = [phases[0]] + [b for a, b in zip(phases, phases[1:]) if a != b]
+    assert order == [PistonState.PHASE_STANCE, PistonState.PHASE_FLIGHT, PistonState.PHASE_LANDING] * 3
+    # Out of reach at this fidelity: answered with the maximum, and the node goes on.
+    r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.5)
+    assert not r.success and "reachable maximum" in r.message, r
+    r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.02)
+    assert r.success and abs(r.apex_height - 0.02) < 1e-3, r
