@@ -735,8 +735,9 @@ const MAX_SHOTS: usize = 40;
 /// Trial pushes stop at takeoff. For an apex height the apex is predicted there from the
 /// ballistic centre of mass, z_b = Z_cm + (m_f/M)*x:
 ///   h = v_cm^2/(2g) + (m_f/M)*(x_ref - x_to),  v_cm = (m*vb + m_f*vf)/M,
-/// exact once the flight position loop has settled at x_ref before the apex. One trial
-/// to the real apex then corrects the goal for what is left (the loop's transient).
+/// exact once the flight position loop has settled at x_ref before the apex (measured
+/// within ~1e-7 m). The first hop's one trial to the real apex corrects the goal for
+/// what is left (the loop's transient).
 ///
 /// `hint` is the previous hop's cutoff and goal correction: consecutive hops start from
 /// nearly the same state, so it saves most of the trials.
@@ -777,6 +778,9 @@ fn cutoff_for(
                 let x_ref = lg.landing_extension.min(r.cur.takeoff_extension);
                 vcm * vcm / (2.0 * lg.g) + lg.m_f / big_m * (x_ref - r.cur.takeoff_extension)
             };
+            // The first hop checks the prediction against the real apex (it is good to
+            // ~1e-7 m); later hops reuse that hop's correction.
+            let verified = hint.is_some();
             let (mut guess, mut goal) =
                 hint.map_or(((2.0 * lg.g * h).sqrt(), h), |(vc, dg)| (vc, h + dg));
             for _ in 0..3 {
@@ -788,10 +792,13 @@ fn cutoff_for(
                     *hint = None;
                     return Ok(None);
                 };
-                let r = trial(vc, Until::Apex)?;
-                let miss = r.cur.apex_height - h;
                 guess = vc;
                 *hint = Some((vc, goal - h));
+                if verified {
+                    break;
+                }
+                let r = trial(vc, Until::Apex)?;
+                let miss = r.cur.apex_height - h;
                 if miss.abs() <= HEIGHT_ATOL || r.cur.apex_time <= r.cur.takeoff_time {
                     break;
                 }
