@@ -12,7 +12,7 @@
 
 use std::cell::Cell;
 
-use crate::integrator::{earliest_crossing, fd_jacobian, Rosenbrock, Tolerances};
+use crate::integrator::{earliest_crossing, Rosenbrock, Tolerances};
 use crate::jump::{
     EndReason, EnergyAudit, Jump, JumpSummary, Sample, SimError, SimOptions, SwitchEvent,
     SwitchKind, EVENT_TIME_TOL,
@@ -139,7 +139,6 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         rtol: opts.stiff_rtol,
         atol: sc * opts.stiff_rtol,
     };
-    let active = sys.fd_states();
     // The outputs of the last right-hand side evaluation: after an accepted step that is
     // f(y1), which gives the next step's Jacobian and this step's events without
     // another evaluation.
@@ -171,10 +170,11 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             last.set(Some((*y, o)));
             sys.derivative_from(y, &o, m)
         };
-        let mut jac = |f: &mut _, t: f64, y: &State, f0: &State| {
+        // The Jacobian is analytic: no right-hand side evaluations.
+        let mut jac = |_f: &mut _, _t: f64, y: &State, _f0: &State| {
             let o = outputs_at(y, m);
-            let mut j = fd_jacobian::<N, ND, _>(f, t, y, f0, &sc, &active);
-            sys.analytic_columns(y, &o, &mut j);
+            let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
+            sys.jacobian_columns(y, &o, m, &mut j);
             j
         };
         let step = stepper

@@ -82,6 +82,25 @@ impl Oil {
         let r = self.air_ratio * (P_ATM / p_abs).powf(1.0 / self.air_index);
         (1.0 + r) / (1.0 / self.bulk_modulus + r / (self.air_index * p_abs))
     }
+
+    /// (beta_eff(p), d(beta_eff)/dp) at gauge pressure p >= 0. With D = 1/beta_l + R/(n*p_abs):
+    /// ```text
+    ///   dR/dp = -R/(n*p_abs),  dD/dp = -R*(1 + n)/(n^2*p_abs^2)
+    ///   d(beta_eff)/dp = (dR/dp*D - (1 + R)*dD/dp)/D^2
+    /// ```
+    #[inline]
+    pub fn bulk_modulus_with_slope(&self, p: f64) -> (f64, f64) {
+        if self.air_ratio == 0.0 {
+            return (self.bulk_modulus, 0.0);
+        }
+        let n = self.air_index;
+        let p_abs = p + P_ATM;
+        let r = self.air_ratio * (P_ATM / p_abs).powf(1.0 / n);
+        let d = 1.0 / self.bulk_modulus + r / (n * p_abs);
+        let dr = -r / (n * p_abs);
+        let dd = -r * (1.0 + n) / (n * n * p_abs * p_abs);
+        ((1.0 + r) / d, (dr * d - (1.0 + r) * dd) / (d * d))
+    }
 }
 
 /// Orifice flow with a laminar region: K*dp/(dp^2 + p_lam^2)^(1/4); turbulent K*sqrt(|dp|)
@@ -89,6 +108,15 @@ impl Oil {
 #[inline]
 fn orifice(k: f64, dp: f64, p_lam: f64) -> f64 {
     k * dp / (dp * dp + p_lam * p_lam).sqrt().sqrt()
+}
+
+/// (q, dq/d(dp)) of [`orifice`]: with w = (dp^2 + p_lam^2)^(-1/4),
+/// q = K*dp*w and dq/d(dp) = K*w*(dp^2/2 + p_lam^2)/(dp^2 + p_lam^2).
+#[inline]
+fn orifice_with_slope(k: f64, dp: f64, p_lam: f64) -> (f64, f64) {
+    let s = dp * dp + p_lam * p_lam;
+    let kw = k / s.sqrt().sqrt();
+    (kw * dp, kw * (0.5 * dp * dp + p_lam * p_lam) / s)
 }
 
 /// Second-order spool.
@@ -427,29 +455,36 @@ impl CompressibleActuator {
         d
     }
 
-    /// Jacobian columns to form by finite differences: p_a, p_b and, when they are
-    /// states, the spool opening and V_gas. x, v and the spool rate are analytic
+    /// Jacobian columns to form by finite differences: none, every column is analytic
     /// ([`CompressibleActuator::analytic_columns`]).
     pub fn fd_states(&self) -> [bool; ND] {
-        [
-            false,
-            false,
-            true,
-            true,
-            self.spool.is_some(),
-            false,
-            self.throttle.is_some(),
-        ]
+        [false; ND]
     }
 
-    /// Writes the Jacobian columns of x, v and the spool rate at y (outputs `o`) into `j`.
+    /// Writes the whole Jacobian (the ND dynamic columns) at y (outputs `o`) into `j`.
     /// x enters through the chamber volumes only, v through the piston flows and friction:
     /// ```text
     ///   d(dp_a)/dx = -dp_a*(A_p/beta_a)/C_A        d(dp_b)/dx = dp_b*alpha*A_p/V_B
     ///   d(dp_a)/dv = -A_p/C_A                       d(dp_b)/dv = alpha*A_p/C_B
     ///   d(a)/dv = -B/m,  d(B*v^2)/dv = 2*B*v,  compression power by the product rule
     /// ```
+    /// p_a, p_b, the spool opening and V_gas: [`CompressibleActuator::pressure_columns`],
+    /// in the accumulator mode [`CompressibleActuator::mode_for`] y; where the mode is
+    /// known (it differs from that only on the boundary p_a = P0, V_gas = V0 with the
+    /// throttle) [`CompressibleActuator::jacobian_columns`] takes it.
     pub fn analytic_columns(&self, y: &State, o: &Outputs, j: &mut nalgebra::SMatrix<f64, N, ND>) {
+        self.jacobian_columns(y, o, self.mode_for(y), j);
+    }
+
+    /// The whole Jacobian at y (outputs `o`) in accumulator `mode` (see
+    /// [`CompressibleActuator::analytic_columns`]).
+    pub fn jacobian_columns(
+        &self,
+        y: &State,
+        o: &Outputs,
+        mode: AccumulatorMode,
+        j: &mut nalgebra::SMatrix<f64, N, ND>,
+    ) {
         let (x, v) = (y[idx::X], y[idx::V]);
         let (v_a, v_b) = self.chamber_volumes(x);
         let a_a = self.cylinder.area_a;
@@ -488,6 +523,185 @@ impl CompressibleActuator {
             // Only the spool equations read the spool rate (linear).
             j[(idx::SPOOL, idx::SPOOL_RATE)] = 1.0;
             j[(idx::SPOOL_RATE, idx::SPOOL_RATE)] = -2.0 * sp.zeta * sp.omega;
+        }
+        self.pressure_columns(y, o, mode, j);
+    }
+
+    /// Writes the Jacobian columns of p_a, p_b and (when they are states) the spool
+    /// opening u and V_gas at y (outputs `o`) into `j`. The partials below are with
+    /// respect to the clipped p_a = max(y_pa, 0), p_b and u = clamp(y_u, -1, 1); each
+    /// column is then scaled by its clip's slope (1 inside, 0 outside).
+    /// ```text
+    ///   valve, u >= 0: q_v = u*Q(p_s - p_a),  q_b = u*Q(p_b - p_t)
+    ///          u < 0:  q_v = u*Q(p_a - p_t),  q_b = u*Q(p_s - p_b)    (Q: orifice law)
+    ///   dC/dp = -C*beta'/beta            (oil, C = V/beta_eff(p))
+    ///   dC_gas/dp_a = -C_gas*(1 + n)/(n*p_a)     (no throttle: C_gas = V_gas/(n*p_a))
+    ///   throttle: q_c = -Q_t(p_a - P_gas),  dP_gas/dV_gas = -n*P_gas/V_gas
+    ///   dp_a/dt = net_A/C_tot:  d(dp_a/dt)/dz = (d(net_A)/dz - dp_a/dt*dC_tot/dz)/C_tot
+    ///   dp_b/dt = (q_l + alpha*A_p*v - q_b)/C_B, likewise; 0 rows while cavitating
+    ///   a = (p_a*A_p - p_b*alpha*A_p - B*v)/m,  P_comp = sum p*C*dp/dt (product rule)
+    /// ```
+    pub fn pressure_columns(
+        &self,
+        y: &State,
+        o: &Outputs,
+        mode: AccumulatorMode,
+        j: &mut nalgebra::SMatrix<f64, N, ND>,
+    ) {
+        let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
+        let (p_a, p_b, u) = (o.p_a, o.p_b, o.opening);
+        let (k, pl) = (self.k_valve, self.p_lam_valve);
+        let au = u.abs();
+
+        // Valve flows q_v(p_a, u), q_b(p_b, u) and the supply, tank, valve power partials
+        // (_a: d/dp_a, _b: d/dp_b, _u: d/du).
+        let (dqv_a, dqv_u, dqb_b, dqb_u);
+        let (supply_a, supply_b, supply_u, tank_a, tank_b, tank_u);
+        let (valve_a, valve_b, valve_u);
+        if u >= 0.0 {
+            // supply = p_s*q_v, tank = p_t*q_b, valve = (p_s - p_a)*q_v + (p_b - p_t)*q_b
+            let (qa, sa) = orifice_with_slope(k, p_s - p_a, pl);
+            let (qb, sb) = orifice_with_slope(k, p_b - p_t, pl);
+            (dqv_a, dqv_u, dqb_b, dqb_u) = (-au * sa, qa, au * sb, qb);
+            (supply_a, supply_b, supply_u) = (p_s * dqv_a, 0.0, p_s * dqv_u);
+            (tank_a, tank_b, tank_u) = (0.0, p_t * dqb_b, p_t * dqb_u);
+            valve_a = -o.q_v + (p_s - p_a) * dqv_a;
+            valve_b = o.q_b + (p_b - p_t) * dqb_b;
+            valve_u = (p_s - p_a) * dqv_u + (p_b - p_t) * dqb_u;
+        } else {
+            // supply = -p_s*q_b, tank = -p_t*q_v, valve = -(p_a - p_t)*q_v - (p_s - p_b)*q_b
+            let (qa, sa) = orifice_with_slope(k, p_a - p_t, pl);
+            let (qb, sb) = orifice_with_slope(k, p_s - p_b, pl);
+            (dqv_a, dqv_u, dqb_b, dqb_u) = (-au * sa, qa, au * sb, qb);
+            (supply_a, supply_b, supply_u) = (0.0, -p_s * dqb_b, -p_s * dqb_u);
+            (tank_a, tank_b, tank_u) = (-p_t * dqv_a, 0.0, -p_t * dqv_u);
+            valve_a = -o.q_v - (p_a - p_t) * dqv_a;
+            valve_b = o.q_b - (p_s - p_b) * dqb_b;
+            valve_u = -(p_a - p_t) * dqv_u - (p_s - p_b) * dqb_u;
+        }
+        // Leakage q_l = c_l*(p_a - p_b), its power c_l*(p_a - p_b)^2.
+        let c_l = self.leakage;
+
+        // Oil compliances C = V/beta_eff(p).
+        let (ca, cb) = (o.compliance_a, o.compliance_b);
+        let dca_a = if self.oil.air_ratio == 0.0 {
+            0.0
+        } else {
+            let (beta, slope) = self.oil.bulk_modulus_with_slope(p_a);
+            -ca * slope / beta
+        };
+        let dcb_b = if self.oil.air_ratio == 0.0 {
+            0.0
+        } else {
+            let (beta, slope) = self.oil.bulk_modulus_with_slope(p_b);
+            -cb * slope / beta
+        };
+
+        // Accumulator: gas compliance (no throttle) or throttled flow q_c(p_a, V_gas).
+        let (mut dcg_a, mut dqc_a, mut dqc_g, mut inlet_a, mut inlet_g) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let throttled = self.throttle.is_some() && mode == AccumulatorMode::Holding;
+        if let Some(acc) = self.accumulator {
+            match self.throttle {
+                Some(kt) if throttled => {
+                    // inlet = dp*Q_t(dp), dp = p_a - P_gas
+                    let dp = p_a - o.p_gas;
+                    let (q_in, s_t) = orifice_with_slope(kt, dp, self.p_lam_throttle);
+                    let dpg_g = -acc.polytropic_index * o.p_gas / o.gas_volume;
+                    (dqc_a, dqc_g) = (-s_t, s_t * dpg_g);
+                    let di = q_in + dp * s_t;
+                    (inlet_a, inlet_g) = (di, -di * dpg_g);
+                }
+                None if o.gas_compliance > 0.0 && p_a > 1e-3 * acc.precharge => {
+                    dcg_a = -o.gas_compliance * (1.0 + acc.polytropic_index)
+                        / (acc.polytropic_index * p_a);
+                }
+                _ => {}
+            }
+        }
+
+        // Chamber A: dp_a/dt = net_A/C_tot.
+        let c_tot = ca + o.gas_compliance;
+        let (ddpa_a, ddpa_b, ddpa_u, ddpa_g) = if o.cavitating_a {
+            (0.0, 0.0, 0.0, 0.0)
+        } else {
+            (
+                (dqv_a + dqc_a - c_l - o.dp_a * (dca_a + dcg_a)) / c_tot,
+                c_l / c_tot,
+                dqv_u / c_tot,
+                dqc_g / c_tot,
+            )
+        };
+        // Chamber B: dp_b/dt = (q_l + alpha*A_p*v - q_b)/C_B.
+        let (ddpb_a, ddpb_b, ddpb_u) = if o.cavitating_b {
+            (0.0, 0.0, 0.0)
+        } else {
+            (c_l / cb, (-c_l - dqb_b - o.dp_b * dcb_b) / cb, -dqb_u / cb)
+        };
+        let stopped = y[idx::X] <= 0.0 && y[idx::V] <= 0.0 && o.net_push < 0.0;
+        let (acc_a, acc_b) = if stopped {
+            (0.0, 0.0)
+        } else {
+            let m = self.load.mass;
+            (self.cylinder.area_a / m, -self.cylinder.area_b() / m)
+        };
+        // P_comp = p_a*C_A*dp_a/dt + p_b*C_B*dp_b/dt
+        let (ea, eb) = (p_a * ca, p_b * cb);
+        let comp_a = (ca + p_a * dca_a) * o.dp_a + ea * ddpa_a + eb * ddpb_a;
+        let comp_b = ea * ddpa_b + (cb + p_b * dcb_b) * o.dp_b + eb * ddpb_b;
+
+        // Clip slopes: p = max(y_p, 0), u = clamp(y_u, -1, 1).
+        let sa = if y[idx::P_A] >= 0.0 { 1.0 } else { 0.0 };
+        let sb = if y[idx::P_B] >= 0.0 { 1.0 } else { 0.0 };
+
+        let mut c = State::zeros();
+        c[idx::V] = sa * acc_a;
+        c[idx::P_A] = sa * ddpa_a;
+        c[idx::P_B] = sa * ddpb_a;
+        if throttled {
+            c[idx::GAS_VOLUME] = sa * dqc_a;
+        }
+        c[idx::E_SUPPLY] = sa * supply_a;
+        c[idx::E_TANK] = sa * tank_a;
+        c[idx::E_VALVE] = sa * valve_a;
+        c[idx::E_INLET] = sa * inlet_a;
+        c[idx::E_LEAKAGE] = sa * 2.0 * o.q_leak;
+        c[idx::E_COMPRESSION] = sa * comp_a;
+        j.set_column(idx::P_A, &c);
+
+        let mut c = State::zeros();
+        c[idx::V] = sb * acc_b;
+        c[idx::P_A] = sb * ddpa_b;
+        c[idx::P_B] = sb * ddpb_b;
+        c[idx::E_SUPPLY] = sb * supply_b;
+        c[idx::E_TANK] = sb * tank_b;
+        c[idx::E_VALVE] = sb * valve_b;
+        c[idx::E_LEAKAGE] = -sb * 2.0 * o.q_leak;
+        c[idx::E_COMPRESSION] = sb * comp_b;
+        j.set_column(idx::P_B, &c);
+
+        if let Some(sp) = self.spool {
+            let yu = y[idx::SPOOL];
+            let su = if (-1.0..1.0).contains(&yu) { 1.0 } else { 0.0 };
+            let mut c = State::zeros();
+            c[idx::P_A] = su * ddpa_u;
+            c[idx::P_B] = su * ddpb_u;
+            // u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u' reads the unclamped state.
+            c[idx::SPOOL_RATE] = -sp.omega * sp.omega;
+            c[idx::E_SUPPLY] = su * supply_u;
+            c[idx::E_TANK] = su * tank_u;
+            c[idx::E_VALVE] = su * valve_u;
+            c[idx::E_COMPRESSION] = su * (ea * ddpa_u + eb * ddpb_u);
+            j.set_column(idx::SPOOL, &c);
+        }
+        if throttled {
+            let mut c = State::zeros();
+            c[idx::P_A] = ddpa_g;
+            c[idx::GAS_VOLUME] = dqc_g;
+            c[idx::E_INLET] = inlet_g;
+            c[idx::E_COMPRESSION] = ea * ddpa_g;
+            j.set_column(idx::GAS_VOLUME, &c);
+        } else if self.throttle.is_some() {
+            j.set_column(idx::GAS_VOLUME, &State::zeros());
         }
     }
 
@@ -576,6 +790,121 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// Every analytic Jacobian column (x, v, p_a, p_b, spool opening and rate, V_gas)
+    /// agrees with central differences: both accumulator modes, throttle, spool, air and
+    /// leakage on and off, u > 0 and u < 0, a laminar valve edge, a cavitating chamber and
+    /// an overshooting spool (clamped u).
+    #[test]
+    fn all_columns_match_central_differences() {
+        // (x, v, p_a, p_b, u, u', V_gas)
+        let states = [
+            [0.03, 0.8, 120e5, 40e5, 0.9, 50.0, 30e-6],
+            [0.02, -0.3, 60e5, 150e5, -0.4, -20.0, 35e-6],
+            // Laminar edges: p_s - p_a and p_b - p_t within p_lam; throttle drop too.
+            [0.01, 0.2, 210e5 - 4e3, 3e3, 0.2, 5.0, 39.9e-6],
+            // Throttle near its laminar region: P_gas(V_gas) ~ p_a.
+            [0.04, 0.5, 100e5, 20e5, 0.5, 0.0, 37.775e-6],
+            // Chamber A cavitating (A -> T with the piston moving out).
+            [0.02, 0.5, -100.0, 50e5, -0.5, 0.0, 38e-6],
+            // Spool overshoot: u clamped at 1.
+            [0.03, 0.6, 150e5, 30e5, 1.2, -40.0, 25e-6],
+        ];
+        let steps = [1e-7, 1e-6, 10.0, 10.0, 1e-6, 1e-3, 1e-11];
+        for air in [0.0, 0.005] {
+            for throttle in [false, true] {
+                for spool in [false, true] {
+                    for leak in [false, true] {
+                        let mut p = ActuatorParams {
+                            fidelity: crate::fidelity::FidelityParams::compressible(),
+                            ..ActuatorParams::default()
+                        };
+                        p.fidelity.compressibility.air_fraction = air;
+                        p.fidelity.accumulator_throttle.enabled = throttle;
+                        p.fidelity.spool.enabled = spool;
+                        p.fidelity.leakage.enabled = leak;
+                        for (si, st) in states.iter().enumerate() {
+                            let cmd = if spool { 1.0 } else { st[4] };
+                            let sys = CompressibleActuator::new(&p, cmd);
+                            let mut y = sys.initial_state();
+                            for (c, v) in st.iter().enumerate() {
+                                if c == idx::SPOOL && !spool {
+                                    // Without spool dynamics u is fixed at u_cmd.
+                                    continue;
+                                }
+                                y[c] = *v;
+                            }
+                            for mode in [AccumulatorMode::Holding, AccumulatorMode::Empty] {
+                                let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
+                                sys.jacobian_columns(&y, &sys.outputs(&y, mode), mode, &mut j);
+                                let f0 = sys.derivative(&y, mode);
+                                for (c, &h) in steps.iter().enumerate() {
+                                    // Columns of states that are constants here are zero.
+                                    let live = match c {
+                                        idx::SPOOL | idx::SPOOL_RATE => spool,
+                                        idx::GAS_VOLUME => throttle,
+                                        _ => true,
+                                    };
+                                    let (mut yp, mut ym) = (y, y);
+                                    yp[c] += h;
+                                    ym[c] -= h;
+                                    let fd = if live {
+                                        (sys.derivative(&yp, mode) - sys.derivative(&ym, mode))
+                                            / (2.0 * h)
+                                    } else {
+                                        State::zeros()
+                                    };
+                                    for r in 0..N {
+                                        // Round-off of the central difference: ~eps*|f|/h.
+                                        let noise = 1e3 * f64::EPSILON * f0[r].abs() / h;
+                                        let scale = fd[r].abs().max(j[(r, c)].abs());
+                                        assert!(
+                                            (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
+                                            "state {si}, air {air}, throttle {throttle}, \
+                                             spool {spool}, leak {leak}, {mode:?}: \
+                                             d f[{r}]/d y[{c}] = {} (FD {})",
+                                            j[(r, c)],
+                                            fd[r]
+                                        );
+                                    }
+                                }
+                                // Without a known mode the columns follow mode_for(y).
+                                let m = sys.mode_for(&y);
+                                let (mut ja, mut jm) = (j, j);
+                                sys.analytic_columns(&y, &sys.outputs(&y, m), &mut ja);
+                                sys.jacobian_columns(&y, &sys.outputs(&y, m), m, &mut jm);
+                                assert_eq!(ja, jm);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let p = ActuatorParams {
+            fidelity: crate::fidelity::FidelityParams::compressible(),
+            ..ActuatorParams::default()
+        };
+        assert_eq!(CompressibleActuator::new(&p, 1.0).fd_states(), [false; ND]);
+    }
+
+    #[test]
+    fn bulk_modulus_slope_matches_central_differences() {
+        let oil = Oil {
+            bulk_modulus: 1.4e9,
+            air_ratio: 0.005 / 0.995,
+            air_index: 1.4,
+        };
+        for p in [0.0, 1e5, 20e5, 200e5] {
+            let (beta, slope) = oil.bulk_modulus_with_slope(p);
+            assert_eq!(beta, oil.bulk_modulus_at(p));
+            let h = 1.0;
+            let fd = (oil.bulk_modulus_at(p + h) - oil.bulk_modulus_at(p - h)) / (2.0 * h);
+            assert!(
+                (fd - slope).abs() < 1e-6 * slope.abs(),
+                "{p}: {slope} vs {fd}"
+            );
         }
     }
 
