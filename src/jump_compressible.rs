@@ -94,24 +94,65 @@ fn sample_of(
     }
 }
 
+/// Peak values over the step ends and two interior points of every step. The gas peaks
+/// are tracked through a monotone key and converted once at the end: P_gas(V_gas) falls
+/// with V_gas (throttle), V_gas(P_gas) falls with P_gas (no throttle), so the peaks of
+/// P_gas and of the oil held V0 - V_gas come from the least V_gas (or largest P_gas).
 #[derive(Default)]
 struct Peaks {
     power: f64,
     p_a: f64,
     p_b: f64,
-    p_gas: f64,
-    oil: f64,
+    /// A sample with the accumulator empty (P_gas = P0, no oil).
+    empty: bool,
+    /// Least V_gas of the holding samples (throttle).
+    least_gas_volume: Option<f64>,
+    /// Largest P_gas of the holding samples (no throttle).
+    largest_gas_pressure: Option<f64>,
 }
 
 impl Peaks {
-    fn update(&mut self, sys: &CompressibleActuator, y: &State, o: &Outputs) {
-        self.power = self.power.max(o.force * y[idx::V]);
-        self.p_a = self.p_a.max(o.p_a);
-        self.p_b = self.p_b.max(o.p_b);
-        self.p_gas = self.p_gas.max(o.p_gas);
-        if let Some(a) = sys.accumulator {
-            self.oil = self.oil.max(a.volume - o.gas_volume);
+    /// At state y in `mode` (the same values as [`Outputs`]' at y).
+    #[inline]
+    fn update(&mut self, sys: &CompressibleActuator, y: &State, mode: AccumulatorMode) {
+        let (p_a, p_b) = (y[idx::P_A].max(0.0), y[idx::P_B].max(0.0));
+        self.power = self.power.max(sys.cylinder.force(p_a, p_b) * y[idx::V]);
+        self.p_a = self.p_a.max(p_a);
+        self.p_b = self.p_b.max(p_b);
+        let Some(acc) = sys.accumulator else {
+            return;
+        };
+        if mode != AccumulatorMode::Holding {
+            self.empty = true;
+        } else if sys.throttle.is_some() {
+            let v = y[idx::GAS_VOLUME];
+            self.least_gas_volume = Some(self.least_gas_volume.map_or(v, |l| l.min(v)));
+        } else {
+            // As in CompressibleActuator::gas_state.
+            let pg = p_a.max(1e-3 * acc.precharge);
+            self.largest_gas_pressure = Some(self.largest_gas_pressure.map_or(pg, |l| l.max(pg)));
         }
+    }
+
+    /// (peak P_gas, peak oil volume held).
+    fn gas(&self, sys: &CompressibleActuator) -> (f64, f64) {
+        let Some(acc) = sys.accumulator else {
+            return (0.0, 0.0);
+        };
+        let (mut p_gas, mut oil) = (0.0f64, 0.0f64);
+        if self.empty {
+            p_gas = acc.precharge;
+        }
+        let holding = match (self.least_gas_volume, self.largest_gas_pressure) {
+            (Some(v), _) => Some((acc.gas_pressure(v), v)),
+            (None, Some(pg)) => Some((pg, acc.gas_volume_at(pg))),
+            _ => None,
+        };
+        if let Some((pg, v)) = holding {
+            p_gas = p_gas.max(pg);
+            oil = oil.max(acc.volume - v);
+        }
+        (p_gas, oil)
     }
 }
 
@@ -152,7 +193,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
     }
     let mut next_sample: u64 = 1;
     let mut peaks = Peaks::default();
-    peaks.update(&sys, &y, &o0);
+    peaks.update(&sys, &y, mode);
     let mut events = Vec::new();
     let mut empty_time = None;
     let mut switches = 0usize;
@@ -218,13 +259,13 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         // Peaks at the step's end and inside it, independent of the trace's sampling.
         for frac in [1.0 / 3.0, 2.0 / 3.0] {
             let yp = step.eval(step.t0 + frac * (t_end - step.t0));
-            peaks.update(&sys, &yp, &sys.outputs(&yp, m));
+            peaks.update(&sys, &yp, m);
         }
         t = t_end;
         g_prev = None;
         if hit.is_none() {
             y = step.y1;
-            peaks.update(&sys, &y, &o1);
+            peaks.update(&sys, &y, m);
             if !armed && o1.net_push > 0.0 {
                 armed = true;
             } else {
@@ -232,9 +273,8 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             }
         } else {
             y = step.truncated_state(t_end);
-            let o = sys.outputs(&y, m);
-            peaks.update(&sys, &y, &o);
-            armed |= o.net_push > 0.0;
+            peaks.update(&sys, &y, m);
+            armed |= sys.outputs(&y, m).net_push > 0.0;
         }
         let Some((_, which)) = hit else {
             if t >= opts.max_time {
@@ -325,6 +365,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
                 + kinetic),
     };
     let acc = params.accumulator;
+    let peak_gas = peaks.gas(&sys);
     Ok(Jump {
         summary: JumpSummary {
             takeoff_velocity: v,
@@ -336,8 +377,8 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             peak_power: peaks.power,
             peak_chamber_a_pressure: peaks.p_a,
             peak_chamber_b_pressure: peaks.p_b,
-            peak_gas_pressure: peaks.p_gas,
-            peak_oil_volume: peaks.oil,
+            peak_gas_pressure: peak_gas.0,
+            peak_oil_volume: peak_gas.1,
             accumulator_empty_time: empty_time,
             accumulator_enabled: acc.enabled,
             precharge_pressure: if acc.enabled {

@@ -300,6 +300,34 @@ impl CompressibleActuator {
         )
     }
 
+    /// (P_gas, V_gas) at y in `mode`, as in [`CompressibleActuator::outputs`]: P0 and V0
+    /// while empty, (0, 0) without an accumulator.
+    /// ```text
+    ///   throttle: P_gas = P0*(V0/V_gas)^n                     (V_gas a state)
+    ///   none:     P_gas = max(p_a, 1e-3*P0), V_gas = V0*(P0/P_gas)^(1/n)
+    /// ```
+    #[inline]
+    pub fn gas_state(&self, y: &State, mode: AccumulatorMode) -> (f64, f64) {
+        let Some(acc) = self.accumulator else {
+            return (0.0, 0.0);
+        };
+        if mode != AccumulatorMode::Holding {
+            return (acc.precharge, acc.volume);
+        }
+        match self.throttle {
+            Some(_) => {
+                let gas_volume = y[idx::GAS_VOLUME];
+                (acc.gas_pressure(gas_volume), gas_volume)
+            }
+            None => {
+                // On the polytrope at p_a (eq. 9); a stage slightly below P0 stays on its
+                // continuation.
+                let pg = y[idx::P_A].max(0.0).max(1e-3 * acc.precharge);
+                (pg, acc.gas_volume_at(pg))
+            }
+        }
+    }
+
     /// All algebraic quantities at state y in accumulator `mode`.
     #[inline]
     pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {
@@ -336,28 +364,17 @@ impl CompressibleActuator {
         let area_b = self.cylinder.area_b();
 
         // Accumulator: gas pressure, volume, throttled flow and gas compliance.
-        let (mut p_gas, mut gas_volume, mut q_c, mut c_gas, mut inlet_power) =
-            (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (p_gas, gas_volume) = self.gas_state(y, mode);
+        let (mut q_c, mut c_gas, mut inlet_power) = (0.0, 0.0, 0.0);
         if let Some(acc) = self.accumulator {
-            p_gas = acc.precharge;
-            gas_volume = acc.volume;
             if mode == AccumulatorMode::Holding {
                 match self.throttle {
                     Some(kt) => {
-                        gas_volume = y[idx::GAS_VOLUME];
-                        p_gas = acc.gas_pressure(gas_volume);
                         let q_in = orifice(kt, p_a - p_gas, self.p_lam_throttle);
                         q_c = -q_in;
                         inlet_power = (p_a - p_gas) * q_in;
                     }
-                    None => {
-                        // On the polytrope at p_a (eq. 9); a stage slightly below P0 stays
-                        // on its continuation.
-                        let pg = p_a.max(1e-3 * acc.precharge);
-                        gas_volume = acc.gas_volume_at(pg);
-                        p_gas = pg;
-                        c_gas = gas_volume / (acc.polytropic_index * pg);
-                    }
+                    None => c_gas = gas_volume / (acc.polytropic_index * p_gas),
                 }
             }
         }
