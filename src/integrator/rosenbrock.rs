@@ -87,6 +87,7 @@ impl<const N: usize> RosStep<N> {
 /// (nalgebra's `lu()` needs typenum bounds that a generic const dimension cannot name).
 struct Lu<const D: usize> {
     m: [[f64; D]; D],
+    /// Row i of the factors is row perm[i] of the matrix (P*A = L*U).
     perm: [usize; D],
     /// 1/U_ii: the back substitution multiplies (a division's latency is ~4x).
     inv_diag: [f64; D],
@@ -94,14 +95,15 @@ struct Lu<const D: usize> {
 
 impl<const D: usize> Lu<D> {
     /// None when the matrix is singular or not finite.
+    #[cfg(test)]
     fn new(g: SMatrix<f64, D, D>) -> Option<Self> {
-        let mut m = [[0.0; D]; D];
-        for (i, row) in m.iter_mut().enumerate() {
-            for (j, x) in row.iter_mut().enumerate() {
-                *x = g[(i, j)];
-            }
-        }
-        let mut perm = [0usize; D];
+        Self::from_rows(std::array::from_fn(|i| std::array::from_fn(|j| g[(i, j)])))
+    }
+
+    /// Factors the row-major matrix `m`; None when it is singular or not finite.
+    #[inline]
+    fn from_rows(mut m: [[f64; D]; D]) -> Option<Self> {
+        let mut perm: [usize; D] = std::array::from_fn(|i| i);
         let mut inv_diag = [0.0; D];
         for k in 0..D {
             let mut p = k;
@@ -115,8 +117,8 @@ impl<const D: usize> Lu<D> {
             if best == 0.0 || !best.is_finite() {
                 return None;
             }
-            perm[k] = p;
             m.swap(k, p);
+            perm.swap(k, p);
             let pivot = m[k];
             let inv = 1.0 / pivot[k];
             inv_diag[k] = inv;
@@ -133,13 +135,15 @@ impl<const D: usize> Lu<D> {
         Some(Lu { m, perm, inv_diag })
     }
 
-    fn solve(&self, b: SVector<f64, D>) -> SVector<f64, D> {
-        let mut x = [0.0; D];
-        x.copy_from_slice(b.as_slice());
-        for k in 0..D {
-            x.swap(k, self.perm[k]);
+    /// x = A^-1*b for the first D entries of `b` (a gather by the permutation, then the
+    /// two triangular substitutions).
+    #[inline]
+    fn solve_into(&self, b: &[f64], x: &mut [f64]) {
+        let x = &mut x[..D];
+        for (xi, &p) in x.iter_mut().zip(self.perm.iter()) {
+            *xi = b[p];
         }
-        for i in 0..D {
+        for i in 1..D {
             let row = &self.m[i];
             let mut s = x[i];
             for j in 0..i {
@@ -155,8 +159,20 @@ impl<const D: usize> Lu<D> {
             }
             x[i] = s * self.inv_diag[i];
         }
-        SVector::<f64, D>::from_column_slice(&x)
     }
+
+    #[cfg(test)]
+    fn solve(&self, b: SVector<f64, D>) -> SVector<f64, D> {
+        let mut x = SVector::<f64, D>::zeros();
+        self.solve_into(b.as_slice(), x.as_mut_slice());
+        x
+    }
+}
+
+/// The components of a vector as an array.
+#[inline]
+fn arr<const N: usize>(v: &V<N>) -> [f64; N] {
+    v.data.0[0]
 }
 
 /// Forward-difference Jacobian of the first `D` columns of f at (t, y), f0 = f(t, y).
@@ -289,45 +305,81 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
         h: f64,
     ) -> Option<(V<N>, V<N>)> {
         let hg = h * GAMMA;
-        let mut g = -jac.fixed_rows::<D>(0).into_owned();
-        for i in 0..D {
-            g[(i, i)] += 1.0 / hg;
+        // Column-major N x D: column j is js[j*N..(j + 1)*N].
+        let js = jac.as_slice();
+        let mut g = [[0.0; D]; D];
+        for (i, row) in g.iter_mut().enumerate() {
+            for (j, x) in row.iter_mut().enumerate() {
+                *x = -js[j * N + i];
+            }
+            row[i] += 1.0 / hg;
         }
-        let lu = Lu::new(g)?;
+        let lu = Lu::from_rows(g)?;
         // Solves G*K = r with the quadrature rows K_q = h*gamma*(r_q + J_q*K_d).
-        let solve = |r: V<N>| -> V<N> {
-            let kd = lu.solve(r.fixed_rows::<D>(0).into_owned());
-            let mut k = r;
-            k.fixed_rows_mut::<D>(0).copy_from(&kd);
-            for i in D..N {
-                let mut s = r[i];
-                for (j, kdj) in kd.iter().enumerate() {
-                    s += jac[(i, j)] * kdj;
+        let solve = |r: &[f64; N]| -> [f64; N] {
+            let mut k = *r;
+            lu.solve_into(r, &mut k);
+            let mut q = [0.0; N];
+            q[D..].copy_from_slice(&r[D..]);
+            for (j, col) in js.chunks_exact(N).enumerate() {
+                let kj = k[j];
+                for i in D..N {
+                    q[i] += col[i] * kj;
                 }
-                k[i] = hg * s;
+            }
+            for i in D..N {
+                k[i] = hg * q[i];
             }
             k
         };
+        let y = arr(y);
+        let f0 = arr(f0);
+        let dfdt = arr(dfdt);
         let nonaut = !self.autonomous;
-        let dt = |gi: f64| {
+        // h*gamma_i*df/dt added to the stage's right-hand side r.
+        let add_dt = |r: &mut [f64; N], gi: f64| {
             if nonaut {
-                dfdt * (h * gi)
-            } else {
-                V::<N>::zeros()
+                for i in 0..N {
+                    r[i] += dfdt[i] * (h * gi);
+                }
             }
         };
-        let k1 = solve(f0 + dt(GAMMA1));
+        let mut r = f0;
+        add_dt(&mut r, GAMMA1);
+        let k1 = solve(&r);
         // A21 = 0: stage 2 evaluates f at y0 again.
-        let k2 = solve(f0 + k1 * (C21 / h) + dt(GAMMA2));
-        let y3 = y + k1 * A31;
-        let f3 = f(t + ALPHA3 * h, &y3);
-        let k3 = solve(f3 + (k1 * C31 + k2 * C32) / h);
-        let y4 = y + k1 * A41 + k3 * A43;
-        let f4 = f(t + ALPHA4 * h, &y4);
-        let k4 = solve(f4 + (k1 * C41 + k2 * C42 + k3 * C43) / h);
+        let c = C21 / h;
+        for i in 0..N {
+            r[i] = f0[i] + k1[i] * c;
+        }
+        add_dt(&mut r, GAMMA2);
+        let k2 = solve(&r);
+        let mut z = y;
+        for i in 0..N {
+            z[i] += k1[i] * A31;
+        }
+        let f3 = arr(&f(t + ALPHA3 * h, &V::<N>::from(z)));
+        let (c1, c2) = (C31 / h, C32 / h);
+        for i in 0..N {
+            r[i] = f3[i] + k1[i] * c1 + k2[i] * c2;
+        }
+        let k3 = solve(&r);
+        for i in 0..N {
+            z[i] = y[i] + k1[i] * A41 + k3[i] * A43;
+        }
+        let f4 = arr(&f(t + ALPHA4 * h, &V::<N>::from(z)));
+        let (c1, c2, c3) = (C41 / h, C42 / h, C43 / h);
+        for i in 0..N {
+            r[i] = f4[i] + k1[i] * c1 + k2[i] * c2 + k3[i] * c3;
+        }
+        let k4 = solve(&r);
         self.evaluations += 2;
-        let y1 = y + k1 * M1 + k3 * M3 + k4 * M4;
-        (y1.iter().chain(k4.iter()).all(|x| x.is_finite())).then_some((y1, k4))
+        let mut finite = true;
+        for i in 0..N {
+            z[i] = y[i] + k1[i] * M1 + k3[i] * M3 + k4[i] * M4;
+            finite &= z[i].is_finite() && k4[i].is_finite();
+        }
+        finite.then(|| (V::<N>::from(z), V::<N>::from(k4)))
     }
 
     /// Takes one accepted step from (t, y), no further than `t_end`. `jac(t, y, f0)`
