@@ -10,7 +10,7 @@
 //!   (p_a - P0 without throttle, V0 - V_gas with one): the right-hand side switches
 //!   and the stepper restarts.
 
-use std::cell::Cell;
+use std::cell::RefCell;
 
 use crate::integrator::{earliest_crossing, Rosenbrock, Tolerances};
 use crate::jump::{
@@ -156,6 +156,13 @@ impl Peaks {
     }
 }
 
+/// The outputs `o` of the last right-hand side evaluation, at `y`.
+struct LastOutputs {
+    valid: bool,
+    y: State,
+    o: Outputs,
+}
+
 /// Most accumulator switches in one jump before the run is declared chattering.
 const MAX_SWITCHES: usize = 10_000;
 
@@ -181,9 +188,14 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         atol: sc * opts.stiff_rtol,
     };
     // The outputs of the last right-hand side evaluation: after an accepted step that is
-    // f(y1), which gives the next step's Jacobian and this step's events without
-    // another evaluation.
-    let last: Cell<Option<(State, Outputs)>> = Cell::new(None);
+    // f(y1), which gives this step's events and the next step's Jacobian without
+    // another evaluation. Written in place (Outputs is large); invalidated at events,
+    // where y, the mode or the system change.
+    let last = RefCell::new(LastOutputs {
+        valid: false,
+        y: State::zeros(),
+        o: Outputs::default(),
+    });
     let mut stepper = Rosenbrock::<N, ND>::new(tol, opts.max_step);
     let mut trace = Vec::new();
     let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
@@ -201,21 +213,22 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
 
     let end_reason = loop {
         let m = mode;
-        last.set(None);
-        let outputs_at = |y: &State, m: AccumulatorMode| match last.get() {
-            Some((yl, o)) if yl == *y => o,
-            _ => sys.outputs(y, m),
-        };
         let mut rhs = |_t: f64, y: &State| {
-            let o = sys.outputs(y, m);
-            last.set(Some((*y, o)));
-            sys.derivative_from(y, &o, m)
+            let mut c = last.borrow_mut();
+            c.o = sys.outputs(y, m);
+            c.y = *y;
+            c.valid = true;
+            sys.derivative_from(y, &c.o, m)
         };
         // The Jacobian is analytic: no right-hand side evaluations.
         let mut jac = |_f: &mut _, _t: f64, y: &State, _f0: &State| {
-            let o = outputs_at(y, m);
             let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
-            sys.jacobian_columns(y, &o, m, &mut j);
+            let c = last.borrow();
+            if c.valid && c.y == *y {
+                sys.jacobian_columns(y, &c.o, m, &mut j);
+            } else {
+                sys.jacobian_columns(y, &sys.outputs(y, m), m, &mut j);
+            }
             j
         };
         let step = stepper
@@ -227,8 +240,18 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             Some(g) => g,
             None => event_functions(&sys, &step.y0, &sys.outputs(&step.y0, m), m, armed, v_cut),
         };
-        let o1 = outputs_at(&step.y1, m);
-        let g1 = event_functions(&sys, &step.y1, &o1, m, armed, v_cut);
+        let (g1, push1) = {
+            let c = last.borrow();
+            let o1 = if c.valid && c.y == step.y1 {
+                c.o
+            } else {
+                sys.outputs(&step.y1, m)
+            };
+            (
+                event_functions(&sys, &step.y1, &o1, m, armed, v_cut),
+                o1.net_push,
+            )
+        };
         // A phase that starts on its boundary is bracketed from inside the step.
         let hit = earliest_crossing(
             step.t0,
@@ -266,7 +289,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         if hit.is_none() {
             y = step.y1;
             peaks.update(&sys, &y, m);
-            if !armed && o1.net_push > 0.0 {
+            if !armed && push1 > 0.0 {
                 armed = true;
             } else {
                 g_prev = Some(g1);
@@ -282,6 +305,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             }
             continue;
         };
+        last.borrow_mut().valid = false;
         let push = |events: &mut Vec<SwitchEvent>, y: &State, kind| {
             events.push(SwitchEvent {
                 time: t,
