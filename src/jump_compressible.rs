@@ -1,6 +1,9 @@
 //! One jump of the compressible model ([`crate::model::compressible`]), integrated by
 //! RODAS3 with event location on its dense output. [`crate::jump::simulate`] calls this
 //! when any fidelity effect is on; the outputs are the same types as the paper model's.
+//! The Jacobian is analytic ([`CompressibleActuator::jacobian_columns`]), so a step costs
+//! three right-hand side evaluations (RODAS3's stages 3 and 4 and f(y1), which also
+//! gives the step's events and the next step's Jacobian).
 //!
 //! Events (each when its function falls from > 0 to <= 0), located to `EVENT_TIME_TOL`:
 //! - stroke end: L - x;
@@ -21,7 +24,7 @@ use crate::model::compressible::{idx, CompressibleActuator, Outputs, State, N, N
 use crate::model::AccumulatorMode;
 use crate::params::ActuatorParams;
 
-/// Typical magnitudes of the state components (for tolerances and FD increments).
+/// Typical magnitudes of the state components (for the tolerances).
 fn scales(sys: &CompressibleActuator) -> State {
     let x = sys.cylinder.stroke;
     let v = sys.valve.rated_flow / sys.cylinder.area_a;
