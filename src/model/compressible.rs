@@ -329,7 +329,7 @@ impl CompressibleActuator {
     }
 
     /// All algebraic quantities at state y in accumulator `mode`.
-    #[inline]
+    #[inline(always)]
     pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {
         let (x, v) = (y[idx::X], y[idx::V]);
         let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
