@@ -1,6 +1,9 @@
 //! One jump of the compressible model ([`crate::model::compressible`]), integrated by
 //! RODAS3 with event location on its dense output. [`crate::jump::simulate`] calls this
 //! when any fidelity effect is on; the outputs are the same types as the paper model's.
+//! The Jacobian is analytic ([`CompressibleActuator::jacobian_columns`]), so a step costs
+//! three right-hand side evaluations (RODAS3's stages 3 and 4 and f(y1), which also
+//! gives the step's events and the next step's Jacobian).
 //!
 //! Events (each when its function falls from > 0 to <= 0), located to `EVENT_TIME_TOL`:
 //! - stroke end: L - x;
@@ -10,9 +13,9 @@
 //!   (p_a - P0 without throttle, V0 - V_gas with one): the right-hand side switches
 //!   and the stepper restarts.
 
-use std::cell::Cell;
+use std::cell::RefCell;
 
-use crate::integrator::{earliest_crossing, fd_jacobian, Rosenbrock, Tolerances};
+use crate::integrator::{earliest_crossing, Rosenbrock, Tolerances};
 use crate::jump::{
     EndReason, EnergyAudit, Jump, JumpSummary, Sample, SimError, SimOptions, SwitchEvent,
     SwitchKind, EVENT_TIME_TOL,
@@ -21,7 +24,7 @@ use crate::model::compressible::{idx, CompressibleActuator, Outputs, State, N, N
 use crate::model::AccumulatorMode;
 use crate::params::ActuatorParams;
 
-/// Typical magnitudes of the state components (for tolerances and FD increments).
+/// Typical magnitudes of the state components (for the tolerances).
 fn scales(sys: &CompressibleActuator) -> State {
     let x = sys.cylinder.stroke;
     let v = sys.valve.rated_flow / sys.cylinder.area_a;
@@ -94,25 +97,73 @@ fn sample_of(
     }
 }
 
+/// Peak values over the step ends and two interior points of every step. The gas peaks
+/// are tracked through a monotone key and converted once at the end: P_gas(V_gas) falls
+/// with V_gas (throttle), V_gas(P_gas) falls with P_gas (no throttle), so the peaks of
+/// P_gas and of the oil held V0 - V_gas come from the least V_gas (or largest P_gas).
 #[derive(Default)]
 struct Peaks {
     power: f64,
     p_a: f64,
     p_b: f64,
-    p_gas: f64,
-    oil: f64,
+    /// A sample with the accumulator empty (P_gas = P0, no oil).
+    empty: bool,
+    /// Least V_gas of the holding samples (throttle).
+    least_gas_volume: Option<f64>,
+    /// Largest P_gas of the holding samples (no throttle).
+    largest_gas_pressure: Option<f64>,
 }
 
 impl Peaks {
-    fn update(&mut self, sys: &CompressibleActuator, y: &State, o: &Outputs) {
-        self.power = self.power.max(o.force * y[idx::V]);
-        self.p_a = self.p_a.max(o.p_a);
-        self.p_b = self.p_b.max(o.p_b);
-        self.p_gas = self.p_gas.max(o.p_gas);
-        if let Some(a) = sys.accumulator {
-            self.oil = self.oil.max(a.volume - o.gas_volume);
+    /// At state y in `mode` (the same values as [`Outputs`]' at y).
+    #[inline]
+    fn update(&mut self, sys: &CompressibleActuator, y: &State, mode: AccumulatorMode) {
+        let (p_a, p_b) = (y[idx::P_A].max(0.0), y[idx::P_B].max(0.0));
+        self.power = self.power.max(sys.cylinder.force(p_a, p_b) * y[idx::V]);
+        self.p_a = self.p_a.max(p_a);
+        self.p_b = self.p_b.max(p_b);
+        let Some(acc) = sys.accumulator else {
+            return;
+        };
+        if mode != AccumulatorMode::Holding {
+            self.empty = true;
+        } else if sys.throttle.is_some() {
+            let v = y[idx::GAS_VOLUME];
+            self.least_gas_volume = Some(self.least_gas_volume.map_or(v, |l| l.min(v)));
+        } else {
+            // As in CompressibleActuator::gas_state.
+            let pg = p_a.max(1e-3 * acc.precharge);
+            self.largest_gas_pressure = Some(self.largest_gas_pressure.map_or(pg, |l| l.max(pg)));
         }
     }
+
+    /// (peak P_gas, peak oil volume held).
+    fn gas(&self, sys: &CompressibleActuator) -> (f64, f64) {
+        let Some(acc) = sys.accumulator else {
+            return (0.0, 0.0);
+        };
+        let (mut p_gas, mut oil) = (0.0f64, 0.0f64);
+        if self.empty {
+            p_gas = acc.precharge;
+        }
+        let holding = match (self.least_gas_volume, self.largest_gas_pressure) {
+            (Some(v), _) => Some((acc.gas_pressure(v), v)),
+            (None, Some(pg)) => Some((pg, acc.gas_volume_at(pg))),
+            _ => None,
+        };
+        if let Some((pg, v)) = holding {
+            p_gas = p_gas.max(pg);
+            oil = oil.max(acc.volume - v);
+        }
+        (p_gas, oil)
+    }
+}
+
+/// The outputs `o` of the last right-hand side evaluation, at `y`.
+struct LastOutputs {
+    valid: bool,
+    y: State,
+    o: Outputs,
 }
 
 /// Most accumulator switches in one jump before the run is declared chattering.
@@ -139,11 +190,15 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         rtol: opts.stiff_rtol,
         atol: sc * opts.stiff_rtol,
     };
-    let active = sys.fd_states();
     // The outputs of the last right-hand side evaluation: after an accepted step that is
-    // f(y1), which gives the next step's Jacobian and this step's events without
-    // another evaluation.
-    let last: Cell<Option<(State, Outputs)>> = Cell::new(None);
+    // f(y1), which gives this step's events and the next step's Jacobian without
+    // another evaluation. Written in place (Outputs is large); invalidated at events,
+    // where y, the mode or the system change.
+    let last = RefCell::new(LastOutputs {
+        valid: false,
+        y: State::zeros(),
+        o: Outputs::default(),
+    });
     let mut stepper = Rosenbrock::<N, ND>::new(tol, opts.max_step);
     let mut trace = Vec::new();
     let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
@@ -153,7 +208,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
     }
     let mut next_sample: u64 = 1;
     let mut peaks = Peaks::default();
-    peaks.update(&sys, &y, &o0);
+    peaks.update(&sys, &y, mode);
     let mut events = Vec::new();
     let mut empty_time = None;
     let mut switches = 0usize;
@@ -161,20 +216,22 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
 
     let end_reason = loop {
         let m = mode;
-        last.set(None);
-        let outputs_at = |y: &State, m: AccumulatorMode| match last.get() {
-            Some((yl, o)) if yl == *y => o,
-            _ => sys.outputs(y, m),
-        };
         let mut rhs = |_t: f64, y: &State| {
-            let o = sys.outputs(y, m);
-            last.set(Some((*y, o)));
-            sys.derivative_from(y, &o, m)
+            let mut c = last.borrow_mut();
+            c.o = sys.outputs(y, m);
+            c.y = *y;
+            c.valid = true;
+            sys.derivative_from(y, &c.o, m)
         };
-        let mut jac = |f: &mut _, t: f64, y: &State, f0: &State| {
-            let o = outputs_at(y, m);
-            let mut j = fd_jacobian::<N, ND, _>(f, t, y, f0, &sc, &active);
-            sys.analytic_columns(y, &o, &mut j);
+        // The Jacobian is analytic: no right-hand side evaluations.
+        let mut jac = |_f: &mut _, _t: f64, y: &State, _f0: &State| {
+            let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
+            let c = last.borrow();
+            if c.valid && c.y == *y {
+                sys.jacobian_columns(y, &c.o, m, &mut j);
+            } else {
+                sys.jacobian_columns(y, &sys.outputs(y, m), m, &mut j);
+            }
             j
         };
         let step = stepper
@@ -186,8 +243,18 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             Some(g) => g,
             None => event_functions(&sys, &step.y0, &sys.outputs(&step.y0, m), m, armed, v_cut),
         };
-        let o1 = outputs_at(&step.y1, m);
-        let g1 = event_functions(&sys, &step.y1, &o1, m, armed, v_cut);
+        let (g1, push1) = {
+            let c = last.borrow();
+            let o1 = if c.valid && c.y == step.y1 {
+                c.o
+            } else {
+                sys.outputs(&step.y1, m)
+            };
+            (
+                event_functions(&sys, &step.y1, &o1, m, armed, v_cut),
+                o1.net_push,
+            )
+        };
         // A phase that starts on its boundary is bracketed from inside the step.
         let hit = earliest_crossing(
             step.t0,
@@ -218,23 +285,22 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         // Peaks at the step's end and inside it, independent of the trace's sampling.
         for frac in [1.0 / 3.0, 2.0 / 3.0] {
             let yp = step.eval(step.t0 + frac * (t_end - step.t0));
-            peaks.update(&sys, &yp, &sys.outputs(&yp, m));
+            peaks.update(&sys, &yp, m);
         }
         t = t_end;
         g_prev = None;
         if hit.is_none() {
             y = step.y1;
-            peaks.update(&sys, &y, &o1);
-            if !armed && o1.net_push > 0.0 {
+            peaks.update(&sys, &y, m);
+            if !armed && push1 > 0.0 {
                 armed = true;
             } else {
                 g_prev = Some(g1);
             }
         } else {
             y = step.truncated_state(t_end);
-            let o = sys.outputs(&y, m);
-            peaks.update(&sys, &y, &o);
-            armed |= o.net_push > 0.0;
+            peaks.update(&sys, &y, m);
+            armed |= sys.outputs(&y, m).net_push > 0.0;
         }
         let Some((_, which)) = hit else {
             if t >= opts.max_time {
@@ -242,6 +308,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             }
             continue;
         };
+        last.borrow_mut().valid = false;
         let push = |events: &mut Vec<SwitchEvent>, y: &State, kind| {
             events.push(SwitchEvent {
                 time: t,
@@ -325,6 +392,7 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
                 + kinetic),
     };
     let acc = params.accumulator;
+    let peak_gas = peaks.gas(&sys);
     Ok(Jump {
         summary: JumpSummary {
             takeoff_velocity: v,
@@ -336,8 +404,8 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
             peak_power: peaks.power,
             peak_chamber_a_pressure: peaks.p_a,
             peak_chamber_b_pressure: peaks.p_b,
-            peak_gas_pressure: peaks.p_gas,
-            peak_oil_volume: peaks.oil,
+            peak_gas_pressure: peak_gas.0,
+            peak_oil_volume: peak_gas.1,
             accumulator_empty_time: empty_time,
             accumulator_enabled: acc.enabled,
             precharge_pressure: if acc.enabled {
