@@ -30,7 +30,7 @@
 
 use crate::hop::Target;
 use crate::hop::{HopResult, HopRun, HopSample, LegParams, Orientation, Phase, TakeoffReason};
-use crate::integrator::{earliest_crossing, fd_jacobian, Rosenbrock, Tolerances};
+use crate::integrator::{earliest_crossing, find_root, RosStep, Rosenbrock, Tolerances};
 use crate::jump::{EnergyAudit, Sample, SimError, SimOptions, EVENT_TIME_TOL};
 use crate::model::compressible::{idx as c, CompressibleActuator, Outputs, State as HState};
 use crate::model::AccumulatorMode;
@@ -206,6 +206,70 @@ impl Leg {
         (d, o)
     }
 
+    /// The Jacobian's ND dynamic columns at y: the hydraulics' analytic columns
+    /// ([`CompressibleActuator::jacobian_columns`]) with the leg's mechanics and the
+    /// controller on top:
+    /// ```text
+    ///   a row (stance, landing): d(F_net/m)/dy       flight: d(F_net/mu)/dy, vb: d(F_net/m)/dy
+    ///   held at a stop: x, v, vb rows 0 (vb: -g)      dz/dt = v (foot down) or vb (flight)
+    ///   position loop: du_cmd/dx = -K_x inside its limits, into the opening (no spool) or
+    ///   the spool's w^2*(u_cmd - u)
+    /// ```
+    fn jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
+        let (sys, h) = self.hydraulics(y, ctx);
+        let o = sys.outputs(&h, ctx.mode);
+        let mut jh = SMatrix::<f64, { c::E_SUPPLY + 7 }, 7>::zeros();
+        sys.jacobian_columns(&h, &o, ctx.mode, &mut jh);
+        let du_dx = match ctx.cmd {
+            Command::Position(x_ref) if (self.gain * (x_ref - y[X])).abs() < self.u_r => -self.gain,
+            _ => 0.0,
+        };
+        if du_dx != 0.0 {
+            if let Some(sp) = sys.spool {
+                jh[(c::SPOOL_RATE, c::X)] += sp.omega * sp.omega * du_dx;
+            } else {
+                let col = jh.column(c::SPOOL).into_owned();
+                let mut cx = jh.column_mut(c::X);
+                cx += col * du_dx;
+            }
+        }
+        if !self.spool {
+            // The opening is the command, not a state.
+            jh.column_mut(c::SPOOL).fill(0.0);
+            jh.row_mut(c::SPOOL).fill(0.0);
+        }
+        let mut j = SMatrix::<f64, N, ND>::zeros();
+        j.fixed_view_mut::<7, 7>(0, 0)
+            .copy_from(&jh.fixed_rows::<7>(0));
+        j.fixed_view_mut::<7, 7>(E0, 0)
+            .copy_from(&jh.fixed_rows::<7>(7));
+        // Mechanics: jh's v row is d(F_net)/dy / m (the load's equation).
+        let r_a = jh.row(c::V).into_owned();
+        j.row_mut(X).fill(0.0);
+        j.row_mut(V).fill(0.0);
+        let free = ctx.lock == Lock::Free;
+        match ctx.phase {
+            Phase::Stance | Phase::Landing => {
+                j[(X, V)] = 1.0;
+                j[(Z, V)] = 1.0;
+                if free {
+                    j.fixed_view_mut::<1, 7>(V, 0).copy_from(&r_a);
+                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                }
+            }
+            Phase::Flight => {
+                j[(Z, VB)] = 1.0;
+                if free {
+                    j[(X, V)] = 1.0;
+                    j.fixed_view_mut::<1, 7>(V, 0)
+                        .copy_from(&(r_a * (self.m / self.mu)));
+                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                }
+            }
+        }
+        j
+    }
+
     /// Foot velocity (m/s).
     fn foot_velocity(&self, y: &St, phase: Phase) -> f64 {
         match phase {
@@ -300,6 +364,41 @@ struct Run {
     cur: HopResult,
     supply_at_push: f64,
     gas_at_touchdown: f64,
+}
+
+/// A step of a recorded push and the run as it was at the step's start.
+#[derive(Clone)]
+struct Snapshot {
+    run: Run,
+    step: RosStep<N>,
+    t_end: f64,
+}
+
+/// The run at the instant a full-effort push first reaches `vc`, with the valve just
+/// cut: where a trial push with that cutoff parts from the recorded one. `None` when the
+/// push never gets that fast.
+fn cut_point(rec: &[Snapshot], vc: f64) -> Option<Run> {
+    for snap in rec {
+        let v0 = snap.run.y[V];
+        let v1 = snap.step.eval(snap.t_end)[V];
+        if v0 < vc && v1 >= vc && snap.run.ctx.phase == Phase::Stance {
+            let t = find_root(
+                |t| snap.step.eval(t)[V] - vc,
+                snap.step.t0,
+                snap.t_end,
+                EVENT_TIME_TOL,
+            );
+            let mut r = snap.run.clone();
+            r.t = t;
+            r.y = snap.step.eval(t);
+            r.v_cut = Some(vc);
+            r.cut_done = true;
+            r.ctx.cmd = Command::Hold(0.0);
+            r.stepper.reset();
+            return Some(r);
+        }
+    }
+    None
 }
 
 impl Run {
@@ -429,43 +528,23 @@ impl Run {
         until: Until,
         t_limit: f64,
         mut trace: Option<&mut Vec<HopSample>>,
+        mut record: Option<&mut Vec<Snapshot>>,
     ) -> Result<Outcome, SimError> {
         let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
-        let active = [
-            true,
-            true,
-            true,
-            true,
-            lg.spool,
-            false,
-            lg.sys.throttle.is_some(),
-            false,
-            false,
-        ];
         let mut events = 0usize;
+        let mut g_prev: Option<[f64; K]> = None;
         loop {
             let ctx = self.ctx;
             let mut rhs = |_t: f64, y: &St| lg.derivative(y, &ctx).0;
-            let sc = lg.scales;
-            let mut jac = |f: &mut _, t: f64, y: &St, f0: &St| {
-                let mut j: SMatrix<f64, N, ND> = fd_jacobian::<N, ND, _>(f, t, y, f0, &sc, &active);
-                // Linear columns: the spool rate (spool equations only) and vb (dz/dt in
-                // flight); z enters nothing.
-                if let Some(sp) = lg.sys.spool {
-                    j[(c::SPOOL, c::SPOOL_RATE)] = 1.0;
-                    j[(c::SPOOL_RATE, c::SPOOL_RATE)] = -2.0 * sp.zeta * sp.omega;
-                }
-                if ctx.phase == Phase::Flight {
-                    j[(Z, VB)] = 1.0;
-                }
-                j
-            };
+            let mut jac = |_f: &mut _, _t: f64, y: &St, _f0: &St| lg.jacobian(y, &ctx);
             let step = self
                 .stepper
                 .step(&mut rhs, &mut jac, self.t, &self.y, t_limit)
                 .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
             let ev = |y: &St| self.events(lg, y, &lg.outputs(y, &ctx));
-            let g0 = ev(&step.y0);
+            // g at the step's start is the last step's g at its end, unless an event or a
+            // flag changed the functions since.
+            let g0 = g_prev.take().unwrap_or_else(|| ev(&step.y0));
             let g1 = ev(&step.y1);
             let hit = earliest_crossing(
                 step.t0,
@@ -476,6 +555,13 @@ impl Run {
                 EVENT_TIME_TOL,
             );
             let t_end = hit.map_or(step.t1(), |(te, _)| te);
+            if let Some(rec) = record.as_deref_mut() {
+                rec.push(Snapshot {
+                    run: self.clone(),
+                    step,
+                    t_end,
+                });
+            }
             if let (Some(dt), Some(tr)) = (dt_sample, trace.as_deref_mut()) {
                 loop {
                     let ts = self.next_sample as f64 * dt;
@@ -502,11 +588,15 @@ impl Run {
             }
             self.t = t_end;
             self.y = y_end;
+            let flags = (self.armed, self.foot_clear);
             if ctx.phase == Phase::Stance && !self.armed && ctx.lock == Lock::Free {
                 self.armed = lg.outputs(&self.y, &ctx).net_push + lg.m_f * lg.g > 0.0;
             }
             if ctx.phase == Phase::Flight && self.y[Z] - self.y[X] > 1e-6 {
                 self.foot_clear = true;
+            }
+            if hit.is_none() && flags == (self.armed, self.foot_clear) {
+                g_prev = Some(g1);
             }
             let Some((_, which)) = hit else {
                 if self.t >= t_limit {
@@ -753,11 +843,30 @@ fn cutoff_for(
         sample_rate: None,
         ..*opts
     };
+    if target == Target::MaxEffort {
+        return Ok(None);
+    }
+    // Every trial follows the full-effort push until its cutoff: record that push once
+    // and start each trial where it parts from it.
+    let mut full = run.clone();
+    full.start_push(lg, &quiet, None);
+    let mut rec = Vec::new();
+    let full_out = full.advance(lg, &quiet, Until::Takeoff, t_limit, None, Some(&mut rec))?;
     let trial = |vc: f64, until: Until| -> Result<Run, SimError> {
-        let mut r = run.clone();
-        r.start_push(lg, &quiet, Some(vc));
-        r.advance(lg, &quiet, until, t_limit, None)?;
-        Ok(r)
+        match cut_point(&rec, vc) {
+            Some(mut r) => {
+                r.advance(lg, &quiet, until, t_limit, None, None)?;
+                Ok(r)
+            }
+            None => {
+                // Never that fast: the full-effort push itself.
+                let mut r = full.clone();
+                if full_out == Outcome::Takeoff && until == Until::Apex {
+                    r.advance(lg, &quiet, until, t_limit, None, None)?;
+                }
+                Ok(r)
+            }
+        }
     };
     match target {
         Target::MaxEffort => Ok(None),
@@ -891,7 +1000,7 @@ pub(crate) fn smallest_hop(
     } else {
         Until::Takeoff
     };
-    r.advance(&lg, &quiet, until, quiet.max_time, None)?;
+    r.advance(&lg, &quiet, until, quiet.max_time, None, None)?;
     Ok((r.cur.takeoff_velocity, r.cur.apex_height))
 }
 
@@ -922,7 +1031,7 @@ pub(crate) fn simulate_hops(
     loop {
         let v_cut = cutoff_for(&lg, &run, target, opts, t_limit, &mut hint)?;
         run.start_push(&lg, opts, v_cut);
-        let out = run.advance(&lg, opts, Until::HopEnd, t_limit, trace.as_mut())?;
+        let out = run.advance(&lg, opts, Until::HopEnd, t_limit, trace.as_mut(), None)?;
         results.push(run.cur);
         if out == Outcome::Ended || results.len() as u32 >= hops {
             break;
@@ -964,4 +1073,79 @@ pub(crate) fn simulate_hops(
         impact_loss: run.impact,
         end_time: run.t,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fidelity::FidelityParams;
+
+    /// The leg's analytic Jacobian against central differences of its right-hand side,
+    /// in every phase, held and free, with and without spool, inside and outside the
+    /// position loop's limits.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let leg = LegParams {
+            orientation: Orientation::Vertical,
+            ..LegParams::default()
+        };
+        for spool in [false, true] {
+            let mut p = ActuatorParams {
+                fidelity: FidelityParams::compressible(),
+                ..ActuatorParams::default()
+            };
+            p.fidelity.spool.enabled = spool;
+            p.fidelity.compressibility.air_fraction = 0.005;
+            let lg = Leg::new(&p, &leg).unwrap();
+            let mut y = St::zeros();
+            y[X] = 0.07;
+            y[V] = -0.6;
+            y[c::P_A] = 95e5;
+            y[c::P_B] = 30e5;
+            y[c::SPOOL] = -0.3;
+            y[c::SPOOL_RATE] = 20.0;
+            y[c::GAS_VOLUME] = 35e-6;
+            y[Z] = 0.12;
+            y[VB] = 0.4;
+            let cases = [
+                (Phase::Stance, Lock::Free, Command::Hold(1.0)),
+                (Phase::Stance, Lock::Bottom, Command::Hold(1.0)),
+                (Phase::Flight, Lock::Free, Command::Position(0.068)),
+                (Phase::Flight, Lock::Free, Command::Position(0.08)),
+                (Phase::Flight, Lock::Top, Command::Position(0.05)),
+                (Phase::Landing, Lock::Free, Command::Hold(0.0)),
+            ];
+            for mode in [AccumulatorMode::Holding, AccumulatorMode::Empty] {
+                for (phase, lock, cmd) in cases {
+                    let ctx = Ctx {
+                        phase,
+                        mode,
+                        lock,
+                        cmd,
+                    };
+                    let j = lg.jacobian(&y, &ctx);
+                    let f0 = lg.derivative(&y, &ctx).0;
+                    for col in 0..ND {
+                        let hh = 1e-7 * lg.scales[col];
+                        let (mut yp, mut ym) = (y, y);
+                        yp[col] += hh;
+                        ym[col] -= hh;
+                        let fd =
+                            (lg.derivative(&yp, &ctx).0 - lg.derivative(&ym, &ctx).0) / (2.0 * hh);
+                        for r in 0..N {
+                            let noise = 1e3 * f64::EPSILON * f0[r].abs() / hh;
+                            let scale = fd[r].abs().max(j[(r, col)].abs());
+                            assert!(
+                                (fd[r] - j[(r, col)]).abs() <= 1e-5 * scale + noise,
+                                "spool {spool}, {mode:?} {phase:?} {lock:?} {cmd:?}: \
+                                 d f[{r}]/d y[{col}] = {} (FD {})",
+                                j[(r, col)],
+                                fd[r]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

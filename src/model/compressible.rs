@@ -696,14 +696,19 @@ impl CompressibleActuator {
         c[idx::E_COMPRESSION] = sb * comp_b;
         j.set_column(idx::P_B, &c);
 
-        if let Some(sp) = self.spool {
+        {
+            // The opening's column. Without spool dynamics u is a constant state (its row
+            // is 0), but a caller that makes the command a function of the state (the
+            // leg's position loop) needs d f/du for the chain rule.
             let yu = y[idx::SPOOL];
             let su = if (-1.0..1.0).contains(&yu) { 1.0 } else { 0.0 };
             let mut c = State::zeros();
             c[idx::P_A] = su * ddpa_u;
             c[idx::P_B] = su * ddpb_u;
             // u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u' reads the unclamped state.
-            c[idx::SPOOL_RATE] = -sp.omega * sp.omega;
+            if let Some(sp) = self.spool {
+                c[idx::SPOOL_RATE] = -sp.omega * sp.omega;
+            }
             c[idx::E_SUPPLY] = su * supply_u;
             c[idx::E_TANK] = su * tank_u;
             c[idx::E_VALVE] = su * valve_u;
@@ -858,9 +863,10 @@ mod tests {
                                 sys.jacobian_columns(&y, &sys.outputs(&y, mode), mode, &mut j);
                                 let f0 = sys.derivative(&y, mode);
                                 for (c, &h) in steps.iter().enumerate() {
-                                    // Columns of states that are constants here are zero.
+                                    // Columns of states that are constants here are zero
+                                    // (but the opening's, which the leg's loop needs).
                                     let live = match c {
-                                        idx::SPOOL | idx::SPOOL_RATE => spool,
+                                        idx::SPOOL_RATE => spool,
                                         idx::GAS_VOLUME => throttle,
                                         _ => true,
                                     };
