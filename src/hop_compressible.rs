@@ -31,7 +31,8 @@
 use crate::hop::Target;
 use crate::hop::{HopResult, HopRun, HopSample, LegParams, Orientation, Phase, TakeoffReason};
 use crate::integrator::{earliest_crossing, find_root, RosStep, Rosenbrock, Tolerances};
-use crate::jump::{EnergyAudit, Sample, SimError, SimOptions, EVENT_TIME_TOL};
+use crate::jump::{EnergyAudit, SimError, SimOptions, EVENT_TIME_TOL};
+use crate::jump_compressible::sample_of;
 use crate::model::compressible::{idx as c, CompressibleActuator, Outputs, State as HState};
 use crate::model::AccumulatorMode;
 use crate::params::ActuatorParams;
@@ -293,29 +294,11 @@ impl Leg {
 
     fn sample(&self, t: f64, y: &St, ctx: &Ctx) -> HopSample {
         let (d, o) = self.derivative(y, ctx);
-        let v = y[V];
+        let mut sample = sample_of(&self.sys, t, &hydraulic(y), &o, ctx.mode);
+        sample.acceleration = d[V];
+        sample.in_contact = ctx.phase != Phase::Flight;
         HopSample {
-            sample: Sample {
-                time: t,
-                p_supply: self.sys.supply_pressure,
-                p_tank: self.sys.tank_pressure,
-                p_a: o.p_a,
-                p_b: o.p_b,
-                p_gas: o.p_gas,
-                q_valve: o.q_v,
-                q_accumulator: o.q_c,
-                q_a: o.q_a,
-                q_b: o.q_b,
-                gas_volume: o.gas_volume,
-                position: y[X],
-                velocity: v,
-                acceleration: d[V],
-                force: o.force,
-                power: o.force * v,
-                valve_opening: o.opening,
-                in_contact: ctx.phase != Phase::Flight,
-                accumulator_holding: ctx.mode == AccumulatorMode::Holding,
-            },
+            sample,
             phase: ctx.phase,
             height: y[Z],
             body_velocity: y[VB],
@@ -476,7 +459,9 @@ impl Run {
     #[inline]
     fn events(&self, lg: &Leg, y: &St, o: &Outputs) -> [f64; K] {
         let ctx = &self.ctx;
-        let acc = accumulator_event(&lg.sys, y, ctx.mode);
+        let acc = lg
+            .sys
+            .accumulator_event(y[c::P_A], y[c::GAS_VOLUME], ctx.mode);
         let f = o.net_push;
         let stroke = lg.sys.cylinder.stroke;
         match ctx.phase {
@@ -799,21 +784,6 @@ impl Run {
     }
 }
 
-/// > 0 inside the accumulator's mode (as in [`crate::jump_compressible`]).
-fn accumulator_event(sys: &CompressibleActuator, y: &St, mode: AccumulatorMode) -> f64 {
-    match (mode, sys.accumulator) {
-        (AccumulatorMode::Empty, Some(a)) => a.precharge - y[c::P_A],
-        (AccumulatorMode::Holding, Some(a)) => {
-            if sys.throttle.is_some() {
-                a.volume - y[c::GAS_VOLUME]
-            } else {
-                y[c::P_A] - a.precharge
-            }
-        }
-        _ => 1.0,
-    }
-}
-
 /// Shooting tolerances: takeoff velocity to 1e-4 of the target, apex height to 0.02 mm.
 const VELOCITY_RTOL: f64 = 1e-4;
 const HEIGHT_ATOL: f64 = 2e-5;
@@ -838,6 +808,7 @@ fn cutoff_for(
     opts: &SimOptions,
     t_limit: f64,
     hint: &mut Option<(f64, f64)>,
+    slope: &mut Option<f64>,
 ) -> Result<Option<f64>, SimError> {
     let quiet = SimOptions {
         sample_rate: None,
@@ -847,8 +818,15 @@ fn cutoff_for(
         return Ok(None);
     }
     // Every trial follows the full-effort push until its cutoff: record that push once
-    // and start each trial where it parts from it.
+    // and start each trial where it parts from it. Trials run at up to 10x the tolerance
+    // (capped at 1e-6, where the apex is still within ~4e-7 m of a 1e-10 run: far inside
+    // the shooting tolerance); the hop itself then runs at the full tolerance.
     let mut full = run.clone();
+    let rtol = (10.0 * opts.stiff_rtol).min(1e-6).max(opts.stiff_rtol);
+    full.stepper.tol = Tolerances {
+        rtol,
+        atol: lg.scales * rtol,
+    };
     full.start_push(lg, &quiet, None);
     let mut rec = Vec::new();
     let full_out = full.advance(lg, &quiet, Until::Takeoff, t_limit, None, Some(&mut rec))?;
@@ -872,7 +850,7 @@ fn cutoff_for(
         Target::MaxEffort => Ok(None),
         Target::Velocity(v) => {
             let guess = hint.map_or(v, |(vc, _)| vc);
-            let vc = shoot(v, VELOCITY_RTOL * v, guess, 1.0, |vc| {
+            let vc = shoot(v, VELOCITY_RTOL * v, guess, 1.0, slope, |vc| {
                 let r = trial(vc, Until::Takeoff)?;
                 Ok((r.cur.takeoff_velocity, r.cut_done))
             })?;
@@ -893,7 +871,7 @@ fn cutoff_for(
             let (mut guess, mut goal) =
                 hint.map_or(((2.0 * lg.g * h).sqrt(), h), |(vc, dg)| (vc, h + dg));
             for _ in 0..3 {
-                let Some(vc) = shoot(goal, 0.25 * HEIGHT_ATOL, guess, 0.5, |vc| {
+                let Some(vc) = shoot(goal, 0.25 * HEIGHT_ATOL, guess, 0.5, slope, |vc| {
                     let r = trial(vc, Until::Takeoff)?;
                     Ok((predicted(&r), r.cut_done))
                 })?
@@ -922,7 +900,8 @@ fn cutoff_for(
 }
 
 /// Solves achieved(vc) = goal to `tol` for the cutoff vc, from `guess`: the second point
-/// from achieved ~ vc^(1/power), then secant steps inside a bracket [lo, hi]
+/// from the last search's secant slope `slope` (or, in the first search, from
+/// achieved ~ vc^(1/power)), then secant steps inside a bracket [lo, hi]
 /// (bisection when a step leaves it). `achieved` also says whether the cutoff happened;
 /// `None` when full effort falls short. Unconverged (a jump in achieved(vc), e.g. between
 /// no liftoff and a minimum hop), the closest cutoff above the goal.
@@ -931,6 +910,7 @@ fn shoot<F>(
     tol: f64,
     guess: f64,
     power: f64,
+    slope: &mut Option<f64>,
     mut achieved: F,
 ) -> Result<Option<f64>, SimError>
 where
@@ -959,10 +939,14 @@ where
                 return Ok(Some(vc));
             }
         }
-        let secant = prev.and_then(|(cp, fp)| {
+        if let Some((cp, fp)) = prev {
             let s = (vc - cp) / (f - fp);
-            (s.is_finite() && s > 0.0).then_some(vc - f * s)
-        });
+            if s.is_finite() && s > 0.0 {
+                *slope = Some(s);
+            }
+        }
+        // The secant's slope: from this search's last two shots, or the last search's.
+        let secant = slope.map(|s| vc - f * s);
         prev = Some((vc, f));
         let model = vc * (goal / a.max(1e-3 * goal)).powf(power);
         let next = secant.unwrap_or(model);
@@ -1027,9 +1011,9 @@ pub(crate) fn simulate_hops(
         tr.push(lg.sample(0.0, &run.y, &run.ctx));
     }
     let mut results = Vec::with_capacity(hops as usize);
-    let mut hint = None;
+    let (mut hint, mut slope) = (None, None);
     loop {
-        let v_cut = cutoff_for(&lg, &run, target, opts, t_limit, &mut hint)?;
+        let v_cut = cutoff_for(&lg, &run, target, opts, t_limit, &mut hint, &mut slope)?;
         run.start_push(&lg, opts, v_cut);
         let out = run.advance(&lg, opts, Until::HopEnd, t_limit, trace.as_mut(), None)?;
         results.push(run.cur);

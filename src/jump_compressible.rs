@@ -35,20 +35,6 @@ fn scales(sys: &CompressibleActuator) -> State {
     State::from_column_slice(&[x, v, p, p, 1.0, omega, vol, e, e, e, e, e, e, e])
 }
 
-fn accumulator_event(sys: &CompressibleActuator, y: &State, mode: AccumulatorMode) -> f64 {
-    match (mode, sys.accumulator) {
-        (AccumulatorMode::Empty, Some(a)) => a.precharge - y[idx::P_A],
-        (AccumulatorMode::Holding, Some(a)) => {
-            if sys.throttle.is_some() {
-                a.volume - y[idx::GAS_VOLUME]
-            } else {
-                y[idx::P_A] - a.precharge
-            }
-        }
-        _ => 1.0,
-    }
-}
-
 #[inline]
 fn event_functions(
     sys: &CompressibleActuator,
@@ -61,12 +47,13 @@ fn event_functions(
     [
         sys.cylinder.stroke - y[idx::X],
         if armed { o.net_push } else { 1.0 },
-        accumulator_event(sys, y, mode),
+        sys.accumulator_event(y[idx::P_A], y[idx::GAS_VOLUME], mode),
         v_cut.map_or(1.0, |vc| vc - y[idx::V]),
     ]
 }
 
-fn sample_of(
+/// A trace sample of the compressible model at (t, y) with outputs `o`.
+pub(crate) fn sample_of(
     sys: &CompressibleActuator,
     t: f64,
     y: &State,

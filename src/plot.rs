@@ -16,6 +16,8 @@ pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
     pub dashed: bool,
+    /// Line width (px).
+    pub width: u32,
 }
 
 impl Series {
@@ -24,7 +26,14 @@ impl Series {
             label: label.into(),
             points,
             dashed: false,
+            width: 3,
         }
+    }
+    /// A 1 px line: plotters draws wide lines with miter joins, which spike at the
+    /// near-vertical steps of a trace (pressure jumps at impacts).
+    pub fn thin(mut self) -> Self {
+        self.width = 1;
+        self
     }
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
@@ -103,9 +112,38 @@ pub fn line_chart_at(
     let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
     let root = BitMapBackend::new(path, (1200, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let ((x0, x1), (y0, y1)) = bounds(series);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 30))
+    let panel = Panel {
+        title,
+        x_label,
+        y_label,
+        series,
+        legend,
+        shade: &[],
+    };
+    draw_panel(&root, &panel).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// One chart of a figure: its lines and, behind them, shaded x intervals.
+struct Panel<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+    legend: SeriesLabelPosition,
+    /// x intervals drawn as light bands (flight phases).
+    shade: &'a [(f64, f64)],
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel,
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    let ((x0, x1), (y0, y1)) = bounds(p.series);
+    let mut chart = ChartBuilder::on(area)
+        .caption(p.title, ("sans-serif", 30))
         .margin(20)
         .x_label_area_size(60)
         .y_label_area_size(90)
@@ -113,16 +151,24 @@ pub fn line_chart_at(
         .map_err(|e| err(&e))?;
     chart
         .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
+        .x_desc(p.x_label)
+        .y_desc(p.y_label)
         .axis_desc_style(("sans-serif", 24))
         .label_style(("sans-serif", 18))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| err(&e))?;
-    for (i, s) in series.iter().enumerate() {
+    chart
+        .draw_series(p.shade.iter().map(|&(a, b)| {
+            Rectangle::new(
+                [(a.max(x0), y0), (b.min(x1), y1)],
+                RGBColor(214, 230, 245).filled(),
+            )
+        }))
+        .map_err(|e| err(&e))?;
+    for (i, s) in p.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        let style = color.stroke_width(3);
+        let style = color.stroke_width(s.width);
         let anno = if s.dashed {
             chart
                 .draw_series(DashedLineSeries::new(
@@ -143,12 +189,124 @@ pub fn line_chart_at(
     }
     chart
         .configure_series_labels()
-        .position(legend)
+        .position(p.legend.clone())
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 20))
         .draw()
         .map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// A hop sequence's trace (SI), from a simulation or a recorded bag.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HopSeries {
+    pub label: String,
+    /// s
+    pub time: Vec<f64>,
+    /// Body height above its start (m).
+    pub body_height: Vec<f64>,
+    /// Foot height above the ground, body height - leg extension (m).
+    pub foot_height: Vec<f64>,
+    /// Chamber A, chamber B and gas pressures (Pa).
+    pub p_a: Vec<f64>,
+    pub p_b: Vec<f64>,
+    pub p_gas: Vec<f64>,
+    /// The sample is in flight.
+    pub flight: Vec<bool>,
+}
+
+impl HopSeries {
+    /// The trace of a simulated hop run.
+    pub fn from_run(label: impl Into<String>, run: &crate::hop::HopRun) -> Self {
+        let t = &run.trace;
+        HopSeries {
+            label: label.into(),
+            time: t.iter().map(|s| s.sample.time).collect(),
+            body_height: t.iter().map(|s| s.height).collect(),
+            foot_height: t.iter().map(|s| s.height - s.sample.position).collect(),
+            p_a: t.iter().map(|s| s.sample.p_a).collect(),
+            p_b: t.iter().map(|s| s.sample.p_b).collect(),
+            p_gas: t.iter().map(|s| s.sample.p_gas).collect(),
+            flight: t
+                .iter()
+                .map(|s| s.phase == crate::hop::Phase::Flight)
+                .collect(),
+        }
+    }
+
+    /// Time intervals of the flight phases.
+    pub fn flights(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        let mut start = None;
+        for (k, &f) in self.flight.iter().enumerate() {
+            match (f, start) {
+                (true, None) => start = Some(self.time[k]),
+                (false, Some(a)) => {
+                    out.push((a, self.time[k]));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let (Some(a), Some(&b)) = (start, self.time.last()) {
+            out.push((a, b));
+        }
+        out
+    }
+}
+
+/// The hop cycle: body and foot heights (mm) over the pressures (bar), flight phases
+/// shaded, 1200x1200 PNG at `path`.
+pub fn hop_figure(path: &Path, hops: &HopSeries) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (1200, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (top, bottom) = root.split_vertically(600);
+    let over = |y: &[f64], scale: f64| -> Vec<(f64, f64)> {
+        hops.time
+            .iter()
+            .zip(y)
+            .map(|(t, v)| (*t, v * scale))
+            .collect()
+    };
+    let flights = hops.flights();
+    let heights = [
+        Series::new("body", over(&hops.body_height, 1e3)).thin(),
+        Series::new("foot", over(&hops.foot_height, 1e3)).thin(),
+    ];
+    let title = format!("Hop cycle: {} (flight shaded)", hops.label);
+    draw_panel(
+        &top,
+        &Panel {
+            title: &title,
+            x_label: "time (s)",
+            y_label: "height (mm)",
+            series: &heights,
+            legend: SeriesLabelPosition::UpperRight,
+            shade: &flights,
+        },
+    )
+    .map_err(|e| err(&e))?;
+    let pressures = [
+        Series::new("chamber A", over(&hops.p_a, 1.0 / BAR)).thin(),
+        Series::new("chamber B", over(&hops.p_b, 1.0 / BAR)).thin(),
+        Series::new("gas", over(&hops.p_gas, 1.0 / BAR))
+            .dashed()
+            .thin(),
+    ];
+    draw_panel(
+        &bottom,
+        &Panel {
+            title: "Pressures",
+            x_label: "time (s)",
+            y_label: "pressure (bar)",
+            series: &pressures,
+            legend: SeriesLabelPosition::UpperRight,
+            shade: &flights,
+        },
+    )
+    .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }

@@ -135,3 +135,31 @@ fn bad_input_is_one_line_and_non_zero() {
         assert!(!err.contains("panicked"));
     }
 }
+
+#[test]
+fn plot_draws_the_paper_figures_and_the_hop_cycle() {
+    let out = std::env::temp_dir().join(format!("hopper_cli_plot_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let (code, stdout, err) = sim(&["plot", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let names: Vec<String> = stdout
+        .lines()
+        .map(|l| {
+            let p = std::path::Path::new(l);
+            assert!(std::fs::read(p).unwrap().starts_with(b"\x89PNG"), "{l}");
+            p.file_name().unwrap().to_string_lossy().into_owned()
+        })
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "fig3_energy_vs_precharge.png",
+            "fig4_flow_vs_pressure.png",
+            "fig6_load_velocity.png",
+            "fig7_flows.png",
+            "fig8_power.png",
+            "hop_cycle.png"
+        ]
+    );
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -19,6 +19,19 @@ fn tmp(tag: &str) -> PathBuf {
     d
 }
 
+/// `hopper_sim plot BAG --out OUT`.
+fn plot_cmd(bag: &Path, out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
+        .args([
+            "plot",
+            bag.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap()
+}
+
 /// Two jumps (40 mL at 92.3 bar, and no accumulator) at 2 kHz, as the node publishes them.
 fn write_bag(dir: &Path) -> Vec<JumpResult> {
     let mut bag = BagWriter::create(dir, BagOptions::default()).unwrap();
@@ -101,15 +114,7 @@ fn plot_subcommand_draws_a_bag() {
     let dir = tmp("plot");
     write_bag(&dir.join("bag"));
     let out = dir.join("figs");
-    let run = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
-        .args([
-            "plot",
-            dir.join("bag").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let run = plot_cmd(&dir.join("bag"), &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     let files: Vec<PathBuf> = String::from_utf8_lossy(&run.stdout)
@@ -145,16 +150,94 @@ fn plot_subcommand_draws_a_bag() {
     );
 
     // Not a bag: a clear error, exit 1.
-    let run = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
-        .args([
-            "plot",
-            dir.join("figs").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let run = plot_cmd(&dir.join("figs"), &out);
     assert_eq!(run.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&run.stderr).contains("metadata.yaml"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A hop sequence of the vertical leg on the compressible model, recorded as the node
+/// publishes it: the plot adds its hop cycle, whose series match the simulated trace.
+#[test]
+fn hop_sequence_bag_gets_its_hop_cycle() {
+    use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Phase, Target};
+    use hopper_actuator::node::messages::hop_state_messages;
+    let dir = tmp("hops");
+    let p = ActuatorParams {
+        fidelity: hopper_actuator::fidelity::FidelityParams::compressible(),
+        ..ActuatorParams::default()
+    };
+    let leg = LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    };
+    let run = simulate_hops(
+        &p,
+        &leg,
+        Target::MaxEffort,
+        3,
+        &SimOptions::default().with_rate(1000.0),
+    )
+    .unwrap();
+    {
+        let mut bag = BagWriter::create(&dir.join("bag"), BagOptions::default()).unwrap();
+        let q = [OfferedQos::reliable_volatile(1000)];
+        let topics = [
+            ("pressures", "Pressures"),
+            ("flows", "Flows"),
+            ("piston_state", "PistonState"),
+        ]
+        .map(|(t, m)| {
+            bag.add_topic(
+                &format!("/hopper_actuator/{t}"),
+                &format!("hopper_actuator/msg/{m}"),
+                &q,
+            )
+            .unwrap()
+        });
+        for (k, s) in run.trace.iter().enumerate() {
+            let (mp, mf, mx) = hop_state_messages(s, 1, &Header::default());
+            let t = 1_000_000 * k as u64;
+            bag.write(topics[0], t, &to_cdr(&mp).unwrap()).unwrap();
+            bag.write(topics[1], t, &to_cdr(&mf).unwrap()).unwrap();
+            bag.write(topics[2], t, &to_cdr(&mx).unwrap()).unwrap();
+        }
+        bag.finish().unwrap();
+    }
+    let jumps = recorded_jumps(&read_bag(&dir.join("bag")).unwrap()).unwrap();
+    let h = jumps[0]
+        .hop_series()
+        .expect("a hop sequence has flight phases");
+    assert_eq!(h.time.len(), run.trace.len());
+    let flights = h.flights();
+    assert_eq!(flights.len(), 3);
+    for (f, hop) in flights.iter().zip(&run.hops) {
+        // Flight runs from takeoff to touchdown, to the 1 ms sampling.
+        assert!((f.0 - hop.takeoff_time).abs() <= 1e-3, "{f:?} {hop:?}");
+        assert!(
+            (f.1 - hop.touchdown_time.unwrap()).abs() <= 1e-3,
+            "{f:?} {hop:?}"
+        );
+    }
+    for (k, s) in run.trace.iter().enumerate() {
+        assert_eq!(h.body_height[k], s.height);
+        assert_eq!(h.foot_height[k], s.height - s.sample.position);
+        assert_eq!(h.flight[k], s.phase == Phase::Flight);
+    }
+    let out = dir.join("figs");
+    let cmd = plot_cmd(&dir.join("bag"), &out);
+    assert!(
+        cmd.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cmd.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&cmd.stdout);
+    assert!(
+        stdout.lines().any(|l| l.ends_with("hop_cycle_jump1.png")),
+        "{stdout}"
+    );
+    let bytes = std::fs::read(out.join("hop_cycle_jump1.png")).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(bytes.len() > 20_000);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -102,8 +102,9 @@ enum Command {
         #[arg(long, value_name = "OUT.csv")]
         csv: Option<PathBuf>,
     },
-    /// Render the paper's figures 3, 4, 6, 7 and 8 as PNG files from simulations, or
-    /// figures 4, 6, 7 and 8 of the jumps in a recorded rosbag2 bag (BAG_DIR)
+    /// Render the paper's figures 3, 4, 6, 7 and 8 and a 5-hop cycle of the vertical leg
+    /// as PNG files from simulations, or figures 4, 6, 7 and 8 of the jumps in a recorded
+    /// rosbag2 bag (BAG_DIR) and the hop cycle of each hop sequence in it
     Plot {
         /// A bag directory recorded from the node (metadata.yaml + .mcap); plots its jumps,
         /// overlaid, instead of simulating. The valve limit of Fig. 4 uses the recorded
@@ -384,7 +385,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let s = settings(&model, vec![])?;
             let vols =
                 parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
-            let files = plot::paper_figures(
+            let mut files = plot::paper_figures(
                 &s.actuator,
                 &sim_options(&model),
                 volume,
@@ -392,6 +393,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 &vols,
                 &out,
             )?;
+            files.push(hop_cycle_figure(&s, &sim_options(&model), &out)?);
             for f in files {
                 println!("{}", f.display());
             }
@@ -400,7 +402,47 @@ fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
-/// Figs. 4, 6, 7, 8 of every jump in a recorded bag.
+/// Five max-effort hops of the leg mounted vertically, with the settings as they are
+/// (fidelity included), as `hop_cycle.png` in `out`.
+fn hop_cycle_figure(s: &Settings, opts: &SimOptions, out: &Path) -> Result<PathBuf, String> {
+    use hopper_actuator::hop::{simulate_hops, Orientation, Target};
+    let leg = hopper_actuator::hop::LegParams {
+        orientation: Orientation::Vertical,
+        ..s.leg
+    };
+    let run = simulate_hops(
+        &s.actuator,
+        &leg,
+        Target::MaxEffort,
+        5,
+        &opts.with_rate(2000.0),
+    )
+    .map_err(|e| format!("hop cycle: {e}"))?;
+    let a = &s.actuator.accumulator;
+    let acc = if a.enabled {
+        format!(
+            "{:.0} mL at {:.1} bar",
+            a.volume * 1e6,
+            a.precharge_pressure / 1e5
+        )
+    } else {
+        "no accumulator".into()
+    };
+    let fidelity = if s.actuator.fidelity.any_enabled() {
+        "compressible model"
+    } else {
+        "paper fidelity"
+    };
+    let path = out.join("hop_cycle.png");
+    plot::hop_figure(
+        &path,
+        &plot::HopSeries::from_run(format!("5 max-effort hops, {acc}, {fidelity}"), &run),
+    )?;
+    Ok(path)
+}
+
+/// Figs. 4, 6, 7, 8 of every jump in a recorded bag, and the hop cycle of each
+/// vertical-leg jump.
 #[cfg(feature = "ros")]
 fn plot_bag(
     bag: &Path,
@@ -434,7 +476,16 @@ fn plot_bag(
             }
         );
     }
-    plot::jump_figures(out, &series, &ServoValve::from(&s.actuator.valve), supply)
+    let mut files = plot::jump_figures(out, &series, &ServoValve::from(&s.actuator.valve), supply)?;
+    // Vertical-leg jumps also get their hop cycle.
+    for j in &jumps {
+        if let Some(h) = j.hop_series() {
+            let path = out.join(format!("hop_cycle_jump{}.png", j.jump_id));
+            plot::hop_figure(&path, &h)?;
+            files.push(path);
+        }
+    }
+    Ok(files)
 }
 
 #[cfg(not(feature = "ros"))]

@@ -290,6 +290,25 @@ impl CompressibleActuator {
         }
     }
 
+    /// The accumulator's switching function at chamber pressure `p_a` and gas volume
+    /// `gas_volume`: > 0 inside `mode`; it falls to 0 when the accumulator starts holding
+    /// oil (P0 - p_a) or gives back the last of it (p_a - P0 without throttle, V0 - V_gas
+    /// with one).
+    #[inline]
+    pub fn accumulator_event(&self, p_a: f64, gas_volume: f64, mode: AccumulatorMode) -> f64 {
+        match (mode, self.accumulator) {
+            (AccumulatorMode::Empty, Some(a)) => a.precharge - p_a,
+            (AccumulatorMode::Holding, Some(a)) => {
+                if self.throttle.is_some() {
+                    a.volume - gas_volume
+                } else {
+                    p_a - a.precharge
+                }
+            }
+            _ => 1.0,
+        }
+    }
+
     /// V_A(x), V_B(x) (m^3).
     #[inline]
     pub fn chamber_volumes(&self, x: f64) -> (f64, f64) {

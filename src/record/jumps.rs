@@ -8,7 +8,7 @@ use serde::de::DeserializeOwned;
 use super::cdr::from_cdr;
 use super::read::Bag;
 use crate::node::messages::{Flows, JumpResult, PistonState, Pressures};
-use crate::plot::JumpSeries;
+use crate::plot::{HopSeries, JumpSeries};
 
 /// Type names of the node's state and result messages.
 pub const PRESSURES: &str = "hopper_actuator/msg/Pressures";
@@ -100,6 +100,28 @@ impl RecordedJump {
     /// The supply pressure the jump ran with (Pa), from its first Pressures sample.
     pub fn supply_pressure(&self) -> Option<f64> {
         self.pressures.first().map(|p| p.supply)
+    }
+
+    /// The hop cycle's series when the jump has a flight phase (vertical leg), else `None`.
+    pub fn hop_series(&self) -> Option<HopSeries> {
+        let n = self.pressures.len().min(self.piston.len());
+        let (p, x) = (&self.pressures[..n], &self.piston[..n]);
+        if !x.iter().any(|s| s.phase == PistonState::PHASE_FLIGHT) {
+            return None;
+        }
+        Some(HopSeries {
+            label: self.label(),
+            time: x.iter().map(|s| s.time).collect(),
+            body_height: x.iter().map(|s| s.height).collect(),
+            foot_height: x.iter().map(|s| s.height - s.position).collect(),
+            p_a: p.iter().map(|s| s.chamber_a).collect(),
+            p_b: p.iter().map(|s| s.chamber_b).collect(),
+            p_gas: p.iter().map(|s| s.gas).collect(),
+            flight: x
+                .iter()
+                .map(|s| s.phase == PistonState::PHASE_FLIGHT)
+                .collect(),
+        })
     }
 
     /// Plot series. The three streams carry the same samples; a stream cut short by a
