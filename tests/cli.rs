@@ -163,3 +163,81 @@ fn plot_draws_the_paper_figures_and_the_hop_cycle() {
     );
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
+    for extra in [
+        vec![],
+        vec![
+            "-p",
+            "fidelity.compressibility.enabled:=true",
+            "-p",
+            "fidelity.spool.enabled:=true",
+        ],
+    ] {
+        let mut args = vec!["hop", "--hops", "3", "--height", "30mm", "--json"];
+        args.extend(&extra);
+        let v = json(&args);
+        let hops = v["hops"].as_array().unwrap();
+        assert_eq!(hops.len(), 3, "{v}");
+        for h in hops {
+            let apex = h["apex_height"].as_f64().unwrap();
+            assert!((apex - 0.03).abs() < 1e-3, "{extra:?}: {apex}");
+            assert_eq!(h["takeoff_reason"], "valve_cutoff");
+        }
+        let fidelity = if extra.is_empty() {
+            "paper"
+        } else {
+            "compressible"
+        };
+        assert_eq!(v["fidelity"], fidelity);
+        let e = &v["energy"];
+        assert!(e["residual"].as_f64().unwrap().abs() < 1e-6 * e["supply"].as_f64().unwrap());
+    }
+    // The trace has the leg's columns, and every phase.
+    let csv = std::env::temp_dir().join(format!("hopper_cli_hop_{}.csv", std::process::id()));
+    let (code, _, err) = sim(&["hop", "--hops", "2", "--csv", csv.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(
+        header.ends_with(",phase,height_m,body_velocity_m_per_s"),
+        "{header}"
+    );
+    for phase in [",stance,", ",flight,", ",landing,"] {
+        assert!(text.contains(phase), "no {phase} rows");
+    }
+    std::fs::remove_file(&csv).unwrap();
+    // Out of reach and bad overrides: one line saying why.
+    let (code, _, err) = sim(&["hop", "--height", "0.5"]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("reachable maximum") && err.lines().count() == 1,
+        "{err}"
+    );
+    let (code, _, err) = sim(&["hop", "-p", "no.such:=1"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("'no.such' is not a parameter"), "{err}");
+    let (code, _, err) = sim(&["jump", "-p", "load.mass:=-3"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("load.mass"), "{err}");
+}
+
+#[test]
+fn param_overrides_switch_the_fidelity_of_a_jump() {
+    let paper = json(&["jump", "--json"]);
+    let comp = json(&[
+        "jump",
+        "--json",
+        "-p",
+        "fidelity.compressibility.enabled:=true",
+    ]);
+    let (vp, vc) = (
+        paper["takeoff_velocity"].as_f64().unwrap(),
+        comp["takeoff_velocity"].as_f64().unwrap(),
+    );
+    assert!(
+        (vp - 1.1518).abs() < 1e-3 && (vc - 1.1544).abs() < 1e-3,
+        "{vp} {vc}"
+    );
+}

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use hopper_actuator::config::{load_params_file, ParamValue, Settings};
+use hopper_actuator::config::{load_params_file, parse_param_value, ParamValue, Settings};
 use hopper_actuator::jump::{simulate_with_baseline, JumpReport, Sample, SimOptions};
 use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
 use hopper_actuator::plot;
@@ -15,8 +15,8 @@ use hopper_actuator::units::{parse_list, parse_quantity, parse_range, Dimension}
 #[command(
     name = "hopper_sim",
     version,
-    about = "Hydraulic servo actuator with a miniature accumulator: jumps, optimal precharge, sweeps and the paper's figures",
-    long_about = "Quantities take an optional unit: pressures 92.3bar, 9.23MPa, 9.23e6 (Pa); volumes 40mL, 0.04L, 4e-5 (m^3); rates 10kHz. A bare number is SI."
+    about = "Hydraulic servo actuator with a miniature accumulator: jumps, the hopping leg, optimal precharge, sweeps and the paper's figures",
+    long_about = "Quantities take an optional unit: pressures 92.3bar, 9.23MPa, 9.23e6 (Pa); volumes 40mL, 0.04L, 4e-5 (m^3); lengths 30mm, 0.03 (m); rates 10kHz. A bare number is SI."
 )]
 struct Cli {
     #[command(subcommand)]
@@ -44,6 +44,38 @@ struct ModelArgs {
     /// fidelity.* effect is on
     #[arg(long, value_name = "RTOL", default_value_t = 1e-7)]
     stiff_rtol: f64,
+    /// Set any node parameter, as the node's `-p` does (SI units; repeatable; applied
+    /// last), e.g. -p fidelity.compressibility.enabled:=true -p leg.foot_mass:=1.0
+    #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE", value_parser = param_override)]
+    params: Vec<(String, ParamValue)>,
+}
+
+/// `hopper_sim hop`.
+#[derive(Args, Debug)]
+struct HopArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Hop cycles
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    hops: u32,
+    /// Apex height above the takeoff point for every hop (m; e.g. 30mm)
+    #[arg(long, value_name = "HEIGHT", value_parser = length, conflicts_with = "velocity")]
+    height: Option<f64>,
+    /// Takeoff velocity for every hop (m/s)
+    #[arg(long, value_name = "M_PER_S")]
+    velocity: Option<f64>,
+    /// Pick the precharge for the commanded motion first (as JumpCommand.auto_precharge)
+    #[arg(long)]
+    auto_precharge: bool,
+    /// Print one JSON object instead of text
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// Write the sampled trace (with phase and body height) to this CSV file (SI)
+    #[arg(long, value_name = "TRACE.csv")]
+    csv: Option<PathBuf>,
+    /// Trace sample rate for --csv (Hz; e.g. 1kHz)
+    #[arg(long, value_name = "RATE", value_parser = frequency, default_value = "1kHz")]
+    rate: f64,
 }
 
 #[derive(Subcommand, Debug)]
@@ -71,6 +103,9 @@ enum Command {
         #[arg(long, value_name = "RATE", value_parser = frequency, default_value = "10kHz")]
         rate: f64,
     },
+    /// Simulate the vertical hopping leg: hop cycles from rest, each push at full effort
+    /// or cut off by the controller to reach a takeoff velocity or an apex height
+    Hop(HopArgs),
     /// Find the precharge that maximises the load's kinetic energy for a volume
     Optimize {
         #[command(flatten)]
@@ -128,6 +163,19 @@ enum Command {
     },
 }
 
+/// `NAME:=VALUE` with the value typed as a ROS 2 `-p` override.
+fn param_override(s: &str) -> Result<(String, ParamValue), String> {
+    let (name, value) = s
+        .split_once(":=")
+        .ok_or_else(|| format!("'{s}' is not NAME:=VALUE"))?;
+    if hopper_actuator::config::spec(name).is_none() {
+        return Err(format!(
+            "'{name}' is not a parameter (the README's parameter table lists them)"
+        ));
+    }
+    Ok((name.to_string(), parse_param_value(value)?))
+}
+
 fn quantity(s: &str, d: Dimension) -> Result<f64, String> {
     parse_quantity(s, d).map_err(|e| e.to_string())
 }
@@ -139,6 +187,9 @@ fn volume(s: &str) -> Result<f64, String> {
 }
 fn frequency(s: &str) -> Result<f64, String> {
     quantity(s, Dimension::Frequency)
+}
+fn length(s: &str) -> Result<f64, String> {
+    quantity(s, Dimension::Length)
 }
 fn mass(s: &str) -> Result<f64, String> {
     quantity(s, Dimension::Mass)
@@ -164,6 +215,7 @@ fn settings(m: &ModelArgs, extra: Vec<(&str, ParamValue)>) -> Result<Settings, S
     add("load.mass", m.mass);
     add("accumulator.polytropic_index", m.polytropic_index);
     changes.extend(extra.into_iter().map(|(n, v)| (n.to_string(), v)));
+    changes.extend(m.params.iter().cloned());
     base.with_changes(&changes)
 }
 
@@ -257,6 +309,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
+        Command::Hop(a) => run_hops(&a),
         Command::Optimize {
             model,
             volume,
@@ -400,6 +453,126 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// `hopper_sim hop`: the leg mounted vertically, `hops` cycles toward the target.
+fn run_hops(a: &HopArgs) -> Result<(), String> {
+    use hopper_actuator::hop::{check_target, simulate_hops, Orientation, Target};
+    let (model, hops, json, rate) = (&a.model, a.hops, a.json, a.rate);
+    let (height, velocity, auto_precharge, csv) = (a.height, a.velocity, a.auto_precharge, &a.csv);
+    use hopper_actuator::optimize::optimal_precharge_for_motion;
+    if !(1..=hopper_actuator::actuator::MAX_HOPS).contains(&hops) {
+        return Err(format!(
+            "--hops {hops}: 1 to {} hop cycles",
+            hopper_actuator::actuator::MAX_HOPS
+        ));
+    }
+    let s = settings(
+        model,
+        vec![("leg.orientation", ParamValue::String("vertical".into()))],
+    )?;
+    let target = match (height, velocity) {
+        (Some(h), _) => Target::Height(h),
+        (_, Some(v)) => Target::Velocity(v),
+        _ => Target::MaxEffort,
+    };
+    let mut opts = sim_options(model);
+    let mut params = s.actuator;
+    if auto_precharge {
+        if !params.accumulator.enabled {
+            return Err("--auto-precharge needs accumulator.enabled = true".into());
+        }
+        let best = optimal_precharge_for_motion(
+            &params,
+            &s.leg,
+            target,
+            &opts,
+            &OptimizeOptions::default(),
+        )
+        .map_err(|e| format!("auto precharge: {e}"))?;
+        params.accumulator.precharge_pressure = best.precharge;
+    }
+    check_target(&params, &s.leg, target, &opts)?;
+    if csv.is_some() {
+        opts.sample_rate = Some(rate);
+    }
+    let run = simulate_hops(&params, &s.leg, target, hops, &opts).map_err(|e| e.to_string())?;
+    debug_assert_eq!(s.leg.orientation, Orientation::Vertical);
+    if let Some(path) = csv {
+        write_hop_csv(path, &run.trace)?;
+    }
+    if json {
+        let v = serde_json::json!({
+            "target": match target {
+                Target::MaxEffort => serde_json::json!({"mode": "max_effort"}),
+                Target::Velocity(v) => serde_json::json!({"mode": "target_velocity", "value": v}),
+                Target::Height(h) => serde_json::json!({"mode": "target_height", "value": h}),
+            },
+            "precharge_pressure": params.accumulator.precharge_pressure,
+            "fidelity": if params.fidelity.any_enabled() { "compressible" } else { "paper" },
+            "hops": run.hops,
+            "energy": run.energy,
+            "potential_energy": run.potential_energy,
+            "impact_loss": run.impact_loss,
+            "end_time": run.end_time,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    println!(
+        "{} hop(s) of the vertical leg, {}, {}{}",
+        run.hops.len(),
+        match target {
+            Target::MaxEffort => "max effort".to_string(),
+            Target::Velocity(v) => format!("takeoff velocity {v:.4} m/s"),
+            Target::Height(h) => format!("apex height {:.1} mm", h * 1e3),
+        },
+        if params.fidelity.any_enabled() {
+            "compressible model"
+        } else {
+            "paper fidelity"
+        },
+        if auto_precharge {
+            format!(
+                ", precharge {:.2} bar",
+                params.accumulator.precharge_pressure / 1e5
+            )
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "  hop  takeoff m/s  ended by      apex mm  supply J  landing peak N  back into gas J"
+    );
+    for h in &run.hops {
+        println!(
+            "  {:>3}  {:>11.4}  {:<12}  {:>7.2}  {:>8.1}  {:>14.0}  {:>15.2}",
+            h.index,
+            h.takeoff_velocity,
+            h.takeoff_reason.as_str(),
+            h.apex_height * 1e3,
+            h.supply_energy,
+            h.peak_landing_force.unwrap_or(0.0),
+            h.landing_energy_recovered.unwrap_or(0.0)
+        );
+    }
+    let e = &run.energy;
+    println!(
+        "  energy: supply {:.1} J, residual {:.2e} J; {:.3} s simulated",
+        e.supply, e.residual, run.end_time
+    );
+    if let Some(path) = csv {
+        println!(
+            "  trace: {} samples at {} Hz -> {}",
+            run.trace.len(),
+            rate,
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 /// Five max-effort hops of the leg mounted vertically, with the settings as they are
@@ -579,34 +752,75 @@ fn print_jump(r: &JumpReport) {
     );
 }
 
+/// A hop run's trace: the jump columns plus phase, body height and body velocity.
+fn write_hop_csv(path: &Path, trace: &[hopper_actuator::hop::HopSample]) -> Result<(), String> {
+    use hopper_actuator::hop::Phase;
+    write_csv(
+        path,
+        trace,
+        |h| &h.sample,
+        &["phase", "height_m", "body_velocity_m_per_s"],
+        |h| {
+            let phase = match h.phase {
+                Phase::Stance => "stance",
+                Phase::Flight => "flight",
+                Phase::Landing => "landing",
+            };
+            vec![
+                phase.to_string(),
+                h.height.to_string(),
+                h.body_velocity.to_string(),
+            ]
+        },
+    )
+}
+
 fn write_trace_csv(path: &Path, trace: &[Sample]) -> Result<(), String> {
+    write_csv(path, trace, |s| s, &[], |_| Vec::new())
+}
+
+/// One row per element: the sample's columns, then `extra`'s.
+fn write_csv<T>(
+    path: &Path,
+    rows: &[T],
+    sample: impl Fn(&T) -> &Sample,
+    extra_header: &[&str],
+    extra: impl Fn(&T) -> Vec<String>,
+) -> Result<(), String> {
     let err = |e: csv::Error| format!("cannot write {}: {e}", path.display());
     let mut w = csv::Writer::from_path(path).map_err(err)?;
-    w.write_record([
-        "time_s",
-        "p_supply_Pa",
-        "p_tank_Pa",
-        "p_a_Pa",
-        "p_b_Pa",
-        "p_gas_Pa",
-        "q_valve_m3_per_s",
-        "q_accumulator_m3_per_s",
-        "q_a_m3_per_s",
-        "q_b_m3_per_s",
-        "gas_volume_m3",
-        "position_m",
-        "velocity_m_per_s",
-        "acceleration_m_per_s2",
-        "force_N",
-        "power_W",
-        "valve_opening",
-        "in_contact",
-        "accumulator_holding",
-    ])
+    w.write_record(
+        [
+            "time_s",
+            "p_supply_Pa",
+            "p_tank_Pa",
+            "p_a_Pa",
+            "p_b_Pa",
+            "p_gas_Pa",
+            "q_valve_m3_per_s",
+            "q_accumulator_m3_per_s",
+            "q_a_m3_per_s",
+            "q_b_m3_per_s",
+            "gas_volume_m3",
+            "position_m",
+            "velocity_m_per_s",
+            "acceleration_m_per_s2",
+            "force_N",
+            "power_W",
+            "valve_opening",
+            "in_contact",
+            "accumulator_holding",
+        ]
+        .iter()
+        .chain(extra_header)
+        .copied()
+        .collect::<Vec<_>>(),
+    )
     .map_err(err)?;
-    for s in trace {
+    for row in rows {
+        let s = sample(row);
         let f = |x: f64| x.to_string();
-        w.write_record([
+        let mut record = vec![
             f(s.time),
             f(s.p_supply),
             f(s.p_tank),
@@ -626,8 +840,9 @@ fn write_trace_csv(path: &Path, trace: &[Sample]) -> Result<(), String> {
             f(s.valve_opening),
             s.in_contact.to_string(),
             s.accumulator_holding.to_string(),
-        ])
-        .map_err(err)?;
+        ];
+        record.extend(extra(row));
+        w.write_record(&record).map_err(err)?;
     }
     w.flush()
         .map_err(|e| format!("cannot write {}: {e}", path.display()))

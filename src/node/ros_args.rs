@@ -397,50 +397,7 @@ fn validate_full_name(name: &str) -> Result<(), String> {
     }
 }
 
-/// Types a `-p` value as rcl's YAML parser does: quoted -> string; true/false (and
-/// yes/no/on/off) -> bool; a whole integer -> integer; a float -> double; else string.
-pub fn parse_param_value(text: &str) -> Result<ParamValue, String> {
-    let t = text.trim();
-    if t.len() >= 2
-        && ((t.starts_with('"') && t.ends_with('"')) || (t.starts_with('\'') && t.ends_with('\'')))
-    {
-        return Ok(ParamValue::String(t[1..t.len() - 1].to_string()));
-    }
-    if t.starts_with('[') || t.starts_with('{') {
-        return Err(format!(
-            "'{t}': arrays and maps are not supported by this node's parameters"
-        ));
-    }
-    match t {
-        "true" | "True" | "TRUE" | "yes" | "Yes" | "YES" | "on" | "On" | "ON" | "y" | "Y" => {
-            return Ok(ParamValue::Bool(true))
-        }
-        "false" | "False" | "FALSE" | "no" | "No" | "NO" | "off" | "Off" | "OFF" | "n" | "N" => {
-            return Ok(ParamValue::Bool(false))
-        }
-        _ => {}
-    }
-    if let Ok(i) = t.parse::<i64>() {
-        return Ok(ParamValue::Integer(i));
-    }
-    let lower = t.to_ascii_lowercase();
-    let special = match lower.as_str() {
-        ".nan" => Some(f64::NAN),
-        ".inf" | "+.inf" => Some(f64::INFINITY),
-        "-.inf" => Some(f64::NEG_INFINITY),
-        _ => None,
-    };
-    if let Some(v) = special {
-        return Ok(ParamValue::Double(v));
-    }
-    // Rust's float syntax is close to strtod's; reject its words ("inf", "nan") as YAML does.
-    if t.chars().any(|c| c.is_ascii_digit()) {
-        if let Ok(d) = t.parse::<f64>() {
-            return Ok(ParamValue::Double(d));
-        }
-    }
-    Ok(ParamValue::String(t.to_string()))
-}
+pub use crate::config::parse_param_value;
 
 /// `ROS_DOMAIN_ID` as rcl reads it: unset or empty -> 0, else an integer in 0..=232.
 pub fn domain_id_from(value: Option<&str>) -> Result<u16, String> {
