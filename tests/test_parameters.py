@@ -323,3 +323,17 @@ def test_raw_message_client(params):
     msg = ParameterMsg(name="load.mass", value=unset)
     res = params.call(client.set_parameters([msg])).results
     assert not res[0].successful and "undeclare" in res[0].reason
+
+
+def test_fresh_clients_are_answered(hopper):
+    """A script that makes a new parameter client per call (as `ros2 param get` does) and
+    asks at once must get every reply: the node holds a reply until it has discovered the
+    client's reply reader (src/node/reply.rs). Before that, a reply racing the discovery
+    of its reader was lost and the call hung (a CI failure)."""
+    for i in range(12):
+        client = AsyncParameterClient(hopper.node, FQN)
+        assert client.wait_for_services(timeout_sec=TIMEOUT), f"client {i}: no services"
+        fut = client.get_parameters(["accumulator.volume", "load.mass"])
+        wait_for(fut.done, TIMEOUT, f"client {i}: get_parameters reply")
+        values = fut.result().values
+        assert [v.double_value for v in values] == [4e-5, 200.0]

@@ -5,11 +5,13 @@
 //! - [`runner`]: the node itself.
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
+//! - [`reply`]: service replies that wait for the client's reply reader.
 
 pub mod messages;
 pub mod parameters;
 pub mod rcl_interfaces;
 pub mod recording;
+pub mod reply;
 pub mod ros_args;
 pub mod runner;
 

@@ -5,8 +5,9 @@
 //! - Create the node with `NodeOptions::new().start_parameter_services(false)`. ros2-client
 //!   starts its own parameter services by default (in `Node::spinner()`), under the same
 //!   service names; two servers would both answer every request.
-//! - `ParameterServer::new(&mut node, settings)` reads the fully qualified node name from
-//!   `node.fully_qualified_name()`; no extra argument.
+//! - `ParameterServer::new(&mut node, settings, gate)` reads the fully qualified node name
+//!   from `node.fully_qualified_name()`; `gate` ([`ReplyGate`]) holds each reply until the
+//!   client's reply reader is discovered.
 //! - Run `serve()` for the node's lifetime (e.g. in the `select!`/`join!` of the main task,
 //!   or a spawned task on an `Arc<ParameterServer>`). Its first act is the startup
 //!   ParameterEvent listing every parameter in `new_parameters`.
@@ -27,16 +28,17 @@
 //!   (one ParameterEvent per accepted parameter); `set_parameters_atomically` all or none
 //!   (one event).
 //!
-//! Known limit (RustDDS 0.15.1, not this code): a reply that needs DATA_FRAG (above about
-//! 1.35 kB serialized, e.g. get or describe of ~25 / ~7 parameters in one request) is
-//! malformed on the wire and never reaches an rmw_fastrtps client; in debug builds it also
-//! panics RustDDS's event loop. See `tests/test_parameters.py::test_large_replies`.
+//! Replies wait for the client's reply reader ([`ReplyGate`], as rmw_fastrtps does) and
+//! run side by side, so one slow client delays no other. Replies above one DDS fragment
+//! (~1.35 kB, e.g. get or describe of every parameter) need the DATA_FRAG fix in
+//! `vendor/rustdds` (see `tests/test_parameters.py::test_large_replies`).
 
 use std::pin::Pin;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
-use futures::stream::{self, Stream, StreamExt};
+use futures::stream::{self, FuturesUnordered, Stream, StreamExt};
+use futures::Future;
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{
@@ -52,6 +54,7 @@ use super::rcl_interfaces::{
     SetParametersAtomicallyRequest, SetParametersAtomicallyResponse, SetParametersRequest,
     SetParametersResponse, SetParametersResult, PACKAGE,
 };
+use super::reply::{ReaderWait, ReplyGate};
 use crate::config::{self, ParamKind, ParamSpec, ParamValue, Settings};
 
 /// The built-in parameter every rclcpp node declares.
@@ -441,6 +444,7 @@ pub struct ParameterServer {
     set: Server<SetParametersRequest, SetParametersResponse>,
     set_atomically: Server<SetParametersAtomicallyRequest, SetParametersAtomicallyResponse>,
     events: Publisher<ParameterEvent>,
+    gate: ReplyGate,
     announced: AtomicBool,
 }
 
@@ -455,6 +459,8 @@ enum Request {
 }
 
 type RequestStream<'a> = Pin<Box<dyn Stream<Item = Request> + Send + 'a>>;
+/// What is left of a request once the settings are read or written: events and the reply.
+type Reply<'a> = Pin<Box<dyn Future<Output = ()> + Send + 'a>>;
 
 fn create<Req, Resp>(
     node: &mut Node,
@@ -482,7 +488,11 @@ impl ParameterServer {
     /// Creates all rcl_interfaces parameter services (~/list_parameters,
     /// ~/describe_parameters, ~/get_parameters, ~/get_parameter_types, ~/set_parameters,
     /// ~/set_parameters_atomically) and the /parameter_events publisher on `node`.
-    pub fn new(node: &mut Node, settings: Arc<Mutex<Settings>>) -> Result<Self, String> {
+    pub fn new(
+        node: &mut Node,
+        settings: Arc<Mutex<Settings>>,
+        gate: ReplyGate,
+    ) -> Result<Self, String> {
         let fqn = node.fully_qualified_name();
         let events_qos = parameter_events_qos();
         let topic = node
@@ -510,6 +520,7 @@ impl ParameterServer {
             node_fqn: fqn,
             settings,
             events,
+            gate,
             announced: AtomicBool::new(false),
         })
     }
@@ -548,9 +559,18 @@ impl ParameterServer {
             ),
         ];
         let mut requests = stream::select_all(streams);
-        while let Some(request) = requests.next().await {
-            self.handle(request).await;
+        // Replies run side by side, so one waiting for its client delays no other.
+        let mut replies = FuturesUnordered::new();
+        loop {
+            tokio::select! {
+                request = requests.next() => match request {
+                    Some(request) => replies.push(self.handle(request)),
+                    None => break,
+                },
+                Some(()) = replies.next(), if !replies.is_empty() => {}
+            }
         }
+        while replies.next().await.is_some() {}
     }
 
     /// A change made by the node itself (e.g. optimize_precharge with apply): validated
@@ -571,50 +591,44 @@ impl ParameterServer {
         self.settings.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    async fn handle(&self, request: Request) {
+    /// Does what `request` asks at once (reads and writes of the settings keep their order)
+    /// and returns the rest: the events and the reply, which may wait for the client.
+    fn handle(&self, request: Request) -> Reply<'_> {
         match request {
-            Request::List(r) => {
-                if let Some((id, rq)) = self.received("list_parameters", r) {
+            Request::List(r) => match self.received("list_parameters", r) {
+                Some((id, rq)) => {
                     let result = list_parameters(&rq.prefixes, rq.depth);
-                    let sent = self
-                        .list
-                        .async_send_response(id, ListParametersResponse { result })
-                        .await;
-                    self.sent("list_parameters", sent);
+                    let resp = ListParametersResponse { result };
+                    Box::pin(self.reply("list_parameters", &self.list, id, resp))
                 }
-            }
-            Request::Describe(r) => {
-                if let Some((id, rq)) = self.received("describe_parameters", r) {
+                None => Box::pin(async {}),
+            },
+            Request::Describe(r) => match self.received("describe_parameters", r) {
+                Some((id, rq)) => {
                     let descriptors = describe_parameters(&rq.names);
-                    let sent = self
-                        .describe
-                        .async_send_response(id, DescribeParametersResponse { descriptors })
-                        .await;
-                    self.sent("describe_parameters", sent);
+                    let resp = DescribeParametersResponse { descriptors };
+                    Box::pin(self.reply("describe_parameters", &self.describe, id, resp))
                 }
-            }
-            Request::Get(r) => {
-                if let Some((id, rq)) = self.received("get_parameters", r) {
+                None => Box::pin(async {}),
+            },
+            Request::Get(r) => match self.received("get_parameters", r) {
+                Some((id, rq)) => {
                     let values = get_parameters(&self.lock(), &rq.names);
-                    let sent = self
-                        .get
-                        .async_send_response(id, GetParametersResponse { values })
-                        .await;
-                    self.sent("get_parameters", sent);
+                    let resp = GetParametersResponse { values };
+                    Box::pin(self.reply("get_parameters", &self.get, id, resp))
                 }
-            }
-            Request::GetTypes(r) => {
-                if let Some((id, rq)) = self.received("get_parameter_types", r) {
+                None => Box::pin(async {}),
+            },
+            Request::GetTypes(r) => match self.received("get_parameter_types", r) {
+                Some((id, rq)) => {
                     let types = get_parameter_types(&rq.names);
-                    let sent = self
-                        .get_types
-                        .async_send_response(id, GetParameterTypesResponse { types })
-                        .await;
-                    self.sent("get_parameter_types", sent);
+                    let resp = GetParameterTypesResponse { types };
+                    Box::pin(self.reply("get_parameter_types", &self.get_types, id, resp))
                 }
-            }
-            Request::Set(r) => {
-                if let Some((id, rq)) = self.received("set_parameters", r) {
+                None => Box::pin(async {}),
+            },
+            Request::Set(r) => match self.received("set_parameters", r) {
+                Some((id, rq)) => {
                     let outcome = {
                         let mut s = self.lock();
                         let outcome = set_parameters(&s, &rq.parameters);
@@ -622,20 +636,21 @@ impl ParameterServer {
                         outcome
                     };
                     self.log_refusals(&rq.parameters, &outcome.results);
-                    // One event per accepted parameter, as rclcpp sets them one by one.
-                    for p in outcome.changed {
-                        self.publish_changed(vec![p]).await;
-                    }
-                    let results = outcome.results;
-                    let sent = self
-                        .set
-                        .async_send_response(id, SetParametersResponse { results })
-                        .await;
-                    self.sent("set_parameters", sent);
+                    Box::pin(async move {
+                        // One event per accepted parameter, as rclcpp sets them one by one.
+                        for p in outcome.changed {
+                            self.publish_changed(vec![p]).await;
+                        }
+                        let resp = SetParametersResponse {
+                            results: outcome.results,
+                        };
+                        self.reply("set_parameters", &self.set, id, resp).await;
+                    })
                 }
-            }
-            Request::SetAtomically(r) => {
-                if let Some((id, rq)) = self.received("set_parameters_atomically", r) {
+                None => Box::pin(async {}),
+            },
+            Request::SetAtomically(r) => match self.received("set_parameters_atomically", r) {
+                Some((id, rq)) => {
                     let outcome = {
                         let mut s = self.lock();
                         set_parameters_atomically(&s, &rq.parameters).map(|(next, stored)| {
@@ -643,24 +658,47 @@ impl ParameterServer {
                             stored
                         })
                     };
-                    let result = match outcome {
-                        Ok(stored) => {
-                            self.publish_changed(stored).await;
-                            SetParametersResult::ok()
-                        }
-                        Err(reason) => {
-                            self.warn(&format!("set_parameters_atomically refused: {reason}"));
-                            SetParametersResult::refused(reason)
-                        }
-                    };
-                    let sent = self
-                        .set_atomically
-                        .async_send_response(id, SetParametersAtomicallyResponse { result })
-                        .await;
-                    self.sent("set_parameters_atomically", sent);
+                    Box::pin(async move {
+                        let result = match outcome {
+                            Ok(stored) => {
+                                self.publish_changed(stored).await;
+                                SetParametersResult::ok()
+                            }
+                            Err(reason) => {
+                                self.warn(&format!("set_parameters_atomically refused: {reason}"));
+                                SetParametersResult::refused(reason)
+                            }
+                        };
+                        let resp = SetParametersAtomicallyResponse { result };
+                        self.reply("set_parameters_atomically", &self.set_atomically, id, resp)
+                            .await;
+                    })
                 }
-            }
+                None => Box::pin(async {}),
+            },
         }
+    }
+
+    /// Sends a reply once the client's reader is discovered ([`ReplyGate`]).
+    async fn reply<Req, Resp>(
+        &self,
+        service: &str,
+        server: &Server<Req, Resp>,
+        id: RmwRequestId,
+        response: Resp,
+    ) where
+        Req: ros2_client::Message + 'static,
+        Resp: ros2_client::Message + 'static,
+    {
+        let (wait, sent) = self.gate.send(server, id, response).await;
+        if wait == ReaderWait::TimedOut {
+            self.warn(&format!(
+                "{service}: the client's reply reader was not discovered within {} s; \
+                 replied anyway, it may not arrive",
+                self.gate.wait_limit().as_secs_f64()
+            ));
+        }
+        self.sent(service, sent);
     }
 
     /// The request, or `None` (logged) if it could not be read.

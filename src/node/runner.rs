@@ -21,6 +21,7 @@ use tokio::time::Instant;
 use super::messages::*;
 use super::parameters::ParameterServer;
 use super::recording::{Note, RecordConfig, Recorder, TopicNames};
+use super::reply::{ReaderWait, ReplyGate};
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
 use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
@@ -199,6 +200,7 @@ pub struct HopperNode {
     piston: Publisher<PistonState>,
     result: Publisher<JumpResult>,
     optimize: Server<OptimizePrechargeRequest, OptimizePrechargeResponse>,
+    gate: ReplyGate,
     busy: AtomicBool,
     jumps_done: AtomicU32,
 }
@@ -217,6 +219,7 @@ impl HopperNode {
         settings: Arc<Mutex<Settings>>,
         log: Logger,
         actuator: Arc<dyn Actuator>,
+        gate: ReplyGate,
     ) -> Result<Self, String> {
         let err = |what: &str, e: &dyn std::fmt::Display| format!("cannot create {what}: {e}");
 
@@ -260,7 +263,7 @@ impl HopperNode {
             )
             .map_err(|e| err(&full, &e))?;
 
-        let params = ParameterServer::new(node, Arc::clone(&settings))?;
+        let params = ParameterServer::new(node, Arc::clone(&settings), gate.clone())?;
         Ok(HopperNode {
             identity,
             log,
@@ -273,6 +276,7 @@ impl HopperNode {
             piston,
             result,
             optimize,
+            gate,
             busy: AtomicBool::new(false),
             jumps_done: AtomicU32::new(0),
         })
@@ -471,9 +475,17 @@ impl HopperNode {
             match item {
                 Ok((id, req)) => {
                     let resp = self.optimize_precharge(req).await;
-                    if let Err(e) = self.optimize.async_send_response(id, resp).await {
+                    let (wait, sent) = self.gate.send(&self.optimize, id, resp).await;
+                    if wait == ReaderWait::TimedOut {
+                        self.log.warn(&format!(
+                            "~/optimize_precharge: the client's reply reader was not \
+                             discovered within {} s; replied anyway, it may not arrive",
+                            self.gate.wait_limit().as_secs_f64()
+                        ));
+                    }
+                    if let Err(e) = sent {
                         self.log
-                            .error(&format!("cannot answer ~/optimize_precharge: {e:?}"));
+                            .error(&format!("cannot answer ~/optimize_precharge: {e}"));
                     }
                 }
                 Err(e) => self.log.warn(&format!(
@@ -648,7 +660,8 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
     };
     let settings = Arc::new(Mutex::new(config.settings.clone()));
     let actuator: Arc<dyn Actuator> = Arc::new(SimulatedActuator::default());
-    let hopper = HopperNode::new(&mut node, id.clone(), settings, log, actuator)?;
+    let gate = ReplyGate::new(context.domain_participant());
+    let hopper = HopperNode::new(&mut node, id.clone(), settings, log, actuator, gate)?;
     hopper
         .log
         .notes(recorder.configure(&RecordConfig::from(&config.settings.node)));
