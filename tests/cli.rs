@@ -241,3 +241,53 @@ fn param_overrides_switch_the_fidelity_of_a_jump() {
         "{vp} {vc}"
     );
 }
+
+#[test]
+fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
+    // Targets below and above the no-accumulator maximum (0.887 m/s), up to the amplified one.
+    let max = json(&["jump", "--json"])["takeoff_velocity"]
+        .as_f64()
+        .unwrap();
+    for v in [0.5, 0.9, 1.0, 1.1] {
+        assert!(v < max);
+        let arg = v.to_string();
+        let r = json(&["jump", "--velocity", &arg, "--json"]);
+        let got = r["takeoff_velocity"].as_f64().unwrap();
+        assert!((got - v).abs() < 0.01 * v, "{v}: {got}");
+        assert_eq!(r["end_reason"], "valve_cutoff");
+        assert_eq!(r["mode"], 1);
+        // Energy balance of the cut-off push.
+        let supply = r["supply_energy"].as_f64().unwrap();
+        assert!(r["energy_residual"].as_f64().unwrap().abs() < 1e-6 * supply);
+        // A slower push costs less supply energy than the full one.
+        assert!(supply < json(&["jump", "--json"])["supply_energy"].as_f64().unwrap());
+    }
+    // Auto precharge at full effort picks the optimiser's precharge and its jump.
+    let opt = json(&["optimize", "--json"]);
+    let auto = json(&["jump", "--auto-precharge", "--json"]);
+    let (p_opt, p_auto) = (
+        opt["optimal_precharge"].as_f64().unwrap(),
+        auto["precharge_pressure"].as_f64().unwrap(),
+    );
+    assert!((p_opt - p_auto).abs() < 0.05e5, "{p_opt} {p_auto}");
+    assert!(
+        (auto["kinetic_energy"].as_f64().unwrap() - opt["kinetic_energy"].as_f64().unwrap()).abs()
+            < 1e-3
+    );
+    // Out of reach, or not a velocity: the node's reasons, one line.
+    let (code, _, err) = sim(&["jump", "--velocity", "1.3"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("reachable maximum 1.15"), "{err}");
+    let (code, _, err) = sim(&["jump", "--velocity", "-1"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("target must be > 0 m/s"), "{err}");
+    // Without the accumulator the reach is the valve's alone.
+    let r = json(&["jump", "--velocity", "0.8", "--no-accumulator", "--json"]);
+    assert!((r["takeoff_velocity"].as_f64().unwrap() - 0.8).abs() < 0.008);
+    assert_eq!(r["accumulator_enabled"], false);
+    let (code, _, err) = sim(&["jump", "--velocity", "1.0", "--no-accumulator"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("reachable maximum 0.88"), "{err}");
+    let (code, _, err) = sim(&["jump", "--auto-precharge", "--no-accumulator"]);
+    assert_eq!(code, 2, "{err}");
+}

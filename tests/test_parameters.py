@@ -309,10 +309,10 @@ def test_large_replies(params):
     client = params.client
     names = list(params.call(client.list_parameters()).result.names)
     fut = client.get_parameters(names)
-    wait_for(fut.done, 3.0, "get_parameters of all names")
+    wait_for(fut.done, TIMEOUT, "get_parameters of all names")
     assert len(fut.result().values) == len(names)
     fut = client.describe_parameters(names)
-    wait_for(fut.done, 3.0, "describe_parameters of all names")
+    wait_for(fut.done, TIMEOUT, "describe_parameters of all names")
     assert len(fut.result().descriptors) == len(names)
 
 

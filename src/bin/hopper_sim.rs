@@ -102,6 +102,13 @@ enum Command {
         /// Trace sample rate for --csv (Hz; e.g. 10kHz)
         #[arg(long, value_name = "RATE", value_parser = frequency, default_value = "10kHz")]
         rate: f64,
+        /// Takeoff velocity to reach (m/s): the controller closes the valve at the speed
+        /// that gives it, as JumpCommand MODE_TARGET_VELOCITY does on the node
+        #[arg(long, value_name = "M_PER_S", allow_negative_numbers = true)]
+        velocity: Option<f64>,
+        /// Pick the precharge for the commanded motion first (as JumpCommand.auto_precharge)
+        #[arg(long, conflicts_with = "no_accumulator")]
+        auto_precharge: bool,
     },
     /// Simulate the vertical hopping leg: hop cycles from rest, each push at full effort
     /// or cut off by the controller to reach a takeoff velocity or an apex height
@@ -272,6 +279,8 @@ fn run(cli: Cli) -> Result<(), String> {
             json,
             csv,
             rate,
+            velocity,
+            auto_precharge,
         } => {
             let mut extra = vec![];
             if let Some(p) = precharge {
@@ -286,6 +295,16 @@ fn run(cli: Cli) -> Result<(), String> {
                 extra.push(("accumulator.enabled", ParamValue::Bool(true)));
             }
             let s = settings(&model, extra)?;
+            if velocity.is_some() || auto_precharge {
+                let command = Commanded {
+                    velocity,
+                    auto_precharge,
+                    json,
+                    csv,
+                    rate,
+                };
+                return run_commanded_jump(&s, &sim_options(&model), &command);
+            }
             let mut opts = sim_options(&model);
             if csv.is_some() {
                 opts.sample_rate = Some(rate);
@@ -453,6 +472,91 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
     }
+}
+
+/// `hopper_sim jump --velocity` / `--auto-precharge`: what the node does for that
+/// JumpCommand.
+struct Commanded {
+    velocity: Option<f64>,
+    auto_precharge: bool,
+    json: bool,
+    csv: Option<PathBuf>,
+    rate: f64,
+}
+
+/// One commanded jump through the same [`Actuator`] the node drives, so its numbers are
+/// the node's JumpResult for that command.
+///
+/// [`Actuator`]: hopper_actuator::actuator::Actuator
+fn run_commanded_jump(s: &Settings, opts: &SimOptions, c: &Commanded) -> Result<(), String> {
+    use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
+    let (mode, target) = match c.velocity {
+        Some(v) => (1, v), // JumpCommand.MODE_TARGET_VELOCITY
+        None => (0, 0.0),  // MODE_MAX_EFFORT
+    };
+    // Without --csv the trace is still sampled (the node's path needs a rate), sparsely.
+    let rate = if c.csv.is_some() { c.rate } else { 100.0 };
+    let request = JumpRequest::new(mode, target, 1, c.auto_precharge, rate)?;
+    let actuator = SimulatedActuator { options: *opts };
+    let run = actuator.jump(s, &request)?;
+    let h = run.hops.first().ok_or("the jump produced no result")?;
+    if let Some(path) = &c.csv {
+        write_hop_csv(path, &run.trace)?;
+    }
+    if c.json {
+        let mut v = serde_json::to_value(h).map_err(|e| e.to_string())?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("samples");
+            o.insert("mode".into(), serde_json::json!(mode));
+            o.insert("target".into(), serde_json::json!(target));
+        }
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
+    match c.velocity {
+        Some(v) => println!("jump to a takeoff velocity of {v:.4} m/s"),
+        None => println!("jump at full effort"),
+    }
+    println!(
+        "  accumulator        {:.1} mL at {:.2} bar{}",
+        h.accumulator_volume * 1e6,
+        h.precharge_pressure / 1e5,
+        if c.auto_precharge {
+            " (auto precharge)"
+        } else {
+            ""
+        }
+    );
+    println!("  takeoff velocity   {:.4} m/s", h.takeoff_velocity);
+    println!(
+        "  kinetic energy     {:.2} J (work amplification {:.4})",
+        h.kinetic_energy, h.work_amplification
+    );
+    println!(
+        "  ended by           {} at {:.5} s, x = {:.2} mm",
+        h.end_reason,
+        h.separation_time,
+        h.separation_position * 1e3
+    );
+    println!(
+        "  supply energy      {:.2} J (residual {:.2e} J)",
+        h.supply_energy, h.energy_residual
+    );
+    if h.apex_height > 0.0 {
+        println!("  apex height        {:.2} mm", h.apex_height * 1e3);
+    }
+    if let Some(path) = &c.csv {
+        println!(
+            "  trace              {} samples at {} Hz -> {}",
+            run.trace.len(),
+            c.rate,
+            path.display()
+        );
+    }
+    Ok(())
 }
 
 /// `hopper_sim hop`: the leg mounted vertically, `hops` cycles toward the target.
