@@ -29,7 +29,7 @@
 
 use serde::Serialize;
 
-use crate::integrator::{earliest_crossing, Dopri5, Tolerances};
+use crate::integrator::{earliest_crossing, Dopri5, SampleGrid, Tolerances};
 use crate::jump::{EnergyAudit, Sample, SimError, SimOptions, EVENT_TIME_TOL};
 use crate::model::{AccumulatorMode, Actuator, Outputs};
 use crate::params::ActuatorParams;
@@ -512,12 +512,11 @@ pub fn simulate_hops(
     if o0.net_push <= sys.load.mass * lg.g {
         return Err(SimError::NoMotion(o0.net_push - sys.load.mass * lg.g));
     }
-    let dt = opts.sample_rate.map(|r| 1.0 / r);
+    let mut grid = SampleGrid::new(opts.sample_rate);
     let mut trace = Vec::new();
-    if dt.is_some() {
+    if grid.is_some() {
         trace.push(lg.sample(0.0, &y, phase, mode, u));
     }
-    let mut next_sample: u64 = 1;
     let mut results: Vec<HopResult> = Vec::new();
     let mut cur = HopResult::starting(1, 0.0);
     let mut supply_at_push = 0.0;
@@ -575,15 +574,10 @@ pub fn simulate_hops(
             EVENT_TIME_TOL,
         );
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
-        if let Some(dt) = dt {
-            loop {
-                let ts = next_sample as f64 * dt;
-                if ts > t_end {
-                    break;
-                }
-                trace.push(lg.sample(ts, &step.eval(ts), ph, m, uu));
-                next_sample += 1;
-            }
+        if let Some(g) = grid.as_mut() {
+            g.until(t_end, |ts| {
+                trace.push(lg.sample(ts, &step.eval(ts), ph, m, uu))
+            });
         }
         // Peak landing force on the way.
         if ph == Phase::Landing {

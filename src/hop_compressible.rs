@@ -30,7 +30,9 @@
 
 use crate::hop::Target;
 use crate::hop::{HopResult, HopRun, HopSample, LegParams, Orientation, Phase, TakeoffReason};
-use crate::integrator::{earliest_crossing, find_root, RosStep, Rosenbrock, Tolerances};
+use crate::integrator::{
+    earliest_crossing, find_root, RosStep, Rosenbrock, SampleGrid, Tolerances,
+};
 use crate::jump::{EnergyAudit, SimError, SimOptions, EVENT_TIME_TOL};
 use crate::jump_compressible::sample_of;
 use crate::model::compressible::{idx as c, CompressibleActuator, Outputs, State as HState};
@@ -342,7 +344,8 @@ struct Run {
     v_cut: Option<f64>,
     cut_done: bool,
     stepper: Rosenbrock<N, ND>,
-    next_sample: u64,
+    /// The trace's sample times still to come.
+    grid: Option<SampleGrid>,
     impact: f64,
     cur: HopResult,
     supply_at_push: f64,
@@ -417,7 +420,7 @@ impl Run {
             v_cut: None,
             cut_done: false,
             stepper: Rosenbrock::new(tol, opts.max_step),
-            next_sample: 1,
+            grid: SampleGrid::new(opts.sample_rate),
             impact: 0.0,
             cur: HopResult::starting(1, 0.0),
             supply_at_push: 0.0,
@@ -509,13 +512,11 @@ impl Run {
     fn advance(
         &mut self,
         lg: &Leg,
-        opts: &SimOptions,
         until: Until,
         t_limit: f64,
         mut trace: Option<&mut Vec<HopSample>>,
         mut record: Option<&mut Vec<Snapshot>>,
     ) -> Result<Outcome, SimError> {
-        let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
         let mut events = 0usize;
         let mut g_prev: Option<[f64; K]> = None;
         loop {
@@ -547,15 +548,8 @@ impl Run {
                     t_end,
                 });
             }
-            if let (Some(dt), Some(tr)) = (dt_sample, trace.as_deref_mut()) {
-                loop {
-                    let ts = self.next_sample as f64 * dt;
-                    if ts > t_end {
-                        break;
-                    }
-                    tr.push(lg.sample(ts, &step.eval(ts), &ctx));
-                    self.next_sample += 1;
-                }
+            if let (Some(g), Some(tr)) = (self.grid.as_mut(), trace.as_deref_mut()) {
+                g.until(t_end, |ts| tr.push(lg.sample(ts, &step.eval(ts), &ctx)));
             }
             let y_end = if hit.is_some() {
                 step.truncated_state(t_end)
@@ -829,18 +823,18 @@ fn cutoff_for(
     };
     full.start_push(lg, &quiet, None);
     let mut rec = Vec::new();
-    let full_out = full.advance(lg, &quiet, Until::Takeoff, t_limit, None, Some(&mut rec))?;
+    let full_out = full.advance(lg, Until::Takeoff, t_limit, None, Some(&mut rec))?;
     let trial = |vc: f64, until: Until| -> Result<Run, SimError> {
         match cut_point(&rec, vc) {
             Some(mut r) => {
-                r.advance(lg, &quiet, until, t_limit, None, None)?;
+                r.advance(lg, until, t_limit, None, None)?;
                 Ok(r)
             }
             None => {
                 // Never that fast: the full-effort push itself.
                 let mut r = full.clone();
                 if full_out == Outcome::Takeoff && until == Until::Apex {
-                    r.advance(lg, &quiet, until, t_limit, None, None)?;
+                    r.advance(lg, until, t_limit, None, None)?;
                 }
                 Ok(r)
             }
@@ -984,7 +978,7 @@ pub(crate) fn smallest_hop(
     } else {
         Until::Takeoff
     };
-    r.advance(&lg, &quiet, until, quiet.max_time, None, None)?;
+    r.advance(&lg, until, quiet.max_time, None, None)?;
     Ok((r.cur.takeoff_velocity, r.cur.apex_height))
 }
 
@@ -1015,7 +1009,7 @@ pub(crate) fn simulate_hops(
     loop {
         let v_cut = cutoff_for(&lg, &run, target, opts, t_limit, &mut hint, &mut slope)?;
         run.start_push(&lg, opts, v_cut);
-        let out = run.advance(&lg, opts, Until::HopEnd, t_limit, trace.as_mut(), None)?;
+        let out = run.advance(&lg, Until::HopEnd, t_limit, trace.as_mut(), None)?;
         results.push(run.cur);
         if out == Outcome::Ended || results.len() as u32 >= hops {
             break;

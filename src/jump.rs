@@ -12,7 +12,7 @@
 
 use serde::Serialize;
 
-use crate::integrator::{earliest_crossing, Dopri5, Tolerances};
+use crate::integrator::{earliest_crossing, Dopri5, SampleGrid, Tolerances};
 use crate::model::system::{idx, N};
 use crate::model::{AccumulatorMode, Actuator, Outputs, State};
 use crate::params::ActuatorParams;
@@ -369,13 +369,12 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
     };
     let mut stepper = Dopri5::<N>::new(tol, opts.max_step);
     let mut trace = Vec::new();
-    let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
+    let mut grid = SampleGrid::new(opts.sample_rate);
     if let Some(rate) = opts.sample_rate {
         // Rough size: the paper's jumps last ~0.1 s.
         trace.reserve((0.15 * rate) as usize + 1);
         trace.push(sample_of(&sys, 0.0, &y, &o0, mode, u));
     }
-    let mut next_sample: u64 = 1;
     let mut peaks = Peaks::default();
     peaks.update(&sys, &y, &o0);
     let mut events = Vec::new();
@@ -405,17 +404,12 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
 
         // Samples on the uniform grid inside this step.
-        if let Some(dt) = dt_sample {
-            loop {
-                let ts = next_sample as f64 * dt;
-                if ts > t_end {
-                    break;
-                }
+        if let Some(g) = grid.as_mut() {
+            g.until(t_end, |ts| {
                 let ys = step.eval(ts);
                 let o = sys.outputs(&ys, m, u);
                 trace.push(sample_of(&sys, ts, &ys, &o, m, u));
-                next_sample += 1;
-            }
+            });
         }
 
         // Peaks from the step's dense output, so they do not depend on whether (or how
@@ -427,12 +421,27 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
                 let o = sys.outputs(&yp, m, u);
                 [o.force * yp[idx::V], o.p_a, o.p_b, o.p_gas]
             };
+            // A maximum inside the step shows as a midpoint above both ends, or as an end
+            // whose value rises on the way in (a maximum between that end and the midpoint,
+            // which the midpoint alone misses). Golden-section search locates it on that
+            // half of the step (or on the whole step when the midpoint is highest).
             let (a, b) = (step.t0, t_end);
+            let eps = 1e-6 * (b - a);
             let (qa, qb, qm) = (quantities(a), quantities(b), quantities(0.5 * (a + b)));
+            let (mut qa_in, mut qb_in) = (None, None);
             for k in 0..4 {
-                if qm[k] > qa[k].max(qb[k]) {
+                let bracket = if qm[k] > qa[k].max(qb[k]) {
+                    Some((a, b))
+                } else if qb[k] >= qa[k] {
+                    let q_in = *qb_in.get_or_insert_with(|| quantities(b - eps));
+                    (q_in[k] > qb[k]).then_some((0.5 * (a + b), b))
+                } else {
+                    let q_in = *qa_in.get_or_insert_with(|| quantities(a + eps));
+                    (q_in[k] > qa[k]).then_some((a, 0.5 * (a + b)))
+                };
+                if let Some((lo, hi)) = bracket {
                     let tp =
-                        crate::search::golden_max(|tt| quantities(tt)[k], a, b, 1e-4 * (b - a));
+                        crate::search::golden_max(|tt| quantities(tt)[k], lo, hi, 1e-4 * (b - a));
                     let yp = step.eval(tp);
                     peaks.update(&sys, &yp, &sys.outputs(&yp, m, u));
                 }

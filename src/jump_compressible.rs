@@ -15,7 +15,7 @@
 
 use std::cell::RefCell;
 
-use crate::integrator::{earliest_crossing, Rosenbrock, Tolerances};
+use crate::integrator::{earliest_crossing, Rosenbrock, SampleGrid, Tolerances};
 use crate::jump::{
     EndReason, EnergyAudit, Jump, JumpSummary, Sample, SimError, SimOptions, SwitchEvent,
     SwitchKind, EVENT_TIME_TOL,
@@ -188,12 +188,11 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
     });
     let mut stepper = Rosenbrock::<N, ND>::new(tol, opts.max_step);
     let mut trace = Vec::new();
-    let dt_sample = opts.sample_rate.map(|r| 1.0 / r);
+    let mut grid = SampleGrid::new(opts.sample_rate);
     if let Some(rate) = opts.sample_rate {
         trace.reserve((0.15 * rate) as usize + 1);
         trace.push(sample_of(&sys, 0.0, &y, &o0, mode));
     }
-    let mut next_sample: u64 = 1;
     let mut peaks = Peaks::default();
     peaks.update(&sys, &y, mode);
     let mut events = Vec::new();
@@ -256,17 +255,12 @@ pub(crate) fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jum
         );
         let t_end = hit.map_or(step.t1(), |(te, _)| te);
 
-        if let Some(dt) = dt_sample {
-            loop {
-                let ts = next_sample as f64 * dt;
-                if ts > t_end {
-                    break;
-                }
+        if let Some(g) = grid.as_mut() {
+            g.until(t_end, |ts| {
                 let ys = step.eval(ts);
                 let o = sys.outputs(&ys, m);
                 trace.push(sample_of(&sys, ts, &ys, &o, m));
-                next_sample += 1;
-            }
+            });
         }
 
         // Peaks at the step's end and inside it, independent of the trace's sampling.

@@ -337,16 +337,34 @@ proptest! {
 
 #[test]
 fn peaks_do_not_depend_on_sampling() {
-    let plain = simulate(&paper(), &SimOptions::default()).unwrap().summary;
-    for rate in [100.0, 1000.0, 100_000.0] {
-        let traced = simulate(&paper(), &SimOptions::default().with_rate(rate)).unwrap();
-        let s = &traced.summary;
-        assert_eq!(s.peak_power, plain.peak_power);
-        assert_eq!(s.peak_chamber_a_pressure, plain.peak_chamber_a_pressure);
-        assert_eq!(s.peak_chamber_b_pressure, plain.peak_chamber_b_pressure);
-        // And the sampled trace never exceeds them by more than the dense output's error.
-        for x in &traced.trace {
-            assert!(x.power <= s.peak_power * (1.0 + 1e-6));
+    // Several tolerances, so several step sequences: a peak close to a step's end must be
+    // found whatever steps the integrator happens to take.
+    for rtol in [1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
+        let opts = SimOptions {
+            rtol,
+            ..SimOptions::default()
+        };
+        let plain = simulate(&paper(), &opts).unwrap().summary;
+        for rate in [100.0, 1000.0, 100_000.0] {
+            let traced = simulate(&paper(), &opts.with_rate(rate)).unwrap();
+            let s = &traced.summary;
+            assert_eq!(s.peak_power, plain.peak_power);
+            assert_eq!(s.peak_chamber_a_pressure, plain.peak_chamber_a_pressure);
+            assert_eq!(s.peak_chamber_b_pressure, plain.peak_chamber_b_pressure);
+            // And the sampled trace never exceeds them by more than the dense output's
+            // error.
+            for x in &traced.trace {
+                let at = format!("rtol {rtol}, {rate} Hz, t = {} s", x.time);
+                assert!(x.power <= s.peak_power * (1.0 + 1e-6), "power {at}");
+                assert!(
+                    x.p_a <= s.peak_chamber_a_pressure * (1.0 + 1e-6),
+                    "p_a {at}"
+                );
+                assert!(
+                    x.p_b <= s.peak_chamber_b_pressure * (1.0 + 1e-6),
+                    "p_b {at}"
+                );
+            }
         }
     }
 }

@@ -4,6 +4,8 @@
 
 use nalgebra::SVector;
 
+pub use super::control::{StepFailure, Tolerances};
+
 type V<const N: usize> = SVector<f64, N>;
 
 // Nodes and coupling coefficients of the Butcher tableau.
@@ -45,14 +47,6 @@ const D4: f64 = -10690763975.0 / 1880347072.0;
 const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
-
-/// Mixed error tolerance: component i is accepted when its error is below
-/// `atol[i] + rtol*|y_i|`.
-#[derive(Debug, Clone, Copy)]
-pub struct Tolerances<const N: usize> {
-    pub rtol: f64,
-    pub atol: V<N>,
-}
 
 /// One accepted step with its dense output polynomial on [t0, t0 + h].
 #[derive(Debug, Clone, Copy)]
@@ -106,13 +100,6 @@ pub struct Dopri5<const N: usize> {
     pub evaluations: usize,
 }
 
-/// The integrator could not make progress.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepFailure {
-    pub t: f64,
-    pub h: f64,
-}
-
 impl<const N: usize> Dopri5<N> {
     pub fn new(tol: Tolerances<N>, max_step: f64) -> Self {
         Dopri5 {
@@ -132,54 +119,6 @@ impl<const N: usize> Dopri5<N> {
         self.f0 = None;
     }
 
-    fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
-        let mut s = 0.0;
-        for i in 0..N {
-            let sc = self.tol.atol[i] + self.tol.rtol * y0[i].abs().max(y1[i].abs());
-            let r = e[i] / sc;
-            s += r * r;
-        }
-        (s / N as f64).sqrt()
-    }
-
-    /// Hairer's starting step heuristic (Solving ODEs I, II.4).
-    fn initial_step<F: FnMut(f64, &V<N>) -> V<N>>(
-        &mut self,
-        f: &mut F,
-        t: f64,
-        y: &V<N>,
-        f0: &V<N>,
-    ) -> f64 {
-        let sc = |i: usize| self.tol.atol[i] + self.tol.rtol * y[i].abs();
-        let mut d0 = 0.0;
-        let mut d1 = 0.0;
-        for i in 0..N {
-            d0 += (y[i] / sc(i)).powi(2);
-            d1 += (f0[i] / sc(i)).powi(2);
-        }
-        let (d0, d1) = ((d0 / N as f64).sqrt(), (d1 / N as f64).sqrt());
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        let h0 = h0.min(self.max_step);
-        let y1 = y + f0 * h0;
-        let f1 = f(t + h0, &y1);
-        self.evaluations += 1;
-        let mut d2 = 0.0;
-        for i in 0..N {
-            d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);
-        }
-        let d2 = (d2 / N as f64).sqrt() / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(0.2)
-        };
-        (100.0 * h0).min(h1).min(self.max_step)
-    }
-
     /// Takes one accepted step from (t, y), no further than `t_end`.
     pub fn step<F: FnMut(f64, &V<N>) -> V<N>>(
         &mut self,
@@ -193,7 +132,8 @@ impl<const N: usize> Dopri5<N> {
             None => {
                 let k = f(t, y);
                 self.evaluations += 1;
-                self.h = self.initial_step(f, t, y, &k);
+                self.h = self.tol.initial_step(5, self.max_step, f, t, y, &k);
+                self.evaluations += 1;
                 k
             }
         };
@@ -222,7 +162,7 @@ impl<const N: usize> Dopri5<N> {
             let k7 = f(t + h, &y1);
             self.evaluations += 6;
             let e = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
-            let err = self.err_norm(y, &y1, &e);
+            let err = self.tol.err_norm(y, &y1, &e);
             if err <= 1.0 || !err.is_finite() && h <= self.min_step {
                 // Accepted: next step from the usual safety-factor rule.
                 let fac = if err == 0.0 {

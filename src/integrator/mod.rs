@@ -8,10 +8,12 @@
 //! That needs the step, its dense polynomial and the restart under our control, on a
 //! fixed-size stack state with no allocation per step. See README "Numerics".
 
+pub mod control;
 pub mod dopri5;
 pub mod events;
 pub mod rosenbrock;
 
-pub use dopri5::{Dopri5, Step, Tolerances};
+pub use control::{SampleGrid, StepFailure, Tolerances};
+pub use dopri5::{Dopri5, Step};
 pub use events::{earliest_crossing, find_root};
 pub use rosenbrock::{fd_jacobian, RosStep, Rosenbrock};

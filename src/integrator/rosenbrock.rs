@@ -19,7 +19,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::dopri5::{StepFailure, Tolerances};
+use super::control::{StepFailure, Tolerances};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -245,52 +245,6 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
         self.h
     }
 
-    fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
-        let mut s = 0.0;
-        for i in 0..N {
-            let sc = self.tol.atol[i] + self.tol.rtol * y0[i].abs().max(y1[i].abs());
-            let r = e[i] / sc;
-            s += r * r;
-        }
-        (s / N as f64).sqrt()
-    }
-
-    /// Hairer's starting step (Solving ODEs I, II.4) for a method of order 3.
-    fn initial_step<F: FnMut(f64, &V<N>) -> V<N>>(
-        &mut self,
-        f: &mut F,
-        t: f64,
-        y: &V<N>,
-        f0: &V<N>,
-    ) -> f64 {
-        let sc = |i: usize| self.tol.atol[i] + self.tol.rtol * y[i].abs();
-        let (mut d0, mut d1) = (0.0, 0.0);
-        for i in 0..N {
-            d0 += (y[i] / sc(i)).powi(2);
-            d1 += (f0[i] / sc(i)).powi(2);
-        }
-        let (d0, d1) = ((d0 / N as f64).sqrt(), (d1 / N as f64).sqrt());
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        let h0 = h0.min(self.max_step);
-        let f1 = f(t + h0, &(y + f0 * h0));
-        self.evaluations += 1;
-        let mut d2 = 0.0;
-        for i in 0..N {
-            d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);
-        }
-        let d2 = (d2 / N as f64).sqrt() / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 4.0)
-        };
-        (100.0 * h0).min(h1).min(self.max_step)
-    }
-
     /// One RODAS3 step of size h from (t, y) with Jacobian `jac` and f0 = f(t, y); returns
     /// y1 and the error estimate, or None when the iteration matrix is singular.
     #[allow(clippy::too_many_arguments)]
@@ -401,7 +355,8 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
             None => {
                 let k = f(t, y);
                 self.evaluations += 1;
-                self.h = self.initial_step(f, t, y, &k);
+                self.h = self.tol.initial_step(4, self.max_step, f, t, y, &k);
+                self.evaluations += 1;
                 k
             }
         };
@@ -426,7 +381,7 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
             }
             let res = self.attempt(f, t, y, &f0, &j, &dfdt, h);
             let err = match &res {
-                Some((y1, e)) => self.err_norm(y, y1, e),
+                Some((y1, e)) => self.tol.err_norm(y, y1, e),
                 None => f64::INFINITY,
             };
             if err <= 1.0 {

@@ -1,0 +1,134 @@
+//! What both steppers share: the error tolerances, the scaled error norm, Hairer's
+//! starting step, and the uniform sample grid laid over accepted steps.
+
+use nalgebra::SVector;
+
+type V<const N: usize> = SVector<f64, N>;
+
+/// Mixed error tolerance: component i is accepted when its error is below
+/// `atol[i] + rtol*|y_i|`.
+#[derive(Debug, Clone, Copy)]
+pub struct Tolerances<const N: usize> {
+    pub rtol: f64,
+    pub atol: V<N>,
+}
+
+/// The integrator could not make progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepFailure {
+    pub t: f64,
+    pub h: f64,
+}
+
+impl<const N: usize> Tolerances<N> {
+    /// RMS of the error estimate `e`, each component scaled by
+    /// `atol[i] + rtol*max(|y0_i|, |y1_i|)`; a step is accepted when this is <= 1.
+    pub fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
+        let mut s = 0.0;
+        for i in 0..N {
+            let sc = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
+            let r = e[i] / sc;
+            s += r * r;
+        }
+        (s / N as f64).sqrt()
+    }
+
+    /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
+    /// method whose local error goes as h^`error_power` (DOPRI5: 5, RODAS3: 4). Costs one
+    /// evaluation of `f`.
+    pub fn initial_step<F: FnMut(f64, &V<N>) -> V<N>>(
+        &self,
+        error_power: u32,
+        max_step: f64,
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+    ) -> f64 {
+        let sc = |i: usize| self.atol[i] + self.rtol * y[i].abs();
+        let (mut d0, mut d1) = (0.0, 0.0);
+        for i in 0..N {
+            d0 += (y[i] / sc(i)).powi(2);
+            d1 += (f0[i] / sc(i)).powi(2);
+        }
+        let (d0, d1) = ((d0 / N as f64).sqrt(), (d1 / N as f64).sqrt());
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let h0 = h0.min(max_step);
+        let f1 = f(t + h0, &(y + f0 * h0));
+        let mut d2 = 0.0;
+        for i in 0..N {
+            d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);
+        }
+        let d2 = (d2 / N as f64).sqrt() / h0;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / f64::from(error_power))
+        };
+        (100.0 * h0).min(h1).min(max_step)
+    }
+}
+
+/// Sample times k*dt, k = 1, 2, ... (t = 0 is sampled before the first step), handed out
+/// step by step so a trace is uniform whatever steps the integrator takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleGrid {
+    dt: f64,
+    next: u64,
+}
+
+impl SampleGrid {
+    /// A grid at `rate` (Hz), or none.
+    pub fn new(rate: Option<f64>) -> Option<Self> {
+        rate.map(|r| SampleGrid {
+            dt: 1.0 / r,
+            next: 1,
+        })
+    }
+
+    /// Calls `f(t)` for every grid time not yet handed out up to and including `t_end`.
+    #[inline]
+    pub fn until(&mut self, t_end: f64, mut f: impl FnMut(f64)) {
+        loop {
+            let ts = self.next as f64 * self.dt;
+            if ts > t_end {
+                return;
+            }
+            f(ts);
+            self.next += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_hands_out_each_time_once_in_order() {
+        let mut g = SampleGrid::new(Some(1000.0)).unwrap();
+        let mut got = Vec::new();
+        for t_end in [0.0005, 0.0021, 0.0021, 0.004] {
+            g.until(t_end, |t| got.push(t));
+        }
+        assert_eq!(got, vec![0.001, 0.002, 0.003, 0.004]);
+        assert!(SampleGrid::new(None).is_none());
+    }
+
+    #[test]
+    fn err_norm_is_the_scaled_rms() {
+        let tol = Tolerances::<2> {
+            rtol: 0.1,
+            atol: V::<2>::new(1.0, 0.0),
+        };
+        let y0 = V::<2>::new(0.0, 10.0);
+        let y1 = V::<2>::new(0.0, -20.0);
+        // Scales 1 and 0.1*20 = 2: errors 1 and 2 are both at the limit.
+        let e = V::<2>::new(1.0, 2.0);
+        assert!((tol.err_norm(&y0, &y1, &e) - 1.0).abs() < 1e-15);
+    }
+}
