@@ -428,16 +428,21 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             let (a, b) = (step.t0, t_end);
             let eps = 1e-6 * (b - a);
             let (qa, qb, qm) = (quantities(a), quantities(b), quantities(0.5 * (a + b)));
+            // The slope at an end is only probed when that end is at or above the peak so
+            // far: a maximum near the end of a step must then be the new peak.
+            let so_far = [peaks.power, peaks.p_a, peaks.p_b, peaks.p_gas];
             let (mut qa_in, mut qb_in) = (None, None);
             for k in 0..4 {
                 let bracket = if qm[k] > qa[k].max(qb[k]) {
                     Some((a, b))
-                } else if qb[k] >= qa[k] {
+                } else if qb[k] > qa[k] && qb[k] >= so_far[k] {
                     let q_in = *qb_in.get_or_insert_with(|| quantities(b - eps));
                     (q_in[k] > qb[k]).then_some((0.5 * (a + b), b))
-                } else {
+                } else if qa[k] > qb[k] && qa[k] >= so_far[k] {
                     let q_in = *qa_in.get_or_insert_with(|| quantities(a + eps));
                     (q_in[k] > qa[k]).then_some((a, 0.5 * (a + b)))
+                } else {
+                    None
                 };
                 if let Some((lo, hi)) = bracket {
                     let tp =
