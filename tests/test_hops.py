@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from conftest import JumpCommand, PistonState, wait_for
+from conftest import JumpCommand, PistonState, isclose, sim_jump, wait_for
 
 G = 9.80665
 
@@ -66,10 +66,20 @@ def test_target_velocity_and_auto_precharge(start_node):
     h = start_node("-p", "real_time_factor:=0")
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_VELOCITY, target=0.9)
     assert r.success and abs(r.takeoff_velocity - 0.9) < 0.009, r
+    # `hopper_sim jump --velocity` is the same command offline: the same numbers.
+    sim = sim_jump("--velocity", "0.9")
+    if sim is not None:
+        assert sim["end_reason"] == "valve_cutoff" == r.end_reason
+        for field in ("takeoff_velocity", "kinetic_energy", "supply_energy", "separation_time"):
+            assert isclose(getattr(r, field), sim[field], rel=1e-9), field
     # auto_precharge: the max-effort jump at the optimal precharge for this volume.
     r, *_ = h.jump(auto_precharge=True)
     assert r.success and abs(r.precharge_pressure - 92.39e5) < 0.5e5, r
     assert 1.66 <= r.work_amplification <= 1.70
+    sim = sim_jump("--auto-precharge")
+    if sim is not None:
+        assert sim["precharge_pressure"] == r.precharge_pressure
+        assert isclose(r.kinetic_energy, sim["kinetic_energy"], rel=1e-9)
 
 
 def test_compressible_leg_target_height_hops(start_node):
