@@ -5,7 +5,7 @@ std_msgs/Header header
 uint32 jump_id                # 0 for a refused command
 bool success
 string message                # reason when refused; summary when done
-string end_reason             # "separation" or "stroke_end" (empty when refused)
+string end_reason             # "separation", "stroke_end" or "valve_cutoff" (target modes); empty when refused
 float64 takeoff_velocity      # load velocity at separation / stroke end (m/s)
 float64 kinetic_energy        # 0.5*m*v^2 at takeoff (J)
 float64 supply_energy         # integral of p_s*q_v (J)
