@@ -9,8 +9,10 @@ and other ROS graphs on the machine don't interfere.
 
 import math
 import os
+import queue
 import signal
 import subprocess
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -21,6 +23,7 @@ try:
     import rclpy
     from hopper_actuator.msg import Flows, JumpCommand, JumpResult, PistonState, Pressures
     from hopper_actuator.srv import OptimizePrecharge
+    from rclpy.exceptions import InvalidHandle
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -64,7 +67,12 @@ def wait_for(predicate, timeout, what, interval=0.01):
 
 
 class Ros:
-    """One rclpy context on the test domain, spun by a background executor."""
+    """One rclpy context on the test domain, spun by a background executor.
+
+    Nodes are removed and destroyed by the spin thread itself, between two spins:
+    destroying a node while the executor builds its wait set from that node's entities
+    raises InvalidHandle inside spin_once, which would end the spin thread and silently
+    stop every later callback of the session."""
 
     def __init__(self, single_threaded=False):
         self.context = rclpy.context.Context()
@@ -75,12 +83,32 @@ class Ros:
             self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
         self.count = 0
         self._stop = False
+        self._removals = queue.Queue()  # (node, threading.Event)
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self):
         while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
+            self._apply_removals()
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except InvalidHandle:
+                # A callback of an entity destroyed after the wait (by rclpy itself,
+                # e.g. a client's future); the next spin builds a fresh wait set.
+                continue
+        self._apply_removals()
+
+    def _apply_removals(self):
+        while True:
+            try:
+                node, done = self._removals.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self.executor.remove_node(node)
+                node.destroy_node()
+            finally:
+                done.set()
 
     def new_node(self, prefix="hopper_test"):
         self.count += 1
@@ -89,8 +117,18 @@ class Ros:
         return node
 
     def remove_node(self, node):
-        self.executor.remove_node(node)
-        node.destroy_node()
+        if threading.current_thread() is self._thread or not self._thread.is_alive():
+            self.executor.remove_node(node)
+            node.destroy_node()
+            return
+        done = threading.Event()
+        self._removals.put((node, done))
+        self.executor.wake()
+        if not done.wait(timeout=10):
+            raise AssertionError("the rclpy spin thread did not remove the node within 10 s")
+
+    def spinning(self):
+        return self._thread.is_alive()
 
     def shutdown(self):
         self._stop = True
@@ -141,9 +179,10 @@ class HopperNode:
         args = [str(NODE_BIN)]
         if ros_args:
             args += ["--ros-args", *ros_args]
-        self.proc = subprocess.Popen(
-            args, env=full_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-        )
+        # The node's output goes to a file, not a pipe: a pipe nobody reads until the
+        # node stops fills after ~64 KiB of log lines and then blocks the node.
+        self.log = tempfile.TemporaryFile(mode="w+", prefix="hopper_node_", suffix=".log")
+        self.proc = subprocess.Popen(args, env=full_env, stdout=self.log, stderr=subprocess.STDOUT, text=True)
         self.node = ros.new_node()
         n = self.node
         self.pressures = Recorder(n, Pressures, f"{self.ns}/pressures", STATE_QOS)
@@ -157,14 +196,14 @@ class HopperNode:
             self.wait_ready()
         except BaseException:
             self.proc.kill()
-            self.proc.communicate()
+            self.proc.wait()
             ros.remove_node(self.node)
             raise
 
     def wait_ready(self, timeout=15.0):
         def ready():
             if self.proc.poll() is not None:
-                raise AssertionError(f"hopper_node exited with {self.proc.returncode}: {self.proc.stderr.read()}")
+                raise AssertionError(f"hopper_node exited with {self.proc.returncode}:\n{self.output()}")
             return (
                 self.jump_pub.get_subscription_count() > 0
                 and self.pressures.sub.get_publisher_count() > 0
@@ -192,8 +231,27 @@ class HopperNode:
         cmd.auto_precharge = auto_precharge
         self.jump_pub.publish(cmd)
 
+    def output(self):
+        """What the node has printed so far (its log lines)."""
+        self.log.flush()
+        self.log.seek(0)
+        return self.log.read()
+
+    def wait(self, predicate, timeout, what):
+        """wait_for, with what a failure needs to be understood: the counts received,
+        whether rclpy is still spinning, and the node's log."""
+        try:
+            wait_for(predicate, timeout, what)
+        except AssertionError as e:
+            counts = {r: len(getattr(self, r)) for r in ("pressures", "flows", "piston", "results")}
+            tail = "\n".join(self.output().splitlines()[-30:])
+            raise AssertionError(
+                f"{e}; received {counts}; rclpy spin thread alive: {self.ros.spinning()}; "
+                f"hopper_node running: {self.proc.poll() is None}; its last log lines:\n{tail}"
+            ) from None
+
     def wait_results(self, n, timeout=10.0):
-        wait_for(lambda: len(self.results) >= n, timeout, f"{n} JumpResult(s)")
+        self.wait(lambda: len(self.results) >= n, timeout, f"{n} JumpResult(s)")
         return self.results.snapshot()
 
     def jump(self, timeout=10.0, **kw):
@@ -203,7 +261,7 @@ class HopperNode:
         result = self.wait_results(1, timeout)[-1]
         if result.success:
             n = result.sample_count
-            wait_for(
+            self.wait(
                 lambda: min(len(self.pressures), len(self.flows), len(self.piston)) >= n,
                 timeout,
                 f"{n} samples on each state stream",
@@ -220,18 +278,20 @@ class HopperNode:
         return fut.result()
 
     def stop(self, sig=signal.SIGINT, timeout=10.0):
-        """Stops the node with `sig`; returns (exit code, stderr)."""
+        """Stops the node with `sig`; returns (exit code, everything it printed)."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
         try:
-            _, err = self.proc.communicate(timeout=timeout)
+            self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            _, err = self.proc.communicate()
+            self.proc.wait()
             raise AssertionError(f"hopper_node did not exit within {timeout} s of {sig!r}")
         finally:
             self.ros.remove_node(self.node)
-        return self.proc.returncode, err
+        out = self.output()
+        self.log.close()
+        return self.proc.returncode, out
 
 
 @pytest.fixture(scope="session")
