@@ -1,27 +1,25 @@
 //! Five hops of the vertical leg at max effort, and a 0.05 m target-height hop.
 //!   cargo run --release --example hops [-- compressible | all]
 //! `compressible` switches oil compressibility on, `all` every fidelity effect
-//! (0.5 % air, 150 Hz spool, inlet throttle, leakage).
-use hopper_actuator::fidelity::FidelityParams;
+//! (0.5 % air, 150 Hz spool, inlet throttle, leakage); the settings are
+//! `hopper_actuator::golden`'s, which tests/golden.json pins.
+use hopper_actuator::golden::{hop_fidelities, hop_options};
 use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Target};
 use hopper_actuator::jump::SimOptions;
 use hopper_actuator::ActuatorParams;
 
 fn main() {
     let mut p = ActuatorParams::default();
-    match std::env::args().nth(1).as_deref() {
-        None | Some("paper") => {}
-        Some("compressible") => p.fidelity = FidelityParams::compressible(),
-        Some("all") => {
-            let f = &mut p.fidelity;
-            *f = FidelityParams::compressible();
-            f.compressibility.air_fraction = 0.005;
-            f.spool.enabled = true;
-            f.accumulator_throttle.enabled = true;
-            f.leakage.enabled = true;
-        }
-        Some(other) => {
-            eprintln!("hops: unknown fidelity '{other}' (paper, compressible or all)");
+    let arg = std::env::args().nth(1);
+    let fidelity = match arg.as_deref() {
+        None => "paper",
+        Some("all") => "all_effects",
+        Some(other) => other,
+    };
+    match hop_fidelities().iter().find(|(key, _)| *key == fidelity) {
+        Some((_, f)) => p.fidelity = *f,
+        None => {
+            eprintln!("hops: unknown fidelity '{fidelity}' (paper, compressible or all)");
             std::process::exit(2);
         }
     }
@@ -30,14 +28,7 @@ fn main() {
         ..LegParams::default()
     };
     for (target, n) in [(Target::MaxEffort, 5), (Target::Height(0.05), 3)] {
-        let run = simulate_hops(
-            &p,
-            &leg,
-            target,
-            n,
-            &SimOptions::default().with_rate(1000.0),
-        )
-        .unwrap();
+        let run = simulate_hops(&p, &leg, target, n, &hop_options()).unwrap();
         println!(
             "{target:?}: {} hops, end {:.3} s, residual {:.2e} J of {:.1} J, impacts {:.2} J",
             run.hops.len(),

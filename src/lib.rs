@@ -7,6 +7,7 @@
 pub mod actuator;
 pub mod config;
 pub mod fidelity;
+pub mod golden;
 pub mod hop;
 mod hop_compressible;
 pub mod integrator;

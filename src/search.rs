@@ -81,13 +81,77 @@ mod tests {
     fn finds_maxima() {
         let x = golden_max(|x| -(x - 0.3) * (x - 0.3), 0.0, 1.0, 1e-9);
         assert!((x - 0.3).abs() < 1e-8);
+        // At either end of the interval too.
+        let x = golden_max(|x| x, 0.0, 1.0, 1e-9);
+        assert!(x > 1.0 - 1e-9 && x <= 1.0, "{x}");
+        let x = golden_max(|x| -x, 0.0, 1.0, 1e-9);
+        assert!((0.0..1e-9).contains(&x), "{x}");
         // Two humps: the scan finds the higher one.
         let f = |x: f64| -> Result<f64, ()> {
             Ok((-(x - 1.0).powi(2)).exp() + 2.0 * (-(x - 4.0).powi(2)).exp())
         };
         let (x, v, n) = scan_golden_max(f, 0.0, 5.0, 11, 1e-6).unwrap();
-        assert!((x - 4.0).abs() < 1e-3 && v > 2.0 && n > 11);
+        // The higher hump's top, to the bracket (the other hump shifts it off 4 by 2e-4).
+        assert!((x - 4.0).abs() < 1e-3 && v > 2.0 && n > 11, "{x} {v} {n}");
+        assert!(
+            v >= f(x - 2e-6).unwrap() && v >= f(x + 2e-6).unwrap(),
+            "{x}"
+        );
+        assert_eq!(v, f(x).unwrap());
         // Errors propagate.
         assert!(scan_golden_max(|_| Err::<f64, _>("no"), 0.0, 1.0, 5, 1e-3).is_err());
+    }
+
+    #[test]
+    fn golden_section_shrinks_by_the_golden_ratio() {
+        // Each evaluation after the first two shrinks the bracket by r = 0.618..., so a
+        // bracket of 1 reaches 1e-6 after 2 + ceil(ln(1e-6)/ln(r)) = 2 + 29 evaluations.
+        let mut calls = 0;
+        let (x, v, n) = golden(
+            |x| {
+                calls += 1;
+                Ok::<f64, ()>(-(x - 0.3f64).powi(2))
+            },
+            0.0,
+            1.0,
+            1e-6,
+        )
+        .unwrap();
+        assert_eq!((n, calls), (31, 31));
+        assert!((x - 0.3).abs() < 1e-6, "{x}");
+        assert_eq!(v, -(x - 0.3f64).powi(2));
+    }
+
+    #[test]
+    fn scan_brackets_around_its_best_point_and_keeps_it_when_better() {
+        // The best grid point of 0..=10 (step 1) is 7; the bracket is [6, 8].
+        let mut seen = Vec::new();
+        let (x, _, n) = scan_golden_max(
+            |x| {
+                seen.push(x);
+                Ok::<f64, ()>(-(x - 7.2f64).powi(2))
+            },
+            0.0,
+            10.0,
+            11,
+            1e-3,
+        )
+        .unwrap();
+        assert!((x - 7.2).abs() < 1e-3, "{x}");
+        assert_eq!(n, seen.len());
+        assert!(seen[11..].iter().all(|&t| (6.0..=8.0).contains(&t)));
+        // Next to a feasibility edge (-inf beyond 3): the grid point at the edge is kept.
+        let (x, v, _) = scan_golden_max(
+            |x| Ok::<f64, ()>(if x <= 3.0 { x } else { f64::NEG_INFINITY }),
+            0.0,
+            10.0,
+            11,
+            1e-3,
+        )
+        .unwrap();
+        assert!(x <= 3.0 && x > 3.0 - 1e-3 && v == x, "{x} {v}");
+        // n below 3 is raised to 3.
+        let (_, _, n) = scan_golden_max(|x| Ok::<f64, ()>(-x * x), -1.0, 1.0, 1, 1.0).unwrap();
+        assert!(n >= 3);
     }
 }

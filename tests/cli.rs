@@ -1,6 +1,12 @@
-//! `hopper_sim` as a user runs it.
+//! `hopper_sim` as a user runs it. The code's own numbers are compared with
+//! tests/golden.json; accuracy bounds sit at a few times the error the code achieves (the
+//! measured figure is in a comment).
+
+mod common;
 
 use std::process::Command;
+
+use common::golden;
 
 fn sim(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
@@ -39,7 +45,18 @@ fn jump_json_has_the_documented_fields() {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["end_reason"], "separation");
-    assert!((v["takeoff_velocity"].as_f64().unwrap() - 1.152).abs() < 5e-4);
+    // The paper-fidelity jump, 1.1518 m/s and 132.66 J.
+    let num = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap();
+    golden::assert_near(
+        num(&v, "takeoff_velocity"),
+        "paper.accumulator_40ml.takeoff_velocity",
+    );
+    golden::assert_near(
+        num(&v, "kinetic_energy"),
+        "paper.accumulator_40ml.kinetic_energy",
+    );
+    // Measured: residual 1.3e-10 of the supply.
+    assert!(num(&v, "energy_residual").abs() < 1e-9 * num(&v, "supply_energy"));
     assert_eq!(v["precharge_pressure"].as_f64().unwrap(), 92.3e5);
     assert_eq!(v["accumulator_volume"].as_f64().unwrap(), 40e-6);
     let none = json(&["jump", "--no-accumulator", "--json"]);
@@ -74,9 +91,10 @@ fn units_on_flags() {
         "--json",
     ]);
     let e = |v: &serde_json::Value| v["kinetic_energy"].as_f64().unwrap();
-    // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only.
-    assert!((e(&a) - e(&b)).abs() < 1e-9 * e(&a));
-    assert!((e(&a) - e(&c)).abs() < 1e-9 * e(&a));
+    // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only: measured 8.6e-16
+    // relative.
+    assert!((e(&a) - e(&b)).abs() < 1e-14 * e(&a));
+    assert!((e(&a) - e(&c)).abs() < 1e-14 * e(&a));
     let other = json(&["jump", "--precharge", "120bar", "--json"]);
     assert!(other["kinetic_energy"].as_f64().unwrap() < a["kinetic_energy"].as_f64().unwrap());
 }
@@ -93,7 +111,15 @@ fn params_file_is_the_default() {
 #[test]
 fn optimize_and_sweep() {
     let o = json(&["optimize", "--volume", "40mL", "--json"]);
-    assert!((o["optimal_precharge"].as_f64().unwrap() - 92.3e5).abs() < 0.5e5);
+    // 92.39 bar (the paper's 92.3 bar).
+    golden::assert_near(
+        o["optimal_precharge"].as_f64().unwrap(),
+        "optimize.volume_40ml.optimal_precharge",
+    );
+    golden::assert_near(
+        o["work_amplification"].as_f64().unwrap(),
+        "optimize.volume_40ml.work_amplification",
+    );
     let csv = std::env::temp_dir().join(format!("hopper_sweep_{}.csv", std::process::id()));
     let (code, _, err) = sim(&[
         "sweep",
@@ -166,14 +192,21 @@ fn plot_draws_the_paper_figures_and_the_hop_cycle() {
 
 #[test]
 fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
-    for extra in [
-        vec![],
-        vec![
-            "-p",
-            "fidelity.compressibility.enabled:=true",
-            "-p",
-            "fidelity.spool.enabled:=true",
-        ],
+    // (extra arguments, apex bound, residual bound): measured |apex - target| 3.3e-13 m
+    // and residual 2.3e-10 of the supply at paper fidelity; 1.3e-6 m and 8.1e-8 with
+    // compressible oil and the spool.
+    for (extra, apex_tol, residual_tol) in [
+        (vec![], 3e-12, 2e-9),
+        (
+            vec![
+                "-p",
+                "fidelity.compressibility.enabled:=true",
+                "-p",
+                "fidelity.spool.enabled:=true",
+            ],
+            1e-5,
+            5e-7,
+        ),
     ] {
         let mut args = vec!["hop", "--hops", "3", "--height", "30mm", "--json"];
         args.extend(&extra);
@@ -182,7 +215,7 @@ fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
         assert_eq!(hops.len(), 3, "{v}");
         for h in hops {
             let apex = h["apex_height"].as_f64().unwrap();
-            assert!((apex - 0.03).abs() < 1e-3, "{extra:?}: {apex}");
+            assert!((apex - 0.03).abs() < apex_tol, "{extra:?}: {apex}");
             assert_eq!(h["takeoff_reason"], "valve_cutoff");
         }
         let fidelity = if extra.is_empty() {
@@ -192,7 +225,14 @@ fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
         };
         assert_eq!(v["fidelity"], fidelity);
         let e = &v["energy"];
-        assert!(e["residual"].as_f64().unwrap().abs() < 1e-6 * e["supply"].as_f64().unwrap());
+        let (residual, supply) = (
+            e["residual"].as_f64().unwrap(),
+            e["supply"].as_f64().unwrap(),
+        );
+        assert!(
+            residual.abs() < residual_tol * supply,
+            "{extra:?}: residual {residual} of {supply}"
+        );
     }
     // The trace has the leg's columns, and every phase.
     let csv = std::env::temp_dir().join(format!("hopper_cli_hop_{}.csv", std::process::id()));
@@ -236,10 +276,9 @@ fn param_overrides_switch_the_fidelity_of_a_jump() {
         paper["takeoff_velocity"].as_f64().unwrap(),
         comp["takeoff_velocity"].as_f64().unwrap(),
     );
-    assert!(
-        (vp - 1.1518).abs() < 1e-3 && (vc - 1.1544).abs() < 1e-3,
-        "{vp} {vc}"
-    );
+    // 1.1518 m/s and 1.1544 m/s.
+    golden::assert_near(vp, "paper.accumulator_40ml.takeoff_velocity");
+    golden::assert_near(vc, "compressible.accumulator_40ml.takeoff_velocity");
 }
 
 #[test]
@@ -253,12 +292,17 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
         let arg = v.to_string();
         let r = json(&["jump", "--velocity", &arg, "--json"]);
         let got = r["takeoff_velocity"].as_f64().unwrap();
-        assert!((got - v).abs() < 0.01 * v, "{v}: {got}");
+        // Measured: <= 1.5e-12 relative.
+        assert!((got - v).abs() < 2e-11 * v, "{v}: {got}");
         assert_eq!(r["end_reason"], "valve_cutoff");
         assert_eq!(r["mode"], 1);
-        // Energy balance of the cut-off push.
+        // Energy balance of the cut-off push: measured <= 1.4e-10 of the supply.
         let supply = r["supply_energy"].as_f64().unwrap();
-        assert!(r["energy_residual"].as_f64().unwrap().abs() < 1e-6 * supply);
+        assert!(r["energy_residual"].as_f64().unwrap().abs() < 1e-9 * supply);
+        if v == 1.0 {
+            // 372.3 J.
+            golden::assert_near(supply, "target.velocity_1ms.supply_energy");
+        }
         // A slower push costs less supply energy than the full one.
         assert!(supply < json(&["jump", "--json"])["supply_energy"].as_f64().unwrap());
     }
@@ -269,11 +313,15 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
         opt["optimal_precharge"].as_f64().unwrap(),
         auto["precharge_pressure"].as_f64().unwrap(),
     );
-    assert!((p_opt - p_auto).abs() < 0.05e5, "{p_opt} {p_auto}");
-    assert!(
-        (auto["kinetic_energy"].as_f64().unwrap() - opt["kinetic_energy"].as_f64().unwrap()).abs()
-            < 1e-3
+    // Measured: the same precharge and energy to the last digits.
+    assert!((p_opt - p_auto).abs() < 1e-9 * p_opt, "{p_opt} {p_auto}");
+    let (e_opt, e_auto) = (
+        opt["kinetic_energy"].as_f64().unwrap(),
+        auto["kinetic_energy"].as_f64().unwrap(),
     );
+    assert!((e_auto - e_opt).abs() < 1e-9 * e_opt, "{e_opt} {e_auto}");
+    golden::assert_near(p_auto, "target.auto_precharge.precharge_pressure");
+    golden::assert_near(e_auto, "target.auto_precharge.kinetic_energy");
     // Out of reach, or not a velocity: the node's reasons, one line.
     let (code, _, err) = sim(&["jump", "--velocity", "1.3"]);
     assert_eq!(code, 1);
@@ -283,7 +331,8 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
     assert!(err.contains("target must be > 0 m/s"), "{err}");
     // Without the accumulator the reach is the valve's alone.
     let r = json(&["jump", "--velocity", "0.8", "--no-accumulator", "--json"]);
-    assert!((r["takeoff_velocity"].as_f64().unwrap() - 0.8).abs() < 0.008);
+    // Measured: 2.4e-12 relative.
+    assert!((r["takeoff_velocity"].as_f64().unwrap() - 0.8).abs() < 2e-11 * 0.8);
     assert_eq!(r["accumulator_enabled"], false);
     let (code, _, err) = sim(&["jump", "--velocity", "1.0", "--no-accumulator"]);
     assert_eq!(code, 1);

@@ -5,8 +5,18 @@ launch_scripts/ros_env.sh`, and a release build (`cargo build --release`).
 The node binary is target/release/hopper_node unless HOPPER_NODE_BIN says otherwise.
 Every test session uses its own ROS_DOMAIN_ID (from the pid, 1..100) so parallel runs
 and other ROS graphs on the machine don't interfere.
+
+HOPPER_REQUIRE_ROS (set by tests/run_all.sh, i.e. in CI): nothing in the rclpy suite
+(the test_*.py files next to this conftest) may be skipped or xfailed. A missing import
+(`require()`) is then a collection error instead of a module skip, a skip or xfail of a
+test is turned into a failure (pytest_runtest_makereport), a module-level skip into a
+collection error (pytest_make_collect_report), and pytest_sessionfinish makes the exit
+status non-zero if any skip or xfail got through anyway. Without it a developer without
+ROS still gets skips, with the reason printed in the summary (`-rsx` is on).
+Subdirectories (tests/reference/, which needs no ROS) keep pytest's ordinary rules.
 """
 
+import importlib
 import math
 import os
 import queue
@@ -19,6 +29,11 @@ from pathlib import Path
 
 import pytest
 
+HERE = Path(__file__).resolve().parent
+# tests/run_all.sh sets HOPPER_REQUIRE_ROS: there a missing environment is a failure,
+# not a skip.
+REQUIRED = bool(os.environ.get("HOPPER_REQUIRE_ROS"))
+
 try:
     import rclpy
     from hopper_actuator.msg import Flows, JumpCommand, JumpResult, PistonState, Pressures
@@ -28,7 +43,7 @@ try:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     ROS_MISSING = None
-except ImportError as e:  # the test modules skip themselves
+except ImportError as e:  # the test modules skip themselves (or fail, under HOPPER_REQUIRE_ROS)
     ROS_MISSING = f"{e}: source launch_scripts/ros_env.sh (after bash launch_scripts/setup_ros_env.sh)"
 
 REPO = Path(__file__).resolve().parent.parent
@@ -294,15 +309,144 @@ class HopperNode:
         return self.proc.returncode, out
 
 
+def missing(reason):
+    """Something the suite needs is not there: a failure under HOPPER_REQUIRE_ROS, a skip
+    (with `reason` in the summary) for a developer without it."""
+    if REQUIRED:
+        pytest.fail(f"{reason} [HOPPER_REQUIRE_ROS is set: this is a failure, not a skip]", pytrace=False)
+    pytest.skip(reason)
+
+
+def require(module, hint="source launch_scripts/ros_env.sh (after bash launch_scripts/setup_ros_env.sh)"):
+    """`import module` for a test module's top level, instead of pytest.importorskip: under
+    HOPPER_REQUIRE_ROS a missing module raises ImportError, which is a collection error
+    (pytest exits non-zero); otherwise the whole module is skipped with the reason.
+    HOPPER_TEST_HIDE_MODULES=a,b (comma-separated) makes these modules count as missing,
+    to check that this really fails."""
+    try:
+        if module in os.environ.get("HOPPER_TEST_HIDE_MODULES", "").split(","):
+            raise ImportError(f"No module named {module!r} (hidden by HOPPER_TEST_HIDE_MODULES)")
+        return importlib.import_module(module)
+    except ImportError as e:
+        reason = f"{module} missing ({e}): {hint}"
+        if REQUIRED:
+            raise ImportError(f"{reason} [HOPPER_REQUIRE_ROS is set: a missing dependency fails the run]") from e
+        pytest.skip(reason, allow_module_level=True)
+
+
+def node_binary():
+    """NODE_BIN, which must exist (missing(): fail under HOPPER_REQUIRE_ROS, else skip)."""
+    if not NODE_BIN.exists():
+        missing(f"{NODE_BIN} missing: cargo build --release --bins")
+    return NODE_BIN
+
+
+def sim_binary():
+    """SIM_BIN: the node-vs-CLI checks need it, so a missing hopper_sim fails the test
+    (with or without HOPPER_REQUIRE_ROS; `cargo build --release --bins` builds both)."""
+    assert SIM_BIN.exists(), f"{SIM_BIN} missing: cargo build --release --bins (the node-vs-CLI checks need it)"
+    return SIM_BIN
+
+
+# ---------------------------------------------------------------- HOPPER_REQUIRE_ROS hooks
+
+pytest_plugins = ["pytester"]  # tests/test_node.py checks these hooks in a child pytest
+
+_NOT_RUN = []  # (nodeid, what, reason): skips and xfails seen while REQUIRED
+_ROOT = [HERE.parent]  # the session's rootdir (report node ids are relative to it)
+
+
+def _strict(path):
+    """Every test module under this directory, tests/reference/ included."""
+    if not REQUIRED or path is None:
+        return False
+    path = Path(path).resolve()
+    return path.suffix == ".py" and path.is_relative_to(HERE)
+
+
+def _reason(longrepr):
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:  # (path, lineno, message)
+        longrepr = longrepr[2]
+    return str(longrepr).removeprefix("Skipped: ")
+
+
+@pytest.hookimpl(tryfirst=True)  # before the terminal reporter reads reportchars
+def pytest_configure(config):
+    _ROOT[0] = Path(config.rootpath)
+    if not REQUIRED:
+        # Print every skip and xfail reason in the summary, so none goes unnoticed.
+        chars = config.option.reportchars or ""
+        for c in "sx":
+            if c not in chars and "a" not in chars and "A" not in chars:
+                chars += c
+        config.option.reportchars = chars
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_make_collect_report(collector):
+    """A module-level skip (importorskip, pytest.skip(allow_module_level=True)) of the
+    rclpy suite becomes a collection error while REQUIRED."""
+    rep = yield
+    if rep.skipped and _strict(getattr(collector, "path", None)):
+        reason = _reason(rep.longrepr)
+        _NOT_RUN.append((rep.nodeid, "collection skipped", reason))
+        rep.outcome = "failed"
+        rep.longrepr = f"HOPPER_REQUIRE_ROS is set, but {rep.nodeid} was skipped at collection: {reason}"
+    return rep
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item, call):
+    """A skipped or xfailed (or xpassed) test of the rclpy suite fails while REQUIRED."""
+    rep = yield
+    if _strict(getattr(item, "path", None)):
+        what = None
+        if hasattr(rep, "wasxfail"):
+            what, reason = ("xfailed" if rep.skipped else "xpassed"), rep.wasxfail
+            del rep.wasxfail
+        elif rep.skipped:
+            what, reason = "skipped", _reason(rep.longrepr)
+        if what:
+            _NOT_RUN.append((rep.nodeid, what, reason))
+            rep.outcome = "failed"
+            rep.longrepr = f"HOPPER_REQUIRE_ROS is set, but this test was {what} ({rep.when}): {reason}"
+    return rep
+
+
+def _record(report):
+    # Anything that still reaches the log as skipped/xfailed (e.g. made by another
+    # plugin after the wrappers above) is counted for pytest_sessionfinish.
+    if not REQUIRED or not (report.skipped or hasattr(report, "wasxfail")):
+        return
+    if report.nodeid and _strict(_ROOT[0] / report.nodeid.split("::")[0]):
+        _NOT_RUN.append((report.nodeid, "skipped/xfailed", _reason(report.longrepr)))
+
+
+def pytest_runtest_logreport(report):
+    _record(report)
+
+
+def pytest_collectreport(report):
+    _record(report)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if REQUIRED and _NOT_RUN and session.exitstatus == pytest.ExitCode.OK:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    if REQUIRED and _NOT_RUN:
+        terminalreporter.section("HOPPER_REQUIRE_ROS: skipped or xfailed, counted as failures", red=True)
+        for nodeid, what, reason in dict.fromkeys(_NOT_RUN):
+            terminalreporter.line(f"{nodeid}: {what}: {reason}")
+
+
 @pytest.fixture(scope="session")
 def ros():
-    # tests/run_all.sh sets HOPPER_REQUIRE_ROS: there a missing environment is a failure,
-    # not a skip.
-    required = bool(os.environ.get("HOPPER_REQUIRE_ROS"))
     if ROS_MISSING:
-        (pytest.fail if required else pytest.skip)(ROS_MISSING)
-    if not NODE_BIN.exists():
-        (pytest.fail if required else pytest.skip)(f"{NODE_BIN} missing: cargo build --release")
+        missing(ROS_MISSING)
+    node_binary()
     r = Ros(single_threaded=True)
     yield r
     r.shutdown()
@@ -335,13 +479,11 @@ def hopper(start_node):
 
 
 def sim_jump(*args):
-    """`hopper_sim jump --json ARGS` as a dict, or None if hopper_sim is not built."""
+    """`hopper_sim jump --json ARGS` as a dict; fails if hopper_sim is not built."""
     import json
 
-    if not SIM_BIN.exists():
-        return None
     out = subprocess.run(
-        [str(SIM_BIN), "jump", "--json", *args], capture_output=True, text=True, timeout=60
+        [str(sim_binary()), "jump", "--json", *args], capture_output=True, text=True, timeout=60
     )
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)

@@ -1,9 +1,16 @@
 //! The effects beyond the paper (compressible oil, spool dynamics, inlet throttle,
 //! leakage): off = the paper model bit for bit; on = energy closes, converges, stays
 //! stable when stiff, and moves toward the paper's co-simulation.
+//!
+//! Accuracy bounds sit at a few times the error the code achieves (the measured figure is
+//! in a comment); the code's own numbers are compared with tests/golden.json.
+
+mod common;
+
+use common::golden;
 
 use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::jump::{simulate, EndReason, JumpSummary, SimOptions, SwitchKind};
+use hopper_actuator::jump::{simulate, EndReason, JumpSummary, Sample, SimOptions, SwitchKind};
 use hopper_actuator::model::ServoValve;
 use hopper_actuator::ActuatorParams;
 
@@ -17,35 +24,27 @@ fn with(f: FidelityParams) -> ActuatorParams {
     p
 }
 
-/// Every effect on at its physical defaults, with 0.5 % entrained air.
-fn all_effects() -> FidelityParams {
-    let mut f = FidelityParams::compressible();
-    f.compressibility.air_fraction = 0.005;
-    f.spool.enabled = true;
-    f.accumulator_throttle.enabled = true;
-    f.leakage.enabled = true;
-    f
-}
+use hopper_actuator::golden::all_effects;
 
-/// Each effect alone on top of compressible oil, then all of them.
+/// Each effect alone on top of compressible oil, then all of them: the fidelity table's
+/// rows (src/golden.rs) but the paper's, the spool's other frequencies and the larger
+/// dead volumes.
 fn effect_cases() -> Vec<(&'static str, FidelityParams)> {
-    let c = FidelityParams::compressible();
-    let mut air = c;
-    air.compressibility.air_fraction = 0.005;
-    let mut spool = c;
-    spool.spool.enabled = true;
-    let mut throttle = c;
-    throttle.accumulator_throttle.enabled = true;
-    let mut leak = c;
-    leak.leakage.enabled = true;
-    vec![
-        ("compressible", c),
-        ("air", air),
-        ("spool", spool),
-        ("throttle", throttle),
-        ("leakage", leak),
-        ("all", all_effects()),
-    ]
+    hopper_actuator::golden::fidelity_rows(&paper())
+        .into_iter()
+        .filter(|r| {
+            [
+                "compressible",
+                "air",
+                "spool_150hz",
+                "throttle",
+                "leakage",
+                "all_effects",
+            ]
+            .contains(&r.key)
+        })
+        .map(|r| (r.key, r.params.fidelity))
+        .collect()
 }
 
 fn opts(rtol: f64) -> SimOptions {
@@ -62,10 +61,17 @@ fn run(p: &ActuatorParams, rtol: f64) -> JumpSummary {
 
 #[test]
 fn all_off_is_the_paper_model_bit_for_bit() {
+    // The paper model at rtol 1e-10 (stiff_rtol does not enter it) is the golden
+    // paper-fidelity jump (1.1518 m/s, 132.66 J).
     let reference = run(&paper(), 1e-10);
-    // The paper-fidelity numbers.
-    assert!((reference.takeoff_velocity - 1.1518).abs() < 1e-4);
-    assert!((reference.kinetic_energy - 132.66).abs() < 0.01);
+    golden::assert_near(
+        reference.takeoff_velocity,
+        "paper.accumulator_40ml.takeoff_velocity",
+    );
+    golden::assert_near(
+        reference.kinetic_energy,
+        "paper.accumulator_40ml.kinetic_energy",
+    );
     // Every effect's values changed, every effect off: nothing may change.
     let mut f = FidelityParams::default();
     f.compressibility.bulk_modulus = 0.7e9;
@@ -86,9 +92,13 @@ fn all_off_is_the_paper_model_bit_for_bit() {
             simulate(&base, &traced).unwrap()
         );
     }
+    // 0.8868 m/s, 78.64 J.
     let none = run(&paper().without_accumulator(), 1e-10);
-    assert!((none.takeoff_velocity - 0.8868).abs() < 1e-4);
-    assert!((none.kinetic_energy - 78.64).abs() < 0.01);
+    golden::assert_near(
+        none.takeoff_velocity,
+        "paper.no_accumulator.takeoff_velocity",
+    );
+    golden::assert_near(none.kinetic_energy, "paper.no_accumulator.kinetic_energy");
     // Parameter files written before the fidelity settings existed read as all off.
     let mut json = serde_json::to_value(paper()).unwrap();
     json.as_object_mut().unwrap().remove("fidelity");
@@ -121,8 +131,10 @@ fn energy_balance_closes_with_each_effect() {
         for p in [with(f), with(f).without_accumulator()] {
             let s = run(&p, 1e-8);
             let e = &s.energy;
+            // Measured at rtol 1e-8: |residual| <= 2.8e-9 of the supply (throttle and
+            // all effects with the accumulator; 3.7e-10 without it).
             assert!(
-                e.residual.abs() < 1e-6 * e.supply,
+                e.residual.abs() < 2e-8 * e.supply,
                 "{name}: residual {} of supply {}",
                 e.residual,
                 e.supply
@@ -145,12 +157,14 @@ fn energy_balance_closes_with_each_effect() {
             } else {
                 assert_eq!(e.inlet_throttling, 0.0);
             }
-            // The compressibility work is small next to the supply: it is the oil held
-            // compressed at separation, less what oil expanding in a larger volume gave
-            // back (it may be < 0).
+            // Plausibility: the compressibility work is small next to the supply: it is the
+            // oil held compressed at separation, less what oil expanding in a larger
+            // volume gave back (it may be < 0). Measured 1.5e-5 .. 7.8e-4 of the supply.
             assert!(
-                e.oil_compression != 0.0 && e.oil_compression.abs() < 1e-2 * e.supply,
-                "{name}"
+                e.oil_compression != 0.0 && e.oil_compression.abs() < 3e-3 * e.supply,
+                "{name}: {} of {}",
+                e.oil_compression,
+                e.supply
             );
         }
     }
@@ -173,8 +187,11 @@ fn converges_as_tolerance_tightens() {
         for w in errs.windows(2) {
             assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{errs:?}");
         }
-        // Tight runs agree to well below the event tolerance the README promises.
-        assert!(errs[2].1 < 1e-9 && errs[2].0 < 1e-7, "{errs:?}");
+        // Measured (compressible; all effects): |dv| 2.3e-5, 3.0e-5 m/s at 1e-5;
+        // 5.8e-8, 2.5e-7 m/s at 1e-7 (the README's "within 2.5e-7 m/s"); 2.9e-10,
+        // 4.4e-10 m/s and |dt_sep| 1.9e-11, 4.4e-11 s at 1e-9.
+        assert!(errs[0].0 < 2e-4 && errs[1].0 < 1e-6, "{errs:?}");
+        assert!(errs[2].1 < 3e-10 && errs[2].0 < 3e-9, "{errs:?}");
     }
 }
 
@@ -188,8 +205,15 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
     for p in [with(f), with(f).without_accumulator()] {
         let s = run(&p, 1e-7);
         println!("stiff: {} steps, v = {}", s.steps, s.takeoff_velocity);
-        assert!(s.steps < 5_000, "{} steps", s.steps);
-        assert!(s.energy.residual.abs() < 1e-6 * s.energy.supply);
+        // Measured: 323 steps (accumulator), 491 (none); residual 9.9e-9, 7.2e-9 of the
+        // supply at rtol 1e-7.
+        assert!(s.steps < 2_500, "{} steps", s.steps);
+        assert!(
+            s.energy.residual.abs() < 5e-8 * s.energy.supply,
+            "residual {} of {}",
+            s.energy.residual,
+            s.energy.supply
+        );
         // Nearly incompressible: close to the paper model (which it tends to).
         let incompressible = run(
             &ActuatorParams {
@@ -199,8 +223,11 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
             1e-10,
         );
         let dv = (s.takeoff_velocity - incompressible.takeoff_velocity).abs();
+        // Measured: 3.0e-4 relative with the accumulator (its charging is the stiffest
+        // part), 1.5e-7 without.
+        let tol = if p.accumulator.enabled { 1e-3 } else { 1e-6 };
         assert!(
-            dv < 2e-3 * incompressible.takeoff_velocity,
+            dv < tol * incompressible.takeoff_velocity,
             "{} vs {}",
             s.takeoff_velocity,
             incompressible.takeoff_velocity
@@ -210,7 +237,8 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
     // Stiffer still with the spool on: a stiff integrator keeps the step count bounded.
     f.spool.enabled = true;
     let s = run(&with(f), 1e-6);
-    assert!(s.steps < 5_000, "{} steps", s.steps);
+    // Measured 177 steps.
+    assert!(s.steps < 1_000, "{} steps", s.steps);
 }
 
 #[test]
@@ -242,8 +270,21 @@ fn moves_toward_the_co_simulation() {
     );
     assert!((s.takeoff_velocity - 1.144).abs() < (paper_s.takeoff_velocity - 1.144).abs());
     assert!((s.kinetic_energy - 130.9).abs() < (paper_s.kinetic_energy - 130.9).abs());
-    assert!((s.takeoff_velocity - 1.144).abs() < 0.003 * 1.144);
-    assert!((s.kinetic_energy - 130.9).abs() < 0.006 * 130.9);
+    // Agreement with the paper's co-simulation: measured 1.14331 m/s (6.9e-4 below
+    // 1.144) and 130.717 J (0.18 J below 130.9); the bounds are that difference plus the
+    // paper's rounding of its last digit.
+    assert!((s.takeoff_velocity - 1.144).abs() < 6.9e-4 + 5e-4);
+    assert!((s.kinetic_energy - 130.9).abs() < 0.184 + 0.05);
+    // The code's own numbers (the fidelity table's all-effects row, same settings and
+    // tolerances).
+    golden::assert_near(
+        s.takeoff_velocity,
+        "fidelity_table.accumulator_40ml.all_effects.takeoff_velocity",
+    );
+    golden::assert_near(
+        s.kinetic_energy,
+        "fidelity_table.accumulator_40ml.all_effects.kinetic_energy",
+    );
     assert_eq!(s.end_reason, EndReason::Separation);
     let empty = s.accumulator_empty_time.expect("the accumulator empties");
     assert!(empty <= s.separation_time);
@@ -251,19 +292,58 @@ fn moves_toward_the_co_simulation() {
     assert_eq!(kinds.first(), Some(&SwitchKind::AccumulatorCharging));
     assert_eq!(kinds.last(), Some(&SwitchKind::Separation));
     assert!(kinds.contains(&SwitchKind::AccumulatorEmpty));
-    // Without accumulator it still runs to the stroke end, close to 0.887 m/s.
+    // Without accumulator it still runs to the stroke end, close to the paper's 0.887 m/s
+    // and 78.7 J: measured 0.88691 m/s (9.1e-5 off) and 78.661 J (0.039 J off), bounded by
+    // that plus the paper's rounding.
     let none = run(&with(all_effects()).without_accumulator(), 1e-8);
     assert_eq!(none.end_reason, EndReason::StrokeEnd);
     assert!(
-        (none.takeoff_velocity - 0.887).abs() < 0.01 * 0.887,
+        (none.takeoff_velocity - 0.887).abs() < 9.1e-5 + 5e-4,
         "{}",
         none.takeoff_velocity
     );
+    assert!(
+        (none.kinetic_energy - 78.7).abs() < 0.039 + 0.05,
+        "{}",
+        none.kinetic_energy
+    );
+    golden::assert_near(
+        none.takeoff_velocity,
+        "fidelity_table.no_accumulator.all_effects.takeoff_velocity",
+    );
+}
+
+/// beta_eff(p) of oil with entrained air at gauge pressure p, the mixture law of the
+/// `//!` header of src/model/compressible.rs (written out here, not the model's code).
+fn bulk_modulus(f: &FidelityParams, p: f64) -> f64 {
+    let c = &f.compressibility;
+    if c.air_fraction == 0.0 {
+        return c.bulk_modulus;
+    }
+    let p_abs = p + 101_325.0;
+    let r = c.air_fraction / (1.0 - c.air_fraction)
+        * (101_325.0 / p_abs).powf(1.0 / c.air_polytropic_index);
+    (1.0 + r) / (1.0 / c.bulk_modulus + r / (c.air_polytropic_index * p_abs))
 }
 
 #[test]
 fn compressible_trace_is_consistent() {
+    use std::f64::consts::PI;
     let rate = 20_000.0;
+    let dt = 1.0 / rate;
+    // The paper's cylinder and valve (Table II), computed here from D = 25 mm,
+    // d = 16 mm, q_n = 30 L/min at p_n = 210 bar, rather than taken from the model.
+    let (d_piston, d_rod, stroke) = (0.025_f64, 0.016_f64, 0.1);
+    let area_a = PI / 4.0 * d_piston * d_piston;
+    let area_b = PI / 4.0 * (d_piston * d_piston - d_rod * d_rod);
+    let (q_n, p_n) = (30e-3 / 60.0, 210e5_f64);
+    let k_v = q_n / p_n.sqrt();
+    // The valve edges' laminar region (src/model/compressible.rs: LAMINAR_PRESSURE).
+    let p_lam = 1e4_f64;
+    let orifice = |u: f64, dp: f64| u * k_v * dp / (dp * dp + p_lam * p_lam).sqrt().sqrt();
+    let (mass, friction) = (200.0, 1000.0);
+    let (v0, p0, n_gas) = (40e-6_f64, 92.3e5_f64, 1.4);
+    let stall = 210e5 * area_a;
     for (name, f) in effect_cases() {
         let p = with(f);
         let j = simulate(
@@ -279,6 +359,13 @@ fn compressible_trace_is_consistent() {
         let n_expected = (j.summary.separation_time * rate).floor() as usize + 1;
         assert_eq!(j.trace.len(), n_expected, "{name}");
         let valve = ServoValve::from(&p.valve);
+        let c_leak = if f.leakage.enabled {
+            f.leakage.coefficient
+        } else {
+            0.0
+        };
+        let (mut e_force, mut e_accel, mut e_qv, mut e_qb, mut e_gas) =
+            (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
         for s in &j.trace {
             assert!(s.p_a >= 0.0 && s.p_b >= 0.0, "{name}: cavitation floor");
             assert!(
@@ -287,18 +374,108 @@ fn compressible_trace_is_consistent() {
                 s.p_a,
                 s.time
             );
-            assert!((s.q_a - (s.q_valve + s.q_accumulator)).abs() < 1e-15);
             assert!(s.gas_volume <= 40e-6 * (1.0 + 1e-9), "{name}");
+            // Invariants that hold by construction of the outputs (q_a is computed as
+            // q_v + q_c; without throttle P_gas is p_a while holding; q_c = 0 while empty):
+            // kept to pin the trace's sign conventions, they cannot fail on the physics.
+            assert!((s.q_a - (s.q_valve + s.q_accumulator)).abs() < 1e-15);
             if s.accumulator_holding && !f.accumulator_throttle.enabled {
                 assert_eq!(s.p_gas, s.p_a);
             }
             if !s.accumulator_holding {
                 assert_eq!(s.q_accumulator, 0.0);
+                assert_eq!((s.p_gas, s.gas_volume), (p0, v0), "{name}: empty");
             }
             // The valve never passes more than its limit at the chamber's pressure.
             assert!(s.q_valve <= valve.limit_flow(s.p_supply, s.p_a) * (1.0 + 1e-6) + 1e-12);
             assert!((0.0..=1.0).contains(&s.valve_opening));
+            // Checks against the equations, with the areas and coefficients from above:
+            // eq. 13, F = p_a*A_p - p_b*alpha*A_p; eq. 14, m*a = F - B*v while pushing;
+            let force = s.p_a * area_a - s.p_b * area_b;
+            e_force = e_force.max((s.force - force).abs() / stall);
+            if force - friction * s.velocity > 0.0 {
+                let a = (force - friction * s.velocity) / mass;
+                e_accel = e_accel.max((s.acceleration - a).abs() / (stall / mass));
+            }
+            // the valve edges P->A and B->T with the laminar region;
+            let u = s.valve_opening;
+            e_qv = e_qv.max((s.q_valve - orifice(u, s.p_supply - s.p_a)).abs() / q_n);
+            e_qb = e_qb.max((s.q_b - orifice(u, s.p_b - s.p_tank)).abs() / q_n);
+            // the gas on its adiabat P_gas*V_gas^n = P0*V0^n (eq. 9).
+            if s.accumulator_holding {
+                let pv = s.p_gas * s.gas_volume.powf(n_gas);
+                e_gas = e_gas.max((pv / (p0 * v0.powf(n_gas)) - 1.0).abs());
+            }
         }
+        // Continuity of both chambers, integrated over the push: the oil compressed in a
+        // chamber is what flowed in less what the piston displaced, with the chamber
+        // volumes V_A = V_dA + V_line + A_p*x, V_B = V_dB + alpha*A_p*(L - x) and beta_eff
+        // from the mixture law; the accumulator's flow enters as the change of the gas
+        // volume (q_c = dV_gas/dt, eq. 10):
+        //   int V_A/beta dp_a = int (q_v - q_l - A_p*v) dt + V_gas(t) - V_gas(0)
+        //   int V_B/beta dp_b = int (q_l + alpha*A_p*v - q_b) dt
+        // (Trapezoids in t for the flows; the compliance by Simpson's rule in
+        // s = ln(p + p_atm), in which the air's share, steep at low pressure, is smooth.)
+        let v_dead_a = f.dead_volume_a + f.line_volume;
+        let compressed = |v: f64, p_from: f64, p_to: f64| {
+            let (s0, s1) = ((p_from + 101_325.0).ln(), (p_to + 101_325.0).ln());
+            let m = 8;
+            let h = (s1 - s0) / m as f64;
+            let g = |k: usize| {
+                let p_abs = (s0 + k as f64 * h).exp();
+                p_abs / bulk_modulus(&f, p_abs - 101_325.0)
+            };
+            let sum: f64 = (0..=m)
+                .map(|k| match k {
+                    0 => g(k),
+                    k if k == m => g(k),
+                    k if k % 2 == 1 => 4.0 * g(k),
+                    _ => 2.0 * g(k),
+                })
+                .sum();
+            v * sum * h / 3.0
+        };
+        let leak = |s: &Sample| c_leak * (s.p_a - s.p_b);
+        let net_a = |s: &Sample| s.q_valve - leak(s) - area_a * s.velocity;
+        let net_b = |s: &Sample| leak(s) + area_b * s.velocity - s.q_b;
+        let (mut lhs_a, mut rhs_a, mut lhs_b, mut rhs_b) = (0.0, 0.0, 0.0, 0.0);
+        let (mut e_cont_a, mut e_cont_b) = (0.0_f64, 0.0_f64);
+        // From the third sample on: without spool the valve opens at t = 0 and chamber A
+        // fills in less than a sample interval, which trapezoids cannot follow.
+        let gas0 = j.trace[2].gas_volume;
+        for w in j.trace[2..].windows(2) {
+            let (s0, s1) = (&w[0], &w[1]);
+            let x = 0.5 * (s0.position + s1.position);
+            lhs_a += compressed(v_dead_a + area_a * x, s0.p_a, s1.p_a);
+            rhs_a += 0.5 * dt * (net_a(s0) + net_a(s1));
+            lhs_b += compressed(f.dead_volume_b + area_b * (stroke - x), s0.p_b, s1.p_b);
+            rhs_b += 0.5 * dt * (net_b(s0) + net_b(s1));
+            e_cont_a = e_cont_a.max((lhs_a - rhs_a - (s1.gas_volume - gas0)).abs());
+            e_cont_b = e_cont_b.max((lhs_b - rhs_b).abs());
+        }
+        // Relative to the volume swept at separation (the compressed volumes are 5.9e-4 ..
+        // 1.9e-3 (A) and 6.6e-3 .. 1.2e-2 (B) of it).
+        let swept = area_a * j.summary.separation_position;
+        let (e_cont_a, e_cont_b) = (e_cont_a / swept, e_cont_b / swept);
+        println!(
+            "{name}: force {e_force:.1e}, acceleration {e_accel:.1e}, q_v {e_qv:.1e}, \
+             q_b {e_qb:.1e}, adiabat {e_gas:.1e}, continuity A {e_cont_a:.1e} B {e_cont_b:.1e} \
+             (compressed A {:.1e} B {:.1e})",
+            lhs_a / swept,
+            lhs_b / swept
+        );
+        // Measured: force, acceleration and flows to 2.2e-16 of their scale, the adiabat to
+        // 4.4e-16 (the model evaluates the same equations); continuity to 1.8e-6 (A) and
+        // 7.5e-8 (B) of the swept volume.
+        assert!(
+            e_force < 1e-12 && e_accel < 1e-12 && e_qv < 1e-12 && e_qb < 1e-12,
+            "{name}: force {e_force:e}, acceleration {e_accel:e}, q_v {e_qv:e}, q_b {e_qb:e}"
+        );
+        assert!(e_gas < 1e-12, "{name}: adiabat off by {e_gas:e}");
+        assert!(
+            e_cont_a < 1e-5 && e_cont_b < 5e-7,
+            "{name}: continuity A {e_cont_a:e}, B {e_cont_b:e} of the swept volume"
+        );
         // The spool opens from 0; without it the valve is open from t = 0.
         let u0 = j.trace[0].valve_opening;
         assert_eq!(u0, if f.spool.enabled { 0.0 } else { 1.0 }, "{name}");
@@ -320,13 +497,14 @@ fn robust_across_sizes_precharges_and_masses() {
                 p.fidelity = f;
                 let s = run(&p, 1e-8);
                 let e = &s.energy;
+                // Measured: |residual| <= 2.3e-9 of the supply, <= 1830 steps.
                 assert!(
-                    e.residual.abs() < 1e-6 * e.supply,
+                    e.residual.abs() < 2e-8 * e.supply,
                     "{vol} m^3, {p0} Pa, {mass} kg: residual {} of {}",
                     e.residual,
                     e.supply
                 );
-                assert!(s.steps < 20_000, "{} steps", s.steps);
+                assert!(s.steps < 10_000, "{} steps", s.steps);
                 assert!(s.separation_position <= 0.1 && s.takeoff_velocity > 0.0);
                 assert!(s.kinetic_energy < e.supply);
             }
@@ -346,15 +524,33 @@ fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
         o.kinetic_energy,
         o.work_amplification
     );
+    // Against the paper model's optimum (92.39 bar, amplification 1.6869): measured
+    // 0.81 bar lower and 0.013 lower.
+    let paper_p0 = golden::value("optimize.volume_40ml.optimal_precharge");
+    let paper_wa = golden::value("optimize.volume_40ml.work_amplification");
     assert!(
-        (o.optimal_precharge - 92.3e5).abs() < 5e5,
-        "{} bar",
-        o.optimal_precharge / 1e5
+        (o.optimal_precharge - paper_p0).abs() < 1.5e5,
+        "{} bar vs {} bar",
+        o.optimal_precharge / 1e5,
+        paper_p0 / 1e5
     );
     assert!(
-        (1.6..=1.72).contains(&o.work_amplification),
-        "{}",
+        (o.work_amplification - paper_wa).abs() < 0.025,
+        "{} vs {paper_wa}",
         o.work_amplification
+    );
+    // The code's own optimum at this fidelity, pinned.
+    golden::assert_near(
+        o.optimal_precharge,
+        "optimize.compressible_spool_40ml.optimal_precharge",
+    );
+    golden::assert_near(
+        o.kinetic_energy,
+        "optimize.compressible_spool_40ml.kinetic_energy",
+    );
+    golden::assert_near(
+        o.work_amplification,
+        "optimize.compressible_spool_40ml.work_amplification",
     );
 }
 
@@ -379,12 +575,19 @@ fn target_velocity_with_compressibility_and_spool() {
             .jump(&s, &JumpRequest::new(1, target, 1, false, 1000.0).unwrap())
             .unwrap();
         let h = &run.hops[0];
+        // Measured: 3.8e-5 relative at the largest target, 2.5e-5 at half of it, 7e-7 at
+        // the others (the README promises 1e-4); residual <= 1.3e-8 of the supply.
         assert!(
-            (h.takeoff_velocity - target).abs() < 0.01 * target,
+            (h.takeoff_velocity - target).abs() < 2e-4 * target,
             "target {target}: got {}",
             h.takeoff_velocity
         );
-        assert!(h.energy_residual.abs() < 1e-6 * h.supply_energy);
+        assert!(
+            h.energy_residual.abs() < 1e-7 * h.supply_energy,
+            "residual {} of {}",
+            h.energy_residual,
+            h.supply_energy
+        );
     }
     let err = act
         .jump(
@@ -399,7 +602,8 @@ fn target_velocity_with_compressibility_and_spool() {
         .jump(&s, &JumpRequest::new(2, 0.02, 3, false, 1000.0).unwrap())
         .unwrap();
     assert_eq!(run.hops.len(), 3);
+    // Measured: within 2.2e-6 m of the target (the README promises 0.02 mm).
     for h in &run.hops {
-        assert!((h.apex_height - 0.02).abs() < 1e-3, "{}", h.apex_height);
+        assert!((h.apex_height - 0.02).abs() < 2e-5, "{}", h.apex_height);
     }
 }

@@ -7,6 +7,9 @@ use hopper_actuator::hop::{
 use hopper_actuator::jump::{simulate, SimOptions};
 use hopper_actuator::ActuatorParams;
 
+mod common;
+use common::golden;
+
 fn vertical() -> LegParams {
     LegParams {
         orientation: Orientation::Vertical,
@@ -27,17 +30,20 @@ fn max_effort_horizontal_is_the_paper_jump() {
         let hop = simulate_hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).unwrap();
         let jump = simulate(&p, &opts()).unwrap().summary;
         let h = &hop.hops[0];
+        // Two integrations of the same push (measured 1.2e-10 m/s, 1.2e-12 s, 2.7e-11).
         assert!((h.takeoff_velocity - jump.takeoff_velocity).abs() < 1e-9);
-        assert!((h.takeoff_time - jump.separation_time).abs() < 1e-9);
-        assert!((h.supply_energy - jump.energy.supply).abs() < 1e-6 * jump.energy.supply);
+        assert!((h.takeoff_time - jump.separation_time).abs() < 1e-11);
+        assert!((h.supply_energy - jump.energy.supply).abs() < 3e-10 * jump.energy.supply);
     }
 }
 
 #[test]
-fn target_velocity_within_one_percent() {
+fn target_velocity_to_the_event_tolerance() {
     let p = ActuatorParams::default();
     let (v_max, _) = reachable_maximum(&p, &LegParams::default(), &opts()).unwrap();
-    assert!((v_max - 1.1518).abs() < 1e-3);
+    // The reachable maximum is the paper's jump (1.2e-10 m/s apart: two integrations).
+    let paper_jump = simulate(&p, &opts()).unwrap().summary.takeoff_velocity;
+    assert!((v_max - paper_jump).abs() < 1e-9 * paper_jump, "{v_max}");
     for k in 1..=10 {
         let target = v_max * k as f64 / 10.0;
         let run = simulate_hops(
@@ -49,8 +55,9 @@ fn target_velocity_within_one_percent() {
         )
         .unwrap();
         let h = run.hops[0];
+        // The cutoff is an exactly located event: worst 3.5e-12 relative.
         assert!(
-            (h.takeoff_velocity - target).abs() < 0.01 * target,
+            (h.takeoff_velocity - target).abs() < 3e-11 * target,
             "target {target}: got {}",
             h.takeoff_velocity
         );
@@ -92,7 +99,7 @@ fn cutoff_keeps_the_amplification() {
 }
 
 #[test]
-fn target_height_within_a_millimetre() {
+fn target_height_to_the_event_tolerance() {
     let p = ActuatorParams::default();
     let (_, h_max) = reachable_maximum(&p, &vertical(), &opts()).unwrap();
     assert!(h_max > 0.03 && h_max < 0.07, "h_max {h_max}");
@@ -100,14 +107,19 @@ fn target_height_within_a_millimetre() {
         let target = h_max * k as f64 / 8.0;
         let run = simulate_hops(&p, &vertical(), Target::Height(target), 1, &opts()).unwrap();
         let h = run.hops[0];
+        // Worst 2.1e-13 m (the README: 3e-10 mm).
         assert!(
-            (h.apex_height - target).abs() < 1e-3,
+            (h.apex_height - target).abs() < 2e-12,
             "target {target}: apex {}",
             h.apex_height
         );
         // Ballistic flight: apex = v^2 / (2 g).
         let ballistic = h.takeoff_velocity.powi(2) / (2.0 * 9.80665);
-        assert!((h.apex_height - ballistic).abs() < 1e-7);
+        assert!(
+            (h.apex_height - ballistic).abs() < 1e-15,
+            "{}",
+            h.apex_height
+        );
     }
 }
 
@@ -141,8 +153,9 @@ fn five_hops_energy_and_phases() {
     .unwrap();
     assert_eq!(run.hops.len(), 5);
     let e = &run.energy;
+    // Measured 1.6e-10 of the supply over the five hops.
     assert!(
-        e.residual.abs() < 1e-6 * e.supply,
+        e.residual.abs() < 2e-9 * e.supply,
         "residual {} of {}",
         e.residual,
         e.supply
@@ -159,7 +172,17 @@ fn five_hops_energy_and_phases() {
         assert_eq!(*ph, [Phase::Stance, Phase::Flight, Phase::Landing][k % 3]);
     }
     for h in &run.hops {
-        // Plausible: a few centimetres for a 200 kg body on a 25 mm cylinder.
+        let key = |q: &str| format!("hops.paper.max_effort.hop{}.{q}", h.index);
+        golden::assert_near(h.takeoff_velocity, &key("takeoff_velocity"));
+        golden::assert_near(h.apex_height, &key("apex_height"));
+        golden::assert_near(h.supply_energy, &key("supply_energy"));
+        golden::assert_near(h.peak_landing_force.unwrap(), &key("peak_landing_force"));
+        golden::assert_near(
+            h.landing_energy_recovered.unwrap(),
+            &key("landing_energy_recovered"),
+        );
+        // Plausibility (wide on purpose: the numbers are pinned in tests/golden.json): a
+        // few centimetres for a 200 kg body on a 25 mm cylinder.
         assert!(
             h.apex_height > 0.02 && h.apex_height < 0.2,
             "apex {}",
@@ -177,7 +200,8 @@ fn five_hops_energy_and_phases() {
     for w in run.trace.windows(2) {
         if w[0].phase == Phase::Flight && w[1].phase == Phase::Flight {
             let dv = w[1].body_velocity - w[0].body_velocity;
-            assert!((dv + 9.80665 * (w[1].sample.time - w[0].sample.time)).abs() < 1e-9);
+            // Rounding only: worst 1.2e-15 m/s.
+            assert!((dv + 9.80665 * (w[1].sample.time - w[0].sample.time)).abs() < 1e-14);
         }
     }
 }
@@ -206,7 +230,8 @@ fn hops_converge_with_tolerance() {
         );
         last = d;
     }
-    assert!(last < 1e-8);
+    // 2.5e-12 m at rtol 1e-10.
+    assert!(last < 3e-11, "{last}");
 }
 
 #[test]
@@ -214,7 +239,8 @@ fn without_accumulator_lands_through_the_valve() {
     let p = ActuatorParams::default().without_accumulator();
     let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &opts()).unwrap();
     assert!(!run.hops.is_empty());
-    assert!(run.energy.residual.abs() < 1e-6 * run.energy.supply);
+    // 5.8e-12 measured.
+    assert!(run.energy.residual.abs() < 6e-11 * run.energy.supply);
     assert_eq!(run.hops[0].landing_energy_recovered.unwrap_or(0.0), 0.0);
 }
 
@@ -230,8 +256,9 @@ fn auto_precharge_for_the_motion() {
         optimal_precharge_for_motion(&p, &LegParams::default(), Target::MaxEffort, &opts(), &oo)
             .unwrap();
     let o = optimal_precharge(&p, p.accumulator.volume, &opts(), &oo).unwrap();
+    // The same search on the same objective: the same point.
     assert!(
-        (m.precharge - o.optimal_precharge).abs() < 2e3,
+        m.precharge == o.optimal_precharge,
         "{} vs {}",
         m.precharge,
         o.optimal_precharge
@@ -252,14 +279,15 @@ fn auto_precharge_for_the_motion() {
     )
     .unwrap()
     .hops[0];
-    assert!((at_best.apex_height - 0.03).abs() < 1e-3);
+    // 2.6e-15 m measured; the objective is that very run's supply energy.
+    assert!((at_best.apex_height - 0.03).abs() < 3e-14);
     assert!(
         at_best.supply_energy <= at_default.supply_energy,
         "{} > {}",
         at_best.supply_energy,
         at_default.supply_energy
     );
-    assert!((at_best.supply_energy - best.objective).abs() < 1e-6 * best.objective);
+    assert_eq!(at_best.supply_energy, best.objective);
 }
 
 #[test]

@@ -1,6 +1,13 @@
 //! The hopping leg and the controller on the compressible model (fidelity effects on):
 //! phases in order, energy closing with gravity, contact, impacts and oil compression,
 //! the paper-fidelity leg as the stiff limit, target accuracy and refused targets.
+//!
+//! Accuracy bounds sit at a few times the error the code achieves (the measured figure is
+//! in a comment); the code's own numbers are compared with tests/golden.json.
+
+mod common;
+
+use common::golden;
 
 use hopper_actuator::fidelity::FidelityParams;
 use hopper_actuator::hop::{
@@ -44,7 +51,12 @@ fn hops(p: &ActuatorParams, leg: &LegParams, target: Target, n: u32, o: &SimOpti
 
 #[test]
 fn five_hops_cycle_through_the_phases_and_close_the_energy_balance() {
-    for (name, p) in [("compressible", compressible()), ("all", all_effects())] {
+    // (name, settings, residual bound): measured |residual| 6.4e-8 (compressible) and
+    // 2.4e-7 (all effects, the README's figure) of the supply over the 5 hops.
+    for (name, p, residual_tol) in [
+        ("compressible", compressible(), 5e-7),
+        ("all_effects", all_effects(), 1e-6),
+    ] {
         let run = hops(
             &p,
             &vertical(),
@@ -76,31 +88,43 @@ fn five_hops_cycle_through_the_phases_and_close_the_energy_balance() {
         }
         let supply = run.energy.supply;
         assert!(
-            run.energy.residual.abs() < 1e-6 * supply,
+            run.energy.residual.abs() < residual_tol * supply,
             "{name}: residual {} of {supply} J",
             run.energy.residual
         );
+        // Plausibility: plastic impacts take a little (measured 0.11 %, 0.12 %); the
+        // number itself is pinned below.
         assert!(run.impact_loss > 0.0 && run.impact_loss < 0.01 * supply);
+        let key = |what: &str| format!("hops.{name}.max_effort.{what}");
+        golden::assert_near(run.impact_loss, &key("impact_loss"));
+        golden::assert_near(supply, &key("energy_supply"));
         let m = p.load.mass;
         let g = vertical().gravity;
         for h in &run.hops {
-            // Plausible apexes: the first hop from rest, later ones from a landing that
-            // charged the accumulator; the paper-fidelity leg does 47 .. 66 mm.
-            assert!(
-                (0.035..0.075).contains(&h.apex_height),
-                "{name} hop {}: apex {}",
-                h.index,
-                h.apex_height
-            );
             assert!(h.apex_time > h.takeoff_time);
             let td = h.touchdown_time.unwrap();
             assert!(td > h.apex_time);
-            // The air spring catches the body with more than its weight and stores energy.
+            // Plausibility: the air spring catches the body with more than its weight
+            // (measured 3.6 .. 4.8 m*g) and stores energy (127 .. 197 J).
             assert!(h.peak_landing_force.unwrap() > 2.0 * m * g);
             assert!(h.landing_energy_recovered.unwrap() > 50.0);
             assert!(h.supply_energy > 0.0);
+            // The code's numbers: apexes 45 .. 66 mm (the first hop from rest, later ones
+            // from a landing that charged the accumulator), landing force and energy.
+            let hop = |what: &str| key(&format!("hop{}.{what}", h.index));
+            if h.index == 1 || h.index == 5 {
+                golden::assert_near(h.takeoff_velocity, &hop("takeoff_velocity"));
+                golden::assert_near(h.apex_height, &hop("apex_height"));
+                golden::assert_near(h.supply_energy, &hop("supply_energy"));
+                golden::assert_near(h.peak_landing_force.unwrap(), &hop("peak_landing_force"));
+                golden::assert_near(
+                    h.landing_energy_recovered.unwrap(),
+                    &hop("landing_energy_recovered"),
+                );
+            }
         }
-        // The bounce: later pushes cost less supply than the first.
+        // Plausibility, the bounce: later pushes cost less supply than the first
+        // (measured 0.45, 0.46 of it).
         assert!(run.hops[4].supply_energy < 0.7 * run.hops[0].supply_energy);
     }
 }
@@ -138,11 +162,14 @@ fn compressible_leg_tends_to_the_paper_leg() {
     };
     let soft = gap(1.4e9, 2e-6, 0.5);
     let stiff = gap(2e10, 1e-7, 0.05);
-    // Hop 1 from rest; hop 2 after a landing on the air spring.
-    assert!(stiff.0 .0 < 2e-4 && stiff.0 .1 < 2e-3, "{stiff:?}");
-    assert!(stiff.1 .0 < 5e-4 && stiff.1 .1 < 3e-3, "{stiff:?}");
-    assert!(stiff.0 .0 < 0.5 * soft.0 .0, "{soft:?} -> {stiff:?}");
-    assert!(stiff.0 .1 < 0.5 * soft.0 .1, "{soft:?} -> {stiff:?}");
+    // Hop 1 from rest; hop 2 after a landing on the air spring. Measured (stiff): apex
+    // 8.3e-5 m and velocity 6.1e-4 relative off the paper leg's on hop 1, 1.1e-4 m and
+    // 1.0e-3 on hop 2.
+    assert!(stiff.0 .0 < 2.5e-4 && stiff.0 .1 < 2e-3, "{stiff:?}");
+    assert!(stiff.1 .0 < 4e-4 && stiff.1 .1 < 3e-3, "{stiff:?}");
+    // Measured: the stiff gap is 0.07 and 0.06 of the soft one.
+    assert!(stiff.0 .0 < 0.25 * soft.0 .0, "{soft:?} -> {stiff:?}");
+    assert!(stiff.0 .1 < 0.25 * soft.0 .1, "{soft:?} -> {stiff:?}");
 }
 
 /// Horizontal, the leg code's one push is the compressible jump of `jump::simulate`.
@@ -151,11 +178,12 @@ fn horizontal_push_is_the_compressible_jump() {
     for p in [compressible(), all_effects()] {
         let hop = hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).hops[0];
         let jump = simulate(&p, &opts()).unwrap().summary;
-        assert!(
-            (hop.takeoff_velocity - jump.takeoff_velocity).abs() < 1e-5 * jump.takeoff_velocity
-        );
-        assert!((hop.takeoff_time - jump.separation_time).abs() < 1e-5);
-        assert!((hop.supply_energy - jump.energy.supply).abs() < 1e-5 * jump.energy.supply);
+        // Measured (compressible, all effects): velocity 3.5e-9, 1.2e-8 relative; time
+        // 3.5e-10, 1.6e-9 s; supply 5.6e-9, 2.9e-8 relative.
+        let dv = (hop.takeoff_velocity - jump.takeoff_velocity).abs() / jump.takeoff_velocity;
+        let dt = (hop.takeoff_time - jump.separation_time).abs();
+        let de = (hop.supply_energy - jump.energy.supply).abs() / jump.energy.supply;
+        assert!(dv < 1e-7 && dt < 1e-8 && de < 2e-7, "{dv:e} {dt:e} {de:e}");
     }
 }
 
@@ -172,22 +200,31 @@ fn apex_converges_as_the_tolerance_tightens() {
     let reference = apex(1e-10);
     let e6 = (apex(1e-6) - reference).abs();
     let e8 = (apex(1e-8) - reference).abs();
-    assert!(e6 < 1e-5, "{e6}");
-    assert!(e8 < 0.2 * e6.max(1e-9), "{e6} -> {e8}");
+    // Measured: 4.1e-7 m at 1e-6, 2.6e-9 m at 1e-8.
+    assert!(e6 < 3e-6, "{e6}");
+    assert!(e8 < 2e-8 && e8 < 0.05 * e6, "{e6} -> {e8}");
 }
 
 #[test]
-fn target_heights_within_a_millimetre_across_the_range() {
-    for (name, p) in [("compressible", compressible()), ("all", all_effects())] {
+fn target_heights_within_0_02_mm_across_the_range() {
+    for (name, p) in [
+        ("compressible", compressible()),
+        ("all_effects", all_effects()),
+    ] {
         let leg = vertical();
-        let (_, h_max) = reachable_maximum(&p, &leg, &opts()).unwrap();
-        assert!((0.04..0.05).contains(&h_max), "{name}: {h_max}");
+        let (v_max, h_max) = reachable_maximum(&p, &leg, &opts()).unwrap();
+        // The reach is the first max-effort hop from rest (46.2 mm, 45.4 mm).
+        let key = |what: &str| format!("hops.{name}.max_effort.hop1.{what}");
+        golden::assert_near(h_max, &key("apex_height"));
+        golden::assert_near(v_max, &key("takeoff_velocity"));
         for k in 1..=9 {
             let target = h_max * k as f64 / 10.0;
             check_target(&p, &leg, Target::Height(target), &opts()).unwrap();
             let h = hops(&p, &leg, Target::Height(target), 1, &opts()).hops[0];
+            // Measured: |apex - target| <= 4.6e-6 m (the README promises 0.02 mm), at most
+            // 3.2e-4 of the target (5.5e-7 m, 1.2e-4 at the smallest, 4.6 mm).
             assert!(
-                (h.apex_height - target).abs() < 1e-3,
+                (h.apex_height - target).abs() < 2e-5_f64.min(2e-3 * target),
                 "{name}: target {target} m, apex {}",
                 h.apex_height
             );
@@ -198,16 +235,22 @@ fn target_heights_within_a_millimetre_across_the_range() {
             );
         }
         // Three hops at one height: each hop is shot from its own landing.
+        // Measured: within 1.2e-6 m; residual 6.8e-8, 2.6e-7 of the supply.
         let run = hops(&p, &leg, Target::Height(0.03), 3, &opts());
         for h in &run.hops {
-            assert!((h.apex_height - 0.03).abs() < 1e-3, "{name}: {:?}", h);
+            assert!((h.apex_height - 0.03).abs() < 1e-5, "{name}: {:?}", h);
         }
-        assert!(run.energy.residual.abs() < 1e-6 * run.energy.supply);
+        assert!(
+            run.energy.residual.abs() < 1e-6 * run.energy.supply,
+            "{name}: residual {} of {}",
+            run.energy.residual,
+            run.energy.supply
+        );
     }
 }
 
 #[test]
-fn target_velocities_within_one_percent_in_both_orientations() {
+fn target_velocities_within_2e_4_in_both_orientations() {
     for leg in [LegParams::default(), vertical()] {
         let p = all_effects();
         let (v_max, _) = reachable_maximum(&p, &leg, &opts()).unwrap();
@@ -215,8 +258,10 @@ fn target_velocities_within_one_percent_in_both_orientations() {
             let target = v_max * k as f64 / 10.0;
             check_target(&p, &leg, Target::Velocity(target), &opts()).unwrap();
             let h = hops(&p, &leg, Target::Velocity(target), 1, &opts()).hops[0];
+            // Measured: <= 4.2e-5 relative horizontal, 2.1e-5 vertical (the README
+            // promises 1e-4).
             assert!(
-                (h.takeoff_velocity - target).abs() < 0.01 * target,
+                (h.takeoff_velocity - target).abs() < 2e-4 * target,
                 "{:?}: target {target}, got {}",
                 leg.orientation,
                 h.takeoff_velocity

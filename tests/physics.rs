@@ -6,6 +6,9 @@ use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
 use hopper_actuator::ActuatorParams;
 use proptest::prelude::*;
 
+mod common;
+use common::golden;
+
 fn paper() -> ActuatorParams {
     ActuatorParams::default()
 }
@@ -19,50 +22,67 @@ fn no_accumulator_matches_paper() {
     let s = simulate(&paper().without_accumulator(), &SimOptions::default())
         .unwrap()
         .summary;
+    // Agreement with the paper (Sec. III-B), not our accuracy (the closed-form test below
+    // is that): 0.887 m/s to its last digit (+-0.0005; we are 2.3e-4 away). Its 78.7 J is
+    // 0.5*m*0.887^2, so it carries the velocity's rounding twice: +-1.1e-3 relative (we
+    // are 7.6e-4 away).
     assert!(
-        rel(s.takeoff_velocity, 0.887) < 0.003,
+        (s.takeoff_velocity - 0.887).abs() <= 0.0005,
         "v = {}",
         s.takeoff_velocity
     );
     assert!(
-        rel(s.kinetic_energy, 78.7) < 0.005,
+        rel(s.kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
         "E = {}",
         s.kinetic_energy
     );
     assert_eq!(s.end_reason, EndReason::StrokeEnd);
     assert!((s.separation_position - 0.1).abs() < 1e-12);
+    for (x, q) in [
+        (s.takeoff_velocity, "takeoff_velocity"),
+        (s.kinetic_energy, "kinetic_energy"),
+        (s.separation_time, "separation_time"),
+        (s.energy.supply, "supply_energy"),
+    ] {
+        golden::assert_near(x, &format!("paper.no_accumulator.{q}"));
+    }
 }
 
 #[test]
 fn optimal_accumulator_matches_paper() {
     let r = simulate_with_baseline(&paper(), &SimOptions::default()).unwrap();
     let s = &r.jump.summary;
+    // Agreement with the paper, not our accuracy: its "about 1.66" (co-simulation
+    // 130.9 J / 78.7 J = 1.663) against our 1.6869 from eq. 1-14. The numbers themselves are
+    // checked against the scipy solution in tests/reference/ (to 1e-9) and pinned in
+    // tests/golden.json.
     assert!(
-        (1.66..=1.70).contains(&r.work_amplification),
+        (r.work_amplification - 1.66).abs() < 0.03,
         "amplification {}",
         r.work_amplification
-    );
-    // The independent incompressible solution: 132.7 J, 1.152 m/s.
-    assert!(
-        (s.kinetic_energy - 132.7).abs() < 0.1,
-        "E = {}",
-        s.kinetic_energy
-    );
-    assert!(
-        (s.takeoff_velocity - 1.152).abs() < 5e-4,
-        "v = {}",
-        s.takeoff_velocity
     );
     // Separation before the stroke end, once the accumulator is empty.
     assert_eq!(s.end_reason, EndReason::Separation);
     assert!(s.separation_position < 0.1);
     let empty = s.accumulator_empty_time.expect("accumulator empties");
-    assert!((empty - s.separation_time).abs() < 1e-12);
+    // The accumulator empties and the load separates at the same located event.
+    assert_eq!(empty, s.separation_time);
     let kinds: Vec<SwitchKind> = s.events.iter().map(|e| e.kind).collect();
     assert_eq!(
         kinds,
         vec![SwitchKind::AccumulatorEmpty, SwitchKind::Separation]
     );
+    for (x, q) in [
+        (s.takeoff_velocity, "takeoff_velocity"),
+        (s.kinetic_energy, "kinetic_energy"),
+        (s.separation_time, "separation_time"),
+        (s.separation_position, "separation_position"),
+        (s.energy.supply, "supply_energy"),
+        (s.peak_gas_pressure, "peak_gas_pressure"),
+        (r.work_amplification, "work_amplification"),
+    ] {
+        golden::assert_near(x, &format!("paper.accumulator_40ml.{q}"));
+    }
     // It separates because the valve alone cannot feed chamber A at that speed:
     // A_p*v > q_n, so chamber A would cavitate.
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
@@ -78,12 +98,22 @@ fn optimal_precharge_for_40ml() {
         &OptimizeOptions::default(),
     )
     .unwrap();
+    // Agreement with the paper's 92.3 bar: we find 92.39 bar (the optimiser's bracket is
+    // 0.01 bar; the paper gives one decimal). The curve is flat there (1 bar either side
+    // costs ~0.02 J), so 0.1 bar is a fair reading of "the same optimum".
     assert!(
-        (o.optimal_precharge - 92.3e5).abs() < 0.5e5,
+        (o.optimal_precharge - 92.3e5).abs() < 0.15e5,
         "P0* = {} bar",
         o.optimal_precharge / 1e5
     );
-    assert!((1.66..=1.70).contains(&o.work_amplification));
+    // The optimiser's jump is the plain jump at its precharge.
+    let at = simulate_with_baseline(
+        &paper().with_accumulator(40e-6, o.optimal_precharge),
+        &SimOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(at.jump.summary.kinetic_energy, o.kinetic_energy);
+    assert_eq!(at.work_amplification, o.work_amplification);
     // It is a maximum: 1 bar either side gives less.
     for dp in [-1e5, 1e5] {
         let e = simulate(
@@ -103,6 +133,7 @@ fn fig3_trends() {
     let mut last_p = 0.0;
     let mut last_amp = 1.0;
     let mut gains = vec![];
+    let mut optima = vec![];
     for &v in &vols {
         let o = optimal_precharge(
             &paper(),
@@ -111,8 +142,13 @@ fn fig3_trends() {
             &OptimizeOptions::default(),
         )
         .unwrap();
-        // Interior optimum: well inside (1 bar, supply).
+        // Plausibility (wide on purpose): an interior optimum, well inside (1 bar, supply).
         assert!(o.optimal_precharge > 20e5 && o.optimal_precharge < 190e5);
+        optima.push(o.optimal_precharge);
+        let case = format!("optimize.volume_{}ml", (v * 1e6).round());
+        golden::assert_near(o.optimal_precharge, &format!("{case}.optimal_precharge"));
+        golden::assert_near(o.work_amplification, &format!("{case}.work_amplification"));
+        golden::assert_near(o.kinetic_energy, &format!("{case}.kinetic_energy"));
         assert!(
             o.optimal_precharge > last_p,
             "optimal precharge grows with volume"
@@ -143,13 +179,32 @@ fn fig3_trends() {
             .unwrap();
         assert!(k_best > 0 && k_best < row.len() - 1);
     }
-    let p = grid[50];
-    let single = simulate(
-        &paper().with_accumulator(p.volume, p.precharge),
-        &SimOptions::default(),
-    )
-    .unwrap();
-    assert_eq!(single.summary.kinetic_energy, p.kinetic_energy);
+    // Grid points are the jumps at their own (volume, precharge): a wrong mapping from the
+    // grid index to the settings would show here.
+    for k in [0, 50, 191 + 77, grid.len() - 1] {
+        let p = grid[k];
+        assert_eq!(p.volume, vols[k / pres.len()]);
+        assert_eq!(p.precharge, pres[k % pres.len()]);
+        let single = simulate(
+            &paper().with_accumulator(p.volume, p.precharge),
+            &SimOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(single.summary.kinetic_energy, p.kinetic_energy);
+    }
+    // Each row's best grid point is within one grid step (1 bar) of the optimiser's optimum.
+    for (&v, opt) in vols.iter().zip(&optima) {
+        let best = grid
+            .iter()
+            .filter(|p| p.volume == v)
+            .max_by(|a, b| a.kinetic_energy.total_cmp(&b.kinetic_energy))
+            .unwrap();
+        assert!(
+            (best.precharge - opt).abs() <= 1e5,
+            "{v} m^3: grid {} vs optimiser {opt}",
+            best.precharge
+        );
+    }
 }
 
 #[test]
@@ -157,7 +212,9 @@ fn fig4_valve_limit() {
     let opts = SimOptions::default().with_rate(10_000.0);
     let valve = ServoValve::from(&paper().valve);
     let p_s = paper().supply_pressure;
-    // Without accumulator: chamber-A flow lies on the valve's limit curve.
+    // Without accumulator: chamber-A flow lies on the valve's limit curve. An invariant,
+    // true by construction (p_a is obtained by inverting the valve law, so it holds for
+    // any velocity); the closed-form test below checks the motion itself.
     let none = simulate(&paper().without_accumulator(), &opts).unwrap();
     for s in &none.trace {
         let limit = valve.limit_flow(p_s, s.p_a);
@@ -169,18 +226,31 @@ fn fig4_valve_limit() {
             limit
         );
     }
-    // With the accumulator: it exceeds the limit late in the stroke.
+    // With the accumulator it exceeds the limit for the last ~60 % of the push (the
+    // README's figure): from the time the gas starts giving oil back to the separation.
     let with = simulate(&paper(), &opts).unwrap();
     let beyond = with
         .trace
         .iter()
         .filter(|s| s.q_a > valve.limit_flow(p_s, s.p_a) * 1.01)
         .count();
+    let fraction = beyond as f64 / with.trace.len() as f64;
+    // 0.5771 at 10 kHz: the README says 58 %.
     assert!(
-        beyond > with.trace.len() / 4,
-        "{beyond} of {} samples beyond the limit",
-        with.trace.len()
+        (0.572..0.582).contains(&fraction),
+        "{fraction} of the samples beyond the limit"
     );
+    // Before that, the gas takes oil (q_c < 0) and chamber A gets less than the valve's
+    // limit; the limit is crossed once, where the accumulator turns from taking to giving.
+    let first = with
+        .trace
+        .iter()
+        .position(|s| s.q_a > valve.limit_flow(p_s, s.p_a))
+        .unwrap();
+    assert!(with.trace[first..]
+        .iter()
+        .all(|s| s.q_a >= valve.limit_flow(p_s, s.p_a) * (1.0 - 1e-12)));
+    assert!(with.trace[..first].iter().all(|s| s.q_accumulator <= 0.0));
 }
 
 #[test]
@@ -194,8 +264,9 @@ fn energy_balance_closes() {
     ] {
         let s = simulate(&p, &SimOptions::default()).unwrap().summary;
         let e = &s.energy;
+        // Worst of these five: 4.6e-10 of the supply work (10 mL at 50 bar).
         assert!(
-            e.residual.abs() < 1e-6 * e.supply,
+            e.residual.abs() < 5e-9 * e.supply,
             "residual {} of supply {}",
             e.residual,
             e.supply
@@ -234,8 +305,9 @@ fn converges_as_tolerance_tightens() {
     }
     // At the default tolerance the event time is good to 1e-9 s.
     let d = run(1e-10);
-    assert!((d.separation_time - reference.separation_time).abs() < 1e-9);
-    assert!(errs[3].0 < 1e-9);
+    // Measured: 3.8e-11 s at the default rtol 1e-10; 2.0e-12 m/s at rtol 1e-11.
+    assert!((d.separation_time - reference.separation_time).abs() < 4e-10);
+    assert!(errs[3].0 < 2e-11, "{errs:?}");
 }
 
 #[test]
@@ -247,14 +319,16 @@ fn precharge_at_or_above_supply_is_no_accumulator() {
         let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default())
             .unwrap()
             .summary;
+        // 2.8e-11: the idle accumulator changes only the step sequence (its volume enters
+        // the absolute tolerances).
         assert!(
-            rel(s.kinetic_energy, base.kinetic_energy) < 1e-6,
+            rel(s.kinetic_energy, base.kinetic_energy) < 3e-10,
             "P0 = {p0}: {} vs {}",
             s.kinetic_energy,
             base.kinetic_energy
         );
         assert_eq!(s.end_reason, EndReason::StrokeEnd);
-        assert!(s.energy.residual.abs() < 1e-6 * s.energy.supply);
+        assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
     }
 }
 
@@ -265,6 +339,7 @@ fn tiny_volume_tends_to_no_accumulator() {
         .summary
         .kinetic_energy;
     let mut last = f64::INFINITY;
+    let mut diffs = vec![];
     for v in [1e-6, 1e-7, 1e-8, 1e-9] {
         let e = simulate(&paper().with_accumulator(v, 92.3e5), &SimOptions::default())
             .unwrap()
@@ -276,8 +351,15 @@ fn tiny_volume_tends_to_no_accumulator() {
             "difference must shrink with volume: {d} at {v} m^3"
         );
         last = d;
+        diffs.push(d);
     }
-    assert!(last / base < 1e-3);
+    // First order in V0 once the accumulator is small: each tenth of the volume leaves a
+    // tenth of the difference (measured ratios 0.0986 and 0.111), and at 1 nL it is
+    // 7.9e-10 of the energy.
+    for w in diffs[1..].windows(2) {
+        assert!((0.08..0.13).contains(&(w[1] / w[0])), "{diffs:?}");
+    }
+    assert!(last / base < 8e-9, "{diffs:?}");
 }
 
 #[test]
@@ -286,14 +368,44 @@ fn trace_is_uniform_and_consistent() {
     let j = simulate(&paper(), &SimOptions::default().with_rate(rate)).unwrap();
     let n_expected = (j.summary.separation_time * rate).floor() as usize + 1;
     assert_eq!(j.trace.len(), n_expected);
+    // The paper's equations written out here, apart from the model code: a sample whose
+    // fields disagree with them shows a wrong component (area, alpha, orifice law, gas law).
+    let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
+    let alpha = (0.025f64.powi(2) - 0.016f64.powi(2)) / 0.025f64.powi(2);
+    let (q_n, p_n, p_s, m, b) = (30e-3 / 60.0, 210e5, 210e5, 200.0, 1000.0);
+    let (v0, p0, n) = (40e-6, 92.3e5, 1.4);
+    let mut worst = [0.0f64; 7];
     for (k, s) in j.trace.iter().enumerate() {
         assert!((s.time - k as f64 / rate).abs() < 1e-12);
         assert!(s.p_a <= s.p_supply + 1e-6 && s.p_a >= 0.0);
+        // Invariants that hold by construction of the model (eq. 7; chamber A is the gas
+        // while the accumulator holds oil): kept to guard the sample's wiring.
         assert!((s.q_a - (s.q_valve + s.q_accumulator)).abs() < 1e-15);
         if s.accumulator_holding {
             assert_eq!(s.p_gas, s.p_a);
         }
         assert!(s.gas_volume <= 40e-6 * (1.0 + 1e-12));
+        let v = s.velocity;
+        let errs = [
+            // eq. 8 and 6
+            (s.q_a - a_p * v).abs() / q_n,
+            (s.q_b - alpha * a_p * v).abs() / q_n,
+            // eq. 4 (the valve's edge P->A) and eq. 5 (B->T), fully open
+            (s.q_valve - q_n * ((p_s - s.p_a) / p_n).sqrt()).abs() / q_n,
+            (s.p_b - (s.q_b / q_n).powi(2) * p_n).abs() / p_s,
+            // eq. 13 and 14
+            (s.force - (s.p_a * a_p - s.p_b * alpha * a_p)).abs() / (p_s * a_p),
+            (s.acceleration - (s.force - b * v) / m).abs() / (p_s * a_p / m),
+            // eq. 9: the gas on its adiabat
+            (s.p_gas - p0 * (v0 / s.gas_volume).powf(n)).abs() / p_s,
+        ];
+        for (w, e) in worst.iter_mut().zip(errs) {
+            *w = w.max(e);
+        }
+    }
+    // Measured: 0 for all but the force (8.8e-17 of p_s*A_p): rounding only.
+    for (k, w) in worst.iter().enumerate() {
+        assert!(*w < 1e-14, "equation {k}: {w} ({worst:?})");
     }
 }
 
@@ -326,7 +438,8 @@ proptest! {
         let mut p = paper().with_accumulator(vol_ml * 1e-6, p0_bar * 1e5);
         p.load.mass = mass;
         let s = simulate(&p, &SimOptions::default()).unwrap().summary;
-        prop_assert!(s.energy.residual.abs() < 1e-6 * s.energy.supply);
+        // Worst measured over 64 cases: 5.8e-10.
+        prop_assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
         prop_assert!(s.separation_position <= 0.1 + 1e-12);
         prop_assert!(s.takeoff_velocity > 0.0);
         prop_assert!(s.peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
@@ -367,4 +480,169 @@ fn peaks_do_not_depend_on_sampling() {
             }
         }
     }
+}
+
+/// The no-accumulator jump in closed form, from the paper's equations alone. With the
+/// valve fully open and no accumulator, eq. 4-6, 8 and 13 give the force as a function of
+/// the velocity only: p_a = p_s - (A_p*v/q_n)^2*p_n, p_b = p_t + (alpha*A_p*v/q_n)^2*p_n, so
+///   F(v) = c - k*v^2,  c = A_p*(p_s - alpha*p_t),  k = p_n*A_p^3*(1 + alpha^3)/q_n^2,
+/// and eq. 14 is the Riccati equation m*dv/dt = c - B*v - k*v^2 = -k*(v - v1)*(v - v2),
+/// with roots v1 > 0 > v2. Then w = (v - v1)/(v - v2) = (v1/v2)*exp(-lambda*t),
+/// lambda = k*(v1 - v2)/m, and x(t) = v1*t + (m/k)*ln((1 - w)/(1 - v1/v2)). The stroke end
+/// T solves x(T) = L (Newton). Energies: supply p_s*A_p*L and tank p_t*alpha*A_p*L exactly
+/// (all of q_a comes from the supply, all of q_b goes to the tank), friction B*int v^2 dt
+/// and valve throttling k*int v^3 dt (Gauss-Legendre on the closed-form v).
+struct ClosedForm {
+    v1: f64,
+    v2: f64,
+    lambda: f64,
+    m: f64,
+    k: f64,
+}
+
+impl ClosedForm {
+    fn new(p: &ActuatorParams) -> Self {
+        let d2 = p.cylinder.piston_diameter.powi(2);
+        let a_p = std::f64::consts::PI / 4.0 * d2;
+        let alpha = (d2 - p.cylinder.rod_diameter.powi(2)) / d2;
+        let (q_n, p_n) = (p.valve.rated_flow, p.valve.rated_pressure_drop);
+        let c = a_p * (p.supply_pressure - alpha * p.tank_pressure);
+        let k = p_n * a_p.powi(3) * (1.0 + alpha.powi(3)) / (q_n * q_n);
+        let b = p.load.viscous_friction;
+        let disc = (b * b + 4.0 * k * c).sqrt();
+        let (v1, v2) = ((-b + disc) / (2.0 * k), (-b - disc) / (2.0 * k));
+        let m = p.load.mass;
+        ClosedForm {
+            v1,
+            v2,
+            lambda: k * (v1 - v2) / m,
+            m,
+            k,
+        }
+    }
+    fn w(&self, t: f64) -> f64 {
+        self.v1 / self.v2 * (-self.lambda * t).exp()
+    }
+    fn v(&self, t: f64) -> f64 {
+        let w = self.w(t);
+        (self.v1 - self.v2 * w) / (1.0 - w)
+    }
+    fn x(&self, t: f64) -> f64 {
+        self.v1 * t + self.m / self.k * ((1.0 - self.w(t)) / (1.0 - self.v1 / self.v2)).ln()
+    }
+    /// x(T) = L by Newton's method (x is increasing and convex).
+    fn stroke_end_time(&self, stroke: f64) -> f64 {
+        let mut t = stroke / self.v1;
+        for _ in 0..100 {
+            let dt = (self.x(t) - stroke) / self.v(t);
+            t -= dt;
+            if dt.abs() < 1e-17 {
+                break;
+            }
+        }
+        t
+    }
+    /// integral of v^n over [0, T]: 5-point Gauss-Legendre on 400 panels.
+    fn integral_of_v_pow(&self, n: i32, t_end: f64) -> f64 {
+        let nodes = [
+            (0.0, 128.0 / 225.0),
+            (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+            (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+            (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+            (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+        ];
+        let panels = 400;
+        let h = t_end / panels as f64;
+        let mut s = 0.0;
+        for i in 0..panels {
+            let mid = (i as f64 + 0.5) * h;
+            for (xi, wi) in nodes {
+                s += wi * 0.5 * h * self.v(mid + 0.5 * h * xi).powi(n);
+            }
+        }
+        s
+    }
+}
+
+#[test]
+fn no_accumulator_jump_equals_its_closed_form() {
+    let mut cases = vec![paper().without_accumulator()];
+    for (mass, supply, friction, tank) in [
+        (100.0, 210e5, 1000.0, 0.0),
+        (400.0, 210e5, 1000.0, 0.0),
+        (200.0, 160e5, 1000.0, 0.0),
+        (200.0, 210e5, 3000.0, 0.0),
+        (200.0, 210e5, 1000.0, 5e5),
+    ] {
+        let mut p = paper().without_accumulator();
+        p.load.mass = mass;
+        p.supply_pressure = supply;
+        p.load.viscous_friction = friction;
+        p.tank_pressure = tank;
+        cases.push(p);
+    }
+    let mut worst = [0.0f64; 6];
+    for p in &cases {
+        let cf = ClosedForm::new(p);
+        let stroke = p.cylinder.stroke;
+        let t_end = cf.stroke_end_time(stroke);
+        let v_end = cf.v(t_end);
+        let s = simulate(p, &SimOptions::default()).unwrap().summary;
+        assert_eq!(s.end_reason, EndReason::StrokeEnd);
+        let a_p = std::f64::consts::PI / 4.0 * p.cylinder.piston_diameter.powi(2);
+        let alpha = 1.0 - (p.cylinder.rod_diameter / p.cylinder.piston_diameter).powi(2);
+        let errs = [
+            rel(s.takeoff_velocity, v_end),
+            (s.separation_time - t_end).abs(),
+            rel(s.energy.supply, p.supply_pressure * a_p * stroke),
+            (s.energy.tank - p.tank_pressure * alpha * a_p * stroke).abs() / s.energy.supply,
+            rel(
+                s.energy.friction,
+                p.load.viscous_friction * cf.integral_of_v_pow(2, t_end),
+            ),
+            rel(s.energy.throttling, cf.k * cf.integral_of_v_pow(3, t_end)),
+        ];
+        for (w, e) in worst.iter_mut().zip(errs) {
+            *w = w.max(e);
+        }
+    }
+    // Measured worst over the cases: 7.2e-11, 1.3e-12 s, 3.6e-14, 0, 1.4e-11, 1.7e-11.
+    let bounds = [7e-10, 1.3e-11, 4e-13, 1e-15, 1.4e-10, 1.7e-10];
+    for (k, (w, b)) in worst.iter().zip(bounds).enumerate() {
+        assert!(w < &b, "quantity {k}: {w} >= {b} ({worst:?})");
+    }
+}
+
+#[test]
+fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
+    // The accumulator holds the most oil when its gas is most compressed: on the adiabat
+    // (eq. 9) that is V0 - V0*(P0/P_peak)^(1/n), from the two peaks found independently.
+    for (vol, p0, n) in [
+        (40e-6, 92.3e5, 1.4),
+        (10e-6, 50e5, 1.4),
+        (80e-6, 120e5, 1.0),
+    ] {
+        let mut p = paper().with_accumulator(vol, p0);
+        p.accumulator.polytropic_index = n;
+        let j = simulate(&p, &SimOptions::default().with_rate(100_000.0)).unwrap();
+        let s = &j.summary;
+        let from_pressure = vol - vol * (p0 / s.peak_gas_pressure).powf(1.0 / n);
+        assert!(
+            // Rounding only (measured <= 1.6e-16).
+            rel(s.peak_oil_volume, from_pressure) < 2e-15,
+            "{vol} m^3: {} vs {from_pressure}",
+            s.peak_oil_volume
+        );
+        // And the trace never holds more, and at 100 kHz comes within 2e-8 of it.
+        let traced = j
+            .trace
+            .iter()
+            .map(|x| vol - x.gas_volume)
+            .fold(0.0, f64::max);
+        assert!(traced <= s.peak_oil_volume * (1.0 + 1e-12), "{traced}");
+        assert!(traced > s.peak_oil_volume * (1.0 - 2e-7), "{traced}");
+    }
+    // Without accumulator it holds nothing.
+    let none = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
+    assert_eq!(none.summary.peak_oil_volume, 0.0);
 }

@@ -2,11 +2,14 @@
 would drive them: a TARGET_HEIGHT jump, a 3-hop sequence, a TARGET_VELOCITY jump and
 auto_precharge, checked against the core (`hopper_sim`) and against physics."""
 
-import math
+from conftest import require
 
-import pytest
+# Not an ImportError of conftest's names (or a skip): under HOPPER_REQUIRE_ROS a missing
+# module fails the run, otherwise the module is skipped with the reason.
+require("rclpy")
+require("hopper_actuator.msg")
 
-from conftest import JumpCommand, PistonState, isclose, sim_jump, wait_for
+from conftest import JumpCommand, PistonState, isclose, sim_jump, wait_for  # noqa: E402
 
 G = 9.80665
 
@@ -20,19 +23,31 @@ def test_target_height_jump(start_node):
     for target in (0.01, 0.03):
         r, pressures, flows, piston = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=target)
         assert r.success, r.message
-        assert abs(r.apex_height - target) < 1e-3, r
+        # The cutoff is searched to the target: measured 1.7e-15 and 1.6e-13 m off (was < 1e-3).
+        assert abs(r.apex_height - target) < 1.5e-12, r
         assert r.mode == JumpCommand.MODE_TARGET_HEIGHT and r.target == target
         assert r.end_reason == "valve_cutoff"
-        # Ballistic flight: the apex follows from the takeoff velocity.
-        assert abs(r.apex_height - r.takeoff_velocity**2 / (2 * G)) < 1e-6
+        # Ballistic flight: the apex follows from the takeoff velocity (measured rel 3.5e-16;
+        # was abs 1e-6).
+        assert isclose(r.apex_height, r.takeoff_velocity**2 / (2 * G), rel=4e-15), r
         # The single hop has its flight and landing on the stream, in that order.
         phases = [p.phase for p in piston]
         order = [phases[0]] + [b for a, b in zip(phases, phases[1:]) if a != b]
         assert order == [PistonState.PHASE_STANCE, PistonState.PHASE_FLIGHT, PistonState.PHASE_LANDING]
-        apex = max(p.height for p in piston)
-        takeoff = next(p for p in piston if p.phase == PistonState.PHASE_FLIGHT)
-        # Samples are 1 ms apart, so the highest sample is within v*dt of the apex.
-        assert abs((apex - takeoff.height) - target) < 2e-3
+        # Every flight sample on the parabola from the separation point: height
+        # x_sep + v*(t - t_sep) - g/2*(t - t_sep)^2 (measured max 5.6e-17 m off).
+        flight = [p for p in piston if p.phase == PistonState.PHASE_FLIGHT]
+        t_sep, x_sep, v = r.separation_time, r.separation_position, r.takeoff_velocity
+        assert flight[0].time - 1e-3 < t_sep < flight[0].time
+        for p in flight:
+            dt = p.time - t_sep
+            assert abs(p.height - (x_sep + v * dt - G / 2 * dt**2)) < 5e-16, (p.time, p.height)
+        # The highest sample is below the apex by at most g*dt^2/8 (samples 1 ms apart
+        # around the apex): a bound, not a tolerance (measured 1.1e-6 and 4.8e-7 of 1.23e-6).
+        below = target - (max(p.height for p in piston) - x_sep)
+        assert -1e-12 <= below <= G * 1e-3**2 / 8, below
+        # Plausibility (wide): a hard landing of several body weights (measured 3.3-4.0 mg),
+        # some energy back in the gas.
         assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0
 
 
@@ -47,13 +62,17 @@ def test_three_hops(start_node):
     wait_for(lambda: len(h.piston) >= total, 10, f"{total} piston samples")
     piston = h.piston.snapshot()
     assert len(piston) == total
-    # No gaps in time over the whole sequence.
-    dt = [b.time - a.time for a, b in zip(piston, piston[1:])]
-    assert max(dt) < 1.5e-3 and min(dt) > 0.5e-3
+    # No gaps in time over the whole sequence: one time grid from 0, hop after hop
+    # (measured: sample k at exactly k*1e-3 s, steps 1 ms to 1.1e-16 s; was
+    # 0.5 ms < dt < 1.5 ms).
+    for k, p in enumerate(piston):
+        assert abs(p.time - k * 1e-3) <= 1e-15 * max(1.0, p.time), (k, p.time)
     phases = [p.phase for p in piston]
     order = [phases[0]] + [b for a, b in zip(phases, phases[1:]) if a != b]
     assert order == [PistonState.PHASE_STANCE, PistonState.PHASE_FLIGHT, PistonState.PHASE_LANDING] * 3
     for r in results:
+        # Plausibility (wide): max-effort hops of a few cm (measured 47, 59, 65 mm) and a
+        # landing of several body weights (3.7-4.8 mg).
         assert 0.02 < r.apex_height < 0.2, r
         assert r.landing_energy_recovered > 0 and r.peak_landing_force > 200 * G
     # The energetic bounce: later hops use less supply energy than the first.
@@ -65,21 +84,23 @@ def test_three_hops(start_node):
 def test_target_velocity_and_auto_precharge(start_node):
     h = start_node("-p", "real_time_factor:=0")
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_VELOCITY, target=0.9)
-    assert r.success and abs(r.takeoff_velocity - 0.9) < 0.009, r
-    # `hopper_sim jump --velocity` is the same command offline: the same numbers.
-    sim = sim_jump("--velocity", "0.9")
-    if sim is not None:
-        assert sim["end_reason"] == "valve_cutoff" == r.end_reason
-        for field in ("takeoff_velocity", "kinetic_energy", "supply_energy", "separation_time"):
-            assert isclose(getattr(r, field), sim[field], rel=1e-9), field
-    # auto_precharge: the max-effort jump at the optimal precharge for this volume.
+    # The cutoff is searched to the target velocity: measured 1.4e-12 m/s off (was < 0.009).
+    assert r.success and abs(r.takeoff_velocity - 0.9) < 1e-11, r
+    # `hopper_sim jump --velocity` is the same command offline: the same numbers, bit for
+    # bit (measured difference 0; was rel 1e-9).
+    sim = sim_jump("--velocity", "0.9")  # fails if hopper_sim is not built
+    assert sim["end_reason"] == "valve_cutoff" == r.end_reason
+    for field in ("takeoff_velocity", "kinetic_energy", "supply_energy", "separation_time"):
+        assert getattr(r, field) == sim[field], field
+    # auto_precharge: the max-effort jump at the optimal precharge for this volume,
+    # 92.3924 bar (242 Pa off the README's 92.39; was < 0.5e5) and amplification 1.68685
+    # (the paper's 1.686; was 1.66 <= . <= 1.70).
     r, *_ = h.jump(auto_precharge=True)
-    assert r.success and abs(r.precharge_pressure - 92.39e5) < 0.5e5, r
-    assert 1.66 <= r.work_amplification <= 1.70
+    assert r.success and abs(r.precharge_pressure - 92.39e5) < 2.5e3, r
+    assert abs(r.work_amplification - 1.686) < 0.005
     sim = sim_jump("--auto-precharge")
-    if sim is not None:
-        assert sim["precharge_pressure"] == r.precharge_pressure
-        assert isclose(r.kinetic_energy, sim["kinetic_energy"], rel=1e-9)
+    assert sim["precharge_pressure"] == r.precharge_pressure
+    assert r.kinetic_energy == sim["kinetic_energy"]  # measured difference 0; was rel 1e-9
 
 
 def test_compressible_leg_target_height_hops(start_node):
@@ -97,10 +118,12 @@ def test_compressible_leg_target_height_hops(start_node):
     assert [r.hop for r in results] == [1, 2, 3]
     for r in results:
         assert r.success, r.message
-        assert abs(r.apex_height - 0.03) < 1e-3, r
+        # Measured 0.50, 1.26, 0.46 um off (RODAS3 at stiff_rtol 1e-7; was < 1e-3).
+        assert abs(r.apex_height - 0.03) < 1.2e-5, r
         assert r.end_reason == "valve_cutoff"
-        assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0
-        assert abs(r.energy_residual) < 1e-6 * sum(x.supply_energy for x in results)
+        assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0  # plausibility (wide)
+        # Measured 8.1e-8 of the supply energy (was < 1e-6).
+        assert abs(r.energy_residual) < 8e-7 * sum(x.supply_energy for x in results)
     total = sum(r.sample_count for r in results)
     wait_for(lambda: len(h.piston) >= total, 10, f"{total} piston samples")
     phases = [p.phase for p in h.piston.snapshot()]
@@ -110,4 +133,4 @@ def test_compressible_leg_target_height_hops(start_node):
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.5)
     assert not r.success and "reachable maximum" in r.message, r
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.02)
-    assert r.success and abs(r.apex_height - 0.02) < 1e-3, r
+    assert r.success and abs(r.apex_height - 0.02) < 2e-5, r  # measured 2.1 um off (was < 1e-3)

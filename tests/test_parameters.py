@@ -12,8 +12,11 @@ Every test gets a fresh node from conftest's `hopper` fixture (private ROS_DOMAI
 import time
 
 import pytest
+from conftest import require
 
-pytest.importorskip("rclpy", reason="rclpy missing: source launch_scripts/ros_env.sh")
+# Not pytest.importorskip: under HOPPER_REQUIRE_ROS a missing module fails the run.
+require("rclpy")
+require("rcl_interfaces.msg")
 
 from conftest import Recorder, wait_for  # noqa: E402
 from rcl_interfaces.msg import Parameter as ParameterMsg  # noqa: E402

@@ -5,6 +5,7 @@ with mcap_ros2's decoder. Uses the node fixtures of conftest.py.
 
 import dataclasses
 import os
+import shutil
 import signal
 import subprocess
 import threading
@@ -12,14 +13,17 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
+from conftest import require
 
-from conftest import isclose, sim_jump, wait_for
+# Not pytest.importorskip: under HOPPER_REQUIRE_ROS a missing module fails the run.
+PIP = "pip install -r launch_scripts/ros-requirements.txt (bash launch_scripts/setup_ros_env.sh)"
+yaml = require("yaml", PIP)
+AnyReader = require("rosbags.highlevel", PIP).AnyReader
+mcap_reader = require("mcap.reader", PIP)
+DecoderFactory = require("mcap_ros2.decoder", PIP).DecoderFactory
+require("rclpy")
 
-AnyReader = pytest.importorskip("rosbags.highlevel", reason="rosbags missing").AnyReader
-mcap_reader = pytest.importorskip("mcap.reader", reason="mcap missing")
-DecoderFactory = pytest.importorskip("mcap_ros2.decoder", reason="mcap-ros2-support missing").DecoderFactory
-
+from conftest import sim_jump, wait_for  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -188,14 +192,13 @@ def test_bag_holds_everything_published(start_node, tmp_path, rosout):
             # Every value as the rclpy subscriber received it, header stamps included.
             assert in_bag == [as_plain(m) for m in received]
     # The result against the simulator.
-    sim = sim_jump()
-    if sim is not None:
-        r = bag_results[0]
-        for key in ("takeoff_velocity", "kinetic_energy", "separation_time", "work_amplification"):
-            assert isclose(r[key], sim[key], rel=1e-9), key
-        # Peaks also see the node's trace samples.
-        assert isclose(r["peak_power"], sim["peak_power"], rel=1e-3)
-        assert r["end_reason"] == sim["end_reason"]
+    # The same core: the same numbers bit for bit (measured difference 0; was rel 1e-9,
+    # and 1e-3 for peak_power).
+    sim = sim_jump()  # fails if hopper_sim is not built
+    r = bag_results[0]
+    for key in ("takeoff_velocity", "kinetic_energy", "separation_time", "work_amplification", "peak_power"):
+        assert r[key] == sim[key], (key, r[key], sim[key])
+    assert r["end_reason"] == sim["end_reason"]
     # The node's own rosout lines: those rclpy saw are in the bag (plus earlier ones).
     in_bag = [m["msg"] for m in msgs["/rosout"]]
     assert any(bag_results[1]["message"] in line for line in in_bag)
@@ -266,19 +269,32 @@ def test_split_per_jump(start_node, tmp_path):
     assert not (root / "jump_0003").exists()
 
 
-def test_record_jump_script(tmp_path):
-    """launch_scripts/record_jump.sh without a ROS 2 install: the node records itself."""
-    from conftest import DOMAIN_ID, NODE_BIN, REPO
+def record_jump_script(bag, env, timeout=120):
+    from conftest import DOMAIN_ID, REPO, node_binary
 
-    if os.environ.get("ROS_DISTRO"):
-        pytest.skip("a ROS 2 install is sourced: the script would use ros2 bag record")
-    bag = tmp_path / "scripted"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(1 + (DOMAIN_ID + 49) % 100), HOPPER_NODE_BIN=str(NODE_BIN))
-    run = subprocess.run(
+    env = dict(env, ROS_DOMAIN_ID=str(1 + (DOMAIN_ID + 49) % 100), HOPPER_NODE_BIN=str(node_binary()))
+    return subprocess.run(
         ["bash", str(REPO / "launch_scripts" / "record_jump.sh"), str(bag)],
-        env=env, capture_output=True, text=True, timeout=120,
+        env=env, capture_output=True, text=True, timeout=timeout,
     )
+
+
+def test_record_jump_script(tmp_path):
+    """launch_scripts/record_jump.sh on its self-recording branch: the node records itself.
+
+    The script takes that branch unless ROS_DISTRO is set *and* `ros2` is on PATH. This
+    used to be skipped whenever ROS_DISTRO was set (a real ROS 2 install sourced); now the
+    PATH directories holding a `ros2` are left out for the script instead, so the branch
+    is run in every environment. The other branch is test_record_jump_script_uses_ros2_bag."""
+    path = os.pathsep.join(
+        d for d in os.environ.get("PATH", "").split(os.pathsep) if d and not os.access(os.path.join(d, "ros2"), os.X_OK)
+    )
+    env = dict(os.environ, PATH=path)
+    assert shutil.which("python3", path=path), f"no python3 left on PATH without ros2: {path}"
+    bag = tmp_path / "scripted"
+    run = record_jump_script(bag, env)
     assert run.returncode == 0, run.stderr
+    assert "the node records itself" in run.stderr, run.stderr
     assert run.stdout.strip().splitlines()[-1] == str(bag)
     msgs = check_bag(bag)
     assert len(msgs[f"{NS}/jump"]) == 1
@@ -286,11 +302,61 @@ def test_record_jump_script(tmp_path):
     assert result["success"] and len(msgs[f"{NS}/pressures"]) == result["sample_count"]
 
 
-def test_plot_a_recorded_bag(start_node, tmp_path):
-    from conftest import SIM_BIN
+STAND_IN_ROS2 = """#!/usr/bin/env python3
+# Stand-in for `ros2` (test_record_jump_script_uses_ros2_bag): logs its arguments and
+# waits for SIGINT, as `ros2 bag record` does; records nothing.
+import os, signal, sys, time
+log = os.environ["HOPPER_FAKE_ROS2_LOG"]
+with open(log, "w") as f:
+    f.write("\\n".join(sys.argv[1:]) + "\\n")
+def stop(*_):
+    with open(log, "a") as f:
+        f.write("SIGINT\\n")
+    sys.exit(0)
+signal.signal(signal.SIGINT, stop)  # set explicitly: a background job starts with SIGINT ignored
+deadline = time.monotonic() + 100
+while time.monotonic() < deadline:
+    time.sleep(0.05)
+sys.exit(3)
+"""
 
-    if not SIM_BIN.exists():
-        pytest.skip("hopper_sim not built")
+
+def test_record_jump_script_uses_ros2_bag(tmp_path):
+    """record_jump.sh with a ROS 2 install sourced (ROS_DISTRO set, `ros2` on PATH) records
+    with `ros2 bag record -s mcap` and does not let the node record. A real `ros2 bag` is
+    not installable in the pip environment, so this checks what the script does with it:
+    a stand-in `ros2` first on PATH logs its arguments and is stopped with SIGINT after
+    the jump. It writes no bag, so the script must end with exit 1 and "no bag was
+    written" (and the node must not have written one in its place)."""
+    tools = tmp_path / "bin"
+    tools.mkdir()
+    ros2 = tools / "ros2"
+    ros2.write_text(STAND_IN_ROS2)
+    ros2.chmod(0o755)
+    log = tmp_path / "ros2.args"
+    env = dict(
+        os.environ,
+        PATH=f"{tools}{os.pathsep}{os.environ.get('PATH', '')}",
+        ROS_DISTRO=os.environ.get("ROS_DISTRO") or "kilted",
+        HOPPER_FAKE_ROS2_LOG=str(log),
+    )
+    bag = tmp_path / "by_ros2_bag"
+    run = record_jump_script(bag, env)
+    assert "recording with ros2 bag record" in run.stderr, run.stderr
+    args = log.read_text().splitlines()
+    topics = [f"{NS}/jump", f"{NS}/pressures", f"{NS}/flows", f"{NS}/piston_state", f"{NS}/jump_result", "/rosout"]
+    assert args == ["bag", "record", "-s", "mcap", "-o", str(bag), *topics, "SIGINT"], args
+    # The jump itself went through (send_jump.py's summary line) ...
+    assert "jump 1" in run.stderr, run.stderr
+    # ... but nobody wrote a bag: the node was not told to record.
+    assert run.returncode == 1 and "no bag was written" in run.stderr, (run.returncode, run.stderr)
+    assert not bag.exists()
+
+
+def test_plot_a_recorded_bag(start_node, tmp_path):
+    from conftest import sim_binary
+
+    sim_bin = sim_binary()  # fails if hopper_sim is not built
     bag = tmp_path / "plot"
     h = start_node("-p", f"record.path:={bag}", "-p", "real_time_factor:=0.0")
     h.jump()
@@ -298,7 +364,7 @@ def test_plot_a_recorded_bag(start_node, tmp_path):
     code, err = h.stop()
     assert code == 0, err
     out = tmp_path / "figs"
-    run = subprocess.run([str(SIM_BIN), "plot", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=60)
+    run = subprocess.run([str(sim_bin), "plot", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
     files = [Path(line) for line in run.stdout.split()]
     assert [f.name for f in files] == [

@@ -117,6 +117,21 @@ pub fn earliest_crossing<const K: usize, G: FnMut(f64, usize) -> f64>(
 mod tests {
     use super::*;
 
+    /// find_root with a count of the evaluations it made.
+    fn counted(g: impl Fn(f64) -> f64, a: f64, b: f64, xtol: f64) -> (f64, usize) {
+        let mut n = 0;
+        let r = find_root(
+            |x| {
+                n += 1;
+                g(x)
+            },
+            a,
+            b,
+            xtol,
+        );
+        (r, n)
+    }
+
     #[test]
     fn finds_roots_to_tolerance() {
         let r = find_root(|x| x * x - 2.0, 0.0, 2.0, 1e-14);
@@ -125,5 +140,78 @@ mod tests {
         assert!((r - 0.3).abs() < 1e-11);
         let r = find_root(|x| 1.0 - x.exp(), -1.0, 3.0, 1e-13);
         assert!(r.abs() < 1e-12);
+        // Either bracket order, and a falling or a rising function.
+        let r = find_root(|x| 2.0 - x * x, 2.0, 0.0, 1e-14);
+        assert!((r - 2f64.sqrt()).abs() < 1e-13);
+    }
+
+    #[test]
+    fn converges_superlinearly_and_returns_exact_ends() {
+        // Bisection alone needs log2(2/1e-14) = 47 evaluations; Brent's interpolation
+        // steps get there in about 10 on smooth functions (counted: 10, 11, 7, 10).
+        for (g, a, b, root, max_evals) in [
+            (
+                (|x: f64| x * x - 2.0) as fn(f64) -> f64,
+                0.0,
+                2.0,
+                2f64.sqrt(),
+                12,
+            ),
+            (|x: f64| x.exp() - 3.0, 0.0, 2.0, 3f64.ln(), 13),
+            (|x: f64| (x - 0.7).sin() + 0.1 * (x - 0.7), 0.0, 2.0, 0.7, 9),
+            (|x: f64| 1.0 / (x + 0.1) - 1.0, 0.0, 2.0, 0.9, 12),
+        ] {
+            let (r, n) = counted(g, a, b, 1e-14);
+            assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
+            assert!(n <= max_evals, "{n} evaluations for the root at {root}");
+        }
+        // A root at either end is returned as it is, after the two end evaluations.
+        assert_eq!(counted(|x| x - 1.0, 1.0, 2.0, 1e-12), (1.0, 2));
+        assert_eq!(counted(|x| x - 2.0, 1.0, 2.0, 1e-12), (2.0, 2));
+        // A step function: the root is wherever it jumps, to the tolerance.
+        let (r, _) = counted(|x| if x < 0.123 { 1.0 } else { -1.0 }, 0.0, 1.0, 1e-12);
+        assert!((r - 0.123).abs() <= 1e-12, "{r}");
+    }
+
+    #[test]
+    fn earliest_crossing_picks_the_first_of_several() {
+        // g0 falls through 0 at 0.6, g1 at 0.25, g2 never (stays > 0), g3 already < 0.
+        let g = |t: f64, i: usize| match i {
+            0 => 0.6 - t,
+            1 => 0.25 - t,
+            2 => 1.0 + t,
+            _ => -1.0 - t,
+        };
+        let at = |t: f64| [g(t, 0), g(t, 1), g(t, 2), g(t, 3)];
+        let (te, i) = earliest_crossing(0.0, 1.0, &at(0.0), &at(1.0), g, 1e-13).unwrap();
+        assert_eq!(i, 1);
+        assert!((te - 0.25).abs() < 1e-13, "{te}");
+        // No crossing in the step: none.
+        assert!(earliest_crossing(0.0, 0.2, &at(0.0), &at(0.2), g, 1e-13).is_none());
+        // A crossing that lands exactly on the step's end counts; one that rises does not.
+        let h = |t: f64, _: usize| 0.5 - t;
+        let hit = earliest_crossing(0.0, 0.5, &[0.5], &[0.0], h, 1e-13);
+        assert_eq!(hit, Some((0.5, 0)));
+        let rising = |t: f64, _: usize| t - 0.5;
+        assert!(earliest_crossing(0.0, 1.0, &[-0.5], &[0.5], rising, 1e-13).is_none());
+    }
+
+    #[test]
+    fn a_phase_that_starts_on_its_boundary_is_bracketed_inward() {
+        // Starts at 0, rises, falls through 0 again at 0.75: the crossing is at 0.75,
+        // not at the start.
+        let g = |t: f64, _: usize| t * (0.75 - t);
+        let (te, _) = earliest_crossing(0.0, 1.0, &[0.0], &[g(1.0, 0)], g, 1e-13).unwrap();
+        assert!((te - 0.75).abs() < 1e-12, "{te}");
+        // Positive only very close to the start: still found by halving inward.
+        let near = |t: f64, _: usize| t * (1e-9 - t);
+        let (te, _) = earliest_crossing(0.0, 1.0, &[0.0], &[near(1.0, 0)], near, 1e-16).unwrap();
+        assert!((te - 1e-9).abs() < 1e-15, "{te}");
+        // Starts at 0 and never rises: the crossing is at the start.
+        let down = |t: f64, _: usize| -t;
+        assert_eq!(
+            earliest_crossing(0.25, 1.0, &[0.0], &[-1.0], down, 1e-13),
+            Some((0.25, 0))
+        );
     }
 }

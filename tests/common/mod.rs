@@ -1,0 +1,6 @@
+//! Code shared by the integration tests: `mod common;` in a test file, then e.g.
+//! `common::golden::value("paper.accumulator_40ml.takeoff_velocity")`.
+// Each test crate uses only part of this.
+#![allow(dead_code)]
+
+pub mod golden;

@@ -1,0 +1,378 @@
+//! Regression pins: the code's own numbers, recomputed and compared with
+//! `tests/golden.json` (key names in `tests/common/golden.rs`).
+//!
+//! These are not references (those are the paper's numbers, in tests/physics.rs): they say
+//! "the code still computes what it computed when the file was written". An intended
+//! change refreshes the file with
+//!
+//!   UPDATE_GOLDEN=1 cargo test --release --test golden
+//!
+//! and the changed numbers show up as the diff of tests/golden.json in review. The README's
+//! tables are rendered from this file (tests/readme.rs).
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::golden::{self, Value, UPDATE_COMMAND};
+use hopper_actuator::actuator::{Actuator, HopReport, JumpRequest, SimulatedActuator};
+use hopper_actuator::config::Settings;
+use hopper_actuator::golden::{
+    fidelity_rows, fidelity_rows_without_accumulator, fidelity_table_options, hop_fidelities,
+    hop_options,
+};
+use hopper_actuator::hop::{reachable_maximum, simulate_hops, LegParams, Orientation, Target};
+use hopper_actuator::jump::{simulate, simulate_with_baseline, JumpReport, SimOptions};
+use hopper_actuator::optimize::{optimal_precharge, OptimizeOptions};
+use hopper_actuator::ActuatorParams;
+
+/// Relative tolerance of the comparison. The file is written and checked on the same kind
+/// of machine (x86-64, the same compiler and flags) and the code is deterministic (no
+/// threads, clocks or randomness in these runs), so the numbers repeat bit for bit; the
+/// margin only absorbs the last-digit noise of a harmless reordering of floating-point
+/// operations, while any change to the physics, the integrators or a tolerance moves them
+/// by far more (an rtol 1e-10 stepper changes results at ~1e-11 and above).
+const RTOL: f64 = 1e-12;
+
+/// Energy residuals are the round-off and truncation left in a balance of terms ~1e2-1e3 J:
+/// their digits (and sign) change with any reordering of the audit's sums. They are pinned
+/// by their order of magnitude: |now| within a factor of this of |golden|.
+const RESIDUAL_FACTOR: f64 = 10.0;
+
+#[derive(Default)]
+struct Golden(BTreeMap<String, Value>);
+
+impl Golden {
+    fn put(&mut self, key: String, value: Value) {
+        assert!(
+            self.0.insert(key.clone(), value).is_none(),
+            "{key} computed twice"
+        );
+    }
+    fn num(&mut self, key: impl Into<String>, x: f64) {
+        let key = key.into();
+        assert!(x.is_finite(), "{key} = {x}");
+        self.put(key, Value::Number(x));
+    }
+    fn opt(&mut self, key: impl Into<String>, x: Option<f64>) {
+        match x {
+            Some(x) => self.num(key, x),
+            None => self.put(key.into(), Value::Null),
+        }
+    }
+    fn int(&mut self, key: impl Into<String>, n: usize) {
+        self.put(key.into(), Value::Integer(n as u64));
+    }
+    fn text(&mut self, key: impl Into<String>, s: &str) {
+        self.put(key.into(), Value::Text(s.to_string()));
+    }
+}
+
+fn jump_report(g: &mut Golden, prefix: &str, r: &JumpReport) {
+    let s = &r.jump.summary;
+    g.num(format!("{prefix}.takeoff_velocity"), s.takeoff_velocity);
+    g.num(format!("{prefix}.kinetic_energy"), s.kinetic_energy);
+    g.num(format!("{prefix}.supply_energy"), s.energy.supply);
+    g.num(format!("{prefix}.separation_time"), s.separation_time);
+    g.num(
+        format!("{prefix}.separation_position"),
+        s.separation_position,
+    );
+    g.text(format!("{prefix}.end_reason"), s.end_reason.as_str());
+    g.opt(
+        format!("{prefix}.accumulator_empty_time"),
+        s.accumulator_empty_time,
+    );
+    g.num(format!("{prefix}.work_amplification"), r.work_amplification);
+    g.num(
+        format!("{prefix}.baseline_kinetic_energy"),
+        r.baseline_kinetic_energy,
+    );
+    g.num(format!("{prefix}.energy_residual"), s.energy.residual);
+    g.num(format!("{prefix}.peak_power"), s.peak_power);
+    g.num(
+        format!("{prefix}.peak_chamber_a_pressure"),
+        s.peak_chamber_a_pressure,
+    );
+    g.num(format!("{prefix}.peak_gas_pressure"), s.peak_gas_pressure);
+    g.int(format!("{prefix}.steps"), s.steps);
+}
+
+/// A JumpResult as the node and `hopper_sim jump --velocity/--auto-precharge` give it.
+fn hop_report(g: &mut Golden, prefix: &str, h: &HopReport) {
+    g.num(format!("{prefix}.takeoff_velocity"), h.takeoff_velocity);
+    g.text(format!("{prefix}.end_reason"), h.end_reason);
+    g.num(format!("{prefix}.kinetic_energy"), h.kinetic_energy);
+    g.num(format!("{prefix}.supply_energy"), h.supply_energy);
+    g.num(format!("{prefix}.work_amplification"), h.work_amplification);
+    g.num(format!("{prefix}.separation_time"), h.separation_time);
+    g.num(format!("{prefix}.precharge_pressure"), h.precharge_pressure);
+}
+
+fn compute() -> Golden {
+    let mut g = Golden::default();
+    let paper = ActuatorParams::default();
+    let defaults = SimOptions::default();
+
+    // The paper's jump, and the same with compressible oil, at the CLI's tolerances.
+    g.text("paper.settings", &format!("{paper:?}"));
+    let mut compressible = paper;
+    compressible.fidelity = hopper_actuator::fidelity::FidelityParams::compressible();
+    for (section, p) in [("paper", paper), ("compressible", compressible)] {
+        for (case, p) in [
+            ("no_accumulator", p.without_accumulator()),
+            ("accumulator_40ml", p),
+        ] {
+            let r = simulate_with_baseline(&p, &defaults).unwrap();
+            jump_report(&mut g, &format!("{section}.{case}"), &r);
+        }
+    }
+
+    // The node's JumpResult for the default command (launch_scripts/run_jump.sh).
+    let settings = Settings::default();
+    let node = SimulatedActuator::default();
+    let run = node
+        .jump(
+            &settings,
+            &JumpRequest::new(0, 0.0, 1, false, settings.node.state_rate_hz).unwrap(),
+        )
+        .unwrap();
+    let h = &run.hops[0];
+    hop_report(&mut g, "node.jump_result", h);
+    g.num("node.jump_result.energy_residual", h.energy_residual);
+    g.num(
+        "node.jump_result.separation_position",
+        h.separation_position,
+    );
+    g.int("node.jump_result.sample_count", h.samples.len());
+
+    // Fig. 3: the optimal precharge per volume (hopper_sim optimize --volume V).
+    for ml in [10, 20, 40, 80] {
+        let o = optimal_precharge(
+            &paper,
+            ml as f64 * 1e-6,
+            &defaults,
+            &OptimizeOptions::default(),
+        )
+        .unwrap();
+        let k = format!("optimize.volume_{ml}ml");
+        g.num(format!("{k}.optimal_precharge"), o.optimal_precharge);
+        g.num(format!("{k}.kinetic_energy"), o.kinetic_energy);
+        g.num(format!("{k}.takeoff_velocity"), o.takeoff_velocity);
+        g.num(format!("{k}.work_amplification"), o.work_amplification);
+        g.num(
+            format!("{k}.baseline_kinetic_energy"),
+            o.baseline_kinetic_energy,
+        );
+        g.int(format!("{k}.evaluations"), o.evaluations);
+    }
+    // The optimum with compressible oil and the spool (tests/fidelity.rs), stiff_rtol 1e-7.
+    let mut spool = paper;
+    spool.fidelity = hopper_actuator::fidelity::FidelityParams::compressible();
+    spool.fidelity.spool.enabled = true;
+    let o = optimal_precharge(
+        &spool,
+        40e-6,
+        &SimOptions {
+            rtol: 1e-7,
+            stiff_rtol: 1e-7,
+            ..SimOptions::default()
+        },
+        &OptimizeOptions::default(),
+    )
+    .unwrap();
+    let k = "optimize.compressible_spool_40ml";
+    g.num(format!("{k}.optimal_precharge"), o.optimal_precharge);
+    g.num(format!("{k}.kinetic_energy"), o.kinetic_energy);
+    g.num(format!("{k}.work_amplification"), o.work_amplification);
+
+    // The fidelity table (examples/fidelity_table.rs).
+    let opts = fidelity_table_options();
+    for (case, rows) in [
+        ("accumulator_40ml", fidelity_rows(&paper)),
+        ("no_accumulator", fidelity_rows_without_accumulator(&paper)),
+    ] {
+        for row in rows {
+            if case == "accumulator_40ml" {
+                g.text(
+                    format!("fidelity_table.settings.{}", row.key),
+                    &format!("{:?}", row.params.fidelity),
+                );
+            }
+            let s = simulate(&row.params, &opts).unwrap().summary;
+            let k = format!("fidelity_table.{case}.{}", row.key);
+            g.num(format!("{k}.takeoff_velocity"), s.takeoff_velocity);
+            g.num(format!("{k}.kinetic_energy"), s.kinetic_energy);
+            g.num(format!("{k}.separation_time"), s.separation_time);
+            g.opt(
+                format!("{k}.accumulator_empty_time"),
+                s.accumulator_empty_time,
+            );
+            g.text(format!("{k}.end_reason"), s.end_reason.as_str());
+            g.num(format!("{k}.energy_residual"), s.energy.residual);
+            g.int(format!("{k}.steps"), s.steps);
+        }
+    }
+
+    // The hopping leg (examples/hops.rs) at the three fidelities.
+    let leg = LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    };
+    g.text("hops.settings.leg", &format!("{leg:?}"));
+    for (fidelity, f) in hop_fidelities() {
+        g.text(format!("hops.settings.{fidelity}"), &format!("{f:?}"));
+        let mut p = paper;
+        p.fidelity = f;
+        for (case, target, n) in [
+            ("max_effort", Target::MaxEffort, 5),
+            ("height_50mm", Target::Height(0.05), 3),
+        ] {
+            let run = simulate_hops(&p, &leg, target, n, &hop_options()).unwrap();
+            let k = format!("hops.{fidelity}.{case}");
+            g.int(format!("{k}.hop_count"), run.hops.len());
+            g.num(format!("{k}.end_time"), run.end_time);
+            g.num(format!("{k}.energy_supply"), run.energy.supply);
+            g.num(format!("{k}.energy_residual"), run.energy.residual);
+            g.num(format!("{k}.impact_loss"), run.impact_loss);
+            g.num(format!("{k}.potential_energy"), run.potential_energy);
+            for h in &run.hops {
+                let k = format!("{k}.hop{}", h.index);
+                g.num(format!("{k}.takeoff_velocity"), h.takeoff_velocity);
+                g.text(format!("{k}.takeoff_reason"), h.takeoff_reason.as_str());
+                g.num(format!("{k}.takeoff_time"), h.takeoff_time);
+                g.num(format!("{k}.takeoff_extension"), h.takeoff_extension);
+                g.num(format!("{k}.apex_height"), h.apex_height);
+                g.num(format!("{k}.kinetic_energy"), h.kinetic_energy);
+                g.num(format!("{k}.supply_energy"), h.supply_energy);
+                g.opt(format!("{k}.peak_landing_force"), h.peak_landing_force);
+                g.opt(
+                    format!("{k}.landing_energy_recovered"),
+                    h.landing_energy_recovered,
+                );
+                g.opt(
+                    format!("{k}.landing_bottom_extension"),
+                    h.landing_bottom_extension,
+                );
+            }
+        }
+    }
+
+    // Target modes as `hopper_sim jump --velocity / --auto-precharge` run them (the node's
+    // path, a 100 Hz trace), and the maximum a refused target quotes.
+    for (case, mode, target, auto) in [
+        ("velocity_1ms", 1, 1.0, false),
+        ("auto_precharge", 0, 0.0, true),
+        ("velocity_1ms_auto_precharge", 1, 1.0, true),
+    ] {
+        let request = JumpRequest::new(mode, target, 1, auto, 100.0).unwrap();
+        let run = node.jump(&settings, &request).unwrap();
+        hop_report(&mut g, &format!("target.{case}"), &run.hops[0]);
+    }
+    let horizontal = LegParams::default();
+    let h = simulate_hops(&paper, &horizontal, Target::Velocity(1.0), 1, &defaults).unwrap();
+    g.num(
+        "target.horizontal_velocity_1ms.takeoff_velocity",
+        h.hops[0].takeoff_velocity,
+    );
+    for (case, p) in [
+        ("accumulator_40ml", paper),
+        ("no_accumulator", paper.without_accumulator()),
+    ] {
+        let (v, _) = reachable_maximum(&p, &horizontal, &defaults).unwrap();
+        g.num(format!("target.reachable_maximum.{case}"), v);
+    }
+    g
+}
+
+/// Why `now` does not match `golden` for `key`, if it does not.
+fn mismatch(key: &str, golden: &Value, now: &Value) -> Option<String> {
+    match (golden, now) {
+        (Value::Number(a), Value::Number(b)) => {
+            let rel = (b - a).abs() / a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+            let bad = if key.ends_with("energy_residual") {
+                let ratio = b.abs() / a.abs();
+                a != b && !(1.0 / RESIDUAL_FACTOR..=RESIDUAL_FACTOR).contains(&ratio)
+            } else {
+                rel > RTOL
+            };
+            bad.then(|| format!("{key}: golden {a:e}, now {b:e}, relative change {rel:.2e}"))
+        }
+        _ if golden == now => None,
+        _ => Some(format!(
+            "{key}: golden {}, now {}",
+            shown(golden),
+            shown(now)
+        )),
+    }
+}
+
+fn shown(v: &Value) -> String {
+    match v {
+        Value::Number(x) => format!("{x:e}"),
+        Value::Integer(n) => n.to_string(),
+        Value::Text(s) => format!("{s:?}"),
+        Value::Null => "null".into(),
+    }
+}
+
+#[test]
+fn the_code_computes_the_golden_numbers() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden.json");
+    let now = compute().0;
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(path, golden::render(&now)).unwrap();
+        eprintln!("wrote {} values to {path}", now.len());
+        return;
+    }
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("{path}: {e}; write it with `{UPDATE_COMMAND}`"));
+    let file = golden::parse(&text).unwrap();
+    let mut diff = vec![];
+    for (key, value) in &now {
+        match file.get(key) {
+            None => diff.push(format!(
+                "{key}: not in the golden file, now {}",
+                shown(value)
+            )),
+            Some(g) => diff.extend(mismatch(key, g, value)),
+        }
+    }
+    for key in file.keys().filter(|k| !now.contains_key(*k)) {
+        diff.push(format!("{key}: in the golden file, no longer computed"));
+    }
+    assert!(
+        diff.is_empty(),
+        "{} of {} golden values changed (numbers to {RTOL:e} relative, energy residuals \
+         within a factor {RESIDUAL_FACTOR}, the rest exactly):\n  {}\n\
+         If the change is intended, refresh the file with `{UPDATE_COMMAND}`, review \
+         `git diff tests/golden.json`, and regenerate the README's tables with \
+         `UPDATE_README=1 cargo test --release --test readme`.",
+        diff.len(),
+        now.len(),
+        diff.join("\n  ")
+    );
+}
+
+/// The file reads back bit for bit: what `render` writes, `parse` returns.
+#[test]
+fn the_golden_file_format_round_trips() {
+    let mut m = BTreeMap::new();
+    for (i, x) in [
+        1.1517738120095256,
+        6.930974905117182e-8,
+        0.1 + 0.2,
+        1e-300,
+        -2.5e17,
+        1000.0,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        m.insert(format!("n.{i}"), Value::Number(x));
+    }
+    m.insert("i".into(), Value::Integer(74));
+    m.insert("t".into(), Value::Text("a \"b\"\\ {c: 1.0}, d".into()));
+    m.insert("z".into(), Value::Null);
+    assert_eq!(golden::parse(&golden::render(&m)).unwrap(), m);
+}
