@@ -3,8 +3,8 @@
 
 /// Where f is largest on [a, b] (f unimodal there), to a bracket of width `tol`.
 pub fn golden_max<F: Fn(f64) -> f64>(f: F, a: f64, b: f64, tol: f64) -> f64 {
-    let r: Result<_, ()> = golden(|x| Ok(f(x)), a, b, tol);
-    r.map(|(x, _, _)| x).unwrap_or(0.5 * (a + b))
+    let Ok((x, _, _)) = golden(|x| Ok::<_, std::convert::Infallible>(f(x)), a, b, tol);
+    x
 }
 
 /// Golden-section search on [a, b]; returns the best point seen, its value and the

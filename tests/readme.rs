@@ -97,36 +97,36 @@ fn paper_numbers() -> String {
         format!("the accumulator empty at {t_empty:.4} s")
     };
     let rows = [
-        "| case | quantity | paper | independent solution of eq. 1-14 | hopper_actuator |".to_string(),
+        "| case | quantity | paper | scipy reference (tests/reference) | hopper_actuator |".to_string(),
         "|---|---|---|---|---|".to_string(),
         format!(
-            "| no accumulator | takeoff velocity | 0.887 m/s | | {:.4} m/s ({} at {:.4} s) |",
+            "| no accumulator | takeoff velocity | 0.887 m/s | 0.88681 m/s | {:.4} m/s ({} at {:.4} s) |",
             n("takeoff_velocity"),
             reason("paper.no_accumulator.end_reason"),
             n("separation_time")
         ),
         format!(
-            "| no accumulator | kinetic energy | 78.7 J | | {:.2} J |",
+            "| no accumulator | kinetic energy | 78.7 J | 78.643 J | {:.2} J |",
             n("kinetic_energy")
         ),
         format!(
-            "| 40 mL at 92.3 bar | takeoff velocity | 1.144 m/s (co-simulation) | 1.152 m/s | {:.4} m/s |",
+            "| 40 mL at 92.3 bar | takeoff velocity | 1.144 m/s (co-simulation) | 1.15177 m/s | {:.4} m/s |",
             a("takeoff_velocity")
         ),
         format!(
-            "| 40 mL at 92.3 bar | kinetic energy | 130.9 J (co-simulation) | 132.7 J | {:.2} J |",
+            "| 40 mL at 92.3 bar | kinetic energy | 130.9 J (co-simulation) | 132.658 J | {:.2} J |",
             a("kinetic_energy")
         ),
         format!(
-            "| 40 mL at 92.3 bar | work amplification | 1.66 | 1.686 | {:.4} |",
+            "| 40 mL at 92.3 bar | work amplification | 1.66 | 1.68685 | {:.4} |",
             a("work_amplification")
         ),
         format!(
-            "| 40 mL | optimal precharge | 92.3 bar | | {:.2} bar |",
+            "| 40 mL | optimal precharge | 92.3 bar | 92.392 bar | {:.2} bar |",
             v("optimize.volume_40ml.optimal_precharge") / 1e5
         ),
         format!(
-            "| 40 mL at 92.3 bar | separation | after the accumulator empties, ~0.084 s (co-sim) | | {when}, {t_sep:.4} s, x = {:.1} mm |",
+            "| 40 mL at 92.3 bar | separation | after the accumulator empties, ~0.084 s (co-sim) | when it empties, 0.07327 s, x = 52.67 mm | {when}, {t_sep:.4} s, x = {:.1} mm |",
             a("separation_position") * 1e3
         ),
     ];

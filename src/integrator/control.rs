@@ -119,6 +119,49 @@ mod tests {
         assert!(SampleGrid::new(None).is_none());
     }
 
+    /// Hairer, Norsett & Wanner, Solving ODEs I, II.4 (the starting step), worked by hand
+    /// for y' = -y, y0 = 1, rtol = atol = 1e-6 (sc = 2e-6), order p = 5:
+    /// d0 = d1 = 5e5, h0 = 0.01*d0/d1 = 0.01; f(h0, y0 + h0*f0) = -0.99, so
+    /// d2 = (0.01/2e-6)/0.01 = 5e5; h1 = (0.01/5e5)^(1/5) = 2e-8^(1/5); h = min(100*h0, h1).
+    #[test]
+    fn initial_step_is_hairers() {
+        let tol = Tolerances::<1> {
+            rtol: 1e-6,
+            atol: V::<1>::new(1e-6),
+        };
+        let calls = std::cell::Cell::new(0);
+        let mut f = |_t: f64, y: &V<1>| {
+            calls.set(calls.get() + 1);
+            -y
+        };
+        let y = V::<1>::new(1.0);
+        let f0 = V::<1>::new(-1.0);
+        let h = tol.initial_step(5, 1.0, &mut f, 0.0, &y, &f0);
+        let want = 2e-8f64.powf(0.2);
+        assert!((h - want).abs() < 1e-14 * want, "{h} vs {want}");
+        assert_eq!(calls.get(), 1, "one evaluation of f");
+        // The order enters as the root: p = 4 gives 2e-8^(1/4).
+        let h4 = tol.initial_step(4, 1.0, &mut f, 0.0, &y, &f0);
+        assert!((h4 - 2e-8f64.powf(0.25)).abs() < 1e-14, "{h4}");
+        // Capped by the largest step, and by 100*h0.
+        assert_eq!(tol.initial_step(5, 1e-3, &mut f, 0.0, &y, &f0), 1e-3);
+        // Nearly still, y' = -1e-12*y: d1 = 5e-7 < 1e-5, so h0 = 1e-6; d2 ~ 0 and
+        // h1 = (0.01/5e-7)^(1/5) = 7.2, so 100*h0 = 1e-4 decides.
+        let mut slow = |_t: f64, y: &V<1>| -y * 1e-12;
+        let h = tol.initial_step(5, 1.0, &mut slow, 0.0, &y, &(-y * 1e-12));
+        assert!((h - 1e-4).abs() < 1e-18, "{h}");
+        // Still, y' = -1e-22*y: d1 = 5e-17 <= 1e-15 as well, so h1 = max(1e-3*h0, 1e-6).
+        let mut still = |_t: f64, y: &V<1>| -y * 1e-22;
+        let h = tol.initial_step(5, 1.0, &mut still, 0.0, &y, &(-y * 1e-22));
+        assert!((h - 1e-6).abs() < 1e-20, "{h}");
+        // A large derivative: d0 = 5e5, d1 = 5e11, h0 = 1e-8; the curvature term d2 is tiny
+        // next to d1 for y' = -1e6 (constant), so h1 = (0.01/5e11)^(1/5) and 100*h0 = 1e-6
+        // caps it.
+        let mut constant = |_t: f64, _y: &V<1>| V::<1>::new(-1e6);
+        let h = tol.initial_step(5, 1.0, &mut constant, 0.0, &y, &V::<1>::new(-1e6));
+        assert!((h - 1e-6).abs() < 1e-20, "{h}");
+    }
+
     #[test]
     fn err_norm_is_the_scaled_rms() {
         let tol = Tolerances::<2> {
