@@ -140,16 +140,31 @@ mod tests {
         assert!((x - 7.2).abs() < 1e-3, "{x}");
         assert_eq!(n, seen.len());
         assert!(seen[11..].iter().all(|&t| (6.0..=8.0).contains(&t)));
-        // Next to a feasibility edge (-inf beyond 3): the grid point at the edge is kept.
-        let (x, v, _) = scan_golden_max(
-            |x| Ok::<f64, ()>(if x <= 3.0 { x } else { f64::NEG_INFINITY }),
+        // Next to a feasibility edge (-inf beyond 3): the grid point at the edge, the true
+        // maximum, beats what the golden section finds below it, and is kept.
+        let mut calls = 0;
+        let (x, v, n) = scan_golden_max(
+            |x| {
+                calls += 1;
+                Ok::<f64, ()>(if x <= 3.0 { x } else { f64::NEG_INFINITY })
+            },
             0.0,
             10.0,
             11,
             1e-3,
         )
         .unwrap();
-        assert!(x <= 3.0 && x > 3.0 - 1e-3 && v == x, "{x} {v}");
+        assert_eq!((x, v), (3.0, 3.0));
+        assert_eq!(n, calls);
+        // The best grid point at the upper end: the bracket is the last grid interval.
+        let (x, _, _) = scan_golden_max(|x| Ok::<f64, ()>(x), 0.0, 10.0, 11, 1e-3).unwrap();
+        assert!(x > 10.0 - 1e-3 && x <= 10.0, "{x}");
+        // On a plateau the scan keeps the first (lowest) of the equal points: the
+        // optimiser's energy is flat for every precharge at or above supply, and the lowest
+        // of those is the one to report.
+        let (x, v, _) =
+            scan_golden_max(|x| Ok::<f64, ()>(x.min(3.0)), 0.0, 10.0, 11, 1e-3).unwrap();
+        assert!((3.0 - 1e-3..=4.0).contains(&x) && v == 3.0, "{x} {v}");
         // n below 3 is raised to 3.
         let (_, _, n) = scan_golden_max(|x| Ok::<f64, ()>(-x * x), -1.0, 1.0, 1, 1.0).unwrap();
         assert!(n >= 3);

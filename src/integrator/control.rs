@@ -162,6 +162,28 @@ mod tests {
         assert!((h - 1e-6).abs() < 1e-20, "{h}");
     }
 
+    /// The same by hand for two components and a right-hand side that depends on t and is
+    /// nonlinear in y, so that the RMS over N, the Euler trial point (t + h0, y + h0*f0)
+    /// and the curvature estimate d2 all show: f(t, y) = (t - y0^2, 0) at y = (1, 1),
+    /// rtol = atol = 1e-6 (sc = 2e-6 in both). d0 = 5e5, d1 = 5e5/sqrt(2), h0 = 0.01*sqrt(2);
+    /// f1 - f0 = (3*h0 - h0^2, 0), so d2 = (3 - h0)/(2e-6*sqrt(2)) > d1 and
+    /// h = h1 = (0.01/d2)^(1/5).
+    #[test]
+    fn initial_step_uses_the_rms_the_trial_point_and_the_curvature() {
+        let tol = Tolerances::<2> {
+            rtol: 1e-6,
+            atol: V::<2>::new(1e-6, 1e-6),
+        };
+        let mut f = |t: f64, y: &V<2>| V::<2>::new(t - y[0] * y[0], 0.0);
+        let y = V::<2>::new(1.0, 1.0);
+        let f0 = f(0.0, &y);
+        let h = tol.initial_step(5, 1.0, &mut f, 0.0, &y, &f0);
+        let h0 = 0.01 * 2f64.sqrt();
+        let d2 = (3.0 - h0) / (2e-6 * 2f64.sqrt());
+        let want = (0.01 / d2).powf(0.2);
+        assert!((h - want).abs() < 1e-13 * want, "{h} vs {want}");
+    }
+
     #[test]
     fn err_norm_is_the_scaled_rms() {
         let tol = Tolerances::<2> {

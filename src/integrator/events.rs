@@ -148,18 +148,23 @@ mod tests {
     #[test]
     fn converges_superlinearly_and_returns_exact_ends() {
         // Bisection alone needs log2(2/1e-14) = 47 evaluations; Brent's interpolation
-        // steps get there in about 10 on smooth functions (counted: 10, 11, 7, 10).
+        // steps get there in 7 to 12 on smooth functions. The bounds are the counts
+        // measured today: a change to the method that costs one more evaluation shows.
         for (g, a, b, root, max_evals) in [
             (
                 (|x: f64| x * x - 2.0) as fn(f64) -> f64,
                 0.0,
                 2.0,
                 2f64.sqrt(),
-                12,
+                10,
             ),
-            (|x: f64| x.exp() - 3.0, 0.0, 2.0, 3f64.ln(), 13),
-            (|x: f64| (x - 0.7).sin() + 0.1 * (x - 0.7), 0.0, 2.0, 0.7, 9),
-            (|x: f64| 1.0 / (x + 0.1) - 1.0, 0.0, 2.0, 0.9, 12),
+            (|x: f64| x.exp() - 3.0, 0.0, 2.0, 3f64.ln(), 11),
+            (|x: f64| (x - 0.7).sin() + 0.1 * (x - 0.7), 0.0, 2.0, 0.7, 7),
+            (|x: f64| 1.0 / (x + 0.1) - 1.0, 0.0, 2.0, 0.9, 10),
+            // Brackets away from 0, so that b - a is not b.
+            (|x: f64| x * x - 2.0, 1.0, 3.0, 2f64.sqrt(), 9),
+            (|x: f64| x.exp() - 3.0, 0.5, 4.0, 3f64.ln(), 11),
+            (|x: f64| (x - 7.3).powi(3) + (x - 7.3), 5.0, 9.0, 7.3, 12),
         ] {
             let (r, n) = counted(g, a, b, 1e-14);
             assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
