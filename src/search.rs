@@ -157,7 +157,7 @@ mod tests {
         assert_eq!((x, v), (3.0, 3.0));
         assert_eq!(n, calls);
         // The best grid point at the upper end: the bracket is the last grid interval.
-        let (x, _, _) = scan_golden_max(|x| Ok::<f64, ()>(x), 0.0, 10.0, 11, 1e-3).unwrap();
+        let (x, _, _) = scan_golden_max(Ok::<f64, ()>, 0.0, 10.0, 11, 1e-3).unwrap();
         assert!(x > 10.0 - 1e-3 && x <= 10.0, "{x}");
         // On a plateau the scan keeps the first (lowest) of the equal points: the
         // optimiser's energy is flat for every precharge at or above supply, and the lowest
