@@ -191,6 +191,10 @@ mod tests {
         let (te, i) = earliest_crossing(0.0, 1.0, &at(0.0), &at(1.0), g, 1e-13).unwrap();
         assert_eq!(i, 1);
         assert!((te - 0.25).abs() < 1e-13, "{te}");
+        // Two crossing at the same instant: the first function has priority.
+        let same = |t: f64, _: usize| 0.5 - t;
+        let hit = earliest_crossing(0.0, 1.0, &[0.5, 0.5], &[-0.5, -0.5], same, 1e-13);
+        assert_eq!(hit.map(|(_, i)| i), Some(0));
         // No crossing in the step: none.
         assert!(earliest_crossing(0.0, 0.2, &at(0.0), &at(0.2), g, 1e-13).is_none());
         // A crossing that lands exactly on the step's end counts; one that rises does not.
@@ -212,6 +216,26 @@ mod tests {
         let near = |t: f64, _: usize| t * (1e-9 - t);
         let (te, _) = earliest_crossing(0.0, 1.0, &[0.0], &[near(1.0, 0)], near, 1e-16).unwrap();
         assert!((te - 1e-9).abs() < 1e-15, "{te}");
+        // The same away from t = 0, and the dense output is only asked inside the step: the
+        // inward search halves towards t0, never past it.
+        let seen = std::cell::RefCell::new(Vec::new());
+        let g = |t: f64, _: usize| {
+            seen.borrow_mut().push(t);
+            (t - 0.5) * (1.25 - t)
+        };
+        let (te, _) = earliest_crossing(0.5, 2.0, &[0.0], &[-1.125], g, 1e-13).unwrap();
+        assert!((te - 1.25).abs() < 1e-12, "{te}");
+        let near = |t: f64, _: usize| {
+            seen.borrow_mut().push(t);
+            (t - 1.0) * (1.0 + 1e-9 - t)
+        };
+        let (te, _) = earliest_crossing(1.0, 2.0, &[0.0], &[-1.0], near, 1e-16).unwrap();
+        assert!((te - (1.0 + 1e-9)).abs() < 1e-15, "{te}");
+        let seen = seen.into_inner();
+        assert!(
+            seen.iter().all(|t| (0.5..=2.0).contains(t)),
+            "evaluated outside the step: {seen:?}"
+        );
         // Starts at 0 and never rises: the crossing is at the start.
         let down = |t: f64, _: usize| -t;
         assert_eq!(
