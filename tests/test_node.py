@@ -4,6 +4,7 @@ parameters, refusals, the optimiser service, pacing and shutdown."""
 import math
 import os
 import signal
+import statistics
 import subprocess
 import time
 
@@ -418,14 +419,18 @@ def test_pacing_real_time(start_node):
     wall = time.monotonic() - t0
     assert result.success
     check_streams(result, p, f, x)
-    # Publish stamps follow simulated time with no cumulative drift. Wall-clock bounds,
-    # wide on purpose (scheduling jitter on a shared 2-core machine): measured lag 2.4-4.8 ms,
-    # span 73.2-74.4 ms for the 73 ms of samples, receive span 72.8-74.3 ms.
+    # Publish stamps follow simulated time with no cumulative drift: the lag of the last ten
+    # samples is that of the first ten (medians, so one late wake-up does not count).
+    # Wall-clock bounds, wide on purpose (scheduling jitter on a shared 2-core machine):
+    # measured lag 2.4-4.8 ms idle, one sample at 10.9 ms with both cores busy; span
+    # 73.2-74.4 ms for the 73 ms of samples, receive span 72.8-74.3 ms.
     s0 = stamp(p[0])
     lag = [stamp(m) - s0 - m.time for m in p]
-    assert max(abs(v) for v in lag) < 0.01, max(lag)
+    drift = statistics.median(lag[-10:]) - statistics.median(lag[:10])
+    assert abs(drift) < 0.005, (drift, lag)
+    assert max(abs(v) for v in lag) < 0.05, max(lag)  # plausibility: no stall
     span = stamp(p[-1]) - s0
-    assert 0.070 <= span <= 0.085, span
+    assert 0.070 <= span <= 0.073 + 0.05, span  # not faster than simulated time; stall bound as above
     assert 0.07 < wall < 1.0, wall  # plausibility: paced, not instant, not stuck
     rx = h.pressures.stamps
     assert 0.05 < rx[-1] - rx[0] < 0.5  # plausibility
