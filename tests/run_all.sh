@@ -4,7 +4,9 @@
 #      (launch_scripts/setup_ros_env.sh; uses a sourced ROS 2 install if ROS_DISTRO is set),
 #   2. cargo fmt --check and cargo clippy -D warnings,
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests),
-#   4. the rclpy integration tests in tests/*.py against the real hopper_node.
+#   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, and
+#      the scipy reference in tests/reference/ against hopper_sim. HOPPER_REQUIRE_ROS=1 makes
+#      any skip, xfail or missing module a failure (tests/conftest.py).
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
