@@ -225,7 +225,8 @@ impl Actuator {
             q_b,
             force,
             net_push,
-            acceleration: net_push / self.load.mass,
+            // eq. 14: (F - B*v)/m, the same operations as net_push / m.
+            acceleration: self.load.acceleration(force, v),
             supply_power: p_s * q_supply,
             tank_power: p_t * q_tank,
             throttle_power: throttle,
