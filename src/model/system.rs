@@ -258,3 +258,65 @@ impl Actuator {
             .map_or(0.0, |a| a.stored_energy(y[idx::GAS_VOLUME]))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The valve-only chamber A pressure against eq. 4 and its mirror, written out with
+    /// the paper's numbers (q_n = 5e-4 m^3/s, p_n = 210 bar, A_p = pi/4*25 mm^2), and a
+    /// tank pressure that is not 0 so that it shows.
+    #[test]
+    fn valve_only_chamber_pressure_follows_the_orifice_law() {
+        let mut p = ActuatorParams::default();
+        p.tank_pressure = 3e5;
+        let sys = Actuator::from(&p);
+        let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
+        let (q_n, p_n, p_s, p_t) = (5e-4, 210e5, 210e5, 3e5);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        // Extending with the valve open towards A: p_a = p_s - (A_p*v/(u*q_n))^2*p_n.
+        for (v, u) in [(0.5, 1.0), (0.3, 0.6), (1.2, 1.0)] {
+            let want = p_s - (a_p * v / (u * q_n)).powi(2) * p_n;
+            assert!(
+                close(sys.valve_only_chamber_a_pressure(v, u), want),
+                "{v} {u}"
+            );
+        }
+        // Retracting with the valve reversed (A -> T): p_a = p_t + (A_p*|v|/(|u|*q_n))^2*p_n.
+        for (v, u) in [(-0.5, -1.0), (-0.2, -0.4)] {
+            let want = p_t + (a_p * v / (u * q_n)).powi(2) * p_n;
+            assert!(
+                close(sys.valve_only_chamber_a_pressure(v, u), want),
+                "{v} {u}"
+            );
+        }
+        // Closed: extending would cavitate, retracting locks, at rest the tank reference.
+        assert_eq!(
+            sys.valve_only_chamber_a_pressure(0.1, 0.0),
+            f64::NEG_INFINITY
+        );
+        assert_eq!(sys.valve_only_chamber_a_pressure(-0.1, 0.0), f64::INFINITY);
+        assert_eq!(sys.valve_only_chamber_a_pressure(0.0, 0.0), p_t);
+    }
+
+    /// The accumulator holds oil while its gas is compressed, or at V0 once the valve alone
+    /// would push chamber A above the precharge.
+    #[test]
+    fn accumulator_mode_switches_at_the_precharge() {
+        let p = ActuatorParams::default();
+        let sys = Actuator::from(&p);
+        let mut y = sys.initial_state();
+        // At rest, open valve: chamber A would be at supply (210 bar) > P0: holding.
+        assert_eq!(sys.mode_for(&y, 1.0), AccumulatorMode::Holding);
+        // Fast enough that the valve alone leaves chamber A below P0: empty.
+        y[idx::V] = 0.9;
+        assert!(sys.valve_only_chamber_a_pressure(0.9, 1.0) < p.accumulator.precharge_pressure);
+        assert_eq!(sys.mode_for(&y, 1.0), AccumulatorMode::Empty);
+        // The same speed with oil in it: holding.
+        y[idx::GAS_VOLUME] = 0.9 * p.accumulator.volume;
+        assert_eq!(sys.mode_for(&y, 1.0), AccumulatorMode::Holding);
+        // Without accumulator: disabled, whatever the state.
+        let none = Actuator::from(&p.without_accumulator());
+        assert_eq!(none.mode_for(&y, 1.0), AccumulatorMode::Disabled);
+    }
+}
