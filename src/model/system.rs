@@ -268,8 +268,10 @@ mod tests {
     /// tank pressure that is not 0 so that it shows.
     #[test]
     fn valve_only_chamber_pressure_follows_the_orifice_law() {
-        let mut p = ActuatorParams::default();
-        p.tank_pressure = 3e5;
+        let p = ActuatorParams {
+            tank_pressure: 3e5,
+            ..ActuatorParams::default()
+        };
         let sys = Actuator::from(&p);
         let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
         let (q_n, p_n, p_s, p_t) = (5e-4, 210e5, 210e5, 3e5);
