@@ -170,6 +170,23 @@ mod tests {
             assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
             assert!(n <= max_evals, "{n} evaluations for the root at {root}");
         }
+        // Functions on which inverse interpolation misbehaves, so that Brent's safeguards
+        // (fall back to bisection when the interpolated step is too long or shrinks too
+        // slowly) decide the count: a triple root, a near-step, a flat shelf. Bounds: the
+        // counts measured today.
+        for (g, root, max_evals) in [
+            ((|x: f64| (x - 0.3).powi(3)) as fn(f64) -> f64, 0.3, 131),
+            (|x: f64| (1e6 * (x - 0.3)).atan(), 0.3, 25),
+            (
+                |x: f64| (x - 0.3) * (1.0 + 1e8 * (x - 0.3).powi(2)),
+                0.3,
+                47,
+            ),
+        ] {
+            let (r, n) = counted(g, 0.1, 2.0, 1e-13);
+            assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
+            assert!(n <= max_evals, "{n} evaluations for the root at {root}");
+        }
         // A root at either end is returned as it is, after the two end evaluations.
         assert_eq!(counted(|x| x - 1.0, 1.0, 2.0, 1e-12), (1.0, 2));
         assert_eq!(counted(|x| x - 2.0, 1.0, 2.0, 1e-12), (2.0, 2));
