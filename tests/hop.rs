@@ -311,3 +311,26 @@ fn vertical_optimum_beats_its_neighbours() {
         assert!(e <= o.kinetic_energy, "{dp}: {e} > {}", o.kinetic_energy);
     }
 }
+
+#[test]
+fn tank_pressure_is_booked_in_every_valve_direction() {
+    // With a tank pressure, the flight's reversed valve (supply to B, A to tank) returns
+    // oil against p_t: the energy balance holds only if the tank and throttling terms of
+    // both valve directions are right.
+    let p = ActuatorParams {
+        tank_pressure: 5e5,
+        ..ActuatorParams::default()
+    };
+    let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &opts()).unwrap();
+    assert_eq!(run.hops.len(), 2);
+    let e = &run.energy;
+    // Measured 1.1e-10 of the supply.
+    assert!(
+        e.residual.abs() < 2e-9 * e.supply,
+        "residual {} of {}",
+        e.residual,
+        e.supply
+    );
+    // Oil returned to a pressurised tank is work the supply paid for: 29.0 J here.
+    assert!(e.tank > 20.0 && e.tank < 40.0, "tank energy {}", e.tank);
+}

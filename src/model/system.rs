@@ -78,8 +78,6 @@ pub struct Outputs {
     pub throttle_power: f64,
     /// B*v^2 (W)
     pub friction_power: f64,
-    /// true when chamber A (or B) would need a negative pressure
-    pub cavitating: bool,
 }
 
 /// The composed system.
@@ -164,7 +162,6 @@ impl Actuator {
         let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
         let q_a = self.cylinder.flow_a(v);
         let q_b = self.cylinder.flow_b(v);
-        let mut cavitating = false;
 
         // Chamber A: pressure and the valve's share of its flow.
         let (p_a, p_gas, q_v) = match (mode, self.accumulator) {
@@ -180,9 +177,6 @@ impl Actuator {
             _ => {
                 let p = self.valve_only_chamber_a_pressure(v, u);
                 let p_gas = self.accumulator.map_or(0.0, |a| a.precharge);
-                if p < 0.0 {
-                    cavitating = true;
-                }
                 (p.max(0.0), p_gas, q_a)
             }
         };
@@ -199,9 +193,6 @@ impl Actuator {
         } else {
             p_s + self.valve.edge_pressure_drop(u, q_b)
         };
-        if p_b_raw < 0.0 {
-            cavitating = true;
-        }
         let p_b = p_b_raw.max(0.0);
 
         let force = self.cylinder.force(p_a, p_b);
@@ -231,7 +222,6 @@ impl Actuator {
             tank_power: p_t * q_tank,
             throttle_power: throttle,
             friction_power: self.load.friction(v) * v,
-            cavitating,
         }
     }
 
