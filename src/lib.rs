@@ -21,6 +21,7 @@ pub mod params;
 pub mod plot;
 pub mod record;
 pub mod search;
+pub mod sim;
 pub mod units;
 
 pub use jump::{

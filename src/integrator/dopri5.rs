@@ -119,6 +119,11 @@ impl<const N: usize> Dopri5<N> {
         self.f0 = None;
     }
 
+    /// The step size the next call starts from (0 before the first step).
+    pub fn next_step_size(&self) -> f64 {
+        self.h
+    }
+
     /// Takes one accepted step from (t, y), no further than `t_end`.
     pub fn step<F: FnMut(f64, &V<N>) -> V<N>>(
         &mut self,

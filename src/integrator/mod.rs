@@ -12,8 +12,10 @@ pub mod control;
 pub mod dopri5;
 pub mod events;
 pub mod rosenbrock;
+pub mod stepper;
 
 pub use control::{SampleGrid, StepFailure, Tolerances};
 pub use dopri5::{Dopri5, Step};
 pub use events::{earliest_crossing, find_root};
 pub use rosenbrock::{fd_jacobian, RosStep, Rosenbrock};
+pub use stepper::{DenseStep, Jacobian, Ode, StepControl, Stepper};

@@ -1,0 +1,149 @@
+//! What the event-driven driver ([`crate::sim`]) needs from a one-step method, so the
+//! paper model (DOPRI5) and the compressible model (RODAS3) run in the same loop:
+//! - [`Ode`]: an autonomous right-hand side dy/dt = f(y) (the hybrid model with its
+//!   discrete state frozen for the step), and [`Jacobian`] for the methods that need
+//!   df/dy;
+//! - [`Stepper`]: one accepted step no further than a given time, restarted after a
+//!   discontinuity;
+//! - [`DenseStep`]: the accepted step with its continuous extension, on which events
+//!   are located, samples are taken and peaks are searched.
+
+use nalgebra::{SMatrix, SVector};
+
+use super::{Dopri5, RosStep, Rosenbrock, Step, StepFailure};
+
+type V<const N: usize> = SVector<f64, N>;
+
+/// An autonomous right-hand side.
+pub trait Ode<const N: usize> {
+    fn rhs(&self, y: &V<N>) -> V<N>;
+}
+
+/// The Jacobian's first `D` columns (the dynamic states; the energy integrals after
+/// them feed nothing back).
+pub trait Jacobian<const N: usize, const D: usize>: Ode<N> {
+    /// df/dy at y, f0 = f(y).
+    fn jacobian(&self, y: &V<N>, f0: &V<N>) -> SMatrix<f64, N, D>;
+}
+
+/// An accepted step and its dense output on [t0, t1].
+pub trait DenseStep<const N: usize>: Clone {
+    fn t0(&self) -> f64;
+    fn t1(&self) -> f64;
+    fn y0(&self) -> &V<N>;
+    fn y1(&self) -> &V<N>;
+    /// State at t in [t0, t1].
+    fn eval(&self, t: f64) -> V<N>;
+    /// The state at `t`, exactly y1 at or past the step's end.
+    fn truncated_state(&self, t: f64) -> V<N> {
+        if t >= self.t1() {
+            *self.y1()
+        } else {
+            self.eval(t)
+        }
+    }
+}
+
+/// A one-step method with step-size control, on problems of type `P`.
+pub trait Stepper<const N: usize, P: ?Sized>: StepControl<N> {
+    /// One accepted step from (t, y), no further than `t_end`.
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Self::Step, StepFailure>;
+}
+
+/// What a stepper is apart from the problem it steps.
+pub trait StepControl<const N: usize>: Clone {
+    type Step: DenseStep<N>;
+    /// Forget what carries over from the last step (after any discontinuity).
+    fn reset(&mut self);
+    /// Steps accepted so far.
+    fn accepted(&self) -> usize;
+    /// The step size the next call starts from.
+    fn next_step_size(&self) -> f64;
+}
+
+impl<const N: usize> DenseStep<N> for Step<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        Step::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        Step::eval(self, t)
+    }
+}
+
+impl<const N: usize> DenseStep<N> for RosStep<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        RosStep::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        RosStep::eval(self, t)
+    }
+}
+
+impl<const N: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N> {
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Step<N>, StepFailure> {
+        Dopri5::step(self, &mut |_t, y: &V<N>| p.rhs(y), t, y, t_end)
+    }
+}
+
+impl<const N: usize> StepControl<N> for Dopri5<N> {
+    type Step = Step<N>;
+    fn reset(&mut self) {
+        Dopri5::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Dopri5::next_step_size(self)
+    }
+}
+
+impl<const N: usize, const D: usize, P: Jacobian<N, D> + ?Sized> Stepper<N, P>
+    for Rosenbrock<N, D>
+{
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
+        Rosenbrock::step(
+            self,
+            &mut |_t, y: &V<N>| p.rhs(y),
+            &mut |_f: &mut _, _t, y: &V<N>, f0: &V<N>| p.jacobian(y, f0),
+            t,
+            y,
+            t_end,
+        )
+    }
+}
+
+impl<const N: usize, const D: usize> StepControl<N> for Rosenbrock<N, D> {
+    type Step = RosStep<N>;
+    fn reset(&mut self) {
+        Rosenbrock::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Rosenbrock::next_step_size(self)
+    }
+}

@@ -1,0 +1,295 @@
+//! The one event-driven driver: steps any [`HybridModel`] with any [`Stepper`], locates
+//! its events on the dense output (to [`EVENT_TIME_TOL`]), samples it on a uniform grid,
+//! tracks its peaks on the interpolant, and can be advanced by any interval, snapshot and
+//! restored.
+
+use nalgebra::SVector;
+
+use super::model::{HybridJacobian, HybridModel, Peaks, Transition};
+use super::{peaks, SimError, EVENT_TIME_TOL};
+use crate::integrator::{
+    earliest_crossing, DenseStep, Jacobian, Ode, SampleGrid, StepControl, Stepper,
+};
+
+type V<const N: usize> = SVector<f64, N>;
+
+/// Most events between two reports before the run is declared chattering.
+pub const MAX_EVENTS: usize = 10_000;
+
+/// A model with its discrete state frozen for one step: the stepper's ODE.
+pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
+    pub model: &'a M,
+    pub ctx: &'a M::Ctx,
+}
+
+impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_, M, N, K> {
+    #[inline]
+    fn rhs(&self, y: &V<N>) -> V<N> {
+        let o = self.model.outputs(y, self.ctx);
+        self.model.rhs(y, &o, self.ctx)
+    }
+}
+
+impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize> Jacobian<N, D>
+    for Frozen<'_, M, N, K>
+{
+    #[inline]
+    fn jacobian(&self, y: &V<N>, _f0: &V<N>) -> nalgebra::SMatrix<f64, N, D> {
+        self.model.jacobian(y, self.ctx)
+    }
+}
+
+/// A located event.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventAt<E> {
+    /// s
+    pub time: f64,
+    pub event: E,
+}
+
+/// What happened in an interval: appended to by [`Simulation::advance`].
+#[derive(Debug, Clone)]
+pub struct Record<M: HybridModel<N, K>, const N: usize, const K: usize> {
+    pub samples: Vec<M::Sample>,
+    pub events: Vec<EventAt<M::Event>>,
+    pub reports: Vec<M::Report>,
+}
+
+impl<M: HybridModel<N, K>, const N: usize, const K: usize> Default for Record<M, N, K> {
+    fn default() -> Self {
+        Record {
+            samples: Vec::new(),
+            events: Vec::new(),
+            reports: Vec::new(),
+        }
+    }
+}
+
+/// Where an advance stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// At the requested time.
+    Reached,
+    /// At a report the caller asked to stop at.
+    Stopped,
+    /// The run is over; it cannot be advanced further.
+    Ended,
+}
+
+/// A steppable hybrid simulation. `Clone` is its snapshot: a clone continues
+/// bit-identically to the original.
+#[derive(Debug, Clone)]
+pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
+    model: M,
+    t: f64,
+    y: V<N>,
+    ctx: M::Ctx,
+    stepper: S,
+    grid: Option<SampleGrid>,
+    peaks: Peaks,
+    /// The event functions at the current state, when the last step's end values still
+    /// hold (no event, no flag changed since).
+    g_prev: Option<[f64; K]>,
+    events_since_report: usize,
+    started: bool,
+    ended: bool,
+}
+
+impl<M, S, const N: usize, const K: usize> Simulation<M, S, N, K>
+where
+    M: HybridModel<N, K> + Clone,
+    S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, M, N, K>>,
+{
+    /// A run from (y, ctx) at t = 0, sampled at `sample_rate` (Hz; `None`: no trace).
+    pub fn new(model: M, y: V<N>, ctx: M::Ctx, stepper: S, sample_rate: Option<f64>) -> Self {
+        let o = model.outputs(&y, &ctx);
+        let mut p = [0.0; super::model::peak::COUNT];
+        peaks::raise(&mut p, &model.peak_quantities(&y, &o, &ctx));
+        Simulation {
+            model,
+            t: 0.0,
+            y,
+            ctx,
+            stepper,
+            grid: SampleGrid::new(sample_rate),
+            peaks: p,
+            g_prev: None,
+            events_since_report: 0,
+            started: false,
+            ended: false,
+        }
+    }
+
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+    /// s
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    pub fn state(&self) -> &V<N> {
+        &self.y
+    }
+    pub fn ctx(&self) -> &M::Ctx {
+        &self.ctx
+    }
+    pub fn peaks(&self) -> &Peaks {
+        &self.peaks
+    }
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+    /// Accepted steps so far.
+    pub fn steps(&self) -> usize {
+        self.stepper.accepted()
+    }
+    pub fn outputs(&self) -> M::Outputs {
+        self.model.outputs(&self.y, &self.ctx)
+    }
+    /// A sample of the current state.
+    pub fn sample_now(&self) -> M::Sample {
+        let o = self.outputs();
+        self.model.sample(self.t, &self.y, &o, &self.ctx)
+    }
+
+    /// A copy to continue from later ([`Simulation::restore`]).
+    pub fn snapshot(&self) -> Self {
+        self.clone()
+    }
+    pub fn restore(&mut self, snapshot: &Self) {
+        *self = snapshot.clone();
+    }
+
+    /// Changes the discrete state from outside (a controller's decision between two
+    /// advances); the stepper restarts.
+    pub fn edit(&mut self, f: impl FnOnce(&M, &mut V<N>, &mut M::Ctx)) {
+        f(&self.model, &mut self.y, &mut self.ctx);
+        self.g_prev = None;
+        self.stepper.reset();
+    }
+
+    /// Sets the valve under external command (`Some(u)`) or back to the model's own
+    /// controller (`None`), from now on.
+    pub fn set_valve(&mut self, u: Option<f64>) {
+        if self.model.set_valve(&self.y, &mut self.ctx, u) {
+            self.g_prev = None;
+            self.stepper.reset();
+        }
+    }
+
+    /// Advances to `t_target` with the valve under external command `u` (or the model's
+    /// controller with `None`), and returns what happened on the way.
+    pub fn advance_to(
+        &mut self,
+        t_target: f64,
+        u: Option<f64>,
+    ) -> Result<(Status, Record<M, N, K>), SimError> {
+        self.set_valve(u);
+        let mut rec = Record::default();
+        let status = self.advance(t_target, &mut rec, |_| false)?;
+        Ok((status, rec))
+    }
+
+    /// Advances to `t_target`, or to the first report for which `stop` says true, or to
+    /// the end of the run, appending samples, events and reports to `rec`.
+    pub fn advance(
+        &mut self,
+        t_target: f64,
+        rec: &mut Record<M, N, K>,
+        mut stop: impl FnMut(&M::Report) -> bool,
+    ) -> Result<Status, SimError> {
+        if !self.started {
+            self.started = true;
+            if self.grid.is_some() {
+                rec.samples.push(self.sample_now());
+            }
+        }
+        if self.ended {
+            return Ok(Status::Ended);
+        }
+        while self.t < t_target {
+            let model = &self.model;
+            let ctx = &self.ctx;
+            let step = self
+                .stepper
+                .step(&Frozen { model, ctx }, self.t, &self.y, t_target)
+                .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
+            let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
+            let g0 = self.g_prev.take().unwrap_or_else(|| ev(step.y0()));
+            let g1 = ev(step.y1());
+            // A phase that starts exactly on its boundary (the accumulator has just begun
+            // to take oil at V0) can leave it again within the first step;
+            // earliest_crossing brackets that from inside the step.
+            let hit = earliest_crossing(
+                step.t0(),
+                step.t1(),
+                &g0,
+                &g1,
+                |tt, i| ev(&step.eval(tt))[i],
+                EVENT_TIME_TOL,
+            );
+            let t_end = hit.map_or(step.t1(), |(te, _)| te);
+            if let Some(g) = self.grid.as_mut() {
+                g.until(t_end, |ts| {
+                    let ys = step.eval(ts);
+                    let o = model.outputs(&ys, ctx);
+                    rec.samples.push(model.sample(ts, &ys, &o, ctx));
+                });
+            }
+            peaks::search_step(&step, t_end, &mut self.peaks, |y| {
+                model.peak_quantities(y, &model.outputs(y, ctx), ctx)
+            });
+            self.t = t_end;
+            self.y = if hit.is_some() {
+                step.truncated_state(t_end)
+            } else {
+                *step.y1()
+            };
+            let o = self.model.outputs(&self.y, &self.ctx);
+            peaks::raise(
+                &mut self.peaks,
+                &self.model.peak_quantities(&self.y, &o, &self.ctx),
+            );
+            let changed = self.model.after_step(&self.y, &o, &mut self.ctx);
+            let Some((_, slot)) = hit else {
+                if !changed {
+                    self.g_prev = Some(g1);
+                }
+                continue;
+            };
+            self.events_since_report += 1;
+            if self.events_since_report > MAX_EVENTS {
+                return Err(SimError::StepFailure {
+                    t: self.t,
+                    h: self.stepper.next_step_size(),
+                });
+            }
+            self.stepper.reset();
+            let event = M::EVENTS[slot];
+            rec.events.push(EventAt {
+                time: self.t,
+                event,
+            });
+            let before = rec.reports.len();
+            let flow = self.model.on_event(
+                event,
+                self.t,
+                &mut self.y,
+                &mut self.ctx,
+                &mut self.peaks,
+                &mut rec.reports,
+            )?;
+            if rec.reports.len() > before {
+                self.events_since_report = 0;
+            }
+            if flow == Transition::End {
+                self.ended = true;
+                return Ok(Status::Ended);
+            }
+            if rec.reports[before..].iter().any(&mut stop) {
+                return Ok(Status::Stopped);
+            }
+        }
+        Ok(Status::Reached)
+    }
+}

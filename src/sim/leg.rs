@@ -1,0 +1,152 @@
+//! The leg and what a run of hops produces: its settings, the command's target, the
+//! hop cycle's phases, one hop's result and a run's.
+
+use serde::Serialize;
+
+use super::outcome::{EndReason, EnergyAudit, Sample};
+
+/// How the cylinder is mounted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Orientation {
+    /// The paper's set-up: the load is pushed horizontally, no gravity, no flight.
+    Horizontal,
+    /// A hopping leg: gravity on the body, a ground contact, flight and landing.
+    Vertical,
+}
+
+/// Settings of the leg and its controller.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct LegParams {
+    pub orientation: Orientation,
+    /// g (m/s^2), used when vertical.
+    pub gravity: f64,
+    /// Leg extension the controller sets during flight, ready to land (m).
+    pub landing_extension: f64,
+    /// |u| used to move the leg during flight (-).
+    pub reposition_opening: f64,
+    /// m_f: moving mass below the cylinder, piston + rod + foot (kg). Compressible model
+    /// only: the paper-fidelity leg is massless.
+    pub foot_mass: f64,
+    /// K_x: gain of the flight position loop, u_cmd = K_x*(x_ref - x) limited to
+    /// `reposition_opening` (1/m). Compressible model only: the paper-fidelity leg moves
+    /// at full `reposition_opening` and stops dead.
+    pub position_gain: f64,
+}
+
+impl Default for LegParams {
+    fn default() -> Self {
+        LegParams {
+            orientation: Orientation::Horizontal,
+            gravity: 9.80665,
+            landing_extension: 0.08,
+            reposition_opening: 1.0,
+            foot_mass: 0.5,
+            position_gain: 200.0,
+        }
+    }
+}
+
+/// What the command asks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Target {
+    /// The paper's jump: valve open until the load leaves.
+    MaxEffort,
+    /// Takeoff velocity (m/s).
+    Velocity(f64),
+    /// Apex height above the takeoff point (m), vertical leg only.
+    Height(f64),
+}
+
+/// Phase of the hop cycle (the PistonState `phase` field).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    Stance,
+    Flight,
+    Landing,
+}
+
+/// A trace sample with the leg's phase and the body's height.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HopSample {
+    pub sample: Sample,
+    pub phase: Phase,
+    /// Body height above its start (m).
+    pub height: f64,
+    /// Body vertical velocity (m/s); equals the piston velocity in stance and landing.
+    pub body_velocity: f64,
+}
+
+/// One hop (or, horizontal, the one push).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HopResult {
+    /// 1-based.
+    pub index: u32,
+    /// s since the run started
+    pub push_start_time: f64,
+    pub takeoff_time: f64,
+    pub takeoff_velocity: f64,
+    pub takeoff_reason: EndReason,
+    /// Leg extension at takeoff (m)
+    pub takeoff_extension: f64,
+    /// Body height at takeoff (m)
+    pub takeoff_height: f64,
+    /// J, 0.5*m*v^2 at takeoff
+    pub kinetic_energy: f64,
+    /// Apex above the takeoff point (m); 0 horizontal.
+    pub apex_height: f64,
+    pub apex_time: f64,
+    /// Supply work from this push's start to the next push's start (or the end) (J).
+    pub supply_energy: f64,
+    /// Gas energy at takeoff (J): what the accumulator still holds.
+    pub gas_energy_at_takeoff: f64,
+    pub touchdown_time: Option<f64>,
+    pub touchdown_velocity: Option<f64>,
+    /// Largest leg force during the landing (N).
+    pub peak_landing_force: Option<f64>,
+    /// Gas energy gained from touchdown to the bottom of the landing (J).
+    pub landing_energy_recovered: Option<f64>,
+    /// Leg extension at the bottom of the landing (m).
+    pub landing_bottom_extension: Option<f64>,
+}
+
+/// A run of one or more hops.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HopRun {
+    pub hops: Vec<HopResult>,
+    pub trace: Vec<HopSample>,
+    /// Energy audit over the whole run; `kinetic` includes the body's potential energy
+    /// m*g*z relative to the start.
+    pub energy: EnergyAudit,
+    pub potential_energy: f64,
+    /// Energy lost in plastic impacts (J): touchdowns of the foot and end stops
+    /// (compressible model; 0 at paper fidelity, whose leg is massless).
+    pub impact_loss: f64,
+    pub end_time: f64,
+}
+
+impl HopResult {
+    /// A hop that starts its push at `t`, with nothing measured yet.
+    pub fn starting(index: u32, t: f64) -> Self {
+        HopResult {
+            index,
+            push_start_time: t,
+            takeoff_time: t,
+            takeoff_velocity: 0.0,
+            takeoff_reason: EndReason::Separation,
+            takeoff_extension: 0.0,
+            takeoff_height: 0.0,
+            kinetic_energy: 0.0,
+            apex_height: 0.0,
+            apex_time: t,
+            supply_energy: 0.0,
+            gas_energy_at_takeoff: 0.0,
+            touchdown_time: None,
+            touchdown_velocity: None,
+            peak_landing_force: None,
+            landing_energy_recovered: None,
+            landing_bottom_extension: None,
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! What a run produces, shared by every model: the trace sample, the energy audit, the
+//! located switches and why a push ended.
+
+use serde::Serialize;
+
+/// Why the jump ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndReason {
+    /// The piston could no longer push the load.
+    Separation,
+    /// The piston reached the end of its stroke.
+    StrokeEnd,
+    /// The controller closed the valve at the commanded takeoff velocity; with an ideal
+    /// valve and incompressible oil the piston stops there and the load leaves.
+    ValveCutoff,
+}
+
+impl EndReason {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            EndReason::Separation => "separation",
+            EndReason::StrokeEnd => "stroke_end",
+            EndReason::ValveCutoff => "valve_cutoff",
+        }
+    }
+}
+
+/// A located switch of the hybrid system.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SwitchEvent {
+    /// s
+    pub time: f64,
+    pub kind: SwitchKind,
+    /// m
+    pub position: f64,
+    /// m/s
+    pub velocity: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchKind {
+    AccumulatorEmpty,
+    AccumulatorCharging,
+    Separation,
+    StrokeEnd,
+    ValveCutoff,
+}
+
+/// Where the energy from the supply went (J). `residual` = supply minus the rest: the
+/// integration error, to be compared with the supply work.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct EnergyAudit {
+    pub supply: f64,
+    pub tank: f64,
+    pub throttling: f64,
+    pub friction: f64,
+    pub gas_stored: f64,
+    pub kinetic: f64,
+    /// Accumulator inlet throttle loss (compressible model only).
+    pub inlet_throttling: f64,
+    /// Internal leakage loss (compressible model only).
+    pub leakage: f64,
+    /// Compressibility work of the oil, integral of sum p*(V/beta_eff)*dp over the chambers
+    /// (compressible model only): what the oil holds compressed at the end, less what it
+    /// gave back expanding in a larger volume than it was compressed in; may be < 0.
+    pub oil_compression: f64,
+    pub residual: f64,
+}
+
+/// One sampled instant of the jump (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample {
+    /// s since the jump started
+    pub time: f64,
+    pub p_supply: f64,
+    pub p_tank: f64,
+    pub p_a: f64,
+    pub p_b: f64,
+    pub p_gas: f64,
+    /// q_v (m^3/s)
+    pub q_valve: f64,
+    /// q_c (m^3/s), > 0 when the accumulator gives oil
+    pub q_accumulator: f64,
+    /// q_a (m^3/s)
+    pub q_a: f64,
+    /// q_b (m^3/s)
+    pub q_b: f64,
+    /// V_gas (m^3)
+    pub gas_volume: f64,
+    /// m
+    pub position: f64,
+    /// m/s
+    pub velocity: f64,
+    /// m/s^2
+    pub acceleration: f64,
+    /// N
+    pub force: f64,
+    /// F*v (W)
+    pub power: f64,
+    /// u (-)
+    pub valve_opening: f64,
+    pub in_contact: bool,
+    pub accumulator_holding: bool,
+}

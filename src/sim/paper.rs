@@ -1,0 +1,630 @@
+//! The paper-fidelity leg as a [`HybridModel`]: incompressible oil, a massless piston
+//! and leg (paper Section II, eq. 1-14), the hop cycle and its controller (see
+//! [`crate::hop`] for the cycle). The paper's jump is its horizontal, one-hop,
+//! full-effort scenario.
+//!
+//! ```text
+//! state y = [x, v, V_gas, z, vb, E_supply, E_tank, E_throttle, E_friction]
+//!   stance, landing: dx/dt = v, m dv/dt = F - B v - m g (eq. 14), z = x, vb = v
+//!   flight: the massless piston moves at its free velocity (F(v_p) = B v_p), dz/dt = vb,
+//!     dvb/dt = -g
+//!   holding: dV_gas/dt = q_c (eq. 11); the energy integrals take p_s q_s, p_t q_t, the
+//!     two edges' dp*q and B v^2
+//! events (slot order = tie priority within a phase):
+//!   stance:  stroke end L - x | separation F - B v | accumulator | cutoff v_cut - v
+//!   flight:  retracted x - x_land | touchdown z - x | accumulator | apex vb
+//!   landing: bottom -v | bottomed out x | accumulator
+//!   accumulator: holding V0 - V_gas (empty), empty P0 - p_a(valve only) (charging)
+//! ```
+
+use nalgebra::SVector;
+
+use super::leg::{HopResult, HopSample, LegParams, Orientation, Phase};
+use super::model::{peak, HybridModel, Peaks, Transition};
+use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
+use super::SimError;
+use crate::integrator::{Dopri5, Tolerances};
+use crate::model::{AccumulatorMode, Actuator, Outputs};
+use crate::params::ActuatorParams;
+
+/// State size.
+pub const N: usize = 9;
+pub type State = SVector<f64, N>;
+/// State indices.
+pub mod idx {
+    pub const X: usize = 0;
+    pub const V: usize = 1;
+    pub const GAS: usize = 2;
+    pub const Z: usize = 3;
+    pub const VB: usize = 4;
+    pub const ES: usize = 5;
+    pub const ET: usize = 6;
+    pub const ETH: usize = 7;
+    pub const EF: usize = 8;
+}
+use idx::*;
+
+/// The leg's event kinds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// Stance: the piston reaches the end of its stroke.
+    StrokeEnd,
+    /// Flight: the leg is retracted to its landing extension.
+    LegRetracted,
+    /// Landing: the body stops falling.
+    LandingBottom,
+    /// Stance: the push F - B v falls to zero.
+    Separation,
+    /// Flight: the foot reaches the ground.
+    Touchdown,
+    /// Landing: the leg reaches its bottom stop.
+    BottomedOut,
+    /// The accumulator gives back its last oil, or starts holding oil.
+    Accumulator,
+    /// Stance: the load reaches the controller's cutoff velocity.
+    ValveCutoff,
+    /// Flight: the body's velocity falls to zero.
+    Apex,
+}
+
+/// Number of event kinds.
+pub const K: usize = 9;
+
+/// What an event reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Report {
+    /// The accumulator emptied or started holding oil.
+    Switch(SwitchEvent),
+    /// The push ended (vertical leg: the flight begins).
+    Takeoff(HopResult),
+    /// The body is at its apex.
+    Apex(HopResult),
+    /// A hop is complete (horizontal: the push ended).
+    HopDone(HopResult),
+}
+
+/// The discrete state of the leg and its controller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ctx {
+    pub phase: Phase,
+    pub mode: AccumulatorMode,
+    /// The controller's valve opening.
+    pub u: f64,
+    /// An external valve command overriding the controller's.
+    pub external: Option<f64>,
+    /// The controller's cutoff velocity for this push (target modes).
+    pub v_cut: Option<f64>,
+    /// Flight: the leg has reached its landing extension and is held there.
+    pub leg_locked: bool,
+    pub apex_seen: bool,
+    /// The hop in progress.
+    pub hop: HopResult,
+    pub supply_at_push: f64,
+    pub gas_at_touchdown: f64,
+    pub hops_done: u32,
+}
+
+impl Ctx {
+    /// The valve opening in effect.
+    #[inline]
+    pub fn opening(&self) -> f64 {
+        self.external.unwrap_or(self.u)
+    }
+}
+
+/// The paper's outputs and the leg velocity they were computed at.
+#[derive(Debug, Clone, Copy)]
+pub struct LegOutputs {
+    pub o: Outputs,
+    /// Leg extension rate (m/s): the state's v, or the free piston's in flight.
+    pub v: f64,
+}
+
+/// The paper-fidelity leg: the actuator, the leg, and the run's scenario.
+#[derive(Debug, Clone, Copy)]
+pub struct PaperLeg {
+    pub sys: Actuator,
+    pub leg: LegParams,
+    /// Gravity on the body (0 horizontal).
+    pub g: f64,
+    pub vertical: bool,
+    /// Hops to run.
+    pub hops: u32,
+    /// The valve opening of a push.
+    pub push_opening: f64,
+}
+
+impl PaperLeg {
+    pub fn new(params: &ActuatorParams, leg: &LegParams, hops: u32, push_opening: f64) -> Self {
+        let vertical = leg.orientation == Orientation::Vertical;
+        PaperLeg {
+            sys: Actuator::from(params),
+            leg: *leg,
+            g: if vertical { leg.gravity } else { 0.0 },
+            vertical,
+            hops: hops.max(1),
+            push_opening,
+        }
+    }
+
+    /// The DOPRI5 stepper at `rtol`, with absolute tolerances from the problem's scales.
+    pub fn stepper(&self, rtol: f64, max_step: f64) -> Dopri5<N> {
+        let sys = &self.sys;
+        let stroke = sys.cylinder.stroke;
+        let e = sys.supply_pressure * sys.cylinder.area_a * stroke;
+        let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
+        let vs = sys.valve.rated_flow / sys.cylinder.area_a;
+        let atol = State::from_column_slice(&[stroke, vs, vol, stroke, vs, e, e, e, e]) * rtol;
+        Dopri5::new(Tolerances { rtol, atol }, max_step)
+    }
+
+    /// At rest at the start of the first push, with the cutoff `v_cut`; the net push
+    /// beyond the weight (N), which must be > 0 for the load to move.
+    pub fn initial(&self, v_cut: Option<f64>) -> (State, Ctx, f64) {
+        let mut y = State::zeros();
+        y[GAS] = self.sys.accumulator.map_or(1e-6, |a| a.volume);
+        let u = self.push_opening;
+        let mode = self.mode_for(&y, 0.0, u);
+        let ctx = Ctx {
+            phase: Phase::Stance,
+            mode,
+            u,
+            external: None,
+            v_cut,
+            leg_locked: false,
+            apex_seen: false,
+            hop: HopResult::starting(1, 0.0),
+            supply_at_push: 0.0,
+            gas_at_touchdown: 0.0,
+            hops_done: 0,
+        };
+        let push = self.hydraulics(&y, 0.0, mode, u).net_push - self.sys.load.mass * self.g;
+        (y, ctx, push)
+    }
+
+    /// The paper model's state vector (x, v, V_gas) from the leg's.
+    #[inline]
+    fn core_state(y: &State, v: f64) -> crate::model::State {
+        let mut s = crate::model::State::zeros();
+        s[0] = y[X];
+        s[1] = v;
+        s[2] = y[GAS];
+        s
+    }
+
+    #[inline]
+    fn hydraulics(&self, y: &State, v: f64, mode: AccumulatorMode, u: f64) -> Outputs {
+        self.sys.outputs(&Self::core_state(y, v), mode, u)
+    }
+
+    fn mode_for(&self, y: &State, v: f64, u: f64) -> AccumulatorMode {
+        self.sys.mode_for(&Self::core_state(y, v), u)
+    }
+
+    /// Gas energy at y (J).
+    pub fn gas_energy(&self, y: &State) -> f64 {
+        self.sys.gas_energy(&Self::core_state(y, 0.0))
+    }
+
+    /// Piston velocity of the unloaded, massless piston: net push F(v) - B*v = 0, which
+    /// falls monotonically with v (bisection).
+    fn free_piston_velocity(&self, y: &State, mode: AccumulatorMode, u: f64) -> f64 {
+        if u == 0.0 {
+            return 0.0;
+        }
+        let sys = &self.sys;
+        let vmax = 4.0 * sys.valve.rated_flow / sys.cylinder.area_b()
+            * (sys.supply_pressure / sys.valve.rated_pressure_drop)
+                .sqrt()
+                .max(1.0);
+        let f = |v: f64| self.hydraulics(y, v, mode, u).net_push;
+        let (mut lo, mut hi) = (-vmax, vmax);
+        if f(lo) <= 0.0 {
+            return lo;
+        }
+        if f(hi) >= 0.0 {
+            return hi;
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo < 1e-12 {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// The accumulator's switching function: > 0 inside the current mode.
+    #[inline]
+    fn acc_event(&self, y: &State, v: f64, mode: AccumulatorMode, u: f64) -> f64 {
+        match (mode, self.sys.accumulator) {
+            // Holding: V0 - V_gas reaches 0 when it has given back all its oil.
+            (AccumulatorMode::Holding, Some(a)) => a.volume - y[GAS],
+            // Empty: P0 - p_a(valve only) reaches 0 when the chamber climbs to P0.
+            (AccumulatorMode::Empty, Some(a)) => {
+                a.precharge - self.sys.valve_only_chamber_a_pressure(v, u)
+            }
+            _ => 1.0,
+        }
+    }
+
+    /// The energy audit at y; `kinetic` is the body's, and the potential energy m*g*z
+    /// relative to the start is returned beside it (J).
+    pub fn energy(&self, y: &State, ctx: &Ctx) -> (EnergyAudit, f64) {
+        let body_v = if ctx.phase == Phase::Flight {
+            y[VB]
+        } else {
+            y[V]
+        };
+        let kinetic = self.sys.load.kinetic_energy(body_v);
+        let potential = self.sys.load.mass * self.g * y[Z];
+        let gas = self.gas_energy(y);
+        let audit = EnergyAudit {
+            supply: y[ES],
+            tank: y[ET],
+            throttling: y[ETH],
+            friction: y[EF],
+            gas_stored: gas,
+            kinetic,
+            residual: y[ES] - (y[ET] + y[ETH] + y[EF] + gas + kinetic + potential),
+            ..EnergyAudit::default()
+        };
+        (audit, potential)
+    }
+
+    /// The push ends: takeoff bookkeeping, then flight (vertical) or the end (horizontal).
+    fn takeoff(
+        &self,
+        y: &mut State,
+        ctx: &mut Ctx,
+        t: f64,
+        reason: EndReason,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        let cur = &mut ctx.hop;
+        cur.takeoff_time = t;
+        cur.takeoff_velocity = y[V];
+        cur.takeoff_reason = reason;
+        cur.takeoff_extension = y[X];
+        cur.takeoff_height = y[Z];
+        cur.kinetic_energy = self.sys.load.kinetic_energy(y[V]);
+        cur.gas_energy_at_takeoff = self.gas_energy(y);
+        cur.apex_time = t;
+        y[VB] = y[V];
+        ctx.phase = Phase::Flight;
+        if !self.vertical {
+            ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
+            ctx.hops_done += 1;
+            reports.push(Report::HopDone(ctx.hop));
+            return Transition::End;
+        }
+        // Retract the leg to its landing extension during flight. A leg that took off
+        // shorter than that is held where it is: extending it could put the foot back on
+        // the ground before the apex.
+        let dx = self.leg.landing_extension - y[X];
+        ctx.u = if dx >= -1e-12 {
+            0.0
+        } else {
+            -self.leg.reposition_opening
+        };
+        ctx.leg_locked = ctx.u == 0.0;
+        y[V] = 0.0;
+        ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+        reports.push(Report::Takeoff(ctx.hop));
+        Transition::Continue
+    }
+
+    /// The stance peaks restart at a new push; the landing force is tracked from
+    /// touchdown to the bottom of the landing.
+    fn restart_push_peaks(peaks: &mut Peaks) {
+        for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
+            peaks[k] = 0.0;
+        }
+    }
+}
+
+impl HybridModel<N, K> for PaperLeg {
+    type Ctx = Ctx;
+    type Event = Event;
+    type Outputs = LegOutputs;
+    type Sample = HopSample;
+    type Report = Report;
+
+    const EVENTS: [Event; K] = [
+        Event::StrokeEnd,
+        Event::LegRetracted,
+        Event::LandingBottom,
+        Event::Separation,
+        Event::Touchdown,
+        Event::BottomedOut,
+        Event::Accumulator,
+        Event::ValveCutoff,
+        Event::Apex,
+    ];
+
+    #[inline]
+    fn outputs(&self, y: &State, ctx: &Ctx) -> LegOutputs {
+        let u = ctx.opening();
+        let v = match ctx.phase {
+            Phase::Flight => self.free_piston_velocity(y, ctx.mode, u),
+            _ => y[V],
+        };
+        LegOutputs {
+            o: self.hydraulics(y, v, ctx.mode, u),
+            v,
+        }
+    }
+
+    #[inline]
+    fn rhs(&self, y: &State, lo: &LegOutputs, ctx: &Ctx) -> State {
+        let o = &lo.o;
+        let mut d = State::zeros();
+        d[X] = lo.v;
+        match ctx.phase {
+            Phase::Flight => {
+                d[Z] = y[VB];
+                d[VB] = -self.g;
+            }
+            _ => {
+                // eq. 14 with the body's weight.
+                let a = o.net_push / self.sys.load.mass - self.g;
+                d[V] = a;
+                d[Z] = y[V];
+                d[VB] = a;
+            }
+        }
+        if ctx.mode == AccumulatorMode::Holding {
+            d[GAS] = o.q_c;
+        }
+        d[ES] = o.supply_power;
+        d[ET] = o.tank_power;
+        d[ETH] = o.throttle_power;
+        d[EF] = o.friction_power;
+        d
+    }
+
+    #[inline]
+    fn events(&self, y: &State, lo: &LegOutputs, ctx: &Ctx) -> [f64; K] {
+        let acc = self.acc_event(y, lo.v, ctx.mode, ctx.opening());
+        let mut g = [1.0; K];
+        g[6] = acc;
+        match ctx.phase {
+            Phase::Stance => {
+                g[0] = self.sys.cylinder.stroke - y[X];
+                g[3] = lo.o.net_push;
+                if let Some(vc) = ctx.v_cut {
+                    g[7] = vc - y[V];
+                }
+            }
+            Phase::Flight => {
+                if !ctx.leg_locked {
+                    g[1] = y[X] - self.leg.landing_extension;
+                }
+                g[4] = y[Z] - y[X];
+                if !ctx.apex_seen {
+                    g[8] = y[VB];
+                }
+            }
+            Phase::Landing => {
+                g[2] = -y[V];
+                g[5] = y[X];
+            }
+        }
+        g
+    }
+
+    fn on_event(
+        &self,
+        event: Event,
+        t: f64,
+        y: &mut State,
+        ctx: &mut Ctx,
+        peaks: &mut Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Result<Transition, SimError> {
+        let switch = |kind, y: &State| {
+            Report::Switch(SwitchEvent {
+                time: t,
+                kind,
+                position: y[X],
+                velocity: y[V],
+            })
+        };
+        use Transition::{Continue, End};
+        Ok(match (ctx.phase, event) {
+            (_, Event::Accumulator) => {
+                // Accumulator empty or charging: switch the right-hand side.
+                let v = self.outputs(y, ctx).v;
+                if ctx.mode == AccumulatorMode::Holding {
+                    // Exactly empty: gas back at V0 and P0.
+                    if let Some(a) = self.sys.accumulator {
+                        y[GAS] = a.volume;
+                    }
+                    ctx.mode = AccumulatorMode::Empty;
+                    reports.push(switch(SwitchKind::AccumulatorEmpty, y));
+                    if ctx.phase == Phase::Stance
+                        && self.hydraulics(y, v, ctx.mode, ctx.opening()).net_push <= 0.0
+                    {
+                        // The valve alone cannot keep chamber A above zero, or cannot
+                        // push: the load leaves here.
+                        return Ok(self.takeoff(y, ctx, t, EndReason::Separation, reports));
+                    }
+                } else {
+                    ctx.mode = AccumulatorMode::Holding;
+                    reports.push(switch(SwitchKind::AccumulatorCharging, y));
+                }
+                Continue
+            }
+            (Phase::Stance, Event::StrokeEnd) => {
+                y[X] = self.sys.cylinder.stroke;
+                self.takeoff(y, ctx, t, EndReason::StrokeEnd, reports)
+            }
+            (Phase::Stance, Event::Separation) => {
+                self.takeoff(y, ctx, t, EndReason::Separation, reports)
+            }
+            (Phase::Stance, Event::ValveCutoff) => {
+                self.takeoff(y, ctx, t, EndReason::ValveCutoff, reports)
+            }
+            (Phase::Flight, Event::LegRetracted) => {
+                // Leg at its landing extension: close the valve and hold it there.
+                y[X] = self.leg.landing_extension;
+                ctx.u = 0.0;
+                ctx.leg_locked = true;
+                ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+                Continue
+            }
+            (Phase::Flight, Event::Apex) => {
+                ctx.apex_seen = true;
+                ctx.hop.apex_time = t;
+                ctx.hop.apex_height = y[Z] - ctx.hop.takeoff_height;
+                reports.push(Report::Apex(ctx.hop));
+                Continue
+            }
+            (Phase::Flight, Event::Touchdown) => {
+                // Touchdown: the massless leg takes the body's velocity.
+                ctx.hop.touchdown_time = Some(t);
+                ctx.hop.touchdown_velocity = Some(y[VB]);
+                y[V] = y[VB];
+                y[Z] = y[X];
+                ctx.phase = Phase::Landing;
+                // Closed valve: the accumulator catches the body. Without one, land
+                // through the valve to tank.
+                ctx.u = if self.sys.accumulator.is_some() {
+                    0.0
+                } else {
+                    -self.leg.reposition_opening
+                };
+                ctx.mode = self.mode_for(y, y[V], ctx.opening());
+                ctx.gas_at_touchdown = self.gas_energy(y);
+                let f = self.hydraulics(y, y[V], ctx.mode, ctx.opening()).force;
+                peaks[peak::LEG_FORCE] = f;
+                ctx.hop.peak_landing_force = Some(f);
+                Continue
+            }
+            (Phase::Landing, Event::LandingBottom) => {
+                // Bottom of the landing: energy recovered, then the next push.
+                y[V] = 0.0;
+                y[VB] = 0.0;
+                let cur = &mut ctx.hop;
+                cur.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+                cur.landing_energy_recovered = Some(self.gas_energy(y) - ctx.gas_at_touchdown);
+                cur.landing_bottom_extension = Some(y[X]);
+                cur.supply_energy = y[ES] - ctx.supply_at_push;
+                ctx.hops_done += 1;
+                let done = ctx.hop;
+                if ctx.hops_done >= self.hops {
+                    reports.push(Report::HopDone(done));
+                    return Ok(End);
+                }
+                let next = HopResult {
+                    index: done.index + 1,
+                    push_start_time: t,
+                    touchdown_time: None,
+                    touchdown_velocity: None,
+                    peak_landing_force: None,
+                    landing_energy_recovered: None,
+                    landing_bottom_extension: None,
+                    apex_height: 0.0,
+                    ..done
+                };
+                ctx.hop = next;
+                ctx.supply_at_push = y[ES];
+                ctx.phase = Phase::Stance;
+                ctx.u = self.push_opening;
+                ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+                ctx.leg_locked = false;
+                ctx.apex_seen = false;
+                Self::restart_push_peaks(peaks);
+                peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
+                let push = self.hydraulics(y, 0.0, ctx.mode, ctx.opening()).net_push;
+                if push <= self.sys.load.mass * self.g {
+                    // Too weak to lift the body again: the run ends here.
+                    reports.push(Report::HopDone(done));
+                    return Ok(End);
+                }
+                reports.push(Report::HopDone(done));
+                Continue
+            }
+            (Phase::Landing, Event::BottomedOut) => {
+                // Bottomed out: the leg hit its end stop. The run ends here.
+                ctx.hop.landing_bottom_extension = Some(0.0);
+                ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+                ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
+                ctx.hops_done += 1;
+                reports.push(Report::HopDone(ctx.hop));
+                End
+            }
+            _ => Continue,
+        })
+    }
+
+    fn sample(&self, t: f64, y: &State, lo: &LegOutputs, ctx: &Ctx) -> HopSample {
+        let (o, v) = (&lo.o, lo.v);
+        let phase = ctx.phase;
+        let acc = match phase {
+            Phase::Flight => 0.0,
+            _ => o.net_push / self.sys.load.mass - self.g,
+        };
+        HopSample {
+            sample: Sample {
+                time: t,
+                p_supply: self.sys.supply_pressure,
+                p_tank: self.sys.tank_pressure,
+                p_a: o.p_a,
+                p_b: o.p_b,
+                p_gas: o.p_gas,
+                q_valve: o.q_v,
+                q_accumulator: o.q_c,
+                q_a: o.q_a,
+                q_b: o.q_b,
+                gas_volume: y[GAS],
+                position: y[X],
+                velocity: v,
+                acceleration: acc,
+                force: o.force,
+                power: o.force * v,
+                valve_opening: ctx.opening(),
+                in_contact: phase != Phase::Flight,
+                accumulator_holding: ctx.mode == AccumulatorMode::Holding,
+            },
+            phase,
+            height: y[Z],
+            body_velocity: if phase == Phase::Flight { y[VB] } else { y[V] },
+        }
+    }
+
+    #[inline]
+    fn peak_quantities(&self, y: &State, lo: &LegOutputs, ctx: &Ctx) -> Peaks {
+        let mut q = [f64::NEG_INFINITY; peak::COUNT];
+        let o = &lo.o;
+        match ctx.phase {
+            Phase::Stance => {
+                q[peak::POWER] = o.force * lo.v;
+                q[peak::P_A] = o.p_a;
+                q[peak::P_B] = o.p_b;
+                q[peak::P_GAS] = o.p_gas;
+                if let Some(a) = self.sys.accumulator {
+                    q[peak::OIL] = a.oil_volume(y[GAS]);
+                }
+            }
+            Phase::Landing => q[peak::LEG_FORCE] = o.force,
+            Phase::Flight => {}
+        }
+        q
+    }
+
+    fn set_valve(&self, y: &State, ctx: &mut Ctx, u: Option<f64>) -> bool {
+        if ctx.external == u {
+            return false;
+        }
+        ctx.external = u;
+        let v = self.outputs(y, ctx).v;
+        ctx.mode = self.mode_for(y, v, ctx.opening());
+        true
+    }
+}
