@@ -288,8 +288,6 @@ fn report_of(
 ) -> HopReport {
     let first = trace.partition_point(|s| s.sample.time < h.push_start_time);
     let end = trace.partition_point(|s| s.sample.time < end_time);
-    let window = &trace[first..end.max(first)];
-    let peak = |f: fn(&HopSample) -> f64| window.iter().map(f).fold(0.0, f64::max);
     let acc = params.accumulator;
     HopReport {
         hop: h.index,
@@ -301,7 +299,8 @@ fn report_of(
         work_amplification: h.kinetic_energy / baseline,
         separation_time: h.takeoff_time,
         separation_position: h.takeoff_extension,
-        peak_power: peak(|s| s.sample.power),
+        // Peaks located on the dense output, whatever the sample rate.
+        peak_power: h.peak_power,
         precharge_pressure: if acc.enabled {
             acc.precharge_pressure
         } else {
@@ -309,9 +308,9 @@ fn report_of(
         },
         accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
         accumulator_enabled: acc.enabled,
-        peak_chamber_a_pressure: peak(|s| s.sample.p_a),
-        peak_chamber_b_pressure: peak(|s| s.sample.p_b),
-        peak_gas_pressure: peak(|s| s.sample.p_gas),
+        peak_chamber_a_pressure: h.peak_chamber_a_pressure,
+        peak_chamber_b_pressure: h.peak_chamber_b_pressure,
+        peak_gas_pressure: h.peak_gas_pressure,
         apex_height: h.apex_height,
         peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
         landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),

@@ -160,6 +160,28 @@ where
         *self = snapshot.clone();
     }
 
+    /// The stepper (its tolerances, its counters).
+    pub fn stepper_mut(&mut self) -> &mut S {
+        &mut self.stepper
+    }
+
+    /// Records no trace from now on (a controller's trial run).
+    pub fn without_trace(&mut self) {
+        self.grid = None;
+        self.started = true;
+    }
+
+    /// Continues from (t, y) instead of the current state, with the discrete state
+    /// changed by `f`: a point inside a step recorded by [`Simulation::advance_observed`]
+    /// on a snapshot taken at that step's start.
+    pub fn resume_at(&mut self, t: f64, y: V<N>, f: impl FnOnce(&M, &mut M::Ctx)) {
+        self.t = t;
+        self.y = y;
+        f(&self.model, &mut self.ctx);
+        self.g_prev = None;
+        self.stepper.reset();
+    }
+
     /// Changes the discrete state from outside (a controller's decision between two
     /// advances); the stepper restarts.
     pub fn edit(&mut self, f: impl FnOnce(&M, &mut V<N>, &mut M::Ctx)) {
@@ -196,7 +218,21 @@ where
         &mut self,
         t_target: f64,
         rec: &mut Record<M, N, K>,
+        stop: impl FnMut(&M::Report) -> bool,
+    ) -> Result<Status, SimError> {
+        self.advance_observed(t_target, rec, stop, |_, _, _| {})
+    }
+
+    /// [`Simulation::advance`], handing every accepted step to `on_step` with the
+    /// simulation as it was at the step's start and the time the step was cut at (a
+    /// controller records a push this way, to resume a trial run inside any step with
+    /// [`Simulation::resume_at`]).
+    pub fn advance_observed(
+        &mut self,
+        t_target: f64,
+        rec: &mut Record<M, N, K>,
         mut stop: impl FnMut(&M::Report) -> bool,
+        mut on_step: impl FnMut(&Self, &S::Step, f64),
     ) -> Result<Status, SimError> {
         if !self.started {
             self.started = true;
@@ -229,6 +265,8 @@ where
                 EVENT_TIME_TOL,
             );
             let t_end = hit.map_or(step.t1(), |(te, _)| te);
+            on_step(self, &step, t_end);
+            let (model, ctx) = (&self.model, &self.ctx);
             if let Some(g) = self.grid.as_mut() {
                 g.until(t_end, |ts| {
                     let ys = step.eval(ts);

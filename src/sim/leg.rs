@@ -109,6 +109,12 @@ pub struct HopResult {
     pub landing_energy_recovered: Option<f64>,
     /// Leg extension at the bottom of the landing (m).
     pub landing_bottom_extension: Option<f64>,
+    /// Peaks from this push's start to the next push's start (or the end), located on
+    /// the dense output: hydraulic power F*v (W), chamber and gas pressures (Pa).
+    pub peak_power: f64,
+    pub peak_chamber_a_pressure: f64,
+    pub peak_chamber_b_pressure: f64,
+    pub peak_gas_pressure: f64,
 }
 
 /// A run of one or more hops.
@@ -147,6 +153,10 @@ impl HopResult {
             peak_landing_force: None,
             landing_energy_recovered: None,
             landing_bottom_extension: None,
+            peak_power: 0.0,
+            peak_chamber_a_pressure: 0.0,
+            peak_chamber_b_pressure: 0.0,
+            peak_gas_pressure: 0.0,
         }
     }
 }

@@ -284,6 +284,7 @@ impl PaperLeg {
         ctx: &mut Ctx,
         t: f64,
         reason: EndReason,
+        peaks: &Peaks,
         reports: &mut Vec<Report>,
     ) -> Transition {
         let cur = &mut ctx.hop;
@@ -299,6 +300,7 @@ impl PaperLeg {
         ctx.phase = Phase::Flight;
         if !self.vertical {
             ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
+            Self::book_peaks(&mut ctx.hop, peaks);
             ctx.hops_done += 1;
             reports.push(Report::HopDone(ctx.hop));
             return Transition::End;
@@ -319,12 +321,20 @@ impl PaperLeg {
         Transition::Continue
     }
 
-    /// The stance peaks restart at a new push; the landing force is tracked from
-    /// touchdown to the bottom of the landing.
+    /// A hop's peaks run from its push's start to the next push's start (the landing
+    /// force from touchdown to the bottom of the landing).
     fn restart_push_peaks(peaks: &mut Peaks) {
         for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
             peaks[k] = 0.0;
         }
+    }
+
+    /// The hop's peaks so far into its result.
+    fn book_peaks(hop: &mut HopResult, peaks: &Peaks) {
+        hop.peak_power = peaks[peak::POWER];
+        hop.peak_chamber_a_pressure = peaks[peak::P_A];
+        hop.peak_chamber_b_pressure = peaks[peak::P_B];
+        hop.peak_gas_pressure = peaks[peak::P_GAS];
     }
 }
 
@@ -452,7 +462,7 @@ impl HybridModel<N, K> for PaperLeg {
                     {
                         // The valve alone cannot keep chamber A above zero, or cannot
                         // push: the load leaves here.
-                        return Ok(self.takeoff(y, ctx, t, EndReason::Separation, reports));
+                        return Ok(self.takeoff(y, ctx, t, EndReason::Separation, peaks, reports));
                     }
                 } else {
                     ctx.mode = AccumulatorMode::Holding;
@@ -462,13 +472,13 @@ impl HybridModel<N, K> for PaperLeg {
             }
             (Phase::Stance, Event::StrokeEnd) => {
                 y[X] = self.sys.cylinder.stroke;
-                self.takeoff(y, ctx, t, EndReason::StrokeEnd, reports)
+                self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
             }
             (Phase::Stance, Event::Separation) => {
-                self.takeoff(y, ctx, t, EndReason::Separation, reports)
+                self.takeoff(y, ctx, t, EndReason::Separation, peaks, reports)
             }
             (Phase::Stance, Event::ValveCutoff) => {
-                self.takeoff(y, ctx, t, EndReason::ValveCutoff, reports)
+                self.takeoff(y, ctx, t, EndReason::ValveCutoff, peaks, reports)
             }
             (Phase::Flight, Event::LegRetracted) => {
                 // Leg at its landing extension: close the valve and hold it there.
@@ -515,6 +525,7 @@ impl HybridModel<N, K> for PaperLeg {
                 cur.landing_energy_recovered = Some(self.gas_energy(y) - ctx.gas_at_touchdown);
                 cur.landing_bottom_extension = Some(y[X]);
                 cur.supply_energy = y[ES] - ctx.supply_at_push;
+                Self::book_peaks(cur, peaks);
                 ctx.hops_done += 1;
                 let done = ctx.hop;
                 if ctx.hops_done >= self.hops {
@@ -555,6 +566,7 @@ impl HybridModel<N, K> for PaperLeg {
                 ctx.hop.landing_bottom_extension = Some(0.0);
                 ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
                 ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
+                Self::book_peaks(&mut ctx.hop, peaks);
                 ctx.hops_done += 1;
                 reports.push(Report::HopDone(ctx.hop));
                 End
@@ -602,18 +614,15 @@ impl HybridModel<N, K> for PaperLeg {
     fn peak_quantities(&self, y: &State, lo: &LegOutputs, ctx: &Ctx) -> Peaks {
         let mut q = [f64::NEG_INFINITY; peak::COUNT];
         let o = &lo.o;
-        match ctx.phase {
-            Phase::Stance => {
-                q[peak::POWER] = o.force * lo.v;
-                q[peak::P_A] = o.p_a;
-                q[peak::P_B] = o.p_b;
-                q[peak::P_GAS] = o.p_gas;
-                if let Some(a) = self.sys.accumulator {
-                    q[peak::OIL] = a.oil_volume(y[GAS]);
-                }
-            }
-            Phase::Landing => q[peak::LEG_FORCE] = o.force,
-            Phase::Flight => {}
+        q[peak::POWER] = o.force * lo.v;
+        q[peak::P_A] = o.p_a;
+        q[peak::P_B] = o.p_b;
+        q[peak::P_GAS] = o.p_gas;
+        if let Some(a) = self.sys.accumulator {
+            q[peak::OIL] = a.oil_volume(y[GAS]);
+        }
+        if ctx.phase == Phase::Landing {
+            q[peak::LEG_FORCE] = o.force;
         }
         q
     }

@@ -1,0 +1,983 @@
+//! The hopping leg on the compressible model ([`crate::model::compressible`]) as a
+//! [`HybridModel`], stepped by RODAS3 with its analytic Jacobian. Same hop cycle and
+//! outputs as the paper-fidelity leg ([`super::paper`]), with what compressible oil
+//! changes; the compressible jump is its horizontal, one-hop, full-effort scenario:
+//!
+//! ```text
+//! Bodies: the body (mass m, carries the cylinder barrel) at height z, the foot (piston,
+//! rod and foot, mass m_f = leg.foot_mass) at z_f = z - x; x = leg extension, v = dx/dt.
+//! F_net = F - B*v = p_a*A_p - p_b*alpha*A_p - B*v pushes them apart (eq. 13, 14).
+//!   stance, landing (foot on the ground): m*dv/dt = F_net - m*g,  z = x
+//!     ground reaction N = F_net + m_f*g; the foot lifts off when N falls to 0
+//!   flight: m*dvb/dt = F_net - m*g,  m_f*dvf/dt = -F_net - m_f*g
+//!     =>  dv/dt = F_net/mu,  mu = m*m_f/(m + m_f);  the centre of mass is ballistic
+//!   end stops x = 0, L: plastic impact of the two bodies (momentum kept, relative
+//!     velocity 0), held while F_net presses against the stop
+//!   touchdown (z_f = 0): plastic impact of the foot on rigid ground (vf -> 0, v = vb);
+//!     the hydraulic force is finite, so the body keeps its velocity
+//! Valve command (the controller):
+//!   push: u_cmd = u_open until the cutoff velocity (target modes), then 0
+//!   flight: position loop u_cmd = clamp(K_x*(x_ref - x), -u_r, u_r), x_ref = the landing
+//!     extension, or the takeoff extension if that is shorter (the foot stays clear)
+//!   landing: u_cmd = 0 (the accumulator's air spring takes the impact), or -u_r without
+//!     an accumulator (land through the valve to tank)
+//! Energy: supply = tank + valve + friction + inlet + leakage + oil compression + gas
+//!   + 0.5*m*vb^2 + 0.5*m_f*vf^2 + m*g*z + m_f*g*z_f + impact losses.
+//! ```
+//!
+
+use nalgebra::{SMatrix, SVector};
+
+use super::leg::{HopResult, HopSample, LegParams, Orientation, Phase};
+use super::model::{peak, HybridJacobian, HybridModel, Peaks, Transition};
+use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
+use super::SimError;
+use crate::integrator::{Rosenbrock, Tolerances};
+use crate::model::compressible::{idx as c, CompressibleActuator, Outputs, State as HState};
+use crate::model::AccumulatorMode;
+use crate::params::ActuatorParams;
+
+/// Dynamic states: the compressible model's seven, then z and vb.
+pub const ND: usize = 9;
+/// With the seven energy integrals.
+pub const N: usize = 16;
+pub type St = SVector<f64, N>;
+pub const X: usize = c::X;
+pub const V: usize = c::V;
+pub const Z: usize = 7;
+pub const VB: usize = 8;
+/// Offset of the energy integrals (the compressible state's `E_SUPPLY..`).
+pub const E0: usize = 9;
+pub const ES: usize = E0;
+
+/// The compressible model's state from the leg's.
+#[inline]
+pub fn hydraulic(y: &St) -> HState {
+    let mut h = HState::zeros();
+    h.fixed_rows_mut::<7>(0).copy_from(&y.fixed_rows::<7>(0));
+    h.fixed_rows_mut::<7>(7).copy_from(&y.fixed_rows::<7>(E0));
+    h
+}
+
+/// A trace sample of the compressible model at (t, y) with outputs `o`.
+pub fn sample_of(
+    sys: &CompressibleActuator,
+    t: f64,
+    y: &HState,
+    o: &Outputs,
+    mode: AccumulatorMode,
+) -> Sample {
+    let v = y[c::V];
+    Sample {
+        time: t,
+        p_supply: sys.supply_pressure,
+        p_tank: sys.tank_pressure,
+        p_a: o.p_a,
+        p_b: o.p_b,
+        p_gas: o.p_gas,
+        q_valve: o.q_v,
+        q_accumulator: o.q_c,
+        q_a: o.q_a,
+        q_b: o.q_b,
+        gas_volume: o.gas_volume,
+        position: y[c::X],
+        velocity: v,
+        acceleration: o.acceleration,
+        force: o.force,
+        power: o.force * v,
+        valve_opening: o.opening,
+        in_contact: true,
+        accumulator_holding: mode == AccumulatorMode::Holding,
+    }
+}
+
+/// The leg at its end stop (held there by the hydraulic force).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lock {
+    Free,
+    /// x = 0
+    Bottom,
+    /// x = L
+    Top,
+}
+
+/// The valve command law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    Hold(f64),
+    /// Flight position loop on the leg extension, to `x_ref` (m).
+    Position(f64),
+}
+
+/// The leg's event kinds. The discriminant is the slot in the event function array; the
+/// order is the tie priority within a phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// Stance: L - x.
+    StrokeEnd = 0,
+    /// Stance or flight on the bottom stop: the push (stance: beyond the weight) turns
+    /// positive.
+    LeaveBottomStop = 1,
+    /// Flight: L - x.
+    HitTopStop = 2,
+    /// Flight on the top stop: F_net turns negative.
+    LeaveTopStop = 3,
+    /// Landing: -v, the body stops falling.
+    LandingBottom = 4,
+    /// Stance: the ground reaction F_net + m_f*g falls to zero.
+    Liftoff = 5,
+    /// Flight: x reaches 0.
+    HitBottomStop = 6,
+    /// Landing: x reaches 0.
+    BottomedOut = 7,
+    /// The accumulator starts holding oil or gives back the last of it.
+    Accumulator = 8,
+    /// Stance: v reaches the controller's cutoff velocity.
+    ValveCutoff = 9,
+    /// Flight: the body's velocity falls to zero.
+    Apex = 10,
+    /// Stance after the cutoff: v falls to zero (the body comes to rest on the oil).
+    RestOnOil = 11,
+    /// Flight: the foot height z - x falls to zero.
+    Touchdown = 12,
+}
+
+/// Number of event kinds.
+pub const K: usize = 13;
+
+/// What an event reports.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Report {
+    /// The accumulator emptied or started holding oil, or the valve was cut off.
+    Switch(SwitchEvent),
+    /// The push ended (vertical leg: the flight begins).
+    Takeoff(HopResult),
+    /// The body is at its apex.
+    Apex(HopResult),
+    /// A hop is complete (horizontal: the push ended).
+    HopDone(HopResult),
+}
+
+/// Phase, accumulator mode, stop, valve command, the controller's flags and the hop's
+/// bookkeeping.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ctx {
+    pub phase: Phase,
+    pub mode: AccumulatorMode,
+    pub lock: Lock,
+    pub cmd: Command,
+    /// An external valve command overriding the controller's.
+    pub external: Option<f64>,
+    /// The liftoff event is armed once the ground reaction has been > 0.
+    pub armed: bool,
+    pub apex_seen: bool,
+    /// The foot has been above the ground this flight (arms touchdown).
+    pub foot_clear: bool,
+    /// The controller's cutoff velocity for this push.
+    pub v_cut: Option<f64>,
+    pub cut_done: bool,
+    /// Energy lost in plastic impacts so far (J).
+    pub impact: f64,
+    pub hop: HopResult,
+    pub supply_at_push: f64,
+    pub gas_at_touchdown: f64,
+    pub hops_done: u32,
+}
+
+/// The compressible leg: the actuator, the leg's bodies and controller, the scenario.
+#[derive(Debug, Clone, Copy)]
+pub struct CompressibleLeg {
+    pub sys: CompressibleActuator,
+    pub m: f64,
+    pub m_f: f64,
+    pub mu: f64,
+    pub g: f64,
+    pub gain: f64,
+    pub u_r: f64,
+    pub vertical: bool,
+    pub landing_extension: f64,
+    pub spool: bool,
+    /// Typical magnitudes of the state components (for the tolerances).
+    pub scales: St,
+    /// Hops to run.
+    pub hops: u32,
+    /// The valve opening of a push.
+    pub push_opening: f64,
+}
+
+impl CompressibleLeg {
+    pub fn new(
+        p: &ActuatorParams,
+        leg: &LegParams,
+        hops: u32,
+        push_opening: f64,
+    ) -> Result<Self, SimError> {
+        let vertical = leg.orientation == Orientation::Vertical;
+        for (name, v) in [
+            ("leg.foot_mass", leg.foot_mass),
+            ("leg.position_gain", leg.position_gain),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SimError::InvalidParameters(format!(
+                    "{name} must be a finite number > 0, got {v}"
+                )));
+            }
+        }
+        let sys = CompressibleActuator::new(p, 0.0);
+        let m = p.load.mass;
+        let x = sys.cylinder.stroke;
+        let vs = sys.valve.rated_flow / sys.cylinder.area_a;
+        let ps = sys.supply_pressure;
+        let omega = sys.spool.map_or(1.0, |s| s.omega);
+        let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
+        let e = ps * sys.cylinder.area_a * x;
+        let scales =
+            St::from_column_slice(&[x, vs, ps, ps, 1.0, omega, vol, x, vs, e, e, e, e, e, e, e]);
+        Ok(CompressibleLeg {
+            sys,
+            hops: hops.max(1),
+            push_opening,
+            m,
+            m_f: leg.foot_mass,
+            mu: m * leg.foot_mass / (m + leg.foot_mass),
+            g: if vertical { leg.gravity } else { 0.0 },
+            gain: leg.position_gain,
+            u_r: leg.reposition_opening,
+            vertical,
+            landing_extension: leg.landing_extension,
+            spool: sys.spool.is_some(),
+            scales,
+        })
+    }
+
+    /// The valve command u_cmd: the external one, else the controller's law.
+    #[inline]
+    fn command(&self, y: &St, ctx: &Ctx) -> f64 {
+        if let Some(u) = ctx.external {
+            return u;
+        }
+        match ctx.cmd {
+            Command::Hold(u) => u,
+            Command::Position(x_ref) => (self.gain * (x_ref - y[X])).clamp(-self.u_r, self.u_r),
+        }
+    }
+
+    /// The actuator with the command applied, and its state.
+    #[inline]
+    fn hydraulics(&self, y: &St, ctx: &Ctx) -> (CompressibleActuator, HState) {
+        let u = self.command(y, ctx);
+        let mut sys = self.sys;
+        sys.command = u;
+        let mut h = hydraulic(y);
+        if !self.spool {
+            // Without spool dynamics the opening is the command itself.
+            h[c::SPOOL] = u;
+        }
+        (sys, h)
+    }
+
+    #[inline]
+    fn leg_outputs(&self, y: &St, ctx: &Ctx) -> Outputs {
+        let (sys, h) = self.hydraulics(y, ctx);
+        sys.outputs(&h, ctx.mode)
+    }
+
+    /// dy/dt at y with its outputs `o`.
+    #[inline]
+    fn derivative_from(&self, y: &St, o: &Outputs, ctx: &Ctx) -> St {
+        let (sys, h) = self.hydraulics(y, ctx);
+        let dh = sys.derivative_from(&h, o, ctx.mode);
+        let mut d = St::zeros();
+        d.fixed_rows_mut::<7>(0).copy_from(&dh.fixed_rows::<7>(0));
+        d.fixed_rows_mut::<7>(E0).copy_from(&dh.fixed_rows::<7>(7));
+        if !self.spool {
+            d[c::SPOOL] = 0.0;
+        }
+        let f = o.net_push;
+        let free = ctx.lock == Lock::Free;
+        match ctx.phase {
+            Phase::Stance | Phase::Landing => {
+                let a = if free { f / self.m - self.g } else { 0.0 };
+                d[X] = y[V];
+                d[V] = a;
+                d[Z] = y[V];
+                d[VB] = a;
+            }
+            Phase::Flight => {
+                if free {
+                    d[X] = y[V];
+                    d[V] = f / self.mu;
+                    d[VB] = f / self.m - self.g;
+                } else {
+                    d[X] = 0.0;
+                    d[V] = 0.0;
+                    d[VB] = -self.g;
+                }
+                d[Z] = y[VB];
+            }
+        }
+        d
+    }
+
+    /// The Jacobian's ND dynamic columns at y: the hydraulics' analytic columns
+    /// ([`CompressibleActuator::jacobian_columns`]) with the leg's mechanics and the
+    /// controller on top:
+    /// ```text
+    ///   a row (stance, landing): d(F_net/m)/dy       flight: d(F_net/mu)/dy, vb: d(F_net/m)/dy
+    ///   held at a stop: x, v, vb rows 0 (vb: -g)      dz/dt = v (foot down) or vb (flight)
+    ///   position loop: du_cmd/dx = -K_x inside its limits, into the opening (no spool) or
+    ///   the spool's w^2*(u_cmd - u)
+    /// ```
+    fn leg_jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
+        let (sys, h) = self.hydraulics(y, ctx);
+        let o = sys.outputs(&h, ctx.mode);
+        let mut jh = SMatrix::<f64, { c::E_SUPPLY + 7 }, 7>::zeros();
+        sys.jacobian_columns(&h, &o, ctx.mode, &mut jh);
+        let du_dx = match (ctx.external, ctx.cmd) {
+            (None, Command::Position(x_ref)) if (self.gain * (x_ref - y[X])).abs() < self.u_r => {
+                -self.gain
+            }
+            _ => 0.0,
+        };
+        if du_dx != 0.0 {
+            if let Some(sp) = sys.spool {
+                jh[(c::SPOOL_RATE, c::X)] += sp.omega * sp.omega * du_dx;
+            } else {
+                let col = jh.column(c::SPOOL).into_owned();
+                let mut cx = jh.column_mut(c::X);
+                cx += col * du_dx;
+            }
+        }
+        if !self.spool {
+            // The opening is the command, not a state.
+            jh.column_mut(c::SPOOL).fill(0.0);
+            jh.row_mut(c::SPOOL).fill(0.0);
+        }
+        let mut j = SMatrix::<f64, N, ND>::zeros();
+        j.fixed_view_mut::<7, 7>(0, 0)
+            .copy_from(&jh.fixed_rows::<7>(0));
+        j.fixed_view_mut::<7, 7>(E0, 0)
+            .copy_from(&jh.fixed_rows::<7>(7));
+        // Mechanics: jh's v row is d(F_net)/dy / m (the load's equation).
+        let r_a = jh.row(c::V).into_owned();
+        j.row_mut(X).fill(0.0);
+        j.row_mut(V).fill(0.0);
+        let free = ctx.lock == Lock::Free;
+        match ctx.phase {
+            Phase::Stance | Phase::Landing => {
+                j[(X, V)] = 1.0;
+                j[(Z, V)] = 1.0;
+                if free {
+                    j.fixed_view_mut::<1, 7>(V, 0).copy_from(&r_a);
+                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                }
+            }
+            Phase::Flight => {
+                j[(Z, VB)] = 1.0;
+                if free {
+                    j[(X, V)] = 1.0;
+                    j.fixed_view_mut::<1, 7>(V, 0)
+                        .copy_from(&(r_a * (self.m / self.mu)));
+                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                }
+            }
+        }
+        j
+    }
+
+    /// Foot velocity (m/s).
+    pub fn foot_velocity(&self, y: &St, phase: Phase) -> f64 {
+        match phase {
+            Phase::Flight => y[VB] - y[V],
+            _ => 0.0,
+        }
+    }
+
+    pub fn kinetic(&self, y: &St, phase: Phase) -> f64 {
+        let vf = self.foot_velocity(y, phase);
+        0.5 * self.m * y[VB] * y[VB] + 0.5 * self.m_f * vf * vf
+    }
+
+    pub fn potential(&self, y: &St) -> f64 {
+        self.g * (self.m * y[Z] + self.m_f * (y[Z] - y[X]))
+    }
+
+    pub fn gas_energy(&self, y: &St, mode: AccumulatorMode) -> f64 {
+        self.sys.gas_energy(&hydraulic(y), mode)
+    }
+
+    fn leg_sample(&self, t: f64, y: &St, o: &Outputs, ctx: &Ctx) -> HopSample {
+        let d = self.derivative_from(y, o, ctx);
+        let mut sample = sample_of(&self.sys, t, &hydraulic(y), o, ctx.mode);
+        sample.acceleration = d[V];
+        sample.in_contact = ctx.phase != Phase::Flight;
+        HopSample {
+            sample,
+            phase: ctx.phase,
+            height: y[Z],
+            body_velocity: y[VB],
+        }
+    }
+}
+
+impl CompressibleLeg {
+    /// The RODAS3 stepper at `rtol`, with absolute tolerances from the problem's scales.
+    pub fn stepper(&self, rtol: f64, max_step: f64) -> Rosenbrock<N, ND> {
+        Rosenbrock::new(
+            Tolerances {
+                rtol,
+                atol: self.scales * rtol,
+            },
+            max_step,
+        )
+    }
+
+    /// At rest at the start of the first push (on the bottom stop until the push exceeds
+    /// the weight).
+    pub fn initial(&self, v_cut: Option<f64>) -> (St, Ctx) {
+        let h0 = self.sys.initial_state();
+        let mut y = St::zeros();
+        y.fixed_rows_mut::<7>(0).copy_from(&h0.fixed_rows::<7>(0));
+        let mut ctx = Ctx {
+            phase: Phase::Stance,
+            mode: self.sys.mode_for(&h0),
+            lock: Lock::Free,
+            cmd: Command::Hold(0.0),
+            external: None,
+            armed: false,
+            apex_seen: false,
+            foot_clear: false,
+            v_cut: None,
+            cut_done: false,
+            impact: 0.0,
+            hop: HopResult::starting(1, 0.0),
+            supply_at_push: 0.0,
+            gas_at_touchdown: 0.0,
+            hops_done: 0,
+        };
+        let f = self.leg_outputs(&y, &ctx).net_push;
+        if f - self.m * self.g <= 0.0 {
+            ctx.lock = Lock::Bottom;
+        }
+        self.start_push(&y, &mut ctx, v_cut);
+        (y, ctx)
+    }
+
+    /// The stall force less the weight (N): must be > 0 for the leg to push at all.
+    pub fn stall_margin(&self) -> f64 {
+        self.sys
+            .cylinder
+            .force(self.sys.supply_pressure, self.sys.tank_pressure)
+            - self.m * self.g
+    }
+
+    /// Starts a push from the current state (rest at the bottom of a landing, or t = 0).
+    pub fn start_push(&self, y: &St, ctx: &mut Ctx, v_cut: Option<f64>) {
+        ctx.phase = Phase::Stance;
+        ctx.cmd = Command::Hold(self.push_opening);
+        ctx.v_cut = v_cut;
+        ctx.cut_done = false;
+        ctx.apex_seen = false;
+        ctx.foot_clear = false;
+        ctx.armed = self.ground_reaction(y, ctx) > 0.0;
+        ctx.supply_at_push = y[ES];
+    }
+
+    /// Ground reaction on the foot in stance (N): F_net + m_f*g, or the whole weight when
+    /// the body rests on the bottom stop.
+    fn ground_reaction(&self, y: &St, ctx: &Ctx) -> f64 {
+        if ctx.lock == Lock::Bottom {
+            return (self.m + self.m_f) * self.g;
+        }
+        self.leg_outputs(y, ctx).net_push + self.m_f * self.g
+    }
+
+    /// The energy audit at y, and the potential energy beside it (J).
+    pub fn energy(&self, y: &St, ctx: &Ctx) -> (EnergyAudit, f64) {
+        let kinetic = self.kinetic(y, ctx.phase);
+        let potential = self.potential(y);
+        let gas = self.gas_energy(y, ctx.mode);
+        let e = |i: usize| y[E0 + i - c::E_SUPPLY];
+        let audit = EnergyAudit {
+            supply: e(c::E_SUPPLY),
+            tank: e(c::E_TANK),
+            throttling: e(c::E_VALVE),
+            friction: e(c::E_FRICTION),
+            gas_stored: gas,
+            kinetic,
+            inlet_throttling: e(c::E_INLET),
+            leakage: e(c::E_LEAKAGE),
+            oil_compression: e(c::E_COMPRESSION),
+            residual: e(c::E_SUPPLY)
+                - (e(c::E_TANK)
+                    + e(c::E_VALVE)
+                    + e(c::E_FRICTION)
+                    + e(c::E_INLET)
+                    + e(c::E_LEAKAGE)
+                    + e(c::E_COMPRESSION)
+                    + gas
+                    + kinetic
+                    + potential
+                    + ctx.impact),
+        };
+        (audit, potential)
+    }
+
+    fn book_peaks(hop: &mut HopResult, peaks: &Peaks) {
+        hop.peak_power = peaks[peak::POWER];
+        hop.peak_chamber_a_pressure = peaks[peak::P_A];
+        hop.peak_chamber_b_pressure = peaks[peak::P_B];
+        hop.peak_gas_pressure = peaks[peak::P_GAS];
+    }
+
+    /// The hop is over (and the run, unless a next push follows).
+    fn finish_hop(&self, y: &St, ctx: &mut Ctx, peaks: &Peaks, reports: &mut Vec<Report>) {
+        ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
+        Self::book_peaks(&mut ctx.hop, peaks);
+        ctx.hops_done += 1;
+        reports.push(Report::HopDone(ctx.hop));
+    }
+
+    fn takeoff(
+        &self,
+        y: &mut St,
+        ctx: &mut Ctx,
+        t: f64,
+        reason: EndReason,
+        peaks: &Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        if reason == EndReason::StrokeEnd && self.vertical {
+            // The barrel hits the rod's end: plastic impact that takes the foot along.
+            let v = y[V];
+            let vc = self.m * v / (self.m + self.m_f);
+            ctx.impact += 0.5 * self.m * v * v - 0.5 * (self.m + self.m_f) * vc * vc;
+            y[VB] = vc;
+            y[V] = 0.0;
+            ctx.lock = Lock::Top;
+        } else {
+            // The foot leaves at rest: the extension rate is the body's velocity.
+            y[VB] = y[V];
+            ctx.lock = Lock::Free;
+        }
+        let cur = &mut ctx.hop;
+        cur.takeoff_time = t;
+        cur.takeoff_velocity = y[VB];
+        cur.takeoff_reason = reason;
+        cur.takeoff_extension = y[X];
+        cur.takeoff_height = y[Z];
+        cur.kinetic_energy = 0.5 * self.m * y[VB] * y[VB];
+        cur.gas_energy_at_takeoff = self.gas_energy(y, ctx.mode);
+        cur.apex_time = t;
+        if !self.vertical {
+            self.finish_hop(y, ctx, peaks, reports);
+            return Transition::End;
+        }
+        ctx.phase = Phase::Flight;
+        ctx.cmd = Command::Position(self.landing_extension.min(y[X]));
+        reports.push(Report::Takeoff(ctx.hop));
+        Transition::Continue
+    }
+
+    /// The accumulator starts holding oil or gives back the last of it.
+    fn switch_accumulator(&self, y: &mut St, ctx: &mut Ctx) -> SwitchKind {
+        let a = self
+            .sys
+            .accumulator
+            .expect("accumulator events need an accumulator");
+        if ctx.mode == AccumulatorMode::Holding {
+            // Exactly empty: gas back at V0 (and chamber A at P0 without throttle).
+            if self.sys.throttle.is_some() {
+                y[c::GAS_VOLUME] = a.volume;
+            } else {
+                y[c::P_A] = a.precharge;
+            }
+            ctx.mode = AccumulatorMode::Empty;
+            SwitchKind::AccumulatorEmpty
+        } else {
+            // Starts taking oil at p_a = P0 with the gas at V0.
+            y[c::P_A] = a.precharge;
+            y[c::GAS_VOLUME] = a.volume;
+            ctx.mode = AccumulatorMode::Holding;
+            SwitchKind::AccumulatorCharging
+        }
+    }
+}
+
+impl HybridModel<N, K> for CompressibleLeg {
+    type Ctx = Ctx;
+    type Event = Event;
+    type Outputs = Outputs;
+    type Sample = HopSample;
+    type Report = Report;
+
+    const EVENTS: [Event; K] = [
+        Event::StrokeEnd,
+        Event::LeaveBottomStop,
+        Event::HitTopStop,
+        Event::LeaveTopStop,
+        Event::LandingBottom,
+        Event::Liftoff,
+        Event::HitBottomStop,
+        Event::BottomedOut,
+        Event::Accumulator,
+        Event::ValveCutoff,
+        Event::Apex,
+        Event::RestOnOil,
+        Event::Touchdown,
+    ];
+
+    #[inline]
+    fn outputs(&self, y: &St, ctx: &Ctx) -> Outputs {
+        self.leg_outputs(y, ctx)
+    }
+
+    #[inline]
+    fn rhs(&self, y: &St, o: &Outputs, ctx: &Ctx) -> St {
+        self.derivative_from(y, o, ctx)
+    }
+
+    /// ```text
+    /// stance:  L - x (stroke end) | m*g - F_net (leaves the bottom stop),
+    ///          F_net + m_f*g (liftoff, armed once > 0), accumulator, v_cut - v,
+    ///          v (after the cutoff: the body stops on the oil without lifting off)
+    /// flight:  L - x | F_net (leaves the top stop), x | -F_net (leaves the bottom
+    ///          stop), accumulator, vb (apex), z - x (touchdown, once the foot was clear)
+    /// landing: -v (bottom of the landing), x (bottoms out), accumulator
+    /// ```
+    #[inline]
+    fn events(&self, y: &St, o: &Outputs, ctx: &Ctx) -> [f64; K] {
+        let mut g = [1.0; K];
+        let mut set = |e: Event, v: f64| g[e as usize] = v;
+        set(
+            Event::Accumulator,
+            self.sys
+                .accumulator_event(y[c::P_A], y[c::GAS_VOLUME], ctx.mode),
+        );
+        let f = o.net_push;
+        let stroke = self.sys.cylinder.stroke;
+        match ctx.phase {
+            Phase::Stance => {
+                match ctx.lock {
+                    Lock::Bottom => set(Event::LeaveBottomStop, self.m * self.g - f),
+                    _ => set(Event::StrokeEnd, stroke - y[X]),
+                }
+                if ctx.armed && ctx.lock == Lock::Free {
+                    set(Event::Liftoff, f + self.m_f * self.g);
+                }
+                if let (Some(vc), false) = (ctx.v_cut, ctx.cut_done) {
+                    set(Event::ValveCutoff, vc - y[V]);
+                }
+                if ctx.cut_done {
+                    set(Event::RestOnOil, y[V]);
+                }
+            }
+            Phase::Flight => {
+                match ctx.lock {
+                    Lock::Top => set(Event::LeaveTopStop, f),
+                    Lock::Bottom => set(Event::LeaveBottomStop, -f),
+                    Lock::Free => {
+                        set(Event::HitTopStop, stroke - y[X]);
+                        set(Event::HitBottomStop, y[X]);
+                    }
+                }
+                if !ctx.apex_seen {
+                    set(Event::Apex, y[VB]);
+                }
+                if ctx.foot_clear || ctx.apex_seen {
+                    set(Event::Touchdown, y[Z] - y[X]);
+                }
+            }
+            Phase::Landing => {
+                set(Event::LandingBottom, -y[V]);
+                set(Event::BottomedOut, y[X]);
+            }
+        }
+        g
+    }
+
+    fn after_step(&self, y: &St, o: &Outputs, ctx: &mut Ctx) -> bool {
+        let flags = (ctx.armed, ctx.foot_clear);
+        if ctx.phase == Phase::Stance && !ctx.armed && ctx.lock == Lock::Free {
+            ctx.armed = o.net_push + self.m_f * self.g > 0.0;
+        }
+        if ctx.phase == Phase::Flight && y[Z] - y[X] > 1e-6 {
+            ctx.foot_clear = true;
+        }
+        flags != (ctx.armed, ctx.foot_clear)
+    }
+
+    fn on_event(
+        &self,
+        event: Event,
+        t: f64,
+        y: &mut St,
+        ctx: &mut Ctx,
+        peaks: &mut Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Result<Transition, SimError> {
+        use Transition::{Continue, End};
+        let stroke = self.sys.cylinder.stroke;
+        let switch = |kind, y: &St| {
+            Report::Switch(SwitchEvent {
+                time: t,
+                kind,
+                position: y[X],
+                velocity: y[V],
+            })
+        };
+        Ok(match (ctx.phase, event) {
+            (_, Event::Accumulator) => {
+                let kind = self.switch_accumulator(y, ctx);
+                reports.push(switch(kind, y));
+                Continue
+            }
+            (Phase::Stance, Event::LeaveBottomStop) => {
+                ctx.lock = Lock::Free;
+                y[V] = 0.0;
+                ctx.armed = self.ground_reaction(y, ctx) > 0.0;
+                Continue
+            }
+            (Phase::Stance, Event::StrokeEnd) => {
+                y[X] = stroke;
+                self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
+            }
+            (Phase::Stance, Event::Liftoff) => {
+                let reason = if ctx.cut_done {
+                    EndReason::ValveCutoff
+                } else {
+                    EndReason::Separation
+                };
+                self.takeoff(y, ctx, t, reason, peaks, reports)
+            }
+            (Phase::Stance, Event::RestOnOil) => {
+                // Cut off too early to lift off: the body comes to rest on the oil. The
+                // hop ends here with no flight.
+                y[V] = 0.0;
+                y[VB] = 0.0;
+                let cur = &mut ctx.hop;
+                cur.takeoff_time = t;
+                cur.takeoff_velocity = 0.0;
+                cur.takeoff_reason = EndReason::ValveCutoff;
+                cur.takeoff_extension = y[X];
+                cur.takeoff_height = y[Z];
+                cur.kinetic_energy = 0.0;
+                cur.apex_time = t;
+                cur.apex_height = 0.0;
+                self.finish_hop(y, ctx, peaks, reports);
+                End
+            }
+            (Phase::Stance, Event::ValveCutoff) => {
+                // The controller closes the valve (through the spool when it is on).
+                ctx.cut_done = true;
+                ctx.cmd = Command::Hold(0.0);
+                reports.push(switch(SwitchKind::ValveCutoff, y));
+                Continue
+            }
+            (Phase::Flight, Event::LeaveTopStop | Event::LeaveBottomStop) => {
+                ctx.lock = Lock::Free;
+                Continue
+            }
+            (Phase::Flight, Event::HitTopStop | Event::HitBottomStop) => {
+                // End stop: plastic impact of body and foot (momentum kept).
+                let (vb, vf) = (y[VB], self.foot_velocity(y, Phase::Flight));
+                let before = self.kinetic(y, Phase::Flight);
+                let vc = (self.m * vb + self.m_f * vf) / (self.m + self.m_f);
+                y[VB] = vc;
+                y[V] = 0.0;
+                let (x, lock) = if event == Event::HitTopStop {
+                    (stroke, Lock::Top)
+                } else {
+                    (0.0, Lock::Bottom)
+                };
+                y[X] = x;
+                ctx.lock = lock;
+                ctx.impact += before - self.kinetic(y, Phase::Flight);
+                Continue
+            }
+            (Phase::Flight, Event::Apex) => {
+                ctx.apex_seen = true;
+                ctx.hop.apex_time = t;
+                ctx.hop.apex_height = y[Z] - ctx.hop.takeoff_height;
+                reports.push(Report::Apex(ctx.hop));
+                Continue
+            }
+            (Phase::Flight, Event::Touchdown) => {
+                // Touchdown: the foot stops on the rigid ground; the body keeps its speed.
+                let vf = self.foot_velocity(y, Phase::Flight);
+                ctx.impact += 0.5 * self.m_f * vf * vf;
+                ctx.hop.touchdown_time = Some(t);
+                ctx.hop.touchdown_velocity = Some(y[VB]);
+                y[V] = y[VB];
+                y[Z] = y[X];
+                ctx.phase = Phase::Landing;
+                ctx.lock = Lock::Free;
+                ctx.cmd = Command::Hold(if self.sys.accumulator.is_some() {
+                    0.0
+                } else {
+                    -self.u_r
+                });
+                ctx.gas_at_touchdown = self.gas_energy(y, ctx.mode);
+                let f = self.leg_outputs(y, ctx).force;
+                peaks[peak::LEG_FORCE] = f;
+                ctx.hop.peak_landing_force = Some(f);
+                if y[X] <= 0.0 {
+                    ctx.hop.landing_bottom_extension = Some(0.0);
+                    self.finish_hop(y, ctx, peaks, reports);
+                    return Ok(End);
+                }
+                Continue
+            }
+            (Phase::Landing, Event::LandingBottom) => {
+                // Bottom of the landing: the hop is complete; the next push starts.
+                y[V] = 0.0;
+                y[VB] = 0.0;
+                ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+                ctx.hop.landing_energy_recovered =
+                    Some(self.gas_energy(y, ctx.mode) - ctx.gas_at_touchdown);
+                ctx.hop.landing_bottom_extension = Some(y[X]);
+                self.finish_hop(y, ctx, peaks, reports);
+                if ctx.hops_done >= self.hops {
+                    return Ok(End);
+                }
+                ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+                let v_cut = ctx.v_cut;
+                self.start_push(y, ctx, v_cut);
+                for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
+                    peaks[k] = 0.0;
+                }
+                peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
+                Continue
+            }
+            (Phase::Landing, Event::BottomedOut) => {
+                y[X] = 0.0;
+                ctx.hop.landing_bottom_extension = Some(0.0);
+                ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+                self.finish_hop(y, ctx, peaks, reports);
+                End
+            }
+            _ => Continue,
+        })
+    }
+
+    fn sample(&self, t: f64, y: &St, o: &Outputs, ctx: &Ctx) -> HopSample {
+        self.leg_sample(t, y, o, ctx)
+    }
+
+    #[inline]
+    fn peak_quantities(&self, y: &St, o: &Outputs, ctx: &Ctx) -> Peaks {
+        let mut q = [f64::NEG_INFINITY; peak::COUNT];
+        q[peak::POWER] = o.force * y[V];
+        q[peak::P_A] = o.p_a;
+        q[peak::P_B] = o.p_b;
+        q[peak::P_GAS] = o.p_gas;
+        if let Some(a) = self.sys.accumulator {
+            q[peak::OIL] = a.volume - o.gas_volume;
+        }
+        if ctx.phase == Phase::Landing {
+            q[peak::LEG_FORCE] = o.force;
+        }
+        q
+    }
+
+    fn set_valve(&self, _y: &St, ctx: &mut Ctx, u: Option<f64>) -> bool {
+        if ctx.external == u {
+            return false;
+        }
+        ctx.external = u;
+        true
+    }
+}
+
+impl HybridJacobian<N, K, ND> for CompressibleLeg {
+    #[inline]
+    fn jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
+        self.leg_jacobian(y, ctx)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fidelity::FidelityParams;
+
+    /// The leg's analytic Jacobian against central differences of its right-hand side,
+    /// in every phase, held and free, with and without spool, inside and outside the
+    /// position loop's limits.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let leg = LegParams {
+            orientation: Orientation::Vertical,
+            ..LegParams::default()
+        };
+        for spool in [false, true] {
+            let mut p = ActuatorParams {
+                fidelity: FidelityParams::compressible(),
+                ..ActuatorParams::default()
+            };
+            p.fidelity.spool.enabled = spool;
+            p.fidelity.compressibility.air_fraction = 0.005;
+            let lg = CompressibleLeg::new(&p, &leg, 1, 1.0).unwrap();
+            let mut y = St::zeros();
+            y[X] = 0.07;
+            y[V] = -0.6;
+            y[c::P_A] = 95e5;
+            y[c::P_B] = 30e5;
+            y[c::SPOOL] = -0.3;
+            y[c::SPOOL_RATE] = 20.0;
+            y[c::GAS_VOLUME] = 35e-6;
+            y[Z] = 0.12;
+            y[VB] = 0.4;
+            let cases = [
+                (Phase::Stance, Lock::Free, Command::Hold(1.0)),
+                (Phase::Stance, Lock::Bottom, Command::Hold(1.0)),
+                (Phase::Flight, Lock::Free, Command::Position(0.068)),
+                (Phase::Flight, Lock::Free, Command::Position(0.08)),
+                (Phase::Flight, Lock::Top, Command::Position(0.05)),
+                (Phase::Landing, Lock::Free, Command::Hold(0.0)),
+            ];
+            for mode in [AccumulatorMode::Holding, AccumulatorMode::Empty] {
+                for (phase, lock, cmd) in cases {
+                    let ctx = Ctx {
+                        phase,
+                        mode,
+                        lock,
+                        cmd,
+                        ..lg.initial(None).1
+                    };
+                    let j = lg.leg_jacobian(&y, &ctx);
+                    let f = |y: &St| lg.derivative_from(y, &lg.leg_outputs(y, &ctx), &ctx);
+                    let f0 = f(&y);
+                    for col in 0..ND {
+                        let hh = 1e-7 * lg.scales[col];
+                        let (mut yp, mut ym) = (y, y);
+                        yp[col] += hh;
+                        ym[col] -= hh;
+                        let fd = (f(&yp) - f(&ym)) / (2.0 * hh);
+                        for r in 0..N {
+                            let noise = 1e3 * f64::EPSILON * f0[r].abs() / hh;
+                            let scale = fd[r].abs().max(j[(r, col)].abs());
+                            assert!(
+                                (fd[r] - j[(r, col)]).abs() <= 1e-5 * scale + noise,
+                                "spool {spool}, {mode:?} {phase:?} {lock:?} {cmd:?}: \
+                                 d f[{r}]/d y[{col}] = {} (FD {})",
+                                j[(r, col)],
+                                fd[r]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn event_slots_are_the_discriminants() {
+        for (k, e) in <CompressibleLeg as HybridModel<N, K>>::EVENTS
+            .iter()
+            .enumerate()
+        {
+            assert_eq!(*e as usize, k);
+        }
+    }
+}
