@@ -162,7 +162,8 @@ impl PaperLeg {
     /// beyond the weight (N), which must be > 0 for the load to move.
     pub fn initial(&self, v_cut: Option<f64>) -> (State, Ctx, f64) {
         let mut y = State::zeros();
-        y[GAS] = self.sys.accumulator.map_or(1e-6, |a| a.volume);
+        // The gas at V0 (no accumulator: 0, never integrated).
+        y[GAS] = self.sys.accumulator.map_or(0.0, |a| a.volume);
         let u = self.push_opening;
         let mode = self.mode_for(&y, 0.0, u);
         let ctx = Ctx {
