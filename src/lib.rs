@@ -11,6 +11,7 @@ pub mod golden;
 pub mod hop;
 mod hop_compressible;
 pub mod integrator;
+pub mod io;
 pub mod jump;
 mod jump_compressible;
 pub mod model;
