@@ -13,6 +13,10 @@ hopper_actuator:
       piston_diameter: 0.025           # m
       rod_diameter: 0.016              # m
       stroke: 0.1                      # m
+      coulomb_friction: 0.0            # N, seal friction: 0 with stribeck_friction 0 = off
+      stribeck_friction: 0.0           # N, breakaway force above Coulomb
+      stribeck_velocity: 0.01          # m/s
+      friction_smoothing_velocity: 0.001  # m/s, tanh(v/v_eps) through v = 0
     load:
       mass: 200.0                      # kg
       viscous_friction: 1000.0         # N/(m/s)
@@ -21,6 +25,8 @@ hopper_actuator:
       volume: 4.0e-5                   # m^3 (40 mL)
       precharge_pressure: 9230000.0    # Pa (92.3 bar)
       polytropic_index: 1.4            # adiabatic
+      thermal_time_constant: 0.0       # s, gas-to-shell heat exchange: 0 = off (adiabatic)
+      gas_temperature: 293.15          # K, precharge and shell temperature
     # Effects beyond the paper's equations (README "Fidelity"), all off: with every
     # *.enabled false the paper's incompressible model runs unchanged. The values are
     # the physical defaults used once an effect is switched on.

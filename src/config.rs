@@ -212,6 +212,14 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Rod diameter d (chamber B side); must be smaller than the piston diameter"),
     double!("cylinder.stroke", actuator.cylinder.stroke, "m", 1e-3, 2.0,
         "Usable piston stroke"),
+    double!("cylinder.coulomb_friction", actuator.cylinder.coulomb_friction, "N", 0.0, 1e5,
+        "Coulomb force F_c of the piston seals, F_f = (F_c + F_st*exp(-(v/v_s)^2))*tanh(v/v_eps); 0 with cylinder.stribeck_friction 0 = no seal friction (the paper), above 0 the compressible model runs"),
+    double!("cylinder.stribeck_friction", actuator.cylinder.stribeck_friction, "N", 0.0, 1e5,
+        "Stribeck excess F_st of the seal friction: the breakaway force above cylinder.coulomb_friction (breakaway = F_c + F_st); above 0 the compressible model runs"),
+    double!("cylinder.stribeck_velocity", actuator.cylinder.stribeck_velocity, "m/s", 1e-5, 10.0,
+        "Stribeck velocity v_s over which the seal friction falls from breakaway to Coulomb"),
+    double!("cylinder.friction_smoothing_velocity", actuator.cylinder.friction_smoothing_velocity, "m/s", 1e-7, 1.0,
+        "Smoothing velocity v_eps of the seal friction's sign, tanh(v/v_eps), for the stiff solver; below cylinder.stribeck_velocity while cylinder.stribeck_friction > 0 (v_s/10 keeps 93 % of the breakaway excess)"),
     double!("load.mass", actuator.load.mass, "kg", 1e-3, 1e5,
         "Mass m of the load pushed by the piston"),
     double!("load.viscous_friction", actuator.load.viscous_friction, "N/(m/s)", 0.0, 1e6,
@@ -230,6 +238,10 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Gas precharge pressure P0; must be below supply_pressure while the accumulator is enabled"),
     double!("accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
         "Polytropic index n of the gas, P*V^n = const (1.0 isothermal, 1.4 adiabatic)"),
+    double!("accumulator.thermal_time_constant", actuator.accumulator.thermal_time_constant, "s", 0.0, 1e4,
+        "Thermal time constant tau of the gas-to-shell heat exchange (seconds for small accumulators); 0 = off, P*V^n = const as in the paper. Above 0 the compressible model runs and accumulator.polytropic_index is the gas's c_p/c_v (> 1)"),
+    double!("accumulator.gas_temperature", actuator.accumulator.gas_temperature, "K", 100.0, 1000.0,
+        "Gas temperature T0 at precharge, also the shell's; read with accumulator.thermal_time_constant > 0 only"),
     ParamSpec {
         name: "fidelity.compressibility.enabled",
         unit: "",
@@ -699,6 +711,26 @@ mod tests {
                 ParamValue::Double(0.5),
                 "out of range",
             ),
+            (
+                "accumulator.thermal_time_constant",
+                ParamValue::Double(-1.0),
+                "out of range",
+            ),
+            (
+                "accumulator.gas_temperature",
+                ParamValue::Double(0.0),
+                "out of range",
+            ),
+            (
+                "cylinder.coulomb_friction",
+                ParamValue::Double(-10.0),
+                "out of range",
+            ),
+            (
+                "cylinder.friction_smoothing_velocity",
+                ParamValue::Double(0.0),
+                "out of range",
+            ),
         ];
         for (name, value, why) in cases {
             let err = s.set_all(&[(name.to_string(), value)]).unwrap_err();
@@ -728,6 +760,56 @@ mod tests {
         s.set_all(&[("load.mass".into(), ParamValue::Integer(150))])
             .unwrap();
         assert_eq!(s.actuator.load.mass, 150.0);
+    }
+
+    #[test]
+    fn thermal_and_seal_friction_cross_checks() {
+        let mut s = Settings::default();
+        let before = s.clone();
+        let d = |name: &str, v: f64| (name.to_string(), ParamValue::Double(v));
+        // A heat exchange reads the polytropic index as c_p/c_v: it must be above 1 ...
+        let err = s
+            .set_all(&[
+                d("accumulator.thermal_time_constant", 2.0),
+                d("accumulator.polytropic_index", 1.0),
+            ])
+            .unwrap_err();
+        assert!(err.contains("must be above 1"), "{err}");
+        assert_eq!(s, before);
+        // ... which an isothermal polytrope without it need not be.
+        s.set_all(&[d("accumulator.polytropic_index", 1.0)])
+            .unwrap();
+        s.set_all(&[d("accumulator.polytropic_index", 1.4)])
+            .unwrap();
+        // The smoothing must stay below the Stribeck velocity while there is a Stribeck peak.
+        let err = s
+            .set_all(&[
+                d("cylinder.stribeck_friction", 100.0),
+                d("cylinder.friction_smoothing_velocity", 0.02),
+            ])
+            .unwrap_err();
+        assert!(err.contains("below cylinder.stribeck_velocity"), "{err}");
+        assert_eq!(s, before);
+        // Coulomb friction alone does not care, and a batch can move both together.
+        s.set_all(&[
+            d("cylinder.coulomb_friction", 200.0),
+            d("cylinder.friction_smoothing_velocity", 0.02),
+        ])
+        .unwrap();
+        s.set_all(&[
+            d("cylinder.stribeck_friction", 100.0),
+            d("cylinder.stribeck_velocity", 0.05),
+        ])
+        .unwrap();
+        assert!(s.actuator.needs_compressible_model());
+        let mut t = Settings::default();
+        t.set_all(&[
+            d("accumulator.thermal_time_constant", 2.0),
+            d("accumulator.gas_temperature", 310.0),
+        ])
+        .unwrap();
+        assert!(t.actuator.needs_compressible_model());
+        assert!(!Settings::default().actuator.needs_compressible_model());
     }
 
     #[test]

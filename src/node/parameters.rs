@@ -170,6 +170,22 @@ pub fn additional_constraints(name: &str) -> &'static str {
             "Must be below supply_pressure while accumulator.enabled is true. To change it \
              together with supply_pressure, use set_parameters_atomically."
         }
+        "accumulator.polytropic_index" => {
+            "Must be above 1 while accumulator.thermal_time_constant > 0 (it is then the gas's \
+             c_p/c_v)."
+        }
+        "accumulator.thermal_time_constant" => {
+            "Can only be above 0 while accumulator.polytropic_index is above 1. To change them \
+             together, use set_parameters_atomically."
+        }
+        "cylinder.stribeck_friction" | "cylinder.stribeck_velocity" => {
+            "cylinder.stribeck_velocity must be above cylinder.friction_smoothing_velocity while \
+             cylinder.stribeck_friction > 0. To change them together, use \
+             set_parameters_atomically."
+        }
+        "cylinder.friction_smoothing_velocity" => {
+            "Must be below cylinder.stribeck_velocity while cylinder.stribeck_friction > 0."
+        }
         "fidelity.compressibility.enabled" => {
             "Can only be false while fidelity.spool.enabled, \
              fidelity.accumulator_throttle.enabled and fidelity.leakage.enabled are false. To \
@@ -802,8 +818,10 @@ mod tests {
             acc.names,
             [
                 "accumulator.enabled",
+                "accumulator.gas_temperature",
                 "accumulator.polytropic_index",
                 "accumulator.precharge_pressure",
+                "accumulator.thermal_time_constant",
                 "accumulator.volume"
             ]
         );
@@ -812,7 +830,7 @@ mod tests {
         assert!(list_parameters(&names(&["accumulator"]), 1)
             .names
             .is_empty());
-        assert_eq!(list_parameters(&names(&["accumulator"]), 2).names.len(), 4);
+        assert_eq!(list_parameters(&names(&["accumulator"]), 2).names.len(), 6);
         // Not a partial word, but an exact name matches itself.
         assert!(list_parameters(&names(&["acc"]), 0).names.is_empty());
         assert_eq!(
