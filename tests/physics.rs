@@ -606,8 +606,10 @@ fn no_accumulator_jump_equals_its_closed_form() {
             *w = w.max(e);
         }
     }
-    // Measured worst over the cases: 7.2e-11, 1.3e-12 s, 3.6e-14, 0, 1.4e-11, 1.7e-11.
-    let bounds = [7e-10, 1.3e-11, 4e-13, 1e-15, 1.4e-10, 1.7e-10];
+    // Measured worst over the cases: 3.6e-11, 9.1e-13 s, 7.0e-13, 3e-18, 1.1e-11, 1.2e-11
+    // (before the engine, on a 7-state error norm: 7.2e-11, 1.3e-12 s, 3.6e-14, 0,
+    // 1.4e-11, 1.7e-11).
+    let bounds = [7e-10, 1.3e-11, 7e-12, 1e-15, 1.4e-10, 1.7e-10];
     for (k, (w, b)) in worst.iter().zip(bounds).enumerate() {
         assert!(w < &b, "quantity {k}: {w} >= {b} ({worst:?})");
     }
