@@ -1,8 +1,10 @@
-//! One jump: the hybrid simulation of the actuator from rest until the load leaves the
-//! piston, with event location at every switch, an energy audit and sampled traces.
+//! One jump: the paper's jump of the actuator from rest until the load leaves the piston,
+//! with its events, energy audit, peaks and sampled trace. It is the horizontal, one-hop,
+//! full-effort scenario of a leg model run by the engine ([`crate::sim`]): the paper
+//! model ([`crate::sim::paper`]) or, with any `fidelity.*` effect on, the compressible
+//! one ([`crate::sim::compressible`]).
 //!
-//! The jump is a sequence of smooth phases separated by events, each located on the
-//! dense output to `EVENT_TIME_TOL`:
+//! Its switches, each located on the dense output to `EVENT_TIME_TOL`:
 //! - the accumulator becomes empty (V_gas reaches V0) or starts holding oil again
 //!   (valve-only chamber pressure rises above P0): the right-hand side switches and the
 //!   stepper restarts;
@@ -13,10 +15,11 @@
 use serde::Serialize;
 
 use crate::params::ActuatorParams;
-use crate::sim::leg::LegParams;
+use crate::sim::compressible::CompressibleLeg;
+use crate::sim::leg::{HopSample, LegParams, LegReport};
 pub use crate::sim::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
-use crate::sim::paper::{PaperLeg, Report};
-use crate::sim::{peak, Record, Simulation, Status};
+use crate::sim::paper::PaperLeg;
+use crate::sim::{peak, Peaks, Simulation};
 pub use crate::sim::{SimError, SimOptions, EVENT_TIME_TOL};
 
 /// The outcome of one jump.
@@ -91,39 +94,67 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             )));
         }
     }
+    // The paper's jump is the leg's horizontal, one-hop, full-effort scenario, on either
+    // model.
+    let leg = LegParams::default();
     if params.fidelity.any_enabled() {
-        return crate::jump_compressible::simulate(params, opts);
-    }
-    let v_cut = opts.valve_cutoff_velocity;
-    if let Some(vc) = v_cut {
-        if !(vc.is_finite() && vc > 0.0) {
-            return Err(SimError::InvalidOptions(format!(
-                "valve cutoff velocity must be > 0 m/s, got {vc}"
-            )));
+        params
+            .fidelity
+            .check()
+            .map_err(SimError::InvalidParameters)?;
+        let model = CompressibleLeg::new(params, &leg, 1, u)?;
+        let stall = model.stall_margin();
+        if stall <= 0.0 {
+            return Err(SimError::NoMotion(stall));
         }
+        let (y, ctx) = model.initial(None);
+        let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
+        let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+        let rec = sim.run(opts.max_time)?;
+        let (energy, _) = model.energy(sim.state(), sim.ctx());
+        return Ok(jump_of(
+            params,
+            &rec.reports,
+            sim.peaks(),
+            energy,
+            sim.steps(),
+            rec.samples,
+        ));
     }
-    // The paper's jump is the leg's horizontal, one-hop, full-effort scenario.
-    let model = PaperLeg::new(params, &LegParams::default(), 1, u);
-    let (y, ctx, push) = model.initial(v_cut);
+    let model = PaperLeg::new(params, &leg, 1, u);
+    let (y, ctx, push) = model.initial(None);
     if push <= 0.0 {
         return Err(SimError::NoMotion(push));
     }
     let stepper = model.stepper(opts.rtol, opts.max_step);
     let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-    let mut rec = Record::default();
-    if let Some(rate) = opts.sample_rate {
-        // Rough size: the paper's jumps last ~0.1 s.
-        rec.samples.reserve((0.15 * rate) as usize + 1);
-    }
-    if sim.advance(opts.max_time, &mut rec, |_| false)? != Status::Ended {
-        return Err(SimError::Timeout(opts.max_time));
-    }
+    let rec = sim.run(opts.max_time)?;
+    let (energy, _) = model.energy(sim.state(), sim.ctx());
+    Ok(jump_of(
+        params,
+        &rec.reports,
+        sim.peaks(),
+        energy,
+        sim.steps(),
+        rec.samples,
+    ))
+}
+
+/// The jump's summary from a horizontal one-hop run of either leg model.
+fn jump_of(
+    params: &ActuatorParams,
+    reports: &[LegReport],
+    peaks: &Peaks,
+    energy: EnergyAudit,
+    steps: usize,
+    samples: Vec<HopSample>,
+) -> Jump {
     let mut events = Vec::new();
     let mut push_result = None;
-    for r in &rec.reports {
+    for r in reports {
         match r {
-            Report::Switch(e) => events.push(*e),
-            Report::HopDone(h) => {
+            LegReport::Switch(e) => events.push(*e),
+            LegReport::HopDone(h) => {
                 events.push(SwitchEvent {
                     time: h.takeoff_time,
                     kind: match h.takeoff_reason {
@@ -136,14 +167,12 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
                 });
                 push_result = Some(*h);
             }
-            Report::Takeoff(_) | Report::Apex(_) => {}
+            LegReport::Takeoff(_) | LegReport::Apex(_) => {}
         }
     }
     let h = push_result.expect("a horizontal run ends with its push");
-    let (energy, _) = model.energy(sim.state(), sim.ctx());
-    let peaks = sim.peaks();
     let acc = params.accumulator;
-    Ok(Jump {
+    Jump {
         summary: JumpSummary {
             takeoff_velocity: h.takeoff_velocity,
             kinetic_energy: h.kinetic_energy,
@@ -168,10 +197,10 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
             },
             accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
             events,
-            steps: sim.steps(),
+            steps,
         },
-        trace: rec.samples.into_iter().map(|s| s.sample).collect(),
-    })
+        trace: samples.into_iter().map(|s| s.sample).collect(),
+    }
 }
 
 /// A jump together with its work amplification: kinetic energy over that of the same
@@ -192,7 +221,6 @@ pub fn simulate_with_baseline(
     // The baseline is the paper's jump without accumulator: valve open, no cutoff.
     let base_opts = SimOptions {
         sample_rate: None,
-        valve_cutoff_velocity: None,
         ..*opts
     };
     let baseline = if params.accumulator.enabled {

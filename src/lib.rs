@@ -13,7 +13,6 @@ mod hop_compressible;
 pub mod integrator;
 pub mod io;
 pub mod jump;
-mod jump_compressible;
 pub mod model;
 #[cfg(feature = "ros")]
 pub mod node;

@@ -145,18 +145,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 13;
 
-/// What an event reports.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Report {
-    /// The accumulator emptied or started holding oil, or the valve was cut off.
-    Switch(SwitchEvent),
-    /// The push ended (vertical leg: the flight begins).
-    Takeoff(HopResult),
-    /// The body is at its apex.
-    Apex(HopResult),
-    /// A hop is complete (horizontal: the push ended).
-    HopDone(HopResult),
-}
+pub use super::leg::LegReport as Report;
 
 /// Phase, accumulator mode, stop, valve command, the controller's flags and the hop's
 /// bookkeeping.

@@ -212,6 +212,16 @@ where
         Ok((status, rec))
     }
 
+    /// Runs to the end (the run-to-completion calls are this loop): what happened, or a
+    /// timeout when the run has not ended by `t_limit`.
+    pub fn run(&mut self, t_limit: f64) -> Result<Record<M, N, K>, SimError> {
+        let mut rec = Record::default();
+        if self.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
+            return Err(SimError::Timeout(t_limit));
+        }
+        Ok(rec)
+    }
+
     /// Advances to `t_target`, or to the first report for which `stop` says true, or to
     /// the end of the run, appending samples, events and reports to `rec`.
     pub fn advance(

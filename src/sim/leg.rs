@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::outcome::{EndReason, EnergyAudit, Sample};
+use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent};
 
 /// How the cylinder is mounted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -159,4 +159,17 @@ impl HopResult {
             peak_gas_pressure: 0.0,
         }
     }
+}
+
+/// What a leg model's events report to the caller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LegReport {
+    /// The accumulator emptied or started holding oil, or the valve was cut off.
+    Switch(SwitchEvent),
+    /// The push ended (vertical leg: the flight begins).
+    Takeoff(HopResult),
+    /// The body is at its apex.
+    Apex(HopResult),
+    /// A hop is complete (horizontal: the push ended).
+    HopDone(HopResult),
 }

@@ -19,9 +19,6 @@ pub struct SimOptions {
     pub max_time: f64,
     /// Largest integration step (s).
     pub max_step: f64,
-    /// Close the valve when the load reaches this velocity (m/s): the jump controller's
-    /// cutoff. `None` keeps the valve open until the load leaves (the paper's jump).
-    pub valve_cutoff_velocity: Option<f64>,
 }
 
 impl Default for SimOptions {
@@ -33,7 +30,6 @@ impl Default for SimOptions {
             valve_opening: 1.0,
             max_time: 10.0,
             max_step: 5e-3,
-            valve_cutoff_velocity: None,
         }
     }
 }

@@ -70,18 +70,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 9;
 
-/// What an event reports.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Report {
-    /// The accumulator emptied or started holding oil.
-    Switch(SwitchEvent),
-    /// The push ended (vertical leg: the flight begins).
-    Takeoff(HopResult),
-    /// The body is at its apex.
-    Apex(HopResult),
-    /// A hop is complete (horizontal: the push ended).
-    HopDone(HopResult),
-}
+pub use super::leg::LegReport as Report;
 
 /// The discrete state of the leg and its controller.
 #[derive(Debug, Clone, PartialEq)]
