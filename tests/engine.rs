@@ -1,0 +1,241 @@
+//! The steppable engine: stepping it in control periods gives the run-to-completion
+//! jump, a snapshot continues bit for bit, an external valve command drives it, and the
+//! peaks of a result do not depend on the trace's sample rate.
+
+use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
+use hopper_actuator::config::Settings;
+use hopper_actuator::golden::all_effects;
+use hopper_actuator::hop::{LegParams, Orientation};
+use hopper_actuator::jump::{simulate, SimOptions};
+use hopper_actuator::sim::compressible::CompressibleLeg;
+use hopper_actuator::sim::leg::{HopResult, LegReport};
+use hopper_actuator::sim::paper::PaperLeg;
+use hopper_actuator::sim::{Simulation, Status};
+use hopper_actuator::ActuatorParams;
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+fn push_of(reports: &[LegReport]) -> HopResult {
+    reports
+        .iter()
+        .find_map(|r| match r {
+            LegReport::HopDone(h) => Some(*h),
+            _ => None,
+        })
+        .expect("the push ends")
+}
+
+fn paper_sim(
+    p: &ActuatorParams,
+) -> Simulation<PaperLeg, hopper_actuator::integrator::Dopri5<9>, 9, 9> {
+    let o = SimOptions::default();
+    let model = PaperLeg::new(p, &LegParams::default(), 1, 1.0);
+    let (y, ctx, _) = model.initial(None);
+    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
+}
+
+type CSim = Simulation<CompressibleLeg, hopper_actuator::integrator::Rosenbrock<16, 9>, 16, 13>;
+
+fn compressible_sim(p: &ActuatorParams, rtol: f64) -> CSim {
+    let o = SimOptions::default();
+    let model = CompressibleLeg::new(p, &LegParams::default(), 1, 1.0).unwrap();
+    let (y, ctx) = model.initial(None);
+    Simulation::new(model, y, ctx, model.stepper(rtol, o.max_step), None)
+}
+
+fn all_effects_params() -> ActuatorParams {
+    ActuatorParams {
+        fidelity: all_effects(),
+        ..ActuatorParams::default()
+    }
+}
+
+/// Advances in 1 ms control periods with the valve under external command `u(t)` (the
+/// command held over each period) until the run ends; the reports of the whole run.
+macro_rules! step_1ms {
+    ($sim:expr, $u:expr) => {{
+        let sim = &mut $sim;
+        let mut reports = Vec::new();
+        let mut k = 0u32;
+        loop {
+            k += 1;
+            let t = f64::from(k) * 1e-3;
+            let (status, rec) = sim.advance_to(t, Some($u(sim.time()))).unwrap();
+            reports.extend(rec.reports);
+            if status == Status::Ended {
+                break;
+            }
+            assert_eq!(status, Status::Reached);
+            assert!(
+                (sim.time() - t).abs() < 1e-15,
+                "stopped at {} not {t}",
+                sim.time()
+            );
+            assert!(k < 10_000, "no end");
+        }
+        reports
+    }};
+}
+
+#[test]
+fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
+    // The paper model: the 40 mL jump and the one without accumulator.
+    for p in [
+        ActuatorParams::default(),
+        ActuatorParams::default().without_accumulator(),
+    ] {
+        let whole = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let mut sim = paper_sim(&p);
+        let h = push_of(&step_1ms!(sim, |_| 1.0));
+        // Measured: velocity 5.3e-12 relative, takeoff time 3.9e-11 s, supply energy
+        // 6.9e-10 relative (that time difference times the supply power).
+        assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
+        assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
+        assert!(rel(h.supply_energy, whole.energy.supply) < 1e-9);
+        assert_eq!(h.takeoff_reason, whole.end_reason);
+    }
+    // The compressible model with every effect: the periods clip RODAS3's steps, which
+    // moves the solution at the level of its tolerance; at stiff_rtol 1e-9 the two agree
+    // to 1e-9 (measured 2.6e-11 relative velocity, 6e-13 s).
+    let p = all_effects_params();
+    let opts = SimOptions {
+        stiff_rtol: 1e-9,
+        ..SimOptions::default()
+    };
+    let whole = simulate(&p, &opts).unwrap().summary;
+    let mut sim = compressible_sim(&p, opts.stiff_rtol);
+    let h = push_of(&step_1ms!(sim, |_| 1.0));
+    assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
+    assert_eq!(h.takeoff_reason, whole.end_reason);
+}
+
+#[test]
+fn a_snapshot_continues_bit_for_bit() {
+    let p = ActuatorParams::default();
+    let mut sim = paper_sim(&p);
+    sim.advance_to(0.031, None).unwrap();
+    let snap = sim.snapshot();
+    let a = sim.run(1.0).unwrap();
+    let (ya, ta) = (*sim.state(), sim.time());
+    // Something else happens to the simulation in between, then the snapshot comes back.
+    sim.restore(&snap);
+    let b = sim.run(1.0).unwrap();
+    assert_eq!(a.reports, b.reports);
+    assert_eq!((ya, ta), (*sim.state(), sim.time()));
+    assert_eq!(a.events, b.events);
+
+    let p = all_effects_params();
+    let mut sim = compressible_sim(&p, 1e-7);
+    sim.advance_to(0.02, None).unwrap();
+    let snap = sim.snapshot();
+    let a = sim.run(1.0).unwrap();
+    let ya = *sim.state();
+    let mut other = snap.snapshot();
+    let b = other.run(1.0).unwrap();
+    assert_eq!(a.reports, b.reports);
+    assert_eq!(ya, *other.state());
+}
+
+#[test]
+fn an_external_valve_command_drives_the_push() {
+    // The same opening from outside, one command per 1 ms, is the jump with that opening.
+    let p = ActuatorParams::default();
+    let opts = SimOptions {
+        valve_opening: 0.7,
+        ..SimOptions::default()
+    };
+    let whole = simulate(&p, &opts).unwrap().summary;
+    let mut sim = paper_sim(&p);
+    let h = push_of(&step_1ms!(sim, |_| 0.7));
+    assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
+    assert!(
+        whole.takeoff_velocity
+            < 0.95
+                * simulate(&p, &SimOptions::default())
+                    .unwrap()
+                    .summary
+                    .takeoff_velocity
+    );
+
+    // A controller that throttles the valve to 0.3 at 30 ms: the energy balance holds
+    // across the switch, and the load leaves later than 30 ms and slower than with the
+    // valve left open.
+    let step_down = |t: f64| if t < 0.03 - 1e-12 { 1.0 } else { 0.3 };
+    for p in [ActuatorParams::default(), all_effects_params()] {
+        let compressible = p.fidelity.any_enabled();
+        let open = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let (h, e) = if compressible {
+            let mut sim = compressible_sim(&p, 1e-7);
+            let h = push_of(&step_1ms!(sim, step_down));
+            (h, sim.model().energy(sim.state(), sim.ctx()).0)
+        } else {
+            let mut sim = paper_sim(&p);
+            let h = push_of(&step_1ms!(sim, step_down));
+            (h, sim.model().energy(sim.state(), sim.ctx()).0)
+        };
+        // Measured 8.8e-12 (paper) and 9.3e-9 (compressible, stiff_rtol 1e-7) of the supply.
+        let bound = if compressible { 1e-7 } else { 1e-10 };
+        assert!(e.residual.abs() < bound * e.supply, "{e:?}");
+        assert!(h.takeoff_time > 0.03, "{}", h.takeoff_time);
+        assert!(h.takeoff_velocity < open.takeoff_velocity);
+    }
+}
+
+#[test]
+fn target_mode_peaks_do_not_depend_on_the_sample_rate() {
+    let act = SimulatedActuator::default();
+    for fidelity in [false, true] {
+        let mut s = Settings::default();
+        s.leg.orientation = Orientation::Vertical;
+        if fidelity {
+            s.actuator.fidelity = all_effects();
+        }
+        let run = |rate: f64| {
+            act.jump(&s, &JumpRequest::new(2, 0.03, 2, false, rate).unwrap())
+                .unwrap()
+                .hops
+        };
+        let (slow, fast) = (run(100.0), run(10_000.0));
+        assert_eq!(slow.len(), 2);
+        for (a, b) in slow.iter().zip(&fast) {
+            // Found on the dense output: the sample grid does not enter at all.
+            assert_eq!(a.peak_power, b.peak_power);
+            assert_eq!(a.peak_chamber_a_pressure, b.peak_chamber_a_pressure);
+            assert_eq!(a.peak_chamber_b_pressure, b.peak_chamber_b_pressure);
+            assert_eq!(a.peak_gas_pressure, b.peak_gas_pressure);
+            assert_eq!(a.peak_landing_force, b.peak_landing_force);
+            assert!(
+                a.peak_chamber_a_pressure > 5e6,
+                "{}",
+                a.peak_chamber_a_pressure
+            );
+        }
+    }
+}
+
+#[test]
+fn stepped_compressible_jump_converges_to_the_whole_one() {
+    // Measured velocity differences 7.8e-8, 2.6e-11, 1.0e-13 at stiff_rtol 1e-7, 1e-9,
+    // 1e-11.
+    let p = all_effects_params();
+    let mut last = f64::INFINITY;
+    for rtol in [1e-7, 1e-9, 1e-11] {
+        let opts = SimOptions {
+            stiff_rtol: rtol,
+            ..SimOptions::default()
+        };
+        let whole = simulate(&p, &opts).unwrap().summary;
+        let mut sim = compressible_sim(&p, rtol);
+        let h = push_of(&step_1ms!(sim, |_| 1.0));
+        let d = rel(h.takeoff_velocity, whole.takeoff_velocity);
+        assert!(
+            d < 10.0 * rtol && d < 0.1 * last,
+            "{d} at {rtol} (before {last})"
+        );
+        last = d;
+    }
+}
