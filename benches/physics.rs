@@ -55,5 +55,57 @@ fn hopping(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, jumps, optimiser, hopping);
+/// `advance_to` by one 1 ms control period with a new valve opening, in the middle of a
+/// push (t = 30 ms, the accumulator holding oil): what a 1 kHz external loop costs.
+fn stepping(c: &mut Criterion) {
+    use hopper_actuator::golden::all_effects;
+    use hopper_actuator::hop::LegParams;
+    use hopper_actuator::sim::compressible::CompressibleLeg;
+    use hopper_actuator::sim::paper::PaperLeg;
+    use hopper_actuator::sim::Simulation;
+    let opts = SimOptions::default();
+    let p = ActuatorParams::default();
+    let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
+    let (y, ctx, _) = model.initial(None);
+    let mut sim = Simulation::new(model, y, ctx, model.stepper(opts.rtol, opts.max_step), None);
+    sim.advance_to(0.03, Some(1.0)).unwrap();
+    c.bench_function("step/paper_1ms_new_opening", |b| {
+        let mut u = 0.99;
+        b.iter_batched_ref(
+            || sim.snapshot(),
+            |s| {
+                u = if u == 0.99 { 0.98 } else { 0.99 };
+                s.advance_to(0.031, Some(black_box(u))).unwrap()
+            },
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    let q = ActuatorParams {
+        fidelity: all_effects(),
+        ..ActuatorParams::default()
+    };
+    let model = CompressibleLeg::new(&q, &LegParams::default(), 1, 1.0).unwrap();
+    let (y, ctx) = model.initial(None);
+    let mut sim = Simulation::new(
+        model,
+        y,
+        ctx,
+        model.stepper(opts.stiff_rtol, opts.max_step),
+        None,
+    );
+    sim.advance_to(0.03, Some(1.0)).unwrap();
+    c.bench_function("step/compressible_all_effects_1ms_new_opening", |b| {
+        let mut u = 0.99;
+        b.iter_batched_ref(
+            || sim.snapshot(),
+            |s| {
+                u = if u == 0.99 { 0.98 } else { 0.99 };
+                s.advance_to(0.031, Some(black_box(u))).unwrap()
+            },
+            criterion::BatchSize::SmallInput,
+        )
+    });
+}
+
+criterion_group!(benches, jumps, optimiser, hopping, stepping);
 criterion_main!(benches);
