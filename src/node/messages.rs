@@ -12,6 +12,10 @@ use crate::jump::{JumpReport, Sample};
 /// ROS 2 package that owns the interfaces.
 pub const PACKAGE: &str = "hopper_actuator";
 
+/// History depth of the state topics: a whole jump's burst at real_time_factor 0 (a
+/// 0.1 s jump is 100 samples at 1 kHz) fits many times over.
+pub const STATE_DEPTH: usize = 1000;
+
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {

@@ -23,9 +23,8 @@ use std::sync::Mutex;
 use ros2_client::log::Log;
 use serde::Serialize;
 
-use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures};
+use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures, STATE_DEPTH};
 use super::ros_args::{NameKind, NodeIdentity};
-use super::runner::STATE_DEPTH;
 use crate::config::NodeSettings;
 use crate::record::cdr::to_cdr;
 use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};

@@ -31,9 +31,7 @@ use crate::optimize::{optimal_precharge_for_leg, OptimizeOptions};
 /// Default node name.
 pub const NODE_NAME: &str = "hopper_actuator";
 
-/// History depth of the state topics: a whole jump's burst at real_time_factor 0 (a
-/// 0.1 s jump is 100 samples at 1 kHz) fits many times over.
-pub const STATE_DEPTH: usize = 1000;
+pub use super::messages::STATE_DEPTH;
 
 /// State topics: reliable, volatile, keep_last(STATE_DEPTH). A full send window waits
 /// up to 1 s for acknowledgements before a sample is reported as not sent.
