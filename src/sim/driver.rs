@@ -87,9 +87,9 @@ pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
     stepper: S,
     grid: Option<SampleGrid>,
     peaks: Peaks,
-    /// The event functions at the current state, when the last step's end values still
-    /// hold (no event, no flag changed since).
-    g_prev: Option<[f64; K]>,
+    /// The event functions and peak quantities at the current state, while the last
+    /// step's end values still hold (no event, no flag or input changed since).
+    prev: Option<([f64; K], Peaks)>,
     events_since_report: usize,
     started: bool,
     ended: bool,
@@ -113,7 +113,7 @@ where
             stepper,
             grid: SampleGrid::new(sample_rate),
             peaks: p,
-            g_prev: None,
+            prev: None,
             events_since_report: 0,
             started: false,
             ended: false,
@@ -178,7 +178,7 @@ where
         self.t = t;
         self.y = y;
         f(&self.model, &mut self.ctx);
-        self.g_prev = None;
+        self.prev = None;
         self.stepper.reset();
     }
 
@@ -186,7 +186,7 @@ where
     /// advances); the stepper restarts.
     pub fn edit(&mut self, f: impl FnOnce(&M, &mut V<N>, &mut M::Ctx)) {
         f(&self.model, &mut self.y, &mut self.ctx);
-        self.g_prev = None;
+        self.prev = None;
         self.stepper.reset();
     }
 
@@ -194,7 +194,7 @@ where
     /// controller (`None`), from now on.
     pub fn set_valve(&mut self, u: Option<f64>) {
         if self.model.set_valve(&self.y, &mut self.ctx, u) {
-            self.g_prev = None;
+            self.prev = None;
             self.stepper.reset();
         }
     }
@@ -261,8 +261,12 @@ where
                 .step(&Frozen { model, ctx }, self.t, &self.y, t_target)
                 .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
             let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
-            let g0 = self.g_prev.take().unwrap_or_else(|| ev(step.y0()));
-            let g1 = ev(step.y1());
+            let prev = self.prev.take();
+            let g0 = prev.map_or_else(|| ev(step.y0()), |p| p.0);
+            // The outputs at the step's end serve its events, and (no event in the step)
+            // its peaks, the latches and the next step's start.
+            let o1 = model.outputs(step.y1(), ctx);
+            let g1 = model.events(step.y1(), &o1, ctx);
             // A phase that starts exactly on its boundary (the accumulator has just begun
             // to take oil at V0) can leave it again within the first step;
             // earliest_crossing brackets that from inside the step.
@@ -284,24 +288,28 @@ where
                     rec.samples.push(model.sample(ts, &ys, &o, ctx));
                 });
             }
-            peaks::search_step(&step, t_end, &mut self.peaks, |y| {
-                model.peak_quantities(y, &model.outputs(y, ctx), ctx)
-            });
-            self.t = t_end;
-            self.y = if hit.is_some() {
-                step.truncated_state(t_end)
+            let (y_end, o) = if hit.is_some() {
+                let y = step.truncated_state(t_end);
+                (y, model.outputs(&y, ctx))
             } else {
-                *step.y1()
+                (*step.y1(), o1)
             };
-            let o = self.model.outputs(&self.y, &self.ctx);
-            peaks::raise(
+            let q_end = model.peak_quantities(&y_end, &o, ctx);
+            peaks::search_step(
+                &step,
+                t_end,
                 &mut self.peaks,
-                &self.model.peak_quantities(&self.y, &o, &self.ctx),
+                prev.map(|p| p.1),
+                q_end,
+                |y| model.peak_quantities(y, &model.outputs(y, ctx), ctx),
             );
+            self.t = t_end;
+            self.y = y_end;
+            peaks::raise(&mut self.peaks, &q_end);
             let changed = self.model.after_step(&self.y, &o, &mut self.ctx);
             let Some((_, slot)) = hit else {
                 if !changed {
-                    self.g_prev = Some(g1);
+                    self.prev = Some((g1, q_end));
                 }
                 continue;
             };

@@ -14,17 +14,21 @@ use crate::integrator::DenseStep;
 /// on the whole step when the midpoint is highest), to 1e-4 of the step. The slope at an
 /// end is only probed when that end is at or above the peak so far: a maximum near the
 /// end of a step must then be the new peak. Every point evaluated also raises all the
-/// other slots.
+/// other slots. `qa` (if known) and `qb` are the quantities at the step's start and at
+/// `t_end`.
 pub fn search_step<const N: usize, S: DenseStep<N>>(
     step: &S,
     t_end: f64,
     peaks: &mut Peaks,
+    qa: Option<Peaks>,
+    qb: Peaks,
     q: impl Fn(&SVector<f64, N>) -> Peaks,
 ) {
     let at = |t: f64| q(&step.eval(t));
     let (a, b) = (step.t0(), t_end);
     let eps = 1e-6 * (b - a);
-    let (qa, qb, qm) = (at(a), at(b), at(0.5 * (a + b)));
+    let qa = qa.unwrap_or_else(|| q(step.y0()));
+    let qm = at(0.5 * (a + b));
     let so_far = *peaks;
     let (mut qa_in, mut qb_in) = (None, None);
     for k in 0..peak::COUNT {
