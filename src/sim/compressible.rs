@@ -317,9 +317,14 @@ impl CompressibleLeg {
     ///   position loop: du_cmd/dx = -K_x inside its limits, into the opening (no spool) or
     ///   the spool's w^2*(u_cmd - u)
     /// ```
+    #[cfg(test)]
     fn leg_jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
+        self.leg_jacobian_with(y, &self.leg_outputs(y, ctx), ctx)
+    }
+
+    /// [`Self::leg_jacobian`] with the outputs at y already known.
+    fn leg_jacobian_with(&self, y: &St, o: &Outputs, ctx: &Ctx) -> SMatrix<f64, N, ND> {
         let (sys, h) = self.hydraulics(y, ctx);
-        let o = sys.outputs(&h, ctx.mode);
         let mut jh = SMatrix::<f64, { c::E_SUPPLY + 7 }, 7>::zeros();
         sys.jacobian_columns(&h, &o, ctx.mode, &mut jh);
         let du_dx = match (ctx.external, ctx.cmd) {
@@ -880,8 +885,8 @@ impl HybridModel<N, K> for CompressibleLeg {
 
 impl HybridJacobian<N, K, ND> for CompressibleLeg {
     #[inline]
-    fn jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
-        self.leg_jacobian(y, ctx)
+    fn jacobian(&self, y: &St, o: &Outputs, ctx: &Ctx) -> SMatrix<f64, N, ND> {
+        self.leg_jacobian_with(y, o, ctx)
     }
 }
 

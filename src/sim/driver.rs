@@ -3,6 +3,8 @@
 //! tracks its peaks on the interpolant, and can be advanced by any interval, snapshot and
 //! restored.
 
+use std::cell::Cell;
+
 use nalgebra::SVector;
 
 use super::model::{HybridJacobian, HybridModel, Peaks, Transition};
@@ -16,16 +18,33 @@ type V<const N: usize> = SVector<f64, N>;
 /// Most events between two reports before the run is declared chattering.
 pub const MAX_EVENTS: usize = 10_000;
 
+/// The state and outputs of the last right-hand side evaluation: both steppers end a step
+/// with f(y1), so the step's events, peaks and the next step's Jacobian reuse its outputs.
+type LastOutputs<O, const N: usize> = Cell<Option<(V<N>, O)>>;
+
 /// A model with its discrete state frozen for one step: the stepper's ODE.
 pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
     pub model: &'a M,
     pub ctx: &'a M::Ctx,
+    last: &'a LastOutputs<M::Outputs, N>,
+}
+
+impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
+    /// The outputs at y, from the last evaluation when it was at y.
+    #[inline]
+    fn outputs(&self, y: &V<N>) -> M::Outputs {
+        match self.last.get() {
+            Some((yl, o)) if yl == *y => o,
+            _ => self.model.outputs(y, self.ctx),
+        }
+    }
 }
 
 impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_, M, N, K> {
     #[inline]
     fn rhs(&self, y: &V<N>) -> V<N> {
         let o = self.model.outputs(y, self.ctx);
+        self.last.set(Some((*y, o)));
         self.model.rhs(y, &o, self.ctx)
     }
 }
@@ -35,7 +54,7 @@ impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize>
 {
     #[inline]
     fn jacobian(&self, y: &V<N>, _f0: &V<N>) -> nalgebra::SMatrix<f64, N, D> {
-        self.model.jacobian(y, self.ctx)
+        self.model.jacobian(y, &self.outputs(y), self.ctx)
     }
 }
 
@@ -90,6 +109,7 @@ pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
     /// The event functions and peak quantities at the current state, while the last
     /// step's end values still hold (no event, no flag or input changed since).
     prev: Option<([f64; K], Peaks)>,
+    last: LastOutputs<M::Outputs, N>,
     events_since_report: usize,
     started: bool,
     ended: bool,
@@ -114,6 +134,7 @@ where
             grid: SampleGrid::new(sample_rate),
             peaks: p,
             prev: None,
+            last: Cell::new(None),
             events_since_report: 0,
             started: false,
             ended: false,
@@ -256,16 +277,21 @@ where
         while self.t < t_target {
             let model = &self.model;
             let ctx = &self.ctx;
+            let frozen = Frozen {
+                model,
+                ctx,
+                last: &self.last,
+            };
             let step = self
                 .stepper
-                .step(&Frozen { model, ctx }, self.t, &self.y, t_target)
+                .step(&frozen, self.t, &self.y, t_target)
                 .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
             let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
             let prev = self.prev.take();
             let g0 = prev.map_or_else(|| ev(step.y0()), |p| p.0);
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.
-            let o1 = model.outputs(step.y1(), ctx);
+            let o1 = frozen.outputs(step.y1());
             let g1 = model.events(step.y1(), &o1, ctx);
             // A phase that starts exactly on its boundary (the accumulator has just begun
             // to take oil at V0) can leave it again within the first step;

@@ -52,7 +52,7 @@ pub trait HybridModel<const N: usize, const K: usize> {
     /// The event kinds.
     type Event: Copy + Eq + std::fmt::Debug;
     /// The algebraic quantities at a state (pressures, flows, forces, powers).
-    type Outputs;
+    type Outputs: Copy + std::fmt::Debug;
     /// One trace sample.
     type Sample: Clone + std::fmt::Debug;
     /// What an event reports to the caller (a takeoff, a finished hop, a switch).
@@ -105,5 +105,11 @@ pub trait HybridModel<const N: usize, const K: usize> {
 pub trait HybridJacobian<const N: usize, const K: usize, const D: usize>:
     HybridModel<N, K>
 {
-    fn jacobian(&self, y: &V<N>, ctx: &Self::Ctx) -> nalgebra::SMatrix<f64, N, D>;
+    /// df/dy at y, with `o = outputs(y, ctx)`.
+    fn jacobian(
+        &self,
+        y: &V<N>,
+        o: &Self::Outputs,
+        ctx: &Self::Ctx,
+    ) -> nalgebra::SMatrix<f64, N, D>;
 }
