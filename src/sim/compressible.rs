@@ -326,7 +326,7 @@ impl CompressibleLeg {
     fn leg_jacobian_with(&self, y: &St, o: &Outputs, ctx: &Ctx) -> SMatrix<f64, N, ND> {
         let (sys, h) = self.hydraulics(y, ctx);
         let mut jh = SMatrix::<f64, { c::E_SUPPLY + 7 }, 7>::zeros();
-        sys.jacobian_columns(&h, &o, ctx.mode, &mut jh);
+        sys.jacobian_columns(&h, o, ctx.mode, &mut jh);
         let du_dx = match (ctx.external, ctx.cmd) {
             (None, Command::Position(x_ref)) if (self.gain * (x_ref - y[X])).abs() < self.u_r => {
                 -self.gain
