@@ -31,6 +31,10 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
     let qm = at(0.5 * (a + b));
     let so_far = *peaks;
     let (mut qa_in, mut qb_in) = (None, None);
+    // Slots searched so far with their bracket: a slot with the same values at the three
+    // points is the same function there (p_gas = p_a while the accumulator holds oil),
+    // and the point found for it has raised this slot too.
+    let mut searched: [Option<(f64, f64, [f64; 3])>; peak::COUNT] = [None; peak::COUNT];
     for k in 0..peak::COUNT {
         let bracket = if qm[k] > qa[k].max(qb[k]) {
             Some((a, b))
@@ -44,6 +48,11 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
             None
         };
         if let Some((lo, hi)) = bracket {
+            let key = (lo, hi, [qa[k], qm[k], qb[k]]);
+            if searched[..k].contains(&Some(key)) {
+                continue;
+            }
+            searched[k] = Some(key);
             let tp = crate::search::golden_max(|tt| at(tt)[k], lo, hi, 1e-4 * (b - a));
             raise(peaks, &at(tp));
         }
