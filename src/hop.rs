@@ -99,7 +99,7 @@ pub fn check_target(
         Target::Height(h) => h > h_max,
         _ => v_cut > v_max,
     };
-    if params.fidelity.any_enabled() && !too_high {
+    if params.needs_compressible_model() && !too_high {
         // Spool lag and oil compliance: even a cutoff at once gives a small hop.
         let (v_min, h_min) =
             crate::hop_compressible::smallest_hop(params, leg, opts).map_err(|e| e.to_string())?;
@@ -157,7 +157,7 @@ pub fn simulate_hops(
         )));
     }
     let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-    if params.fidelity.any_enabled() {
+    if params.needs_compressible_model() {
         params
             .fidelity
             .check()

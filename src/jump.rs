@@ -97,7 +97,7 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
     // The paper's jump is the leg's horizontal, one-hop, full-effort scenario, on either
     // model.
     let leg = LegParams::default();
-    if params.fidelity.any_enabled() {
+    if params.needs_compressible_model() {
         params
             .fidelity
             .check()

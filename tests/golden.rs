@@ -188,6 +188,23 @@ fn compute() -> Golden {
 
     // The fidelity table (examples/fidelity_table.rs).
     let opts = fidelity_table_options();
+    // The components beyond the paper on the compressible 40 mL jump: gas heat exchange
+    // (tau = 2 s) and seal friction (200 N Coulomb + 100 N Stribeck excess).
+    let mut heat = compressible;
+    heat.accumulator.thermal_time_constant = 2.0;
+    let mut seal = compressible;
+    seal.cylinder.coulomb_friction = 200.0;
+    seal.cylinder.stribeck_friction = 100.0;
+    for (case, p) in [("gas_heat_2s", heat), ("seal_friction_200n", seal)] {
+        let s = simulate(&p, &opts).unwrap().summary;
+        let k = format!("components.accumulator_40ml.{case}");
+        g.num(format!("{k}.takeoff_velocity"), s.takeoff_velocity);
+        g.num(format!("{k}.kinetic_energy"), s.kinetic_energy);
+        g.num(format!("{k}.gas_heat"), s.energy.gas_heat);
+        g.num(format!("{k}.seal_friction"), s.energy.seal_friction);
+        g.num(format!("{k}.energy_residual"), s.energy.residual);
+        g.int(format!("{k}.steps"), s.steps);
+    }
     for (case, rows) in [
         ("accumulator_40ml", fidelity_rows(&paper)),
         ("no_accumulator", fidelity_rows_without_accumulator(&paper)),

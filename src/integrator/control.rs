@@ -6,7 +6,10 @@ use nalgebra::SVector;
 type V<const N: usize> = SVector<f64, N>;
 
 /// Mixed error tolerance: component i is accepted when its error is below
-/// `atol[i] + rtol*|y_i|`.
+/// `atol[i] + rtol*|y_i|`. A component with `atol[i] = +inf` is not error-controlled at
+/// all: it is left out of the norms and of their component count, so that a model's inert
+/// states (held at a constant while an effect is off) leave the step control exactly as
+/// it is without them.
 #[derive(Debug, Clone, Copy)]
 pub struct Tolerances<const N: usize> {
     pub rtol: f64,
@@ -21,16 +24,31 @@ pub struct StepFailure {
 }
 
 impl<const N: usize> Tolerances<N> {
-    /// RMS of the error estimate `e`, each component scaled by
+    /// Whether component i is error-controlled (its `atol` is finite).
+    #[inline]
+    fn controlled(&self, i: usize) -> bool {
+        self.atol[i] != f64::INFINITY
+    }
+
+    /// The number of error-controlled components (N unless some `atol` is +inf), at least 1.
+    #[inline]
+    pub fn controlled_count(&self) -> usize {
+        (0..N).filter(|&i| self.controlled(i)).count().max(1)
+    }
+
+    /// RMS of the error estimate `e` over the controlled components, each scaled by
     /// `atol[i] + rtol*max(|y0_i|, |y1_i|)`; a step is accepted when this is <= 1.
     pub fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
         let mut s = 0.0;
         for i in 0..N {
+            if !self.controlled(i) {
+                continue;
+            }
             let sc = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
             let r = e[i] / sc;
             s += r * r;
         }
-        (s / N as f64).sqrt()
+        (s / self.controlled_count() as f64).sqrt()
     }
 
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
@@ -46,12 +64,13 @@ impl<const N: usize> Tolerances<N> {
         f0: &V<N>,
     ) -> f64 {
         let sc = |i: usize| self.atol[i] + self.rtol * y[i].abs();
+        let n = self.controlled_count() as f64;
         let (mut d0, mut d1) = (0.0, 0.0);
-        for i in 0..N {
+        for i in (0..N).filter(|&i| self.controlled(i)) {
             d0 += (y[i] / sc(i)).powi(2);
             d1 += (f0[i] / sc(i)).powi(2);
         }
-        let (d0, d1) = ((d0 / N as f64).sqrt(), (d1 / N as f64).sqrt());
+        let (d0, d1) = ((d0 / n).sqrt(), (d1 / n).sqrt());
         let h0 = if d0 < 1e-5 || d1 < 1e-5 {
             1e-6
         } else {
@@ -60,10 +79,10 @@ impl<const N: usize> Tolerances<N> {
         let h0 = h0.min(max_step);
         let f1 = f(t + h0, &(y + f0 * h0));
         let mut d2 = 0.0;
-        for i in 0..N {
+        for i in (0..N).filter(|&i| self.controlled(i)) {
             d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);
         }
-        let d2 = (d2 / N as f64).sqrt() / h0;
+        let d2 = (d2 / n).sqrt() / h0;
         let h1 = if d1.max(d2) <= 1e-15 {
             (h0 * 1e-3).max(1e-6)
         } else {
@@ -195,5 +214,38 @@ mod tests {
         // Scales 1 and 0.1*20 = 2: errors 1 and 2 are both at the limit.
         let e = V::<2>::new(1.0, 2.0);
         assert!((tol.err_norm(&y0, &y1, &e) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn infinite_atol_leaves_a_component_out() {
+        // A third, uncontrolled component changes neither the norm nor the first step.
+        let two = Tolerances::<2> {
+            rtol: 0.1,
+            atol: V::<2>::new(1.0, 0.0),
+        };
+        let three = Tolerances::<3> {
+            rtol: 0.1,
+            atol: V::<3>::new(1.0, 0.0, f64::INFINITY),
+        };
+        assert_eq!(three.controlled_count(), 2);
+        let (y0, y1, e) = (
+            V::<2>::new(0.0, 10.0),
+            V::<2>::new(0.5, -20.0),
+            V::<2>::new(0.7, 2.5),
+        );
+        let ext = |v: &V<2>, x: f64| V::<3>::new(v[0], v[1], x);
+        assert_eq!(
+            two.err_norm(&y0, &y1, &e),
+            three.err_norm(&ext(&y0, 300.0), &ext(&y1, 300.0), &ext(&e, 5.0))
+        );
+        let mut f2 = |t: f64, y: &V<2>| V::<2>::new(t - y[0] * y[0], -y[1]);
+        let mut f3 = |t: f64, y: &V<3>| V::<3>::new(t - y[0] * y[0], -y[1], 0.0);
+        let y = V::<2>::new(1.0, 2.0);
+        let f20 = f2(0.0, &y);
+        let h2 = two.initial_step(4, 1.0, &mut f2, 0.0, &y, &f20);
+        let y3 = ext(&y, 0.0);
+        let f30 = f3(0.0, &y3);
+        let h3 = three.initial_step(4, 1.0, &mut f3, 0.0, &y3, &f30);
+        assert_eq!(h2, h3);
     }
 }

@@ -21,20 +21,36 @@
 //!   throttle:    q_c = dV_gas/dt = -K_t*dp/(dp^2 + p_lam^2)^(1/4), dp = p_a - P_gas(V_gas)
 //!   empty (V_gas = V0 and p_a <= P0): q_c = 0
 //! Leakage: q_l = c_l*(p_a - p_b).
-//! Load (eq. 13, 14): F = p_a*A_p - p_b*alpha*A_p, m*dv/dt = F - B*v while F - B*v > 0.
+//! Load (eq. 13, 14) with seal friction ([`super::seal_friction`], 0 when off):
+//!   F = p_a*A_p - p_b*alpha*A_p,  F_net = F - B*v - F_f(v),  m*dv/dt = F_net while F_net > 0
+//!   (the leg: F_net pushes body and foot apart in every phase).
+//! Gas heat exchange ([`super::gas_heat`], accumulator.thermal_time_constant > 0): the gas
+//!   temperature T is a state; P_gas = m_g*R*T/V_gas - p_atm replaces eq. 9, and
+//!   no throttle: V_gas = m_g*R*T/p_abs(p_a), C_gas = V_gas/(kappa*p_abs),
+//!                (C_A + C_gas)*dp_a/dt = q_v + q_th - q_l - A_p*v, q_c = -C_gas*dp_a/dt + q_th,
+//!                dT/dt = (T_w - T)/(kappa*tau) + (kappa - 1)/kappa*T/p_abs*dp_a/dt
+//!   throttle:    P_gas(V_gas, T), dT/dt = -(kappa - 1)*T/V_gas*q_c + (T_w - T)/tau
+//!   empty:       V_gas = V0, dT/dt = (T_w - T)/tau; it takes oil again once p_a > P_gas(V0, T)
+//!   Off, T is an inert state (held at 0: derivative, Jacobian row and column 0).
 //! Energy: the oil's compression work is integrated as sum p*(V/beta_eff)*dp/dt, so
-//!   supply = tank + valve + friction + inlet throttle + leakage + compression + gas + kinetic.
+//!   supply = tank + valve + friction + inlet throttle + leakage + compression + gas
+//!            + seal friction + gas heat + kinetic,
+//!   friction = integral B*v^2 dt (viscous), seal friction = integral F_f(v)*v dt,
+//!   gas heat = integral Q_w dt (to the shell), gas = [`super::GasHeat::stored_energy`] with
+//!   heat exchange (eq. 11 without).
 //! ```
 
 use nalgebra::SVector;
 
-use super::{Accumulator, AccumulatorMode, Cylinder, Load, ServoValve};
+use super::{Accumulator, AccumulatorMode, Cylinder, GasHeat, Load, SealFriction, ServoValve};
 use crate::params::ActuatorParams;
 
 /// Dynamic states (the Rosenbrock Jacobian's columns).
-pub const ND: usize = 7;
+pub const ND: usize = 8;
+/// Energy integrals, from [`idx::E_SUPPLY`].
+pub const NE: usize = 9;
 /// All states: dynamic + energy integrals.
-pub const N: usize = 14;
+pub const N: usize = ND + NE;
 pub type State = SVector<f64, N>;
 
 /// Indices into [`State`].
@@ -48,13 +64,20 @@ pub mod idx {
     pub const SPOOL_RATE: usize = 5;
     /// V_gas; a state only with the inlet throttle (else it follows p_a).
     pub const GAS_VOLUME: usize = 6;
-    pub const E_SUPPLY: usize = 7;
-    pub const E_TANK: usize = 8;
-    pub const E_VALVE: usize = 9;
-    pub const E_FRICTION: usize = 10;
-    pub const E_INLET: usize = 11;
-    pub const E_LEAKAGE: usize = 12;
-    pub const E_COMPRESSION: usize = 13;
+    /// Gas temperature T (K); a state only with heat exchange (else inert at 0).
+    pub const TEMPERATURE: usize = 7;
+    pub const E_SUPPLY: usize = 8;
+    pub const E_TANK: usize = 9;
+    pub const E_VALVE: usize = 10;
+    /// Viscous friction B*v^2.
+    pub const E_FRICTION: usize = 11;
+    pub const E_INLET: usize = 12;
+    pub const E_LEAKAGE: usize = 13;
+    pub const E_COMPRESSION: usize = 14;
+    /// Seal friction F_f(v)*v (0 when off).
+    pub const E_SEAL: usize = 15;
+    /// Heat from the gas to the accumulator shell, Q_w (0 without heat exchange).
+    pub const E_HEAT: usize = 16;
 }
 
 /// Atmospheric pressure for the entrained-air law (Pa); model pressures are gauge.
@@ -161,6 +184,15 @@ pub struct Outputs {
     pub inlet_power: f64,
     pub leakage_power: f64,
     pub compression_power: f64,
+    /// Seal friction force F_f(v) (N, along v) and its power F_f*v (W).
+    pub seal_force: f64,
+    pub seal_power: f64,
+    /// Heat flow from the gas to the shell Q_w (W), 0 without heat exchange.
+    pub heat_flow: f64,
+    /// dT/dt of the gas (K/s), 0 without heat exchange.
+    pub temperature_rate: f64,
+    /// Thermal flow q_th of the held gas (m^3/s; no throttle, holding), else 0.
+    pub thermal_flow: f64,
     /// Gas compliance C_gas (m^3/Pa) of the throttle-free accumulator, 0 otherwise.
     pub gas_compliance: f64,
     /// Oil compliances V/beta_eff of chambers A and B (m^3/Pa).
@@ -193,6 +225,10 @@ pub struct CompressibleActuator {
     pub leakage: f64,
     /// Commanded opening u_cmd (-)
     pub command: f64,
+    /// Piston seal friction (None: off).
+    pub seal: Option<SealFriction>,
+    /// Heat exchange of the accumulator gas (None: off, the polytrope of eq. 9).
+    pub gas_heat: Option<GasHeat>,
     /// K_v = q_n/sqrt(p_n)
     k_valve: f64,
     /// Laminar transition of the valve edges (Pa)
@@ -248,6 +284,8 @@ impl CompressibleActuator {
                 0.0
             },
             command,
+            seal: SealFriction::from_params(&p.cylinder),
+            gas_heat: GasHeat::from_params(&p.accumulator),
             k_valve: p.valve.rated_flow / p.valve.rated_pressure_drop.sqrt(),
             p_lam_valve: LAMINAR_PRESSURE,
             p_lam_throttle: LAMINAR_PRESSURE,
@@ -268,7 +306,24 @@ impl CompressibleActuator {
         y[idx::GAS_VOLUME] = self.accumulator.map_or(0.0, |a| {
             a.gas_volume_at(self.tank_pressure.max(a.precharge))
         });
+        if let Some(h) = self.gas_heat {
+            y[idx::TEMPERATURE] = h.initial_temperature();
+            if self.tank_pressure > h.precharge {
+                y[idx::GAS_VOLUME] = h.gas_volume_at(self.tank_pressure, h.temperature);
+            }
+        }
         y
+    }
+
+    /// The chamber pressure at which the accumulator is exactly empty (V_gas = V0) at gas
+    /// temperature `temperature`: P0, or P_gas(V0, T) with heat exchange.
+    #[inline]
+    pub fn empty_pressure(&self, temperature: f64) -> f64 {
+        match (self.gas_heat, self.accumulator) {
+            (Some(h), _) => h.pressure(h.volume, temperature),
+            (None, Some(a)) => a.precharge,
+            (None, None) => 0.0,
+        }
     }
 
     /// The accumulator's mode: holding while p_a > P0 (no throttle) or V_gas < V0.
@@ -276,10 +331,11 @@ impl CompressibleActuator {
         match self.accumulator {
             None => AccumulatorMode::Disabled,
             Some(a) => {
+                let p_empty = self.empty_pressure(y[idx::TEMPERATURE]);
                 let holding = if self.throttle.is_some() {
-                    y[idx::GAS_VOLUME] < a.volume || y[idx::P_A] > a.precharge
+                    y[idx::GAS_VOLUME] < a.volume || y[idx::P_A] > p_empty
                 } else {
-                    y[idx::P_A] > a.precharge
+                    y[idx::P_A] > p_empty
                 };
                 if holding {
                     AccumulatorMode::Holding
@@ -290,19 +346,26 @@ impl CompressibleActuator {
         }
     }
 
-    /// The accumulator's switching function at chamber pressure `p_a` and gas volume
-    /// `gas_volume`: > 0 inside `mode`; it falls to 0 when the accumulator starts holding
-    /// oil (P0 - p_a) or gives back the last of it (p_a - P0 without throttle, V0 - V_gas
-    /// with one).
+    /// The accumulator's switching function at chamber pressure `p_a`, gas volume
+    /// `gas_volume` and gas temperature `temperature`: > 0 inside `mode`; it falls to 0
+    /// when the accumulator starts holding oil (P_e - p_a) or gives back the last of it
+    /// (p_a - P_e without throttle, V0 - V_gas with one), P_e =
+    /// [`CompressibleActuator::empty_pressure`] (P0 without heat exchange).
     #[inline]
-    pub fn accumulator_event(&self, p_a: f64, gas_volume: f64, mode: AccumulatorMode) -> f64 {
+    pub fn accumulator_event(
+        &self,
+        p_a: f64,
+        gas_volume: f64,
+        temperature: f64,
+        mode: AccumulatorMode,
+    ) -> f64 {
         match (mode, self.accumulator) {
-            (AccumulatorMode::Empty, Some(a)) => a.precharge - p_a,
+            (AccumulatorMode::Empty, Some(_)) => self.empty_pressure(temperature) - p_a,
             (AccumulatorMode::Holding, Some(a)) => {
                 if self.throttle.is_some() {
                     a.volume - gas_volume
                 } else {
-                    p_a - a.precharge
+                    p_a - self.empty_pressure(temperature)
                 }
             }
             _ => 1.0,
@@ -330,19 +393,27 @@ impl CompressibleActuator {
         let Some(acc) = self.accumulator else {
             return (0.0, 0.0);
         };
+        let temp = y[idx::TEMPERATURE];
         if mode != AccumulatorMode::Holding {
-            return (acc.precharge, acc.volume);
+            return (self.empty_pressure(temp), acc.volume);
         }
-        match self.throttle {
-            Some(_) => {
+        match (self.throttle, self.gas_heat) {
+            (Some(_), None) => {
                 let gas_volume = y[idx::GAS_VOLUME];
                 (acc.gas_pressure(gas_volume), gas_volume)
             }
-            None => {
-                // On the polytrope at p_a (eq. 9); a stage slightly below P0 stays on its
-                // continuation.
+            (Some(_), Some(h)) => {
+                let gas_volume = y[idx::GAS_VOLUME];
+                (h.pressure(gas_volume, temp), gas_volume)
+            }
+            (None, heat) => {
+                // On the polytrope at p_a (eq. 9), or the gas law at T; a stage slightly
+                // below P0 stays on its continuation.
                 let pg = y[idx::P_A].max(0.0).max(1e-3 * acc.precharge);
-                (pg, acc.gas_volume_at(pg))
+                match heat {
+                    None => (pg, acc.gas_volume_at(pg)),
+                    Some(h) => (pg, h.gas_volume_at(pg, temp)),
+                }
             }
         }
     }
@@ -384,16 +455,22 @@ impl CompressibleActuator {
 
         // Accumulator: gas pressure, volume, throttled flow and gas compliance.
         let (p_gas, gas_volume) = self.gas_state(y, mode);
-        let (mut q_c, mut c_gas, mut inlet_power) = (0.0, 0.0, 0.0);
+        let temp = y[idx::TEMPERATURE];
+        let (mut q_c, mut c_gas, mut inlet_power, mut q_th) = (0.0, 0.0, 0.0, 0.0);
         if let Some(acc) = self.accumulator {
             if mode == AccumulatorMode::Holding {
-                match self.throttle {
-                    Some(kt) => {
+                match (self.throttle, self.gas_heat) {
+                    (Some(kt), _) => {
                         let q_in = orifice(kt, p_a - p_gas, self.p_lam_throttle);
                         q_c = -q_in;
                         inlet_power = (p_a - p_gas) * q_in;
                     }
-                    None => c_gas = gas_volume / (acc.polytropic_index * p_gas),
+                    (None, None) => c_gas = gas_volume / (acc.polytropic_index * p_gas),
+                    (None, Some(h)) => {
+                        let held = h.held(p_gas, temp);
+                        c_gas = held.compliance;
+                        q_th = held.thermal_flow;
+                    }
                 }
             }
         }
@@ -402,6 +479,8 @@ impl CompressibleActuator {
         let (mut cav_a, mut cav_b) = (false, false);
         let net_a = if self.throttle.is_some() {
             q_v + q_c - q_leak - area_a * v
+        } else if q_th != 0.0 {
+            q_v + q_th - q_leak - area_a * v
         } else {
             q_v - q_leak - area_a * v
         };
@@ -411,7 +490,21 @@ impl CompressibleActuator {
             cav_a = true;
         }
         if self.throttle.is_none() && c_gas > 0.0 {
-            q_c = -c_gas * dp_a;
+            q_c = if self.gas_heat.is_some() {
+                -c_gas * dp_a + q_th
+            } else {
+                -c_gas * dp_a
+            };
+        }
+        // The gas temperature and its heat flow to the shell.
+        let (mut heat_flow, mut temperature_rate) = (0.0, 0.0);
+        if let Some(h) = self.gas_heat {
+            heat_flow = h.heat_flow(temp);
+            temperature_rate = match (mode, self.throttle) {
+                (AccumulatorMode::Holding, None) => h.held_temperature_rate(p_gas, temp, dp_a),
+                (AccumulatorMode::Holding, Some(_)) => h.temperature_rate(gas_volume, q_c, temp),
+                _ => h.temperature_rate(h.volume, 0.0, temp),
+            };
         }
         let mut dp_b = (q_leak + area_b * v - q_b) / c_oil_b;
         if y[idx::P_B] <= 0.0 && dp_b < 0.0 {
@@ -420,7 +513,15 @@ impl CompressibleActuator {
         }
 
         let force = self.cylinder.force(p_a, p_b);
-        let net_push = self.load.net_push(force, v);
+        let (seal_force, seal_power) = match self.seal {
+            Some(f) => (f.force(v), f.power(v)),
+            None => (0.0, 0.0),
+        };
+        let net_push = if self.seal.is_some() {
+            self.load.net_push(force, v) - seal_force
+        } else {
+            self.load.net_push(force, v)
+        };
         // At rest on the end stop the piston cannot be pulled back.
         let acceleration = if x <= 0.0 && v <= 0.0 && net_push < 0.0 {
             0.0
@@ -450,6 +551,11 @@ impl CompressibleActuator {
             inlet_power,
             leakage_power: (p_a - p_b) * q_leak,
             compression_power: p_a * c_oil_a * dp_a + p_b * c_oil_b * dp_b,
+            seal_force,
+            seal_power,
+            heat_flow,
+            temperature_rate,
+            thermal_flow: q_th,
             gas_compliance: c_gas,
             compliance_a: c_oil_a,
             compliance_b: c_oil_b,
@@ -488,6 +594,13 @@ impl CompressibleActuator {
         d[idx::E_INLET] = o.inlet_power;
         d[idx::E_LEAKAGE] = o.leakage_power;
         d[idx::E_COMPRESSION] = o.compression_power;
+        if self.gas_heat.is_some() {
+            d[idx::TEMPERATURE] = o.temperature_rate;
+            d[idx::E_HEAT] = o.heat_flow;
+        }
+        if self.seal.is_some() {
+            d[idx::E_SEAL] = o.seal_power;
+        }
         d
     }
 
@@ -502,7 +615,9 @@ impl CompressibleActuator {
     /// ```text
     ///   d(dp_a)/dx = -dp_a*(A_p/beta_a)/C_A        d(dp_b)/dx = dp_b*alpha*A_p/V_B
     ///   d(dp_a)/dv = -A_p/C_A                       d(dp_b)/dv = alpha*A_p/C_B
-    ///   d(a)/dv = -B/m,  d(B*v^2)/dv = 2*B*v,  compression power by the product rule
+    ///   d(a)/dv = -(B + dF_f/dv)/m,  d(B*v^2)/dv = 2*B*v,  d(F_f*v)/dv,
+    ///   compression power by the product rule; the held gas's dT/dt = g(p_a, T, dp_a/dt)
+    ///   by the chain rule through dp_a/dt
     /// ```
     /// p_a, p_b, the spool opening and V_gas: [`CompressibleActuator::pressure_columns`],
     /// in the accumulator mode [`CompressibleActuator::mode_for`] y; where the mode is
@@ -539,9 +654,14 @@ impl CompressibleActuator {
         } else {
             (-o.dp_b * dcb_dx / cb, a_b / cb)
         };
+        // The held gas's dT/dt reads dp_a/dt: dg/d(dp_a/dt).
+        let g_rate = self
+            .held_rate_partials(y, o, mode)
+            .map_or(0.0, |r| r.pressure_rate);
         let mut cx = State::zeros();
         cx[idx::P_A] = ddpa_dx;
         cx[idx::P_B] = ddpb_dx;
+        cx[idx::TEMPERATURE] = g_rate * ddpa_dx;
         cx[idx::E_COMPRESSION] =
             o.p_a * (dca_dx * o.dp_a + ca * ddpa_dx) + o.p_b * (dcb_dx * o.dp_b + cb * ddpb_dx);
         j.set_column(idx::X, &cx);
@@ -549,10 +669,22 @@ impl CompressibleActuator {
         cv[idx::X] = 1.0;
         let stopped = x <= 0.0 && v <= 0.0 && o.net_push < 0.0;
         let b = self.load.viscous_friction;
-        cv[idx::V] = if stopped { 0.0 } else { -b / self.load.mass };
+        let (seal_slope, seal_power_slope) = match self.seal {
+            Some(f) => (f.force_with_slope(v).1, f.power_with_slope(v).1),
+            None => (0.0, 0.0),
+        };
+        cv[idx::V] = if stopped {
+            0.0
+        } else if self.seal.is_some() {
+            -(b + seal_slope) / self.load.mass
+        } else {
+            -b / self.load.mass
+        };
         cv[idx::P_A] = ddpa_dv;
         cv[idx::P_B] = ddpb_dv;
+        cv[idx::TEMPERATURE] = g_rate * ddpa_dv;
         cv[idx::E_FRICTION] = 2.0 * b * v;
+        cv[idx::E_SEAL] = seal_power_slope;
         cv[idx::E_COMPRESSION] = o.p_a * ca * ddpa_dv + o.p_b * cb * ddpb_dv;
         j.set_column(idx::V, &cv);
         if let Some(sp) = self.spool {
@@ -561,6 +693,22 @@ impl CompressibleActuator {
             j[(idx::SPOOL_RATE, idx::SPOOL_RATE)] = -2.0 * sp.zeta * sp.omega;
         }
         self.pressure_columns(y, o, mode, j);
+    }
+
+    /// The partials of the held gas's dT/dt (heat exchange, no throttle, holding), else None.
+    #[inline]
+    fn held_rate_partials(
+        &self,
+        y: &State,
+        o: &Outputs,
+        mode: AccumulatorMode,
+    ) -> Option<super::gas_heat::HeldRatePartials> {
+        match (self.gas_heat, self.throttle, mode) {
+            (Some(h), None, AccumulatorMode::Holding) => {
+                Some(h.held_temperature_rate_partials(o.p_gas, y[idx::TEMPERATURE], o.dp_a))
+            }
+            _ => None,
+        }
     }
 
     /// Writes the Jacobian columns of p_a, p_b and (when they are states) the spool
@@ -634,22 +782,45 @@ impl CompressibleActuator {
         };
 
         // Accumulator: gas compliance (no throttle) or throttled flow q_c(p_a, V_gas).
+        // With heat exchange (_t: d/dT): the held gas's C_gas(p_a, T) and q_th(p_a, T), or
+        // the throttle's P_gas(V_gas, T).
         let (mut dcg_a, mut dqc_a, mut dqc_g, mut inlet_a, mut inlet_g) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut dqth_a, mut dcg_t, mut dqth_t, mut dqc_t, mut inlet_t) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let throttled = self.throttle.is_some() && mode == AccumulatorMode::Holding;
+        let temp = y[idx::TEMPERATURE];
         if let Some(acc) = self.accumulator {
             match self.throttle {
                 Some(kt) if throttled => {
                     // inlet = dp*Q_t(dp), dp = p_a - P_gas
                     let dp = p_a - o.p_gas;
                     let (q_in, s_t) = orifice_with_slope(kt, dp, self.p_lam_throttle);
-                    let dpg_g = -acc.polytropic_index * o.p_gas / o.gas_volume;
-                    (dqc_a, dqc_g) = (-s_t, s_t * dpg_g);
+                    let (dpg_g, dpg_t) = match self.gas_heat {
+                        Some(h) => {
+                            let (_, d_t, d_v) = h.pressure_with_partials(o.gas_volume, temp);
+                            (d_v, d_t)
+                        }
+                        None => (-acc.polytropic_index * o.p_gas / o.gas_volume, 0.0),
+                    };
+                    (dqc_a, dqc_g, dqc_t) = (-s_t, s_t * dpg_g, s_t * dpg_t);
                     let di = q_in + dp * s_t;
-                    (inlet_a, inlet_g) = (di, -di * dpg_g);
+                    (inlet_a, inlet_g, inlet_t) = (di, -di * dpg_g, -di * dpg_t);
                 }
-                None if o.gas_compliance > 0.0 && p_a > 1e-3 * acc.precharge => {
-                    dcg_a = -o.gas_compliance * (1.0 + acc.polytropic_index)
-                        / (acc.polytropic_index * p_a);
+                None if o.gas_compliance > 0.0 => {
+                    let unclipped = p_a > 1e-3 * acc.precharge;
+                    match self.gas_heat {
+                        Some(h) => {
+                            let held = h.held(o.p_gas, temp);
+                            if unclipped {
+                                (dcg_a, dqth_a) = (held.compliance_dp, held.thermal_flow_dp);
+                            }
+                            (dcg_t, dqth_t) = (held.compliance_dt, held.thermal_flow_dt);
+                        }
+                        None if unclipped => {
+                            dcg_a = -o.gas_compliance * (1.0 + acc.polytropic_index)
+                                / (acc.polytropic_index * p_a);
+                        }
+                        None => {}
+                    }
                 }
                 _ => {}
             }
@@ -657,16 +828,40 @@ impl CompressibleActuator {
 
         // Chamber A: dp_a/dt = net_A/C_tot.
         let c_tot = ca + o.gas_compliance;
-        let (ddpa_a, ddpa_b, ddpa_u, ddpa_g) = if o.cavitating_a {
-            (0.0, 0.0, 0.0, 0.0)
+        let (ddpa_a, ddpa_b, ddpa_u, ddpa_g, ddpa_t) = if o.cavitating_a {
+            (0.0, 0.0, 0.0, 0.0, 0.0)
         } else {
             (
-                (dqv_a + dqc_a - c_l - o.dp_a * (dca_a + dcg_a)) / c_tot,
+                (dqv_a + dqc_a + dqth_a - c_l - o.dp_a * (dca_a + dcg_a)) / c_tot,
                 c_l / c_tot,
                 dqv_u / c_tot,
                 dqc_g / c_tot,
+                (dqc_t + dqth_t - o.dp_a * dcg_t) / c_tot,
             )
         };
+        // dT/dt: held gas g(p_a, T, dp_a/dt); throttled f(V_gas, q_c, T); empty
+        // (T_w - T)/tau. Rows of the p_a, p_b, u, V_gas and T columns (_a, _b, _u, _g, _t).
+        let (mut dtr_a, mut dtr_b, mut dtr_u, mut dtr_g, mut dtr_t) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        if let Some(h) = self.gas_heat {
+            if let Some(r) = self.held_rate_partials(y, o, mode) {
+                let gp = if p_a > 1e-3 * h.precharge {
+                    r.pressure
+                } else {
+                    0.0
+                };
+                dtr_a = gp + r.pressure_rate * ddpa_a;
+                dtr_b = r.pressure_rate * ddpa_b;
+                dtr_u = r.pressure_rate * ddpa_u;
+                dtr_t = r.temperature + r.pressure_rate * ddpa_t;
+            } else if throttled {
+                let f = h.temperature_rate_partials(o.gas_volume, o.q_c, temp);
+                dtr_a = f.volume_rate * dqc_a;
+                dtr_g = f.volume + f.volume_rate * dqc_g;
+                dtr_t = f.temperature + f.volume_rate * dqc_t;
+            } else {
+                dtr_t = h.temperature_rate_partials(h.volume, 0.0, temp).temperature;
+            }
+        }
         // Chamber B: dp_b/dt = (q_l + alpha*A_p*v - q_b)/C_B.
         let (ddpb_a, ddpb_b, ddpb_u) = if o.cavitating_b {
             (0.0, 0.0, 0.0)
@@ -696,6 +891,7 @@ impl CompressibleActuator {
         if throttled {
             c[idx::GAS_VOLUME] = sa * dqc_a;
         }
+        c[idx::TEMPERATURE] = sa * dtr_a;
         c[idx::E_SUPPLY] = sa * supply_a;
         c[idx::E_TANK] = sa * tank_a;
         c[idx::E_VALVE] = sa * valve_a;
@@ -708,6 +904,7 @@ impl CompressibleActuator {
         c[idx::V] = sb * acc_b;
         c[idx::P_A] = sb * ddpa_b;
         c[idx::P_B] = sb * ddpb_b;
+        c[idx::TEMPERATURE] = sb * dtr_b;
         c[idx::E_SUPPLY] = sb * supply_b;
         c[idx::E_TANK] = sb * tank_b;
         c[idx::E_VALVE] = sb * valve_b;
@@ -724,6 +921,7 @@ impl CompressibleActuator {
             let mut c = State::zeros();
             c[idx::P_A] = su * ddpa_u;
             c[idx::P_B] = su * ddpb_u;
+            c[idx::TEMPERATURE] = su * dtr_u;
             // u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u' reads the unclamped state.
             if let Some(sp) = self.spool {
                 c[idx::SPOOL_RATE] = -sp.omega * sp.omega;
@@ -738,18 +936,40 @@ impl CompressibleActuator {
             let mut c = State::zeros();
             c[idx::P_A] = ddpa_g;
             c[idx::GAS_VOLUME] = dqc_g;
+            c[idx::TEMPERATURE] = dtr_g;
             c[idx::E_INLET] = inlet_g;
             c[idx::E_COMPRESSION] = ea * ddpa_g;
             j.set_column(idx::GAS_VOLUME, &c);
         } else if self.throttle.is_some() {
             j.set_column(idx::GAS_VOLUME, &State::zeros());
         }
+        // The gas temperature's column (zero without heat exchange: an inert state).
+        let mut c = State::zeros();
+        if let Some(h) = self.gas_heat {
+            c[idx::P_A] = ddpa_t;
+            if throttled {
+                c[idx::GAS_VOLUME] = dqc_t;
+            }
+            c[idx::TEMPERATURE] = dtr_t;
+            c[idx::E_INLET] = inlet_t;
+            c[idx::E_COMPRESSION] = ea * ddpa_t;
+            c[idx::E_HEAT] = h.heat_flow_slope();
+        }
+        j.set_column(idx::TEMPERATURE, &c);
     }
 
     /// Gas energy relative to precharge (J) in `mode`.
+    /// With heat exchange [`GasHeat::stored_energy`] (also while empty, where the gas
+    /// cools at V0), so that gas + the heat integral is the oil's work on the gas.
     pub fn gas_energy(&self, y: &State, mode: AccumulatorMode) -> f64 {
-        match (self.accumulator, mode) {
-            (Some(a), AccumulatorMode::Holding) => {
+        match (self.accumulator, self.gas_heat, mode) {
+            (Some(_), Some(h), AccumulatorMode::Holding) => {
+                h.stored_energy(self.outputs(y, mode).gas_volume, y[idx::TEMPERATURE])
+            }
+            (Some(_), Some(h), AccumulatorMode::Empty) => {
+                h.stored_energy(h.volume, y[idx::TEMPERATURE])
+            }
+            (Some(a), None, AccumulatorMode::Holding) => {
                 a.stored_energy(self.outputs(y, mode).gas_volume)
             }
             _ => 0.0,
@@ -834,27 +1054,36 @@ mod tests {
         }
     }
 
-    /// Every analytic Jacobian column (x, v, p_a, p_b, spool opening and rate, V_gas)
-    /// agrees with central differences: both accumulator modes, throttle, spool, air and
-    /// leakage on and off, u > 0 and u < 0, a laminar valve edge, a cavitating chamber and
-    /// an overshooting spool (clamped u).
+    /// Every analytic Jacobian column (x, v, p_a, p_b, spool opening and rate, V_gas, T)
+    /// agrees with central differences: both accumulator modes, throttle, spool, air,
+    /// leakage, gas heat exchange and seal friction on and off, u > 0 and u < 0, a laminar
+    /// valve edge, a cavitating chamber, an overshooting spool (clamped u) and a piston
+    /// inside the seal's smoothing and Stribeck zone.
     #[test]
     fn all_columns_match_central_differences() {
-        // (x, v, p_a, p_b, u, u', V_gas)
+        // (x, v, p_a, p_b, u, u', V_gas, T)
         let states = [
-            [0.03, 0.8, 120e5, 40e5, 0.9, 50.0, 30e-6],
-            [0.02, -0.3, 60e5, 150e5, -0.4, -20.0, 35e-6],
+            [0.03, 0.8, 120e5, 40e5, 0.9, 50.0, 30e-6, 330.0],
+            [0.02, -0.3, 60e5, 150e5, -0.4, -20.0, 35e-6, 280.0],
             // Laminar edges: p_s - p_a and p_b - p_t within p_lam; throttle drop too.
-            [0.01, 0.2, 210e5 - 4e3, 3e3, 0.2, 5.0, 39.9e-6],
+            [0.01, 0.2, 210e5 - 4e3, 3e3, 0.2, 5.0, 39.9e-6, 293.15],
             // Throttle near its laminar region: P_gas(V_gas) ~ p_a.
-            [0.04, 0.5, 100e5, 20e5, 0.5, 0.0, 37.775e-6],
+            [0.04, 0.5, 100e5, 20e5, 0.5, 0.0, 37.775e-6, 300.0],
             // Chamber A cavitating (A -> T with the piston moving out).
-            [0.02, 0.5, -100.0, 50e5, -0.5, 0.0, 38e-6],
+            [0.02, 0.5, -100.0, 50e5, -0.5, 0.0, 38e-6, 310.0],
             // Spool overshoot: u clamped at 1.
-            [0.03, 0.6, 150e5, 30e5, 1.2, -40.0, 25e-6],
+            [0.03, 0.6, 150e5, 30e5, 1.2, -40.0, 25e-6, 360.0],
+            // Slow piston: inside the seal's tanh and Stribeck zone.
+            [0.03, 2e-3, 130e5, 30e5, 0.7, 10.0, 28e-6, 340.0],
         ];
-        let steps = [1e-7, 1e-6, 10.0, 10.0, 1e-6, 1e-3, 1e-11];
-        for air in [0.0, 0.005] {
+        let steps = [1e-7, 1e-6, 10.0, 10.0, 1e-6, 1e-3, 1e-11, 1e-4];
+        for (air, heat, seal) in [
+            (0.0, false, false),
+            (0.005, false, false),
+            (0.0, true, false),
+            (0.0, false, true),
+            (0.005, true, true),
+        ] {
             for throttle in [false, true] {
                 for spool in [false, true] {
                     for leak in [false, true] {
@@ -866,6 +1095,15 @@ mod tests {
                         p.fidelity.accumulator_throttle.enabled = throttle;
                         p.fidelity.spool.enabled = spool;
                         p.fidelity.leakage.enabled = leak;
+                        if heat {
+                            p.accumulator.thermal_time_constant = 1.5;
+                        }
+                        if seal {
+                            p.cylinder.coulomb_friction = 150.0;
+                            p.cylinder.stribeck_friction = 100.0;
+                            p.cylinder.stribeck_velocity = 0.01;
+                            p.cylinder.friction_smoothing_velocity = 1e-3;
+                        }
                         for (si, st) in states.iter().enumerate() {
                             let cmd = if spool { 1.0 } else { st[4] };
                             let sys = CompressibleActuator::new(&p, cmd);
@@ -887,6 +1125,7 @@ mod tests {
                                     let live = match c {
                                         idx::SPOOL_RATE => spool,
                                         idx::GAS_VOLUME => throttle,
+                                        idx::TEMPERATURE => heat,
                                         _ => true,
                                     };
                                     let (mut yp, mut ym) = (y, y);
@@ -905,7 +1144,8 @@ mod tests {
                                         assert!(
                                             (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
                                             "state {si}, air {air}, throttle {throttle}, \
-                                             spool {spool}, leak {leak}, {mode:?}: \
+                                             spool {spool}, leak {leak}, heat {heat}, \
+                                             seal {seal}, {mode:?}: \
                                              d f[{r}]/d y[{c}] = {} (FD {})",
                                             j[(r, c)],
                                             fd[r]
@@ -929,6 +1169,22 @@ mod tests {
             ..ActuatorParams::default()
         };
         assert_eq!(CompressibleActuator::new(&p, 1.0).fd_states(), [false; ND]);
+        // Off, the temperature and the seal and heat integrals are inert.
+        let sys = CompressibleActuator::new(&p, 1.0);
+        let mut y = sys.initial_state();
+        y[idx::V] = 0.5;
+        y[idx::P_A] = 120e5;
+        for mode in [AccumulatorMode::Holding, AccumulatorMode::Empty] {
+            let d = sys.derivative(&y, mode);
+            let mut j = nalgebra::SMatrix::<f64, N, ND>::zeros();
+            sys.jacobian_columns(&y, &sys.outputs(&y, mode), mode, &mut j);
+            for i in [idx::TEMPERATURE, idx::E_SEAL, idx::E_HEAT] {
+                assert_eq!(d[i], 0.0);
+                assert!(j.row(i).iter().all(|&x| x == 0.0));
+            }
+            assert!(j.column(idx::TEMPERATURE).iter().all(|&x| x == 0.0));
+        }
+        assert_eq!(y[idx::TEMPERATURE], 0.0);
     }
 
     #[test]

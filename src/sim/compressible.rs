@@ -22,7 +22,9 @@
 //!   landing: u_cmd = 0 (the accumulator's air spring takes the impact), or -u_r without
 //!     an accumulator (land through the valve to tank)
 //! Energy: supply = tank + valve + friction + inlet + leakage + oil compression + gas
-//!   + 0.5*m*vb^2 + 0.5*m_f*vf^2 + m*g*z + m_f*g*z_f + impact losses.
+//!   + seal friction + gas heat + 0.5*m*vb^2 + 0.5*m_f*vf^2 + m*g*z + m_f*g*z_f
+//!   + impact losses.
+//! F_net includes the piston's seal friction F_f(v) (internal to the leg, like B*v).
 //! ```
 //!
 
@@ -33,29 +35,35 @@ use super::model::{peak, HybridJacobian, HybridModel, Peaks, Transition};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
 use super::SimError;
 use crate::integrator::{Rosenbrock, Tolerances};
-use crate::model::compressible::{idx as c, CompressibleActuator, Outputs, State as HState};
+use crate::model::compressible::{
+    self as c_nd, idx as c, CompressibleActuator, Outputs, State as HState,
+};
 use crate::model::AccumulatorMode;
 use crate::params::ActuatorParams;
 
-/// Dynamic states: the compressible model's seven, then z and vb.
-pub const ND: usize = 9;
-/// With the seven energy integrals.
-pub const N: usize = 16;
+/// The compressible model's dynamic states (HD) and energy integrals (HE).
+const HD: usize = c_nd::ND;
+const HE: usize = c_nd::NE;
+/// Dynamic states: the compressible model's HD, then z and vb.
+pub const ND: usize = HD + 2;
+/// With the compressible model's energy integrals.
+pub const N: usize = ND + HE;
 pub type St = SVector<f64, N>;
 pub const X: usize = c::X;
 pub const V: usize = c::V;
-pub const Z: usize = 7;
-pub const VB: usize = 8;
+pub const Z: usize = HD;
+pub const VB: usize = HD + 1;
 /// Offset of the energy integrals (the compressible state's `E_SUPPLY..`).
-pub const E0: usize = 9;
+pub const E0: usize = ND;
 pub const ES: usize = E0;
 
 /// The compressible model's state from the leg's.
 #[inline]
 pub fn hydraulic(y: &St) -> HState {
     let mut h = HState::zeros();
-    h.fixed_rows_mut::<7>(0).copy_from(&y.fixed_rows::<7>(0));
-    h.fixed_rows_mut::<7>(7).copy_from(&y.fixed_rows::<7>(E0));
+    h.fixed_rows_mut::<HD>(0).copy_from(&y.fixed_rows::<HD>(0));
+    h.fixed_rows_mut::<HE>(c::E_SUPPLY)
+        .copy_from(&y.fixed_rows::<HE>(E0));
     h
 }
 
@@ -220,8 +228,17 @@ impl CompressibleLeg {
         let omega = sys.spool.map_or(1.0, |s| s.omega);
         let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
         let e = ps * sys.cylinder.area_a * x;
-        let scales =
-            St::from_column_slice(&[x, vs, ps, ps, 1.0, omega, vol, x, vs, e, e, e, e, e, e, e]);
+        // States of effects that are off stay constant: an infinite scale leaves them out
+        // of the error norm (see `Tolerances`), so the step control is exactly as without.
+        let off = f64::INFINITY;
+        let (temp, heat) = match sys.gas_heat {
+            Some(h) => (h.temperature, e),
+            None => (off, off),
+        };
+        let seal = if sys.seal.is_some() { e } else { off };
+        let scales = St::from_column_slice(&[
+            x, vs, ps, ps, 1.0, omega, vol, temp, x, vs, e, e, e, e, e, e, e, seal, heat,
+        ]);
         Ok(CompressibleLeg {
             sys,
             hops: hops.max(1),
@@ -277,8 +294,9 @@ impl CompressibleLeg {
         let (sys, h) = self.hydraulics(y, ctx);
         let dh = sys.derivative_from(&h, o, ctx.mode);
         let mut d = St::zeros();
-        d.fixed_rows_mut::<7>(0).copy_from(&dh.fixed_rows::<7>(0));
-        d.fixed_rows_mut::<7>(E0).copy_from(&dh.fixed_rows::<7>(7));
+        d.fixed_rows_mut::<HD>(0).copy_from(&dh.fixed_rows::<HD>(0));
+        d.fixed_rows_mut::<HE>(E0)
+            .copy_from(&dh.fixed_rows::<HE>(c::E_SUPPLY));
         if !self.spool {
             d[c::SPOOL] = 0.0;
         }
@@ -320,7 +338,7 @@ impl CompressibleLeg {
     fn leg_jacobian(&self, y: &St, ctx: &Ctx) -> SMatrix<f64, N, ND> {
         let (sys, h) = self.hydraulics(y, ctx);
         let o = sys.outputs(&h, ctx.mode);
-        let mut jh = SMatrix::<f64, { c::E_SUPPLY + 7 }, 7>::zeros();
+        let mut jh = SMatrix::<f64, { c_nd::N }, HD>::zeros();
         sys.jacobian_columns(&h, &o, ctx.mode, &mut jh);
         let du_dx = match (ctx.external, ctx.cmd) {
             (None, Command::Position(x_ref)) if (self.gain * (x_ref - y[X])).abs() < self.u_r => {
@@ -343,10 +361,10 @@ impl CompressibleLeg {
             jh.row_mut(c::SPOOL).fill(0.0);
         }
         let mut j = SMatrix::<f64, N, ND>::zeros();
-        j.fixed_view_mut::<7, 7>(0, 0)
-            .copy_from(&jh.fixed_rows::<7>(0));
-        j.fixed_view_mut::<7, 7>(E0, 0)
-            .copy_from(&jh.fixed_rows::<7>(7));
+        j.fixed_view_mut::<HD, HD>(0, 0)
+            .copy_from(&jh.fixed_rows::<HD>(0));
+        j.fixed_view_mut::<HE, HD>(E0, 0)
+            .copy_from(&jh.fixed_rows::<HE>(c::E_SUPPLY));
         // Mechanics: jh's v row is d(F_net)/dy / m (the load's equation).
         let r_a = jh.row(c::V).into_owned();
         j.row_mut(X).fill(0.0);
@@ -357,17 +375,17 @@ impl CompressibleLeg {
                 j[(X, V)] = 1.0;
                 j[(Z, V)] = 1.0;
                 if free {
-                    j.fixed_view_mut::<1, 7>(V, 0).copy_from(&r_a);
-                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                    j.fixed_view_mut::<1, HD>(V, 0).copy_from(&r_a);
+                    j.fixed_view_mut::<1, HD>(VB, 0).copy_from(&r_a);
                 }
             }
             Phase::Flight => {
                 j[(Z, VB)] = 1.0;
                 if free {
                     j[(X, V)] = 1.0;
-                    j.fixed_view_mut::<1, 7>(V, 0)
+                    j.fixed_view_mut::<1, HD>(V, 0)
                         .copy_from(&(r_a * (self.m / self.mu)));
-                    j.fixed_view_mut::<1, 7>(VB, 0).copy_from(&r_a);
+                    j.fixed_view_mut::<1, HD>(VB, 0).copy_from(&r_a);
                 }
             }
         }
@@ -426,7 +444,7 @@ impl CompressibleLeg {
     pub fn initial(&self, v_cut: Option<f64>) -> (St, Ctx) {
         let h0 = self.sys.initial_state();
         let mut y = St::zeros();
-        y.fixed_rows_mut::<7>(0).copy_from(&h0.fixed_rows::<7>(0));
+        y.fixed_rows_mut::<HD>(0).copy_from(&h0.fixed_rows::<HD>(0));
         let mut ctx = Ctx {
             phase: Phase::Stance,
             mode: self.sys.mode_for(&h0),
@@ -497,6 +515,8 @@ impl CompressibleLeg {
             inlet_throttling: e(c::E_INLET),
             leakage: e(c::E_LEAKAGE),
             oil_compression: e(c::E_COMPRESSION),
+            seal_friction: e(c::E_SEAL),
+            gas_heat: e(c::E_HEAT),
             residual: e(c::E_SUPPLY)
                 - (e(c::E_TANK)
                     + e(c::E_VALVE)
@@ -504,6 +524,8 @@ impl CompressibleLeg {
                     + e(c::E_INLET)
                     + e(c::E_LEAKAGE)
                     + e(c::E_COMPRESSION)
+                    + e(c::E_SEAL)
+                    + e(c::E_HEAT)
                     + gas
                     + kinetic
                     + potential
@@ -574,18 +596,20 @@ impl CompressibleLeg {
             .sys
             .accumulator
             .expect("accumulator events need an accumulator");
+        // P0, or P_gas(V0, T) with heat exchange.
+        let p_empty = self.sys.empty_pressure(y[c::TEMPERATURE]);
         if ctx.mode == AccumulatorMode::Holding {
             // Exactly empty: gas back at V0 (and chamber A at P0 without throttle).
             if self.sys.throttle.is_some() {
                 y[c::GAS_VOLUME] = a.volume;
             } else {
-                y[c::P_A] = a.precharge;
+                y[c::P_A] = p_empty;
             }
             ctx.mode = AccumulatorMode::Empty;
             SwitchKind::AccumulatorEmpty
         } else {
             // Starts taking oil at p_a = P0 with the gas at V0.
-            y[c::P_A] = a.precharge;
+            y[c::P_A] = p_empty;
             y[c::GAS_VOLUME] = a.volume;
             ctx.mode = AccumulatorMode::Holding;
             SwitchKind::AccumulatorCharging
@@ -641,7 +665,7 @@ impl HybridModel<N, K> for CompressibleLeg {
         set(
             Event::Accumulator,
             self.sys
-                .accumulator_event(y[c::P_A], y[c::GAS_VOLUME], ctx.mode),
+                .accumulator_event(y[c::P_A], y[c::GAS_VOLUME], y[c::TEMPERATURE], ctx.mode),
         );
         let f = o.net_push;
         let stroke = self.sys.cylinder.stroke;
@@ -891,21 +915,36 @@ mod tests {
     use crate::fidelity::FidelityParams;
 
     /// The leg's analytic Jacobian against central differences of its right-hand side,
-    /// in every phase, held and free, with and without spool, inside and outside the
-    /// position loop's limits.
+    /// in every phase, held and free, with and without spool, gas heat exchange and seal
+    /// friction, inside and outside the position loop's limits.
     #[test]
     fn jacobian_matches_finite_differences() {
         let leg = LegParams {
             orientation: Orientation::Vertical,
             ..LegParams::default()
         };
-        for spool in [false, true] {
+        for (spool, heat, seal) in [
+            (false, false, false),
+            (true, false, false),
+            (false, true, true),
+            (true, true, false),
+            (true, false, true),
+        ] {
             let mut p = ActuatorParams {
                 fidelity: FidelityParams::compressible(),
                 ..ActuatorParams::default()
             };
             p.fidelity.spool.enabled = spool;
             p.fidelity.compressibility.air_fraction = 0.005;
+            if heat {
+                p.accumulator.thermal_time_constant = 0.7;
+            }
+            if seal {
+                p.cylinder.coulomb_friction = 120.0;
+                p.cylinder.stribeck_friction = 80.0;
+                p.cylinder.stribeck_velocity = 0.5;
+                p.cylinder.friction_smoothing_velocity = 0.05;
+            }
             let lg = CompressibleLeg::new(&p, &leg, 1, 1.0).unwrap();
             let mut y = St::zeros();
             y[X] = 0.07;
@@ -915,6 +954,7 @@ mod tests {
             y[c::SPOOL] = -0.3;
             y[c::SPOOL_RATE] = 20.0;
             y[c::GAS_VOLUME] = 35e-6;
+            y[c::TEMPERATURE] = 320.0;
             y[Z] = 0.12;
             y[VB] = 0.4;
             let cases = [
@@ -938,7 +978,8 @@ mod tests {
                     let f = |y: &St| lg.derivative_from(y, &lg.leg_outputs(y, &ctx), &ctx);
                     let f0 = f(&y);
                     for col in 0..ND {
-                        let hh = 1e-7 * lg.scales[col];
+                        // Inert states have an infinite scale (and zero columns).
+                        let hh = 1e-7 * lg.scales[col].min(1e4);
                         let (mut yp, mut ym) = (y, y);
                         yp[col] += hh;
                         ym[col] -= hh;
@@ -948,7 +989,8 @@ mod tests {
                             let scale = fd[r].abs().max(j[(r, col)].abs());
                             assert!(
                                 (fd[r] - j[(r, col)]).abs() <= 1e-5 * scale + noise,
-                                "spool {spool}, {mode:?} {phase:?} {lock:?} {cmd:?}: \
+                                "spool {spool}, heat {heat}, seal {seal}, {mode:?} {phase:?} \
+                                 {lock:?} {cmd:?}: \
                                  d f[{r}]/d y[{col}] = {} (FD {})",
                                 j[(r, col)],
                                 fd[r]

@@ -66,6 +66,13 @@ pub struct EnergyAudit {
     /// (compressible model only): what the oil holds compressed at the end, less what it
     /// gave back expanding in a larger volume than it was compressed in; may be < 0.
     pub oil_compression: f64,
+    /// Piston seal friction loss, integral of F_f(v)*v (compressible model only; 0 while
+    /// `cylinder.coulomb_friction` = `stribeck_friction` = 0). `friction` is the viscous B*v^2.
+    pub seal_friction: f64,
+    /// Heat the accumulator gas gave its shell, integral of Q_w (compressible model with
+    /// `accumulator.thermal_time_constant` > 0 only); `gas_stored` is then the gas's
+    /// recoverable gauge energy m_g*c_v*(T - T0) - p_atm*(V0 - V_gas).
+    pub gas_heat: f64,
     pub residual: f64,
 }
 
