@@ -6,10 +6,11 @@ use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use hopper_actuator::config::Settings;
 use hopper_actuator::golden::all_effects;
 use hopper_actuator::hop::{LegParams, Orientation};
+use hopper_actuator::integrator::{Dopri5, Rosenbrock};
 use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::sim::compressible::CompressibleLeg;
+use hopper_actuator::sim::compressible::{self, CompressibleLeg};
 use hopper_actuator::sim::leg::{HopResult, LegReport};
-use hopper_actuator::sim::paper::PaperLeg;
+use hopper_actuator::sim::paper::{self, PaperLeg};
 use hopper_actuator::sim::{Simulation, Status};
 use hopper_actuator::ActuatorParams;
 
@@ -27,16 +28,21 @@ fn push_of(reports: &[LegReport]) -> HopResult {
         .expect("the push ends")
 }
 
-fn paper_sim(
-    p: &ActuatorParams,
-) -> Simulation<PaperLeg, hopper_actuator::integrator::Dopri5<9>, 9, 9> {
+type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+
+fn paper_sim(p: &ActuatorParams) -> PSim {
     let o = SimOptions::default();
     let model = PaperLeg::new(p, &LegParams::default(), 1, 1.0);
     let (y, ctx, _) = model.initial(None);
     Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
 }
 
-type CSim = Simulation<CompressibleLeg, hopper_actuator::integrator::Rosenbrock<16, 9>, 16, 13>;
+type CSim = Simulation<
+    CompressibleLeg,
+    Rosenbrock<{ compressible::N }, { compressible::ND }>,
+    { compressible::N },
+    { compressible::K },
+>;
 
 fn compressible_sim(p: &ActuatorParams, rtol: f64) -> CSim {
     let o = SimOptions::default();

@@ -48,7 +48,7 @@ pub fn hop_cycle(s: &Settings, opts: &SimOptions, out: &Path) -> Result<PathBuf,
     } else {
         "no accumulator".into()
     };
-    let fidelity = if s.actuator.fidelity.any_enabled() {
+    let fidelity = if s.actuator.needs_compressible_model() {
         "compressible model"
     } else {
         "paper fidelity"

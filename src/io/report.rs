@@ -154,7 +154,7 @@ pub fn hops(h: &Hops, trace: Option<TraceFile>) -> String {
                 Target::Velocity(v) => format!("takeoff velocity {v:.4} m/s"),
                 Target::Height(h) => format!("apex height {:.1} mm", h * 1e3),
             },
-            if params.fidelity.any_enabled() {
+            if params.needs_compressible_model() {
                 "compressible model"
             } else {
                 "paper fidelity"
