@@ -574,6 +574,19 @@ impl CompressibleActuator {
     /// dy/dt from the outputs `o` at y.
     #[inline]
     pub fn derivative_from(&self, y: &State, o: &Outputs, mode: AccumulatorMode) -> State {
+        self.derivative_commanded(y, o, mode, self.command)
+    }
+
+    /// [`Self::derivative_from`] with the valve commanded to `command` (the spool's
+    /// input) instead of `self.command`.
+    #[inline]
+    pub fn derivative_commanded(
+        &self,
+        y: &State,
+        o: &Outputs,
+        mode: AccumulatorMode,
+        command: f64,
+    ) -> State {
         let mut d = State::zeros();
         d[idx::X] = y[idx::V];
         d[idx::V] = o.acceleration;
@@ -581,7 +594,7 @@ impl CompressibleActuator {
         d[idx::P_B] = o.dp_b;
         if let Some(s) = self.spool {
             d[idx::SPOOL] = y[idx::SPOOL_RATE];
-            d[idx::SPOOL_RATE] = s.omega * s.omega * (self.command - y[idx::SPOOL])
+            d[idx::SPOOL_RATE] = s.omega * s.omega * (command - y[idx::SPOOL])
                 - 2.0 * s.zeta * s.omega * y[idx::SPOOL_RATE];
         }
         if self.throttle.is_some() && mode == AccumulatorMode::Holding {

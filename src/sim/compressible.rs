@@ -270,29 +270,29 @@ impl CompressibleLeg {
 
     /// The actuator with the command applied, and its state.
     #[inline]
-    fn hydraulics(&self, y: &St, ctx: &Ctx) -> (CompressibleActuator, HState) {
+    /// The valve command and the hydraulic state (the actuator itself is not copied: only
+    /// the spool's equation reads the command).
+    fn hydraulics(&self, y: &St, ctx: &Ctx) -> (f64, HState) {
         let u = self.command(y, ctx);
-        let mut sys = self.sys;
-        sys.command = u;
         let mut h = hydraulic(y);
         if !self.spool {
             // Without spool dynamics the opening is the command itself.
             h[c::SPOOL] = u;
         }
-        (sys, h)
+        (u, h)
     }
 
     #[inline]
     fn leg_outputs(&self, y: &St, ctx: &Ctx) -> Outputs {
-        let (sys, h) = self.hydraulics(y, ctx);
-        sys.outputs(&h, ctx.mode)
+        let (_, h) = self.hydraulics(y, ctx);
+        self.sys.outputs(&h, ctx.mode)
     }
 
     /// dy/dt at y with its outputs `o`.
     #[inline]
     fn derivative_from(&self, y: &St, o: &Outputs, ctx: &Ctx) -> St {
-        let (sys, h) = self.hydraulics(y, ctx);
-        let dh = sys.derivative_from(&h, o, ctx.mode);
+        let (u, h) = self.hydraulics(y, ctx);
+        let dh = self.sys.derivative_commanded(&h, o, ctx.mode, u);
         let mut d = St::zeros();
         d.fixed_rows_mut::<HD>(0).copy_from(&dh.fixed_rows::<HD>(0));
         d.fixed_rows_mut::<HE>(E0)
@@ -342,7 +342,8 @@ impl CompressibleLeg {
 
     /// [`Self::leg_jacobian`] with the outputs at y already known.
     fn leg_jacobian_with(&self, y: &St, o: &Outputs, ctx: &Ctx) -> SMatrix<f64, N, ND> {
-        let (sys, h) = self.hydraulics(y, ctx);
+        let (_, h) = self.hydraulics(y, ctx);
+        let sys = &self.sys;
         let mut jh = SMatrix::<f64, { c_nd::N }, HD>::zeros();
         sys.jacobian_columns(&h, o, ctx.mode, &mut jh);
         let du_dx = match (ctx.external, ctx.cmd) {
