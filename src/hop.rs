@@ -28,7 +28,7 @@
 //! about the actuator, and touchdown stays an exactly located event.
 
 use crate::params::ActuatorParams;
-use crate::sim::paper::{PaperLeg, Report};
+use crate::sim::paper::PaperLeg;
 use crate::sim::{Record, SimError, SimOptions, Simulation, Status};
 
 pub use crate::sim::leg::{HopResult, HopRun, HopSample, LegParams, Orientation, Phase, Target};
@@ -176,21 +176,12 @@ pub fn simulate_hops(
     if sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
         return Err(SimError::Timeout(t_limit));
     }
-    let hops = rec
-        .reports
-        .iter()
-        .filter_map(|r| match r {
-            Report::HopDone(h) => Some(*h),
-            _ => None,
-        })
-        .collect();
-    let (energy, potential) = model.energy(sim.state(), sim.ctx());
-    Ok(HopRun {
-        hops,
-        trace: rec.samples,
-        energy,
-        potential_energy: potential,
-        impact_loss: 0.0,
-        end_time: sim.time(),
-    })
+    let end = model.energy(sim.state(), sim.ctx());
+    Ok(HopRun::from_reports(
+        &rec.reports,
+        rec.samples,
+        end,
+        0.0,
+        sim.time(),
+    ))
 }

@@ -321,21 +321,12 @@ pub(crate) fn simulate_hops(
             Status::Ended => break,
         }
     }
-    let hops = rec
-        .reports
-        .iter()
-        .filter_map(|r| match r {
-            Report::HopDone(h) => Some(*h),
-            _ => None,
-        })
-        .collect();
-    let (energy, potential) = model.energy(sim.state(), sim.ctx());
-    Ok(HopRun {
-        hops,
-        trace: rec.samples,
-        energy,
-        potential_energy: potential,
-        impact_loss: sim.ctx().impact,
-        end_time: sim.time(),
-    })
+    let end = model.energy(sim.state(), sim.ctx());
+    Ok(HopRun::from_reports(
+        &rec.reports,
+        rec.samples,
+        end,
+        sim.ctx().impact,
+        sim.time(),
+    ))
 }

@@ -540,17 +540,10 @@ impl CompressibleLeg {
         (audit, potential)
     }
 
-    fn book_peaks(hop: &mut HopResult, peaks: &Peaks) {
-        hop.peak_power = peaks[peak::POWER];
-        hop.peak_chamber_a_pressure = peaks[peak::P_A];
-        hop.peak_chamber_b_pressure = peaks[peak::P_B];
-        hop.peak_gas_pressure = peaks[peak::P_GAS];
-    }
-
     /// The hop is over (and the run, unless a next push follows).
     fn finish_hop(&self, y: &St, ctx: &mut Ctx, peaks: &Peaks, reports: &mut Vec<Report>) {
         ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
-        Self::book_peaks(&mut ctx.hop, peaks);
+        ctx.hop.book_peaks(peaks);
         ctx.hops_done += 1;
         reports.push(Report::HopDone(ctx.hop));
     }

@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::model::{peak, Peaks};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent};
 
 /// How the cylinder is mounted.
@@ -172,4 +173,42 @@ pub enum LegReport {
     Apex(HopResult),
     /// A hop is complete (horizontal: the push ended).
     HopDone(HopResult),
+}
+
+impl HopResult {
+    /// The hop's peaks so far (the engine's running maxima) into its result.
+    pub fn book_peaks(&mut self, peaks: &Peaks) {
+        self.peak_power = peaks[peak::POWER];
+        self.peak_chamber_a_pressure = peaks[peak::P_A];
+        self.peak_chamber_b_pressure = peaks[peak::P_B];
+        self.peak_gas_pressure = peaks[peak::P_GAS];
+    }
+}
+
+impl HopRun {
+    /// A run's result from what its simulation reported and sampled, and its state at the
+    /// end (energy audit, potential energy, impact losses, time).
+    pub fn from_reports(
+        reports: &[LegReport],
+        trace: Vec<HopSample>,
+        (energy, potential_energy): (EnergyAudit, f64),
+        impact_loss: f64,
+        end_time: f64,
+    ) -> Self {
+        let hops = reports
+            .iter()
+            .filter_map(|r| match r {
+                LegReport::HopDone(h) => Some(*h),
+                _ => None,
+            })
+            .collect();
+        HopRun {
+            hops,
+            trace,
+            energy,
+            potential_energy,
+            impact_loss,
+            end_time,
+        }
+    }
 }

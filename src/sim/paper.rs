@@ -290,7 +290,7 @@ impl PaperLeg {
         ctx.phase = Phase::Flight;
         if !self.vertical {
             ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
-            Self::book_peaks(&mut ctx.hop, peaks);
+            ctx.hop.book_peaks(peaks);
             ctx.hops_done += 1;
             reports.push(Report::HopDone(ctx.hop));
             return Transition::End;
@@ -317,14 +317,6 @@ impl PaperLeg {
         for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
             peaks[k] = 0.0;
         }
-    }
-
-    /// The hop's peaks so far into its result.
-    fn book_peaks(hop: &mut HopResult, peaks: &Peaks) {
-        hop.peak_power = peaks[peak::POWER];
-        hop.peak_chamber_a_pressure = peaks[peak::P_A];
-        hop.peak_chamber_b_pressure = peaks[peak::P_B];
-        hop.peak_gas_pressure = peaks[peak::P_GAS];
     }
 }
 
@@ -515,7 +507,7 @@ impl HybridModel<N, K> for PaperLeg {
                 cur.landing_energy_recovered = Some(self.gas_energy(y) - ctx.gas_at_touchdown);
                 cur.landing_bottom_extension = Some(y[X]);
                 cur.supply_energy = y[ES] - ctx.supply_at_push;
-                Self::book_peaks(cur, peaks);
+                cur.book_peaks(peaks);
                 ctx.hops_done += 1;
                 let done = ctx.hop;
                 if ctx.hops_done >= self.hops {
@@ -556,7 +548,7 @@ impl HybridModel<N, K> for PaperLeg {
                 ctx.hop.landing_bottom_extension = Some(0.0);
                 ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
                 ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
-                Self::book_peaks(&mut ctx.hop, peaks);
+                ctx.hop.book_peaks(peaks);
                 ctx.hops_done += 1;
                 reports.push(Report::HopDone(ctx.hop));
                 End
