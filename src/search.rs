@@ -1,10 +1,95 @@
-//! Bounded 1-D maximisation: golden-section search, and a scan that brackets the best of
-//! a function with more than one hump before the golden section narrows it.
+//! Bounded 1-D maximisation: golden-section search, Brent's parabolic search for smooth
+//! functions, and a scan that brackets the best of a function with more than one hump
+//! before the golden section narrows it.
 
-/// Where f is largest on [a, b] (f unimodal there), to a bracket of width `tol`.
-pub fn golden_max<F: Fn(f64) -> f64>(f: F, a: f64, b: f64, tol: f64) -> f64 {
-    let Ok((x, _, _)) = golden(|x| Ok::<_, std::convert::Infallible>(f(x)), a, b, tol);
-    x
+/// Where f is largest on [a, b], f smooth and unimodal there, by Brent's method
+/// (parabolic interpolation through the three best points, golden-section steps when the
+/// parabola is not trustworthy; Brent, "Algorithms for Minimization without Derivatives",
+/// 1973, ch. 5, `localmin`). It starts from an interior point `x0` whose value `f0` the
+/// caller knows, and stops when x is within `tol` (absolute) of the maximum's bracket
+/// midpoint. On a smooth maximum it needs 4-8 evaluations where the golden section needs
+/// ~20 for the same `tol`. Returns the best point and its value.
+pub fn brent_max<F: Fn(f64) -> f64>(
+    f: F,
+    a: f64,
+    b: f64,
+    x0: f64,
+    f0: f64,
+    tol: f64,
+) -> (f64, f64) {
+    // Brent's minimisation of -f, in his variable names: x the best point, w the second
+    // best, v the previous w; [a, b] the bracket; d the last step, e the one before.
+    let cgold = 0.5 * (3.0 - 5f64.sqrt());
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let (mut x, mut w, mut v) = (x0, x0, x0);
+    let (mut fx, mut fw, mut fv) = (-f0, -f0, -f0);
+    let (mut d, mut e): (f64, f64) = (0.0, 0.0);
+    let tol = tol.max(f64::MIN_POSITIVE);
+    loop {
+        let xm = 0.5 * (a + b);
+        let tol1 = 1e-15 * x.abs() + tol / 3.0;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            return (x, -fx);
+        }
+        let mut golden = true;
+        if e.abs() > tol1 {
+            // Parabola through (v, fv), (w, fw), (x, fx): its vertex is x + p/q.
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            let etemp = e;
+            e = d;
+            // Accept the vertex only inside the bracket and for a step under half the one
+            // before last (else the parabola is creeping and golden steps are surer).
+            if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = cgold * e;
+        }
+        // Never a step below tol1: two points closer than that carry no information.
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
+        let fu = -f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx) = (u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
+        }
+    }
 }
 
 /// Golden-section search on [a, b]; returns the best point seen, its value and the
@@ -79,12 +164,13 @@ mod tests {
 
     #[test]
     fn finds_maxima() {
-        let x = golden_max(|x| -(x - 0.3) * (x - 0.3), 0.0, 1.0, 1e-9);
+        let g = |f: fn(f64) -> f64| golden(|x| Ok::<f64, ()>(f(x)), 0.0, 1.0, 1e-9).unwrap().0;
+        let x = g(|x| -(x - 0.3) * (x - 0.3));
         assert!((x - 0.3).abs() < 1e-8);
         // At either end of the interval too.
-        let x = golden_max(|x| x, 0.0, 1.0, 1e-9);
+        let x = g(|x| x);
         assert!(x > 1.0 - 1e-9 && x <= 1.0, "{x}");
-        let x = golden_max(|x| -x, 0.0, 1.0, 1e-9);
+        let x = g(|x| -x);
         assert!((0.0..1e-9).contains(&x), "{x}");
         // Two humps: the scan finds the higher one.
         let f = |x: f64| -> Result<f64, ()> {
@@ -100,6 +186,47 @@ mod tests {
         assert_eq!(v, f(x).unwrap());
         // Errors propagate.
         assert!(scan_golden_max(|_| Err::<f64, _>("no"), 0.0, 1.0, 5, 1e-3).is_err());
+    }
+
+    /// Brent's search on smooth maxima: to its tolerance, in far fewer evaluations than
+    /// the golden section, from any interior start, and at a maximum on the bracket's edge.
+    #[test]
+    fn brent_finds_smooth_maxima_in_few_evaluations() {
+        let count = |f: &dyn Fn(f64) -> f64, a: f64, b: f64, x0: f64, tol: f64| {
+            let calls = std::cell::Cell::new(0);
+            let (x, v) = brent_max(
+                |x| {
+                    calls.set(calls.get() + 1);
+                    f(x)
+                },
+                a,
+                b,
+                x0,
+                f(x0),
+                tol,
+            );
+            assert_eq!(v, f(x), "the value returned is f at the point returned");
+            (x, calls.get())
+        };
+        // A parabola: the first parabolic step lands on its vertex.
+        let (x, n) = count(&|x| -(x - 0.3) * (x - 0.3), 0.0, 1.0, 0.5, 1e-6);
+        assert!((x - 0.3).abs() < 1e-6 && n <= 6, "{x} {n}");
+        // A smooth asymmetric hump (like a pressure peak on a step): superlinear.
+        let hump = |x: f64| x.powi(2) * (-3.0 * x).exp();
+        let (x, n) = count(&hump, 0.0, 1.5, 0.75, 1e-8);
+        assert!((x - 2.0 / 3.0).abs() < 1e-7 && n <= 12, "{x} {n}");
+        let (_, _, golden_n) = golden(|x| Ok::<f64, ()>(hump(x)), 0.0, 1.5, 1e-8).unwrap();
+        assert!(golden_n >= 2 * n, "golden {golden_n}, brent {n}");
+        // Starting next to the edge, and with the maximum at the edge itself.
+        let (x, _) = count(&hump, 0.6, 1.0, 0.99, 1e-8);
+        assert!((x - 2.0 / 3.0).abs() < 1e-7, "{x}");
+        let (x, _) = count(&|x| x, 0.0, 1.0, 0.5, 1e-6);
+        assert!(x > 1.0 - 2e-6 && x <= 1.0, "{x}");
+        let (x, _) = count(&|x| -x, 0.0, 1.0, 0.5, 1e-6);
+        assert!((0.0..2e-6).contains(&x), "{x}");
+        // A bracket given upside down is the same bracket.
+        let (x, _) = count(&|x| -(x - 0.3) * (x - 0.3), 1.0, 0.0, 0.5, 1e-6);
+        assert!((x - 0.3).abs() < 1e-6, "{x}");
     }
 
     #[test]

@@ -188,19 +188,30 @@ fn compute() -> Golden {
 
     // The fidelity table (examples/fidelity_table.rs).
     let opts = fidelity_table_options();
-    // The components beyond the paper on the compressible 40 mL jump: gas heat exchange
-    // (tau = 2 s) and seal friction (200 N Coulomb + 100 N Stribeck excess).
-    let mut heat = compressible;
-    heat.accumulator.thermal_time_constant = 2.0;
-    let mut seal = compressible;
-    seal.cylinder.coulomb_friction = 200.0;
-    seal.cylinder.stribeck_friction = 100.0;
-    for (case, p) in [("gas_heat_2s", heat), ("seal_friction_200n", seal)] {
-        let s = simulate(&p, &opts).unwrap().summary;
+    // The components beyond the paper on the compressible 40 mL jump (the README's table,
+    // examples/components_table.rs): gas heat exchange at three time constants, seal
+    // friction with and without its Stribeck excess, against compressible oil alone.
+    let mut cases = vec![("compressible".to_string(), compressible)];
+    for tau in [0.5, 2.0, 10.0] {
+        let mut p = compressible;
+        p.accumulator.thermal_time_constant = tau;
+        cases.push((format!("heat_tau_{tau}s"), p));
+    }
+    for (fc, fst) in [(50.0, 0.0), (50.0, 25.0), (200.0, 0.0), (200.0, 100.0)] {
+        let mut p = compressible;
+        p.cylinder.coulomb_friction = fc;
+        p.cylinder.stribeck_friction = fst;
+        cases.push((format!("seal_{fc}n_{fst}n"), p));
+    }
+    for (case, p) in cases {
+        let r = simulate_with_baseline(&p, &opts).unwrap();
+        let s = &r.jump.summary;
         let k = format!("components.accumulator_40ml.{case}");
         g.num(format!("{k}.takeoff_velocity"), s.takeoff_velocity);
         g.num(format!("{k}.kinetic_energy"), s.kinetic_energy);
+        g.num(format!("{k}.work_amplification"), r.work_amplification);
         g.num(format!("{k}.gas_heat"), s.energy.gas_heat);
+        g.num(format!("{k}.gas_stored"), s.energy.gas_stored);
         g.num(format!("{k}.seal_friction"), s.energy.seal_friction);
         g.num(format!("{k}.energy_residual"), s.energy.residual);
         g.int(format!("{k}.steps"), s.steps);

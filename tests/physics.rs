@@ -630,8 +630,9 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
         let s = &j.summary;
         let from_pressure = vol - vol * (p0 / s.peak_gas_pressure).powf(1.0 / n);
         assert!(
-            // Rounding only (measured <= 1.6e-16).
-            rel(s.peak_oil_volume, from_pressure) < 2e-15,
+            // Rounding only: the oil is V0 - V_gas, so its error is a few ulp of V0, not
+            // of itself (measured 0.75 ulp of V0 at most: 3.6e-15 relative at 80 mL, n = 1).
+            (s.peak_oil_volume - from_pressure).abs() < 4.0 * f64::EPSILON * vol,
             "{vol} m^3: {} vs {from_pressure}",
             s.peak_oil_volume
         );

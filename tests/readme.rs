@@ -264,6 +264,58 @@ fn fidelity_table() -> String {
     out + "| paper's co-simulation | 1.144 m/s | 130.9 J | ~0.084 s | ~0.084 s |\n"
 }
 
+/// The components table: gas heat exchange and seal friction on the compressible 40 mL
+/// jump, and the compressible jump without either.
+fn components_table() -> String {
+    let k = |case: &str, q: &str| v(&format!("components.accumulator_40ml.{case}.{q}"));
+    let base = "compressible";
+    let mut out = format!(
+        "On the default 40 mL / 92.3 bar jump (compressible oil at its defaults, rtol 1e-8;\n\
+         amplification against the same model without accumulator, {:.4} without either effect,\n\
+         takeoff {:.5} m/s, {:.3} J):\n\n\
+         | case | takeoff (m/s) | kinetic (J) | amplification | booked (J) |\n\
+         |---|---|---|---|---|\n",
+        k(base, "work_amplification"),
+        k(base, "takeoff_velocity"),
+        k(base, "kinetic_energy"),
+    );
+    let row = |case: &str, label: String, booked: String| {
+        format!(
+            "| {label} | {:.5} | {:.3} | {:.4} | {booked} |\n",
+            k(case, "takeoff_velocity"),
+            k(case, "kinetic_energy"),
+            k(case, "work_amplification"),
+        )
+    };
+    for tau in [0.5, 2.0, 10.0] {
+        let case = format!("heat_tau_{tau}s");
+        out += &row(
+            &case,
+            format!("heat, tau = {tau} s"),
+            format!(
+                "{:.2} heat (gas {}{:.2})",
+                k(&case, "gas_heat"),
+                if tau == 0.5 { "ends at " } else { "" },
+                k(&case, "gas_stored")
+            ),
+        );
+    }
+    for (fc, fst) in [(50.0, 0.0), (50.0, 25.0), (200.0, 0.0), (200.0, 100.0)] {
+        let case = format!("seal_{fc}n_{fst}n");
+        let label = if fst == 0.0 {
+            format!("seal, F_c = {fc} N")
+        } else {
+            format!("seal, F_c = {fc} N + F_st = {fst} N")
+        };
+        out += &row(
+            &case,
+            label,
+            format!("{:.2} seal", k(&case, "seal_friction")),
+        );
+    }
+    out
+}
+
 fn golden_regions() -> Vec<Region> {
     vec![
         block("jump result", jump_result()),
@@ -277,6 +329,7 @@ fn golden_regions() -> Vec<Region> {
             five_hops_at_three_fidelities(),
         ),
         block("fidelity table", fidelity_table()),
+        block("components table", components_table()),
     ]
 }
 

@@ -36,7 +36,7 @@ impl Accumulator {
     /// P_gas(V_gas) from eq. 9 (Pa).
     #[inline]
     pub fn gas_pressure(&self, gas_volume: f64) -> f64 {
-        self.precharge * (self.volume / gas_volume).powf(self.polytropic_index)
+        self.precharge * super::pow_pos(self.volume / gas_volume, self.polytropic_index)
     }
 
     /// Gas volume at pressure `p` (Pa) on the same polytrope (m^3), for p >= P0.

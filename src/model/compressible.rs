@@ -102,7 +102,7 @@ impl Oil {
             return self.bulk_modulus;
         }
         let p_abs = p + P_ATM;
-        let r = self.air_ratio * (P_ATM / p_abs).powf(1.0 / self.air_index);
+        let r = self.air_ratio * super::pow_pos(P_ATM / p_abs, 1.0 / self.air_index);
         (1.0 + r) / (1.0 / self.bulk_modulus + r / (self.air_index * p_abs))
     }
 
@@ -118,7 +118,7 @@ impl Oil {
         }
         let n = self.air_index;
         let p_abs = p + P_ATM;
-        let r = self.air_ratio * (P_ATM / p_abs).powf(1.0 / n);
+        let r = self.air_ratio * super::pow_pos(P_ATM / p_abs, 1.0 / n);
         let d = 1.0 / self.bulk_modulus + r / (n * p_abs);
         let dr = -r / (n * p_abs);
         let dd = -r * (1.0 + n) / (n * n * p_abs * p_abs);

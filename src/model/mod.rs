@@ -18,3 +18,11 @@ pub use load::Load;
 pub use seal_friction::SealFriction;
 pub use system::{AccumulatorMode, Actuator, Outputs, State};
 pub use valve::ServoValve;
+
+/// x^y for x > 0 as exp(y*ln x): within about |y*ln x| ulp of `powf` (below 1e-15 relative
+/// for the gas and air laws' ratios), at about two thirds of its cost. The polytropes
+/// (eq. 9, the entrained air's) are the models' most frequent transcendental calls.
+#[inline]
+pub fn pow_pos(x: f64, y: f64) -> f64 {
+    (y * x.ln()).exp()
+}

@@ -914,26 +914,30 @@ mod tests {
     use crate::fidelity::FidelityParams;
 
     /// The leg's analytic Jacobian against central differences of its right-hand side,
-    /// in every phase, held and free, with and without spool, gas heat exchange and seal
-    /// friction, inside and outside the position loop's limits.
+    /// in every phase, held and free, with and without spool, gas heat exchange, seal
+    /// friction and the accumulator's inlet throttle, inside and outside the position
+    /// loop's limits.
     #[test]
     fn jacobian_matches_finite_differences() {
         let leg = LegParams {
             orientation: Orientation::Vertical,
             ..LegParams::default()
         };
-        for (spool, heat, seal) in [
-            (false, false, false),
-            (true, false, false),
-            (false, true, true),
-            (true, true, false),
-            (true, false, true),
+        for (spool, heat, seal, throttle) in [
+            (false, false, false, false),
+            (true, false, false, false),
+            (false, true, true, false),
+            (true, true, false, false),
+            (true, false, true, false),
+            (false, false, false, true),
+            (true, true, true, true),
         ] {
             let mut p = ActuatorParams {
                 fidelity: FidelityParams::compressible(),
                 ..ActuatorParams::default()
             };
             p.fidelity.spool.enabled = spool;
+            p.fidelity.accumulator_throttle.enabled = throttle;
             p.fidelity.compressibility.air_fraction = 0.005;
             if heat {
                 p.accumulator.thermal_time_constant = 0.7;
@@ -988,7 +992,8 @@ mod tests {
                             let scale = fd[r].abs().max(j[(r, col)].abs());
                             assert!(
                                 (fd[r] - j[(r, col)]).abs() <= 1e-5 * scale + noise,
-                                "spool {spool}, heat {heat}, seal {seal}, {mode:?} {phase:?} \
+                                "spool {spool}, heat {heat}, seal {seal}, throttle {throttle}, \
+                                 {mode:?} {phase:?} \
                                  {lock:?} {cmd:?}: \
                                  d f[{r}]/d y[{col}] = {} (FD {})",
                                 j[(r, col)],

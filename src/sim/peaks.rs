@@ -1,6 +1,8 @@
 //! Peaks on the dense output: the one place maxima are found, so they do not depend on
 //! whether (or how finely) a trace is sampled.
 
+use std::cell::Cell;
+
 use nalgebra::SVector;
 
 use super::model::{peak, Peaks};
@@ -10,12 +12,12 @@ use crate::integrator::DenseStep;
 ///
 /// A maximum inside the step shows as a midpoint above both ends, or as an end whose
 /// value rises on the way in (a maximum between that end and the midpoint, which the
-/// midpoint alone misses). Golden-section search locates it on that half of the step (or
-/// on the whole step when the midpoint is highest), to 1e-4 of the step. The slope at an
-/// end is only probed when that end is at or above the peak so far: a maximum near the
-/// end of a step must then be the new peak. Every point evaluated also raises all the
-/// other slots. `qa` (if known) and `qb` are the quantities at the step's start and at
-/// `t_end`.
+/// midpoint alone misses). Brent's parabolic search locates it on that half of the step
+/// (or on the whole step when the midpoint is highest), to 1e-4 of the step, starting from
+/// the point already evaluated there. The slope at an end is only probed when that end is
+/// at or above the peak so far: a maximum near the end of a step must then be the new
+/// peak. Every point evaluated raises all the slots. `qa` (if known) and `qb` are the
+/// quantities at the step's start and at `t_end`.
 pub fn search_step<const N: usize, S: DenseStep<N>>(
     step: &S,
     t_end: f64,
@@ -24,11 +26,19 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
     qb: Peaks,
     q: impl Fn(&SVector<f64, N>) -> Peaks,
 ) {
-    let at = |t: f64| q(&step.eval(t));
+    let seen = Cell::new(*peaks);
+    let at = |t: f64| {
+        let v = q(&step.eval(t));
+        let mut p = seen.get();
+        raise(&mut p, &v);
+        seen.set(p);
+        v
+    };
     let (a, b) = (step.t0(), t_end);
+    let m = 0.5 * (a + b);
     let eps = 1e-6 * (b - a);
     let qa = qa.unwrap_or_else(|| q(step.y0()));
-    let qm = at(0.5 * (a + b));
+    let qm = at(m);
     let so_far = *peaks;
     let (mut qa_in, mut qb_in) = (None, None);
     // Slots searched so far with their bracket: a slot with the same values at the three
@@ -36,27 +46,28 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
     // and the point found for it has raised this slot too.
     let mut searched: [Option<(f64, f64, [f64; 3])>; peak::COUNT] = [None; peak::COUNT];
     for k in 0..peak::COUNT {
+        // The bracket and the evaluated point inside it to start from.
         let bracket = if qm[k] > qa[k].max(qb[k]) {
-            Some((a, b))
+            Some((a, b, m, qm[k]))
         } else if qb[k] > qa[k] && qb[k] >= so_far[k] {
             let q_in = *qb_in.get_or_insert_with(|| at(b - eps));
-            (q_in[k] > qb[k]).then_some((0.5 * (a + b), b))
+            (q_in[k] > qb[k]).then_some((m, b, b - eps, q_in[k]))
         } else if qa[k] > qb[k] && qa[k] >= so_far[k] {
             let q_in = *qa_in.get_or_insert_with(|| at(a + eps));
-            (q_in[k] > qa[k]).then_some((a, 0.5 * (a + b)))
+            (q_in[k] > qa[k]).then_some((a, m, a + eps, q_in[k]))
         } else {
             None
         };
-        if let Some((lo, hi)) = bracket {
+        if let Some((lo, hi, x0, f0)) = bracket {
             let key = (lo, hi, [qa[k], qm[k], qb[k]]);
             if searched[..k].contains(&Some(key)) {
                 continue;
             }
             searched[k] = Some(key);
-            let tp = crate::search::golden_max(|tt| at(tt)[k], lo, hi, 1e-4 * (b - a));
-            raise(peaks, &at(tp));
+            crate::search::brent_max(|tt| at(tt)[k], lo, hi, x0, f0, 1e-4 * (b - a));
         }
     }
+    *peaks = seen.get();
 }
 
 /// Raises `peaks` to the quantities at one point.
