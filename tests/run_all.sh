@@ -7,6 +7,8 @@
 #   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, and
 #      the scipy reference in tests/reference/ against hopper_sim. HOPPER_REQUIRE_ROS=1 makes
 #      any skip, xfail or missing module a failure (tests/conftest.py).
+#   5. a 1-minute soak (tests/soak.py): back-to-back jumps at 1 kHz with recording on,
+#      nothing lost, the bag holding what was published.
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -41,3 +43,6 @@ cargo build --locked --release --bins
 source launch_scripts/ros_env.sh
 export HOPPER_REQUIRE_ROS=1
 python -m pytest tests -q -p no:cacheprovider "$@"
+
+step "soak, 1 minute"
+python tests/soak.py --minutes 1

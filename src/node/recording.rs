@@ -382,8 +382,10 @@ impl Recorder {
             notes.extend(self.close(&mut st));
             st.bags_done += 1;
         } else if let Some(s) = st.session.as_mut() {
-            // A jump is a natural point to make the bag durable.
-            if let Err(e) = s.bag.flush() {
+            // A jump is a natural point to make the bag durable, at most once per
+            // flush interval: a flush per jump (5 a second back to back) gave the MCAP
+            // summary a chunk index entry per jump, +1.6 MiB per hour (tests/soak.py).
+            if let Err(e) = s.bag.flush_if_due() {
                 notes.push(self.stop(&mut st, e));
             }
         }

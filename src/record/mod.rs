@@ -226,7 +226,9 @@ pub struct BagOptions {
     /// `ros_distro` in the metadata.
     pub ros_distro: String,
     /// Finish the open chunk, flush and rewrite metadata.yaml at least this often while
-    /// messages arrive, so a crash loses at most about this much.
+    /// messages arrive, so a crash loses at most about this much. Each flush ends a chunk,
+    /// and the MCAP summary keeps an index entry per chunk (about 0.2 kB) in memory until
+    /// the bag closes: at 2 s that is at most 0.4 MiB per hour of recording.
     pub flush_interval: Duration,
     /// Target uncompressed chunk size (bytes).
     pub chunk_size: u64,
@@ -238,7 +240,7 @@ impl Default for BagOptions {
     fn default() -> Self {
         BagOptions {
             ros_distro: std::env::var("ROS_DISTRO").unwrap_or_else(|_| "kilted".into()),
-            flush_interval: Duration::from_millis(500),
+            flush_interval: Duration::from_secs(2),
             chunk_size: 768 * 1024,
             custom_data: BTreeMap::new(),
         }
@@ -494,6 +496,11 @@ impl BagWriter {
         self.count += 1;
         self.first_ns = Some(self.first_ns.map_or(time_ns, |f| f.min(time_ns)));
         self.last_ns = self.last_ns.max(time_ns);
+        self.flush_if_due()
+    }
+
+    /// [`BagWriter::flush`] if the last one is `flush_interval` old.
+    pub fn flush_if_due(&mut self) -> Result<(), RecordError> {
         if self.last_flush.elapsed() >= self.options.flush_interval {
             self.flush()?;
         }

@@ -257,6 +257,39 @@ fn periodic_flush_leaves_a_recoverable_prefix() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A due flush waits for the interval, however often it is asked for (the node asks at
+/// every jump): each flush closes a chunk, which leaves an index entry in memory until
+/// the bag closes. metadata.yaml counts what the last flush made durable.
+#[test]
+fn flush_if_due_waits_for_the_interval() {
+    let flushed = |dir: &Path| {
+        let text = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+        let meta: MetadataFile = serde_yaml_ng::from_str(&text).unwrap();
+        meta.rosbag2_bagfile_information.message_count
+    };
+    for (interval, durable) in [(Duration::from_secs(3600), 0), (Duration::ZERO, 10)] {
+        let dir = tmp_dir("due");
+        let opts = BagOptions {
+            flush_interval: interval,
+            ..Default::default()
+        };
+        let mut bag = BagWriter::create(&dir, opts).unwrap();
+        let ch = bag
+            .add_topic("/a", "hopper_actuator/msg/Flows", &[])
+            .unwrap();
+        for k in 0..10 {
+            bag.write(ch, 100 + k, &payload(1, 8)).unwrap();
+            bag.flush_if_due().unwrap();
+        }
+        assert_eq!(flushed(&dir), durable, "interval {interval:?}");
+        bag.flush().unwrap();
+        assert_eq!(flushed(&dir), 10);
+        bag.finish().unwrap();
+        assert_eq!(read_bag(&dir).unwrap().messages.len(), 10);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
 #[test]
 fn refusals_are_errors_not_panics() {
     // Under a file, and in /proc: cannot create.
