@@ -440,6 +440,14 @@ impl Settings {
         Ok(())
     }
 
+    /// Sets one named setting after its type and range check only, without the
+    /// cross-field checks of [`Settings::validate`] (a client that sets values one at a
+    /// time, as an FMI importer does, validates the whole once it has set them all).
+    pub fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), String> {
+        let p = spec(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
+        p.apply(self, value)
+    }
+
     /// The settings that `changes` would give, or why they are refused.
     pub fn with_changes(&self, changes: &[(String, ParamValue)]) -> Result<Settings, String> {
         let mut next = self.clone();

@@ -4,8 +4,9 @@
 #      (launch_scripts/setup_ros_env.sh; uses a sourced ROS 2 install if ROS_DISTRO is set),
 #   2. cargo fmt --check and cargo clippy -D warnings,
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests),
-#   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, and
-#      the scipy reference in tests/reference/ against hopper_sim. HOPPER_REQUIRE_ROS=1 makes
+#   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, the
+#      scipy reference in tests/reference/ against hopper_sim, and the FMUs (built by
+#      launch_scripts/build_fmu.sh) through FMPy in tests/test_fmu.py. HOPPER_REQUIRE_ROS=1 makes
 #      any skip, xfail or missing module a failure (tests/conftest.py).
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
@@ -30,10 +31,13 @@ bash launch_scripts/setup_ros_env.sh
 
 step "format and lint"
 cargo fmt --all -- --check
-cargo clippy --locked --all-targets -- -D warnings
+cargo clippy --locked --workspace --all-targets -- -D warnings
 
 step "cargo test"
-cargo test --locked --release
+cargo test --locked --release --workspace
+
+step "the FMUs (target/fmu/, for tests/test_fmu.py)"
+bash launch_scripts/build_fmu.sh
 
 step "rclpy integration tests"
 cargo build --locked --release --bins

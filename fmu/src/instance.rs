@@ -1,0 +1,695 @@
+//! One FMU instance: the FMI 3.0 co-simulation state machine around the engine
+//! ([`hopper_actuator::sim::Simulation`]), in plain Rust (the C ABI in [`crate::abi`] only
+//! converts). Every refusal is an `Err` with the reason, which the ABI logs and turns
+//! into `fmi3Error`; a refused value changes nothing.
+
+use hopper_actuator::config::{ParamValue, Settings};
+use hopper_actuator::integrator::{Dopri5, Rosenbrock};
+use hopper_actuator::model::AccumulatorMode;
+use hopper_actuator::sim::compressible::{self, CompressibleLeg};
+use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport};
+use hopper_actuator::sim::outcome::EnergyAudit;
+use hopper_actuator::sim::paper::{self, PaperLeg};
+use hopper_actuator::sim::{SimError, SimOptions, Simulation, Status};
+
+use crate::force::{self, ForceElement};
+use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
+
+type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+type CSim = Simulation<
+    CompressibleLeg,
+    Rosenbrock<{ compressible::N }, { compressible::ND }>,
+    { compressible::N },
+    { compressible::K },
+>;
+type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;
+
+/// The engine of a variant: the paper model or, with any `fidelity.*` effect, the
+/// compressible one (variant 1), or the force element (variant 2).
+#[derive(Debug, Clone)]
+enum Engine {
+    Paper(Box<PSim>),
+    Compressible(Box<CSim>),
+    Force(Box<FSim>),
+}
+
+/// The FMI states an instance can be in (FMI 3.0 section 4.3 for co-simulation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Instantiated,
+    Configuration,
+    Initialization,
+    Step,
+    Terminated,
+    /// A doStep failed: only reset, setFMUState and freeInstance help.
+    Failed,
+}
+
+/// The input values (u, x, v).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inputs {
+    pub u: f64,
+    pub x: f64,
+    pub v: f64,
+}
+
+/// One doStep as it was called, for [`Instance::serialize`]: the engine replays them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StepCall {
+    t: f64,
+    h: f64,
+    inputs: Inputs,
+}
+
+#[derive(Debug, Clone)]
+pub struct Instance {
+    pub variant: Variant,
+    pub mode: Mode,
+    vars: Vec<Var>,
+    settings: Settings,
+    inputs: Inputs,
+    time: f64,
+    engine: Option<Engine>,
+    /// The push's end (variant 1), once it happened.
+    takeoff: Option<HopResult>,
+    /// Variant 1's outputs frozen at the push's end.
+    frozen: Option<Vec<f64>>,
+    steps: Vec<StepCall>,
+    /// Wall-clock time spent in doStep (s) and doStep calls, for the speed report.
+    pub step_seconds: f64,
+    pub step_calls: u64,
+}
+
+fn sim_err(e: SimError) -> String {
+    e.to_string()
+}
+
+impl Instance {
+    pub fn new(variant: Variant) -> Self {
+        let vars = variables(variant);
+        let mut settings = Settings::default();
+        for v in &vars {
+            if let (Role::Param(p), Some(s)) = (v.role, v.start) {
+                let value = match v.ty {
+                    Type::Float64 => ParamValue::Double(s),
+                    Type::Boolean => ParamValue::Bool(s != 0.0),
+                };
+                settings
+                    .set_one(p.name, &value)
+                    .expect("start values are in range");
+            }
+        }
+        let start = |which| {
+            vars.iter()
+                .find(|v| matches!(v.role, Role::Input(i) if i == which))
+                .and_then(|v| v.start)
+                .unwrap_or(0.0)
+        };
+        let inputs = Inputs {
+            u: start(Input::Opening),
+            x: start(Input::Position),
+            v: start(Input::Velocity),
+        };
+        Instance {
+            variant,
+            mode: Mode::Instantiated,
+            vars,
+            settings,
+            inputs,
+            time: 0.0,
+            engine: None,
+            takeoff: None,
+            frozen: None,
+            steps: Vec::new(),
+            step_seconds: 0.0,
+            step_calls: 0,
+        }
+    }
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    fn var(&self, vr: u32, ty: Type) -> Result<&Var, String> {
+        let v = self
+            .vars
+            .iter()
+            .find(|v| v.vr == vr)
+            .ok_or_else(|| format!("no variable has value reference {vr}"))?;
+        if v.ty != ty {
+            return Err(format!("{} is a {:?} variable, not {:?}", v.name, v.ty, ty));
+        }
+        Ok(v)
+    }
+
+    // ------------------------------------------------------------------ state machine
+
+    pub fn enter_configuration_mode(&mut self) -> Result<(), String> {
+        self.expect(&[Mode::Instantiated], "enterConfigurationMode")?;
+        self.mode = Mode::Configuration;
+        Ok(())
+    }
+
+    pub fn exit_configuration_mode(&mut self) -> Result<(), String> {
+        self.expect(&[Mode::Configuration], "exitConfigurationMode")?;
+        self.mode = Mode::Instantiated;
+        Ok(())
+    }
+
+    pub fn enter_initialization_mode(&mut self, start_time: f64) -> Result<(), String> {
+        self.expect(&[Mode::Instantiated], "enterInitializationMode")?;
+        if start_time != 0.0 {
+            return Err(format!(
+                "the jump starts at rest at t = 0; startTime = {start_time} s is not supported"
+            ));
+        }
+        self.mode = Mode::Initialization;
+        Ok(())
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<(), String> {
+        self.expect(&[Mode::Initialization], "exitInitializationMode")?;
+        self.build()?;
+        self.mode = Mode::Step;
+        Ok(())
+    }
+
+    pub fn terminate(&mut self) -> Result<(), String> {
+        self.expect(&[Mode::Step, Mode::Failed], "terminate")?;
+        self.mode = Mode::Terminated;
+        Ok(())
+    }
+
+    /// Back to the state right after instantiation, every value at its start value.
+    pub fn reset(&mut self) {
+        *self = Instance::new(self.variant);
+    }
+
+    fn expect(&self, allowed: &[Mode], call: &str) -> Result<(), String> {
+        if allowed.contains(&self.mode) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{call} is not allowed in state {:?} (allowed in {allowed:?})",
+                self.mode
+            ))
+        }
+    }
+
+    /// The engine for the current settings and inputs, at t = 0.
+    fn build(&mut self) -> Result<(), String> {
+        if self.engine.is_some() {
+            return Ok(());
+        }
+        let s = &self.settings;
+        s.validate()?;
+        let p = &s.actuator;
+        let o = SimOptions::default();
+        let u = self.inputs.u;
+        let leg = LegParams::default();
+        let engine = match self.variant {
+            Variant::Load if p.needs_compressible_model() => {
+                p.fidelity.check()?;
+                // The push opening only seeds the controller; the input overrides it.
+                let model = CompressibleLeg::new(p, &leg, 1, 1.0).map_err(sim_err)?;
+                let (y, ctx) = model.initial(None);
+                let stepper = model.stepper(o.stiff_rtol, o.max_step);
+                let mut sim = Simulation::new(model, y, ctx, stepper, None);
+                sim.set_valve(Some(u));
+                Engine::Compressible(Box::new(sim))
+            }
+            Variant::Load => {
+                let model = PaperLeg::new(p, &leg, 1, 1.0);
+                let (y, ctx, _) = model.initial(None);
+                let stepper = model.stepper(o.rtol, o.max_step);
+                let mut sim = Simulation::new(model, y, ctx, stepper, None);
+                sim.set_valve(Some(u));
+                Engine::Paper(Box::new(sim))
+            }
+            Variant::Force => {
+                p.check_physical()?;
+                let model = ForceElement::new(p);
+                let (y, mut ctx) = model.initial(u);
+                model.set_kinematics(&y, &mut ctx, self.inputs.x, self.inputs.v);
+                let stepper = Dopri5::new(
+                    hopper_actuator::integrator::Tolerances {
+                        rtol: o.rtol,
+                        atol: force_atol(&model, o.rtol),
+                    },
+                    o.max_step,
+                );
+                Engine::Force(Box::new(Simulation::new(model, y, ctx, stepper, None)))
+            }
+        };
+        self.engine = Some(engine);
+        Ok(())
+    }
+
+    // ------------------------------------------------------------------ values
+
+    /// Float64 values by value reference.
+    pub fn get_f64(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), String> {
+        self.get(vrs, out, Type::Float64)
+    }
+
+    pub fn get_bool(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), String> {
+        let mut v = vec![0.0; vrs.len()];
+        self.get(vrs, &mut v, Type::Boolean)?;
+        for (o, x) in out.iter_mut().zip(v) {
+            *o = x != 0.0;
+        }
+        Ok(())
+    }
+
+    fn get(&mut self, vrs: &[u32], out: &mut [f64], ty: Type) -> Result<(), String> {
+        if out.len() != vrs.len() {
+            return Err(format!(
+                "{} values for {} value references",
+                out.len(),
+                vrs.len()
+            ));
+        }
+        let mut outputs: Option<Vec<f64>> = None;
+        for (k, &vr) in vrs.iter().enumerate() {
+            let role = self.var(vr, ty)?.role;
+            out[k] = match role {
+                Role::Time => self.time,
+                Role::Input(Input::Opening) => self.inputs.u,
+                Role::Input(Input::Position) => self.inputs.x,
+                Role::Input(Input::Velocity) => self.inputs.v,
+                Role::Param(p) => match p.get(&self.settings) {
+                    ParamValue::Double(d) => d,
+                    ParamValue::Bool(b) => f64::from(u8::from(b)),
+                    other => return Err(format!("{} is {other}, not a number", p.name)),
+                },
+                Role::Output(i) => {
+                    if outputs.is_none() {
+                        self.expect(
+                            &[Mode::Initialization, Mode::Step, Mode::Terminated],
+                            "getting an output",
+                        )?;
+                        outputs = Some(self.outputs()?);
+                    }
+                    outputs.as_ref().expect("computed above")[i]
+                }
+            };
+        }
+        Ok(())
+    }
+
+    pub fn set_f64(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        self.set(vrs, values, Type::Float64)
+    }
+
+    pub fn set_bool(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), String> {
+        let v: Vec<f64> = values.iter().map(|&b| f64::from(u8::from(b))).collect();
+        self.set(vrs, &v, Type::Boolean)
+    }
+
+    /// Sets all values or none.
+    fn set(&mut self, vrs: &[u32], values: &[f64], ty: Type) -> Result<(), String> {
+        if values.len() != vrs.len() {
+            return Err(format!(
+                "{} values for {} value references",
+                values.len(),
+                vrs.len()
+            ));
+        }
+        // All or none: a refused value puts back what the earlier ones changed.
+        // (An engine dropped on the way is built again when next needed.)
+        let (settings, inputs) = (self.settings.clone(), self.inputs);
+        for (&vr, &x) in vrs.iter().zip(values) {
+            if let Err(e) = self.set_one(vr, x, ty) {
+                self.settings = settings;
+                self.inputs = inputs;
+                return Err(e);
+            }
+        }
+        if self.settings != settings {
+            // A parameter set during initialization: the engine is built anew.
+            self.engine = None;
+        }
+        Ok(())
+    }
+
+    fn set_one(&mut self, vr: u32, x: f64, ty: Type) -> Result<(), String> {
+        let var = self.var(vr, ty)?.clone();
+        let allowed: &[Mode] = match var.causality {
+            Causality::Independent => return Err("time cannot be set".into()),
+            Causality::Output => return Err(format!("{} is an output", var.name)),
+            Causality::Structural => &[Mode::Instantiated, Mode::Configuration],
+            Causality::Parameter => &[Mode::Instantiated, Mode::Initialization],
+            Causality::Input => &[Mode::Instantiated, Mode::Initialization, Mode::Step],
+        };
+        self.expect(allowed, &format!("setting {}", var.name))?;
+        match var.role {
+            Role::Param(p) => {
+                let value = match ty {
+                    Type::Float64 => ParamValue::Double(x),
+                    Type::Boolean => ParamValue::Bool(x != 0.0),
+                };
+                self.settings.set_one(p.name, &value)
+            }
+            Role::Input(which) => {
+                if !(x.is_finite() && x >= var.min && x <= var.max) {
+                    return Err(format!(
+                        "input {} = {x} {} is out of range [{}, {}]",
+                        var.name, var.unit, var.min, var.max
+                    ));
+                }
+                if which == Input::Position && x > self.settings.actuator.cylinder.stroke {
+                    return Err(format!(
+                        "input x = {x} m is beyond cylinder.stroke = {} m",
+                        self.settings.actuator.cylinder.stroke
+                    ));
+                }
+                match which {
+                    Input::Opening => self.inputs.u = x,
+                    Input::Position => self.inputs.x = x,
+                    Input::Velocity => self.inputs.v = x,
+                }
+                if self.mode == Mode::Initialization {
+                    self.engine = None;
+                }
+                Ok(())
+            }
+            Role::Time | Role::Output(_) => unreachable!("refused above"),
+        }
+    }
+
+    // ------------------------------------------------------------------ stepping
+
+    /// doStep from `t` by `h`: the engine advances to t + h with the inputs held, its
+    /// events located inside the step. Returns whether the push has ended (variant 1).
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<bool, String> {
+        self.expect(&[Mode::Step], "doStep")?;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("communication step size must be > 0, got {h} s"));
+        }
+        if (t - self.time).abs() > 1e-9 * self.time.abs().max(1.0) {
+            return Err(format!(
+                "currentCommunicationPoint {t} s is not the FMU's time {} s",
+                self.time
+            ));
+        }
+        let call = StepCall {
+            t,
+            h,
+            inputs: self.inputs,
+        };
+        match self.advance(t + h) {
+            Ok(()) => {
+                self.steps.push(call);
+                Ok(self.takeoff.is_some())
+            }
+            Err(e) => {
+                self.mode = Mode::Failed;
+                Err(e)
+            }
+        }
+    }
+
+    /// Hands the inputs to the engine (the valve command, and variant 2's kinematics),
+    /// where they changed: outputs with direct feedthrough see them at once, and the next
+    /// doStep holds them.
+    fn apply_inputs(&mut self) -> Result<(), String> {
+        self.build()?;
+        let Inputs { u, x, v } = self.inputs;
+        match self.engine.as_mut().expect("built") {
+            Engine::Paper(sim) => sim.set_valve(Some(u)),
+            Engine::Compressible(sim) => sim.set_valve(Some(u)),
+            Engine::Force(sim) => {
+                let (m, y, ctx) = (*sim.model(), *sim.state(), sim.ctx());
+                if (ctx.x, ctx.v) != (x, v) {
+                    sim.edit(|_, _, ctx| m.set_kinematics(&y, ctx, x, v));
+                }
+                sim.set_valve(Some(u));
+            }
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, t1: f64) -> Result<(), String> {
+        self.apply_inputs()?;
+        let u = self.inputs.u;
+        let reports = match self.engine.as_mut().expect("built") {
+            Engine::Paper(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
+            Engine::Compressible(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
+            Engine::Force(sim) => {
+                let (status, _) = sim.advance_to(t1, Some(u)).map_err(sim_err)?;
+                debug_assert_eq!(status, Status::Reached);
+                Vec::new()
+            }
+        };
+        self.time = t1;
+        if self.takeoff.is_none() {
+            if let Some(h) = reports.iter().find_map(|r| match r {
+                LegReport::HopDone(h) => Some(*h),
+                _ => None,
+            }) {
+                self.takeoff = Some(h);
+                self.frozen = Some(self.outputs()?);
+            }
+        }
+        Ok(())
+    }
+
+    // ------------------------------------------------------------------ outputs
+
+    /// The output vector of the variant (booleans 0/1).
+    pub fn outputs(&mut self) -> Result<Vec<f64>, String> {
+        if let Some(f) = &self.frozen {
+            return Ok(f.clone());
+        }
+        self.apply_inputs()?;
+        let engine = self.engine.as_ref().expect("built");
+        let takeoff = self.takeoff;
+        let values = match engine {
+            Engine::Paper(sim) => {
+                let o = sim.outputs().o;
+                let (e, _) = sim.model().energy(sim.state(), sim.ctx());
+                load_values(&sim.sample_now().sample, o.supply_power, e, takeoff)
+            }
+            Engine::Compressible(sim) => {
+                let o = sim.outputs();
+                let (e, _) = sim.model().energy(sim.state(), sim.ctx());
+                load_values(&sim.sample_now().sample, o.supply_power, e, takeoff)
+            }
+            Engine::Force(sim) => {
+                let (o, y, m) = (sim.outputs(), sim.state(), sim.model());
+                let [supply, tank, throttling] = ForceElement::energies(y);
+                Values {
+                    force: o.force,
+                    p_a: o.p_a,
+                    p_b: o.p_b,
+                    p_gas: o.p_gas,
+                    q_valve: o.q_v,
+                    q_accumulator: o.q_c,
+                    q_a: o.q_a,
+                    q_b: o.q_b,
+                    gas_volume: if m.sys.accumulator.is_some() {
+                        y[0]
+                    } else {
+                        0.0
+                    },
+                    supply_power: o.supply_power,
+                    energy: EnergyAudit {
+                        supply,
+                        tank,
+                        throttling,
+                        gas_stored: m.gas_energy(y),
+                        ..EnergyAudit::default()
+                    },
+                    holding: sim.ctx().mode == AccumulatorMode::Holding,
+                    ..Values::default()
+                }
+            }
+        };
+        Ok(self
+            .variant
+            .outputs()
+            .iter()
+            .map(|o| (o.get)(&values))
+            .collect())
+    }
+
+    // ------------------------------------------------------------------ FMU state
+
+    /// The serialized FMU state: the settings, the inputs and the doStep calls so far,
+    /// which [`Instance::deserialize`] replays (the engine is deterministic, so the
+    /// replay is bit-identical).
+    pub fn serialize(&self) -> Vec<u8> {
+        let mut b = Vec::new();
+        b.extend_from_slice(MAGIC);
+        b.push(self.variant.code());
+        b.push(match self.mode {
+            Mode::Instantiated | Mode::Configuration => 0,
+            Mode::Initialization => 1,
+            Mode::Step | Mode::Failed => 2,
+            Mode::Terminated => 3,
+        });
+        let params: Vec<&Var> = self.params().collect();
+        let mut f = |x: f64| b.extend_from_slice(&x.to_le_bytes());
+        for v in &params {
+            let Role::Param(p) = v.role else {
+                unreachable!()
+            };
+            f(match p.get(&self.settings) {
+                ParamValue::Double(d) => d,
+                ParamValue::Bool(x) => f64::from(u8::from(x)),
+                _ => 0.0,
+            });
+        }
+        for x in [self.inputs.u, self.inputs.x, self.inputs.v] {
+            f(x);
+        }
+        f(self.steps.len() as f64);
+        for s in &self.steps {
+            for x in [s.t, s.h, s.inputs.u, s.inputs.x, s.inputs.v] {
+                f(x);
+            }
+        }
+        b
+    }
+
+    fn params(&self) -> impl Iterator<Item = &Var> {
+        self.vars
+            .iter()
+            .filter(|v| matches!(v.role, Role::Param(_)))
+    }
+
+    pub fn deserialize(variant: Variant, bytes: &[u8]) -> Result<Instance, String> {
+        let bad = |why: &str| format!("not a serialized state of this FMU: {why}");
+        if bytes.len() < MAGIC.len() + 2 || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(bad("wrong header"));
+        }
+        if bytes[MAGIC.len()] != variant.code() {
+            return Err(bad("made by the other variant"));
+        }
+        let mode = bytes[MAGIC.len() + 1];
+        let mut rest = bytes[MAGIC.len() + 2..].chunks_exact(8);
+        let mut next = || -> Result<f64, String> {
+            rest.next()
+                .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .ok_or_else(|| bad("too short"))
+        };
+        let mut inst = Instance::new(variant);
+        let params: Vec<(u32, Type)> = inst.params().map(|v| (v.vr, v.ty)).collect();
+        for (vr, ty) in params {
+            let x = next()?;
+            inst.set_one(vr, x, ty)?;
+        }
+        let inputs = Inputs {
+            u: next()?,
+            x: next()?,
+            v: next()?,
+        };
+        let n = next()? as usize;
+        if mode >= 1 {
+            inst.mode = Mode::Initialization;
+        }
+        if mode >= 2 {
+            for _ in 0..n {
+                let (t, h) = (next()?, next()?);
+                inst.inputs = Inputs {
+                    u: next()?,
+                    x: next()?,
+                    v: next()?,
+                };
+                if inst.mode == Mode::Initialization {
+                    inst.exit_initialization_mode()?;
+                }
+                inst.do_step(t, h)?;
+            }
+            if inst.mode == Mode::Initialization {
+                inst.inputs = inputs;
+                inst.exit_initialization_mode()?;
+            }
+        }
+        inst.inputs = inputs;
+        if mode == 3 {
+            inst.mode = Mode::Terminated;
+        }
+        Ok(inst)
+    }
+}
+
+const MAGIC: &[u8; 8] = b"HAFMU\x01\x00\x00";
+
+/// Absolute tolerances of the force element's states from the problem's scales.
+fn force_atol(m: &ForceElement, rtol: f64) -> force::State {
+    let sys = &m.sys;
+    let e = sys.supply_pressure * sys.cylinder.area_a * sys.cylinder.stroke;
+    let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
+    force::State::from_column_slice(&[vol, e, e, e]) * rtol
+}
+
+/// Variant 1's values from a trace sample. After the push's end the load has left: its
+/// velocity is the takeoff velocity.
+fn load_values(
+    s: &hopper_actuator::Sample,
+    supply_power: f64,
+    energy: EnergyAudit,
+    takeoff: Option<HopResult>,
+) -> Values {
+    let (position, velocity, acceleration) = match &takeoff {
+        Some(h) => (h.takeoff_extension, h.takeoff_velocity, 0.0),
+        None => (s.position, s.velocity, s.acceleration),
+    };
+    Values {
+        position,
+        velocity,
+        acceleration,
+        force: s.force,
+        p_a: s.p_a,
+        p_b: s.p_b,
+        p_gas: s.p_gas,
+        q_valve: s.q_valve,
+        q_accumulator: s.q_accumulator,
+        q_a: s.q_a,
+        q_b: s.q_b,
+        gas_volume: s.gas_volume,
+        supply_power,
+        energy,
+        takeoff,
+        holding: s.accumulator_holding,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn output(inst: &mut Instance, name: &str) -> f64 {
+        let i = inst.variant.outputs().iter().position(|o| o.name == name);
+        inst.outputs().unwrap()[i.expect(name)]
+    }
+
+    #[test]
+    fn outputs_at_rest_are_the_precharged_accumulator() {
+        for variant in Variant::ALL {
+            let mut a = Instance::new(variant);
+            a.enter_initialization_mode(0.0).unwrap();
+            assert_eq!(output(&mut a, "gas_volume"), 40e-6);
+            assert_eq!(output(&mut a, "p_gas"), 92.3e5);
+            assert_eq!(output(&mut a, "energy.supply"), 0.0);
+        }
+        let mut a = Instance::new(Variant::Load);
+        a.enter_initialization_mode(0.0).unwrap();
+        assert_eq!(output(&mut a, "pushing"), 1.0);
+        assert_eq!(output(&mut a, "takeoff_velocity"), 0.0);
+    }
+
+    #[test]
+    fn a_refused_batch_changes_nothing() {
+        let mut a = Instance::new(Variant::Load);
+        let vr = |name: &str| a.vars.iter().find(|v| v.name == name).unwrap().vr;
+        let (mass, stroke) = (vr("load.mass"), vr("cylinder.stroke"));
+        let before = a.settings.clone();
+        let e = a.set_f64(&[mass, stroke], &[100.0, 5.0]).unwrap_err();
+        assert!(e.contains("cylinder.stroke"), "{e}");
+        assert_eq!(a.settings, before);
+        a.set_f64(&[mass], &[100.0]).unwrap();
+        assert_eq!(a.settings.actuator.load.mass, 100.0);
+    }
+}

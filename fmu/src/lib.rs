@@ -1,0 +1,15 @@
+//! hopper_actuator as an FMI 3.0 co-simulation FMU, in two variants from one library:
+//! the actuator with its load (`HopperActuator`) and the actuator as a force element
+//! (`HopperActuatorForce`). Built into `target/fmu/` by `launch_scripts/build_fmu.sh`.
+//!
+//! - [`variables`]: value references, names, units and ranges (the parameter table's).
+//! - [`instance`]: the FMI state machine around the engine, plain Rust.
+//! - [`force`]: variant 2's hybrid model (held kinematics, integrated gas state).
+//! - [`abi`]: the exported `fmi3*` C functions.
+//! - [`description`]: modelDescription.xml and the README's variable table.
+
+pub mod abi;
+pub mod description;
+pub mod force;
+pub mod instance;
+pub mod variables;
