@@ -8,7 +8,7 @@ use hopper_actuator::integrator::{Dopri5, Rosenbrock};
 use hopper_actuator::model::AccumulatorMode;
 use hopper_actuator::sim::compressible::{self, CompressibleLeg};
 use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport};
-use hopper_actuator::sim::outcome::EnergyAudit;
+use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
 use hopper_actuator::sim::paper::{self, PaperLeg};
 use hopper_actuator::sim::{SimError, SimOptions, Simulation, Status};
 
@@ -468,29 +468,41 @@ impl Instance {
             Engine::Paper(sim) => {
                 let o = sim.outputs().o;
                 let (e, _) = sim.model().energy(sim.state(), sim.ctx());
-                load_values(&sim.sample_now().sample, o.supply_power, e, takeoff)
+                load_values(sim.sample_now().sample, o.supply_power, e, takeoff)
             }
             Engine::Compressible(sim) => {
                 let o = sim.outputs();
                 let (e, _) = sim.model().energy(sim.state(), sim.ctx());
-                load_values(&sim.sample_now().sample, o.supply_power, e, takeoff)
+                load_values(sim.sample_now().sample, o.supply_power, e, takeoff)
             }
             Engine::Force(sim) => {
-                let (o, y, m) = (sim.outputs(), sim.state(), sim.model());
+                let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
                 let [supply, tank, throttling] = ForceElement::energies(y);
                 Values {
-                    force: o.force,
-                    p_a: o.p_a,
-                    p_b: o.p_b,
-                    p_gas: o.p_gas,
-                    q_valve: o.q_v,
-                    q_accumulator: o.q_c,
-                    q_a: o.q_a,
-                    q_b: o.q_b,
-                    gas_volume: if m.sys.accumulator.is_some() {
-                        y[0]
-                    } else {
-                        0.0
+                    s: Sample {
+                        time: sim.time(),
+                        p_supply: m.sys.supply_pressure,
+                        p_tank: m.sys.tank_pressure,
+                        p_a: o.p_a,
+                        p_b: o.p_b,
+                        p_gas: o.p_gas,
+                        q_valve: o.q_v,
+                        q_accumulator: o.q_c,
+                        q_a: o.q_a,
+                        q_b: o.q_b,
+                        gas_volume: if m.sys.accumulator.is_some() {
+                            y[0]
+                        } else {
+                            0.0
+                        },
+                        position: ctx.x,
+                        velocity: ctx.v,
+                        acceleration: 0.0,
+                        force: o.force,
+                        power: o.force * ctx.v,
+                        valve_opening: ctx.u,
+                        in_contact: true,
+                        accumulator_holding: ctx.mode == AccumulatorMode::Holding,
                     },
                     supply_power: o.supply_power,
                     energy: EnergyAudit {
@@ -500,8 +512,7 @@ impl Instance {
                         gas_stored: m.gas_energy(y),
                         ..EnergyAudit::default()
                     },
-                    holding: sim.ctx().mode == AccumulatorMode::Holding,
-                    ..Values::default()
+                    takeoff: None,
                 }
             }
         };
@@ -627,32 +638,21 @@ fn force_atol(m: &ForceElement, rtol: f64) -> force::State {
 /// Variant 1's values from a trace sample. After the push's end the load has left: its
 /// velocity is the takeoff velocity.
 fn load_values(
-    s: &hopper_actuator::Sample,
+    mut s: Sample,
     supply_power: f64,
     energy: EnergyAudit,
     takeoff: Option<HopResult>,
 ) -> Values {
-    let (position, velocity, acceleration) = match &takeoff {
-        Some(h) => (h.takeoff_extension, h.takeoff_velocity, 0.0),
-        None => (s.position, s.velocity, s.acceleration),
-    };
+    if let Some(h) = &takeoff {
+        s.position = h.takeoff_extension;
+        s.velocity = h.takeoff_velocity;
+        s.acceleration = 0.0;
+    }
     Values {
-        position,
-        velocity,
-        acceleration,
-        force: s.force,
-        p_a: s.p_a,
-        p_b: s.p_b,
-        p_gas: s.p_gas,
-        q_valve: s.q_valve,
-        q_accumulator: s.q_accumulator,
-        q_a: s.q_a,
-        q_b: s.q_b,
-        gas_volume: s.gas_volume,
+        s,
         supply_power,
         energy,
         takeoff,
-        holding: s.accumulator_holding,
     }
 }
 

@@ -4,7 +4,7 @@
 
 use hopper_actuator::config::{ParamKind, ParamSpec, ParamValue, Settings, PARAMETERS};
 use hopper_actuator::sim::leg::HopResult;
-use hopper_actuator::sim::outcome::EnergyAudit;
+use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
 
 /// Which FMU: one binary serves both, told apart by the instantiation token.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -96,25 +96,14 @@ pub struct Var {
 }
 
 /// What the outputs are read from: the engine's state at the current time.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct Values {
-    pub position: f64,
-    pub velocity: f64,
-    pub acceleration: f64,
-    pub force: f64,
-    pub p_a: f64,
-    pub p_b: f64,
-    pub p_gas: f64,
-    pub q_valve: f64,
-    pub q_accumulator: f64,
-    pub q_a: f64,
-    pub q_b: f64,
-    pub gas_volume: f64,
+    /// Pressures, flows, kinematics, as a trace sample has them.
+    pub s: Sample,
     pub supply_power: f64,
     pub energy: EnergyAudit,
     /// The push's end (variant 1), once it happened.
     pub takeoff: Option<HopResult>,
-    pub holding: bool,
 }
 
 /// An output: name, unit, description, type, which FMUs have it, how it is read.
@@ -151,24 +140,24 @@ fn takeoff(v: &Values, f: fn(&HopResult) -> f64) -> f64 {
 
 /// Every output, in value-reference order within each variant.
 pub static OUTPUTS: &[OutputSpec] = outputs! {
-    "position", "m", Float64, true, |v| v.position,
+    "position", "m", Float64, true, |v| v.s.position,
         "Piston (load) position x from the start; held at takeoff after the push ends";
-    "velocity", "m/s", Float64, true, |v| v.velocity,
+    "velocity", "m/s", Float64, true, |v| v.s.velocity,
         "Piston (load) velocity v; the takeoff velocity after the push ends";
-    "acceleration", "m/s^2", Float64, true, |v| v.acceleration,
+    "acceleration", "m/s^2", Float64, true, |v| v.s.acceleration,
         "Load acceleration dv/dt = (F - B*v)/m; 0 after the push ends";
-    "force", "N", Float64, false, |v| v.force,
+    "force", "N", Float64, false, |v| v.s.force,
         "Piston force F = p_a*A_a - p_b*A_b (less seal friction)";
-    "p_a", "Pa", Float64, false, |v| v.p_a, "Chamber A (piston side) pressure";
-    "p_b", "Pa", Float64, false, |v| v.p_b, "Chamber B (rod side) pressure";
-    "p_gas", "Pa", Float64, false, |v| v.p_gas,
+    "p_a", "Pa", Float64, false, |v| v.s.p_a, "Chamber A (piston side) pressure";
+    "p_b", "Pa", Float64, false, |v| v.s.p_b, "Chamber B (rod side) pressure";
+    "p_gas", "Pa", Float64, false, |v| v.s.p_gas,
         "Accumulator gas pressure (P0 while empty, 0 without accumulator)";
-    "q_valve", "m^3/s", Float64, false, |v| v.q_valve, "Valve flow towards chamber A";
-    "q_accumulator", "m^3/s", Float64, false, |v| v.q_accumulator,
+    "q_valve", "m^3/s", Float64, false, |v| v.s.q_valve, "Valve flow towards chamber A";
+    "q_accumulator", "m^3/s", Float64, false, |v| v.s.q_accumulator,
         "Accumulator flow, > 0 when it gives oil to chamber A";
-    "q_a", "m^3/s", Float64, false, |v| v.q_a, "Flow into chamber A (valve + accumulator)";
-    "q_b", "m^3/s", Float64, false, |v| v.q_b, "Flow out of chamber B";
-    "gas_volume", "m^3", Float64, false, |v| v.gas_volume,
+    "q_a", "m^3/s", Float64, false, |v| v.s.q_a, "Flow into chamber A (valve + accumulator)";
+    "q_b", "m^3/s", Float64, false, |v| v.s.q_b, "Flow out of chamber B";
+    "gas_volume", "m^3", Float64, false, |v| v.s.gas_volume,
         "Accumulator gas volume V_gas (0 without accumulator)";
     "supply_power", "W", Float64, false, |v| v.supply_power,
         "Hydraulic power drawn from the supply, p_s*q_s";
@@ -203,7 +192,7 @@ pub static OUTPUTS: &[OutputSpec] = outputs! {
         "Time the push ended, located inside doStep; 0 before";
     "pushing", "", Boolean, true, |v| flag(v.takeoff.is_none()),
         "The piston still pushes the load (false from separation or stroke end on)";
-    "accumulator_holding", "", Boolean, false, |v| flag(v.holding),
+    "accumulator_holding", "", Boolean, false, |v| flag(v.s.accumulator_holding),
         "The accumulator holds oil";
 };
 
