@@ -7,10 +7,10 @@ use hopper_actuator::config::{ParamValue, Settings};
 use hopper_actuator::integrator::{Dopri5, Rosenbrock};
 use hopper_actuator::model::AccumulatorMode;
 use hopper_actuator::sim::compressible::{self, CompressibleLeg};
-use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport};
+use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport, Phase};
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
 use hopper_actuator::sim::paper::{self, PaperLeg};
-use hopper_actuator::sim::{SimError, SimOptions, Simulation, Status};
+use hopper_actuator::sim::{HybridModel, SimError, SimOptions, Simulation, Status};
 
 use crate::force::{self, ForceElement};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
@@ -465,15 +465,25 @@ impl Instance {
         let engine = self.engine.as_ref().expect("built");
         let takeoff = self.takeoff;
         let values = match engine {
+            // After the push's end the outputs are those at the separation: the state
+            // still is, read in the phase the push ended in.
             Engine::Paper(sim) => {
-                let o = sim.outputs().o;
-                let (e, _) = sim.model().energy(sim.state(), sim.ctx());
-                load_values(sim.sample_now().sample, o.supply_power, e, takeoff)
+                let (m, y) = (sim.model(), sim.state());
+                let mut ctx = sim.ctx().clone();
+                ctx.phase = Phase::Stance;
+                let o = m.outputs(y, &ctx);
+                let (e, _) = m.energy(y, sim.ctx());
+                let s = m.sample(sim.time(), y, &o, &ctx).sample;
+                load_values(s, o.o.supply_power, e, takeoff)
             }
             Engine::Compressible(sim) => {
-                let o = sim.outputs();
-                let (e, _) = sim.model().energy(sim.state(), sim.ctx());
-                load_values(sim.sample_now().sample, o.supply_power, e, takeoff)
+                let (m, y) = (sim.model(), sim.state());
+                let mut ctx = sim.ctx().clone();
+                ctx.phase = Phase::Stance;
+                let o = m.outputs(y, &ctx);
+                let (e, _) = m.energy(y, sim.ctx());
+                let s = m.sample(sim.time(), y, &o, &ctx).sample;
+                load_values(s, o.supply_power, e, takeoff)
             }
             Engine::Force(sim) => {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());

@@ -1,0 +1,55 @@
+//! What the FMU adds to the engine: the 40 mL jump in 1 ms steps, through the FMU's
+//! doStep (the instance behind `fmi3DoStep`) and through the engine's `advance_to`
+//! directly. Divide by the number of steps (74) for the cost of one.
+//!
+//!     cargo bench -p hopper_actuator_fmu --bench dostep
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hopper_actuator::hop::LegParams;
+use hopper_actuator::sim::paper::PaperLeg;
+use hopper_actuator::sim::{SimOptions, Simulation, Status};
+use hopper_actuator::ActuatorParams;
+use hopper_actuator_fmu::instance::Instance;
+use hopper_actuator_fmu::variables::Variant;
+
+const H: f64 = 1e-3;
+
+fn engine_jump() -> usize {
+    let o = SimOptions::default();
+    let model = PaperLeg::new(&ActuatorParams::default(), &LegParams::default(), 1, 1.0);
+    let (y, ctx, _) = model.initial(None);
+    let mut sim = Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None);
+    let mut k = 0;
+    loop {
+        k += 1;
+        let (status, _) = sim.advance_to(k as f64 * H, Some(1.0)).unwrap();
+        if status == Status::Ended {
+            return k;
+        }
+    }
+}
+
+fn fmu_jump() -> usize {
+    let mut inst = Instance::new(Variant::Load);
+    inst.enter_initialization_mode(0.0).unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let mut k = 0;
+    loop {
+        let ended = inst.do_step(k as f64 * H, H).unwrap();
+        k += 1;
+        if ended {
+            return k;
+        }
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    assert_eq!(engine_jump(), fmu_jump());
+    let mut g = c.benchmark_group("jump_40mL_1ms_steps");
+    g.bench_function("engine_advance_to", |b| b.iter(engine_jump));
+    g.bench_function("fmu_do_step", |b| b.iter(fmu_jump));
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
