@@ -1,4 +1,4 @@
-"""Times HopperActuator.fmu through FMPy: the 40 mL jump at 1 ms communication steps. Prints
+"""Times HopperActuator.fmu through FMPy: the 40 mL jump (74 steps of 1 ms, to the separation at 73.3 ms). Prints
 the whole simulate_fmu run's wall time and the FMU's own time per doStep, which the FMU
 measures inside the library and logs at fmi3Terminate (debug logging on). Not a test
 (pytest does not collect bench_*); run it on an idle machine:
@@ -25,7 +25,7 @@ def main(runs=20):
             lines.append(message.decode())
 
         t0 = time.perf_counter()
-        simulate_fmu(str(FMU), stop_time=0.1, output_interval=1e-3, debug_logging=True,
+        simulate_fmu(str(FMU), stop_time=0.074, output_interval=1e-3, debug_logging=True,
                      logger=logger, output=["velocity"])
         walls.append(time.perf_counter() - t0)
         m = [re.search(r"doStep: (\d+) calls, ([\d.]+) us", l) for l in lines]
@@ -34,7 +34,7 @@ def main(runs=20):
         per_step.append(float(m[-1].group(2)))
     walls.sort()
     per_step.sort()
-    print(f"simulate_fmu, 100 steps of 1 ms: median {1e3 * walls[len(walls) // 2]:.2f} ms per run")
+    print(f"simulate_fmu, 74 steps of 1 ms (the push): median {1e3 * walls[len(walls) // 2]:.2f} ms per run")
     print(f"doStep inside the FMU: median {per_step[len(per_step) // 2]:.2f} us per call")
 
 

@@ -4,7 +4,7 @@
 //!
 //!     cargo bench -p hopper_actuator_fmu --bench dostep
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hopper_actuator::hop::LegParams;
 use hopper_actuator::sim::paper::PaperLeg;
 use hopper_actuator::sim::{SimOptions, Simulation, Status};
@@ -14,11 +14,22 @@ use hopper_actuator_fmu::variables::Variant;
 
 const H: f64 = 1e-3;
 
-fn engine_jump() -> usize {
+type PSim = Simulation<
+    PaperLeg,
+    hopper_actuator::integrator::Dopri5<{ hopper_actuator::sim::paper::N }>,
+    { hopper_actuator::sim::paper::N },
+    { hopper_actuator::sim::paper::K },
+>;
+
+/// The engine at rest, as the FMU builds it at exitInitializationMode.
+fn engine() -> PSim {
     let o = SimOptions::default();
     let model = PaperLeg::new(&ActuatorParams::default(), &LegParams::default(), 1, 1.0);
     let (y, ctx, _) = model.initial(None);
-    let mut sim = Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None);
+    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
+}
+
+fn engine_jump(mut sim: PSim) -> usize {
     let mut k = 0;
     loop {
         k += 1;
@@ -29,10 +40,15 @@ fn engine_jump() -> usize {
     }
 }
 
-fn fmu_jump() -> usize {
+/// An instance in step mode at t = 0.
+fn instance() -> Instance {
     let mut inst = Instance::new(Variant::Load);
     inst.enter_initialization_mode(0.0).unwrap();
     inst.exit_initialization_mode().unwrap();
+    inst
+}
+
+fn fmu_jump(mut inst: Instance) -> usize {
     let mut k = 0;
     loop {
         let ended = inst.do_step(k as f64 * H, H).unwrap();
@@ -44,10 +60,15 @@ fn fmu_jump() -> usize {
 }
 
 fn bench(c: &mut Criterion) {
-    assert_eq!(engine_jump(), fmu_jump());
+    assert_eq!(engine_jump(engine()), fmu_jump(instance()));
     let mut g = c.benchmark_group("jump_40mL_1ms_steps");
-    g.bench_function("engine_advance_to", |b| b.iter(engine_jump));
-    g.bench_function("fmu_do_step", |b| b.iter(fmu_jump));
+    // Only the stepping is timed: the set-up (instantiation, initialization) is not.
+    g.bench_function("engine_advance_to", |b| {
+        b.iter_batched(engine, engine_jump, BatchSize::SmallInput)
+    });
+    g.bench_function("fmu_do_step", |b| {
+        b.iter_batched(instance, fmu_jump, BatchSize::SmallInput)
+    });
     g.finish();
 }
 
