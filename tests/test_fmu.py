@@ -120,6 +120,28 @@ def test_simulate_fmu_gives_hopper_sims_jump(accumulator, step):
     assert before["pushing"].all() and (before["takeoff_velocity"] == 0).all()
 
 
+@pytest.mark.parametrize("step", [1e-3, 5e-3], ids=["1ms", "5ms"])
+def test_compressible_model_through_the_fmu_gives_hopper_sims_jump(step):
+    # A fidelity switch (a structural parameter) selects the compressible model, RODAS3 at
+    # stiff_rtol 1e-7: the communication steps clip its steps, which moves the result at
+    # the level of that tolerance (tests/engine.rs), so 1e-6 relative here. Measured 5.7e-9
+    # and 1.0e-9 relative at 1 / 5 ms.
+    ref = sim_jump("-p", "fidelity.compressibility.enabled:=true")
+    r = simulate_fmu(
+        fmu_path(LOAD),
+        stop_time=0.15,
+        output_interval=step,
+        start_values={"fidelity.compressibility.enabled": True},
+        output=JUMP_OUTPUTS,
+    )
+    end = r[-1]
+    assert not end["pushing"]
+    assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6 * ref["takeoff_velocity"]
+    assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6
+    # Oil compressibility: not the paper model's jump.
+    assert abs(end["takeoff_velocity"] - sim_jump()["takeoff_velocity"]) > 1e-4
+
+
 def couple(step, t_end=0.2):
     """Variant 2 with the mechanics in Python: a 200 kg mass with viscous friction B,
     explicit coupling (the force of the step's start drives the mass over the step,
