@@ -22,11 +22,22 @@ while [[ $# -gt 0 ]]; do
   shift
 done
 
+say() { printf '[run_jump] %s\n' "$*" >&2; }
+
+say "1/4 ROS 2 environment: launch_scripts/setup_ros_env.sh (first run: the .venv from PyPI and a colcon build of the messages, a few minutes; later runs: seconds)"
 bash "$repo/launch_scripts/setup_ros_env.sh" >&2
-(cd "$repo" && cargo build --release --bins --quiet)
+# Cargo's own progress (Compiling ..., the progress bar) goes to stderr: a first build on
+# a fresh machine compiles ~250 crates, about 5 minutes on 2 cores.
+if [[ -x "$repo/target/release/hopper_node" ]]; then
+  say "2/4 cargo build --release --bins (up to date in seconds unless the sources changed)"
+else
+  say "2/4 cargo build --release --bins: first build, about 5 minutes on 2 cores; cargo shows its progress"
+fi
+(cd "$repo" && cargo build --release --bins)
 # shellcheck source=launch_scripts/ros_env.sh
 source "$repo/launch_scripts/ros_env.sh"
 
+say "3/4 starting hopper_node with params/default.yaml ${node_args[*]}"
 "$repo/target/release/hopper_node" --ros-args --params-file "$repo/params/default.yaml" "${node_args[@]}" &
 node_pid=$!
 stop_node() {
@@ -34,4 +45,5 @@ stop_node() {
   wait "$node_pid" 2>/dev/null || true
 }
 trap stop_node EXIT
+say "4/4 sending the jump command (launch_scripts/send_jump.py ${send_args[*]}) and waiting for its JumpResult"
 python3 "$repo/launch_scripts/send_jump.py" "${send_args[@]}"

@@ -288,6 +288,19 @@ fn report_of(
 ) -> HopReport {
     let first = trace.partition_point(|s| s.sample.time < h.push_start_time);
     let end = trace.partition_point(|s| s.sample.time < end_time);
+    hop_report(h, first..end.max(first), baseline, residual, params)
+}
+
+/// One hop's result as the node reports it, with the trace samples that belong to it,
+/// the max-effort kinetic energy without accumulator (`baseline`, J) and the energy
+/// balance error (J).
+pub(crate) fn hop_report(
+    h: &HopResult,
+    samples: std::ops::Range<usize>,
+    baseline: f64,
+    residual: f64,
+    params: &crate::params::ActuatorParams,
+) -> HopReport {
     let acc = params.accumulator;
     HopReport {
         hop: h.index,
@@ -314,7 +327,7 @@ fn report_of(
         apex_height: h.apex_height,
         peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
         landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),
-        samples: first..end.max(first),
+        samples,
     }
 }
 

@@ -26,6 +26,25 @@ pub struct NodeSettings {
     pub record_path: String,
     /// One bag per jump under `record_path`.
     pub record_split_per_jump: bool,
+    /// Who drives the valve: the jump controller or `~/valve_command`.
+    pub control_source: ControlSource,
+    /// Simulated time without a valve command after which the valve closes (s).
+    pub command_timeout: f64,
+    /// Lock-step: `/clock` and one step per valve command.
+    pub lockstep: bool,
+    /// Wall-clock wait for a step's command in lock-step before the last opening is
+    /// held (s).
+    pub lockstep_timeout: f64,
+}
+
+/// `control.source`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlSource {
+    /// The jump controller, on `~/jump` commands.
+    Internal,
+    /// A user's controller on `~/valve_command`: the node runs the leg continuously.
+    External,
 }
 
 impl Default for NodeSettings {
@@ -35,6 +54,10 @@ impl Default for NodeSettings {
             real_time_factor: 1.0,
             record_path: String::new(),
             record_split_per_jump: false,
+            control_source: ControlSource::Internal,
+            command_timeout: 0.05,
+            lockstep: false,
+            lockstep_timeout: 1.0,
         }
     }
 }
@@ -353,6 +376,39 @@ pub static PARAMETERS: &[ParamSpec] = &[
         max: 1.0,
         access: Access::Bool(|s| s.node.record_split_per_jump, |s, v| s.node.record_split_per_jump = v),
     },
+    ParamSpec {
+        name: "control.source",
+        unit: "",
+        description: "Who drives the valve: 'internal' (the jump controller, on ~/jump commands) or 'external' (~/valve_command: the node runs the leg continuously at state_rate_hz, the valve holding each command until the next); takes effect at start and at ~/reset",
+        min: 0.0,
+        max: 0.0,
+        access: Access::Str(
+            |s| match s.node.control_source {
+                ControlSource::Internal => "internal".into(),
+                ControlSource::External => "external".into(),
+            },
+            |s, v| {
+                s.node.control_source = match v {
+                    "internal" => ControlSource::Internal,
+                    "external" => ControlSource::External,
+                    other => return Err(format!("'{other}' is not a control source (internal or external)")),
+                };
+                Ok(())
+            },
+        ),
+    },
+    double!("control.command_timeout", node.command_timeout, "s", 1e-4, 60.0,
+        "Watchdog of control.source external: simulated time without a ~/valve_command after which the valve closes (said once on /rosout, and again when commands return)"),
+    ParamSpec {
+        name: "control.lockstep",
+        unit: "",
+        description: "Lock-step (control.source external): the node publishes /clock (rosgraph_msgs/msg/Clock, simulated time) and advances one step only when the valve command for that step has arrived; off = free-running, paced by real_time_factor",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.node.lockstep, |s, v| s.node.lockstep = v),
+    },
+    double!("control.lockstep_timeout", node.lockstep_timeout, "s", 1e-3, 3600.0,
+        "Lock-step: wall-clock wait for a step's valve command, after which the step runs on the last opening with a warning"),
 ];
 
 /// Types a `-p` value as rcl's YAML parser does: quoted -> string; true/false (and

@@ -13,6 +13,7 @@ mod hop_compressible;
 pub mod integrator;
 pub mod io;
 pub mod jump;
+pub mod live;
 pub mod model;
 #[cfg(feature = "ros")]
 pub mod node;

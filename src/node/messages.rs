@@ -462,3 +462,34 @@ mod tests {
         assert_eq!(bytes.len(), 24 + 6 * 8);
     }
 }
+
+/// `ValveCommand.msg`: the external valve command (control.source external).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct ValveCommand {
+    pub header: Header,
+    /// Signed spool opening u in [-1, 1].
+    pub opening: f64,
+}
+impl Message for ValveCommand {}
+
+/// `rosgraph_msgs/msg/Clock`: simulated time on `/clock` (lock-step).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+impl Message for Clock {}
+
+/// `std_srvs/srv/Trigger` request: no fields; rosidl gives an empty struct one byte.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+impl Message for TriggerRequest {}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}
+impl Message for TriggerResponse {}

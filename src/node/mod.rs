@@ -3,10 +3,12 @@
 //! - [`ros_args`]: `--ros-args` parsing, name resolution and remapping, `ROS_DOMAIN_ID`.
 //! - [`messages`]: the package's messages and service as serde structs.
 //! - [`runner`]: the node itself.
+//! - [`live`]: control.source external: the leg run live under `~/valve_command`.
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.
 
+pub mod live;
 pub mod messages;
 pub mod parameters;
 pub mod rcl_interfaces;

@@ -18,6 +18,7 @@ use ros2_client::{
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
+use super::live::LiveEndpoints;
 use super::messages::*;
 use super::parameters::ParameterServer;
 use super::recording::{Note, RecordConfig, Recorder, TopicNames};
@@ -25,6 +26,7 @@ use super::reply::{ReaderWait, ReplyGate};
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
 use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
+use crate::hop::HopSample;
 use crate::jump::SimOptions;
 use crate::optimize::{optimal_precharge_for_leg, OptimizeOptions};
 
@@ -103,7 +105,7 @@ pub struct Logger {
     min: Severity,
     stdout: bool,
     /// Records the `/rosout` lines (and, through [`HopperNode`], every topic).
-    recorder: Arc<Recorder>,
+    pub(super) recorder: Arc<Recorder>,
 }
 
 impl Logger {
@@ -187,8 +189,8 @@ struct Job {
 
 /// The node's endpoints and state.
 pub struct HopperNode {
-    identity: NodeIdentity,
-    log: Logger,
+    pub(super) identity: NodeIdentity,
+    pub(super) log: Logger,
     settings: Arc<Mutex<Settings>>,
     actuator: Arc<dyn Actuator>,
     params: ParameterServer,
@@ -198,12 +200,18 @@ pub struct HopperNode {
     piston: Publisher<PistonState>,
     result: Publisher<JumpResult>,
     optimize: Server<OptimizePrechargeRequest, OptimizePrechargeResponse>,
-    gate: ReplyGate,
+    pub(super) gate: ReplyGate,
     busy: AtomicBool,
-    jumps_done: AtomicU32,
+    pub(super) jumps_done: AtomicU32,
+    /// control.source external: the live run's endpoints (src/node/live.rs).
+    pub(super) live: LiveEndpoints,
 }
 
-fn ros_name(identity: &NodeIdentity, name: &str, kind: NameKind) -> Result<(String, Name), String> {
+pub(super) fn ros_name(
+    identity: &NodeIdentity,
+    name: &str,
+    kind: NameKind,
+) -> Result<(String, Name), String> {
     let full = identity.resolve(name, kind)?;
     let n = Name::parse(&full).map_err(|e| format!("name '{full}': {e}"))?;
     Ok((full, n))
@@ -261,6 +269,13 @@ impl HopperNode {
             )
             .map_err(|e| err(&full, &e))?;
 
+        let live = {
+            let now = match settings.lock() {
+                Ok(s) => s.clone(),
+                Err(p) => p.into_inner().clone(),
+            };
+            LiveEndpoints::new(node, &identity, &now)?
+        };
         let params = ParameterServer::new(node, Arc::clone(&settings), gate.clone())?;
         Ok(HopperNode {
             identity,
@@ -277,17 +292,18 @@ impl HopperNode {
             gate,
             busy: AtomicBool::new(false),
             jumps_done: AtomicU32::new(0),
+            live,
         })
     }
 
-    fn snapshot(&self) -> Settings {
+    pub(super) fn snapshot(&self) -> Settings {
         match self.settings.lock() {
             Ok(s) => s.clone(),
             Err(p) => p.into_inner().clone(),
         }
     }
 
-    fn header(&self) -> Header {
+    pub(super) fn header(&self) -> Header {
         Header::now(&self.identity.name)
     }
 
@@ -298,11 +314,13 @@ impl HopperNode {
             self.command_loop(tx),
             self.jump_loop(rx),
             self.optimize_loop(),
-            self.params.serve()
+            self.params.serve(),
+            self.live_loop(),
+            self.reset_loop()
         );
     }
 
-    async fn publish_result(&self, r: JumpResult) {
+    pub(super) async fn publish_result(&self, r: JumpResult) {
         self.log.notes(self.log.recorder.result(&r));
         if let Err(e) = self.result.async_publish(r).await {
             self.log
@@ -332,6 +350,15 @@ impl HopperNode {
             };
             self.log.debug(&format!("jump command: {cmd:?}"));
             self.record_command(&cmd);
+            if self.live.active.load(Ordering::SeqCst) {
+                self.refuse(
+                    "control.source is external: the valve follows ~/valve_command (set \
+                     control.source to internal and call ~/reset to use ~/jump)"
+                        .into(),
+                )
+                .await;
+                continue;
+            }
             if self.busy.load(Ordering::SeqCst) {
                 let running = self.jumps_done.load(Ordering::SeqCst) + 1;
                 self.refuse(format!(
@@ -426,26 +453,7 @@ impl HopperNode {
                 _ if k % 64 == 63 => tokio::task::yield_now().await,
                 _ => {}
             }
-            let (p, f, x) = hop_state_messages(s, jump_id, &self.header());
-            self.log.notes(self.log.recorder.state(&p, &f, &x));
-            let results = [
-                self.pressures
-                    .async_publish(p)
-                    .await
-                    .err()
-                    .map(|e| format!("pressures: {e:?}")),
-                self.flows
-                    .async_publish(f)
-                    .await
-                    .err()
-                    .map(|e| format!("flows: {e:?}")),
-                self.piston
-                    .async_publish(x)
-                    .await
-                    .err()
-                    .map(|e| format!("piston_state: {e:?}")),
-            ];
-            for e in results.into_iter().flatten() {
+            for e in self.publish_sample(s, jump_id, &self.header()).await {
                 failures += 1;
                 first_error.get_or_insert(e);
             }
@@ -458,6 +466,35 @@ impl HopperNode {
                 "jump {jump_id}: {failures} state messages not sent; first: {e}"
             ));
         }
+    }
+
+    /// The three state messages of one sample, recorded and published; what was not sent.
+    pub(super) async fn publish_sample(
+        &self,
+        s: &HopSample,
+        jump_id: u32,
+        header: &Header,
+    ) -> Vec<String> {
+        let (p, f, x) = hop_state_messages(s, jump_id, header);
+        self.log.notes(self.log.recorder.state(&p, &f, &x));
+        let results = [
+            self.pressures
+                .async_publish(p)
+                .await
+                .err()
+                .map(|e| format!("pressures: {e:?}")),
+            self.flows
+                .async_publish(f)
+                .await
+                .err()
+                .map(|e| format!("flows: {e:?}")),
+            self.piston
+                .async_publish(x)
+                .await
+                .err()
+                .map(|e| format!("piston_state: {e:?}")),
+        ];
+        results.into_iter().flatten().collect()
     }
 
     async fn publish_hop(&self, hop: &HopReport, request: &JumpRequest, jump_id: u32) {

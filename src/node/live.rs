@@ -1,0 +1,514 @@
+//! The live node: with `control.source external` the leg runs continuously
+//! ([`crate::live::LiveRun`]) and its valve follows `~/valve_command`.
+//!
+//! - free-running (default): step k+1 is computed at `start + t_(k+1) / real_time_factor`
+//!   on the wall clock with the latest good opening (zero-order hold);
+//! - lock-step (`control.lockstep`): after publishing step k (and `/clock` = t_k) the node
+//!   waits for the command that answers it (stamped t_k, unstamped, or stamped later
+//!   than t_k, e.g. with the wall clock), then advances one step. Stamps of the state
+//!   topics are then simulated time. Runs are bit-identical whatever the machine's load.
+//!
+//! A watchdog closes the valve after `control.command_timeout` of simulated time without
+//! a command; a bad opening is refused (logged at most once a second) and the last good
+//! one stays. `~/reset` starts the live run again from rest with the current parameters.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use futures::{pin_mut, FutureExt, Stream, StreamExt};
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::qos::{Durability, History, WhenFull};
+use ros2_client::{
+    MessageTypeName, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
+};
+use tokio::sync::{mpsc, oneshot};
+use tokio::time::Instant;
+
+use super::messages::*;
+use super::ros_args::{NameKind, NodeIdentity};
+use super::runner::{command_qos, ros_name, service_qos, HopperNode};
+use crate::actuator::{JumpMode, JumpRequest};
+use crate::config::{ControlSource, Settings};
+use crate::jump::SimOptions;
+use crate::live::{check_opening, LiveRun};
+
+/// `/clock`: reliable (so rclpy's default subscription matches too), keep_last(1), so a
+/// slow reader never holds the simulation back.
+fn clock_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 1 })
+}
+
+type ResetReply = oneshot::Sender<TriggerResponse>;
+
+/// The live run's endpoints and the reset requests between its loops.
+pub struct LiveEndpoints {
+    valve: Subscription<ValveCommand>,
+    reset: Server<TriggerRequest, TriggerResponse>,
+    /// Created only when the node starts in lock-step: `/clock` exists only then.
+    clock: Option<Publisher<Clock>>,
+    resets: mpsc::UnboundedSender<ResetReply>,
+    reset_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<ResetReply>>,
+    /// The live run drives the valve (jump commands are refused meanwhile).
+    pub(super) active: AtomicBool,
+}
+
+impl LiveEndpoints {
+    pub fn new(
+        node: &mut ros2_client::Node,
+        identity: &NodeIdentity,
+        settings: &Settings,
+    ) -> Result<Self, String> {
+        let err = |what: &str, e: &dyn std::fmt::Display| format!("cannot create {what}: {e}");
+        let (full, n) = ros_name(identity, "~/valve_command", NameKind::Topic)?;
+        let t = node
+            .create_topic(
+                &n,
+                MessageTypeName::new(PACKAGE, "ValveCommand"),
+                &command_qos(),
+            )
+            .map_err(|e| err(&full, &e))?;
+        let valve = node
+            .create_subscription(&t, None)
+            .map_err(|e| err(&full, &e))?;
+        let (full, n) = ros_name(identity, "~/reset", NameKind::Service)?;
+        let reset = node
+            .create_server(
+                ServiceMapping::Enhanced,
+                &n,
+                &ServiceTypeName::new("std_srvs", "Trigger"),
+                service_qos(),
+                service_qos(),
+            )
+            .map_err(|e| err(&full, &e))?;
+        let clock = if settings.node.lockstep {
+            let n = ros2_client::Name::new("/", "clock").map_err(|e| err("/clock", &e))?;
+            let t = node
+                .create_topic(
+                    &n,
+                    MessageTypeName::new("rosgraph_msgs", "Clock"),
+                    &clock_qos(),
+                )
+                .map_err(|e| err("/clock", &e))?;
+            Some(
+                node.create_publisher(&t, None)
+                    .map_err(|e| err("/clock", &e))?,
+            )
+        } else {
+            None
+        };
+        let (resets, reset_rx) = mpsc::unbounded_channel();
+        Ok(LiveEndpoints {
+            valve,
+            reset,
+            clock,
+            resets,
+            reset_rx: tokio::sync::Mutex::new(reset_rx),
+            active: AtomicBool::new(false),
+        })
+    }
+}
+
+/// Simulated time as a stamp.
+fn stamp(t: f64) -> Time {
+    Time::from_nanos((t * 1e9).round() as i64)
+}
+
+/// The settings that a live run reads (recording is applied as it changes).
+fn live_relevant(s: &Settings) -> Settings {
+    let mut s = s.clone();
+    s.node.record_path.clear();
+    s.node.record_split_per_jump = false;
+    s
+}
+
+/// Why a live run stopped driving.
+enum Stop {
+    /// `~/reset`: answer once the run has restarted.
+    Reset(ResetReply),
+    /// The loops are going down.
+    Closed,
+}
+
+/// The valve command state of one live run.
+struct Valve {
+    /// Last good opening.
+    u: f64,
+    /// Simulated time the last good command arrived at.
+    last: Option<f64>,
+    /// The watchdog has closed the valve.
+    tripped: bool,
+    /// Wall time of the last refusal logged.
+    last_refusal_log: Option<Instant>,
+    refused_since_log: u32,
+}
+
+impl HopperNode {
+    /// Serves `~/reset`: each request is handed to the live loop, answered when the run
+    /// has restarted.
+    pub(super) async fn reset_loop(&self) {
+        let stream = self.live.reset.receive_request_stream();
+        pin_mut!(stream);
+        while let Some(item) = stream.next().await {
+            let (id, _req) = match item {
+                Ok(r) => r,
+                Err(e) => {
+                    self.log.warn(&format!(
+                        "skipped a ~/reset request that could not be read: {e}"
+                    ));
+                    continue;
+                }
+            };
+            let (tx, rx) = oneshot::channel();
+            let resp = if self.live.resets.send(tx).is_ok() {
+                rx.await.unwrap_or_else(|_| TriggerResponse {
+                    success: false,
+                    message: "the live loop has stopped".into(),
+                })
+            } else {
+                TriggerResponse {
+                    success: false,
+                    message: "the live loop has stopped".into(),
+                }
+            };
+            let (_, sent) = self.gate.send(&self.live.reset, id, resp).await;
+            if let Err(e) = sent {
+                self.log.error(&format!("cannot answer ~/reset: {e}"));
+            }
+        }
+    }
+
+    /// Runs the live leg while `control.source` is external; restarts it at each reset.
+    pub(super) async fn live_loop(&self) {
+        let stream = self.live.valve.async_stream();
+        pin_mut!(stream);
+        let mut resets = self.live.reset_rx.lock().await;
+        let mut pending: Option<ResetReply> = None;
+        loop {
+            let settings = self.snapshot();
+            let started = self.start_live(&settings);
+            let reply = |message: String, success: bool| TriggerResponse { success, message };
+            let run = match started {
+                Ok(r) => r,
+                Err(reason) => {
+                    self.live.active.store(false, Ordering::SeqCst);
+                    if let Some(tx) = pending.take() {
+                        let _ = tx.send(reply(reason, false));
+                    } else if settings.node.control_source == ControlSource::External {
+                        self.log
+                            .error(&format!("the live run cannot start: {reason}"));
+                    }
+                    // Wait for the next reset; valve commands meanwhile are not used.
+                    loop {
+                        tokio::select! {
+                            r = resets.recv() => match r {
+                                Some(tx) => { pending = Some(tx); break; }
+                                None => return,
+                            },
+                            c = stream.next() => if c.is_none() { return },
+                        }
+                    }
+                    continue;
+                }
+            };
+            self.live.active.store(true, Ordering::SeqCst);
+            let run_id = self.jumps_done.load(Ordering::SeqCst) + 1;
+            self.jumps_done.store(run_id, Ordering::SeqCst);
+            let mode = if settings.node.lockstep {
+                "lock-step: one step per ~/valve_command, /clock is simulated time"
+            } else {
+                "free-running, paced by real_time_factor"
+            };
+            let msg = format!(
+                "live run {run_id}: the valve follows ~/valve_command at {} Hz ({mode}), \
+                 from rest at t = 0",
+                settings.node.state_rate_hz
+            );
+            self.log.info(&msg);
+            if let Some(tx) = pending.take() {
+                let _ = tx.send(reply(format!("reset: {msg}"), true));
+            }
+            match self
+                .drive(run, &settings, run_id, &mut stream, &mut resets)
+                .await
+            {
+                Stop::Reset(tx) => pending = Some(tx),
+                Stop::Closed => return,
+            }
+        }
+    }
+
+    /// The live run for `settings`, or why there is none.
+    fn start_live(&self, settings: &Settings) -> Result<LiveRun, String> {
+        let node = &settings.node;
+        if node.control_source != ControlSource::External {
+            return Err(
+                "control.source is internal: the jump controller drives the valve on ~/jump \
+                 commands (set control.source to external, then call ~/reset)"
+                    .into(),
+            );
+        }
+        if node.lockstep && self.live.clock.is_none() {
+            return Err(
+                "control.lockstep was false when the node started, so it has no /clock \
+                 publisher: restart the node with -p control.lockstep:=true"
+                    .into(),
+            );
+        }
+        LiveRun::new(settings, node.state_rate_hz, &SimOptions::default())
+    }
+
+    /// Steps `run` until a reset (or the end of the loops).
+    async fn drive<S>(
+        &self,
+        mut run: LiveRun,
+        settings: &Settings,
+        run_id: u32,
+        stream: &mut std::pin::Pin<&mut S>,
+        resets: &mut mpsc::UnboundedReceiver<ResetReply>,
+    ) -> Stop
+    where
+        S: Stream<Item = ros2_client::ReadResult<(ValveCommand, ros2_client::MessageInfo)>>,
+    {
+        let node = &settings.node;
+        let lockstep = node.lockstep;
+        let rtf = node.real_time_factor;
+        let request = JumpRequest {
+            mode: JumpMode::MaxEffort,
+            target: 0.0,
+            hops: 1,
+            auto_precharge: false,
+            sample_rate: node.state_rate_hz,
+        };
+        let mut valve = Valve {
+            u: 0.0,
+            last: None,
+            tripped: false,
+            last_refusal_log: None,
+            refused_since_log: 0,
+        };
+        // Commands sent before this run started answer nothing in it.
+        while let Some(Some(_)) = stream.next().now_or_never() {}
+        self.log.notes(
+            self.log
+                .recorder
+                .configure(&super::recording::RecordConfig::from(&self.snapshot().node)),
+        );
+        let start = Instant::now();
+        let mut pending_noted = false;
+        let mut waiting_noted = false;
+        let mut failed = false;
+        self.publish_live(&run.sample(), run_id, lockstep).await;
+        loop {
+            let t = run.time();
+            if lockstep {
+                let limit = Duration::from_secs_f64(node.lockstep_timeout);
+                let mut deadline = Instant::now() + limit;
+                'wait: loop {
+                    tokio::select! {
+                        biased;
+                        r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
+                        c = stream.next() => match c {
+                            None => return Stop::Closed,
+                            Some(c) => if self.take_command(c, t, &mut valve, Some(t)) { break 'wait },
+                        },
+                        _ = tokio::time::sleep_until(deadline) => {
+                            if valve.last.is_none() {
+                                // No controller heard yet (it may have joined after this
+                                // state went out): say it again and keep waiting, so the
+                                // run starts with its first command.
+                                if !waiting_noted {
+                                    waiting_noted = true;
+                                    self.log.info(&format!(
+                                        "lock-step: waiting for the first ~/valve_command \
+                                         (t = {t:.6} s is republished every {} s)",
+                                        node.lockstep_timeout));
+                                }
+                                self.publish_live(&run.sample(), run_id, lockstep).await;
+                                deadline = Instant::now() + limit;
+                                continue 'wait;
+                            }
+                            self.log.warn(&format!(
+                                "lock-step: no ~/valve_command for t = {t:.6} s within {} s; \
+                                 holding the last opening {}", node.lockstep_timeout, valve.u));
+                            break;
+                        }
+                    }
+                }
+            } else if rtf > 0.0 {
+                let deadline = start + Duration::from_secs_f64((t + run.period()) / rtf);
+                loop {
+                    tokio::select! {
+                        biased;
+                        r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
+                        c = stream.next() => match c {
+                            None => return Stop::Closed,
+                            Some(c) => { self.take_command(c, t, &mut valve, None); }
+                        },
+                        _ = tokio::time::sleep_until(deadline) => break,
+                    }
+                }
+            } else {
+                // As fast as possible: take what has arrived, let the other loops run.
+                if let Some(r) = resets.recv().now_or_never() {
+                    return r.map_or(Stop::Closed, Stop::Reset);
+                }
+                while let Some(c) = stream.next().now_or_never() {
+                    match c {
+                        None => return Stop::Closed,
+                        Some(c) => {
+                            self.take_command(c, t, &mut valve, None);
+                        }
+                    }
+                }
+                if run.steps() % 16 == 15 {
+                    tokio::task::yield_now().await;
+                }
+            }
+            let u = self.watchdog(&mut valve, t, node.command_timeout);
+            if failed {
+                // Held after a failure until a reset.
+                tokio::select! {
+                    r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
+                }
+            }
+            match run.step(u) {
+                Ok(out) => {
+                    self.publish_live(&out.sample, run_id, lockstep).await;
+                    for h in &out.takeoffs {
+                        let header = self.live_header(out.sample.sample.time, lockstep);
+                        let mut r = JumpResult::from_hop(h, &request, run_id, header);
+                        r.hops = 0;
+                        r.message = format!("live run {run_id}, hop {}: {}", h.hop, r.message);
+                        self.log.info(&r.message);
+                        self.publish_result(r).await;
+                    }
+                    if run.is_over() && out.takeoffs.len() == 1 {
+                        self.log.info(&format!(
+                            "live run {run_id}: the load has left; call ~/reset to start again"
+                        ));
+                    }
+                }
+                Err(e) => {
+                    self.log.error(&format!(
+                        "live run {run_id} stopped: {e}; call ~/reset to start again"
+                    ));
+                    failed = true;
+                }
+            }
+            if !pending_noted && live_relevant(&self.snapshot()) != live_relevant(settings) {
+                pending_noted = true;
+                self.log
+                    .info("parameter change pending: the live run takes it at the next ~/reset");
+            }
+        }
+    }
+
+    /// Takes one valve command read at simulated time `t`; in lock-step (`step` = t_k)
+    /// returns whether it answers step k.
+    fn take_command(
+        &self,
+        item: ros2_client::ReadResult<(ValveCommand, ros2_client::MessageInfo)>,
+        t: f64,
+        valve: &mut Valve,
+        step: Option<f64>,
+    ) -> bool {
+        let cmd = match item {
+            Ok((cmd, _)) => cmd,
+            Err(e) => {
+                self.log.warn(&format!(
+                    "skipped a ~/valve_command message that could not be read: {e}"
+                ));
+                return false;
+            }
+        };
+        if let Some(tk) = step {
+            // Unstamped, stamped with t_k, or later (a wall-clock stamp): it answers
+            // step k. Stamped with an earlier step's time: a late answer, not used.
+            let s = cmd.header.stamp.to_nanos();
+            if s != 0 && s < stamp(tk).to_nanos() {
+                return false;
+            }
+        }
+        match check_opening(cmd.opening) {
+            Ok(u) => {
+                valve.u = u;
+                valve.last = Some(t);
+                true
+            }
+            Err(reason) => {
+                valve.refused_since_log += 1;
+                let now = Instant::now();
+                let due = valve
+                    .last_refusal_log
+                    .is_none_or(|l| now.duration_since(l) >= Duration::from_secs(1));
+                if due {
+                    self.log.warn(&format!(
+                        "~/valve_command refused: {reason}; keeping the last good opening {} \
+                         ({} refused since the last line)",
+                        valve.u, valve.refused_since_log
+                    ));
+                    valve.last_refusal_log = Some(now);
+                    valve.refused_since_log = 0;
+                }
+                // A refused command still answers its lock-step step (with the old
+                // opening): the controller has spoken.
+                step.is_some()
+            }
+        }
+    }
+
+    /// The opening for the next step: the last good one, or closed after
+    /// `timeout` of simulated time without a command (said once each way).
+    fn watchdog(&self, valve: &mut Valve, t: f64, timeout: f64) -> f64 {
+        let silent = valve.last.is_none_or(|l| t - l > timeout + 1e-12);
+        if silent && !valve.tripped && t >= timeout - 1e-12 {
+            valve.tripped = true;
+            self.log.warn(&format!(
+                "watchdog: no ~/valve_command for {timeout} s of simulated time (t = {t:.4} s): \
+                 valve closed"
+            ));
+        } else if !silent && valve.tripped {
+            valve.tripped = false;
+            self.log.info(&format!(
+                "watchdog: ~/valve_command is back at t = {t:.4} s: the valve follows it again"
+            ));
+        }
+        if valve.tripped || valve.last.is_none() {
+            0.0
+        } else {
+            valve.u
+        }
+    }
+
+    fn live_header(&self, t: f64, lockstep: bool) -> Header {
+        if lockstep {
+            Header {
+                stamp: stamp(t),
+                frame_id: self.identity.name.clone(),
+            }
+        } else {
+            self.header()
+        }
+    }
+
+    /// The state topics of one live sample (and `/clock` in lock-step).
+    async fn publish_live(&self, s: &crate::hop::HopSample, run_id: u32, lockstep: bool) {
+        let t = s.sample.time;
+        if lockstep {
+            if let Some(c) = &self.live.clock {
+                if let Err(e) = c.async_publish(Clock { clock: stamp(t) }).await {
+                    self.log.error(&format!("cannot publish /clock: {e:?}"));
+                }
+            }
+        }
+        let header = self.live_header(t, lockstep);
+        if let Some(e) = self.publish_sample(s, run_id, &header).await.first() {
+            self.log.error(&format!(
+                "live run {run_id}: state not sent at t = {t}: {e}"
+            ));
+        }
+    }
+}

@@ -1,0 +1,284 @@
+"""The live node (control.source external) seen from rclpy: a controller closes the loop
+through ~/piston_state and ~/valve_command, free-running and in lock-step (/clock),
+with the watchdog, refusals of bad openings and ~/reset."""
+
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+
+from conftest import require
+
+require("rclpy")
+require("hopper_actuator.msg")
+require("std_srvs.srv")
+require("rosgraph_msgs.msg")
+
+from conftest import (  # noqa: E402
+    COMMAND_QOS,
+    DOMAIN_ID,
+    REPO,
+    STATE_QOS,
+    Recorder,
+    sim_jump,
+    wait_for,
+)
+from hopper_actuator.msg import PistonState, ValveCommand  # noqa: E402
+from rcl_interfaces.msg import Log  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.parameter_client import AsyncParameterClient  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+EXTERNAL = ("-p", "control.source:=external")
+VERTICAL = ("-p", "leg.orientation:=vertical")
+LOCKSTEP = ("-p", "control.lockstep:=true")
+LOG_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+)
+
+
+class Loop:
+    """An in-process controller: one ValveCommand per PistonState, stamped with the
+    state's stamp (the state it answers)."""
+
+    def __init__(self, h, law):
+        self.law = law
+        self.lock = threading.Lock()
+        self.states = []
+        self.pub = h.node.create_publisher(ValveCommand, f"{h.ns}/valve_command", COMMAND_QOS)
+        self.sub = h.node.create_subscription(PistonState, f"{h.ns}/piston_state", self.on_state, STATE_QOS)
+        wait_for(lambda: self.pub.get_subscription_count() > 0, 10, "~/valve_command subscriber")
+
+    def on_state(self, s):
+        cmd = ValveCommand()
+        cmd.header.stamp = s.header.stamp
+        cmd.opening = float(self.law(s))
+        self.pub.publish(cmd)
+        with self.lock:
+            self.states.append(s)
+
+    def snapshot(self):
+        with self.lock:
+            return list(self.states)
+
+
+def paper_jump():
+    separated = [False]
+
+    def law(s):
+        if not s.in_contact and s.time > 0.0:
+            separated[0] = True
+        return 0.0 if separated[0] else 1.0
+
+    return law
+
+
+def pd(target=0.05, kp=20.0, kd=0.5):
+    return lambda s: max(-1.0, min(1.0, kp * (target - s.position) - kd * s.velocity))
+
+
+def set_params(h, **values):
+    client = AsyncParameterClient(h.node, h.ns)
+    assert client.wait_for_services(timeout_sec=10)
+    params = [Parameter(k.replace("__", "."), value=v) for k, v in values.items()]
+    fut = client.set_parameters(params)
+    wait_for(fut.done, 10, "set_parameters")
+    return fut.result().results
+
+
+def reset(h):
+    cli = h.node.create_client(Trigger, f"{h.ns}/reset")
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(Trigger.Request())
+    wait_for(fut.done, 10, "~/reset response")
+    h.node.destroy_client(cli)
+    return fut.result()
+
+
+def rosout(h):
+    r = Recorder(h.node, Log, "/rosout", LOG_QOS)
+    wait_for(lambda: r.sub.get_publisher_count() > 0, 10, "/rosout publisher")
+    time.sleep(0.3)
+    return r
+
+
+def live_results(h, n=1, timeout=20.0):
+    def got():
+        return [r for r in h.results.snapshot() if r.success and r.hop >= 1 and r.hops == 0]
+
+    h.wait(lambda: len(got()) >= n, timeout, f"{n} live JumpResult(s)")
+    return got()
+
+
+def rel(a, b):
+    return abs(a - b) / abs(b)
+
+
+def test_lockstep_full_open_equals_the_internal_jump(start_node):
+    # Started internal with lock-step set: the jump first, then the same node external.
+    h = start_node(*LOCKSTEP, "-p", "real_time_factor:=0.0")
+    internal, *_ = h.jump()
+    assert internal.success, internal.message
+    # No live run yet: /clock has a publisher but no ticks, jumps run as before.
+    assert all(r.successful for r in set_params(h, control__source="external"))
+    h.clear()
+    loop = Loop(h, paper_jump())
+    resp = reset(h)
+    assert resp.success, resp.message
+    assert "lock-step" in resp.message
+    (live,) = live_results(h)[:1]
+    # The same engine stepped at 1 ms with u = 1 (tests/engine.rs: 1e-9).
+    assert rel(live.takeoff_velocity, internal.takeoff_velocity) < 1e-9, (live, internal)
+    assert abs(live.separation_time - internal.separation_time) < 1e-9
+    assert rel(live.kinetic_energy, internal.kinetic_energy) < 1e-9
+    assert rel(live.supply_energy, internal.supply_energy) < 1e-8
+    assert rel(live.work_amplification, internal.work_amplification) < 1e-9
+    assert rel(live.peak_chamber_a_pressure, internal.peak_chamber_a_pressure) < 1e-9
+    assert live.end_reason == internal.end_reason == "separation"
+    # Lock-step stamps are simulated time.
+    s = loop.snapshot()[5]
+    assert s.header.stamp.sec * 1e9 + s.header.stamp.nanosec == round(s.time * 1e9)
+    # A jump command meanwhile is refused with the reason.
+    h.clear()
+    h.send()
+    refusal = h.wait_results(1)[-1]
+    assert not refusal.success and "control.source is external" in refusal.message
+
+
+def test_free_running_full_open_within_the_hold(start_node):
+    h = start_node(*EXTERNAL)
+    Loop(h, paper_jump())
+    live = live_results(h)[0]
+    paper = sim_jump()
+    # The push starts at the period the first command arrives in and holds u = 1 (ZOH):
+    # the same push, shifted by whole periods.
+    assert rel(live.takeoff_velocity, paper["takeoff_velocity"]) < 1e-8, live.message
+    shift = live.separation_time - paper["separation_time"]
+    assert shift > 0.0
+    assert abs(shift * 1000.0 - round(shift * 1000.0)) < 1e-6, shift
+
+
+def test_pd_controller_example_holds_50_mm(start_node):
+    h = start_node(*EXTERNAL, *VERTICAL, *LOCKSTEP)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    out = subprocess.run(
+        [sys.executable, str(REPO / "launch_scripts" / "valve_controller.py"), "pd", "--duration", "1.0"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "pd: x = 0.04" in out.stdout or "pd: x = 0.05" in out.stdout, out.stdout
+    x = h.piston.snapshot()
+    late = [s for s in x if s.time >= 0.5]
+    assert late and max(abs(s.position - 0.05) for s in late) < 1e-3
+
+
+def test_paper_jump_example(start_node):
+    start_node(*EXTERNAL, *LOCKSTEP)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    out = subprocess.run(
+        [sys.executable, str(REPO / "launch_scripts" / "valve_controller.py"), "paper-jump"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "v=1.1518 m/s" in out.stdout, out.stdout
+
+
+def test_watchdog_closes_the_valve_and_bad_openings_are_refused(start_node):
+    h = start_node(*EXTERNAL, *VERTICAL)
+    log = rosout(h)
+    pub = h.node.create_publisher(ValveCommand, f"{h.ns}/valve_command", COMMAND_QOS)
+    wait_for(lambda: pub.get_subscription_count() > 0, 10, "~/valve_command subscriber")
+
+    def send(u, n=1):
+        for _ in range(n):
+            c = ValveCommand()
+            c.opening = u
+            pub.publish(c)
+            time.sleep(0.005)
+
+    def dog():
+        return [m.msg for m in log.snapshot() if "watchdog" in m.msg]
+
+    # (Before the first command the watchdog has closed the valve once already, and says
+    # it is back with the first one.)
+    # A reversed valve at rest: the leg stays on its stop, the opening is the command's.
+    send(-0.3, 40)
+    h.wait(lambda: any(s.valve_opening == -0.3 for s in h.piston.snapshot()), 5, "opening -0.3")
+    # Bad openings: refused, one line for the burst, the last good opening stays.
+    send(float("nan"))
+    send(float("inf"))
+    send(1.5)
+    send(-2.0)
+    send(-0.3, 5)
+    before = len(dog())
+    time.sleep(0.2)
+    refused = [m.msg for m in log.snapshot() if m.level == 30 and "valve_command refused" in m.msg]
+    assert len(refused) == 1, refused
+    assert "nan" in refused[0].lower() and "-0.3" in refused[0]
+    # Silence: 50 ms of simulated time later the valve closes, said once.
+    h.piston.clear()
+    time.sleep(0.5)
+    x = h.piston.snapshot()
+    assert x and x[-1].valve_opening == 0.0
+    new = dog()[before:]
+    assert len(new) == 1 and "valve closed" in new[0], new
+    # Commands return: said once more, the valve follows again.
+    send(-0.2, 20)
+    h.wait(lambda: any(s.valve_opening == -0.2 for s in h.piston.snapshot()), 5, "opening -0.2")
+    new = dog()[before:]
+    assert len(new) == 2 and "back" in new[1], new
+
+
+def test_lockstep_runs_are_identical_and_clock_is_rosgraph(start_node):
+    h = start_node(*EXTERNAL, *VERTICAL, *LOCKSTEP)
+    clock = Recorder(h.node, Clock, "/clock", QoSProfile(depth=10))
+    runs = []
+    for k in range(2):
+        if k:
+            resp = reset(h)
+            assert resp.success, resp.message
+        loop = Loop(h, pd())
+        h.wait(lambda: len([s for s in loop.snapshot() if s.time >= 0.3]) > 0, 60, "0.3 s of lock-step")
+        h.node.destroy_subscription(loop.sub)
+        h.node.destroy_publisher(loop.pub)
+        trace = [(s.time, s.position, s.velocity, s.valve_opening) for s in loop.snapshot() if s.time <= 0.3]
+        runs.append(trace)
+    assert len(runs[0]) == 301, len(runs[0])
+    assert runs[0] == runs[1]
+    assert max(p for _, p, _, _ in runs[0]) > 0.04
+    assert len(clock) > 0
+    types = dict(h.node.get_topic_names_and_types())
+    assert types["/clock"] == ["rosgraph_msgs/msg/Clock"], types["/clock"]
+
+
+def test_no_clock_topic_and_bad_settings_refused(start_node):
+    h = start_node()
+    time.sleep(0.5)
+    types = dict(h.node.get_topic_names_and_types())
+    assert "/clock" not in types, types.get("/clock")
+    bad = set_params(h, control__source="remote")
+    assert not bad[0].successful and "internal or external" in bad[0].reason
+    bad = set_params(h, control__command_timeout=-0.1)
+    assert not bad[0].successful
+    # Reset while internal says so; jumps run as before.
+    resp = reset(h)
+    assert not resp.success and "internal" in resp.message
+    result, *_ = h.jump()
+    assert result.success and math.isclose(result.takeoff_velocity, 1.1518, abs_tol=1e-3)
+    # A change to lock-step needs a restart (the /clock publisher exists only then).
+    assert all(r.successful for r in set_params(h, control__source="external", control__lockstep=True))
+    resp = reset(h)
+    assert not resp.success and "restart" in resp.message
