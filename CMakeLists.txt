@@ -96,7 +96,7 @@ else()
 endif()
 
 # ---------------------------------------------------------------- data
-foreach(dir IN ITEMS params launch_scripts)
+foreach(dir IN ITEMS params launch_scripts urdf)
   # An empty directory does not survive a git clone; install what exists.
   if(IS_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/${dir}")
     install(DIRECTORY "${dir}/"

@@ -59,6 +59,12 @@ hopper_actuator:
       position_gain: 200.0             # 1/m, flight position loop (compressible model only)
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
+    joint_state_rate_hz: 100.0         # Hz, /joint_states and /tf
     record:
       path: ""                         # rosbag2 bag directory to record to; "" = off
       split_per_jump: false            # true: one bag per jump under record.path
+    control:
+      source: internal                 # internal (jump controller) or external (~/valve_command)
+      command_timeout: 0.05            # s of simulated time without a command: valve closes
+      lockstep: false                  # true: /clock, one step per valve command
+      lockstep_timeout: 1.0            # s of wall time to wait for a step's command

@@ -32,6 +32,8 @@ pub struct NodeSettings {
     pub command_timeout: f64,
     /// Lock-step: `/clock` and one step per valve command.
     pub lockstep: bool,
+    /// Rate of `joint_states` and `tf` in simulated time (Hz).
+    pub joint_state_rate_hz: f64,
     /// Wall-clock wait for a step's command in lock-step before the last opening is
     /// held (s).
     pub lockstep_timeout: f64,
@@ -58,6 +60,7 @@ impl Default for NodeSettings {
             command_timeout: 0.05,
             lockstep: false,
             lockstep_timeout: 1.0,
+            joint_state_rate_hz: 100.0,
         }
     }
 }
@@ -354,6 +357,8 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
         "Simulated seconds per wall-clock second when publishing a jump; 0 = as fast as possible"),
+    double!("joint_state_rate_hz", node.joint_state_rate_hz, "Hz", 1.0, 100_000.0,
+        "Rate of /joint_states (leg_extension: position, velocity, effort = piston force) and /tf (world -> base_link -> foot), in simulated time; at most the state_rate_hz samples are there to send"),
     ParamSpec {
         name: "record.path",
         unit: "",

@@ -20,6 +20,7 @@ from conftest import (  # noqa: E402
     COMMAND_QOS,
     DOMAIN_ID,
     REPO,
+    RESULT_QOS,
     STATE_QOS,
     Recorder,
     sim_jump,
@@ -282,3 +283,18 @@ def test_no_clock_topic_and_bad_settings_refused(start_node):
     assert all(r.successful for r in set_params(h, control__source="external", control__lockstep=True))
     resp = reset(h)
     assert not resp.success and "restart" in resp.message
+
+
+def test_robot_topics(start_node):
+    from std_msgs.msg import String
+
+    h = start_node(*EXTERNAL, *VERTICAL)
+    # Joined late (transient_local, as RViz does): the latched URDF arrives.
+    desc = Recorder(h.node, String, "/robot_description", RESULT_QOS)
+    h.wait(lambda: len(desc) > 0, 10, "/robot_description")
+    urdf = desc.snapshot()[0].data
+    assert '<joint name="leg_extension" type="prismatic">' in urdf and 'upper="0.1"' in urdf
+    types = dict(h.node.get_topic_names_and_types())
+    assert types["/joint_states"] == ["sensor_msgs/msg/JointState"]
+    assert types["/tf"] == ["tf2_msgs/msg/TFMessage"]
+    assert types["/robot_description"] == ["std_msgs/msg/String"]

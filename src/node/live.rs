@@ -116,11 +116,13 @@ fn stamp(t: f64) -> Time {
     Time::from_nanos((t * 1e9).round() as i64)
 }
 
-/// The settings that a live run reads (recording is applied as it changes).
+/// The settings that a live run fixes at its start (recording and the joint-state rate
+/// apply as they change).
 fn live_relevant(s: &Settings) -> Settings {
     let mut s = s.clone();
     s.node.record_path.clear();
     s.node.record_split_per_jump = false;
+    s.node.joint_state_rate_hz = 0.0;
     s
 }
 

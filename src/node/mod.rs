@@ -3,6 +3,7 @@
 //! - [`ros_args`]: `--ros-args` parsing, name resolution and remapping, `ROS_DOMAIN_ID`.
 //! - [`messages`]: the package's messages and service as serde structs.
 //! - [`runner`]: the node itself.
+//! - [`robot`]: robot_description, joint_states and tf.
 //! - [`live`]: control.source external: the leg run live under `~/valve_command`.
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
@@ -14,6 +15,7 @@ pub mod parameters;
 pub mod rcl_interfaces;
 pub mod recording;
 pub mod reply;
+pub mod robot;
 pub mod ros_args;
 pub mod runner;
 

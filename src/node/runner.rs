@@ -23,6 +23,7 @@ use super::messages::*;
 use super::parameters::ParameterServer;
 use super::recording::{Note, RecordConfig, Recorder, TopicNames};
 use super::reply::{ReaderWait, ReplyGate};
+use super::robot::RobotTopics;
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
 use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
 use crate::config::{spec, ParamValue, Settings};
@@ -205,6 +206,8 @@ pub struct HopperNode {
     pub(super) jumps_done: AtomicU32,
     /// control.source external: the live run's endpoints (src/node/live.rs).
     pub(super) live: LiveEndpoints,
+    /// robot_description, joint_states, tf (src/node/robot.rs).
+    robot: RobotTopics,
 }
 
 pub(super) fn ros_name(
@@ -276,6 +279,7 @@ impl HopperNode {
             };
             LiveEndpoints::new(node, &identity, &now)?
         };
+        let robot = RobotTopics::new(node, &identity)?;
         let params = ParameterServer::new(node, Arc::clone(&settings), gate.clone())?;
         Ok(HopperNode {
             identity,
@@ -293,6 +297,7 @@ impl HopperNode {
             busy: AtomicBool::new(false),
             jumps_done: AtomicU32::new(0),
             live,
+            robot,
         })
     }
 
@@ -310,6 +315,9 @@ impl HopperNode {
     /// Serves everything until the future is dropped.
     pub async fn serve(&self) {
         let (tx, rx) = mpsc::unbounded_channel();
+        if let Err(e) = self.robot.describe().await {
+            self.log.error(&format!("cannot publish the URDF: {e}"));
+        }
         futures::join!(
             self.command_loop(tx),
             self.jump_loop(rx),
@@ -494,7 +502,10 @@ impl HopperNode {
                 .err()
                 .map(|e| format!("piston_state: {e:?}")),
         ];
-        results.into_iter().flatten().collect()
+        let mut errors: Vec<String> = results.into_iter().flatten().collect();
+        let rate = self.snapshot().node.joint_state_rate_hz;
+        errors.extend(self.robot.publish(s, header.stamp, rate).await);
+        errors
     }
 
     async fn publish_hop(&self, hop: &HopReport, request: &JumpRequest, jump_id: u32) {
