@@ -11,7 +11,7 @@ reversed valve, so the physics is the same every step and only the loop is measu
 Each answer carries a distinct opening, so the node's next state shows whether it was in
 time.
 
-1. Free-running at 1 kHz, real time: state published (its header.stamp, node's wall
+1. Free-running at 1 kHz (--rate), real time: state published (its header.stamp, node's wall
    clock) -> the controller's command published, p50 / p99; missed periods = steps whose
    state does not carry the answer to the step before (the command came too late for the
    zero-order hold of that period).
@@ -98,16 +98,18 @@ def measure(ros_args, seconds):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=5.0, help="wall-clock s per measurement")
+    ap.add_argument("--rate", type=float, default=1000.0, help="state_rate_hz of the free-running loop (Hz)")
     args = ap.parse_args()
     conftest.node_binary()
     base = ("-p", "control.source:=external", "-p", "leg.orientation:=vertical")
+    free = base + ("-p", f"state_rate_hz:={args.rate}")
 
-    rows, wall = measure(base, args.seconds)
+    rows, wall = measure(free, args.seconds)
     trip = [(w - st) * 1e3 for (_, _, st, w) in rows]
     pairs = list(zip(rows, rows[1:]))
     missed = sum(1 for (p, q) in pairs if abs(q[1] - Answer.opening(p[0])) > 1e-12)
     print(
-        f"free-running 1 kHz: {len(rows)} states in {wall:.1f} s; state -> command "
+        f"free-running {args.rate:.0f} Hz: {len(rows)} states in {wall:.1f} s; state -> command "
         f"p50 {statistics.median(trip):.3f} ms, p99 {pct(trip, 99):.3f} ms, max {max(trip):.3f} ms; "
         f"missed periods {missed} of {len(pairs)} ({100.0 * missed / max(1, len(pairs)):.2f} %)"
     )
