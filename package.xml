@@ -17,9 +17,13 @@
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
 
-  <!-- The Rust node serves the standard parameter services and follows /clock. -->
+  <!-- The Rust node serves the standard parameter services and publishes /clock in lock-step. -->
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- ~/reset; robot_description, joint_states, tf (published by hopper_node itself). -->
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
