@@ -211,7 +211,8 @@ impl Variant {
 pub fn is_parameter(variant: Variant, p: &ParamSpec) -> bool {
     let physical = !(p.name.starts_with("leg.")
         || p.name.starts_with("record.")
-        || p.name == "state_rate_hz"
+        || p.name.starts_with("control.")
+        || p.name.ends_with("_rate_hz")
         || p.name == "real_time_factor");
     match variant {
         Variant::Load => physical,
