@@ -6,6 +6,7 @@
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.
+//! - [`type_hash`]: RIHS01 type hashes in the endpoints' USER_DATA.
 
 pub mod messages;
 pub mod parameters;
@@ -14,5 +15,6 @@ pub mod recording;
 pub mod reply;
 pub mod ros_args;
 pub mod runner;
+pub mod type_hash;
 
 pub use runner::{run, HopperNode, NodeConfig, NODE_NAME};

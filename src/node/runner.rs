@@ -12,8 +12,8 @@ use futures::{pin_mut, StreamExt};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::ros2::LogLevel;
 use ros2_client::{
-    Context, ContextOptions, MessageTypeName, Name, NodeLoggingHandle, NodeName, NodeOptions,
-    Publisher, QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
+    Context, MessageTypeName, Name, NodeLoggingHandle, NodeName, NodeOptions, Publisher,
+    QosProfile, RosoutRaw, Server, ServiceMapping, ServiceTypeName, Subscription,
 };
 use tokio::sync::mpsc;
 use tokio::time::Instant;
@@ -207,6 +207,26 @@ fn ros_name(identity: &NodeIdentity, name: &str, kind: NameKind) -> Result<(Stri
     let full = identity.resolve(name, kind)?;
     let n = Name::parse(&full).map_err(|e| format!("name '{full}': {e}"))?;
     Ok((full, n))
+}
+
+/// The accumulator volume (m^3) an ~/optimize_precharge request optimises for: the
+/// requested one, or the current accumulator.volume for 0; refused (with the reason)
+/// outside accumulator.volume's range.
+pub fn optimize_volume(settings: &Settings, requested: f64) -> Result<f64, String> {
+    let volume = if requested == 0.0 {
+        settings.actuator.accumulator.volume
+    } else {
+        requested
+    };
+    if let Some(vs) = spec("accumulator.volume") {
+        if !(volume.is_finite() && volume >= vs.min && volume <= vs.max) {
+            return Err(format!(
+                "volume {volume} m^3 is out of range [{}, {}] m^3 (0 = the current accumulator.volume)",
+                vs.min, vs.max
+            ));
+        }
+    }
+    Ok(volume)
 }
 
 impl HopperNode {
@@ -500,22 +520,14 @@ impl HopperNode {
             ..Default::default()
         };
         let settings = self.snapshot();
-        let volume = if req.volume == 0.0 {
-            settings.actuator.accumulator.volume
-        } else {
-            req.volume
-        };
-        if let Some(vs) = spec("accumulator.volume") {
-            if !(volume.is_finite() && volume >= vs.min && volume <= vs.max) {
-                let reason = format!(
-                    "volume {volume} m^3 is out of range [{}, {}] m^3 (0 = the current accumulator.volume)",
-                    vs.min, vs.max
-                );
+        let volume = match optimize_volume(&settings, req.volume) {
+            Ok(v) => v,
+            Err(reason) => {
                 self.log
                     .warn(&format!("~/optimize_precharge refused: {reason}"));
                 return fail(reason);
             }
-        }
+        };
         let base = settings.actuator;
         let leg = settings.leg;
         let outcome = tokio::task::spawn_blocking(move || {
@@ -632,8 +644,10 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
     let signal = shutdown_signal();
     pin_mut!(signal);
 
-    let context = Context::with_options(ContextOptions::new().domain_id(config.domain_id))
-        .map_err(|e| format!("cannot create the DDS participant: {e}"))?;
+    // The participant announces every endpoint's type hash (super::type_hash).
+    let context =
+        Context::from_domain_participant(super::type_hash::participant(config.domain_id)?)
+            .map_err(|e| format!("cannot create the DDS participant: {e}"))?;
     let id = &config.identity;
     let node_name =
         NodeName::new(&id.namespace, &id.name).map_err(|e| format!("node name: {e}"))?;

@@ -88,7 +88,17 @@ string function
 uint32 line
 ";
 
-/// Every definition known here, by full type name (`pkg/msg/Type`).
+/// `(name, text)` of a definition copied into src/record/interfaces/.
+macro_rules! iface {
+    ($name:literal, $ext:literal) => {
+        (
+            $name,
+            include_str!(concat!("interfaces/", $name, ".", $ext)),
+        )
+    };
+}
+
+/// Every message definition known here, by full type name (`pkg/msg/Type`).
 pub const DEFINITIONS: &[(&str, &str)] = &[
     (
         "hopper_actuator/msg/JumpCommand",
@@ -113,6 +123,34 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("std_msgs/msg/Header", STD_MSGS_HEADER),
     ("builtin_interfaces/msg/Time", BUILTIN_INTERFACES_TIME),
     ("rcl_interfaces/msg/Log", RCL_INTERFACES_LOG),
+    // The node's other foreign endpoint types, for their type hashes (copied verbatim
+    // from the kilted packages, Apache-2.0, into src/record/interfaces/).
+    iface!("rcl_interfaces/msg/Parameter", "msg"),
+    iface!("rcl_interfaces/msg/ParameterValue", "msg"),
+    iface!("rcl_interfaces/msg/ParameterDescriptor", "msg"),
+    iface!("rcl_interfaces/msg/FloatingPointRange", "msg"),
+    iface!("rcl_interfaces/msg/IntegerRange", "msg"),
+    iface!("rcl_interfaces/msg/ParameterEvent", "msg"),
+    iface!("rcl_interfaces/msg/SetParametersResult", "msg"),
+    iface!("rcl_interfaces/msg/ListParametersResult", "msg"),
+    iface!("service_msgs/msg/ServiceEventInfo", "msg"),
+    iface!("rmw_dds_common/msg/Gid", "msg"),
+    iface!("rmw_dds_common/msg/NodeEntitiesInfo", "msg"),
+    iface!("rmw_dds_common/msg/ParticipantEntitiesInfo", "msg"),
+];
+
+/// Every service definition known here (`request --- response`), by full type name.
+pub const SERVICES: &[(&str, &str)] = &[
+    (
+        "hopper_actuator/srv/OptimizePrecharge",
+        include_str!("../../srv/OptimizePrecharge.srv"),
+    ),
+    iface!("rcl_interfaces/srv/ListParameters", "srv"),
+    iface!("rcl_interfaces/srv/GetParameters", "srv"),
+    iface!("rcl_interfaces/srv/SetParameters", "srv"),
+    iface!("rcl_interfaces/srv/SetParametersAtomically", "srv"),
+    iface!("rcl_interfaces/srv/DescribeParameters", "srv"),
+    iface!("rcl_interfaces/srv/GetParameterTypes", "srv"),
 ];
 
 const PRIMITIVES: &[&str] = &[
@@ -159,7 +197,11 @@ fn msg_lines(text: &str) -> impl Iterator<Item = (&str, &str, bool)> {
 /// rosbag2's std::set orders them. A bare `Type` is in `package`.
 fn dependencies(text: &str, package: &str) -> BTreeSet<String> {
     msg_lines(text)
-        .map(|(ty, _, _)| ty.split('[').next().unwrap_or(ty))
+        .map(|(ty, _, _)| {
+            let ty = ty.split('[').next().unwrap_or(ty);
+            // `string<=256` is a bounded string, not a nested type.
+            ty.split("<=").next().unwrap_or(ty)
+        })
         .filter(|ty| !PRIMITIVES.contains(ty))
         .map(|ty| {
             if ty.contains('/') {
@@ -223,51 +265,165 @@ fn type_id(ty: &str) -> Option<u8> {
     })
 }
 
+/// One field's type in rosidl's `FieldType` form.
+#[derive(Debug, Clone, PartialEq)]
+struct FieldType {
+    /// Base id (1 = nested, 2..=22 scalars and strings), +48 for `T[N]`, +96 for
+    /// `T[<=N]`, +144 for `T[]` (type_description_interfaces/msg/FieldType).
+    id: u8,
+    /// N of `T[N]` / `T[<=N]`.
+    capacity: u64,
+    /// N of `string<=N`.
+    string_capacity: u64,
+    /// `pkg/msg/Type` of a nested type, else empty.
+    nested: String,
+}
+
+fn bound(text: &str, what: &str) -> Result<u64, UnknownType> {
+    text.parse()
+        .map_err(|_| UnknownType(format!("bad bound '{text}' in {what}")))
+}
+
+/// Parses a field type as written in a `.msg` (`float64`, `string<=256`, `Gid[]`,
+/// `char[16]`, `IntegerRange[<=1]`, `builtin_interfaces/Time`); a bare nested name is
+/// in `package`.
+fn field_type(ty: &str, package: &str) -> Result<FieldType, UnknownType> {
+    let (base, array) = match ty.split_once('[') {
+        Some((b, rest)) => (b, Some(rest.strip_suffix(']').unwrap_or(rest))),
+        None => (ty, None),
+    };
+    let (mut id, string_capacity, nested) = match base.split_once("<=") {
+        Some(("string", n)) => (21, bound(n, ty)?, String::new()),
+        Some(("wstring", n)) => (22, bound(n, ty)?, String::new()),
+        Some(_) => return Err(UnknownType(format!("bad type '{ty}'"))),
+        None => match type_id(base) {
+            Some(id) => (id, 0, String::new()),
+            None if base.contains('/') => (1, 0, normalize(base)),
+            None => (1, 0, format!("{package}/msg/{base}")),
+        },
+    };
+    let capacity = match array {
+        None => 0,
+        Some("") => {
+            id += 144;
+            0
+        }
+        Some(n) => match n.strip_prefix("<=") {
+            Some(n) => {
+                id += 96;
+                bound(n, ty)?
+            }
+            None => {
+                id += 48;
+                bound(n, ty)?
+            }
+        },
+    };
+    Ok(FieldType {
+        id,
+        capacity,
+        string_capacity,
+        nested,
+    })
+}
+
+/// The fields (name, type) of a message, a service's `_Request` / `_Response` /
+/// `_Event` part or a service itself (its three parts), the way rosidl describes them.
+fn fields(full: &str) -> Result<Vec<(String, FieldType)>, UnknownType> {
+    let unknown = || UnknownType(full.to_string());
+    let package = full.split('/').next().unwrap_or("");
+    let nested = |id: u8, capacity: u64, name: String| FieldType {
+        id,
+        capacity,
+        string_capacity: 0,
+        nested: name,
+    };
+    let parse = |text: &str| -> Result<Vec<(String, FieldType)>, UnknownType> {
+        let mut out = Vec::new();
+        for (ty, name, is_const) in msg_lines(text) {
+            if !is_const {
+                out.push((name.to_string(), field_type(ty, package)?));
+            }
+        }
+        if out.is_empty() {
+            // rosidl gives an empty structure this one placeholder member.
+            out.push((
+                "structure_needs_at_least_one_member".to_string(),
+                field_type("uint8", package)?,
+            ));
+        }
+        Ok(out)
+    };
+    if let Some(text) = definition(full) {
+        return parse(text);
+    }
+    let service = |name: &str| SERVICES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
+    if service(full).is_some() {
+        return Ok(vec![
+            (
+                "request_message".into(),
+                nested(1, 0, format!("{full}_Request")),
+            ),
+            (
+                "response_message".into(),
+                nested(1, 0, format!("{full}_Response")),
+            ),
+            (
+                "event_message".into(),
+                nested(1, 0, format!("{full}_Event")),
+            ),
+        ]);
+    }
+    let (srv, part) = full.rsplit_once('_').ok_or_else(unknown)?;
+    let text = service(srv).ok_or_else(unknown)?;
+    let (request, response) = text
+        .split_once("\n---")
+        .or_else(|| text.strip_prefix("---").map(|r| ("", r)))
+        .ok_or_else(unknown)?;
+    match part {
+        "Request" => parse(request),
+        "Response" => parse(response),
+        // What a service introspection event carries (rosidl_generator_type_description).
+        "Event" => Ok(vec![
+            (
+                "info".into(),
+                nested(1, 0, "service_msgs/msg/ServiceEventInfo".into()),
+            ),
+            ("request".into(), nested(97, 1, format!("{srv}_Request"))),
+            ("response".into(), nested(97, 1, format!("{srv}_Response"))),
+        ]),
+        _ => Err(unknown()),
+    }
+}
+
 /// One type's `{"type_name": ..., "fields": [...]}` in the hash's JSON form
 /// (`", "` and `": "` separators, no default values), and its nested type names.
 fn description_json(type_name: &str) -> Result<(String, Vec<String>), UnknownType> {
     let full = normalize(type_name);
-    let text = definition(&full).ok_or_else(|| UnknownType(full.clone()))?;
-    let package = full.split('/').next().unwrap_or("");
-    let mut fields = Vec::new();
+    let mut json = Vec::new();
     let mut nested = Vec::new();
-    for (ty, name, is_const) in msg_lines(text) {
-        if is_const {
-            continue;
+    for (name, t) in fields(&full)? {
+        if !t.nested.is_empty() {
+            nested.push(t.nested.clone());
         }
-        if ty.contains('[') {
-            return Err(UnknownType(format!(
-                "{full}: arrays are not supported by the hasher"
-            )));
-        }
-        let (id, nested_name) = match type_id(ty) {
-            Some(id) => (id, String::new()),
-            None => {
-                let n = normalize(&if ty.contains('/') {
-                    ty.to_string()
-                } else {
-                    format!("{package}/{ty}")
-                });
-                nested.push(n.clone());
-                (1, n)
-            }
-        };
-        fields.push(format!(
-            "{{\"name\": \"{name}\", \"type\": {{\"type_id\": {id}, \"capacity\": 0, \"string_capacity\": 0, \
-             \"nested_type_name\": \"{nested_name}\"}}}}"
+        json.push(format!(
+            "{{\"name\": \"{name}\", \"type\": {{\"type_id\": {}, \"capacity\": {}, \
+             \"string_capacity\": {}, \"nested_type_name\": \"{}\"}}}}",
+            t.id, t.capacity, t.string_capacity, t.nested
         ));
     }
     Ok((
         format!(
             "{{\"type_name\": \"{full}\", \"fields\": [{}]}}",
-            fields.join(", ")
+            json.join(", ")
         ),
         nested,
     ))
 }
 
-/// The RIHS01 hash of a type, as `RIHS01_<64 hex>`, the way rosidl computes it for
-/// `type_description_hash` (scalar, string and nested fields; no arrays).
+/// The RIHS01 hash of a message or service type (`pkg/Type`, `pkg/msg/Type`,
+/// `pkg/srv/Type`, `pkg/srv/Type_Request`), as `RIHS01_<64 hex>`, the way rosidl
+/// computes it for `type_description_hash`.
 pub fn type_hash(type_name: &str) -> Result<String, UnknownType> {
     let (root, mut todo) = description_json(type_name)?;
     let mut refs: BTreeMap<String, String> = BTreeMap::new();
@@ -351,6 +507,91 @@ mod tests {
                 .to_string();
             assert_eq!(type_hash(&full).unwrap(), expected, "{ty}");
         }
+    }
+
+    #[test]
+    fn service_and_array_hashes_match_rosidl() {
+        // From the kilted wheels' share/*/json (rosidl_generator_type_description).
+        for (ty, hash) in [
+            (
+                "rcl_interfaces/srv/GetParameters",
+                "bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc",
+            ),
+            (
+                "rcl_interfaces/srv/GetParameters_Event",
+                "84eeb9247b09067c35bd8750d5c8555b700e394a616737c4624f15ae02e64c4d",
+            ),
+            (
+                "rcl_interfaces/srv/GetParameters_Response",
+                "9fa773b46e39cc5d02db6224d8fd520bb9caeeffc2b27c96c1e59431baba9f2a",
+            ),
+            (
+                "rcl_interfaces/msg/ParameterValue",
+                "115fc089a387e23c7ecd3525c9189c379109119d6ab82e8dfbde0fdf6a7f9b68",
+            ),
+            (
+                "service_msgs/msg/ServiceEventInfo",
+                "41bcbbe07a75c9b52bc96bfd5c24d7f0fc0a08c0cb7921b3373c5732345a6f45",
+            ),
+        ] {
+            assert_eq!(type_hash(ty).unwrap(), format!("RIHS01_{hash}"), "{ty}");
+        }
+        assert!(type_hash("rcl_interfaces/srv/NoSuchService").is_err());
+        assert!(type_hash("rcl_interfaces/srv/GetParameters_Other").is_err());
+    }
+
+    #[test]
+    fn every_hash_matches_the_installed_json() {
+        // Every type here, and every type its rosidl JSON lists (nested ones, a
+        // service's parts), against the JSON of the ROS env (.venv, setup_ros_env.sh)
+        // and of this package's colcon build.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut checked = 0;
+        for (full, _) in DEFINITIONS.iter().chain(SERVICES) {
+            let mut parts = full.split('/');
+            let (pkg, kind, ty) = (
+                parts.next().unwrap(),
+                parts.next().unwrap(),
+                parts.next().unwrap(),
+            );
+            let rel = format!("share/{pkg}/{kind}/{ty}.json");
+            let found = [
+                root.join(".venv").join(&rel),
+                root.join("install").join(pkg).join(&rel),
+            ]
+            .into_iter()
+            .find_map(|p| std::fs::read_to_string(p).ok());
+            let Some(text) = found else {
+                eprintln!("no {rel} (no ROS env / colcon build): skipped");
+                continue;
+            };
+            let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+            for h in json["type_hashes"].as_array().unwrap() {
+                let name = h["type_name"].as_str().unwrap();
+                assert_eq!(
+                    type_hash(name).as_deref(),
+                    Ok(h["hash_string"].as_str().unwrap()),
+                    "{name} (in {rel})"
+                );
+                checked += 1;
+            }
+        }
+        eprintln!("{checked} hashes checked against rosidl's");
+    }
+
+    #[test]
+    fn field_types_parse_as_rosidl_describes_them() {
+        let t = |ty| field_type(ty, "p").unwrap();
+        assert_eq!(
+            (t("string<=256").id, t("string<=256").string_capacity),
+            (21, 256)
+        );
+        assert_eq!((t("char[16]").id, t("char[16]").capacity), (51, 16));
+        assert_eq!(t("Gid[]").nested, "p/msg/Gid");
+        assert_eq!((t("Gid[]").id, t("IntegerRange[<=1]").id), (145, 97));
+        assert_eq!(t("byte[]").id, 160);
+        assert!(field_type("float64[x]", "p").is_err());
+        assert!(field_type("float64<=3", "p").is_err());
     }
 
     #[test]
