@@ -186,12 +186,14 @@ class Recorder:
 class HopperNode:
     """A running hopper_node and an rclpy node talking to it."""
 
-    def __init__(self, ros, ros_args=(), namespace="/hopper_actuator", env=None, result_topic=None):
+    def __init__(self, ros, ros_args=(), namespace="/hopper_actuator", env=None, result_topic=None,
+                 binary=None):
         self.ros = ros
+        self.binary = Path(binary or NODE_BIN)  # another build, e.g. main's for a before/after
         self.ns = namespace.rstrip("/")
         full_env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
         full_env.update(env or {})
-        args = [str(NODE_BIN)]
+        args = [str(self.binary)]
         if ros_args:
             args += ["--ros-args", *ros_args]
         # The node's output goes to a file, not a pipe: a pipe nobody reads until the
