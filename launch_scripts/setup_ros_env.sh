@@ -84,9 +84,9 @@ if [[ -n "${ROS_DISTRO:-}" ]]; then
     die "colcon not found (apt-get install python3-colcon-common-extensions)"
   [[ -n "${AMENT_PREFIX_PATH:-}" ]] ||
     die "ROS_DISTRO is set but AMENT_PREFIX_PATH is empty: source /opt/ros/$ROS_DISTRO/setup.bash"
-  if ! python3 -c 'import rosbags, mcap, pytest, numpy' >/dev/null 2>&1; then
-    log "note: the tests also need pytest, numpy, rosbags, mcap and mcap-ros2-support:"
-    log "      python3 -m pip install --user pytest numpy rosbags mcap mcap-ros2-support"
+  if ! python3 -c 'import rosbags, mcap, pytest, numpy, cyclonedds' >/dev/null 2>&1; then
+    log "note: the tests also need pytest, numpy, rosbags, mcap, mcap-ros2-support and cyclonedds:"
+    log "      python3 -m pip install --user pytest numpy rosbags mcap mcap-ros2-support cyclonedds==11.0.1"
   fi
   COLCON=(colcon)
   BUILD_ENV=()

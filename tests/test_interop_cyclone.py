@@ -1,0 +1,150 @@
+"""RTPS against a second DDS vendor (issue 12, item 4): Eclipse Cyclone DDS (the
+`cyclonedds` wheel from PyPI, pinned in launch_scripts/ros-requirements.txt) with the
+package's types declared in its IDL-in-Python. A Cyclone DDS writer's JumpCommand makes
+the node jump; Cyclone DDS readers get ~/pressures and ~/jump_result, with the values
+rclpy (Fast DDS) receives from the same jump and the paper's supply pressure."""
+
+import time
+from dataclasses import dataclass
+
+from conftest import require
+
+require("rclpy")
+require("hopper_actuator.msg")
+require("cyclonedds", hint="bash launch_scripts/setup_ros_env.sh installs it (cyclonedds==11.0.1)")
+
+import cyclonedds.idl.annotations as annotate  # noqa: E402
+from conftest import DOMAIN_ID, wait_for  # noqa: E402
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float64, int32, uint8, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+
+# The ROS 2 types as DDS sees them: module path pkg::msg::dds_, a trailing underscore,
+# final extensibility (plain CDR), fields in .msg order.
+@dataclass
+@annotate.final
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+@annotate.final
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+@annotate.final
+class JumpCommand(IdlStruct, typename="hopper_actuator::msg::dds_::JumpCommand_"):
+    header: Header
+    mode: uint8
+    target: float64
+    hops: uint32
+    auto_precharge: bool
+
+
+@dataclass
+@annotate.final
+class Pressures(IdlStruct, typename="hopper_actuator::msg::dds_::Pressures_"):
+    header: Header
+    jump_id: uint32
+    time: float64
+    supply: float64
+    chamber_a: float64
+    chamber_b: float64
+    gas: float64
+    tank: float64
+
+
+@dataclass
+@annotate.final
+class JumpResult(IdlStruct, typename="hopper_actuator::msg::dds_::JumpResult_"):
+    header: Header
+    jump_id: uint32
+    success: bool
+    message: str
+    end_reason: str
+    takeoff_velocity: float64
+    kinetic_energy: float64
+    supply_energy: float64
+    energy_residual: float64
+    work_amplification: float64
+    separation_time: float64
+    separation_position: float64
+    peak_power: float64
+    precharge_pressure: float64
+    accumulator_volume: float64
+    accumulator_enabled: bool
+    peak_chamber_a_pressure: float64
+    peak_chamber_b_pressure: float64
+    peak_gas_pressure: float64
+    sample_count: uint32
+    mode: uint8
+    target: float64
+    hop: uint32
+    hops: uint32
+    apex_height: float64
+    peak_landing_force: float64
+    landing_energy_recovered: float64
+
+
+def qos(durability, depth):
+    return Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        durability,
+        Policy.History.KeepLast(depth),
+    )
+
+
+def test_cyclone_dds_commands_and_receives(hopper):
+    dp = DomainParticipant(DOMAIN_ID)
+    ns = "rt/hopper_actuator"
+    pressures = DataReader(dp, Topic(dp, f"{ns}/pressures", Pressures), qos=qos(Policy.Durability.Volatile, 5000))
+    results = DataReader(dp, Topic(dp, f"{ns}/jump_result", JumpResult),
+                         qos=qos(Policy.Durability.TransientLocal, 10))
+    jump = DataWriter(dp, Topic(dp, f"{ns}/jump", JumpCommand), qos=qos(Policy.Durability.Volatile, 10))
+
+    # Matched both ways: the node's reader of ~/jump, its writers of the two topics.
+    wait_for(lambda: len(jump.get_matched_subscriptions()) > 0, 15, "the node's ~/jump reader (Cyclone)")
+    wait_for(lambda: len(pressures.get_matched_publications()) > 0
+             and len(results.get_matched_publications()) > 0, 15, "the node's writers (Cyclone)")
+    time.sleep(0.3)
+    hopper.clear()
+    cyc_p, cyc_r = [], []
+
+    def take():
+        cyc_p.extend(pressures.take(N=10000))
+        cyc_r.extend(r for r in results.take(N=100) if r.jump_id > 0)
+
+    target = 0.125  # ignored by max effort, echoed in the result: this command's answer
+    jump.write(JumpCommand(Header(Time(0, 0), ""), 0, target, 0, False))
+    wait_for(lambda: take() or any(r.target == target for r in cyc_r), 15, "JumpResult via Cyclone DDS")
+    r = next(r for r in cyc_r if r.target == target)
+    assert r.success, r.message
+    n = r.sample_count
+    wait_for(lambda: take() or len([p for p in cyc_p if p.jump_id == r.jump_id]) >= n, 15,
+             f"{n} Pressures via Cyclone DDS")
+    ours = [p for p in cyc_p if p.jump_id == r.jump_id]
+    # The same jump through rclpy (Fast DDS): the same result and the same samples.
+    hopper.wait(lambda: len(hopper.results) >= 1 and len(hopper.pressures) >= n, 15, "rclpy's copy")
+    ros_r = next(x for x in hopper.results.snapshot() if x.jump_id == r.jump_id)
+    for f in ("takeoff_velocity", "kinetic_energy", "supply_energy", "separation_time",
+              "precharge_pressure", "accumulator_volume", "sample_count", "end_reason"):
+        assert getattr(r, f) == getattr(ros_r, f), f
+    ros_p = [p for p in hopper.pressures.snapshot() if p.jump_id == r.jump_id]
+    assert len(ours) == len(ros_p) == n
+    for a, b in zip(ours, ros_p):
+        assert (a.time, a.supply, a.chamber_a, a.chamber_b, a.gas, a.tank) == (
+            b.time, b.supply, b.chamber_a, b.chamber_b, b.gas, b.tank)
+    # The paper's supply and tank pressures (Table II), samples 1 ms apart, in order.
+    assert all(p.supply == 210e5 and p.tank == 0.0 for p in ours)
+    assert all(abs((b.time - a.time) - 1e-3) < 1e-12 for a, b in zip(ours, ours[1:]))
+    assert 0.5 < r.takeoff_velocity < 10.0 and r.end_reason
