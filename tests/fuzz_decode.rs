@@ -228,7 +228,8 @@ fn parameter() -> impl Strategy<Value = Parameter> {
 /// The largest allocation while decoding `bytes` as `T` (little-endian CDR).
 fn largest_allocation<T: DeserializeOwned>(bytes: &[u8]) -> (usize, bool) {
     LARGEST.with(|m| m.set(0));
-    let ok = CDRDeserializerAdapter::<T>::from_bytes(bytes, RepresentationIdentifier::CDR_LE).is_ok();
+    let ok =
+        CDRDeserializerAdapter::<T>::from_bytes(bytes, RepresentationIdentifier::CDR_LE).is_ok();
     (LARGEST.with(|m| m.get()), ok)
 }
 

@@ -6,7 +6,8 @@
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests),
 #   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, and
 #      the scipy reference in tests/reference/ against hopper_sim. HOPPER_REQUIRE_ROS=1 makes
-#      any skip, xfail or missing module a failure (tests/conftest.py).
+#      any skip, xfail or missing module a failure (tests/conftest.py),
+#   5. a 1-minute soak of the node at 1 kHz real time with recording on (tests/soak.py).
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -41,3 +42,6 @@ cargo build --locked --release --bins
 source launch_scripts/ros_env.sh
 export HOPPER_REQUIRE_ROS=1
 python -m pytest tests -q -p no:cacheprovider "$@"
+
+step "soak, 1 minute (tests/soak.py: no sample lost, the bag holds what was published)"
+python tests/soak.py --minutes 1
