@@ -8,6 +8,7 @@
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.
+//! - [`type_hash`]: RIHS01 type hashes in the endpoints' USER_DATA.
 
 pub mod live;
 pub mod messages;
@@ -18,5 +19,6 @@ pub mod reply;
 pub mod robot;
 pub mod ros_args;
 pub mod runner;
+pub mod type_hash;
 
 pub use runner::{run, HopperNode, NodeConfig, NODE_NAME};
