@@ -25,7 +25,15 @@ def rosidl_hash(dds_type):
     name = name.removesuffix("_")
     ros_type = f"{pkg}/{kind}/{name}"
     base = name.removesuffix("_Request").removesuffix("_Response") if kind == "srv" else name
-    path = Path(ament.get_package_share_directory(pkg)) / kind / f"{base}.json"
+    try:
+        share = Path(ament.get_package_share_directory(pkg))
+    except ament.PackageNotFoundError:
+        # No wheel on PyPI (tf2_msgs): the rosbags typestore's independent RIHS01
+        # implementation, which agrees with rosidl on every type both know.
+        from rosbags.typesys import Stores, get_typestore
+
+        return get_typestore(Stores.LATEST).hash_rihs01(ros_type)
+    path = share / kind / f"{base}.json"
     hashes = {h["type_name"]: h["hash_string"] for h in json.loads(path.read_text())["type_hashes"]}
     return hashes[ros_type]
 

@@ -120,11 +120,24 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
         "hopper_actuator/msg/JumpResult",
         include_str!("../../msg/JumpResult.msg"),
     ),
+    (
+        "hopper_actuator/msg/ValveCommand",
+        include_str!("../../msg/ValveCommand.msg"),
+    ),
     ("std_msgs/msg/Header", STD_MSGS_HEADER),
     ("builtin_interfaces/msg/Time", BUILTIN_INTERFACES_TIME),
     ("rcl_interfaces/msg/Log", RCL_INTERFACES_LOG),
     // The node's other foreign endpoint types, for their type hashes (copied verbatim
     // from the kilted packages, Apache-2.0, into src/record/interfaces/).
+    // The live node's robot topics, /clock and ~/reset (src/node/live.rs, robot.rs).
+    iface!("std_msgs/msg/String", "msg"),
+    iface!("sensor_msgs/msg/JointState", "msg"),
+    iface!("geometry_msgs/msg/Vector3", "msg"),
+    iface!("geometry_msgs/msg/Quaternion", "msg"),
+    iface!("geometry_msgs/msg/Transform", "msg"),
+    iface!("geometry_msgs/msg/TransformStamped", "msg"),
+    iface!("tf2_msgs/msg/TFMessage", "msg"),
+    iface!("rosgraph_msgs/msg/Clock", "msg"),
     iface!("rcl_interfaces/msg/Parameter", "msg"),
     iface!("rcl_interfaces/msg/ParameterValue", "msg"),
     iface!("rcl_interfaces/msg/ParameterDescriptor", "msg"),
@@ -151,6 +164,7 @@ pub const SERVICES: &[(&str, &str)] = &[
     iface!("rcl_interfaces/srv/SetParametersAtomically", "srv"),
     iface!("rcl_interfaces/srv/DescribeParameters", "srv"),
     iface!("rcl_interfaces/srv/GetParameterTypes", "srv"),
+    iface!("std_srvs/srv/Trigger", "srv"),
 ];
 
 const PRIMITIVES: &[&str] = &[
@@ -476,6 +490,43 @@ mod tests {
             type_hash("hopper_actuator/msg/Pressures").unwrap(),
             "RIHS01_d0be6f4835a6b466cde5fc6553f9ac5846e5efd9d6f7ffc5be75b7ddf4cacc8a"
         );
+        // The live node's foreign types, from the kilted wheels' share/*/*.json
+        // (ros-sensor-msgs, ros-geometry-msgs, ros-std-srvs 5.5.1, ros-rosgraph-msgs,
+        // ros-std-msgs).
+        for (ty, hash) in [
+            (
+                "sensor_msgs/msg/JointState",
+                "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e",
+            ),
+            (
+                "geometry_msgs/msg/TransformStamped",
+                "RIHS01_0a241f87d04668d94099cbb5ba11691d5ad32c2f29682e4eb5653424bd275206",
+            ),
+            (
+                "std_srvs/srv/Trigger_Request",
+                "RIHS01_d010825374ce8918e72bfd826c82603e60f45419e932ea976f807b74a863a199",
+            ),
+            (
+                "std_srvs/srv/Trigger_Response",
+                "RIHS01_2d946c21e2fc3f1e9ca6986a8191d85fcc70097a8bb7771a053564bc47009cdf",
+            ),
+            (
+                "rosgraph_msgs/msg/Clock",
+                "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564",
+            ),
+            (
+                "std_msgs/msg/String",
+                "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+            ),
+        ] {
+            assert_eq!(type_hash(ty).unwrap(), hash, "{ty}");
+        }
+        // tf2_msgs has no wheel: its hash from rosbags' independent RIHS01 (whose
+        // JointState hash equals rosidl's above).
+        assert_eq!(
+            type_hash("tf2_msgs/msg/TFMessage").unwrap(),
+            "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+        );
     }
 
     #[test]
@@ -490,6 +541,7 @@ mod tests {
             "Flows",
             "PistonState",
             "JumpResult",
+            "ValveCommand",
         ] {
             let Ok(text) = std::fs::read_to_string(dir.join(format!("{ty}.json"))) else {
                 eprintln!("no colcon build at {}: skipped", dir.display());
