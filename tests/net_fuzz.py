@@ -1,11 +1,12 @@
 """Network-level fuzzing of hopper_node (issue 12, item 6b): random, truncated and
 bit-flipped RTPS datagrams, mutated from real ones captured on the loopback interface,
 sent to the node's own unicast ports on 127.0.0.1 only (never to a multicast group or
-any other address), with a bounded count and duration. Not yet a test of the suite: the campaign still
-takes the node to ~2 GB and unresponsive (README, "DDS robustness"). Run it against a
-node it starts:
+any other address), with a bounded count, rate and duration; then a jump from a fresh
+process (launch_scripts/send_jump.py), the node's RSS, and SIGINT. tests/test_net_fuzz.py
+runs 100,000 datagrams in the suite. By hand, against a node it starts (HOPPER_NODE_BIN
+for another build, e.g. a before/after):
 
-    python tests/net_fuzz.py [--datagrams 100000] [--seconds 120]
+    python tests/net_fuzz.py [--datagrams 100000] [--rate 5000] [--seconds 120] [--seed 12]
 
 Capturing needs a packet socket on `lo` (root, or CAP_NET_RAW); without one the seeds
 are built from scratch (an RTPS header and real submessage ids), which is said in the
@@ -137,9 +138,11 @@ def mutate(rng, seed):
     return bytes(d[:65000])
 
 
-def campaign(ports, seeds, datagrams=100_000, seconds=120.0, rng_seed=12):
-    """Sends `datagrams` mutated datagrams round-robin to `ports` on 127.0.0.1, stopping
-    early after `seconds`. Returns (sent, elapsed s)."""
+def campaign(ports, seeds, datagrams=100_000, seconds=120.0, rng_seed=12, progress=None,
+             rate=5000.0):
+    """Sends `datagrams` mutated datagrams round-robin to `ports` on 127.0.0.1 at about
+    `rate` per second, stopping early after `seconds`; calls `progress(sent)` every
+    10,000. Returns (sent, elapsed s)."""
     assert ports and seeds
     rng = random.Random(rng_seed)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -154,11 +157,32 @@ def campaign(ports, seeds, datagrams=100_000, seconds=120.0, rng_seed=12):
                 time.sleep(0.001)  # e.g. ENOBUFS; the datagram is not counted
                 continue
             sent += 1
-            if sent % 2000 == 0:
-                time.sleep(0.01)  # let the node's socket drain now and then
+            if sent % 100 == 0:  # pace: the node reads them rather than the kernel dropping them
+                ahead = t0 + sent / rate - time.monotonic()
+                if ahead > 0:
+                    time.sleep(ahead)
+            if progress is not None and sent % 10_000 == 0:
+                progress(sent)
     finally:
         sock.close()
     return sent, time.monotonic() - t0
+
+
+def node_pid(pid):
+    """`pid`, or the hopper_node process below it when the binary is started through a
+    wrapper (HOPPER_NODE_BIN=a script running e.g. heaptrack)."""
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f"/proc/{p}/comm") as f:
+                if f.read().strip() == "hopper_node":
+                    return p
+            with open(f"/proc/{p}/task/{p}/children") as f:
+                todo += [int(c) for c in f.read().split()]
+        except OSError:
+            continue
+    return pid
 
 
 def rss_kib(pid):
@@ -169,37 +193,102 @@ def rss_kib(pid):
     raise RuntimeError("no VmRSS")
 
 
-def main():
-    import argparse
+def udp_drops(ports):
+    """The kernel's drop counters of the sockets bound to `ports` (datagrams that found
+    the receive buffer full), summed: sent minus this is what the node read."""
+    total = 0
+    with open("/proc/net/udp") as f:
+        next(f)
+        for line in f:
+            cols = line.split()
+            if int(cols[1].split(":")[1], 16) in ports:
+                total += int(cols[-1])
+    return total
+
+
+def fresh_process_jump(repo, domain_id, timeout=30.0):
+    """One max-effort jump sent by a new process (launch_scripts/send_jump.py, as a user's
+    `ros2 topic pub` would be: a new participant, GUIDs the campaign never saw). Returns
+    its JumpResult fields as strings, or None with the process's output."""
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    r = subprocess.run(
+        [sys.executable, str(repo / "launch_scripts" / "send_jump.py"), "--timeout", str(timeout)],
+        env=env, capture_output=True, text=True, timeout=timeout + 15,
+    )
+    fields = dict(line.split(": ", 1) for line in r.stdout.splitlines() if ": " in line)
+    return (fields if r.returncode == 0 else None), r.stdout + r.stderr
+
+
+def run(datagrams=100_000, seconds=120.0, rng_seed=12, rate=5000.0, log=print):
+    """The whole campaign against a node it starts: a jump, the datagrams, then a jump from
+    a fresh process. Returns a dict of what was measured."""
     import sys
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import conftest
 
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--datagrams", type=int, default=100_000)
-    ap.add_argument("--seconds", type=float, default=120.0)
-    args = ap.parse_args()
     ros = conftest.Ros(single_threaded=True)
     cap = Capture()
     h = conftest.HopperNode(ros, ["-p", "real_time_factor:=0.0"])
+    out = {}
     try:
         before, *_ = h.jump()
         seeds = cap.stop() or synthetic_seeds()
-        ports = node_unicast_ports(h.proc.pid)
-        rss0 = rss_kib(h.proc.pid)
-        sent, el = campaign(ports, seeds, args.datagrams, args.seconds)
+        out["seeds"] = len(seeds)
+        out["seeds_captured"] = cap.error is None
+        pid = node_pid(h.proc.pid)
+        ports = node_unicast_ports(pid)
+        out["ports"] = ports
+        rss0 = rss_kib(pid)
+        drops0 = udp_drops(ports)
+        rss_trace = []
+
+        def progress(n):
+            rss_trace.append((n, rss_kib(pid)))
+            log(f"  {n} sent, RSS {rss_trace[-1][1]} KiB")
+
+        sent, el = campaign(ports, seeds, datagrams, seconds, rng_seed, progress, rate)
         time.sleep(1.0)
-        rss1 = rss_kib(h.proc.pid)
-        after, p, f, x = h.jump()
-        print(f"seeds: {len(seeds)} ({'captured' if cap.error is None else f'synthetic: {cap.error}'})")
-        print(f"ports {ports}: {sent} datagrams in {el:.1f} s; node alive: {h.proc.poll() is None}")
-        print(f"RSS {rss0} -> {rss1} KiB; jump after: success {after.success}, "
-              f"takeoff {after.takeoff_velocity} m/s (before {before.takeoff_velocity}), {len(p)} samples")
+        out.update(sent=sent, seconds=el, dropped=udp_drops(ports) - drops0)
+        out.update(rss0_kib=rss0, rss1_kib=rss_kib(pid), rss_trace=rss_trace)
+        out["alive"] = h.proc.poll() is None
+        out["before"] = before
+        out["after"], out["after_output"] = fresh_process_jump(conftest.REPO, conftest.DOMAIN_ID)
+        log(f"seeds: {len(seeds)} ({'captured' if cap.error is None else f'synthetic: {cap.error}'})")
+        log(f"ports {ports}: {sent} datagrams in {el:.1f} s, {out['dropped']} dropped by the "
+            f"kernel (buffer full), {sent - out['dropped']} read; node alive: {out['alive']}")
+        log(f"RSS {rss0} -> {out['rss1_kib']} KiB")
+        a = out["after"]
+        log(f"jump before: takeoff {before.takeoff_velocity!r} m/s; jump after, from a fresh "
+            f"process: {('takeoff ' + a['takeoff_velocity'] + ' m/s') if a else 'FAILED'}")
+        if a is None:
+            log(out["after_output"])
     finally:
-        h.stop()
+        # SIGINT must still stop it (conftest kills it and raises after 10 s).
+        try:
+            h.stop()
+            out["stopped_by_sigint"] = True
+        except AssertionError:
+            out["stopped_by_sigint"] = False
+        log(f"stopped by SIGINT: {out['stopped_by_sigint']}")
         ros.shutdown()
+    return out
+
+
+def main():
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--datagrams", type=int, default=100_000)
+    ap.add_argument("--seconds", type=float, default=120.0)
+    ap.add_argument("--seed", type=int, default=12, help="the mutation RNG's seed")
+    ap.add_argument("--rate", type=float, default=5000.0, help="datagrams per second")
+    args = ap.parse_args()
+    run(args.datagrams, args.seconds, args.seed, args.rate, log=lambda m: print(m, flush=True))
 
 
 if __name__ == "__main__":
