@@ -27,6 +27,32 @@ def rcvbuf_errors():
     return int(rows[1][rows[0].index("RcvbufErrors")])
 
 
+def own_udp_drops():
+    """Datagrams the kernel dropped at this process's own UDP sockets (the rclpy
+    subscribers' receive buffers were full): /proc/net/udp's per-socket drop counter,
+    summed over the sockets this process holds. Unlike RcvbufErrors it counts no other
+    process on the machine."""
+    inodes = set()
+    for fd in Path("/proc/self/fd").iterdir():
+        try:
+            link = fd.readlink().as_posix()
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    total = 0
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            cols = line.split()
+            if cols[9] in inodes:
+                total += int(cols[-1])
+    return total
+
+
 class Received:
     """rmw's receive time (ns, wall clock) of every sample on one stream."""
 
@@ -55,13 +81,13 @@ def vertical(ros, binary=None, ns="/hopper_actuator"):
 def one_command(h, timeout=20.0):
     """(ms from the command to the last sample of the slowest stream as DDS received it,
     and as the rclpy callback got it; RcvbufErrors increase; samples published per
-    stream; fewest received on a stream)."""
+    stream; fewest received on a stream; datagrams dropped at this process's sockets)."""
     from conftest import JumpCommand
 
     h.clear()
     for r in h.received:
         r.stamps.clear()
-    e0 = rcvbuf_errors()
+    e0, d0 = rcvbuf_errors(), own_udp_drops()
     wall0 = time.time_ns()
     t0 = time.monotonic()
     h.send(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.03, hops=3)
@@ -79,7 +105,8 @@ def one_command(h, timeout=20.0):
     last = max(max(r.stamps) for r in (h.pressures, h.flows, h.piston))
     dds_last = max(max(r.stamps) for r in h.received)
     got = min(len(h.pressures), len(h.flows), len(h.piston))
-    return (dds_last - wall0) / 1e6, (last - t0) * 1e3, rcvbuf_errors() - e0, n, got
+    return ((dds_last - wall0) / 1e6, (last - t0) * 1e3, rcvbuf_errors() - e0, n, got,
+            own_udp_drops() - d0)
 
 
 def main():
@@ -108,7 +135,8 @@ def main():
                   f"{min(r[4] for r in rows)}; last sample received by DDS after median "
                   f"{statistics.median(dds):.1f} ms, max {max(dds):.1f} ms (each: {[round(x) for x in dds]}); "
                   f"in the rclpy callback after median {statistics.median(cb):.0f} ms; "
-                  f"RcvbufErrors per command {errs} (total {sum(errs)})")
+                  f"RcvbufErrors per command {errs} (total {sum(errs)}, system-wide); dropped at "
+                  f"this subscriber's sockets {sum(r[5] for r in rows)}")
     finally:
         for h in nodes.values():
             h.stop()
