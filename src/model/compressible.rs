@@ -372,6 +372,35 @@ impl CompressibleActuator {
         }
     }
 
+    /// The accumulator's switch at its event ([`Self::accumulator_event`]) in a state
+    /// whose first [`ND`] rows are this model's (the leg's state, the force element's):
+    /// holding -> empty with the gas exactly back at V0 (and chamber A at P_e without
+    /// throttle), else -> holding, starting to take oil at p_a = P_e with the gas at V0.
+    /// Returns the new mode.
+    pub fn switch_accumulator<const M: usize>(
+        &self,
+        y: &mut SVector<f64, M>,
+        mode: AccumulatorMode,
+    ) -> AccumulatorMode {
+        let a = self
+            .accumulator
+            .expect("accumulator events need an accumulator");
+        // P0, or P_gas(V0, T) with heat exchange.
+        let p_empty = self.empty_pressure(y[idx::TEMPERATURE]);
+        if mode == AccumulatorMode::Holding {
+            if self.throttle.is_some() {
+                y[idx::GAS_VOLUME] = a.volume;
+            } else {
+                y[idx::P_A] = p_empty;
+            }
+            AccumulatorMode::Empty
+        } else {
+            y[idx::P_A] = p_empty;
+            y[idx::GAS_VOLUME] = a.volume;
+            AccumulatorMode::Holding
+        }
+    }
+
     /// V_A(x), V_B(x) (m^3).
     #[inline]
     pub fn chamber_volumes(&self, x: f64) -> (f64, f64) {

@@ -591,27 +591,11 @@ impl CompressibleLeg {
 
     /// The accumulator starts holding oil or gives back the last of it.
     fn switch_accumulator(&self, y: &mut St, ctx: &mut Ctx) -> SwitchKind {
-        let a = self
-            .sys
-            .accumulator
-            .expect("accumulator events need an accumulator");
-        // P0, or P_gas(V0, T) with heat exchange.
-        let p_empty = self.sys.empty_pressure(y[c::TEMPERATURE]);
+        ctx.mode = self.sys.switch_accumulator(y, ctx.mode);
         if ctx.mode == AccumulatorMode::Holding {
-            // Exactly empty: gas back at V0 (and chamber A at P0 without throttle).
-            if self.sys.throttle.is_some() {
-                y[c::GAS_VOLUME] = a.volume;
-            } else {
-                y[c::P_A] = p_empty;
-            }
-            ctx.mode = AccumulatorMode::Empty;
-            SwitchKind::AccumulatorEmpty
-        } else {
-            // Starts taking oil at p_a = P0 with the gas at V0.
-            y[c::P_A] = p_empty;
-            y[c::GAS_VOLUME] = a.volume;
-            ctx.mode = AccumulatorMode::Holding;
             SwitchKind::AccumulatorCharging
+        } else {
+            SwitchKind::AccumulatorEmpty
         }
     }
 }
