@@ -5,6 +5,7 @@
 
 use hopper_actuator::config::{ParamValue, Settings};
 use hopper_actuator::integrator::{Dopri5, Rosenbrock};
+use hopper_actuator::model::compressible::{self as cm, idx as cidx};
 use hopper_actuator::model::AccumulatorMode;
 use hopper_actuator::sim::compressible::{self, CompressibleLeg};
 use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport, Phase};
@@ -13,6 +14,7 @@ use hopper_actuator::sim::paper::{self, PaperLeg};
 use hopper_actuator::sim::{HybridModel, SimError, SimOptions, Simulation, Status};
 
 use crate::force::{self, ForceElement};
+use crate::force_compressible::{self as fc, CompressibleForce};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
 
 type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
@@ -23,14 +25,17 @@ type CSim = Simulation<
     { compressible::K },
 >;
 type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;
+type FCSim = Simulation<CompressibleForce, Rosenbrock<{ cm::N }, { cm::ND }>, { cm::N }, { fc::K }>;
 
-/// The engine of a variant: the paper model or, with any `fidelity.*` effect, the
-/// compressible one (variant 1), or the force element (variant 2).
+/// The engine of a variant: the paper model or, with any `fidelity.*` effect (or seal
+/// friction, gas heat exchange), the compressible one; the leg with its load (variant 1)
+/// or the force element (variant 2).
 #[derive(Debug, Clone)]
 enum Engine {
     Paper(Box<PSim>),
     Compressible(Box<CSim>),
     Force(Box<FSim>),
+    ForceCompressible(Box<FCSim>),
 }
 
 /// The FMI states an instance can be in (FMI 3.0 section 4.3 for co-simulation).
@@ -225,6 +230,15 @@ impl Instance {
                 let mut sim = Simulation::new(model, y, ctx, stepper, None);
                 sim.set_valve(Some(u));
                 Engine::Paper(Box::new(sim))
+            }
+            Variant::Force if p.needs_compressible_model() => {
+                p.check_physical()?;
+                p.fidelity.check()?;
+                let model = CompressibleForce::new(p);
+                let (mut y, ctx) = model.initial(u);
+                CompressibleForce::set_kinematics(&mut y, self.inputs.x, self.inputs.v);
+                let stepper = model.stepper(o.stiff_rtol, o.max_step);
+                Engine::ForceCompressible(Box::new(Simulation::new(model, y, ctx, stepper, None)))
             }
             Variant::Force => {
                 p.check_physical()?;
@@ -425,6 +439,13 @@ impl Instance {
                 }
                 sim.set_valve(Some(u));
             }
+            Engine::ForceCompressible(sim) => {
+                let y = sim.state();
+                if (y[cidx::X], y[cidx::V]) != (x, v) {
+                    sim.edit(|_, y, _| CompressibleForce::set_kinematics(y, x, v));
+                }
+                sim.set_valve(Some(u));
+            }
         }
         Ok(())
     }
@@ -436,6 +457,11 @@ impl Instance {
             Engine::Paper(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
             Engine::Compressible(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
             Engine::Force(sim) => {
+                let (status, _) = sim.advance_to(t1, Some(u)).map_err(sim_err)?;
+                debug_assert_eq!(status, Status::Reached);
+                Vec::new()
+            }
+            Engine::ForceCompressible(sim) => {
                 let (status, _) = sim.advance_to(t1, Some(u)).map_err(sim_err)?;
                 debug_assert_eq!(status, Status::Reached);
                 Vec::new()
@@ -474,7 +500,7 @@ impl Instance {
                 let o = m.outputs(y, &ctx);
                 let (e, _) = m.energy(y, sim.ctx());
                 let s = m.sample(sim.time(), y, &o, &ctx).sample;
-                load_values(s, o.o.supply_power, e, takeoff)
+                load_values(s, o.o.supply_power, 0.0, e, takeoff)
             }
             Engine::Compressible(sim) => {
                 let (m, y) = (sim.model(), sim.state());
@@ -483,7 +509,7 @@ impl Instance {
                 let o = m.outputs(y, &ctx);
                 let (e, _) = m.energy(y, sim.ctx());
                 let s = m.sample(sim.time(), y, &o, &ctx).sample;
-                load_values(s, o.supply_power, e, takeoff)
+                load_values(s, o.supply_power, o.seal_force, e, takeoff)
             }
             Engine::Force(sim) => {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
@@ -515,11 +541,34 @@ impl Instance {
                         accumulator_holding: ctx.mode == AccumulatorMode::Holding,
                     },
                     supply_power: o.supply_power,
+                    seal_friction: 0.0,
                     energy: EnergyAudit {
                         supply,
                         tank,
                         throttling,
                         gas_stored: m.gas_energy(y),
+                        ..EnergyAudit::default()
+                    },
+                    takeoff: None,
+                }
+            }
+            Engine::ForceCompressible(sim) => {
+                let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
+                let e = |i: usize| y[i];
+                Values {
+                    s: compressible::sample_of(&m.sys, sim.time(), y, &o, ctx.mode),
+                    supply_power: o.supply_power,
+                    seal_friction: o.seal_force,
+                    energy: EnergyAudit {
+                        supply: e(cidx::E_SUPPLY),
+                        tank: e(cidx::E_TANK),
+                        throttling: e(cidx::E_VALVE),
+                        inlet_throttling: e(cidx::E_INLET),
+                        leakage: e(cidx::E_LEAKAGE),
+                        oil_compression: e(cidx::E_COMPRESSION),
+                        seal_friction: e(cidx::E_SEAL),
+                        gas_heat: e(cidx::E_HEAT),
+                        gas_stored: m.gas_energy(y, ctx),
                         ..EnergyAudit::default()
                     },
                     takeoff: None,
@@ -650,6 +699,7 @@ fn force_atol(m: &ForceElement, rtol: f64) -> force::State {
 fn load_values(
     mut s: Sample,
     supply_power: f64,
+    seal_friction: f64,
     energy: EnergyAudit,
     takeoff: Option<HopResult>,
 ) -> Values {
@@ -661,6 +711,7 @@ fn load_values(
     Values {
         s,
         supply_power,
+        seal_friction,
         energy,
         takeoff,
     }
@@ -688,6 +739,41 @@ mod tests {
         a.enter_initialization_mode(0.0).unwrap();
         assert_eq!(output(&mut a, "pushing"), 1.0);
         assert_eq!(output(&mut a, "takeoff_velocity"), 0.0);
+    }
+
+    /// Variant 2 on the compressible model with the inputs held: the accumulator's switch
+    /// is located inside doStep, so 40 steps of 0.5 ms and one of 20 ms end alike (to the
+    /// RODAS3 tolerance), and the gas has taken oil on the way.
+    #[test]
+    fn compressible_force_element_does_not_depend_on_the_step() {
+        let run = |n: usize| {
+            let mut a = Instance::new(Variant::Force);
+            let vr = |name: &str| a.vars.iter().find(|v| v.name == name).unwrap().vr;
+            let (c, x, v) = (vr("fidelity.compressibility.enabled"), vr("x"), vr("v"));
+            a.set_bool(&[c], &[true]).unwrap();
+            a.enter_initialization_mode(0.0).unwrap();
+            a.set_f64(&[x, v], &[0.02, 0.3]).unwrap();
+            a.exit_initialization_mode().unwrap();
+            assert_eq!(output(&mut a, "p_a"), 0.0);
+            let h = 0.02 / n as f64;
+            for k in 0..n {
+                a.do_step(k as f64 * h, h).unwrap();
+            }
+            [
+                "p_a",
+                "p_b",
+                "gas_volume",
+                "energy.supply",
+                "energy.oil_compression",
+            ]
+            .map(|name| output(&mut a, name))
+        };
+        let (fine, coarse) = (run(40), run(1));
+        // Charged: p_a above the precharge, gas below V0.
+        assert!(fine[0] > 92.3e5 && fine[2] < 40e-6, "{fine:?}");
+        for (f, c) in fine.iter().zip(coarse) {
+            assert!((f - c).abs() <= 1e-5 * f.abs(), "{fine:?} vs {coarse:?}");
+        }
     }
 
     #[test]

@@ -5,11 +5,13 @@
 //! - [`variables`]: value references, names, units and ranges (the parameter table's).
 //! - [`instance`]: the FMI state machine around the engine, plain Rust.
 //! - [`force`]: variant 2's hybrid model (held kinematics, integrated gas state).
+//! - [`force_compressible`]: variant 2 on the compressible model (pressure states).
 //! - [`abi`]: the exported `fmi3*` C functions.
 //! - [`description`]: modelDescription.xml and the README's variable table.
 
 pub mod abi;
 pub mod description;
 pub mod force;
+pub mod force_compressible;
 pub mod instance;
 pub mod variables;

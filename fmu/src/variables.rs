@@ -101,6 +101,8 @@ pub struct Values {
     /// Pressures, flows, kinematics, as a trace sample has them.
     pub s: Sample,
     pub supply_power: f64,
+    /// Piston seal friction force F_f(v) (N), 0 without seal friction.
+    pub seal_friction: f64,
     pub energy: EnergyAudit,
     /// The push's end (variant 1), once it happened.
     pub takeoff: Option<HopResult>,
@@ -147,7 +149,7 @@ pub static OUTPUTS: &[OutputSpec] = outputs! {
     "acceleration", "m/s^2", Float64, true, |v| v.s.acceleration,
         "Load acceleration dv/dt = (F - B*v)/m; 0 after the push ends";
     "force", "N", Float64, false, |v| v.s.force,
-        "Piston force F = p_a*A_a - p_b*A_b (less seal friction)";
+        "Piston pressure force F = p_a*A_a - p_b*A_b (the rod delivers force - seal_friction)";
     "p_a", "Pa", Float64, false, |v| v.s.p_a, "Chamber A (piston side) pressure";
     "p_b", "Pa", Float64, false, |v| v.s.p_b, "Chamber B (rod side) pressure";
     "p_gas", "Pa", Float64, false, |v| v.s.p_gas,
@@ -172,15 +174,15 @@ pub static OUTPUTS: &[OutputSpec] = outputs! {
         "Energy audit: energy held by the accumulator gas";
     "energy.kinetic", "J", Float64, true, |v| v.energy.kinetic,
         "Energy audit: kinetic energy of the load";
-    "energy.inlet_throttling", "J", Float64, true, |v| v.energy.inlet_throttling,
+    "energy.inlet_throttling", "J", Float64, false, |v| v.energy.inlet_throttling,
         "Energy audit: accumulator inlet throttle loss (compressible model)";
-    "energy.leakage", "J", Float64, true, |v| v.energy.leakage,
+    "energy.leakage", "J", Float64, false, |v| v.energy.leakage,
         "Energy audit: internal leakage loss (compressible model)";
-    "energy.oil_compression", "J", Float64, true, |v| v.energy.oil_compression,
+    "energy.oil_compression", "J", Float64, false, |v| v.energy.oil_compression,
         "Energy audit: compressibility work of the oil (compressible model)";
-    "energy.seal_friction", "J", Float64, true, |v| v.energy.seal_friction,
+    "energy.seal_friction", "J", Float64, false, |v| v.energy.seal_friction,
         "Energy audit: piston seal friction loss (compressible model)";
-    "energy.gas_heat", "J", Float64, true, |v| v.energy.gas_heat,
+    "energy.gas_heat", "J", Float64, false, |v| v.energy.gas_heat,
         "Energy audit: heat from the gas to the shell (compressible model)";
     "energy.residual", "J", Float64, true, |v| v.energy.residual,
         "Energy audit: supply minus all the rest (the integration error)";
@@ -194,6 +196,8 @@ pub static OUTPUTS: &[OutputSpec] = outputs! {
         "The piston still pushes the load (false from separation or stroke end on)";
     "accumulator_holding", "", Boolean, false, |v| flag(v.s.accumulator_holding),
         "The accumulator holds oil";
+    "seal_friction", "N", Float64, false, |v| v.seal_friction,
+        "Piston seal friction force F_f(v) along v (compressible model; 0 without seal friction)";
 };
 
 impl Variant {
@@ -207,7 +211,8 @@ impl Variant {
 
 /// Is this setting an FMU parameter of `variant`? The physical settings are; the leg's
 /// (the FMU is the paper's horizontal set-up) and the node's are not. The force element
-/// leaves the load to the mechanical side and runs the paper model only.
+/// leaves the load (`load.*`) to the mechanical side; the rest, `fidelity.*`, the seal
+/// friction and the gas heat exchange included, it has as variant 1 does.
 pub fn is_parameter(variant: Variant, p: &ParamSpec) -> bool {
     let physical = !(p.name.starts_with("leg.")
         || p.name.starts_with("record.")
@@ -216,16 +221,7 @@ pub fn is_parameter(variant: Variant, p: &ParamSpec) -> bool {
         || p.name == "real_time_factor");
     match variant {
         Variant::Load => physical,
-        Variant::Force => {
-            physical
-                && !p.name.starts_with("load.")
-                && !p.name.starts_with("fidelity.")
-                && !p.name.starts_with("cylinder.coulomb")
-                && !p.name.starts_with("cylinder.stribeck")
-                && !p.name.starts_with("cylinder.friction")
-                && !p.name.starts_with("accumulator.thermal")
-                && !p.name.starts_with("accumulator.gas_temperature")
-        }
+        Variant::Force => physical && !p.name.starts_with("load."),
     }
 }
 
