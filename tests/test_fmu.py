@@ -38,6 +38,7 @@ class Opened:
     """One instance through FMPy's low-level FMI 3.0 API, its log messages collected."""
 
     def __init__(self, path, name="test"):
+        self.path = path
         self.md = read_model_description(fmu_path(path))
         self.dir = extract(str(path))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -86,7 +87,20 @@ def test_fmpy_validates_the_fmu(path):
     # Every parameter carries the parameter table's unit and range.
     p0 = by_name["accumulator.precharge_pressure"]
     assert p0.unit == "Pa" and float(p0.min) == 1e4 and float(p0.max) == 1e8
-    assert by_name["accumulator.enabled"].causality == "structuralParameter"
+    # The switches that change the state vector are structural parameters, fixed after
+    # initialization (FMI 3.0: structuralParameter with variability fixed, initial exact),
+    # in both variants; the effects' values are ordinary parameters.
+    switches = ["accumulator.enabled", "fidelity.compressibility.enabled",
+                "fidelity.spool.enabled", "fidelity.accumulator_throttle.enabled",
+                "fidelity.leakage.enabled"]
+    for name in switches:
+        v = by_name[name]
+        assert (v.causality, v.variability, v.initial, v.type) == \
+            ("structuralParameter", "fixed", "exact", "Boolean"), name
+    structural = {v.name for v in md.modelVariables if v.causality == "structuralParameter"}
+    assert structural == set(switches)
+    assert by_name["fidelity.spool.natural_frequency"].causality == "parameter"
+    assert by_name["fidelity.compressibility.bulk_modulus"].unit == "Pa"
     units = {u.name for u in md.unitDefinitions}
     assert {"Pa", "m", "m/s", "N", "m^3/s"} <= units
 
@@ -142,23 +156,67 @@ def test_compressible_model_through_the_fmu_gives_hopper_sims_jump(step):
     assert abs(end["takeoff_velocity"] - sim_jump()["takeoff_velocity"]) > 1e-4
 
 
-def couple(step, t_end=0.2):
+def sim_args(params):
+    """`hopper_sim jump` flags for FMU start values."""
+    args = []
+    for k, v in params.items():
+        args += ["-p", f"{k}:={str(v).lower() if isinstance(v, bool) else v}"]
+    return args
+
+
+COMPRESSIBLE = {"fidelity.compressibility.enabled": True}
+# Every fidelity switch on, with entrained air; and the compressible model's other effects.
+ALL_SWITCHES = dict(COMPRESSIBLE, **{
+    "fidelity.spool.enabled": True,
+    "fidelity.accumulator_throttle.enabled": True,
+    "fidelity.leakage.enabled": True,
+    "fidelity.compressibility.air_fraction": 0.005,
+})
+SEAL_AND_HEAT = dict(COMPRESSIBLE, **{
+    "cylinder.coulomb_friction": 100.0,
+    "accumulator.thermal_time_constant": 1.0,
+})
+
+
+@pytest.mark.parametrize("switch", ["fidelity.spool.enabled",
+                                    "fidelity.accumulator_throttle.enabled",
+                                    "fidelity.leakage.enabled"])
+def test_each_fidelity_switch_through_the_fmu_gives_hopper_sims_jump(switch):
+    # Each switch (with the compressibility it needs) at 1 ms steps. Measured at most
+    # 9.5e-8 (spool) relative on the takeoff velocity, 2.4e-7 on the supply energy.
+    params = dict(COMPRESSIBLE, **{switch: True})
+    ref = sim_jump(*sim_args(params))
+    r = simulate_fmu(fmu_path(LOAD), stop_time=0.15, output_interval=1e-3,
+                     start_values=params, output=JUMP_OUTPUTS)
+    end = r[-1]
+    assert not end["pushing"]
+    assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6 * ref["takeoff_velocity"]
+    assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6
+    assert abs(end["energy.supply"] - ref["supply_energy"]) < 1e-6 * ref["supply_energy"]
+    # The switch acts: not the jump with compressibility alone.
+    alone = sim_jump(*sim_args(COMPRESSIBLE))["takeoff_velocity"]
+    assert abs(end["takeoff_velocity"] - alone) > 1e-4
+
+
+def couple(step, params=None, t_end=0.2):
     """Variant 2 with the mechanics in Python: a 200 kg mass with viscous friction B,
     explicit coupling (the force of the step's start drives the mass over the step,
     semi-implicit Euler). Returns the takeoff velocity: the velocity where the push
-    F - B*v falls to zero, interpolated linearly between two steps."""
-    f = Opened(FORCE).start()
+    F - F_seal - B*v falls to zero (once it has been > 0: the compressible model starts
+    at tank pressure), interpolated linearly between two steps."""
+    f = Opened(FORCE).start(**(params or {}))
     try:
         t, x, v = 0.0, 0.0, 0.0
         prev = None
         while t < t_end:
             f.fmu.setFloat64([f.vr["u"], f.vr["x"], f.vr["v"]], [1.0, x, v])
-            force = f.get("force")[0]
-            push = force - B * v
-            if push <= 0.0:
+            force, seal = f.get("force", "seal_friction")
+            push = force - seal - B * v
+            if prev is not None and push <= 0.0:
                 v0, p0 = prev
                 return v0 + (v - v0) * p0 / (p0 - push)
-            prev = (v, push)
+            if push > 0.0:
+                prev = (v, push)
             f.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
             v += push / MASS * step
             x = min(x + v * step, 0.1)
@@ -168,13 +226,57 @@ def couple(step, t_end=0.2):
         f.close()
 
 
+STEPS = (1e-3, 3e-4, 1e-4)
+
+
 def test_force_element_coupled_to_a_mass_converges_to_the_jump():
     ref = sim_jump()["takeoff_velocity"]
-    errors = {h: abs(couple(h) - ref) / ref for h in (1e-3, 3e-4, 1e-4)}
+    errors = {h: abs(couple(h) - ref) / ref for h in STEPS}
     print("coupling errors:", errors)
     assert errors[1e-4] < 0.005
     # First order in the step (explicit coupling): the error falls as the step shrinks.
     assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+
+
+@pytest.mark.parametrize("params", [COMPRESSIBLE, ALL_SWITCHES, SEAL_AND_HEAT],
+                         ids=["compressibility", "all_switches", "seal_and_heat"])
+def test_compressible_force_element_coupled_to_a_mass_converges_to_its_jump(params):
+    # Variant 2 on the compressible model (chamber pressures as states, RODAS3), x and v
+    # held over each step, against `hopper_sim jump` with the same settings. Measured
+    # with all switches: 1.06 %, 0.37 %, 0.13 % off at 1, 0.3, 0.1 ms.
+    ref = sim_jump(*sim_args(params))["takeoff_velocity"]
+    got = {h: couple(h, params) for h in STEPS}
+    errors = {h: abs(got[h] - ref) / ref for h in STEPS}
+    print("coupling errors:", params, errors)
+    assert errors[1e-4] < 0.005
+    assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+    # The effects act in the FMU, not only in the reference: the coupled run moves from
+    # the paper model's coupled run as hopper_sim's jump moves from the paper jump.
+    paper = sim_jump()["takeoff_velocity"]
+    shift, want = got[1e-4] - couple(1e-4), ref - paper
+    assert abs(shift - want) < 0.3 * abs(want), (shift, want)
+
+
+def rolls_back_and_replays(f, run):
+    """From `f`'s state now: `run(instance)` gives the same outputs after a rollback with
+    getFMUState/setFMUState, and in a new instance from the serialized state. Returns
+    the outputs."""
+    state = f.fmu.getFMUState()
+    first = run(f)
+    f.fmu.setFMUState(state)
+    assert run(f) == first
+    # The serialized bytes are plain data: a copy of them replays in a new instance.
+    blob = bytes(f.fmu.serializeFMUState(state))
+    g = Opened(Path(f.path), name="replay")
+    try:
+        s2 = g.fmu.deserializeFMUState(blob)
+        g.fmu.setFMUState(s2)
+        assert run(g) == first
+        g.fmu.freeFMUState(s2)
+    finally:
+        g.close()
+    f.fmu.freeFMUState(state)
+    return first
 
 
 def test_rollback_with_get_and_set_fmu_state_reruns_identically():
@@ -185,7 +287,7 @@ def test_rollback_with_get_and_set_fmu_state_reruns_identically():
         for _ in range(20):
             f.fmu.doStep(t, h)
             t += h
-        state = f.fmu.getFMUState()
+
         def run(inst):
             # 30 steps on, the valve throttled to 0.5 after 10 of them.
             out = []
@@ -195,20 +297,36 @@ def test_rollback_with_get_and_set_fmu_state_reruns_identically():
                 out.append(inst.get(*names))
             return out
 
-        first = run(f)
-        f.fmu.setFMUState(state)
-        assert run(f) == first
-        # The serialized state replays to the same outputs in a new instance.
-        blob = f.fmu.serializeFMUState(state)
-        g = Opened(LOAD, name="replay")
-        try:
-            s2 = g.fmu.deserializeFMUState(blob)
-            g.fmu.setFMUState(s2)
-            assert run(g) == first
-            g.fmu.freeFMUState(s2)
-        finally:
-            g.close()
-        f.fmu.freeFMUState(state)
+        rolls_back_and_replays(f, run)
+    finally:
+        f.close()
+
+
+def test_compressible_force_element_rolls_back_and_replays_identically():
+    # Variant 2 on the compressible model with every switch on: its pressure, spool and
+    # throttled gas states come back with getFMUState/setFMUState and through the
+    # serialized bytes (which carry the structural parameters).
+    f = Opened(FORCE).start(**ALL_SWITCHES)
+    names = ["force", "p_a", "p_b", "p_gas", "gas_volume", "q_valve", "energy.supply",
+             "energy.oil_compression"]
+    h = 2e-4
+
+    def run(inst, t0=50 * h, n=40):
+        # A piston accelerating at 20 m/s^2 from 0.3 m/s, the valve cut to 0.3 half way.
+        out = []
+        for k in range(n):
+            s = k * h
+            inst.fmu.setFloat64([inst.vr["u"], inst.vr["x"], inst.vr["v"]],
+                                [1.0 if k < n // 2 else 0.3, 0.01 + 0.3 * s + 10 * s * s,
+                                 0.3 + 20 * s])
+            inst.fmu.doStep(t0 + s, h)
+            out.append(inst.get(*names))
+        return out
+
+    try:
+        run(f, 0.0, 50)
+        first = rolls_back_and_replays(f, run)
+        assert first[0][1] > 0.0 and first[0] != first[-1]
     finally:
         f.close()
 
@@ -250,6 +368,29 @@ def test_bad_input_is_refused_with_a_logged_reason():
         assert "is not the FMU's time" in msg, msg
         f.fmu.doStep(0.0, 1e-3)  # still usable
         assert f.get("velocity")[0] > 0.0
+    finally:
+        f.close()
+
+
+def test_force_element_refuses_a_fidelity_effect_without_compressibility():
+    f = Opened(FORCE)
+    try:
+        f.set("fidelity.spool.enabled", True)
+        f.fmu.enterInitializationMode(startTime=0.0)
+        msg = refused(f, f.fmu.exitInitializationMode)
+        assert "fidelity.spool.enabled needs fidelity.compressibility.enabled" in msg, msg
+        f.fmu.reset()
+        f.start(**COMPRESSIBLE)
+        # A structural parameter is fixed once initialization has ended.
+        vr = f.vr["fidelity.compressibility.enabled"]
+        msg = refused(f, lambda: f.fmu.setBoolean([vr], [False]))
+        assert "not allowed in state Step" in msg, msg
+        assert f.fmu.getBoolean([vr]) == [True]
+        # The compressible model starts at tank pressure: no force before the valve has
+        # fed chamber A (the paper model has the stall force at once).
+        assert f.get("force", "p_a") == [0.0, 0.0]
+        f.fmu.doStep(0.0, 1e-3)
+        assert f.get("p_a")[0] > 1e6
     finally:
         f.close()
 
