@@ -743,7 +743,7 @@ mod tests {
 
     /// Variant 2 on the compressible model with the inputs held: the accumulator's switch
     /// is located inside doStep, so 40 steps of 0.5 ms and one of 20 ms end alike (to the
-    /// RODAS3 tolerance), and the gas has taken oil on the way.
+    /// RODAS3 tolerance: measured 1.4e-7 relative at most), and the gas has taken oil.
     #[test]
     fn compressible_force_element_does_not_depend_on_the_step() {
         let run = |n: usize| {
@@ -772,7 +772,7 @@ mod tests {
         // Charged: p_a above the precharge, gas below V0.
         assert!(fine[0] > 92.3e5 && fine[2] < 40e-6, "{fine:?}");
         for (f, c) in fine.iter().zip(coarse) {
-            assert!((f - c).abs() <= 1e-5 * f.abs(), "{fine:?} vs {coarse:?}");
+            assert!((f - c).abs() <= 1e-6 * f.abs(), "{fine:?} vs {coarse:?}");
         }
     }
 

@@ -27,7 +27,9 @@ fn main() -> std::io::Result<()> {
              (HopperActuator): the actuator pushing its load, input the valve opening u. \
              Variant 2 (HopperActuatorForce): the actuator as a force element, inputs u and \
              the piston's position x and velocity v, held over each communication step; \
-             output the piston force. All values in SI units. See the project's README, \
+             output the piston force. The fidelity.*.enabled switches (structural \
+             parameters, both variants) select the compressible model, with the chamber \
+             pressures as states. All values in SI units. See the project's README, \
              section \"The actuator as an FMU\".</p>\n<h2>Variables</h2>\n<pre>\n{table}</pre>\n\
              </body></html>\n",
             id = variant.model_identifier(),
