@@ -3,12 +3,18 @@
 //! user's own controller drives. Plain Rust: the node ([`crate::node::live`]) paces it,
 //! feeds it the commands and publishes what it returns.
 //!
-//! The run is the paper-fidelity leg ([`PaperLeg`]) that the jump controller runs, with
-//! two additions that only a live run needs:
-//! - rest: in stance at v = 0, a valve command that cannot lift the load (closed or
-//!   reversed valve, or a push below the weight) leaves the leg where it is. The oil is
-//!   incompressible and the leg massless, so a closed valve is a hydraulic lock and the
-//!   load sits on it (at x = 0: on the end stop). Only time advances.
+//! The run is the leg the jump controller runs, on the model the settings select: the
+//! paper-fidelity leg ([`PaperLeg`], DOPRI5) or, with any `fidelity.*` effect, seal
+//! friction or gas heat exchange on, the compressible leg ([`CompressibleLeg`], RODAS3).
+//! A live run adds what only it needs:
+//! - rest (paper leg): in stance at v = 0, a valve command that cannot lift the load
+//!   (closed or reversed valve, or a push below the weight) leaves the leg where it is.
+//!   The oil is incompressible and the leg massless, so a closed valve is a hydraulic
+//!   lock and the load sits on it (at x = 0: on the end stop). Only time advances. The
+//!   compressible leg needs no such rule: its oil is a spring and its end stops hold it.
+//! - flight (paper leg): the massless leg can be retracted or held, not extended (the
+//!   free piston would put the foot back on the ground at once); the compressible leg's
+//!   foot has mass and follows any opening.
 //! - no end: where the jump's run ends (the vertical leg too weak to push again, or
 //!   bottomed out) the live run goes on from that state in stance. The horizontal load
 //!   leaves for good at separation; the run then holds its last state until a reset.
@@ -18,14 +24,128 @@ use std::ops::Range;
 use crate::actuator::{hop_report, HopReport};
 use crate::config::Settings;
 use crate::hop::{simulate_hops, HopResult, HopSample, Orientation, Phase, Target};
-use crate::integrator::Dopri5;
+use crate::integrator::{Dopri5, Rosenbrock, StepControl, Stepper};
 use crate::model::AccumulatorMode;
+use crate::sim::compressible::{self as comp, CompressibleLeg};
 use crate::sim::leg::LegReport;
 use crate::sim::paper::{self, PaperLeg};
-use crate::sim::{Record, SimOptions, Simulation, Status};
+use crate::sim::{Frozen, HybridModel, Record, SimError, SimOptions, Simulation, Status};
 use crate::ActuatorParams;
 
 type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+type CSim =
+    Simulation<CompressibleLeg, Rosenbrock<{ comp::N }, { comp::ND }>, { comp::N }, { comp::K }>;
+
+/// What a live run needs of a leg model beyond [`HybridModel`]: where its state keeps
+/// the supply work, and the rules of the module docs.
+trait LiveLeg<const N: usize, const K: usize>:
+    HybridModel<N, K, Report = LegReport, Sample = HopSample> + Copy
+{
+    fn supply_energy(y: &nalgebra::SVector<f64, N>) -> f64;
+    fn phase(ctx: &Self::Ctx) -> Phase;
+    fn supply_at_push(ctx: &Self::Ctx) -> f64;
+    /// The energy balance's residual (J).
+    fn residual(&self, y: &nalgebra::SVector<f64, N>, ctx: &Self::Ctx) -> f64;
+    /// In stance at rest, the command `u` cannot move the leg (paper leg only).
+    fn rests(&self, y: &nalgebra::SVector<f64, N>, ctx: &Self::Ctx, u: f64) -> bool;
+    /// The opening that acts in flight when `u` is commanded.
+    fn flight_opening(u: f64) -> f64;
+    /// The next hop's push from (t, y), at rest in stance.
+    fn rearm(&self, t: f64, y: &mut nalgebra::SVector<f64, N>, ctx: &mut Self::Ctx);
+}
+
+impl LiveLeg<{ paper::N }, { paper::K }> for PaperLeg {
+    fn supply_energy(y: &paper::State) -> f64 {
+        y[paper::idx::ES]
+    }
+    fn phase(ctx: &paper::Ctx) -> Phase {
+        ctx.phase
+    }
+    fn supply_at_push(ctx: &paper::Ctx) -> f64 {
+        ctx.supply_at_push
+    }
+    fn residual(&self, y: &paper::State, ctx: &paper::Ctx) -> f64 {
+        self.energy(y, ctx).0.residual
+    }
+    fn rests(&self, y: &paper::State, ctx: &paper::Ctx, u: f64) -> bool {
+        if ctx.phase != Phase::Stance || y[paper::idx::V] != 0.0 {
+            return false;
+        }
+        let mut core = crate::model::State::zeros();
+        core[0] = y[paper::idx::X];
+        core[2] = y[paper::idx::GAS];
+        let mode = self.sys.mode_for(&core, u);
+        let weight = self.sys.load.mass * self.g;
+        if u <= 0.0 {
+            // A closed or reversed valve: only a charged accumulator can push.
+            return mode != AccumulatorMode::Holding
+                || self.sys.outputs(&core, mode, u).net_push <= weight;
+        }
+        self.sys.outputs(&core, mode, u).net_push <= weight
+    }
+    fn flight_opening(u: f64) -> f64 {
+        u.min(0.0)
+    }
+    fn rearm(&self, t: f64, y: &mut paper::State, ctx: &mut paper::Ctx) {
+        y[paper::idx::V] = 0.0;
+        y[paper::idx::VB] = 0.0;
+        ctx.phase = Phase::Stance;
+        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        ctx.supply_at_push = y[paper::idx::ES];
+        ctx.leg_locked = false;
+        ctx.apex_seen = false;
+    }
+}
+
+impl LiveLeg<{ comp::N }, { comp::K }> for CompressibleLeg {
+    fn supply_energy(y: &comp::St) -> f64 {
+        y[comp::ES]
+    }
+    fn phase(ctx: &comp::Ctx) -> Phase {
+        ctx.phase
+    }
+    fn supply_at_push(ctx: &comp::Ctx) -> f64 {
+        ctx.supply_at_push
+    }
+    fn residual(&self, y: &comp::St, ctx: &comp::Ctx) -> f64 {
+        self.energy(y, ctx).0.residual
+    }
+    fn rests(&self, _: &comp::St, _: &comp::Ctx, _: f64) -> bool {
+        false
+    }
+    fn flight_opening(u: f64) -> f64 {
+        u
+    }
+    fn rearm(&self, t: f64, y: &mut comp::St, ctx: &mut comp::Ctx) {
+        y[comp::V] = 0.0;
+        y[comp::VB] = 0.0;
+        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        // On the bottom stop until the push exceeds the weight, as at t = 0.
+        ctx.lock = if y[comp::X] <= 0.0 {
+            comp::Lock::Bottom
+        } else {
+            comp::Lock::Free
+        };
+        self.start_push(y, ctx, None);
+    }
+}
+
+/// The simulation a live run steps: one of the two leg models.
+#[derive(Debug, Clone)]
+enum Engine {
+    Paper(Box<PSim>),
+    Compressible(Box<CSim>),
+}
+
+/// `$body` with `$sim` bound to the engine's simulation, whichever model it runs.
+macro_rules! on_engine {
+    ($engine:expr, $sim:ident => $body:expr) => {
+        match $engine {
+            Engine::Paper($sim) => $body,
+            Engine::Compressible($sim) => $body,
+        }
+    };
+}
 
 /// Largest |u| of a valve command.
 pub const MAX_OPENING: f64 = 1.0;
@@ -54,7 +174,7 @@ pub struct StepOut {
 /// A live run of the leg.
 #[derive(Debug, Clone)]
 pub struct LiveRun {
-    sim: PSim,
+    engine: Engine,
     params: ActuatorParams,
     vertical: bool,
     /// Control period (s).
@@ -70,19 +190,24 @@ pub struct LiveRun {
     baseline: f64,
 }
 
+/// What a period's takeoff reports need besides the simulation.
+struct Books<'a> {
+    params: &'a ActuatorParams,
+    vertical: bool,
+    baseline: f64,
+    /// This period's index.
+    k: u64,
+    push_start: &'a mut u64,
+    takeoffs: Vec<HopReport>,
+}
+
 impl LiveRun {
-    /// The leg at rest at x = 0 (valve closed), stepped at `rate_hz`.
+    /// The leg at rest at x = 0 (valve closed), stepped at `rate_hz`, on the model the
+    /// settings select.
     pub fn new(settings: &Settings, rate_hz: f64, opts: &SimOptions) -> Result<Self, String> {
         let params = settings.actuator;
         let leg = settings.leg;
         settings.validate()?;
-        if params.needs_compressible_model() {
-            return Err(
-                "control.source external runs the paper-fidelity leg: switch the fidelity.* \
-                 effects off (and cylinder friction / accumulator.thermal_time_constant to 0)"
-                    .into(),
-            );
-        }
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(format!("state_rate_hz must be > 0, got {rate_hz}"));
         }
@@ -99,13 +224,26 @@ impl LiveRun {
         .map(|b| b.hops[0].kinetic_energy)
         .unwrap_or(f64::NAN);
         // The jump controller's opening is never used: the valve is external from t = 0.
-        let model = PaperLeg::new(&params, &leg, u32::MAX, 1.0);
-        let (y, ctx, _) = model.initial(None);
-        let mut sim = Simulation::new(model, y, ctx, model.stepper(opts.rtol, opts.max_step), None);
-        sim.without_trace();
-        sim.set_valve(Some(0.0));
+        let engine = if params.needs_compressible_model() {
+            let model =
+                CompressibleLeg::new(&params, &leg, u32::MAX, 1.0).map_err(|e| e.to_string())?;
+            let (y, ctx) = model.initial(None);
+            let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
+            let mut sim = Simulation::new(model, y, ctx, stepper, None);
+            sim.without_trace();
+            sim.set_valve(Some(0.0));
+            Engine::Compressible(Box::new(sim))
+        } else {
+            let model = PaperLeg::new(&params, &leg, u32::MAX, 1.0);
+            let (y, ctx, _) = model.initial(None);
+            let stepper = model.stepper(opts.rtol, opts.max_step);
+            let mut sim = Simulation::new(model, y, ctx, stepper, None);
+            sim.without_trace();
+            sim.set_valve(Some(0.0));
+            Engine::Paper(Box::new(sim))
+        };
         Ok(LiveRun {
-            sim,
+            engine,
             params,
             vertical: leg.orientation == Orientation::Vertical,
             dt: 1.0 / rate_hz,
@@ -136,135 +274,137 @@ impl LiveRun {
         self.over
     }
 
-    /// The state now, stamped with the run's time.
-    pub fn sample(&self) -> HopSample {
-        let mut s = self.sim.sample_now();
-        s.sample.time = self.time();
-        s
+    /// The run is on the compressible model.
+    pub fn is_compressible(&self) -> bool {
+        matches!(self.engine, Engine::Compressible(_))
     }
 
-    /// The leg cannot move this period: stance at rest with a command that cannot lift
-    /// the load (see the module docs).
-    fn rests(&self, u: f64) -> bool {
-        let y = self.sim.state();
-        let ctx = self.sim.ctx();
-        if ctx.phase != Phase::Stance || y[paper::idx::V] != 0.0 {
-            return false;
-        }
-        let m = self.sim.model();
-        let mut core = crate::model::State::zeros();
-        core[0] = y[paper::idx::X];
-        core[2] = y[paper::idx::GAS];
-        let mode = m.sys.mode_for(&core, u);
-        if u <= 0.0 {
-            // A closed or reversed valve: only a charged accumulator can push.
-            return mode != AccumulatorMode::Holding
-                || m.sys.outputs(&core, mode, u).net_push <= m.sys.load.mass * m.g;
-        }
-        m.sys.outputs(&core, mode, u).net_push <= m.sys.load.mass * m.g
+    /// The state now, stamped with the run's time.
+    pub fn sample(&self) -> HopSample {
+        let mut s = on_engine!(&self.engine, sim => sim.sample_now());
+        s.sample.time = self.time();
+        s
     }
 
     /// One control period with the valve at `u` (checked with [`check_opening`]).
     pub fn step(&mut self, u: f64) -> Result<StepOut, String> {
         let u = check_opening(u)?;
         let t1 = (self.k + 1) as f64 * self.dt;
-        let mut takeoffs = Vec::new();
-        if self.over || self.rests(u) {
-            let y = *self.sim.state();
-            self.sim.set_valve(Some(u));
-            self.sim.resume_at(t1, y, |_, _| {});
-        } else {
-            loop {
-                // In flight the massless leg can be retracted or held, not extended: the
-                // free piston would put the foot back on the ground at once (the jump
-                // controller holds a short leg for the same reason).
-                let u_eff = if self.sim.ctx().phase == Phase::Flight {
-                    u.min(0.0)
-                } else {
-                    u
-                };
-                self.sim.set_valve(Some(u_eff));
-                let mut rec = Record::default();
-                let status = self
-                    .sim
-                    .advance(t1, &mut rec, |r| matches!(r, LegReport::Takeoff(_)))
-                    .map_err(|e| format!("the live run failed at t = {:.6} s: {e}", self.time()))?;
-                for r in &rec.reports {
-                    self.on_report(r, &mut takeoffs);
-                }
-                match status {
-                    Status::Reached => break,
-                    Status::Stopped => continue,
-                    Status::Ended if !self.vertical => {
-                        self.over = true;
-                        break;
-                    }
-                    Status::Ended => self.rearm(),
-                }
-            }
-        }
+        let mut books = Books {
+            params: &self.params,
+            vertical: self.vertical,
+            baseline: self.baseline,
+            k: self.k,
+            push_start: &mut self.push_start,
+            takeoffs: Vec::new(),
+        };
+        let over = &mut self.over;
+        let time = self.k as f64 * self.dt;
+        on_engine!(&mut self.engine, sim => period(sim.as_mut(), u, t1, over, &mut books))
+            .map_err(|e| format!("the live run failed at t = {time:.6} s: {e}"))?;
+        let takeoffs = books.takeoffs;
         self.k += 1;
         Ok(StepOut {
             sample: self.sample(),
             takeoffs,
         })
     }
+}
 
-    fn on_report(&mut self, r: &LegReport, takeoffs: &mut Vec<HopReport>) {
-        let (h, done) = match r {
-            LegReport::Takeoff(h) => (h, false),
-            // Horizontal: the push's end is its takeoff.
-            LegReport::HopDone(h) if !self.vertical => (h, true),
-            LegReport::HopDone(h) => {
-                self.push_start = self.k + 1;
-                let _ = h;
-                return;
-            }
-            _ => return,
+/// One control period of `sim` with the valve at `u`, to `t1`.
+fn period<L, S, const N: usize, const K: usize>(
+    sim: &mut Simulation<L, S, N, K>,
+    u: f64,
+    t1: f64,
+    over: &mut bool,
+    books: &mut Books,
+) -> Result<(), SimError>
+where
+    L: LiveLeg<N, K>,
+    S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, L, N, K>>,
+{
+    if *over || sim.model().rests(sim.state(), sim.ctx(), u) {
+        let y = *sim.state();
+        sim.set_valve(Some(u));
+        sim.resume_at(t1, y, |_, _| {});
+        return Ok(());
+    }
+    loop {
+        let u_eff = if L::phase(sim.ctx()) == Phase::Flight {
+            L::flight_opening(u)
+        } else {
+            u
         };
-        let mut h: HopResult = *h;
-        if !done {
-            // The hop's supply work and peaks so far (booked at its end otherwise).
-            h.supply_energy = self.sim.state()[paper::idx::ES] - self.sim.ctx().supply_at_push;
-            h.book_peaks(self.sim.peaks());
+        sim.set_valve(Some(u_eff));
+        let mut rec = Record::default();
+        let status = sim.advance(t1, &mut rec, |r| matches!(r, LegReport::Takeoff(_)))?;
+        for r in &rec.reports {
+            on_report(sim, r, books);
         }
-        let residual = self
-            .sim
-            .model()
-            .energy(self.sim.state(), self.sim.ctx())
-            .0
-            .residual;
-        let samples: Range<usize> = self.push_start as usize..(self.k + 1) as usize;
-        takeoffs.push(hop_report(
-            &h,
-            samples,
-            self.baseline,
-            residual,
-            &self.params,
-        ));
+        match status {
+            Status::Reached => return Ok(()),
+            Status::Stopped => continue,
+            Status::Ended if !books.vertical => {
+                *over = true;
+                return Ok(());
+            }
+            Status::Ended => rearm(sim),
+        }
     }
+}
 
-    /// Continues a vertical run that the jump would end here (too weak to push again,
-    /// or bottomed out): from the same state, in stance, at rest, the next hop's push.
-    fn rearm(&mut self) {
-        let model = *self.sim.model();
-        let t = self.sim.time();
-        let mut y = *self.sim.state();
-        y[paper::idx::V] = 0.0;
-        y[paper::idx::VB] = 0.0;
-        let mut ctx = self.sim.ctx().clone();
-        let index = ctx.hop.index + 1;
-        ctx.phase = Phase::Stance;
-        ctx.hop = HopResult::starting(index, t);
-        ctx.supply_at_push = y[paper::idx::ES];
-        ctx.leg_locked = false;
-        ctx.apex_seen = false;
-        let stepper = self.sim.stepper_mut().clone();
-        let mut sim = Simulation::new(model, y, ctx, stepper, None);
-        sim.without_trace();
-        sim.resume_at(t, y, |_, _| {});
-        self.sim = sim;
+fn on_report<L, S, const N: usize, const K: usize>(
+    sim: &Simulation<L, S, N, K>,
+    r: &LegReport,
+    books: &mut Books,
+) where
+    L: LiveLeg<N, K>,
+    S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, L, N, K>>,
+{
+    let (h, done) = match r {
+        LegReport::Takeoff(h) => (h, false),
+        // Horizontal: the push's end is its takeoff.
+        LegReport::HopDone(h) if !books.vertical => (h, true),
+        LegReport::HopDone(_) => {
+            *books.push_start = books.k + 1;
+            return;
+        }
+        _ => return,
+    };
+    let mut h: HopResult = *h;
+    if !done {
+        // The hop's supply work and peaks so far (booked at its end otherwise).
+        h.supply_energy = L::supply_energy(sim.state()) - L::supply_at_push(sim.ctx());
+        h.book_peaks(sim.peaks());
     }
+    let residual = sim.model().residual(sim.state(), sim.ctx());
+    let samples: Range<usize> = *books.push_start as usize..(books.k + 1) as usize;
+    books.takeoffs.push(hop_report(
+        &h,
+        samples,
+        books.baseline,
+        residual,
+        books.params,
+    ));
+}
+
+/// Continues a vertical run that the jump would end here (too weak to push again, or
+/// bottomed out): from the same state, in stance, at rest, the next hop's push.
+fn rearm<L, S, const N: usize, const K: usize>(sim: &mut Simulation<L, S, N, K>)
+where
+    L: LiveLeg<N, K>,
+    S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, L, N, K>>,
+{
+    let model = *sim.model();
+    let t = sim.time();
+    let mut y = *sim.state();
+    let mut ctx = sim.ctx().clone();
+    model.rearm(t, &mut y, &mut ctx);
+    let stepper = sim.stepper_mut().clone();
+    let mut next = Simulation::new(model, y, ctx, stepper, None);
+    next.without_trace();
+    next.resume_at(t, y, |_, _| {});
+    *sim = next;
 }
 
 #[cfg(test)]
@@ -303,37 +443,45 @@ mod tests {
         }
     }
 
-    #[test]
-    fn full_opening_from_outside_is_the_paper_jump() {
-        let s = Settings::default();
-        let whole = simulate(&s.actuator, &SimOptions::default())
-            .unwrap()
-            .summary;
-        let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    fn vertical(all_effects: Option<bool>) -> Settings {
+        let mut s = Settings::default();
+        s.leg.orientation = Orientation::Vertical;
+        if let Some(all) = all_effects {
+            s.actuator.fidelity = if all {
+                crate::golden::all_effects()
+            } else {
+                crate::fidelity::FidelityParams::compressible()
+            };
+        }
+        s
+    }
+
+    /// Full opening from outside until the first takeoff, against the run to completion:
+    /// the takeoff, and the relative velocity and absolute time differences.
+    fn full_opening(s: &Settings) -> (HopReport, f64, f64) {
+        let opts = SimOptions::default();
+        let whole = simulate(&s.actuator, &opts).unwrap().summary;
+        let mut run = LiveRun::new(s, 1000.0, &opts).unwrap();
+        assert_eq!(run.is_compressible(), s.actuator.needs_compressible_model());
         let mut got = Vec::new();
         while got.is_empty() {
             got = run.step(1.0).unwrap().takeoffs;
             assert!(run.time() < 1.0);
         }
-        let h = &got[0];
-        // The same stepping as tests/engine.rs: 1e-9.
-        assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
-        assert!((h.separation_time - whole.separation_time).abs() < 1e-9);
-        assert!((h.takeoff_velocity - 1.1518).abs() < 1e-3);
-        // Amplification against the push without accumulator, as the jump reports it.
-        assert!(h.work_amplification > 1.0, "{}", h.work_amplification);
         // The load has left: the run holds.
         assert!(run.step(1.0).unwrap().takeoffs.is_empty());
         assert!(run.is_over());
+        let h = got[0].clone();
+        let dv = rel(h.takeoff_velocity, whole.takeoff_velocity);
+        let dt = (h.separation_time - whole.separation_time).abs();
+        (h, dv, dt)
     }
 
-    #[test]
-    fn the_vertical_leg_hops_under_an_open_close_controller() {
-        // Open until takeoff, closed in flight and landing, open again at rest: the
-        // jump controller's max-effort hops, commanded from outside.
-        let mut s = Settings::default();
-        s.leg.orientation = Orientation::Vertical;
-        let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    /// The takeoffs of 3 s under an open/close controller: open until takeoff, retract to
+    /// the landing extension in flight, closed otherwise (the jump controller's
+    /// max-effort hops, commanded from outside).
+    fn open_close_hops(s: &Settings) -> Vec<HopReport> {
+        let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let mut hops = Vec::new();
         let mut u = 1.0;
         for _ in 0..3000 {
@@ -342,23 +490,17 @@ mod tests {
             let x = &out.sample;
             u = match x.phase {
                 Phase::Stance if x.body_velocity >= 0.0 => 1.0,
-                // Retract to the landing extension, then hold.
                 Phase::Flight if x.sample.position > s.leg.landing_extension => -1.0,
                 _ => 0.0,
             };
         }
-        assert!(hops.len() >= 3, "{}", hops.len());
-        for h in &hops {
-            assert!(h.takeoff_velocity > 0.5, "{h:?}");
-        }
+        hops
     }
 
-    #[test]
-    fn a_pd_controller_holds_the_leg_at_50_mm() {
-        // launch_scripts/valve_controller.py pd with its default gains, at 1 kHz.
-        let mut s = Settings::default();
-        s.leg.orientation = Orientation::Vertical;
-        let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    /// launch_scripts/valve_controller.py pd with its default gains at 1 kHz for 1 s:
+    /// the worst |x - 50 mm| over the last 0.5 s, and at 1 s (m).
+    fn pd_errors(s: &Settings) -> (f64, f64) {
+        let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let (kp, kd) = (20.0, 0.5);
         let mut x = run.sample().sample;
         let mut worst_late: f64 = 0.0;
@@ -369,8 +511,54 @@ mod tests {
                 worst_late = worst_late.max((x.position - 0.05).abs());
             }
         }
+        (worst_late, (x.position - 0.05).abs())
+    }
+
+    #[test]
+    fn full_opening_from_outside_is_the_paper_jump() {
+        let (h, dv, dt) = full_opening(&Settings::default());
+        // The same stepping as tests/engine.rs: 1e-9.
+        assert!(dv < 1e-9 && dt < 1e-9, "{dv:e} {dt:e}");
+        assert!((h.takeoff_velocity - 1.1518).abs() < 1e-3);
+        // Amplification against the push without accumulator, as the jump reports it.
+        assert!(h.work_amplification > 1.0, "{}", h.work_amplification);
+    }
+
+    #[test]
+    fn full_opening_from_outside_is_the_compressible_jump() {
+        for all in [false, true] {
+            let mut s = Settings::default();
+            s.actuator.fidelity = vertical(Some(all)).actuator.fidelity;
+            let (h, dv, dt) = full_opening(&s);
+            // RODAS3 restarted at every 1 ms period takes other steps than the run to
+            // completion: the two agree to its tolerance (stiff_rtol 1e-7), not to 1e-12.
+            // Measured: 5.7e-9 (compressible oil only) and 7.8e-8 (every effect).
+            assert!(dv < 1e-6 && dt < 1e-6, "all effects {all}: {dv:e} {dt:e}");
+            assert!(h.energy_residual.abs() < 1e-6 * h.supply_energy, "{h:?}");
+        }
+    }
+
+    #[test]
+    fn the_vertical_leg_hops_under_an_open_close_controller() {
+        for model in [None, Some(true)] {
+            let hops = open_close_hops(&vertical(model));
+            assert!(hops.len() >= 3, "{model:?}: {}", hops.len());
+            for h in &hops {
+                assert!(h.takeoff_velocity > 0.5, "{h:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_pd_controller_holds_the_leg_at_50_mm() {
         // Measured: 1.1e-4 m worst over the last 0.5 s, 7.8e-8 m at 1 s.
+        let (worst_late, end) = pd_errors(&vertical(None));
         assert!(worst_late < 1e-3, "{worst_late}");
-        assert!((x.position - 0.05).abs() < 1e-4, "{}", x.position);
+        assert!(end < 1e-4, "{end}");
+        // The compressible leg with every effect: 7.2e-4 m and 6.2e-4 m. The leakage
+        // past the piston needs a standing opening, which a P gain of 20 buys with
+        // that much error.
+        let (worst_late, end) = pd_errors(&vertical(Some(true)));
+        assert!(worst_late < 1e-3 && end < 1e-3, "{worst_late} {end}");
     }
 }

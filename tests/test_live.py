@@ -153,6 +153,28 @@ def test_lockstep_full_open_equals_the_internal_jump(start_node):
     assert not refusal.success and "control.source is external" in refusal.message
 
 
+def test_lockstep_full_open_on_the_compressible_model(start_node):
+    # With a fidelity.* effect the live run is the compressible leg (RODAS3): the same
+    # node's internal jump, then the same push from outside.
+    h = start_node(*LOCKSTEP, "-p", "real_time_factor:=0.0",
+                   "-p", "fidelity.compressibility.enabled:=true")
+    internal, *_ = h.jump()
+    assert internal.success, internal.message
+    assert all(r.successful for r in set_params(h, control__source="external"))
+    h.clear()
+    Loop(h, paper_jump())
+    resp = reset(h)
+    assert resp.success, resp.message
+    (live,) = live_results(h)[:1]
+    # RODAS3 restarted every 1 ms takes other steps than the run to completion: equal to
+    # its tolerance (src/live.rs measures 5.7e-9), and unlike the paper model's 1.1518.
+    assert rel(live.takeoff_velocity, internal.takeoff_velocity) < 1e-6, (live, internal)
+    assert abs(live.separation_time - internal.separation_time) < 1e-6
+    assert rel(live.supply_energy, internal.supply_energy) < 1e-6
+    assert abs(live.takeoff_velocity - 1.1518) > 1e-3
+    assert live.end_reason == internal.end_reason == "separation"
+
+
 def test_free_running_full_open_within_the_hold(start_node):
     h = start_node(*EXTERNAL)
     Loop(h, paper_jump())
