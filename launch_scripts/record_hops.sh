@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Records a 5-hop sequence of the vertical leg into a rosbag2 MCAP bag with the node's
-# built-in recorder and draws its hop cycle (body and foot heights over the pressures,
-# flight shaded) from the bag:
+# built-in recorder and draws from the bag its hop cycle (body and foot heights over the
+# pressures, flight shaded) and the leg's poses over the first hop (leg_poses.png beside
+# FIGURE):
 #   bash launch_scripts/record_hops.sh [BAG_DIR] [FIGURE] [--ros-args NODE_ARGS...]
 # defaults: out/bags/hops_<date>_<time> and docs/figures/hop_cycle.png (the README's),
 # recorded with the compressible model (compressibility and the 150 Hz spool on); extra
@@ -35,6 +36,9 @@ trap - EXIT
 tmp="$(mktemp -d)"
 "$repo/target/release/hopper_sim" plot "$bag" --out "$tmp" >/dev/null
 cp "$tmp"/hop_cycle_jump1.png "$figure"
+poses="$(dirname "$figure")/leg_poses.png"
+cp "$tmp"/leg_poses_jump1.png "$poses"
 rm -rf "$tmp"
 echo "$bag"
 echo "$figure"
+echo "$poses"

@@ -54,7 +54,7 @@ trap cleanup EXIT
 if [[ -n "${ROS_DISTRO:-}" ]] && command -v ros2 >/dev/null 2>&1; then
   echo "record_jump.sh: recording with ros2 bag record ($ROS_DISTRO)" >&2
   ros2 bag record -s mcap -o "$bag" \
-    "$ns/jump" "$ns/pressures" "$ns/flows" "$ns/piston_state" "$ns/jump_result" /rosout >&2 &
+    "$ns/jump" "$ns/pressures" "$ns/flows" "$ns/piston_state" "$ns/jump_result" /rosout /joint_states /tf /robot_description >&2 &
   rec_pid=$!
   "$node_bin" --ros-args "${node_args[@]}" &
   node_pid=$!

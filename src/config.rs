@@ -358,7 +358,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
         "Simulated seconds per wall-clock second when publishing a jump; 0 = as fast as possible"),
     double!("joint_state_rate_hz", node.joint_state_rate_hz, "Hz", 1.0, 100_000.0,
-        "Rate of /joint_states (leg_extension: position, velocity, effort = piston force) and /tf (world -> base_link -> foot), in simulated time; at most the state_rate_hz samples are there to send"),
+        "Rate of /joint_states (leg_extension: position, velocity, effort = piston force) and /tf (world -> base_link -> foot), in simulated time during runs (at most the state_rate_hz samples are there to send), in wall time between them (the last pose held)"),
     ParamSpec {
         name: "record.path",
         unit: "",

@@ -136,12 +136,24 @@ struct Panel<'a> {
     shade: &'a [(f64, f64)],
 }
 
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// A chart on `area` over x0..x1, y0..y1 with the figures' caption, axes and grid, and
+/// `shade`'s x intervals as light bands.
+fn framed_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
     p: &Panel,
-) -> Result<(), String> {
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<Chart<'a, DB>, String> {
     let err = |e: &dyn std::fmt::Display| e.to_string();
-    let ((x0, x1), (y0, y1)) = bounds(p.series);
     let mut chart = ChartBuilder::on(area)
         .caption(p.title, ("sans-serif", 30))
         .margin(20)
@@ -166,6 +178,16 @@ fn draw_panel<DB: DrawingBackend>(
             )
         }))
         .map_err(|e| err(&e))?;
+    Ok(chart)
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel,
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| e.to_string();
+    let (x, y) = bounds(p.series);
+    let mut chart = framed_chart(area, p, x, y)?;
     for (i, s) in p.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let style = color.stroke_width(s.width);
@@ -288,25 +310,122 @@ pub fn hop_figure(path: &Path, hops: &HopSeries) -> Result<(), String> {
         },
     )
     .map_err(|e| err(&e))?;
+    pressures_panel(&bottom, hops, hops.time.len(), &flights).map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// The chamber and gas pressures (bar) of the first `upto` samples, flights shaded.
+fn pressures_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    hops: &HopSeries,
+    upto: usize,
+    flights: &[(f64, f64)],
+) -> Result<(), String> {
+    let over = |y: &[f64]| -> Vec<(f64, f64)> {
+        hops.time[..upto]
+            .iter()
+            .zip(y)
+            .map(|(t, v)| (*t, v / BAR))
+            .collect()
+    };
     let pressures = [
-        Series::new("chamber A", over(&hops.p_a, 1.0 / BAR)).thin(),
-        Series::new("chamber B", over(&hops.p_b, 1.0 / BAR)).thin(),
-        Series::new("gas", over(&hops.p_gas, 1.0 / BAR))
-            .dashed()
-            .thin(),
+        Series::new("chamber A", over(&hops.p_a)).thin(),
+        Series::new("chamber B", over(&hops.p_b)).thin(),
+        Series::new("gas", over(&hops.p_gas)).dashed().thin(),
     ];
     draw_panel(
-        &bottom,
+        area,
         &Panel {
             title: "Pressures",
             x_label: "time (s)",
             y_label: "pressure (bar)",
             series: &pressures,
             legend: SeriesLabelPosition::UpperRight,
-            shade: &flights,
+            shade: flights,
         },
     )
-    .map_err(|e| err(&e))?;
+}
+
+/// The drawn leg's geometry (m), as in `urdf/hopper_leg.urdf`: `base_link` to the foot's
+/// centre at zero extension, the body box above `base_link`, the barrel below it, the
+/// rod above the foot's centre, and the foot's radius.
+const URDF_RETRACTED: f64 = 0.2;
+const URDF_BODY: f64 = 0.1;
+const URDF_BARREL: f64 = 0.15;
+const URDF_ROD: f64 = 0.2;
+const URDF_FOOT: f64 = 0.025;
+
+/// The leg drawn at `poses` instants of its first hop (push, flight, landing, up to the
+/// next push's takeoff), as the URDF's bodies over the ground, above the pressures over
+/// the same time; flight shaded. 1200x1200 PNG at `path`.
+pub fn leg_poses_figure(path: &Path, hops: &HopSeries, poses: usize) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let (Some(&t0), Some(&t_last)) = (hops.time.first(), hops.time.last()) else {
+        return Err(err(&"no samples"));
+    };
+    let flights = hops.flights();
+    let t1 = flights.get(1).map_or(t_last, |f| f.0);
+    if t1 <= t0 || poses < 2 {
+        return Err(err(&"the trace spans no time"));
+    }
+    let upto = hops.time.partition_point(|&t| t <= t1);
+    let mm = |v: f64| v * 1e3;
+    let root = BitMapBackend::new(path, (1200, 1200)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (top, bottom) = root.split_vertically(700);
+
+    // Poses: base_link at z + foot radius + retracted length (the foot's centre is at
+    // its height + radius, base_link the retracted length plus the extension above it).
+    let z_top = hops.body_height[..upto]
+        .iter()
+        .fold(0.0_f64, |a, &b| a.max(b));
+    let base_of = |z: f64| z + URDF_FOOT + URDF_RETRACTED;
+    let y1 = mm(base_of(z_top) + URDF_BODY) + 20.0;
+    let title = format!("Leg poses over a hop: {} (flight shaded)", hops.label);
+    let frame = Panel {
+        title: &title,
+        x_label: "time (s)",
+        y_label: "height (mm)",
+        series: &[],
+        legend: SeriesLabelPosition::UpperRight,
+        shade: &flights,
+    };
+    let mut chart = framed_chart(&top, &frame, (t0, t1), (-10.0, y1)).map_err(|e| err(&e))?;
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![(t0, 0.0), (t1, 0.0)],
+            BLACK.stroke_width(2),
+        )))
+        .map_err(|e| err(&e))?;
+    let spacing = (t1 - t0) / poses as f64;
+    let px = |t: f64, y: f64| chart.backend_coord(&(t, y));
+    let foot_px = (px(t0, 0.0).1 - px(t0, mm(URDF_FOOT)).1).abs().max(2);
+    let mut shapes: Vec<DynElement<_, (f64, f64)>> = Vec::new();
+    for i in 0..poses {
+        let t = t0 + (i as f64 + 0.5) * spacing;
+        let k = hops.time[..upto].partition_point(|&s| s < t).min(upto - 1);
+        let (z, f) = (hops.body_height[k], hops.foot_height[k]);
+        let base = base_of(z);
+        let foot = f + URDF_FOOT;
+        let rect = |w: f64, lo: f64, hi: f64, c: RGBColor| {
+            Rectangle::new(
+                [
+                    (t - w * spacing / 2.0, mm(lo)),
+                    (t + w * spacing / 2.0, mm(hi)),
+                ],
+                c.filled(),
+            )
+            .into_dyn()
+        };
+        shapes.push(rect(0.06, foot, foot + URDF_ROD, RGBColor(90, 90, 90)));
+        shapes.push(rect(0.2, base - URDF_BARREL, base, RGBColor(31, 119, 180)));
+        shapes.push(rect(0.6, base, base + URDF_BODY, RGBColor(150, 150, 150)));
+        shapes.push(Circle::new((t, mm(foot)), foot_px, BLACK.filled()).into_dyn());
+    }
+    chart.draw_series(shapes).map_err(|e| err(&e))?;
+
+    pressures_panel(&bottom, hops, upto, &flights).map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }

@@ -232,12 +232,11 @@ fn hop_sequence_bag_gets_its_hop_cycle() {
         String::from_utf8_lossy(&cmd.stderr)
     );
     let stdout = String::from_utf8_lossy(&cmd.stdout);
-    assert!(
-        stdout.lines().any(|l| l.ends_with("hop_cycle_jump1.png")),
-        "{stdout}"
-    );
-    let bytes = std::fs::read(out.join("hop_cycle_jump1.png")).unwrap();
-    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
-    assert!(bytes.len() > 20_000);
+    for name in ["hop_cycle_jump1.png", "leg_poses_jump1.png"] {
+        assert!(stdout.lines().any(|l| l.ends_with(name)), "{stdout}");
+        let bytes = std::fs::read(out.join(name)).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 20_000, "{name}: {} bytes", bytes.len());
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

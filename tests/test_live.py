@@ -320,3 +320,24 @@ def test_robot_topics(start_node):
     assert types["/joint_states"] == ["sensor_msgs/msg/JointState"]
     assert types["/tf"] == ["tf2_msgs/msg/TFMessage"]
     assert types["/robot_description"] == ["std_msgs/msg/String"]
+
+
+def test_joint_states_between_jumps(start_node):
+    # Internal mode: the leg is shown at rest before the first jump and, after a jump,
+    # where it ended, at joint_state_rate_hz (100 Hz) of wall time, freshly stamped.
+    from sensor_msgs.msg import JointState
+
+    h = start_node("-p", "real_time_factor:=0.0")
+    js = Recorder(h.node, JointState, "/joint_states", STATE_QOS)
+    h.wait(lambda: len(js) >= 10, 10, "joint states before any jump")
+    assert all(list(m.position) == [0.0] and m.name == ["leg_extension"] for m in js.snapshot())
+    result, _, _, piston = h.jump()
+    assert result.success
+    n = len(js)
+    h.wait(lambda: len(js) >= n + 10, 10, "joint states after the jump")
+    last = js.snapshot()[-1]
+    assert last.position[0] == piston[-1].position and last.position[0] > 0.05
+    now = time.time()
+    stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
+    assert abs(now - stamp) < 5.0, (now, stamp)
+

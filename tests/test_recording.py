@@ -35,6 +35,9 @@ TOPIC_TYPES = {
     f"{NS}/piston_state": "hopper_actuator/msg/PistonState",
     f"{NS}/jump_result": "hopper_actuator/msg/JumpResult",
     "/rosout": "rcl_interfaces/msg/Log",
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
 }
 ROSOUT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
@@ -45,7 +48,10 @@ ROSOUT_QOS = QoSProfile(
 
 
 def as_plain(msg):
-    """An rclpy message, a rosbags dataclass or an mcap_ros2 object as nested dicts."""
+    """An rclpy message, a rosbags dataclass or an mcap_ros2 object as nested dicts
+    (sequences of messages, e.g. TFMessage.transforms, as lists of them)."""
+    if isinstance(msg, (list, tuple)):
+        return [as_plain(m) for m in msg]
     if hasattr(msg, "get_fields_and_field_types"):
         names = list(msg.get_fields_and_field_types())
     elif dataclasses.is_dataclass(msg):
@@ -207,6 +213,21 @@ def test_bag_holds_everything_published(start_node, tmp_path, rosout):
     missing = [line for line in seen if line not in in_bag]
     # The shutdown line may be published after the bag closed; nothing else.
     assert all("shutting down" in line or "bag" in line for line in missing), missing
+    # The robot topics: the URDF once, first; a joint state and its transforms together,
+    # at the jumps' poses (decimated to joint_state_rate_hz) or, between jumps, held at
+    # the last one (at rest before the first).
+    (desc,) = msgs["/robot_description"]
+    assert '<joint name="leg_extension" type="prismatic">' in desc["data"]
+    joints, tfs = msgs["/joint_states"], msgs["/tf"]
+    assert len(joints) == len(tfs) >= 2 * 7, (len(joints), len(tfs))
+    poses = {0.0} | {m["position"] for m in msgs[f"{NS}/piston_state"]}
+    for j, tf in zip(joints, tfs):
+        (x,) = j["position"]
+        assert x in poses, x
+        base, foot = (t["transform"]["translation"]["z"] for t in tf["transforms"])
+        assert foot == -(0.2 + x)
+    last = [m for m in msgs[f"{NS}/piston_state"] if m["jump_id"] == 1][-1]
+    assert any(j["position"][0] == last["position"] for j in joints)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -344,7 +365,8 @@ def test_record_jump_script_uses_ros2_bag(tmp_path):
     run = record_jump_script(bag, env)
     assert "recording with ros2 bag record" in run.stderr, run.stderr
     args = log.read_text().splitlines()
-    topics = [f"{NS}/jump", f"{NS}/pressures", f"{NS}/flows", f"{NS}/piston_state", f"{NS}/jump_result", "/rosout"]
+    topics = [f"{NS}/jump", f"{NS}/pressures", f"{NS}/flows", f"{NS}/piston_state", f"{NS}/jump_result", "/rosout",
+              "/joint_states", "/tf", "/robot_description"]
     assert args == ["bag", "record", "-s", "mcap", "-o", str(bag), *topics, "SIGINT"], args
     # The jump itself went through (send_jump.py's summary line) ...
     assert "jump 1" in run.stderr, run.stderr

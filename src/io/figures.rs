@@ -61,6 +61,10 @@ pub fn hop_cycle(s: &Settings, opts: &SimOptions, out: &Path) -> Result<PathBuf,
     Ok(path)
 }
 
+/// Poses drawn over a hop in `leg_poses_jump<N>.png`.
+#[cfg(feature = "ros")]
+const LEG_POSES: usize = 16;
+
 /// The jumps of a bag recorded from the node (at least one).
 #[cfg(feature = "ros")]
 pub struct BagJumps(Vec<crate::record::jumps::RecordedJump>);
@@ -104,8 +108,8 @@ impl BagJumps {
             .collect()
     }
 
-    /// Figs. 4, 6, 7, 8 of every jump, overlaid, and the hop cycle of each vertical-leg
-    /// jump, into `out`. Fig. 4's valve limit is at `supply` (Pa), else the recorded
+    /// Figs. 4, 6, 7, 8 of every jump, overlaid, and the hop cycle and the leg's poses over
+    /// the first hop of each vertical-leg jump, into `out`. Fig. 4's valve limit is at `supply` (Pa), else the recorded
     /// supply pressure, else the settings'.
     pub fn figures(
         &self,
@@ -125,6 +129,9 @@ impl BagJumps {
             if let Some(h) = j.hop_series() {
                 let path = out.join(format!("hop_cycle_jump{}.png", j.jump_id));
                 plot::hop_figure(&path, &h)?;
+                files.push(path);
+                let path = out.join(format!("leg_poses_jump{}.png", j.jump_id));
+                plot::leg_poses_figure(&path, &h, LEG_POSES)?;
                 files.push(path);
             }
         }

@@ -1,6 +1,8 @@
 //! The node's own recorder (`record.path`, `record.split_per_jump`): every message the
 //! node publishes or receives on `~/jump`, `~/pressures`, `~/flows`, `~/piston_state`,
-//! `~/jump_result` and its own `/rosout` lines, in order, stamped with the publish time.
+//! `~/jump_result`, its own `/rosout` lines, and the robot topics `joint_states` and `tf`
+//! (with `robot_description`, the URDF, written once at the start of each bag, as
+//! `ros2 bag record` gets the latched topic), in order, stamped with the publish time.
 //!
 //! - `record.path` empty: off. Otherwise it is the bag directory (as `ros2 bag record -o`),
 //!   created by the node; it must not exist yet or be empty.
@@ -24,10 +26,16 @@ use ros2_client::log::Log;
 use serde::Serialize;
 
 use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures, STATE_DEPTH};
+use super::robot::{JointState, StringMsg, TfMessage, URDF};
 use super::ros_args::{NameKind, NodeIdentity};
 use crate::config::NodeSettings;
 use crate::record::cdr::to_cdr;
 use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
+
+/// The robot topics' types (src/node/robot.rs).
+const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
+const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
+const STRING: &str = "std_msgs/msg/String";
 use crate::record::{now_ns, BagOptions, BagWriter, OfferedQos, RecordError, INFINITE};
 
 /// What the settings ask for.
@@ -56,6 +64,9 @@ pub struct TopicNames {
     pub piston_state: String,
     pub jump_result: String,
     pub rosout: String,
+    pub joint_states: String,
+    pub tf: String,
+    pub robot_description: String,
 }
 
 impl TopicNames {
@@ -69,6 +80,9 @@ impl TopicNames {
             piston_state: r("~/piston_state")?,
             jump_result: r("~/jump_result")?,
             rosout: "/rosout".into(),
+            joint_states: r("joint_states")?,
+            tf: r("tf")?,
+            robot_description: r("robot_description")?,
         })
     }
 }
@@ -82,6 +96,12 @@ struct Session {
     piston: u16,
     result: u16,
     rosout: u16,
+    joints: u16,
+    tf: u16,
+    /// robot_description, and whether the URDF is in the bag yet (it goes first, at the
+    /// time of the bag's first message).
+    description: u16,
+    described: bool,
 }
 
 /// Chooses a message's channel in a session.
@@ -227,6 +247,18 @@ impl Recorder {
             ..OfferedQos::reliable_transient_local(1)
         };
         let rosout = bag.add_topic(&t.rosout, LOG, &[rosout_qos])?;
+        // The QoS of src/node/robot.rs (robot_state_publisher's and tf2's).
+        let joints = bag.add_topic(
+            &t.joint_states,
+            JOINT_STATE,
+            &[OfferedQos::reliable_volatile(10)],
+        )?;
+        let tf = bag.add_topic(&t.tf, TF_MESSAGE, &[OfferedQos::reliable_volatile(100)])?;
+        let description = bag.add_topic(
+            &t.robot_description,
+            STRING,
+            &[OfferedQos::reliable_transient_local(1)],
+        )?;
         bag.flush()?;
         Ok(Session {
             bag,
@@ -236,6 +268,10 @@ impl Recorder {
             piston,
             result,
             rosout,
+            joints,
+            tf,
+            description,
+            described: false,
         })
     }
 
@@ -305,14 +341,33 @@ impl Recorder {
         let Some(s) = st.session.as_mut() else {
             return notes;
         };
+        let urdf = if s.described {
+            None
+        } else {
+            s.described = true;
+            let t0 = pending.first().map_or(t, |p| p.1);
+            match to_cdr(&StringMsg { data: URDF.into() }) {
+                Ok(b) => Some((t0, b)),
+                Err(e) => {
+                    notes.push(self.stop(&mut st, e));
+                    return notes;
+                }
+            }
+        };
+        let description = urdf
+            .iter()
+            .map(|(t0, b)| ((|s| s.description) as Pick, *t0, b.as_slice()));
         let earlier = pending
             .iter()
             .map(|(pick, t0, b)| (*pick, *t0, b.as_slice()));
         let now = items.iter().map(|(pick, b)| (*pick, t, *b));
-        let failed = earlier.chain(now).find_map(|(pick, t, bytes)| {
-            let ch = pick(s);
-            s.bag.write(ch, t, bytes).err()
-        });
+        let failed = description
+            .chain(earlier)
+            .chain(now)
+            .find_map(|(pick, t, bytes)| {
+                let ch = pick(s);
+                s.bag.write(ch, t, bytes).err()
+            });
         if let Some(e) = failed {
             notes.push(self.stop(&mut st, e));
         }
@@ -361,6 +416,29 @@ impl Recorder {
             (|s| s.flows, &bf),
             (|s| s.piston, &bx),
         ];
+        notes.extend(self.write(&items, false));
+        notes
+    }
+
+    /// One sample's joint state and transforms, about to be published. `idle`: the pose
+    /// repeated between runs, which in split mode goes only into a bag that is open (not
+    /// held for the next jump's bag, which would fill with the wait before it).
+    pub fn robot(&self, joint: &JointState, tf: &TfMessage, idle: bool) -> Vec<Note> {
+        if !self.is_active() {
+            return Vec::new();
+        }
+        if idle {
+            let st = self.lock();
+            if st.config.split_per_jump && st.session.is_none() {
+                return Vec::new();
+            }
+        }
+        let mut notes = Vec::new();
+        let (Some(bj), Some(bt)) = (self.encode(joint, &mut notes), self.encode(tf, &mut notes))
+        else {
+            return notes;
+        };
+        let items: [(Pick, &[u8]); 2] = [(|s| s.joints, &bj), (|s| s.tf, &bt)];
         notes.extend(self.write(&items, false));
         notes
     }
@@ -450,6 +528,9 @@ mod tests {
             piston_state: "/hopper_actuator/piston_state".into(),
             jump_result: "/hopper_actuator/jump_result".into(),
             rosout: "/rosout".into(),
+            joint_states: "/joint_states".into(),
+            tf: "/tf".into(),
+            robot_description: "/robot_description".into(),
         }
     }
 
@@ -531,12 +612,14 @@ mod tests {
             notes,
             vec![Note::Finished {
                 dir: dir.clone(),
-                messages: 2 + 3 * 8 + 2 + 1
+                messages: 1 + 2 + 3 * 8 + 2 + 1
             }]
         );
         assert!(rec.finish().is_empty());
         let bag = read_bag(&dir).unwrap();
-        assert_eq!(bag.info.message_count, 2 + 3 * 8 + 2 + 1);
+        // The URDF first, then 2 commands, 8 samples of 3 messages, 2 results, 1 log line.
+        assert_eq!(bag.info.message_count, 1 + 2 + 3 * 8 + 2 + 1);
+        assert_eq!(bag.messages[0].topic, "/robot_description");
         let times: Vec<u64> = bag.messages.iter().map(|m| m.log_time).collect();
         assert!(times.windows(2).all(|w| w[0] <= w[1]));
         let p: Vec<Pressures> = bag
@@ -552,6 +635,54 @@ mod tests {
         let l: Log = from_cdr(&bag.on("/rosout").next().unwrap().data).unwrap();
         assert_eq!(l.msg, "hello");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn robot_topics_are_recorded_and_idle_poses_only_into_an_open_bag() {
+        use crate::node::robot::{robot_messages, Pose, StringMsg, TfMessage, URDF};
+        let pose = Pose {
+            extension: 0.03,
+            height: 0.01,
+            ..Pose::default()
+        };
+        let (j, tf) = robot_messages(&pose, ros2_client::builtin_interfaces::Time::ZERO);
+        for split in [false, true] {
+            let dir = tmp(if split { "robot_split" } else { "robot" });
+            let rec = Recorder::new(topics(), BagOptions::default());
+            rec.configure(&RecordConfig {
+                path: dir.to_string_lossy().into(),
+                split_per_jump: split,
+            });
+            // Before any jump: an idle pose opens the single bag; in split mode no bag
+            // is open, so it is not kept for the first jump's.
+            assert!(rec.robot(&j, &tf, true).is_empty());
+            rec.command(&JumpCommand::default());
+            hop_samples(&rec, 1, 2);
+            assert!(rec.robot(&j, &tf, false).is_empty());
+            rec.result(&JumpResult {
+                jump_id: 1,
+                success: true,
+                hop: 1,
+                hops: 1,
+                ..Default::default()
+            });
+            rec.finish();
+            let bag = read_bag(&if split {
+                dir.join("jump_0001")
+            } else {
+                dir.clone()
+            })
+            .unwrap();
+            let on = |t: &str| bag.on(t).count();
+            assert_eq!(on("/joint_states"), if split { 1 } else { 2 });
+            assert_eq!(on("/tf"), on("/joint_states"));
+            let d: StringMsg =
+                from_cdr(&bag.on("/robot_description").next().unwrap().data).unwrap();
+            assert_eq!((on("/robot_description"), d.data.as_str()), (1, URDF));
+            let t: TfMessage = from_cdr(&bag.on("/tf").last().unwrap().data).unwrap();
+            assert_eq!(t, tf);
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
     }
 
     #[test]
@@ -575,12 +706,17 @@ mod tests {
         let b2 = read_bag(&dir.join("jump_0002")).unwrap();
         assert_eq!(
             (b1.info.message_count, b2.info.message_count),
-            (1 + 1 + 12 + 1, 1 + 1 + 2 * (6 + 1))
+            (1 + 1 + 1 + 12 + 1, 1 + 1 + 1 + 2 * (6 + 1))
         );
-        let first: Log = from_cdr(&b1.messages[0].data).unwrap();
+        // Each bag starts with the URDF, at the time of its first message.
+        for b in [&b1, &b2] {
+            assert_eq!(b.messages[0].topic, "/robot_description");
+            assert_eq!(b.messages[0].log_time, b.messages[1].log_time);
+        }
+        let first: Log = from_cdr(&b1.messages[1].data).unwrap();
         assert_eq!(first.msg, "before");
-        assert_eq!(b1.messages[1].topic, "/hopper_actuator/jump");
-        let between: Log = from_cdr(&b2.messages[0].data).unwrap();
+        assert_eq!(b1.messages[2].topic, "/hopper_actuator/jump");
+        let between: Log = from_cdr(&b2.messages[1].data).unwrap();
         assert_eq!(between.msg, "between");
         assert!(b2
             .messages

@@ -5,6 +5,7 @@
 //! node's namespace (`/joint_states`, `/tf`, ... by default).
 
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::qos::{Durability, History, WhenFull};
@@ -92,27 +93,48 @@ fn lift(z: f64) -> Transform {
     }
 }
 
-/// The joint state and the two transforms of one sample: the body at its height above
+/// What the robot topics show of the leg: its extension x (m), extension rate (m/s),
+/// piston force (N) and the body's height above its start (m).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Pose {
+    pub extension: f64,
+    pub velocity: f64,
+    pub force: f64,
+    pub height: f64,
+}
+
+impl From<&HopSample> for Pose {
+    fn from(s: &HopSample) -> Self {
+        Pose {
+            extension: s.sample.position,
+            velocity: s.sample.velocity,
+            force: s.sample.force,
+            height: s.height,
+        }
+    }
+}
+
+/// The joint state and the two transforms of one pose: the body at its height above
 /// the retracted leg standing on the ground, the foot `RETRACTED_LENGTH + x` below it.
-pub fn robot_messages(s: &HopSample, stamp: Time) -> (JointState, TfMessage) {
+pub fn robot_messages(pose: &Pose, stamp: Time) -> (JointState, TfMessage) {
     let header = |frame: &str| Header {
         stamp,
         frame_id: frame.to_string(),
     };
-    let x = s.sample.position;
+    let x = pose.extension;
     let joint = JointState {
         header: header(""),
         name: vec!["leg_extension".into()],
         position: vec![x],
-        velocity: vec![s.sample.velocity],
-        effort: vec![s.sample.force],
+        velocity: vec![pose.velocity],
+        effort: vec![pose.force],
     };
     let tf = TfMessage {
         transforms: vec![
             TransformStamped {
                 header: header("world"),
                 child_frame_id: "base_link".into(),
-                transform: lift(RETRACTED_LENGTH + s.height),
+                transform: lift(RETRACTED_LENGTH + pose.height),
             },
             TransformStamped {
                 header: header("base_link"),
@@ -132,6 +154,9 @@ pub struct RobotTopics {
     /// Simulated time of the last joint state sent; a sample earlier than it starts a
     /// new run.
     last: Mutex<Option<f64>>,
+    /// The last pose a run published, and when (wall clock): what
+    /// [`RobotTopics::hold_between_runs`] repeats.
+    held: Mutex<(Pose, Option<Instant>)>,
 }
 
 impl RobotTopics {
@@ -174,6 +199,7 @@ impl RobotTopics {
             joints: node.create_publisher(&tj, None).map_err(|e| err(&j, &e))?,
             tf: node.create_publisher(&tf, None).map_err(|e| err(&f, &e))?,
             last: Mutex::new(None),
+            held: Mutex::new((Pose::default(), None)),
         })
     }
 
@@ -185,14 +211,20 @@ impl RobotTopics {
             .map_err(|e| format!("robot_description: {e:?}"))
     }
 
-    /// Publishes the joint state and transforms of `s` when `rate_hz` says one is due.
-    pub async fn publish(&self, s: &HopSample, stamp: Time, rate_hz: f64) -> Vec<String> {
+    /// Publishes the joint state and transforms of `s` when `rate_hz` says one is due,
+    /// handing them to `record` too.
+    pub async fn publish(
+        &self,
+        s: &HopSample,
+        stamp: Time,
+        rate_hz: f64,
+        record: impl FnOnce(&JointState, &TfMessage),
+    ) -> Vec<String> {
         let t = s.sample.time;
+        // Every sample, due or not: between runs the last one is held.
+        *lock(&self.held) = (Pose::from(s), Some(Instant::now()));
         let due = {
-            let mut last = match self.last.lock() {
-                Ok(l) => l,
-                Err(p) => p.into_inner(),
-            };
+            let mut last = lock(&self.last);
             let due = last.is_none_or(|l| t < l || t - l >= 1.0 / rate_hz - 1e-9);
             if due {
                 *last = Some(t);
@@ -202,7 +234,17 @@ impl RobotTopics {
         if !due {
             return vec![];
         }
-        let (joint, tf) = robot_messages(s, stamp);
+        self.send(&Pose::from(s), stamp, record).await
+    }
+
+    async fn send(
+        &self,
+        pose: &Pose,
+        stamp: Time,
+        record: impl FnOnce(&JointState, &TfMessage),
+    ) -> Vec<String> {
+        let (joint, tf) = robot_messages(pose, stamp);
+        record(&joint, &tf);
         let mut errors = vec![];
         if let Err(e) = self.joints.async_publish(joint).await {
             errors.push(format!("joint_states: {e:?}"));
@@ -211,6 +253,40 @@ impl RobotTopics {
             errors.push(format!("tf: {e:?}"));
         }
         errors
+    }
+
+    /// Between runs, so that RViz and Foxglove keep showing the leg (tf goes stale
+    /// otherwise): whenever no run has published for two periods of `rate_hz()` (wall
+    /// clock), the last pose (before the first run: at rest, x = 0) again, at that rate
+    /// and with the stamp `stamp()`, while `idle()` says the node runs no live run (a
+    /// lock-step run waiting for its controller stays silent: its time does not move).
+    pub async fn hold_between_runs(
+        &self,
+        rate_hz: impl Fn() -> f64,
+        idle: impl Fn() -> bool,
+        stamp: impl Fn() -> Time,
+        record: impl Fn(&JointState, &TfMessage),
+        report: impl Fn(&[String]),
+    ) {
+        loop {
+            let period = Duration::from_secs_f64(1.0 / rate_hz().clamp(1.0, 1e5));
+            tokio::time::sleep(period).await;
+            let (pose, at) = *lock(&self.held);
+            if !idle() || at.is_some_and(|at| at.elapsed() < 2 * period) {
+                continue;
+            }
+            let errors = self.send(&pose, stamp(), &record).await;
+            if !errors.is_empty() {
+                report(&errors);
+            }
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    match m.lock() {
+        Ok(l) => l,
+        Err(p) => p.into_inner(),
     }
 }
 
@@ -237,7 +313,7 @@ mod tests {
         s.sample.force = 1234.0;
         s.phase = Phase::Flight;
         s.height = 0.13;
-        let (j, tf) = robot_messages(&s, Time::ZERO);
+        let (j, tf) = robot_messages(&Pose::from(&s), Time::ZERO);
         assert_eq!(j.position, vec![0.08]);
         assert_eq!(j.effort, vec![1234.0]);
         let body = tf.transforms[0].transform.translation.z;

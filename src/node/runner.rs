@@ -344,7 +344,16 @@ impl HopperNode {
             self.optimize_loop(),
             self.params.serve(),
             self.live_loop(),
-            self.reset_loop()
+            self.reset_loop(),
+            self.robot.hold_between_runs(
+                || self.snapshot().node.joint_state_rate_hz,
+                || !self.live.active.load(Ordering::SeqCst),
+                || self.header().stamp,
+                |j, t| self.log.notes(self.log.recorder.robot(j, t, true)),
+                |errors| self
+                    .log
+                    .warn(&format!("cannot publish: {}", errors.join("; "))),
+            )
         );
     }
 
@@ -524,7 +533,8 @@ impl HopperNode {
         ];
         let mut errors: Vec<String> = results.into_iter().flatten().collect();
         let rate = self.snapshot().node.joint_state_rate_hz;
-        errors.extend(self.robot.publish(s, header.stamp, rate).await);
+        let record = |j: &_, t: &_| self.log.notes(self.log.recorder.robot(j, t, false));
+        errors.extend(self.robot.publish(s, header.stamp, rate, record).await);
         errors
     }
 
