@@ -3,7 +3,8 @@
 Needs the ROS environment: `bash launch_scripts/setup_ros_env.sh && source
 launch_scripts/ros_env.sh`, and a release build (`cargo build --release`).
 The node binary is target/release/hopper_node unless HOPPER_NODE_BIN says otherwise.
-Every test session uses its own ROS_DOMAIN_ID (from the pid, 1..100) so parallel runs
+Every test session uses its own ROS_DOMAIN_ID (from the pid, 1..100; HOPPER_TEST_DOMAIN_ID
+pins it) so parallel runs
 and other ROS graphs on the machine don't interfere.
 
 HOPPER_REQUIRE_ROS (set by tests/run_all.sh, i.e. in CI): nothing in the rclpy suite
@@ -49,7 +50,10 @@ except ImportError as e:  # the test modules skip themselves (or fail, under HOP
 REPO = Path(__file__).resolve().parent.parent
 NODE_BIN = Path(os.environ.get("HOPPER_NODE_BIN", REPO / "target" / "release" / "hopper_node"))
 SIM_BIN = Path(os.environ.get("HOPPER_SIM_BIN", REPO / "target" / "release" / "hopper_sim"))
-DOMAIN_ID = 1 + os.getpid() % 100
+# HOPPER_TEST_DOMAIN_ID pins it, e.g. to 101 for a long soak beside other test runs: two
+# runs that draw the same domain see each other's nodes (a soak then counts the other
+# run's samples as its own).
+DOMAIN_ID = int(os.environ.get("HOPPER_TEST_DOMAIN_ID", 1 + os.getpid() % 100))
 
 if ROS_MISSING is None:
     STATE_QOS = QoSProfile(
