@@ -59,10 +59,11 @@ class Answer:
         self.rows.append((s.time, s.valve_opening, s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec, time.time()))
 
 
-def measure(ros_args, seconds):
+def measure(ros_args, seconds, executor="single"):
     """Starts hopper_node with ros_args and one bare rclpy node (nothing else subscribed,
-    spun by a single-threaded executor in this thread); the rows of `seconds` of wall
-    time after a 1 s warm-up, and the wall time they took."""
+    spun in this thread by rclpy's SingleThreadedExecutor, or by its EventsExecutor
+    (`rclpy.experimental`, C++ event queue) with `executor="events"`); the rows of
+    `seconds` of wall time after a 1 s warm-up, and the wall time they took."""
     import rclpy
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(conftest.DOMAIN_ID))
@@ -71,7 +72,12 @@ def measure(ros_args, seconds):
     ctx = rclpy.context.Context()
     rclpy.init(context=ctx, domain_id=conftest.DOMAIN_ID)
     node = rclpy.create_node("bench_live", context=ctx)
-    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    if executor == "events":
+        from rclpy.experimental import EventsExecutor
+
+        ex = EventsExecutor(context=ctx)
+    else:
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     a = Answer(node, "/hopper_actuator")
     try:
@@ -99,24 +105,29 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=5.0, help="wall-clock s per measurement")
     ap.add_argument("--rate", type=float, default=1000.0, help="state_rate_hz of the free-running loop (Hz)")
+    ap.add_argument("--executors", default="single,events",
+                    help="rclpy executors to measure, comma-separated: single (SingleThreadedExecutor), "
+                         "events (rclpy.experimental.EventsExecutor)")
     args = ap.parse_args()
     conftest.node_binary()
     base = ("-p", "control.source:=external", "-p", "leg.orientation:=vertical")
     free = base + ("-p", f"state_rate_hz:={args.rate}")
 
-    rows, wall = measure(free, args.seconds)
-    trip = [(w - st) * 1e3 for (_, _, st, w) in rows]
-    pairs = list(zip(rows, rows[1:]))
-    missed = sum(1 for (p, q) in pairs if abs(q[1] - Answer.opening(p[0])) > 1e-12)
-    print(
-        f"free-running {args.rate:.0f} Hz: {len(rows)} states in {wall:.1f} s; state -> command "
-        f"p50 {statistics.median(trip):.3f} ms, p99 {pct(trip, 99):.3f} ms, max {max(trip):.3f} ms; "
-        f"missed periods {missed} of {len(pairs)} ({100.0 * missed / max(1, len(pairs)):.2f} %)"
-    )
-
-    rows, wall = measure(base + ("-p", "control.lockstep:=true"), args.seconds)
-    late = sum(1 for (p, q) in zip(rows, rows[1:]) if abs(q[1] - Answer.opening(p[0])) > 1e-12)
-    print(f"lock-step: {len(rows) / wall:.0f} steps/s ({len(rows)} steps in {wall:.1f} s), {late} steps without their answer")
+    for executor in args.executors.split(","):
+        rows, wall = measure(free, args.seconds, executor)
+        trip = [(w - st) * 1e3 for (_, _, st, w) in rows]
+        pairs = list(zip(rows, rows[1:]))
+        missed = sum(1 for (p, q) in pairs if abs(q[1] - Answer.opening(p[0])) > 1e-12)
+        print(
+            f"{executor} executor, free-running {args.rate:.0f} Hz: {len(rows)} states in {wall:.1f} s; "
+            f"state -> command p50 {statistics.median(trip):.3f} ms, p99 {pct(trip, 99):.3f} ms, "
+            f"max {max(trip):.3f} ms; missed periods {missed} of {len(pairs)} "
+            f"({100.0 * missed / max(1, len(pairs)):.2f} %)"
+        )
+        rows, wall = measure(base + ("-p", "control.lockstep:=true"), args.seconds, executor)
+        late = sum(1 for (p, q) in zip(rows, rows[1:]) if abs(q[1] - Answer.opening(p[0])) > 1e-12)
+        print(f"{executor} executor, lock-step: {len(rows) / wall:.0f} steps/s ({len(rows)} steps "
+              f"in {wall:.1f} s), {late} steps without their answer")
 
 
 if __name__ == "__main__":
