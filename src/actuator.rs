@@ -5,7 +5,10 @@
 use serde::Serialize;
 
 use crate::config::Settings;
-use crate::hop::{check_target, simulate_hops, HopResult, HopSample, Orientation, Phase, Target};
+use crate::hop::{
+    check_target, simulate_hops, stop_hops, HopResult, HopRun, HopSample, Orientation, Phase,
+    Target,
+};
 use crate::jump::{simulate_with_baseline, JumpReport, SimOptions};
 use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
 
@@ -158,6 +161,20 @@ pub trait Actuator: Send + Sync {
     /// Runs a command with `settings` and returns its sampled trace and results, or why it
     /// cannot run (a target above the reachable maximum names the maximum).
     fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, String>;
+
+    /// The run of `request` (which [`Actuator::jump`] gave as `run`) stopped safely at
+    /// `t_stop` (s since its start): the trace from the start and the hops completed,
+    /// the trace after `t_stop` being how the stop goes on. By default the run goes on
+    /// to the bottom of the current hop's landing and ends there.
+    fn stop(
+        &self,
+        _settings: &Settings,
+        _request: &JumpRequest,
+        run: &JumpRun,
+        t_stop: f64,
+    ) -> Result<JumpRun, String> {
+        Ok(run.until_hop_end(t_stop))
+    }
 }
 
 /// The physics core as an actuator.
@@ -200,40 +217,117 @@ impl Actuator for SimulatedActuator {
         check_target(&params, &leg, target, &opts)?;
         let run =
             simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
-        // Work amplification against the same command's max effort without accumulator.
-        let base_opts = SimOptions {
-            sample_rate: None,
-            ..opts
-        };
-        let baseline = simulate_hops(
-            &params.without_accumulator(),
-            &leg,
-            Target::MaxEffort,
-            1,
-            &base_opts,
-        )
-        .map(|b| b.hops[0].kinetic_energy)
-        .unwrap_or(f64::NAN);
-        let mut hops = Vec::with_capacity(run.hops.len());
-        for (k, h) in run.hops.iter().enumerate() {
-            // A hop's samples run until the next push starts; the last one takes the rest.
-            let end_time = run
-                .hops
-                .get(k + 1)
-                .map_or(f64::INFINITY, |n| n.push_start_time);
-            hops.push(report_of(
-                h,
-                &run.trace,
-                end_time,
-                baseline,
-                run.energy.residual,
-                &params,
-            ));
-        }
+        let baseline = baseline_energy(&params, &leg, &opts);
         Ok(JumpRun {
+            hops: reports_of(&run, baseline, &params),
             trace: run.trace,
-            hops,
         })
+    }
+
+    fn stop(
+        &self,
+        settings: &Settings,
+        request: &JumpRequest,
+        run: &JumpRun,
+        t_stop: f64,
+    ) -> Result<JumpRun, String> {
+        let mut params = settings.actuator;
+        if params.needs_compressible_model() {
+            // The compressible leg's controller shoots each hop's cutoff: stop at the
+            // bottom of the current hop's landing instead.
+            return Ok(run.until_hop_end(t_stop));
+        }
+        if request.auto_precharge {
+            // The precharge the command ran with (the optimiser's, in every report).
+            if let Some(h) = run.hops.first() {
+                params.accumulator.precharge_pressure = h.precharge_pressure;
+            }
+        }
+        let opts = SimOptions {
+            sample_rate: Some(request.sample_rate),
+            ..self.options
+        };
+        let stopped = stop_hops(
+            &params,
+            &settings.leg,
+            request.target(),
+            request.hops,
+            &opts,
+            t_stop,
+        )
+        .map_err(|e| e.to_string())?;
+        let baseline = baseline_energy(&params, &settings.leg, &opts);
+        Ok(JumpRun {
+            hops: reports_of(&stopped, baseline, &params),
+            trace: stopped.trace,
+        })
+    }
+}
+
+/// Kinetic energy (J) of the same leg's max-effort push without accumulator: the work
+/// amplification's denominator (NaN when it cannot be computed).
+fn baseline_energy(
+    params: &crate::params::ActuatorParams,
+    leg: &crate::hop::LegParams,
+    opts: &SimOptions,
+) -> f64 {
+    let base_opts = SimOptions {
+        sample_rate: None,
+        ..*opts
+    };
+    simulate_hops(
+        &params.without_accumulator(),
+        leg,
+        Target::MaxEffort,
+        1,
+        &base_opts,
+    )
+    .map(|b| b.hops[0].kinetic_energy)
+    .unwrap_or(f64::NAN)
+}
+
+/// One report per hop of `run`.
+fn reports_of(
+    run: &HopRun,
+    baseline: f64,
+    params: &crate::params::ActuatorParams,
+) -> Vec<HopReport> {
+    let mut hops = Vec::with_capacity(run.hops.len());
+    for (k, h) in run.hops.iter().enumerate() {
+        // A hop's samples run until the next push starts; the last one takes the rest.
+        let end_time = run
+            .hops
+            .get(k + 1)
+            .map_or(f64::INFINITY, |n| n.push_start_time);
+        hops.push(report_of(
+            h,
+            &run.trace,
+            end_time,
+            baseline,
+            run.energy.residual,
+            params,
+        ));
+    }
+    hops
+}
+
+impl JumpRun {
+    /// The run cut at the end of the hop in progress at `t` (s): its landing's bottom,
+    /// where the next push would start. The whole run when `t` is past its last hop.
+    pub fn until_hop_end(&self, t: f64) -> JumpRun {
+        let k = self.trace.partition_point(|s| s.sample.time <= t);
+        let Some(last) = self
+            .hops
+            .iter()
+            .position(|h| h.samples.end > k.saturating_sub(1))
+        else {
+            return self.clone();
+        };
+        let end = self.hops[last].samples.end;
+        JumpRun {
+            trace: self.trace[..end].to_vec(),
+            hops: self.hops[..=last].to_vec(),
+        }
     }
 }
 
@@ -390,5 +484,90 @@ mod tests {
             r.hops[0].precharge_pressure,
             s.actuator.accumulator.precharge_pressure
         );
+    }
+
+    /// A 3-hop vertical command stopped at `t`.
+    fn stopped_at(frac: impl Fn(&JumpRun) -> f64) -> (JumpRun, JumpRun) {
+        let act = SimulatedActuator::default();
+        let mut s = Settings::default();
+        s.leg.orientation = Orientation::Vertical;
+        let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
+        let full = act.jump(&s, &req).unwrap();
+        let t = frac(&full);
+        (full.clone(), act.stop(&s, &req, &full, t).unwrap())
+    }
+
+    #[test]
+    fn a_stop_in_flight_lands_on_the_closed_valve() {
+        // Mid-flight of hop 2: between its takeoff and the apex.
+        let (full, stopped) = stopped_at(|r| {
+            let h = &r.hops[1];
+            h.separation_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.separation_time)
+        });
+        assert_eq!(stopped.hops.len(), 2);
+        // Hop 1 was over before the stop: the same to the integrator's noise.
+        let (a, b) = (&full.hops[0], &stopped.hops[0]);
+        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+        assert!((a.apex_height - b.apex_height).abs() < 1e-9);
+        // Hop 2 took off as before and landed with its leg held where it took off.
+        let (a, b) = (&full.hops[1], &stopped.hops[1]);
+        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+        assert!((a.apex_height - 0.03).abs() < 1e-3);
+        assert!(b.landing_energy_recovered > 0.0);
+        // The gas took the landing without a pressure above the full run's worst
+        // (a longer leg lands over a longer stroke).
+        let worst = full
+            .hops
+            .iter()
+            .map(|h| h.peak_gas_pressure)
+            .fold(0.0, f64::max);
+        assert!(
+            b.peak_gas_pressure <= worst * 1.05,
+            "{} vs {worst}",
+            b.peak_gas_pressure
+        );
+        // It ends at rest on the ground, the valve closed, no third push.
+        let end = stopped.trace.last().unwrap();
+        assert_eq!(end.phase, Phase::Landing);
+        assert_eq!(end.sample.velocity, 0.0);
+        assert_eq!(end.sample.valve_opening, 0.0);
+        assert!(end.sample.time < full.trace.last().unwrap().sample.time);
+        assert_eq!(stopped.hops[1].samples.end, stopped.trace.len());
+    }
+
+    #[test]
+    fn a_stop_in_stance_cuts_the_push() {
+        // 10 ms into hop 2's push.
+        let (full, stopped) = stopped_at(|r| r.trace[r.hops[1].samples.start].sample.time + 0.01);
+        assert_eq!(stopped.hops.len(), 2);
+        let h = &stopped.hops[1];
+        assert_eq!(h.end_reason, "valve_cutoff");
+        assert!(h.takeoff_velocity > 0.0 && h.takeoff_velocity < full.hops[1].takeoff_velocity);
+        assert!(
+            (h.separation_time - (full.trace[full.hops[1].samples.start].sample.time + 0.01)).abs()
+                < 1e-9
+        );
+        assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
+        // At t = 0 the load is at rest: nothing happens.
+        let (_, at_rest) = stopped_at(|_| 0.0);
+        assert!(at_rest.hops.is_empty());
+        assert_eq!(at_rest.trace.len(), 1);
+        // After the end: the whole run.
+        let (full, late) = stopped_at(|r| r.trace.last().unwrap().sample.time + 1.0);
+        assert_eq!(late.hops.len(), full.hops.len());
+    }
+
+    #[test]
+    fn until_hop_end_keeps_the_hop_in_progress() {
+        let act = SimulatedActuator::default();
+        let mut s = Settings::default();
+        s.leg.orientation = Orientation::Vertical;
+        let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
+        let full = act.jump(&s, &req).unwrap();
+        let t = full.trace[full.hops[1].samples.start + 5].sample.time;
+        let cut = full.until_hop_end(t);
+        assert_eq!(cut.hops, full.hops[..2]);
+        assert_eq!(cut.trace.len(), full.hops[1].samples.end);
+        assert_eq!(full.until_hop_end(1e9), full);
     }
 }

@@ -185,3 +185,67 @@ pub fn simulate_hops(
         sim.time(),
     ))
 }
+
+/// [`simulate_hops`] (paper fidelity) stopped safely at `t_stop` (s): the run as it went
+/// until then, and from there the leg's safe stop ([`PaperLeg::stop`]: the valve closes,
+/// a vertical leg finishes its flight and lands on the closed valve, no further push).
+/// The hops are those completed, the last one cut at `t_stop` if it was pushing. A
+/// `t_stop` after the run's end gives the whole run.
+pub fn stop_hops(
+    params: &ActuatorParams,
+    leg: &LegParams,
+    target: Target,
+    hops: u32,
+    opts: &SimOptions,
+    t_stop: f64,
+) -> Result<HopRun, SimError> {
+    if params.needs_compressible_model() {
+        return Err(SimError::InvalidOptions(
+            "a safe stop is simulated at paper fidelity only".into(),
+        ));
+    }
+    if !(t_stop.is_finite() && t_stop >= 0.0) {
+        return Err(SimError::InvalidOptions(format!(
+            "stop time must be a finite number >= 0 s, got {t_stop}"
+        )));
+    }
+    params
+        .check_physical()
+        .map_err(SimError::InvalidParameters)?;
+    let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
+    let model = PaperLeg::new(params, leg, hops.max(1), opts.valve_opening);
+    let (y, ctx, push) = model.initial(v_cut);
+    if push <= 0.0 {
+        return Err(SimError::NoMotion(push));
+    }
+    let stepper = model.stepper(opts.rtol, opts.max_step);
+    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+    let mut rec = Record::default();
+    if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
+        let status = sim.intervene(&mut rec, |m, t, y, ctx, peaks, reports| {
+            m.stop(t, y, ctx, peaks, reports)
+        });
+        // One flight and landing at most are left.
+        let t_limit = t_stop + opts.max_time;
+        if status != Status::Ended && sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
+            return Err(SimError::Timeout(t_limit));
+        }
+        // The state the stop ends in (at rest), after the last grid sample.
+        if opts.sample_rate.is_some()
+            && rec
+                .samples
+                .last()
+                .is_some_and(|s| s.sample.time < sim.time())
+        {
+            rec.samples.push(sim.sample_now());
+        }
+    }
+    let end = model.energy(sim.state(), sim.ctx());
+    Ok(HopRun::from_reports(
+        &rec.reports,
+        rec.samples,
+        end,
+        0.0,
+        sim.time(),
+    ))
+}

@@ -220,6 +220,34 @@ where
         }
     }
 
+    /// Applies a discrete decision at the current time through the model, with the run's
+    /// peaks and reports as an event handler has them (a controller's safe stop between
+    /// two advances); the stepper restarts. `End` ends the run.
+    pub fn intervene(
+        &mut self,
+        rec: &mut Record<M, N, K>,
+        f: impl FnOnce(&M, f64, &mut V<N>, &mut M::Ctx, &Peaks, &mut Vec<M::Report>) -> Transition,
+    ) -> Status {
+        if self.ended {
+            return Status::Ended;
+        }
+        let flow = f(
+            &self.model,
+            self.t,
+            &mut self.y,
+            &mut self.ctx,
+            &self.peaks,
+            &mut rec.reports,
+        );
+        self.prev = None;
+        self.stepper.reset();
+        if flow == Transition::End {
+            self.ended = true;
+            return Status::Ended;
+        }
+        Status::Reached
+    }
+
     /// Advances to `t_target` with the valve under external command `u` (or the model's
     /// controller with `None`), and returns what happened on the way.
     pub fn advance_to(

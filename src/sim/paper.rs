@@ -91,6 +91,8 @@ pub struct Ctx {
     pub supply_at_push: f64,
     pub gas_at_touchdown: f64,
     pub hops_done: u32,
+    /// A safe stop was asked for ([`PaperLeg::stop`]): no further push.
+    pub stopping: bool,
 }
 
 impl Ctx {
@@ -167,6 +169,7 @@ impl PaperLeg {
             supply_at_push: 0.0,
             gas_at_touchdown: 0.0,
             hops_done: 0,
+            stopping: false,
         };
         let push = self.hydraulics(&y, 0.0, mode, u).net_push - self.sys.load.mass * self.g;
         (y, ctx, push)
@@ -299,7 +302,7 @@ impl PaperLeg {
         // shorter than that is held where it is: extending it could put the foot back on
         // the ground before the apex.
         let dx = self.leg.landing_extension - y[X];
-        ctx.u = if dx >= -1e-12 {
+        ctx.u = if dx >= -1e-12 || ctx.stopping {
             0.0
         } else {
             -self.leg.reposition_opening
@@ -316,6 +319,43 @@ impl PaperLeg {
     fn restart_push_peaks(peaks: &mut Peaks) {
         for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
             peaks[k] = 0.0;
+        }
+    }
+
+    /// A safe stop at t (a cancelled command), applied with
+    /// [`super::Simulation::intervene`]: the valve closes now and no push follows.
+    /// - stance, load moving: a closed 4-way valve blocks chamber B, so the piston stops
+    ///   and the load leaves at its velocity (as at the controller's cutoff); a vertical
+    ///   leg then flies and lands as below;
+    /// - stance at rest: the closed valve holds the load where it is; the run ends;
+    /// - flight: the leg is held at its current extension (no retraction) and lands on
+    ///   the closed valve, where the accumulator's gas takes the body (without one, the
+    ///   controller's landing through the valve to tank);
+    /// - landing: as it is; the run ends at the bottom of the landing.
+    pub fn stop(
+        &self,
+        t: f64,
+        y: &mut State,
+        ctx: &mut Ctx,
+        peaks: &Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        ctx.stopping = true;
+        match ctx.phase {
+            Phase::Stance if y[V] > 0.0 => {
+                self.takeoff(y, ctx, t, EndReason::ValveCutoff, peaks, reports)
+            }
+            Phase::Stance => {
+                ctx.u = 0.0;
+                Transition::End
+            }
+            Phase::Flight => {
+                ctx.u = 0.0;
+                ctx.leg_locked = true;
+                ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+                Transition::Continue
+            }
+            Phase::Landing => Transition::Continue,
         }
     }
 }
@@ -510,7 +550,7 @@ impl HybridModel<N, K> for PaperLeg {
                 cur.book_peaks(peaks);
                 ctx.hops_done += 1;
                 let done = ctx.hop;
-                if ctx.hops_done >= self.hops {
+                if ctx.hops_done >= self.hops || ctx.stopping {
                     reports.push(Report::HopDone(done));
                     return Ok(End);
                 }
