@@ -16,21 +16,26 @@ set(HOPPER_CARGO_ARGS "" CACHE STRING
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+# action/*.action: the generated SendGoal/GetResult/FeedbackMessage types use these.
+find_package(action_msgs REQUIRED)
+find_package(unique_identifier_msgs REQUIRED)
 
 # ---------------------------------------------------------------- interfaces
 file(GLOB hopper_msg_files RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/msg/*.msg")
 file(GLOB hopper_srv_files RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/srv/*.srv")
-set(hopper_interface_files ${hopper_msg_files} ${hopper_srv_files})
+file(GLOB hopper_action_files RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/action/*.action")
+set(hopper_interface_files ${hopper_msg_files} ${hopper_srv_files} ${hopper_action_files})
 list(SORT hopper_interface_files)
 if(NOT hopper_interface_files)
-  message(FATAL_ERROR "no interface files found in msg/ or srv/")
+  message(FATAL_ERROR "no interface files found in msg/, srv/ or action/")
 endif()
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${hopper_interface_files}
-  DEPENDENCIES std_msgs
+  DEPENDENCIES std_msgs action_msgs unique_identifier_msgs
 )
 ament_export_dependencies(rosidl_default_runtime)
 

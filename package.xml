@@ -16,6 +16,10 @@
   <!-- msg/*.msg and srv/*.srv use std_msgs/Header (builtin_interfaces/Time). -->
   <depend>std_msgs</depend>
   <depend>builtin_interfaces</depend>
+  <!-- action/Hop.action: rosidl's action types use action_msgs (GoalInfo, CancelGoal,
+       GoalStatusArray) and unique_identifier_msgs (UUID). -->
+  <depend>action_msgs</depend>
+  <depend>unique_identifier_msgs</depend>
 
   <!-- The Rust node serves the standard parameter services and publishes /clock in lock-step. -->
   <exec_depend>rcl_interfaces</exec_depend>
@@ -24,6 +28,8 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
+  <!-- /diagnostics. -->
+  <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

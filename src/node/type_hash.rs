@@ -13,7 +13,9 @@
 
 use rustdds::{DomainParticipant, DomainParticipantBuilder};
 
-use crate::record::schemas::{type_hash, UnknownType, DEFINITIONS, SERVICES};
+use crate::record::schemas::{
+    type_hash, UnknownType, ACTIONS, ACTION_PARTS, DEFINITIONS, SERVICES,
+};
 
 /// The ROS types behind a ROS type's DDS types, with their DDS type names:
 /// `pkg/msg/T` -> (`pkg/msg/T`, `pkg::msg::dds_::T_`); `pkg/srv/S` -> its request and
@@ -27,6 +29,9 @@ pub fn dds_types(ros_type: &str) -> Vec<(String, String)> {
     };
     let names: Vec<String> = match kind {
         "srv" => vec![format!("{name}_Request"), format!("{name}_Response")],
+        // The action's endpoint types (and the parts they nest): `pkg::action::dds_::
+        // T_SendGoal_Request_`, ... as rmw_fastrtps names them.
+        "action" => ACTION_PARTS.iter().map(|p| format!("{name}{p}")).collect(),
         _ => vec![name.to_string()],
     };
     names
@@ -48,7 +53,7 @@ pub fn user_data(hash: &str) -> Vec<u8> {
 /// (DDS type name, USER_DATA) of every message and service type the node knows.
 pub fn all_user_data() -> Result<Vec<(String, Vec<u8>)>, UnknownType> {
     let mut out = Vec::new();
-    for (ros_type, _) in DEFINITIONS.iter().chain(SERVICES) {
+    for (ros_type, _) in DEFINITIONS.iter().chain(SERVICES).chain(ACTIONS) {
         for (part, dds) in dds_types(ros_type) {
             out.push((dds, user_data(&type_hash(&part)?)));
         }
@@ -95,6 +100,15 @@ mod tests {
             ]
         );
         assert!(dds_types("Pressures").is_empty());
+        let hop = dds_types("hopper_actuator/action/Hop");
+        assert!(hop.contains(&pair(
+            "hopper_actuator/action/Hop_SendGoal_Request",
+            "hopper_actuator::action::dds_::Hop_SendGoal_Request_"
+        )));
+        assert!(hop.contains(&pair(
+            "hopper_actuator/action/Hop_FeedbackMessage",
+            "hopper_actuator::action::dds_::Hop_FeedbackMessage_"
+        )));
     }
 
     #[test]
@@ -115,6 +129,15 @@ mod tests {
             get("rcl_interfaces::srv::dds_::GetParameters_Response_"),
             "typehash=RIHS01_9fa773b46e39cc5d02db6224d8fd520bb9caeeffc2b27c96c1e59431baba9f2a;"
         );
+        // rosidl's hashes of the action's goal request and feedback (install/.../Hop.json).
+        assert_eq!(
+            get("hopper_actuator::action::dds_::Hop_SendGoal_Request_"),
+            "typehash=RIHS01_a9531263421433cfeee3b5d10821baed20743460b5c8a139a6df6cd465a06572;"
+        );
+        assert_eq!(
+            get("hopper_actuator::action::dds_::Hop_FeedbackMessage_"),
+            "typehash=RIHS01_fc6dd6dceb3eab4abe8157e2e2ca4fecc8b589be1257b8f466437e127cc9dd9e;"
+        );
         for n in [
             "hopper_actuator::msg::dds_::JumpCommand_",
             "hopper_actuator::msg::dds_::JumpResult_",
@@ -123,6 +146,9 @@ mod tests {
             "rcl_interfaces::msg::dds_::Log_",
             "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_",
             "rcl_interfaces::srv::dds_::SetParametersAtomically_Response_",
+            "action_msgs::srv::dds_::CancelGoal_Request_",
+            "action_msgs::msg::dds_::GoalStatusArray_",
+            "diagnostic_msgs::msg::dds_::DiagnosticArray_",
         ] {
             let u = get(n);
             assert!(u.starts_with("typehash=RIHS01_") && u.ends_with(';'), "{u}");

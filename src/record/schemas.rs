@@ -150,6 +150,14 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     iface!("rmw_dds_common/msg/Gid", "msg"),
     iface!("rmw_dds_common/msg/NodeEntitiesInfo", "msg"),
     iface!("rmw_dds_common/msg/ParticipantEntitiesInfo", "msg"),
+    // ~/hop's status topic and the types its action parts nest; /diagnostics.
+    iface!("unique_identifier_msgs/msg/UUID", "msg"),
+    iface!("action_msgs/msg/GoalInfo", "msg"),
+    iface!("action_msgs/msg/GoalStatus", "msg"),
+    iface!("action_msgs/msg/GoalStatusArray", "msg"),
+    iface!("diagnostic_msgs/msg/KeyValue", "msg"),
+    iface!("diagnostic_msgs/msg/DiagnosticStatus", "msg"),
+    iface!("diagnostic_msgs/msg/DiagnosticArray", "msg"),
 ];
 
 /// Every service definition known here (`request --- response`), by full type name.
@@ -165,6 +173,29 @@ pub const SERVICES: &[(&str, &str)] = &[
     iface!("rcl_interfaces/srv/DescribeParameters", "srv"),
     iface!("rcl_interfaces/srv/GetParameterTypes", "srv"),
     iface!("std_srvs/srv/Trigger", "srv"),
+    iface!("action_msgs/srv/CancelGoal", "srv"),
+];
+
+/// Every action definition known here (`goal --- result --- feedback`), by full type
+/// name (`pkg/action/Type`).
+pub const ACTIONS: &[(&str, &str)] = &[(
+    "hopper_actuator/action/Hop",
+    include_str!("../../action/Hop.action"),
+)];
+
+/// The parts rosidl generates for an action, as `pkg/action/Type` + suffix, with the
+/// DDS endpoints' types among them: `_SendGoal_Request`/`_Response` (rq/rr
+/// `.../_action/send_goal`), `_GetResult_Request`/`_Response` (`.../_action/get_result`)
+/// and `_FeedbackMessage` (rt `.../_action/feedback`).
+pub const ACTION_PARTS: &[&str] = &[
+    "_Goal",
+    "_Result",
+    "_Feedback",
+    "_SendGoal_Request",
+    "_SendGoal_Response",
+    "_GetResult_Request",
+    "_GetResult_Response",
+    "_FeedbackMessage",
 ];
 
 const PRIMITIVES: &[&str] = &[
@@ -371,22 +402,99 @@ fn fields(full: &str) -> Result<Vec<(String, FieldType)>, UnknownType> {
     if let Some(text) = definition(full) {
         return parse(text);
     }
-    let service = |name: &str| SERVICES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
-    if service(full).is_some() {
-        return Ok(vec![
+    let three = |base: &str| {
+        vec![
             (
                 "request_message".into(),
-                nested(1, 0, format!("{full}_Request")),
+                nested(1, 0, format!("{base}_Request")),
             ),
             (
                 "response_message".into(),
-                nested(1, 0, format!("{full}_Response")),
+                nested(1, 0, format!("{base}_Response")),
             ),
             (
                 "event_message".into(),
-                nested(1, 0, format!("{full}_Event")),
+                nested(1, 0, format!("{base}_Event")),
             ),
-        ]);
+        ]
+    };
+    let event = |srv: &str| {
+        vec![
+            (
+                "info".into(),
+                nested(1, 0, "service_msgs/msg/ServiceEventInfo".into()),
+            ),
+            ("request".into(), nested(97, 1, format!("{srv}_Request"))),
+            ("response".into(), nested(97, 1, format!("{srv}_Response"))),
+        ]
+    };
+    // An action's parts (rosidl_generator_type_description's action expansion).
+    for (action, text) in ACTIONS {
+        if full == *action {
+            let part = |name: &str, suffix: &str| {
+                (name.to_string(), nested(1, 0, format!("{action}{suffix}")))
+            };
+            return Ok(vec![
+                part("goal", "_Goal"),
+                part("result", "_Result"),
+                part("feedback", "_Feedback"),
+                part("send_goal_service", "_SendGoal"),
+                part("get_result_service", "_GetResult"),
+                part("feedback_message", "_FeedbackMessage"),
+            ]);
+        }
+        let Some(part) = full.strip_prefix(action).and_then(|r| r.strip_prefix('_')) else {
+            continue;
+        };
+        let sections: Vec<&str> = text.split("\n---\n").collect();
+        let [goal, result, feedback] = sections[..] else {
+            return Err(unknown());
+        };
+        let uuid = || {
+            (
+                "goal_id".to_string(),
+                nested(1, 0, "unique_identifier_msgs/msg/UUID".into()),
+            )
+        };
+        let scalar = |name: &str, ty: &str| {
+            Ok::<_, UnknownType>((name.to_string(), field_type(ty, package)?))
+        };
+        return Ok(match part {
+            "Goal" => parse(goal)?,
+            "Result" => parse(result)?,
+            "Feedback" => parse(feedback)?,
+            "SendGoal_Request" => vec![
+                uuid(),
+                ("goal".into(), nested(1, 0, format!("{action}_Goal"))),
+            ],
+            "SendGoal_Response" => vec![
+                scalar("accepted", "bool")?,
+                (
+                    "stamp".into(),
+                    nested(1, 0, "builtin_interfaces/msg/Time".into()),
+                ),
+            ],
+            "GetResult_Request" => vec![uuid()],
+            "GetResult_Response" => vec![
+                scalar("status", "int8")?,
+                ("result".into(), nested(1, 0, format!("{action}_Result"))),
+            ],
+            "FeedbackMessage" => vec![
+                uuid(),
+                (
+                    "feedback".into(),
+                    nested(1, 0, format!("{action}_Feedback")),
+                ),
+            ],
+            "SendGoal" | "GetResult" => three(full),
+            "SendGoal_Event" => event(&format!("{action}_SendGoal")),
+            "GetResult_Event" => event(&format!("{action}_GetResult")),
+            _ => return Err(unknown()),
+        });
+    }
+    let service = |name: &str| SERVICES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
+    if service(full).is_some() {
+        return Ok(three(full));
     }
     let (srv, part) = full.rsplit_once('_').ok_or_else(unknown)?;
     let text = service(srv).ok_or_else(unknown)?;
@@ -398,14 +506,7 @@ fn fields(full: &str) -> Result<Vec<(String, FieldType)>, UnknownType> {
         "Request" => parse(request),
         "Response" => parse(response),
         // What a service introspection event carries (rosidl_generator_type_description).
-        "Event" => Ok(vec![
-            (
-                "info".into(),
-                nested(1, 0, "service_msgs/msg/ServiceEventInfo".into()),
-            ),
-            ("request".into(), nested(97, 1, format!("{srv}_Request"))),
-            ("response".into(), nested(97, 1, format!("{srv}_Response"))),
-        ]),
+        "Event" => Ok(event(srv)),
         _ => Err(unknown()),
     }
 }
@@ -599,7 +700,7 @@ mod tests {
         // and of this package's colcon build.
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         let mut checked = 0;
-        for (full, _) in DEFINITIONS.iter().chain(SERVICES) {
+        for (full, _) in DEFINITIONS.iter().chain(SERVICES).chain(ACTIONS) {
             let mut parts = full.split('/');
             let (pkg, kind, ty) = (
                 parts.next().unwrap(),
@@ -607,12 +708,10 @@ mod tests {
                 parts.next().unwrap(),
             );
             let rel = format!("share/{pkg}/{kind}/{ty}.json");
-            let found = [
-                root.join(".venv").join(&rel),
-                root.join("install").join(pkg).join(&rel),
-            ]
-            .into_iter()
-            .find_map(|p| std::fs::read_to_string(p).ok());
+            let venv = std::env::var_os("HOPPER_VENV").map_or(root.join(".venv"), Into::into);
+            let found = [venv.join(&rel), root.join("install").join(pkg).join(&rel)]
+                .into_iter()
+                .find_map(|p| std::fs::read_to_string(p).ok());
             let Some(text) = found else {
                 eprintln!("no {rel} (no ROS env / colcon build): skipped");
                 continue;
