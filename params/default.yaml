@@ -60,6 +60,9 @@ hopper_actuator:
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
     joint_state_rate_hz: 100.0         # Hz, /joint_states and /tf
+    feedback_rate_hz: 50.0             # Hz (wall clock), ~/hop action feedback
+    diagnostics:
+      rated_pressure: 35000000.0       # Pa, component rating /diagnostics compares with
     record:
       path: ""                         # rosbag2 bag directory to record to; "" = off
       split_per_jump: false            # true: one bag per jump under record.path

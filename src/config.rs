@@ -37,6 +37,11 @@ pub struct NodeSettings {
     /// Wall-clock wait for a step's command in lock-step before the last opening is
     /// held (s).
     pub lockstep_timeout: f64,
+    /// Rate of the `~/hop` action's feedback in wall-clock time (Hz).
+    pub feedback_rate_hz: f64,
+    /// Pressure the hydraulic components are rated for (Pa): `/diagnostics` compares the
+    /// supply and each run's peak pressures with it.
+    pub rated_pressure: f64,
 }
 
 /// `control.source`.
@@ -61,6 +66,8 @@ impl Default for NodeSettings {
             lockstep: false,
             lockstep_timeout: 1.0,
             joint_state_rate_hz: 100.0,
+            feedback_rate_hz: 50.0,
+            rated_pressure: 3.5e7,
         }
     }
 }
@@ -359,6 +366,10 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Simulated seconds per wall-clock second when publishing a jump; 0 = as fast as possible"),
     double!("joint_state_rate_hz", node.joint_state_rate_hz, "Hz", 1.0, 100_000.0,
         "Rate of /joint_states (leg_extension: position, velocity, effort = piston force) and /tf (world -> base_link -> foot), in simulated time; at most the state_rate_hz samples are there to send"),
+    double!("feedback_rate_hz", node.feedback_rate_hz, "Hz", 1.0, 1000.0,
+        "Rate of the ~/hop action's feedback (hop, phase, time, position, velocity, height, chamber and gas pressures), in wall-clock time while the goal's run is published"),
+    double!("diagnostics.rated_pressure", node.rated_pressure, "Pa", 1e5, 1e9,
+        "Pressure rating of the hydraulic components: /diagnostics is ERROR when supply_pressure or a run's peak chamber or gas pressure exceeds it, WARN above 90 % of it"),
     ParamSpec {
         name: "record.path",
         unit: "",

@@ -212,6 +212,7 @@ pub fn is_parameter(variant: Variant, p: &ParamSpec) -> bool {
     let physical = !(p.name.starts_with("leg.")
         || p.name.starts_with("record.")
         || p.name.starts_with("control.")
+        || p.name.starts_with("diagnostics.")
         || p.name.ends_with("_rate_hz")
         || p.name == "real_time_factor");
     match variant {

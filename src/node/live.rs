@@ -53,6 +53,8 @@ pub struct LiveEndpoints {
     reset_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<ResetReply>>,
     /// The live run drives the valve (jump commands are refused meanwhile).
     pub(super) active: AtomicBool,
+    /// The watchdog has closed the valve (for /diagnostics).
+    tripped: AtomicBool,
 }
 
 impl LiveEndpoints {
@@ -107,7 +109,19 @@ impl LiveEndpoints {
             resets,
             reset_rx: tokio::sync::Mutex::new(reset_rx),
             active: AtomicBool::new(false),
+            tripped: AtomicBool::new(false),
         })
+    }
+
+    /// The watchdog's state, for /diagnostics.
+    pub fn watchdog_state(&self) -> &'static str {
+        if !self.active.load(Ordering::SeqCst) {
+            "inactive (control.source internal)"
+        } else if self.tripped.load(Ordering::SeqCst) {
+            "tripped: no ~/valve_command, valve closed"
+        } else {
+            "ok: the valve follows ~/valve_command"
+        }
     }
 }
 
@@ -478,6 +492,7 @@ impl HopperNode {
                 "watchdog: ~/valve_command is back at t = {t:.4} s: the valve follows it again"
             ));
         }
+        self.live.tripped.store(valve.tripped, Ordering::SeqCst);
         if valve.tripped || valve.last.is_none() {
             0.0
         } else {

@@ -493,3 +493,90 @@ pub struct TriggerResponse {
     pub message: String,
 }
 impl Message for TriggerResponse {}
+
+/// `Hop.action` goal: JumpCommand's fields without the header.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct HopGoal {
+    pub mode: u8,
+    pub target: f64,
+    pub hops: u32,
+    pub auto_precharge: bool,
+}
+impl Message for HopGoal {}
+
+/// `Hop.action` result.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct HopOutcome {
+    pub success: bool,
+    pub message: String,
+    /// One per hop done.
+    pub hops: Vec<JumpResult>,
+}
+impl Message for HopOutcome {}
+
+/// `Hop.action` feedback.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct HopFeedback {
+    pub jump_id: u32,
+    pub hop: u32,
+    pub phase: u8,
+    pub time: f64,
+    pub position: f64,
+    pub velocity: f64,
+    pub height: f64,
+    pub chamber_a_pressure: f64,
+    pub chamber_b_pressure: f64,
+    pub gas_pressure: f64,
+}
+impl Message for HopFeedback {}
+
+impl HopFeedback {
+    /// The feedback of one published sample of hop `hop`.
+    pub fn of(h: &HopSample, jump_id: u32, hop: u32) -> Self {
+        let (_, _, x) = hop_state_messages(h, jump_id, &Header::default());
+        HopFeedback {
+            jump_id,
+            hop,
+            phase: x.phase,
+            time: h.sample.time,
+            position: h.sample.position,
+            velocity: h.sample.velocity,
+            height: h.height,
+            chamber_a_pressure: h.sample.p_a,
+            chamber_b_pressure: h.sample.p_b,
+            gas_pressure: h.sample.p_gas,
+        }
+    }
+}
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// OK, WARN, ERROR or STALE.
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray` (`/diagnostics`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+impl Message for DiagnosticArray {}

@@ -10,6 +10,7 @@
 //! - [`reply`]: service replies that wait for the client's reply reader.
 //! - [`type_hash`]: RIHS01 type hashes in the endpoints' USER_DATA.
 
+pub mod action;
 pub mod live;
 pub mod messages;
 pub mod parameters;

@@ -9,6 +9,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use futures::{pin_mut, StreamExt};
+use ros2_client::action::GoalEndStatus;
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::ros2::LogLevel;
 use ros2_client::{
@@ -18,6 +19,7 @@ use ros2_client::{
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
+use super::action::{GoalFeedback, HopEndpoints, RunStats, StopCause};
 use super::live::LiveEndpoints;
 use super::messages::*;
 use super::parameters::ParameterServer;
@@ -182,10 +184,22 @@ impl Logger {
     }
 }
 
-/// An accepted jump command with the settings it runs with.
-struct Job {
-    request: JumpRequest,
-    settings: Settings,
+/// An accepted jump command (or `~/hop` goal) with the settings it runs with.
+pub(super) struct Job {
+    pub(super) request: JumpRequest,
+    pub(super) settings: Settings,
+    /// The goal it runs for, with its feedback pacing (`None`: a `~/jump` command).
+    pub(super) goal: Option<GoalFeedback>,
+}
+
+/// What the publication of a run did.
+struct Published {
+    /// The JumpResults of the hops done.
+    results: Vec<JumpResult>,
+    /// Stopped early: why, at which simulated time (s).
+    stopped: Option<(StopCause, f64)>,
+    /// The last state published.
+    last: Option<HopSample>,
 }
 
 /// The node's endpoints and state.
@@ -202,12 +216,14 @@ pub struct HopperNode {
     result: Publisher<JumpResult>,
     optimize: Server<OptimizePrechargeRequest, OptimizePrechargeResponse>,
     pub(super) gate: ReplyGate,
-    busy: AtomicBool,
+    pub(super) busy: AtomicBool,
     pub(super) jumps_done: AtomicU32,
     /// control.source external: the live run's endpoints (src/node/live.rs).
     pub(super) live: LiveEndpoints,
     /// robot_description, joint_states, tf (src/node/robot.rs).
     robot: RobotTopics,
+    /// ~/hop, ~/stop, /diagnostics (src/node/action.rs).
+    pub(super) hop: HopEndpoints,
 }
 
 pub(super) fn ros_name(
@@ -300,6 +316,7 @@ impl HopperNode {
             LiveEndpoints::new(node, &identity, &now)?
         };
         let robot = RobotTopics::new(node, &identity)?;
+        let hop = HopEndpoints::new(node, &identity)?;
         let params = ParameterServer::new(node, Arc::clone(&settings), gate.clone())?;
         Ok(HopperNode {
             identity,
@@ -318,6 +335,7 @@ impl HopperNode {
             jumps_done: AtomicU32::new(0),
             live,
             robot,
+            hop,
         })
     }
 
@@ -339,7 +357,11 @@ impl HopperNode {
             self.log.error(&format!("cannot publish the URDF: {e}"));
         }
         futures::join!(
-            self.command_loop(tx),
+            self.command_loop(tx.clone()),
+            self.goal_loop(tx),
+            self.cancel_loop(),
+            self.stop_loop(),
+            self.diagnostics_loop(),
             self.jump_loop(rx),
             self.optimize_loop(),
             self.params.serve(),
@@ -357,6 +379,7 @@ impl HopperNode {
     }
 
     async fn refuse(&self, reason: String) {
+        self.count_refusal(&reason);
         self.log.warn(&format!("jump command refused: {reason}"));
         self.publish_result(JumpResult::refused(&reason, self.header()))
             .await;
@@ -378,43 +401,60 @@ impl HopperNode {
             };
             self.log.debug(&format!("jump command: {cmd:?}"));
             self.record_command(&cmd);
-            if self.live.active.load(Ordering::SeqCst) {
-                self.refuse(
-                    "control.source is external: the valve follows ~/valve_command (set \
-                     control.source to internal and call ~/reset to use ~/jump)"
-                        .into(),
-                )
-                .await;
-                continue;
-            }
-            if self.busy.load(Ordering::SeqCst) {
-                let running = self.jumps_done.load(Ordering::SeqCst) + 1;
-                self.refuse(format!(
-                    "a jump is running (jump {running}); wait for its JumpResult before sending another"
-                ))
-                .await;
-                continue;
-            }
-            let settings = self.snapshot();
-            let request = match JumpRequest::new(
-                cmd.mode,
-                cmd.target,
-                cmd.hops,
-                cmd.auto_precharge,
-                settings.node.state_rate_hz,
-            ) {
-                Ok(r) => r,
-                Err(reason) => {
-                    self.refuse(reason).await;
-                    continue;
-                }
+            let (request, settings) =
+                match self.admit(cmd.mode, cmd.target, cmd.hops, cmd.auto_precharge) {
+                    Ok(a) => a,
+                    Err(reason) => {
+                        self.refuse(reason).await;
+                        continue;
+                    }
+                };
+            let job = Job {
+                request,
+                settings,
+                goal: None,
             };
-            self.busy.store(true, Ordering::SeqCst);
-            if jobs.send(Job { request, settings }).is_err() {
+            if jobs.send(job).is_err() {
                 self.busy.store(false, Ordering::SeqCst);
                 return;
             }
         }
+    }
+
+    /// The queue rule of `~/jump` and `~/hop` (src/node/action.rs): a command is run
+    /// only when nothing runs and its fields make sense; then the node is busy until
+    /// its run is over. The reason otherwise.
+    pub(super) fn admit(
+        &self,
+        mode: u8,
+        target: f64,
+        hops: u32,
+        auto_precharge: bool,
+    ) -> Result<(JumpRequest, Settings), String> {
+        if self.live.active.load(Ordering::SeqCst) {
+            return Err(
+                "control.source is external: the valve follows ~/valve_command (set \
+                 control.source to internal and call ~/reset to use ~/jump or ~/hop)"
+                    .into(),
+            );
+        }
+        if self.busy.load(Ordering::SeqCst) {
+            let running = self.jumps_done.load(Ordering::SeqCst) + 1;
+            return Err(format!(
+                "a jump is running (jump {running}); wait for its result (or call ~/stop) \
+                 before sending another"
+            ));
+        }
+        let settings = self.snapshot();
+        let request = JumpRequest::new(
+            mode,
+            target,
+            hops,
+            auto_precharge,
+            settings.node.state_rate_hz,
+        )?;
+        self.busy.store(true, Ordering::SeqCst);
+        Ok((request, settings))
     }
 
     /// Applies the current record.* settings (a changed path starts a new bag), records
@@ -437,7 +477,7 @@ impl HopperNode {
         }
     }
 
-    async fn run_jump(&self, job: Job) {
+    async fn run_jump(&self, mut job: Job) {
         let actuator = Arc::clone(&self.actuator);
         let settings = job.settings.clone();
         let request = job.request;
@@ -447,30 +487,118 @@ impl HopperNode {
         let run = match outcome {
             Ok(r) => r,
             Err(reason) => {
-                self.refuse(format!("the jump cannot be run: {reason}"))
-                    .await;
+                let reason = format!("the jump cannot be run: {reason}");
+                self.refuse(reason.clone()).await;
+                self.hop
+                    .stopper
+                    .finish(&format!("nothing to stop: {reason}"));
+                if let Some(goal) = job.goal {
+                    let outcome = HopOutcome {
+                        success: false,
+                        message: reason,
+                        hops: Vec::new(),
+                    };
+                    self.finish_goal(goal.handle, GoalEndStatus::Aborted, outcome)
+                        .await;
+                }
                 return;
             }
         };
         let jump_id = self.jumps_done.load(Ordering::SeqCst) + 1;
-        self.publish_run(&run, &request, jump_id, job.settings.node.real_time_factor)
-            .await;
+        let published = self.publish_run(run, &mut job, jump_id).await;
         self.jumps_done.store(jump_id, Ordering::SeqCst);
+        let done = published.results.len();
+        let message = match published.stopped {
+            Some((cause, t)) => {
+                let by = match cause {
+                    StopCause::Cancel => "cancelled",
+                    StopCause::Service => "stopped by ~/stop",
+                };
+                let rest = published.last.map_or(String::new(), |s| {
+                    format!(
+                        "; at rest at t = {:.4} s, x = {:.4} m, height {:.4} m, valve closed",
+                        s.sample.time, s.sample.position, s.height
+                    )
+                });
+                format!(
+                    "jump {jump_id} {by} at t = {t:.4} s: {done} of {} hop(s) done{rest}",
+                    request.hops
+                )
+            }
+            None => format!("jump {jump_id}: {done} of {} hop(s) done", request.hops),
+        };
+        if published.stopped.is_some() {
+            self.log.info(&message);
+        }
+        self.hop.stopper.finish(&message);
+        if let Some(goal) = job.goal {
+            let status = match published.stopped {
+                None => GoalEndStatus::Succeeded,
+                Some((StopCause::Cancel, _)) => GoalEndStatus::Canceled,
+                Some((StopCause::Service, _)) => GoalEndStatus::Aborted,
+            };
+            let outcome = HopOutcome {
+                success: published.stopped.is_none(),
+                message,
+                hops: published.results,
+            };
+            self.finish_goal(goal.handle, status, outcome).await;
+        }
     }
 
     /// Publishes each sample at `start + time / rtf` (absolute deadlines: no drift), and
     /// each hop's JumpResult right after that hop's last sample; rtf = 0 publishes as fast
-    /// as the writers take them.
-    async fn publish_run(&self, run: &JumpRun, request: &JumpRequest, jump_id: u32, rtf: f64) {
+    /// as the writers take them. A stop (cancel, ~/stop) between two samples replaces the
+    /// rest of the run by its safe stop from the simulated time reached
+    /// ([`Actuator::stop`]), published on the same clock.
+    async fn publish_run(&self, mut run: JumpRun, job: &mut Job, jump_id: u32) -> Published {
+        let rtf = job.settings.node.real_time_factor;
+        let request = job.request;
         let start = Instant::now();
         let mut failures = 0usize;
         let mut first_error = None;
         let mut next_hop = 0usize;
-        for (k, s) in run.trace.iter().enumerate() {
+        let mut out = Published {
+            results: Vec::new(),
+            stopped: None,
+            last: None,
+        };
+        let mut stats = RunStats {
+            jump_id,
+            ..RunStats::default()
+        };
+        let mut k = 0usize;
+        while k < run.trace.len() {
+            if out.stopped.is_none() {
+                if let Some(cause) = self.hop.stopper.requested() {
+                    // Simulated time reached: the replay clock, not before what is out.
+                    let published = out.last.map_or(0.0, |s| s.sample.time);
+                    let clock = if rtf > 0.0 {
+                        start.elapsed().as_secs_f64() * rtf
+                    } else {
+                        published
+                    };
+                    let t_stop = clock.max(published);
+                    run = self.stopped_run(run, job, t_stop).await;
+                    out.stopped = Some((cause, t_stop));
+                    stats.stopped = true;
+                    // Go on after the last sample out (the stop's trace is the same
+                    // before t_stop).
+                    k = run.trace.partition_point(|s| s.sample.time <= published);
+                    if out.last.is_none() {
+                        k = 0;
+                    }
+                    continue;
+                }
+            }
+            let s = run.trace[k];
             // Hops whose samples are all out (none for a hop with no samples of its own).
             while next_hop < run.hops.len() && run.hops[next_hop].samples.end <= k {
-                self.publish_hop(&run.hops[next_hop], request, jump_id)
+                let r = self
+                    .publish_hop(&run.hops[next_hop], &request, jump_id)
                     .await;
+                stats.hop(&r);
+                out.results.push(r);
                 next_hop += 1;
             }
             let deadline =
@@ -481,18 +609,72 @@ impl HopperNode {
                 _ if k % 64 == 63 => tokio::task::yield_now().await,
                 _ => {}
             }
-            for e in self.publish_sample(s, jump_id, &self.header()).await {
+            for e in self.publish_sample(&s, jump_id, &self.header()).await {
                 failures += 1;
                 first_error.get_or_insert(e);
             }
+            stats.sample(&s);
+            if let Some(goal) = job.goal.as_mut() {
+                self.feedback(goal, &s, jump_id, next_hop as u32 + 1).await;
+            }
+            out.last = Some(s);
+            k += 1;
         }
         for h in &run.hops[next_hop..] {
-            self.publish_hop(h, request, jump_id).await;
+            let r = self.publish_hop(h, &request, jump_id).await;
+            stats.hop(&r);
+            out.results.push(r);
         }
+        *self
+            .hop
+            .stats
+            .last_run
+            .lock()
+            .unwrap_or_else(|p| p.into_inner()) = Some(stats);
         if let Some(e) = first_error {
             self.log.error(&format!(
                 "jump {jump_id}: {failures} state messages not sent; first: {e}"
             ));
+        }
+        out
+    }
+
+    /// `run` stopped safely at `t_stop` (the engine's continuation; the run to the end of
+    /// the current hop if that fails).
+    async fn stopped_run(&self, run: JumpRun, job: &Job, t_stop: f64) -> JumpRun {
+        let actuator = Arc::clone(&self.actuator);
+        let settings = job.settings.clone();
+        let request = job.request;
+        let t0 = std::time::Instant::now();
+        let (run, outcome) = tokio::task::spawn_blocking(move || {
+            let stopped = actuator.stop(&settings, &request, &run, t_stop);
+            (run, stopped)
+        })
+        .await
+        .unwrap_or_else(|e| {
+            (
+                JumpRun {
+                    trace: Vec::new(),
+                    hops: Vec::new(),
+                },
+                Err(format!("the stop task failed: {e}")),
+            )
+        });
+        match outcome {
+            Ok(stopped) => {
+                self.log.debug(&format!(
+                    "safe stop at t = {t_stop:.4} s computed in {:.1} ms",
+                    t0.elapsed().as_secs_f64() * 1e3
+                ));
+                stopped
+            }
+            Err(e) => {
+                self.log.error(&format!(
+                    "the safe stop at t = {t_stop:.4} s could not be simulated ({e}); \
+                     the run ends with the current hop"
+                ));
+                run.until_hop_end(t_stop)
+            }
         }
     }
 
@@ -528,10 +710,16 @@ impl HopperNode {
         errors
     }
 
-    async fn publish_hop(&self, hop: &HopReport, request: &JumpRequest, jump_id: u32) {
+    async fn publish_hop(
+        &self,
+        hop: &HopReport,
+        request: &JumpRequest,
+        jump_id: u32,
+    ) -> JumpResult {
         let result = JumpResult::from_hop(hop, request, jump_id, self.header());
         self.log.info(&result.message);
-        self.publish_result(result).await;
+        self.publish_result(result.clone()).await;
+        result
     }
 
     async fn optimize_loop(&self) {

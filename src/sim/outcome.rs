@@ -77,7 +77,7 @@ pub struct EnergyAudit {
 }
 
 /// One sampled instant of the jump (SI).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Sample {
     /// s since the jump started
     pub time: f64,
