@@ -24,7 +24,13 @@ def rosidl_hash(dds_type):
     pkg, kind, _, name = dds_type.split("::")
     name = name.removesuffix("_")
     ros_type = f"{pkg}/{kind}/{name}"
-    base = name.removesuffix("_Request").removesuffix("_Response") if kind == "srv" else name
+    if kind == "srv":
+        base = name.removesuffix("_Request").removesuffix("_Response")
+    elif kind == "action":
+        # Hop_SendGoal_Request, Hop_FeedbackMessage, ...: all in share/<pkg>/action/Hop.json.
+        base = name.split("_")[0]
+    else:
+        base = name
     try:
         share = Path(ament.get_package_share_directory(pkg))
     except ament.PackageNotFoundError:
@@ -64,6 +70,12 @@ def test_every_endpoint_announces_rosidls_type_hash(hopper):
         "rq/hopper_actuator/set_parameters_atomicallyRequest",
         "rr/hopper_actuator/describe_parametersReply", "rq/hopper_actuator/list_parametersRequest",
         "rr/hopper_actuator/get_parameter_typesReply", "rq/hopper_actuator/set_parametersRequest",
+        # ~/hop (its three services, feedback and status), ~/stop, /diagnostics.
+        "rq/hopper_actuator/hop/_action/send_goalRequest", "rr/hopper_actuator/hop/_action/send_goalReply",
+        "rq/hopper_actuator/hop/_action/get_resultRequest", "rr/hopper_actuator/hop/_action/get_resultReply",
+        "rq/hopper_actuator/hop/_action/cancel_goalRequest", "rr/hopper_actuator/hop/_action/cancel_goalReply",
+        "rt/hopper_actuator/hop/_action/feedback", "rt/hopper_actuator/hop/_action/status",
+        "rq/hopper_actuator/stopRequest", "rr/hopper_actuator/stopReply", "rt/diagnostics",
     }
     wait_for(lambda: expected_topics <= {t for t, *_ in node_endpoints(n, "/")}, 10,
              "the node's endpoints in the rclpy graph")
@@ -72,4 +84,9 @@ def test_every_endpoint_announces_rosidls_type_hash(hopper):
     assert not wrong, "\n".join(map(str, wrong))
     # Not one INVALID / zero hash slipped through as "equal".
     assert all(h.startswith("RIHS01_") and len(h) == 71 for *_, h in endpoints), endpoints
-    assert len(endpoints) >= 20, endpoints
+    assert len(endpoints) >= 31, endpoints
+    # The action's endpoints carry the hashes rosidl generated for its parts.
+    types = {t: ty for t, _, ty, _ in endpoints}
+    assert types["rq/hopper_actuator/hop/_action/send_goalRequest"] == \
+        "hopper_actuator::action::dds_::Hop_SendGoal_Request_"
+    assert types["rt/hopper_actuator/hop/_action/feedback"] == "hopper_actuator::action::dds_::Hop_FeedbackMessage_"
