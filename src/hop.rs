@@ -164,26 +164,47 @@ pub fn simulate_hops(
             .map_err(SimError::InvalidParameters)?;
         return crate::hop_compressible::simulate_hops(params, leg, target, hops, opts);
     }
+    let mut sim = paper_sim(params, leg, v_cut, hops, opts)?;
+    let t_limit = opts.max_time * hops as f64;
+    let mut rec = Record::default();
+    if sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
+        return Err(SimError::Timeout(t_limit));
+    }
+    Ok(hop_run(&sim, rec))
+}
+
+type PaperSim = Simulation<
+    PaperLeg,
+    crate::integrator::Dopri5<{ crate::sim::paper::N }>,
+    { crate::sim::paper::N },
+    { crate::sim::paper::K },
+>;
+
+/// The paper-fidelity leg at rest at the start of its first push, cutting off at
+/// `v_cut`; an error when the push cannot lift the load.
+fn paper_sim(
+    params: &ActuatorParams,
+    leg: &LegParams,
+    v_cut: Option<f64>,
+    hops: u32,
+    opts: &SimOptions,
+) -> Result<PaperSim, SimError> {
     let model = PaperLeg::new(params, leg, hops, opts.valve_opening);
     let (y, ctx, push) = model.initial(v_cut);
     if push <= 0.0 {
         return Err(SimError::NoMotion(push));
     }
     let stepper = model.stepper(opts.rtol, opts.max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-    let t_limit = opts.max_time * hops as f64;
-    let mut rec = Record::default();
-    if sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
-        return Err(SimError::Timeout(t_limit));
-    }
-    let end = model.energy(sim.state(), sim.ctx());
-    Ok(HopRun::from_reports(
-        &rec.reports,
-        rec.samples,
-        end,
-        0.0,
-        sim.time(),
-    ))
+    Ok(Simulation::new(model, y, ctx, stepper, opts.sample_rate))
+}
+
+/// The run `sim` has made, from what it recorded.
+fn hop_run(
+    sim: &PaperSim,
+    rec: Record<PaperLeg, { crate::sim::paper::N }, { crate::sim::paper::K }>,
+) -> HopRun {
+    let end = sim.model().energy(sim.state(), sim.ctx());
+    HopRun::from_reports(&rec.reports, rec.samples, end, 0.0, sim.time())
 }
 
 /// [`simulate_hops`] (paper fidelity) stopped safely at `t_stop` (s): the run as it went
@@ -213,13 +234,7 @@ pub fn stop_hops(
         .check_physical()
         .map_err(SimError::InvalidParameters)?;
     let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-    let model = PaperLeg::new(params, leg, hops.max(1), opts.valve_opening);
-    let (y, ctx, push) = model.initial(v_cut);
-    if push <= 0.0 {
-        return Err(SimError::NoMotion(push));
-    }
-    let stepper = model.stepper(opts.rtol, opts.max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+    let mut sim = paper_sim(params, leg, v_cut, hops.max(1), opts)?;
     let mut rec = Record::default();
     if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
         let status = sim.intervene(&mut rec, |m, t, y, ctx, peaks, reports| {
@@ -240,12 +255,5 @@ pub fn stop_hops(
             rec.samples.push(sim.sample_now());
         }
     }
-    let end = model.energy(sim.state(), sim.ctx());
-    Ok(HopRun::from_reports(
-        &rec.reports,
-        rec.samples,
-        end,
-        0.0,
-        sim.time(),
-    ))
+    Ok(hop_run(&sim, rec))
 }

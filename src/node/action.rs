@@ -132,6 +132,23 @@ fn diagnostics_qos() -> QosProfile {
     command_qos()
 }
 
+/// A std_srvs/srv/Trigger server on `name` (`~/stop`, `~/reset`).
+pub(super) fn trigger_server(
+    node: &mut ros2_client::Node,
+    identity: &NodeIdentity,
+    name: &str,
+) -> Result<Server<TriggerRequest, TriggerResponse>, String> {
+    let (full, n) = ros_name(identity, name, NameKind::Service)?;
+    node.create_server(
+        ServiceMapping::Enhanced,
+        &n,
+        &ServiceTypeName::new("std_srvs", "Trigger"),
+        service_qos(),
+        service_qos(),
+    )
+    .map_err(|e| format!("cannot create {full}: {e}"))
+}
+
 /// The endpoints of this module.
 pub struct HopEndpoints {
     pub(super) server: AsyncActionServer<HopGoal, HopOutcome, HopFeedback>,
@@ -162,16 +179,7 @@ impl HopEndpoints {
                 qos,
             )
             .map_err(|e| err(&full, &e))?;
-        let (full, n) = ros_name(identity, "~/stop", NameKind::Service)?;
-        let stop = node
-            .create_server(
-                ServiceMapping::Enhanced,
-                &n,
-                &ServiceTypeName::new("std_srvs", "Trigger"),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| err(&full, &e))?;
+        let stop = trigger_server(node, identity, "~/stop")?;
         let n = ros2_client::Name::new("/", "diagnostics").map_err(|e| err("/diagnostics", &e))?;
         let t = node
             .create_topic(
@@ -305,49 +313,66 @@ impl HopperNode {
 
     /// `~/stop`: stops the run in progress by the safe path and answers when it is over.
     pub(super) async fn stop_loop(&self) {
-        let stream = self.hop.stop.receive_request_stream();
+        self.serve_trigger(&self.hop.stop, "~/stop", || async {
+            if self.live.active.load(Ordering::SeqCst) {
+                return TriggerResponse {
+                    success: false,
+                    message: "control.source is external: the valve follows ~/valve_command \
+                              (send 0 to close it; ~/reset restarts the live run)"
+                        .into(),
+                };
+            }
+            if !self.busy.load(Ordering::SeqCst) {
+                return TriggerResponse {
+                    success: true,
+                    message: "nothing to stop: no jump is running".into(),
+                };
+            }
+            let (tx, rx) = oneshot::channel();
+            self.hop
+                .stopper
+                .waiters
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .push(tx);
+            self.hop.stopper.request(StopCause::Service);
+            self.log
+                .info("~/stop: stopping the run at the next safe point");
+            rx.await.unwrap_or_else(|_| TriggerResponse {
+                success: false,
+                message: "the jump loop has stopped".into(),
+            })
+        })
+        .await
+    }
+
+    /// Answers each request of a std_srvs/srv/Trigger service `name` with `answer`'s
+    /// response, once the client's reply reader is known (src/node/reply.rs).
+    pub(super) async fn serve_trigger<F, Fut>(
+        &self,
+        server: &Server<TriggerRequest, TriggerResponse>,
+        name: &str,
+        mut answer: F,
+    ) where
+        F: FnMut() -> Fut,
+        Fut: std::future::Future<Output = TriggerResponse>,
+    {
+        let stream = server.receive_request_stream();
         pin_mut!(stream);
         while let Some(item) = stream.next().await {
             let (id, _req) = match item {
                 Ok(r) => r,
                 Err(e) => {
                     self.log.warn(&format!(
-                        "skipped a ~/stop request that could not be read: {e}"
+                        "skipped a {name} request that could not be read: {e}"
                     ));
                     continue;
                 }
             };
-            let resp = if self.live.active.load(Ordering::SeqCst) {
-                TriggerResponse {
-                    success: false,
-                    message: "control.source is external: the valve follows ~/valve_command \
-                              (send 0 to close it; ~/reset restarts the live run)"
-                        .into(),
-                }
-            } else if self.busy.load(Ordering::SeqCst) {
-                let (tx, rx) = oneshot::channel();
-                self.hop
-                    .stopper
-                    .waiters
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .push(tx);
-                self.hop.stopper.request(StopCause::Service);
-                self.log
-                    .info("~/stop: stopping the run at the next safe point");
-                rx.await.unwrap_or_else(|_| TriggerResponse {
-                    success: false,
-                    message: "the jump loop has stopped".into(),
-                })
-            } else {
-                TriggerResponse {
-                    success: true,
-                    message: "nothing to stop: no jump is running".into(),
-                }
-            };
-            let (_, sent) = self.gate.send(&self.hop.stop, id, resp).await;
+            let resp = answer().await;
+            let (_, sent) = self.gate.send(server, id, resp).await;
             if let Err(e) = sent {
-                self.log.error(&format!("cannot answer ~/stop: {e}"));
+                self.log.error(&format!("cannot answer {name}: {e}"));
             }
         }
     }

@@ -18,15 +18,13 @@ use std::time::Duration;
 use futures::{pin_mut, FutureExt, Stream, StreamExt};
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{
-    MessageTypeName, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName, Subscription,
-};
+use ros2_client::{MessageTypeName, Publisher, QosProfile, Server, Subscription};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
 use super::messages::*;
 use super::ros_args::{NameKind, NodeIdentity};
-use super::runner::{command_qos, ros_name, service_qos, HopperNode};
+use super::runner::{command_qos, ros_name, HopperNode};
 use crate::actuator::{JumpMode, JumpRequest};
 use crate::config::{ControlSource, Settings};
 use crate::jump::SimOptions;
@@ -75,16 +73,7 @@ impl LiveEndpoints {
         let valve = node
             .create_subscription(&t, None)
             .map_err(|e| err(&full, &e))?;
-        let (full, n) = ros_name(identity, "~/reset", NameKind::Service)?;
-        let reset = node
-            .create_server(
-                ServiceMapping::Enhanced,
-                &n,
-                &ServiceTypeName::new("std_srvs", "Trigger"),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| err(&full, &e))?;
+        let reset = super::action::trigger_server(node, identity, "~/reset")?;
         let clock = if settings.node.lockstep {
             let n = ros2_client::Name::new("/", "clock").map_err(|e| err("/clock", &e))?;
             let t = node
@@ -165,35 +154,19 @@ impl HopperNode {
     /// Serves `~/reset`: each request is handed to the live loop, answered when the run
     /// has restarted.
     pub(super) async fn reset_loop(&self) {
-        let stream = self.live.reset.receive_request_stream();
-        pin_mut!(stream);
-        while let Some(item) = stream.next().await {
-            let (id, _req) = match item {
-                Ok(r) => r,
-                Err(e) => {
-                    self.log.warn(&format!(
-                        "skipped a ~/reset request that could not be read: {e}"
-                    ));
-                    continue;
-                }
-            };
+        let stopped = || TriggerResponse {
+            success: false,
+            message: "the live loop has stopped".into(),
+        };
+        self.serve_trigger(&self.live.reset, "~/reset", || async {
             let (tx, rx) = oneshot::channel();
-            let resp = if self.live.resets.send(tx).is_ok() {
-                rx.await.unwrap_or_else(|_| TriggerResponse {
-                    success: false,
-                    message: "the live loop has stopped".into(),
-                })
+            if self.live.resets.send(tx).is_ok() {
+                rx.await.unwrap_or_else(|_| stopped())
             } else {
-                TriggerResponse {
-                    success: false,
-                    message: "the live loop has stopped".into(),
-                }
-            };
-            let (_, sent) = self.gate.send(&self.live.reset, id, resp).await;
-            if let Err(e) = sent {
-                self.log.error(&format!("cannot answer ~/reset: {e}"));
+                stopped()
             }
-        }
+        })
+        .await
     }
 
     /// Runs the live leg while `control.source` is external; restarts it at each reset.
