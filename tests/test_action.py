@@ -334,3 +334,9 @@ def test_diagnostics_at_1_hz_with_the_values(start_node):
     st, v = latest()
     assert st.level == DiagnosticStatus.ERROR
     assert "supply pressure 210.00 bar above the rated 200.00 bar" in st.message, st.message
+    # feedback_rate_hz is validated like every parameter: 0 Hz is refused, nothing changes.
+    req.parameters = [Parameter("feedback_rate_hz", Parameter.Type.DOUBLE, 0.0).to_parameter_msg()]
+    fut = cli.call_async(req)
+    wait_for(fut.done, 10, "set_parameters")
+    res = fut.result().results[0]
+    assert not res.successful and "feedback_rate_hz" in res.reason, res.reason

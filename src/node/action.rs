@@ -41,28 +41,51 @@ pub enum StopCause {
     Service,
 }
 
-/// A stop asked for the run in progress, and the `~/stop` callers waiting for its end.
+/// The run that can be stopped, a stop asked for it, and the `~/stop` callers waiting
+/// for its end.
 #[derive(Default)]
-pub struct Stopper {
-    requested: Mutex<Option<StopCause>>,
-    waiters: Mutex<Vec<oneshot::Sender<TriggerResponse>>>,
+pub struct Stopper(Mutex<StopState>);
+
+#[derive(Default)]
+struct StopState {
+    /// A run is being computed or published.
+    active: bool,
+    requested: Option<StopCause>,
+    waiters: Vec<oneshot::Sender<TriggerResponse>>,
 }
 
 impl Stopper {
-    fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-        m.lock().unwrap_or_else(|p| p.into_inner())
+    fn lock(&self) -> std::sync::MutexGuard<'_, StopState> {
+        self.0.lock().unwrap_or_else(|p| p.into_inner())
+    }
+    /// A run starts: from now on it can be stopped.
+    pub fn begin(&self) {
+        let mut s = self.lock();
+        s.active = true;
+        s.requested = None;
     }
     /// The stop asked for, if any.
     pub fn requested(&self) -> Option<StopCause> {
-        *Self::lock(&self.requested)
+        self.lock().requested
     }
-    fn request(&self, cause: StopCause) {
-        Self::lock(&self.requested).get_or_insert(cause);
+    /// Asks the running run to stop (the first cause counts); `None` when nothing runs,
+    /// else a receiver of the message said at its end.
+    fn request(&self, cause: StopCause) -> Option<oneshot::Receiver<TriggerResponse>> {
+        let mut s = self.lock();
+        if !s.active {
+            return None;
+        }
+        s.requested.get_or_insert(cause);
+        let (tx, rx) = oneshot::channel();
+        s.waiters.push(tx);
+        Some(rx)
     }
-    /// The run is over: clears the request and answers the waiting `~/stop` calls.
+    /// The run is over (its result is known): answers the waiting `~/stop` calls.
     pub fn finish(&self, message: &str) {
-        *Self::lock(&self.requested) = None;
-        for tx in Self::lock(&self.waiters).drain(..) {
+        let mut s = self.lock();
+        s.active = false;
+        s.requested = None;
+        for tx in s.waiters.drain(..) {
             let _ = tx.send(TriggerResponse {
                 success: true,
                 message: message.to_string(),
@@ -306,7 +329,8 @@ impl HopperNode {
                 self.log.info(&format!(
                     "~/hop goal {g:?}: cancel accepted, stopping at the next safe point"
                 ));
-                self.hop.stopper.request(StopCause::Cancel);
+                // Nobody waits for this one: the goal's result tells.
+                let _ = self.hop.stopper.request(StopCause::Cancel);
             }
         }
     }
@@ -322,23 +346,15 @@ impl HopperNode {
                         .into(),
                 };
             }
-            if !self.busy.load(Ordering::SeqCst) {
+            let Some(done) = self.hop.stopper.request(StopCause::Service) else {
                 return TriggerResponse {
                     success: true,
                     message: "nothing to stop: no jump is running".into(),
                 };
-            }
-            let (tx, rx) = oneshot::channel();
-            self.hop
-                .stopper
-                .waiters
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .push(tx);
-            self.hop.stopper.request(StopCause::Service);
+            };
             self.log
                 .info("~/stop: stopping the run at the next safe point");
-            rx.await.unwrap_or_else(|_| TriggerResponse {
+            done.await.unwrap_or_else(|_| TriggerResponse {
                 success: false,
                 message: "the jump loop has stopped".into(),
             })

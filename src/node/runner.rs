@@ -478,6 +478,7 @@ impl HopperNode {
     }
 
     async fn run_jump(&self, mut job: Job) {
+        self.hop.stopper.begin();
         let actuator = Arc::clone(&self.actuator);
         let settings = job.settings.clone();
         let request = job.request;
