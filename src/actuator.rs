@@ -558,6 +558,26 @@ mod tests {
     }
 
     #[test]
+    fn a_stop_cuts_the_papers_jump() {
+        let act = SimulatedActuator::default();
+        let s = Settings::default();
+        let req = JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap();
+        let full = act.jump(&s, &req).unwrap();
+        let stopped = act.stop(&s, &req, &full, 0.03).unwrap();
+        assert_eq!(stopped.hops.len(), 1);
+        let h = &stopped.hops[0];
+        assert_eq!(h.end_reason, "valve_cutoff");
+        assert!((h.separation_time - 0.03).abs() < 1e-9);
+        assert!(h.takeoff_velocity > 0.1 && h.takeoff_velocity < full.hops[0].takeoff_velocity);
+        // Until the stop the trace is the paper's jump's (the same engine and steps).
+        let k = stopped.trace.partition_point(|x| x.sample.time < 0.03);
+        for (a, b) in full.trace[..k].iter().zip(&stopped.trace[..k]) {
+            assert_eq!(a.sample.time, b.sample.time);
+            assert!((a.sample.velocity - b.sample.velocity).abs() < 1e-9);
+        }
+    }
+
+    #[test]
     fn until_hop_end_keeps_the_hop_in_progress() {
         let act = SimulatedActuator::default();
         let mut s = Settings::default();
