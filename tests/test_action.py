@@ -235,6 +235,30 @@ def test_goal_while_busy_is_rejected_with_the_reason(start_node):
         b.close()
 
 
+def test_a_result_nobody_asks_for_does_not_hold_the_node(start_node):
+    h = vertical(start_node)
+    a = Client(h)
+    try:
+        # A client that sends a goal and never asks for its result.
+        assert a.send(mode=HEIGHT, target=0.03, hops=1).accepted
+        h.wait_results(1, timeout=10)
+        time.sleep(0.2)
+        # The next goal is taken at once (the result hand-over waits aside, up to 10 s).
+        b = Client(h)
+        try:
+            t0 = time.monotonic()
+            assert b.send(mode=HEIGHT, target=0.03, hops=1).accepted
+            assert time.monotonic() - t0 < 2.0
+            assert b.result().status == GoalStatus.STATUS_SUCCEEDED
+        finally:
+            b.close()
+        # And the first client still gets its result when it asks (within the 10 s).
+        res = a.result()
+        assert res.status == GoalStatus.STATUS_SUCCEEDED and [x.jump_id for x in res.result.hops] == [1]
+    finally:
+        a.close()
+
+
 def test_nan_target_is_rejected_and_nothing_changes(start_node):
     h = vertical(start_node)
     log = rosout(h)

@@ -12,6 +12,7 @@
 //! flight and lands on the closed valve, and no further push starts. The goal ends
 //! CANCELED (cancel) or ABORTED (`~/stop`) with the hops done so far.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::Mutex;
 use std::time::Duration;
@@ -22,9 +23,11 @@ use ros2_client::action::{
 };
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
-    ActionTypeName, MessageTypeName, Publisher, QosProfile, Server, ServiceMapping, ServiceTypeName,
+    ActionTypeName, MessageTypeName, Publisher, QosProfile, RmwRequestId, Server, ServiceMapping,
+    ServiceTypeName,
 };
 use tokio::sync::{mpsc, oneshot};
+use tokio::time::Instant;
 
 use super::messages::*;
 use super::reply::ReaderWait;
@@ -172,6 +175,13 @@ pub(super) fn trigger_server(
     .map_err(|e| format!("cannot create {full}: {e}"))
 }
 
+/// How long an ended goal's result waits for its get_result request (and a request for
+/// its goal's end, for a goal that never ran here).
+pub const RESULT_KEEP: Duration = Duration::from_secs(60);
+
+/// A goal's end, for the result loop.
+type Finished = (ExecutingGoalHandle<HopGoal>, GoalEndStatus, HopOutcome);
+
 /// The endpoints of this module.
 pub struct HopEndpoints {
     pub(super) server: AsyncActionServer<HopGoal, HopOutcome, HopFeedback>,
@@ -181,6 +191,10 @@ pub struct HopEndpoints {
     pub(super) running: Mutex<Option<GoalId>>,
     pub(super) stopper: Stopper,
     pub(super) stats: Stats,
+    /// Ended goals, whose results the result loop hands over (so the next run need not
+    /// wait for a client's get_result request).
+    finished: mpsc::UnboundedSender<Finished>,
+    finished_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<Finished>>,
 }
 
 impl HopEndpoints {
@@ -214,7 +228,10 @@ impl HopEndpoints {
         let diagnostics = node
             .create_publisher(&t, None)
             .map_err(|e| err("/diagnostics", &e))?;
+        let (finished, finished_rx) = mpsc::unbounded_channel();
         Ok(HopEndpoints {
+            finished,
+            finished_rx: tokio::sync::Mutex::new(finished_rx),
             server: AsyncActionServer::new(server),
             stop,
             diagnostics,
@@ -393,30 +410,84 @@ impl HopperNode {
         }
     }
 
-    /// Sends a goal's result (waiting for the client's get_result request at most 10 s).
-    pub(super) async fn finish_goal(
+    /// Ends the running goal: its result goes to the result loop.
+    pub(super) fn finish_goal(
         &self,
         handle: ExecutingGoalHandle<HopGoal>,
         status: GoalEndStatus,
         outcome: HopOutcome,
     ) {
         *self.hop.running.lock().unwrap_or_else(|p| p.into_inner()) = None;
-        let id = handle.goal_id();
-        let sent = tokio::time::timeout(
-            Duration::from_secs(10),
-            self.hop
-                .server
-                .send_result_response(handle, status, outcome),
-        )
-        .await;
-        match sent {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => self
-                .log
-                .error(&format!("cannot send ~/hop goal {id:?}'s result: {e:?}")),
-            Err(_) => self.log.warn(&format!(
-                "~/hop goal {id:?}: no get_result request within 10 s; result dropped"
-            )),
+        if self.hop.finished.send((handle, status, outcome)).is_err() {
+            self.log.error("the ~/hop result loop has stopped");
+        }
+    }
+
+    /// Hands each ended goal's result over when its client has asked for it (rclpy and
+    /// the ros2 CLI ask right after acceptance): ended goals and requests are matched by
+    /// goal id, and either side waits at most [`RESULT_KEEP`] for the other.
+    pub(super) async fn result_loop(&self) {
+        let server = &self.hop.server;
+        let mut rx = self.hop.finished_rx.lock().await;
+        let mut ended: BTreeMap<GoalId, (Instant, Finished)> = BTreeMap::new();
+        let mut asked: BTreeMap<GoalId, (Instant, RmwRequestId)> = BTreeMap::new();
+        let mut prune = tokio::time::interval(Duration::from_secs(1));
+        loop {
+            let ready = tokio::select! {
+                f = rx.recv() => {
+                    let Some(f) = f else { return };
+                    let id = f.0.goal_id();
+                    match asked.remove(&id) {
+                        Some((_, req)) => Some((req, f)),
+                        None => {
+                            ended.insert(id, (Instant::now(), f));
+                            None
+                        }
+                    }
+                }
+                r = server.receive_result_request() => match r {
+                    Ok((req, id)) => match ended.remove(&id) {
+                        Some((_, f)) => Some((req, f)),
+                        None => {
+                            asked.insert(id, (Instant::now(), req));
+                            None
+                        }
+                    },
+                    Err(e) => {
+                        self.log.warn(&format!(
+                            "skipped a ~/hop get_result request that could not be read: {e}"
+                        ));
+                        None
+                    }
+                },
+                _ = prune.tick() => {
+                    let old = |t: &Instant| t.elapsed() < RESULT_KEEP;
+                    let expired: Vec<GoalId> =
+                        ended.iter().filter(|(_, (t, _))| !old(t)).map(|(id, _)| *id).collect();
+                    for id in expired {
+                        ended.remove(&id);
+                        self.log.warn(&format!(
+                            "~/hop goal {id:?}: nobody asked for its result within {} s; dropped",
+                            RESULT_KEEP.as_secs()
+                        ));
+                    }
+                    // Requests of goals that never ran here (rejected, unknown).
+                    asked.retain(|_, (t, _)| old(t));
+                    None
+                }
+            };
+            let Some((req, (handle, status, outcome))) = ready else {
+                continue;
+            };
+            let id = handle.goal_id();
+            let _ = self.gate.wait_for_client(&req).await;
+            if let Err(e) = server
+                .send_result_response_to(req, handle, status, outcome)
+                .await
+            {
+                self.log
+                    .error(&format!("cannot send ~/hop goal {id:?}'s result: {e:?}"));
+            }
         }
     }
 

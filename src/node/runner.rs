@@ -361,6 +361,7 @@ impl HopperNode {
             self.goal_loop(tx),
             self.cancel_loop(),
             self.stop_loop(),
+            self.result_loop(),
             self.diagnostics_loop(),
             self.jump_loop(rx),
             self.optimize_loop(),
@@ -499,8 +500,7 @@ impl HopperNode {
                         message: reason,
                         hops: Vec::new(),
                     };
-                    self.finish_goal(goal.handle, GoalEndStatus::Aborted, outcome)
-                        .await;
+                    self.finish_goal(goal.handle, GoalEndStatus::Aborted, outcome);
                 }
                 return;
             }
@@ -543,7 +543,7 @@ impl HopperNode {
                 message,
                 hops: published.results,
             };
-            self.finish_goal(goal.handle, status, outcome).await;
+            self.finish_goal(goal.handle, status, outcome);
         }
     }
 
