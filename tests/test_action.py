@@ -80,6 +80,12 @@ class Client:
         self.client.destroy()
         self.h.ros.remove_node(self.node)
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
 
 def rosout(h):
     r = Recorder(h.node, Log, "/rosout", LOG_QOS)
@@ -117,8 +123,7 @@ FIELDS = [
 
 def test_goal_feedback_and_result_equal_the_topic_path(start_node):
     h = vertical(start_node)
-    c = Client(h)
-    try:
+    with Client(h) as c:
         gh = c.send(mode=HEIGHT, target=0.03, hops=3)
         assert gh.accepted
         res = c.result()
@@ -150,14 +155,11 @@ def test_goal_feedback_and_result_equal_the_topic_path(start_node):
             for f in FIELDS:
                 assert getattr(a, f) == getattr(b, f), (f, getattr(a, f), getattr(b, f))
             assert a.jump_id == 1
-    finally:
-        c.close()
 
 
 def test_cancel_mid_flight_lands_safely(start_node):
     h = vertical(start_node)
-    c = Client(h)
-    try:
+    with Client(h) as c:
         assert c.send(mode=HEIGHT, target=0.03, hops=6).accepted
         # Cancel in hop 2's flight, before its apex (feedback tells where the leg is).
         wait_for(
@@ -202,21 +204,15 @@ def test_cancel_mid_flight_lands_safely(start_node):
         assert len(h.piston) == n
         # The topic path saw the same two hops, and the node takes a new goal at once.
         assert [x.hop for x in h.results.snapshot()] == [1, 2]
-        c2 = Client(h)
-        try:
+        with Client(h) as c2:
             assert c2.send(hops=1).accepted
             assert c2.result().status == GoalStatus.STATUS_SUCCEEDED
-        finally:
-            c2.close()
-    finally:
-        c.close()
 
 
 def test_goal_while_busy_is_rejected_with_the_reason(start_node):
     h = vertical(start_node)
     log = rosout(h)
-    a, b = Client(h), Client(h)
-    try:
+    with Client(h) as a, Client(h) as b:
         assert a.send(mode=HEIGHT, target=0.03, hops=5).accepted
         wait_for(lambda: len(a.feedback) > 0, 10, "feedback of the first goal")
         gb = b.send(hops=3)
@@ -230,40 +226,30 @@ def test_goal_while_busy_is_rejected_with_the_reason(start_node):
         # The first goal is not disturbed.
         a.cancel()
         assert a.result().status == GoalStatus.STATUS_CANCELED
-    finally:
-        a.close()
-        b.close()
 
 
 def test_a_result_nobody_asks_for_does_not_hold_the_node(start_node):
     h = vertical(start_node)
-    a = Client(h)
-    try:
+    with Client(h) as a:
         # A client that sends a goal and never asks for its result.
         assert a.send(mode=HEIGHT, target=0.03, hops=1).accepted
         h.wait_results(1, timeout=10)
         time.sleep(0.2)
-        # The next goal is taken at once (the result hand-over waits aside, up to 10 s).
-        b = Client(h)
-        try:
+        # The next goal is taken at once (the result waits aside for its request, 60 s).
+        with Client(h) as b:
             t0 = time.monotonic()
             assert b.send(mode=HEIGHT, target=0.03, hops=1).accepted
             assert time.monotonic() - t0 < 2.0
             assert b.result().status == GoalStatus.STATUS_SUCCEEDED
-        finally:
-            b.close()
-        # And the first client still gets its result when it asks (within the 10 s).
+        # And the first client still gets its result when it asks.
         res = a.result()
         assert res.status == GoalStatus.STATUS_SUCCEEDED and [x.jump_id for x in res.result.hops] == [1]
-    finally:
-        a.close()
 
 
 def test_nan_target_is_rejected_and_nothing_changes(start_node):
     h = vertical(start_node)
     log = rosout(h)
-    c = Client(h)
-    try:
+    with Client(h) as c:
         assert not c.send(mode=JumpCommand.MODE_TARGET_VELOCITY, target=math.nan).accepted
         wait_for(lambda: lines(log, "target must be a finite number"), 5, "the reason on /rosout")
         time.sleep(0.3)
@@ -273,8 +259,6 @@ def test_nan_target_is_rejected_and_nothing_changes(start_node):
         res = c.result()
         assert res.status == GoalStatus.STATUS_SUCCEEDED
         assert [x.jump_id for x in res.result.hops] == [1]
-    finally:
-        c.close()
 
 
 def test_stop_aborts_a_100_hop_topic_command(start_node):
