@@ -296,8 +296,8 @@ def test_refusals_leave_the_node_running(start_node):
     h.send()
     results = h.wait_results(2, timeout=15)
     refused, done = results[0], results[1]
-    assert not refused.success and refused.jump_id == 0 and "running" in refused.message
-    assert done.success and done.jump_id == 1
+    assert not refused.success and refused.jump_id == 0 and "running" in refused.message, refused.message
+    assert done.success and done.jump_id == 1, (done.message, refused.message, h.output()[-3000:])
     wait_for(lambda: len(h.pressures) >= done.sample_count, 5, "the first jump's samples")
     assert len(h.pressures) == done.sample_count  # the refusal did not disturb it
 
