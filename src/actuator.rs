@@ -232,11 +232,6 @@ impl Actuator for SimulatedActuator {
         t_stop: f64,
     ) -> Result<JumpRun, String> {
         let mut params = settings.actuator;
-        if params.needs_compressible_model() {
-            // The compressible leg's controller shoots each hop's cutoff: stop at the
-            // bottom of the current hop's landing instead.
-            return Ok(run.until_hop_end(t_stop));
-        }
         if request.auto_precharge {
             // The precharge the command ran with (the optimiser's, in every report).
             if let Some(h) = run.hops.first() {
@@ -488,8 +483,12 @@ mod tests {
 
     /// A 3-hop vertical command stopped at `t`.
     fn stopped_at(frac: impl Fn(&JumpRun) -> f64) -> (JumpRun, JumpRun) {
+        stopped_with(Settings::default(), frac)
+    }
+
+    /// [`stopped_at`] with the settings `s` (vertical leg).
+    fn stopped_with(mut s: Settings, frac: impl Fn(&JumpRun) -> f64) -> (JumpRun, JumpRun) {
         let act = SimulatedActuator::default();
-        let mut s = Settings::default();
         s.leg.orientation = Orientation::Vertical;
         let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
         let full = act.jump(&s, &req).unwrap();
@@ -575,6 +574,64 @@ mod tests {
             assert_eq!(a.sample.time, b.sample.time);
             assert!((a.sample.velocity - b.sample.velocity).abs() < 1e-9);
         }
+    }
+
+    /// Compressible oil and the 150 Hz spool.
+    fn compressible() -> Settings {
+        let mut s = Settings::default();
+        s.actuator.fidelity = crate::fidelity::FidelityParams::compressible();
+        s.actuator.fidelity.spool.enabled = true;
+        s
+    }
+
+    #[test]
+    fn a_stop_on_the_compressible_leg_lands_on_the_closed_valve() {
+        // Mid-flight of hop 2.
+        let (full, stopped) = stopped_with(compressible(), |r| {
+            let h = &r.hops[1];
+            h.separation_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.separation_time)
+        });
+        assert_eq!(stopped.hops.len(), 2);
+        for (a, b) in full.hops.iter().zip(&stopped.hops).take(2) {
+            // Until the stop: the same run (same engine, same controller, same steps).
+            assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+            assert!((a.separation_time - b.separation_time).abs() < 1e-9);
+        }
+        assert!((full.hops[1].apex_height - 0.03).abs() < 1e-3);
+        let h = &stopped.hops[1];
+        assert!(h.landing_energy_recovered > 0.0, "{h:?}");
+        let end = stopped.trace.last().unwrap();
+        assert_eq!(end.phase, Phase::Landing);
+        assert_eq!(end.sample.velocity, 0.0);
+        // The spool has closed behind the command (150 Hz: within a few ms).
+        assert!(
+            end.sample.valve_opening.abs() < 1e-3,
+            "{}",
+            end.sample.valve_opening
+        );
+        assert!(end.sample.time < full.trace.last().unwrap().sample.time);
+        // The landing on the closed valve stays below the supply pressure.
+        assert!(h.peak_gas_pressure < s_supply(), "{}", h.peak_gas_pressure);
+
+        // 10 ms into hop 2's push: the cutoff comes at once, the body flies off slower.
+        let (full, stopped) = stopped_with(compressible(), |r| {
+            r.trace[r.hops[1].samples.start].sample.time + 0.01
+        });
+        assert_eq!(stopped.hops.len(), 2);
+        let h = &stopped.hops[1];
+        let t_stop = full.trace[full.hops[1].samples.start].sample.time + 0.01;
+        assert_eq!(h.end_reason, "valve_cutoff");
+        assert!(
+            h.separation_time >= t_stop,
+            "{} {t_stop}",
+            h.separation_time
+        );
+        assert!(h.takeoff_velocity < full.hops[1].takeoff_velocity);
+        assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
+    }
+
+    fn s_supply() -> f64 {
+        Settings::default().actuator.supply_pressure
     }
 
     #[test]

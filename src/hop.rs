@@ -207,8 +207,9 @@ fn hop_run(
     HopRun::from_reports(&rec.reports, rec.samples, end, 0.0, sim.time())
 }
 
-/// [`simulate_hops`] (paper fidelity) stopped safely at `t_stop` (s): the run as it went
-/// until then, and from there the leg's safe stop ([`PaperLeg::stop`]: the valve closes,
+/// [`simulate_hops`] stopped safely at `t_stop` (s): the run as it went
+/// until then, and from there the leg's safe stop ([`PaperLeg::stop`], on the compressible
+/// model [`crate::sim::compressible::CompressibleLeg::stop`]: the valve closes,
 /// a vertical leg finishes its flight and lands on the closed valve, no further push).
 /// The hops are those completed, the last one cut at `t_stop` if it was pushing. A
 /// `t_stop` after the run's end gives the whole run.
@@ -220,15 +221,21 @@ pub fn stop_hops(
     opts: &SimOptions,
     t_stop: f64,
 ) -> Result<HopRun, SimError> {
-    if params.needs_compressible_model() {
-        return Err(SimError::InvalidOptions(
-            "a safe stop is simulated at paper fidelity only".into(),
-        ));
-    }
     if !(t_stop.is_finite() && t_stop >= 0.0) {
         return Err(SimError::InvalidOptions(format!(
             "stop time must be a finite number >= 0 s, got {t_stop}"
         )));
+    }
+    if params.needs_compressible_model() {
+        params
+            .check_physical()
+            .map_err(SimError::InvalidParameters)?;
+        params
+            .fidelity
+            .check()
+            .map_err(SimError::InvalidParameters)?;
+        cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
+        return crate::hop_compressible::stop_hops(params, leg, target, hops.max(1), opts, t_stop);
     }
     params
         .check_physical()
@@ -237,23 +244,46 @@ pub fn stop_hops(
     let mut sim = paper_sim(params, leg, v_cut, hops.max(1), opts)?;
     let mut rec = Record::default();
     if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
-        let status = sim.intervene(&mut rec, |m, t, y, ctx, peaks, reports| {
+        finish_stop(&mut sim, &mut rec, opts, |m, t, y, ctx, peaks, reports| {
             m.stop(t, y, ctx, peaks, reports)
-        });
-        // One flight and landing at most are left.
-        let t_limit = t_stop + opts.max_time;
-        if status != Status::Ended && sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
-            return Err(SimError::Timeout(t_limit));
-        }
-        // The state the stop ends in (at rest), after the last grid sample.
-        if opts.sample_rate.is_some()
-            && rec
-                .samples
-                .last()
-                .is_some_and(|s| s.sample.time < sim.time())
-        {
-            rec.samples.push(sim.sample_now());
-        }
+        })?;
     }
     Ok(hop_run(&sim, rec))
+}
+
+/// The safe stop `stop` applied to `sim` now, then the run to its end (one cutoff,
+/// flight and landing at most: within `opts.max_time`), and the state it ends in (at
+/// rest) added to the trace after the last grid sample.
+pub(crate) fn finish_stop<M, S, const N: usize, const K: usize>(
+    sim: &mut Simulation<M, S, N, K>,
+    rec: &mut Record<M, N, K>,
+    opts: &SimOptions,
+    stop: impl FnOnce(
+        &M,
+        f64,
+        &mut nalgebra::SVector<f64, N>,
+        &mut M::Ctx,
+        &crate::sim::Peaks,
+        &mut Vec<M::Report>,
+    ) -> crate::sim::Transition,
+) -> Result<(), SimError>
+where
+    M: crate::sim::HybridModel<N, K, Sample = HopSample> + Clone,
+    S: crate::integrator::StepControl<N>
+        + for<'a> crate::integrator::Stepper<N, crate::sim::Frozen<'a, M, N, K>>,
+{
+    let t_end = sim.time() + opts.max_time;
+    let status = sim.intervene(rec, stop);
+    if status != Status::Ended && sim.advance(t_end, rec, |_| false)? != Status::Ended {
+        return Err(SimError::Timeout(t_end));
+    }
+    if opts.sample_rate.is_some()
+        && rec
+            .samples
+            .last()
+            .is_some_and(|s| s.sample.time < sim.time())
+    {
+        rec.samples.push(sim.sample_now());
+    }
+    Ok(())
 }

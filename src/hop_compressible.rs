@@ -300,6 +300,20 @@ pub(crate) fn simulate_hops(
     hops: u32,
     opts: &SimOptions,
 ) -> Result<HopRun, SimError> {
+    stop_hops(params, leg, target, hops, opts, f64::INFINITY)
+}
+
+/// [`crate::hop::stop_hops`] on the compressible model: the run until `t_stop` (s), then
+/// [`CompressibleLeg::stop`] (the valve closes and stays closed, a vertical leg lands on
+/// it, no further push). An infinite `t_stop` is the whole run.
+pub(crate) fn stop_hops(
+    params: &ActuatorParams,
+    leg: &LegParams,
+    target: Target,
+    hops: u32,
+    opts: &SimOptions,
+    t_stop: f64,
+) -> Result<HopRun, SimError> {
     let model = CompressibleLeg::new(params, leg, hops, opts.valve_opening)?;
     let stall = model.stall_margin();
     if stall <= 0.0 {
@@ -315,7 +329,14 @@ pub(crate) fn simulate_hops(
         // Each push's cutoff from its own start state: the controller as an input source.
         let v_cut = cutoff_for(&sim, target, opts, t_limit, &mut hint, &mut slope)?;
         sim.edit(|_, _, ctx| ctx.v_cut = v_cut);
-        match sim.advance(t_limit, &mut rec, |r| matches!(r, Report::HopDone(_)))? {
+        let until = t_stop.min(t_limit);
+        match sim.advance(until, &mut rec, |r| matches!(r, Report::HopDone(_)))? {
+            Status::Reached if until < t_limit => {
+                crate::hop::finish_stop(&mut sim, &mut rec, opts, |m, _, y, ctx, _, _| {
+                    m.stop(y, ctx)
+                })?;
+                break;
+            }
             Status::Reached => return Err(SimError::Timeout(t_limit)),
             Status::Stopped => continue,
             Status::Ended => break,

@@ -179,6 +179,9 @@ pub struct Ctx {
     pub supply_at_push: f64,
     pub gas_at_touchdown: f64,
     pub hops_done: u32,
+    /// A safe stop was asked for ([`CompressibleLeg::stop`]): the valve stays closed, no
+    /// further push.
+    pub stopping: bool,
 }
 
 /// The compressible leg: the actuator, the leg's bodies and controller, the scenario.
@@ -467,6 +470,7 @@ impl CompressibleLeg {
             supply_at_push: 0.0,
             gas_at_touchdown: 0.0,
             hops_done: 0,
+            stopping: false,
         };
         let f = self.leg_outputs(&y, &ctx).net_push;
         if f - self.m * self.g <= 0.0 {
@@ -584,9 +588,37 @@ impl CompressibleLeg {
             return Transition::End;
         }
         ctx.phase = Phase::Flight;
-        ctx.cmd = Command::Position(self.landing_extension.min(y[X]));
+        ctx.cmd = if ctx.stopping {
+            Command::Hold(0.0)
+        } else {
+            Command::Position(self.landing_extension.min(y[X]))
+        };
         reports.push(Report::Takeoff(ctx.hop));
         Transition::Continue
+    }
+
+    /// The safe stop at (t, y), as [`super::paper::PaperLeg::stop`] on this model: the
+    /// valve closes (through the spool when it is on) and stays closed. In a push the
+    /// controller's cutoff happens now, and the body lifts off or comes to rest on the
+    /// oil as after any cutoff; a vertical leg then flies, lands on the closed valve (the
+    /// gas takes the landing) and the run ends at the landing's bottom, with no further
+    /// push. In stance not rising (at rest before a push) the run ends at once.
+    pub fn stop(&self, y: &St, ctx: &mut Ctx) -> Transition {
+        ctx.stopping = true;
+        ctx.external = None;
+        match ctx.phase {
+            Phase::Stance if y[V] <= 0.0 => {
+                ctx.cmd = Command::Hold(0.0);
+                Transition::End
+            }
+            Phase::Stance | Phase::Flight => {
+                ctx.cut_done = true;
+                ctx.cmd = Command::Hold(0.0);
+                Transition::Continue
+            }
+            // Already on the closed valve (or, without accumulator, landing through it).
+            Phase::Landing => Transition::Continue,
+        }
     }
 
     /// The accumulator starts holding oil or gives back the last of it.
@@ -833,7 +865,7 @@ impl HybridModel<N, K> for CompressibleLeg {
                     Some(self.gas_energy(y, ctx.mode) - ctx.gas_at_touchdown);
                 ctx.hop.landing_bottom_extension = Some(y[X]);
                 self.finish_hop(y, ctx, peaks, reports);
-                if ctx.hops_done >= self.hops {
+                if ctx.hops_done >= self.hops || ctx.stopping {
                     return Ok(End);
                 }
                 ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
