@@ -52,11 +52,22 @@ def node_unicast_ports(pid):
     return sorted(p for p in ports if (p - 7400) % 250 not in (0, 1))
 
 
+def domain_ports(domain_id):
+    """The UDP ports RTPS uses on ROS domain `domain_id` (7400 + 250 d, the next 250):
+    its multicast ports and every participant's unicast ones."""
+    base = 7400 + 250 * domain_id
+    return range(base, base + 250)
+
+
 class Capture:
     """Collects RTPS payloads of UDP datagrams seen on `lo` (both directions) while
-    running, for seeds."""
+    running, for seeds: only those to or from a port of `domain_id`. Others on the
+    machine (another test run, a soak) must not become seeds: a mutated copy of their
+    discovery announcements would make the node under test find them and publish to
+    them across domains."""
 
-    def __init__(self, limit=2000):
+    def __init__(self, domain_id, limit=2000):
+        self.ports = domain_ports(domain_id)
         self.limit = limit
         self.payloads = []
         self.error = None
@@ -86,6 +97,9 @@ class Capture:
             if ip[9] != 17:  # UDP
                 continue
             udp = ip[ihl:]
+            sport, dport = struct.unpack("!HH", udp[:4])
+            if sport not in self.ports and dport not in self.ports:
+                continue
             payload = udp[8:]
             if payload[:4] == b"RTPS":
                 self.payloads.append(bytes(payload))
@@ -232,7 +246,7 @@ def run(datagrams=100_000, seconds=120.0, rng_seed=12, rate=5000.0, log=print):
     import conftest
 
     ros = conftest.Ros(single_threaded=True)
-    cap = Capture()
+    cap = Capture(conftest.DOMAIN_ID)
     h = conftest.HopperNode(ros, ["-p", "real_time_factor:=0.0"])
     out = {}
     try:
