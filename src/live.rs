@@ -94,6 +94,7 @@ impl LiveLeg<{ paper::N }, { paper::K }> for PaperLeg {
         ctx.supply_at_push = y[paper::idx::ES];
         ctx.leg_locked = false;
         ctx.apex_seen = false;
+        ctx.cut_done = false;
     }
 }
 

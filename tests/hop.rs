@@ -334,3 +334,52 @@ fn tank_pressure_is_booked_in_every_valve_direction() {
     // Oil returned to a pressurised tank is work the supply paid for: 29.0 J here.
     assert!(e.tank > 20.0 && e.tank < 40.0, "tank energy {}", e.tank);
 }
+
+/// 100 target-height hops: each push adds oil that the held leg keeps, so the leg creeps
+/// out hop by hop until, near hop 31 (30 mm), it takes off longer than its landing
+/// extension and the controller reverses the valve to retract it. A charged accumulator
+/// then still out-feeds the reversed valve: the leg keeps pushing on the ground until
+/// its push is spent, and only then does the body leave. This run used to end with "the
+/// integrator could not make progress" at t = 6.06 s (30 mm; 11.77 s at 20 mm): the
+/// foot went into the ground at the cutoff and the landing that followed never ended.
+#[test]
+fn a_hundred_target_hops_keep_the_foot_above_the_ground() {
+    let p = ActuatorParams::default();
+    let o = opts().with_rate(10_000.0);
+    for h in [0.02, 0.03] {
+        let run = simulate_hops(&p, &vertical(), Target::Height(h), 100, &o).unwrap();
+        assert_eq!(run.hops.len(), 100);
+        let v_cut = (2.0 * vertical().gravity * h).sqrt();
+        let mut lowest = f64::INFINITY;
+        for hop in &run.hops {
+            // At most the cutoff velocity: pushing on with the valve reversed slows the
+            // body (0.7466 m/s in hop 31 at 30 mm against 0.7671), it never adds speed.
+            assert!(hop.takeoff_velocity <= v_cut * (1.0 + 1e-9), "{hop:?}");
+            assert!(hop.apex_height <= h * (1.0 + 1e-6), "{hop:?}");
+            lowest = lowest.min(hop.apex_height / h);
+        }
+        // The shortfall of those hops (measured: 0.897 of the target at 20 mm, 0.947 at
+        // 30 mm); the first 30 reach it.
+        assert!(lowest > 0.85, "{lowest}");
+        assert!(run.hops[..30]
+            .iter()
+            .all(|x| (x.apex_height - h).abs() < 1e-6 * h));
+        let stroke = p.cylinder.stroke;
+        for s in &run.trace {
+            assert!(s.sample.position <= stroke, "{s:?}");
+            if s.phase == Phase::Flight {
+                assert!(
+                    s.height - s.sample.position > -1e-9,
+                    "foot below the ground: {s:?}"
+                );
+            }
+        }
+        let e = &run.energy;
+        assert!(
+            e.residual.abs() < 1e-8 * e.supply,
+            "{} of {}",
+            e.residual,
+            e.supply
+        );
+    }
+}

@@ -176,7 +176,9 @@ def test_lockstep_full_open_on_the_compressible_model(start_node):
 
 
 def test_free_running_full_open_within_the_hold(start_node):
-    h = start_node(*EXTERNAL)
+    # The watchdog is not under test here: a 50 ms stall of the rclpy callback on a busy
+    # machine would close the valve mid-push.
+    h = start_node(*EXTERNAL, "-p", "control.command_timeout:=1.0")
     Loop(h, paper_jump())
     live = live_results(h)[0]
     paper = sim_jump()

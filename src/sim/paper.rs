@@ -86,6 +86,8 @@ pub struct Ctx {
     /// Flight: the leg has reached its landing extension and is held there.
     pub leg_locked: bool,
     pub apex_seen: bool,
+    /// Flight: the foot has been above the ground (arms touchdown; see `after_step`).
+    pub foot_clear: bool,
     /// The hop in progress.
     pub hop: HopResult,
     pub supply_at_push: f64,
@@ -93,6 +95,9 @@ pub struct Ctx {
     pub hops_done: u32,
     /// A safe stop was asked for ([`PaperLeg::stop`]): no further push.
     pub stopping: bool,
+    /// Stance: the controller has cut this push off, but the leg still pushes (see
+    /// `takeoff`): the valve is already reversed, the cutoff event disarmed.
+    pub cut_done: bool,
 }
 
 impl Ctx {
@@ -165,11 +170,13 @@ impl PaperLeg {
             v_cut,
             leg_locked: false,
             apex_seen: false,
+            foot_clear: false,
             hop: HopResult::starting(1, 0.0),
             supply_at_push: 0.0,
             gas_at_touchdown: 0.0,
             hops_done: 0,
             stopping: false,
+            cut_done: false,
         };
         let push = self.hydraulics(&y, 0.0, mode, u).net_push - self.sys.load.mass * self.g;
         (y, ctx, push)
@@ -280,6 +287,30 @@ impl PaperLeg {
         peaks: &Peaks,
         reports: &mut Vec<Report>,
     ) -> Transition {
+        // Once: after the push is spent (the separation event) the body leaves.
+        if self.vertical && reason == EndReason::ValveCutoff && !ctx.cut_done && !ctx.stopping {
+            // The controller reverses the valve to retract the leg (or closes it, which
+            // locks the massless leg where it is). Reversed, a charged accumulator can
+            // still feed chamber A faster than the valve drains it: the free piston would
+            // then extend faster than the body rises, i.e. the foot still pushes on the
+            // ground. The push goes on with the reversed valve until the leg's push is
+            // spent (the separation event), and the body leaves then, faster than the
+            // controller's cutoff asked for. Without this the foot went into the ground
+            // at once, and the "landing" that followed with the body still rising never
+            // found its bottom (hop 31 of `hopper_sim hop --hops 100 --height 30mm`).
+            let u = if self.leg.landing_extension - y[X] >= -1e-12 {
+                0.0
+            } else {
+                -self.leg.reposition_opening
+            };
+            let mode = self.mode_for(y, y[V], u);
+            if u != 0.0 && self.hydraulics(y, y[V], mode, u).net_push > 0.0 {
+                ctx.u = u;
+                ctx.mode = mode;
+                ctx.cut_done = true;
+                return Transition::Continue;
+            }
+        }
         let cur = &mut ctx.hop;
         cur.takeoff_time = t;
         cur.takeoff_velocity = y[V];
@@ -291,6 +322,7 @@ impl PaperLeg {
         cur.apex_time = t;
         y[VB] = y[V];
         ctx.phase = Phase::Flight;
+        ctx.foot_clear = false;
         if !self.vertical {
             ctx.hop.supply_energy = y[ES] - ctx.supply_at_push;
             ctx.hop.book_peaks(peaks);
@@ -421,6 +453,17 @@ impl HybridModel<N, K> for PaperLeg {
     }
 
     #[inline]
+    /// Arms touchdown once the foot is clear of the ground (1 um). At takeoff z - x is 0
+    /// up to rounding, and the driver compares it with the stance's unarmed value: armed
+    /// at once, a rounding <= 0 fired it at the takeoff instant.
+    fn after_step(&self, y: &State, _lo: &LegOutputs, ctx: &mut Ctx) -> bool {
+        if ctx.phase == Phase::Flight && !ctx.foot_clear && y[Z] - y[X] > 1e-6 {
+            ctx.foot_clear = true;
+            return true;
+        }
+        false
+    }
+
     fn events(&self, y: &State, lo: &LegOutputs, ctx: &Ctx) -> [f64; K] {
         let acc = self.acc_event(y, lo.v, ctx.mode, ctx.opening());
         let mut g = [1.0; K];
@@ -429,7 +472,7 @@ impl HybridModel<N, K> for PaperLeg {
             Phase::Stance => {
                 g[0] = self.sys.cylinder.stroke - y[X];
                 g[3] = lo.o.net_push;
-                if let Some(vc) = ctx.v_cut {
+                if let (Some(vc), false) = (ctx.v_cut, ctx.cut_done) {
                     g[7] = vc - y[V];
                 }
             }
@@ -437,7 +480,9 @@ impl HybridModel<N, K> for PaperLeg {
                 if !ctx.leg_locked {
                     g[1] = y[X] - self.leg.landing_extension;
                 }
-                g[4] = y[Z] - y[X];
+                if ctx.foot_clear {
+                    g[4] = y[Z] - y[X];
+                }
                 if !ctx.apex_seen {
                     g[8] = y[VB];
                 }
@@ -497,7 +542,12 @@ impl HybridModel<N, K> for PaperLeg {
                 self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
             }
             (Phase::Stance, Event::Separation) => {
-                self.takeoff(y, ctx, t, EndReason::Separation, peaks, reports)
+                let reason = if ctx.cut_done {
+                    EndReason::ValveCutoff
+                } else {
+                    EndReason::Separation
+                };
+                self.takeoff(y, ctx, t, reason, peaks, reports)
             }
             (Phase::Stance, Event::ValveCutoff) => {
                 self.takeoff(y, ctx, t, EndReason::ValveCutoff, peaks, reports)
@@ -572,6 +622,7 @@ impl HybridModel<N, K> for PaperLeg {
                 ctx.mode = self.mode_for(y, 0.0, ctx.opening());
                 ctx.leg_locked = false;
                 ctx.apex_seen = false;
+                ctx.cut_done = false;
                 Self::restart_push_peaks(peaks);
                 peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
                 let push = self.hydraulics(y, 0.0, ctx.mode, ctx.opening()).net_push;
