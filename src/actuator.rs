@@ -11,6 +11,7 @@ use crate::hop::{
 };
 use crate::jump::{simulate_with_baseline, JumpReport, SimOptions};
 use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
+use crate::sim::SimError;
 
 /// Jump modes of `JumpCommand.mode`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -156,11 +157,44 @@ pub struct JumpRun {
     pub hops: Vec<HopReport>,
 }
 
+/// Why an actuator did not run a command: the caller answers a refusal differently from
+/// a failure (the node refuses the one with a warning and reports the other as an error).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ActuatorError {
+    /// The command cannot run as given (a target above the reachable maximum names the
+    /// maximum; auto_precharge without an accumulator).
+    #[error("{0}")]
+    Refused(String),
+    /// The optimiser behind auto_precharge failed.
+    #[error("auto_precharge: {0}")]
+    AutoPrecharge(SimError),
+    /// The simulation of an admissible command failed (a timeout, a step failure).
+    #[error(transparent)]
+    Simulation(SimError),
+    /// Any other actuator's own failure (hardware, a lost connection, a task that died).
+    #[error("{0}")]
+    Failed(String),
+}
+
+impl ActuatorError {
+    /// A simulation's error as the actuator's: bad settings or options, and a load the
+    /// actuator cannot move, are refusals of the command; a timeout or a step failure is
+    /// a failure of its run.
+    fn of_simulation(e: SimError) -> Self {
+        match e {
+            SimError::InvalidParameters(_)
+            | SimError::InvalidOptions(_)
+            | SimError::NoMotion(_) => ActuatorError::Refused(e.to_string()),
+            SimError::Timeout(_) | SimError::StepFailure { .. } => ActuatorError::Simulation(e),
+        }
+    }
+}
+
 /// Something that can jump.
 pub trait Actuator: Send + Sync {
     /// Runs a command with `settings` and returns its sampled trace and results, or why it
-    /// cannot run (a target above the reachable maximum names the maximum).
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, String>;
+    /// cannot run.
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, ActuatorError>;
 
     /// The run of `request` (which [`Actuator::jump`] gave as `run`) stopped safely at
     /// `t_stop` (s since its start): the trace from the start and the hops completed,
@@ -172,7 +206,7 @@ pub trait Actuator: Send + Sync {
         _request: &JumpRequest,
         run: &JumpRun,
         t_stop: f64,
-    ) -> Result<JumpRun, String> {
+    ) -> Result<JumpRun, ActuatorError> {
         Ok(run.until_hop_end(t_stop))
     }
 }
@@ -184,7 +218,7 @@ pub struct SimulatedActuator {
 }
 
 impl Actuator for SimulatedActuator {
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, String> {
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, ActuatorError> {
         let opts = SimOptions {
             sample_rate: Some(request.sample_rate),
             ..self.options
@@ -194,7 +228,9 @@ impl Actuator for SimulatedActuator {
         let target = request.target();
         if request.auto_precharge {
             if !params.accumulator.enabled {
-                return Err("auto_precharge needs accumulator.enabled = true".into());
+                return Err(ActuatorError::Refused(
+                    "auto_precharge needs accumulator.enabled = true".into(),
+                ));
             }
             let best = optimal_precharge_for_motion(
                 &params,
@@ -203,7 +239,7 @@ impl Actuator for SimulatedActuator {
                 &opts,
                 &OptimizeOptions::default(),
             )
-            .map_err(|e| format!("auto_precharge: {e}"))?;
+            .map_err(ActuatorError::AutoPrecharge)?;
             params.accumulator.precharge_pressure = best.precharge;
         }
         let paper_jump = request.mode == JumpMode::MaxEffort
@@ -211,12 +247,12 @@ impl Actuator for SimulatedActuator {
             && leg.orientation == Orientation::Horizontal;
         if paper_jump {
             // The paper's jump, at whatever fidelity the settings ask for.
-            let r = simulate_with_baseline(&params, &opts).map_err(|e| e.to_string())?;
+            let r = simulate_with_baseline(&params, &opts).map_err(ActuatorError::of_simulation)?;
             return Ok(run_of_jump(r));
         }
-        check_target(&params, &leg, target, &opts)?;
-        let run =
-            simulate_hops(&params, &leg, target, request.hops, &opts).map_err(|e| e.to_string())?;
+        check_target(&params, &leg, target, &opts).map_err(ActuatorError::Refused)?;
+        let run = simulate_hops(&params, &leg, target, request.hops, &opts)
+            .map_err(ActuatorError::of_simulation)?;
         let baseline = baseline_energy(&params, &leg, &opts);
         Ok(JumpRun {
             hops: reports_of(&run, baseline, &params),
@@ -230,7 +266,7 @@ impl Actuator for SimulatedActuator {
         request: &JumpRequest,
         run: &JumpRun,
         t_stop: f64,
-    ) -> Result<JumpRun, String> {
+    ) -> Result<JumpRun, ActuatorError> {
         let mut params = settings.actuator;
         if request.auto_precharge {
             // The precharge the command ran with (the optimiser's, in every report).
@@ -250,7 +286,7 @@ impl Actuator for SimulatedActuator {
             &opts,
             t_stop,
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(ActuatorError::of_simulation)?;
         let baseline = baseline_energy(&params, &settings.leg, &opts);
         Ok(JumpRun {
             hops: reports_of(&stopped, baseline, &params),
@@ -456,7 +492,45 @@ mod tests {
         let err = act
             .jump(&s, &JumpRequest::new(1, 3.0, 1, false, 1000.0).unwrap())
             .unwrap_err();
-        assert!(err.contains("reachable maximum"), "{err}");
+        // A refusal, not a failure: the node answers it with a warning.
+        assert!(
+            matches!(&err, ActuatorError::Refused(m) if m.contains("reachable maximum")),
+            "{err:?}"
+        );
+        // auto_precharge without an accumulator is refused too, and so is a load the
+        // actuator cannot lift (2 t on the vertical leg); a run that times out failed.
+        let mut no_acc = s.clone();
+        no_acc.actuator.accumulator.enabled = false;
+        let err = act
+            .jump(&no_acc, &JumpRequest::new(0, 0.0, 1, true, 1000.0).unwrap())
+            .unwrap_err();
+        assert!(matches!(err, ActuatorError::Refused(_)), "{err:?}");
+        let mut heavy = s.clone();
+        heavy.leg.orientation = Orientation::Vertical;
+        heavy.actuator.load.mass = 2000.0;
+        let err = act
+            .jump(&heavy, &JumpRequest::new(0, 0.0, 2, false, 1000.0).unwrap())
+            .unwrap_err();
+        assert!(
+            matches!(&err, ActuatorError::Refused(m) if m.contains("cannot move the load")),
+            "{err:?}"
+        );
+        let short = SimulatedActuator {
+            options: SimOptions {
+                max_time: 0.01,
+                ..SimOptions::default()
+            },
+        };
+        let err = short
+            .jump(
+                &Settings::default(),
+                &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap(),
+            )
+            .unwrap_err();
+        assert!(
+            matches!(err, ActuatorError::Simulation(SimError::Timeout(_))),
+            "{err:?}"
+        );
         // Three hops of the vertical leg, each with its own report and samples.
         s.leg.orientation = Orientation::Vertical;
         let r = act

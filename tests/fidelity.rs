@@ -595,7 +595,7 @@ fn target_velocity_with_compressibility_and_spool() {
             &JumpRequest::new(1, max * 1.1, 1, false, 1000.0).unwrap(),
         )
         .unwrap_err();
-    assert!(err.contains("reachable maximum"), "{err}");
+    assert!(err.to_string().contains("reachable maximum"), "{err}");
     // Heights and hops run at this fidelity too (tests/hop_fidelity.rs checks them).
     s.leg.orientation = hopper_actuator::hop::Orientation::Vertical;
     let run = act

@@ -108,7 +108,9 @@ pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<Com
         c.auto_precharge,
         c.rate.unwrap_or(SPARSE_RATE),
     )?;
-    let run = SimulatedActuator { options: *opts }.jump(s, &request)?;
+    let run = SimulatedActuator { options: *opts }
+        .jump(s, &request)
+        .map_err(|e| e.to_string())?;
     if run.hops.is_empty() {
         return Err("the jump produced no result".into());
     }

@@ -27,7 +27,9 @@ use super::recording::{Note, RecordConfig, Recorder, TopicNames};
 use super::reply::{ReaderWait, ReplyGate};
 use super::robot::RobotTopics;
 use super::ros_args::{domain_id_from_env, NameKind, NodeIdentity, RosArgs, Severity};
-use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
+use crate::actuator::{
+    Actuator, ActuatorError, HopReport, JumpRequest, JumpRun, SimulatedActuator,
+};
 use crate::config::{spec, ParamValue, Settings};
 use crate::hop::HopSample;
 use crate::jump::SimOptions;
@@ -494,12 +496,24 @@ impl HopperNode {
         let request = job.request;
         let outcome = tokio::task::spawn_blocking(move || actuator.jump(&settings, &request))
             .await
-            .unwrap_or_else(|e| Err(format!("the simulation task failed: {e}")));
+            .unwrap_or_else(|e| {
+                Err(ActuatorError::Failed(format!(
+                    "the simulation task failed: {e}"
+                )))
+            });
         let run = match outcome {
             Ok(r) => r,
-            Err(reason) => {
-                let reason = format!("the jump cannot be run: {reason}");
-                self.refuse(reason.clone()).await;
+            Err(e) => {
+                let reason = format!("the jump cannot be run: {e}");
+                if let ActuatorError::Refused(_) = e {
+                    self.refuse(reason.clone()).await;
+                } else {
+                    // An admissible command whose run failed: an error, not a refusal
+                    // (it is not counted as one on /diagnostics).
+                    self.log.error(&reason);
+                    self.publish_result(JumpResult::refused(&reason, self.header()))
+                        .await;
+                }
                 self.hop
                     .stopper
                     .finish(&format!("nothing to stop: {reason}"));
@@ -667,7 +681,7 @@ impl HopperNode {
                     trace: Vec::new(),
                     hops: Vec::new(),
                 },
-                Err(format!("the stop task failed: {e}")),
+                Err(ActuatorError::Failed(format!("the stop task failed: {e}"))),
             )
         });
         match outcome {
