@@ -50,13 +50,13 @@ fn main() {
         println!(
             "{:<34} {:>9.5} {:>9.3} {:>7.4} {:>9.3} {:>9.3} {:>9.3} {:>10.3} {:>9.1e}",
             name,
-            s.takeoff_velocity,
-            s.kinetic_energy,
+            s.push.takeoff_velocity,
+            s.push.kinetic_energy,
             r.work_amplification,
             s.energy.seal_friction,
             s.energy.gas_heat,
             s.energy.gas_stored,
-            s.separation_position * 1e3,
+            s.push.takeoff_extension * 1e3,
             s.energy.residual / s.energy.supply
         );
     }

@@ -28,23 +28,23 @@ fn table(rows: &[FidelityRow], opts: &SimOptions) {
     for row in rows {
         let s = simulate(&row.params, opts).expect("jump").summary;
         if base.len() < 2 {
-            base.push(s.takeoff_velocity);
+            base.push(s.push.takeoff_velocity);
         }
         let vs_c = if base.len() < 2 {
             String::new()
         } else {
-            format!("{:+.4}", s.takeoff_velocity - base[1])
+            format!("{:+.4}", s.push.takeoff_velocity - base[1])
         };
         println!(
             "| {} | {:.4} | {:+.4} | {vs_c} | {:.2} | {:.5} | {} | {} | {:.1e} | {} |",
             row.label,
-            s.takeoff_velocity,
-            s.takeoff_velocity - base[0],
-            s.kinetic_energy,
-            s.separation_time,
+            s.push.takeoff_velocity,
+            s.push.takeoff_velocity - base[0],
+            s.push.kinetic_energy,
+            s.push.takeoff_time,
             s.accumulator_empty_time
                 .map_or("-".to_string(), |t| format!("{t:.5}")),
-            s.end_reason.as_str(),
+            s.push.takeoff_reason.as_str(),
             s.energy.residual / s.energy.supply,
             s.steps
         );

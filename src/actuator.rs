@@ -11,6 +11,7 @@ use crate::hop::{
 };
 use crate::jump::{simulate_with_baseline, JumpReport, SimOptions};
 use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
+use crate::sim::outcome::AccumulatorSetting;
 use crate::sim::SimError;
 
 /// Jump modes of `JumpCommand.mode`.
@@ -109,45 +110,34 @@ impl JumpRequest {
     }
 }
 
-/// The outcome of one hop (or of the single jump), as the node reports it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One hop (or the single jump) with what the node reports beside it: one JumpResult
+/// message each.
+#[derive(Debug, Clone, PartialEq)]
 pub struct HopReport {
-    /// 1-based.
-    pub hop: u32,
-    /// "separation", "stroke_end" or "valve_cutoff".
-    pub end_reason: &'static str,
-    /// m/s
-    pub takeoff_velocity: f64,
-    /// J
-    pub kinetic_energy: f64,
-    /// J
-    pub supply_energy: f64,
+    /// The hop: its push, takeoff, apex and landing, supply work and peaks (located on
+    /// the dense output, whatever the sample rate).
+    pub hop: HopResult,
+    pub accumulator: AccumulatorSetting,
     /// J: the energy balance error (of the whole run, for hop sequences)
     pub energy_residual: f64,
+    /// Kinetic energy over that of the max-effort push without accumulator.
     pub work_amplification: f64,
-    /// s since the command's run started
-    pub separation_time: f64,
-    /// m
-    pub separation_position: f64,
-    /// W
-    pub peak_power: f64,
-    /// Pa
-    pub precharge_pressure: f64,
-    /// m^3
-    pub accumulator_volume: f64,
-    pub accumulator_enabled: bool,
-    /// Pa
-    pub peak_chamber_a_pressure: f64,
-    pub peak_chamber_b_pressure: f64,
-    pub peak_gas_pressure: f64,
-    /// m above the takeoff point (0 horizontal)
-    pub apex_height: f64,
-    /// N (0 when there was no landing)
-    pub peak_landing_force: f64,
-    /// J put back into the accumulator by the landing
-    pub landing_energy_recovered: f64,
     /// The trace samples that belong to this hop: [first, end).
     pub samples: std::ops::Range<usize>,
+}
+
+impl HopReport {
+    /// The paper's jump as the node reports it: its push, with all its samples.
+    pub fn of_jump(r: &JumpReport) -> Self {
+        let s = &r.jump.summary;
+        HopReport {
+            hop: s.push,
+            accumulator: s.accumulator,
+            energy_residual: s.energy.residual,
+            work_amplification: r.work_amplification,
+            samples: 0..r.jump.trace.len(),
+        }
+    }
 }
 
 /// What a command produced: the trace and one report per hop.
@@ -271,7 +261,7 @@ impl Actuator for SimulatedActuator {
         if request.auto_precharge {
             // The precharge the command ran with (the optimiser's, in every report).
             if let Some(h) = run.hops.first() {
-                params.accumulator.precharge_pressure = h.precharge_pressure;
+                params.accumulator.precharge_pressure = h.accumulator.precharge_pressure;
             }
         }
         let opts = SimOptions {
@@ -364,31 +354,8 @@ impl JumpRun {
 
 /// A single jump of the core as the node reports it.
 fn run_of_jump(r: JumpReport) -> JumpRun {
-    let s = &r.jump.summary;
-    let n = r.jump.trace.len();
     JumpRun {
-        hops: vec![HopReport {
-            hop: 1,
-            end_reason: s.end_reason.as_str(),
-            takeoff_velocity: s.takeoff_velocity,
-            kinetic_energy: s.kinetic_energy,
-            supply_energy: s.energy.supply,
-            energy_residual: s.energy.residual,
-            work_amplification: r.work_amplification,
-            separation_time: s.separation_time,
-            separation_position: s.separation_position,
-            peak_power: s.peak_power,
-            precharge_pressure: s.precharge_pressure,
-            accumulator_volume: s.accumulator_volume,
-            accumulator_enabled: s.accumulator_enabled,
-            peak_chamber_a_pressure: s.peak_chamber_a_pressure,
-            peak_chamber_b_pressure: s.peak_chamber_b_pressure,
-            peak_gas_pressure: s.peak_gas_pressure,
-            apex_height: 0.0,
-            peak_landing_force: 0.0,
-            landing_energy_recovered: 0.0,
-            samples: 0..n,
-        }],
+        hops: vec![HopReport::of_jump(&r)],
         trace: r
             .jump
             .trace
@@ -426,32 +393,11 @@ pub(crate) fn hop_report(
     residual: f64,
     params: &crate::params::ActuatorParams,
 ) -> HopReport {
-    let acc = params.accumulator;
     HopReport {
-        hop: h.index,
-        end_reason: h.takeoff_reason.as_str(),
-        takeoff_velocity: h.takeoff_velocity,
-        kinetic_energy: h.kinetic_energy,
-        supply_energy: h.supply_energy,
+        hop: *h,
+        accumulator: AccumulatorSetting::of(&params.accumulator),
         energy_residual: residual,
         work_amplification: h.kinetic_energy / baseline,
-        separation_time: h.takeoff_time,
-        separation_position: h.takeoff_extension,
-        // Peaks located on the dense output, whatever the sample rate.
-        peak_power: h.peak_power,
-        precharge_pressure: if acc.enabled {
-            acc.precharge_pressure
-        } else {
-            0.0
-        },
-        accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
-        accumulator_enabled: acc.enabled,
-        peak_chamber_a_pressure: h.peak_chamber_a_pressure,
-        peak_chamber_b_pressure: h.peak_chamber_b_pressure,
-        peak_gas_pressure: h.peak_gas_pressure,
-        apex_height: h.apex_height,
-        peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
-        landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),
         samples,
     }
 }
@@ -486,7 +432,7 @@ mod tests {
             .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
             .unwrap();
         assert_eq!(r.hops.len(), 1);
-        assert!((r.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
+        assert!((r.hops[0].hop.takeoff_velocity - 1.1518).abs() < 1e-3);
         assert_eq!(r.hops[0].samples, 0..r.trace.len());
         // A target above the reachable maximum says the maximum.
         let err = act
@@ -538,19 +484,19 @@ mod tests {
             .unwrap();
         assert_eq!(r.hops.len(), 3);
         for (k, h) in r.hops.iter().enumerate() {
-            assert_eq!(h.hop, k as u32 + 1);
-            assert!((h.apex_height - 0.03).abs() < 1e-3);
+            assert_eq!(h.hop.index, k as u32 + 1);
+            assert!((h.hop.apex_height - 0.03).abs() < 1e-3);
             assert!(!h.samples.is_empty());
-            assert!(h.landing_energy_recovered > 0.0);
+            assert!(h.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         }
         assert_eq!(r.hops[2].samples.end, r.trace.len());
         // Auto precharge picks one for the motion.
         let r = act
             .jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap())
             .unwrap();
-        assert!((r.hops[0].apex_height - 0.03).abs() < 1e-3);
+        assert!((r.hops[0].hop.apex_height - 0.03).abs() < 1e-3);
         assert_ne!(
-            r.hops[0].precharge_pressure,
+            r.hops[0].accumulator.precharge_pressure,
             s.actuator.accumulator.precharge_pressure
         );
     }
@@ -575,29 +521,29 @@ mod tests {
         // Mid-flight of hop 2: between its takeoff and the apex.
         let (full, stopped) = stopped_at(|r| {
             let h = &r.hops[1];
-            h.separation_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.separation_time)
+            h.hop.takeoff_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.hop.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
         // Hop 1 was over before the stop: the same to the integrator's noise.
         let (a, b) = (&full.hops[0], &stopped.hops[0]);
-        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-        assert!((a.apex_height - b.apex_height).abs() < 1e-9);
+        assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
+        assert!((a.hop.apex_height - b.hop.apex_height).abs() < 1e-9);
         // Hop 2 took off as before and landed with its leg held where it took off.
         let (a, b) = (&full.hops[1], &stopped.hops[1]);
-        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-        assert!((a.apex_height - 0.03).abs() < 1e-3);
-        assert!(b.landing_energy_recovered > 0.0);
+        assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
+        assert!((a.hop.apex_height - 0.03).abs() < 1e-3);
+        assert!(b.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         // The gas took the landing without a pressure above the full run's worst
         // (a longer leg lands over a longer stroke).
         let worst = full
             .hops
             .iter()
-            .map(|h| h.peak_gas_pressure)
+            .map(|h| h.hop.peak_gas_pressure)
             .fold(0.0, f64::max);
         assert!(
-            b.peak_gas_pressure <= worst * 1.05,
+            b.hop.peak_gas_pressure <= worst * 1.05,
             "{} vs {worst}",
-            b.peak_gas_pressure
+            b.hop.peak_gas_pressure
         );
         // It ends at rest on the ground, the valve closed, no third push.
         let end = stopped.trace.last().unwrap();
@@ -614,10 +560,14 @@ mod tests {
         let (full, stopped) = stopped_at(|r| r.trace[r.hops[1].samples.start].sample.time + 0.01);
         assert_eq!(stopped.hops.len(), 2);
         let h = &stopped.hops[1];
-        assert_eq!(h.end_reason, "valve_cutoff");
-        assert!(h.takeoff_velocity > 0.0 && h.takeoff_velocity < full.hops[1].takeoff_velocity);
+        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
         assert!(
-            (h.separation_time - (full.trace[full.hops[1].samples.start].sample.time + 0.01)).abs()
+            h.hop.takeoff_velocity > 0.0
+                && h.hop.takeoff_velocity < full.hops[1].hop.takeoff_velocity
+        );
+        assert!(
+            (h.hop.takeoff_time - (full.trace[full.hops[1].samples.start].sample.time + 0.01))
+                .abs()
                 < 1e-9
         );
         assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
@@ -639,9 +589,12 @@ mod tests {
         let stopped = act.stop(&s, &req, &full, 0.03).unwrap();
         assert_eq!(stopped.hops.len(), 1);
         let h = &stopped.hops[0];
-        assert_eq!(h.end_reason, "valve_cutoff");
-        assert!((h.separation_time - 0.03).abs() < 1e-9);
-        assert!(h.takeoff_velocity > 0.1 && h.takeoff_velocity < full.hops[0].takeoff_velocity);
+        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
+        assert!((h.hop.takeoff_time - 0.03).abs() < 1e-9);
+        assert!(
+            h.hop.takeoff_velocity > 0.1
+                && h.hop.takeoff_velocity < full.hops[0].hop.takeoff_velocity
+        );
         // Until the stop the trace is the paper's jump's (the same engine and steps).
         let k = stopped.trace.partition_point(|x| x.sample.time < 0.03);
         for (a, b) in full.trace[..k].iter().zip(&stopped.trace[..k]) {
@@ -663,17 +616,17 @@ mod tests {
         // Mid-flight of hop 2.
         let (full, stopped) = stopped_with(compressible(), |r| {
             let h = &r.hops[1];
-            h.separation_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.separation_time)
+            h.hop.takeoff_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.hop.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
         for (a, b) in full.hops.iter().zip(&stopped.hops).take(2) {
             // Until the stop: the same run (same engine, same controller, same steps).
-            assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-            assert!((a.separation_time - b.separation_time).abs() < 1e-9);
+            assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
+            assert!((a.hop.takeoff_time - b.hop.takeoff_time).abs() < 1e-9);
         }
-        assert!((full.hops[1].apex_height - 0.03).abs() < 1e-3);
+        assert!((full.hops[1].hop.apex_height - 0.03).abs() < 1e-3);
         let h = &stopped.hops[1];
-        assert!(h.landing_energy_recovered > 0.0, "{h:?}");
+        assert!(h.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0, "{h:?}");
         let end = stopped.trace.last().unwrap();
         assert_eq!(end.phase, Phase::Landing);
         assert_eq!(end.sample.velocity, 0.0);
@@ -685,7 +638,11 @@ mod tests {
         );
         assert!(end.sample.time < full.trace.last().unwrap().sample.time);
         // The landing on the closed valve stays below the supply pressure.
-        assert!(h.peak_gas_pressure < s_supply(), "{}", h.peak_gas_pressure);
+        assert!(
+            h.hop.peak_gas_pressure < s_supply(),
+            "{}",
+            h.hop.peak_gas_pressure
+        );
 
         // 10 ms into hop 2's push: the cutoff comes at once, the body flies off slower.
         let (full, stopped) = stopped_with(compressible(), |r| {
@@ -694,13 +651,13 @@ mod tests {
         assert_eq!(stopped.hops.len(), 2);
         let h = &stopped.hops[1];
         let t_stop = full.trace[full.hops[1].samples.start].sample.time + 0.01;
-        assert_eq!(h.end_reason, "valve_cutoff");
+        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
         assert!(
-            h.separation_time >= t_stop,
+            h.hop.takeoff_time >= t_stop,
             "{} {t_stop}",
-            h.separation_time
+            h.hop.takeoff_time
         );
-        assert!(h.takeoff_velocity < full.hops[1].takeoff_velocity);
+        assert!(h.hop.takeoff_velocity < full.hops[1].hop.takeoff_velocity);
         assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
     }
 

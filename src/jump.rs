@@ -16,8 +16,10 @@ use serde::Serialize;
 
 use crate::params::ActuatorParams;
 use crate::sim::compressible::CompressibleLeg;
-use crate::sim::leg::{HopSample, LegParams, LegReport};
-pub use crate::sim::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
+use crate::sim::leg::{HopResult, HopSample, LegParams, LegReport};
+pub use crate::sim::outcome::{
+    AccumulatorSetting, EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind,
+};
 use crate::sim::paper::PaperLeg;
 use crate::sim::{peak, Peaks, Simulation};
 pub use crate::sim::{SimError, SimOptions, EVENT_TIME_TOL};
@@ -25,33 +27,15 @@ pub use crate::sim::{SimError, SimOptions, EVENT_TIME_TOL};
 /// The outcome of one jump.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JumpSummary {
-    /// m/s
-    pub takeoff_velocity: f64,
-    /// J
-    pub kinetic_energy: f64,
-    /// s
-    pub separation_time: f64,
-    /// m
-    pub separation_position: f64,
-    pub end_reason: EndReason,
+    /// The push: its takeoff (velocity, kinetic energy, time and extension at separation,
+    /// why it ended), supply work and peaks (power, chamber and gas pressures).
+    pub push: HopResult,
+    pub accumulator: AccumulatorSetting,
     pub energy: EnergyAudit,
-    /// W
-    pub peak_power: f64,
-    /// Pa
-    pub peak_chamber_a_pressure: f64,
-    /// Pa
-    pub peak_chamber_b_pressure: f64,
-    /// Pa
-    pub peak_gas_pressure: f64,
     /// Largest oil volume held by the accumulator (m^3)
     pub peak_oil_volume: f64,
     /// Time the accumulator first gave back all its oil (s), if it did.
     pub accumulator_empty_time: Option<f64>,
-    pub accumulator_enabled: bool,
-    /// Pa
-    pub precharge_pressure: f64,
-    /// m^3
-    pub accumulator_volume: f64,
     pub events: Vec<SwitchEvent>,
     pub steps: usize,
 }
@@ -170,32 +154,17 @@ fn jump_of(
             LegReport::Takeoff(_) | LegReport::Apex(_) => {}
         }
     }
-    let h = push_result.expect("a horizontal run ends with its push");
-    let acc = params.accumulator;
+    let push = push_result.expect("a horizontal run ends with its push");
     Jump {
         summary: JumpSummary {
-            takeoff_velocity: h.takeoff_velocity,
-            kinetic_energy: h.kinetic_energy,
-            separation_time: h.takeoff_time,
-            separation_position: h.takeoff_extension,
-            end_reason: h.takeoff_reason,
+            push,
+            accumulator: AccumulatorSetting::of(&params.accumulator),
             energy,
-            peak_power: peaks[peak::POWER],
-            peak_chamber_a_pressure: peaks[peak::P_A],
-            peak_chamber_b_pressure: peaks[peak::P_B],
-            peak_gas_pressure: peaks[peak::P_GAS],
             peak_oil_volume: peaks[peak::OIL],
             accumulator_empty_time: events
                 .iter()
                 .find(|e| e.kind == SwitchKind::AccumulatorEmpty)
                 .map(|e| e.time),
-            accumulator_enabled: acc.enabled,
-            precharge_pressure: if acc.enabled {
-                acc.precharge_pressure
-            } else {
-                0.0
-            },
-            accumulator_volume: if acc.enabled { acc.volume } else { 0.0 },
             events,
             steps,
         },
@@ -226,11 +195,12 @@ pub fn simulate_with_baseline(
     let baseline = if params.accumulator.enabled {
         simulate(&params.without_accumulator(), &base_opts)?
             .summary
+            .push
             .kinetic_energy
     } else {
-        jump.summary.kinetic_energy
+        jump.summary.push.kinetic_energy
     };
-    let work_amplification = jump.summary.kinetic_energy / baseline;
+    let work_amplification = jump.summary.push.kinetic_energy / baseline;
     Ok(JumpReport {
         jump,
         baseline_kinetic_energy: baseline,

@@ -473,8 +473,8 @@ mod tests {
         assert!(run.step(1.0).unwrap().takeoffs.is_empty());
         assert!(run.is_over());
         let h = got[0].clone();
-        let dv = rel(h.takeoff_velocity, whole.takeoff_velocity);
-        let dt = (h.separation_time - whole.separation_time).abs();
+        let dv = rel(h.hop.takeoff_velocity, whole.push.takeoff_velocity);
+        let dt = (h.hop.takeoff_time - whole.push.takeoff_time).abs();
         (h, dv, dt)
     }
 
@@ -520,7 +520,7 @@ mod tests {
         let (h, dv, dt) = full_opening(&Settings::default());
         // The same stepping as tests/engine.rs: 1e-9.
         assert!(dv < 1e-9 && dt < 1e-9, "{dv:e} {dt:e}");
-        assert!((h.takeoff_velocity - 1.1518).abs() < 1e-3);
+        assert!((h.hop.takeoff_velocity - 1.1518).abs() < 1e-3);
         // Amplification against the push without accumulator, as the jump reports it.
         assert!(h.work_amplification > 1.0, "{}", h.work_amplification);
     }
@@ -535,7 +535,10 @@ mod tests {
             // completion: the two agree to its tolerance (stiff_rtol 1e-7), not to 1e-12.
             // Measured: 5.7e-9 (compressible oil only) and 7.8e-8 (every effect).
             assert!(dv < 1e-6 && dt < 1e-6, "all effects {all}: {dv:e} {dt:e}");
-            assert!(h.energy_residual.abs() < 1e-6 * h.supply_energy, "{h:?}");
+            assert!(
+                h.energy_residual.abs() < 1e-6 * h.hop.supply_energy,
+                "{h:?}"
+            );
         }
     }
 
@@ -545,7 +548,7 @@ mod tests {
             let hops = open_close_hops(&vertical(model));
             assert!(hops.len() >= 3, "{model:?}: {}", hops.len());
             for h in &hops {
-                assert!(h.takeoff_velocity > 0.5, "{h:?}");
+                assert!(h.hop.takeoff_velocity > 0.5, "{h:?}");
             }
         }
     }

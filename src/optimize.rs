@@ -57,7 +57,7 @@ fn kinetic_energy(
     opts: &SimOptions,
 ) -> Result<(f64, f64), SimError> {
     let s = simulate(&base.with_accumulator(volume, p0), opts)?.summary;
-    Ok((s.kinetic_energy, s.takeoff_velocity))
+    Ok((s.push.kinetic_energy, s.push.takeoff_velocity))
 }
 
 /// Finds the precharge in [min, max] that maximises the load's kinetic energy for an
@@ -98,6 +98,7 @@ pub fn optimal_precharge(
     let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
     let baseline = simulate(&base.without_accumulator(), &sim)?
         .summary
+        .push
         .kinetic_energy;
     evaluations += 2;
     Ok(Optimum {
@@ -142,6 +143,7 @@ pub fn sweep(
     };
     let baseline = simulate(&base.without_accumulator(), &sim)?
         .summary
+        .push
         .kinetic_energy;
     let grid: Vec<(f64, f64)> = volumes
         .iter()
@@ -154,11 +156,11 @@ pub fn sweep(
             Ok(SweepPoint {
                 volume,
                 precharge,
-                kinetic_energy: s.kinetic_energy,
-                takeoff_velocity: s.takeoff_velocity,
-                work_amplification: s.kinetic_energy / baseline,
-                end_reason: s.end_reason,
-                separation_time: s.separation_time,
+                kinetic_energy: s.push.kinetic_energy,
+                takeoff_velocity: s.push.takeoff_velocity,
+                work_amplification: s.push.kinetic_energy / baseline,
+                end_reason: s.push.takeoff_reason,
+                separation_time: s.push.takeoff_time,
             })
         })
         .collect()

@@ -472,8 +472,8 @@ impl JumpSeries {
             q_a: col(|s| s.q_a),
             power: col(|s| s.power),
             p_a: col(|s| s.p_a),
-            takeoff: Some((s.separation_time, s.takeoff_velocity)),
-            peak_power: Some(s.peak_power),
+            takeoff: Some((s.push.takeoff_time, s.push.takeoff_velocity)),
+            peak_power: Some(s.push.peak_power),
         }
     }
 
@@ -673,6 +673,7 @@ pub fn paper_figures(
     let baseline = simulate(&base.without_accumulator(), opts)
         .map_err(e)?
         .summary
+        .push
         .kinetic_energy;
     let mut series: Vec<Series> = fig3_volumes
         .iter()

@@ -67,7 +67,7 @@ fn each_component_alone_switches_to_the_compressible_model() {
         let mut with = compressible();
         set(&mut with);
         let (a, b) = (run(&alone, 1e-8), run(&with, 1e-8));
-        assert_eq!(a.takeoff_velocity, b.takeoff_velocity, "{name}");
+        assert_eq!(a.push.takeoff_velocity, b.push.takeoff_velocity, "{name}");
         assert_eq!(a.energy, b.energy, "{name}");
         assert!(
             a.energy.seal_friction > 0.0 || a.energy.gas_heat > 0.0,
@@ -108,7 +108,7 @@ fn heat_exchange_energy_balance_closes_with_the_heat_booked() {
         // Over a jump much shorter than tau the heat goes as 1/tau (4.78, 1.26, 0.256 J).
         assert!(s.energy.gas_heat < last_heat);
         last_heat = s.energy.gas_heat;
-        assert!(s.kinetic_energy < adiabatic.kinetic_energy);
+        assert!(s.push.kinetic_energy < adiabatic.push.kinetic_energy);
     }
 }
 
@@ -125,21 +125,24 @@ fn long_time_constant_is_the_adiabatic_gas_on_absolute_pressure() {
     let long = run(&heat(1e9), 1e-10);
     let longer = run(&heat(1e12), 1e-10);
     // The limit exists: heat ~t/tau.
-    assert!((long.kinetic_energy - longer.kinetic_energy).abs() < 1e-6 * off.kinetic_energy);
+    assert!(
+        (long.push.kinetic_energy - longer.push.kinetic_energy).abs()
+            < 1e-6 * off.push.kinetic_energy
+    );
     assert!(long.energy.gas_heat.abs() < 1e-6);
     let n = compressible().accumulator.polytropic_index;
     let v0 = compressible().accumulator.volume;
     let v_min = v0 - off.peak_oil_volume;
     let dp = P_ATM * ((v0 / v_min).powf(n) - 1.0);
     let bound = dp * off.peak_oil_volume;
-    let dke = long.kinetic_energy - off.kinetic_energy;
-    let dpeak = long.peak_gas_pressure - off.peak_gas_pressure;
+    let dke = long.push.kinetic_energy - off.push.kinetic_energy;
+    let dpeak = long.push.peak_gas_pressure - off.push.peak_gas_pressure;
     eprintln!(
         "tau inf: dKE {dke:.4} J (bound {bound:.4} J), dpeak {:.3} bar (dp {:.3} bar), \
          dv {:.2e}",
         dpeak / 1e5,
         dp / 1e5,
-        long.takeoff_velocity / off.takeoff_velocity - 1.0
+        long.push.takeoff_velocity / off.push.takeoff_velocity - 1.0
     );
     assert!(dke.abs() < bound, "{dke} vs {bound}");
     // The stiffer gas peaks higher by about dp (the peak volume moves a little too).
@@ -164,13 +167,13 @@ fn short_time_constant_approaches_the_isothermal_gas() {
     let mut last = f64::INFINITY;
     for tau in [1e-2, 1e-3, 1e-4] {
         let s = run(&heat(tau), 1e-9);
-        let d = (s.kinetic_energy - iso.kinetic_energy).abs();
+        let d = (s.push.kinetic_energy - iso.push.kinetic_energy).abs();
         eprintln!(
             "tau {tau}: KE {:.4} (iso {:.4}, adiabatic {:.4}), |dKE| {d:.2e} (bound {bound:.2e}), \
              heat {:.3e} J, residual {:.1e}",
-            s.kinetic_energy,
-            iso.kinetic_energy,
-            adiabatic.kinetic_energy,
+            s.push.kinetic_energy,
+            iso.push.kinetic_energy,
+            adiabatic.push.kinetic_energy,
             s.energy.gas_heat,
             residual(&s)
         );
@@ -191,9 +194,9 @@ fn heat_exchange_converges_in_tolerance() {
     // The takeoff velocity at rtol 1e-6, 1e-8 against 1e-10: the error falls with the
     // tolerance.
     let p = heat(2.0);
-    let reference = run(&p, 1e-10).takeoff_velocity;
-    let e6 = (run(&p, 1e-6).takeoff_velocity / reference - 1.0).abs();
-    let e8 = (run(&p, 1e-8).takeoff_velocity / reference - 1.0).abs();
+    let reference = run(&p, 1e-10).push.takeoff_velocity;
+    let e6 = (run(&p, 1e-6).push.takeoff_velocity / reference - 1.0).abs();
+    let e8 = (run(&p, 1e-8).push.takeoff_velocity / reference - 1.0).abs();
     eprintln!("heat convergence: {e6:.2e} {e8:.2e}");
     assert!(e8 < e6 && e8 < 1e-7, "{e6:e} {e8:e}");
 }
@@ -210,8 +213,8 @@ fn seal_friction_energy_balance_and_takeoff() {
     let base = run(&compressible(), 1e-8);
     for (fc, fst) in [(50.0, 0.0), (200.0, 0.0), (200.0, 100.0)] {
         let s = run(&seal(fc, fst), 1e-8);
-        let w = fc * s.separation_position;
-        let dke = base.kinetic_energy - s.kinetic_energy;
+        let w = fc * s.push.takeoff_extension;
+        let dke = base.push.kinetic_energy - s.push.kinetic_energy;
         eprintln!(
             "seal {fc} {fst}: booked {:.4} J, F_c*x {w:.4} J, dKE {dke:.4} J ({:.3}), \
              dsupply {:.4} J, dthrottling {:.4} J, residual {:.1e}",
@@ -242,7 +245,7 @@ fn seal_smoothing_refinement_converges() {
     for eps in [4e-3, 2e-3, 1e-3, 5e-4] {
         let mut p = seal(200.0, 0.0);
         p.cylinder.friction_smoothing_velocity = eps;
-        kes.push(run(&p, 1e-10).kinetic_energy);
+        kes.push(run(&p, 1e-10).push.kinetic_energy);
     }
     let d: Vec<f64> = kes.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     eprintln!("seal smoothing: {kes:?} differences {d:?}");

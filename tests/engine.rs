@@ -97,10 +97,10 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
         let h = push_of(&step_1ms!(sim, |_| 1.0));
         // Measured: velocity 5.3e-12 relative, takeoff time 3.9e-11 s, supply energy
         // 6.9e-10 relative (that time difference times the supply power).
-        assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
-        assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
+        assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
+        assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
         assert!(rel(h.supply_energy, whole.energy.supply) < 1e-9);
-        assert_eq!(h.takeoff_reason, whole.end_reason);
+        assert_eq!(h.takeoff_reason, whole.push.takeoff_reason);
     }
     // The compressible model with every effect: the periods clip RODAS3's steps, which
     // moves the solution at the level of its tolerance; at stiff_rtol 1e-9 the two agree
@@ -113,9 +113,9 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
     let whole = simulate(&p, &opts).unwrap().summary;
     let mut sim = compressible_sim(&p, opts.stiff_rtol);
     let h = push_of(&step_1ms!(sim, |_| 1.0));
-    assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
-    assert_eq!(h.takeoff_reason, whole.end_reason);
+    assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
+    assert_eq!(h.takeoff_reason, whole.push.takeoff_reason);
 }
 
 #[test]
@@ -157,14 +157,15 @@ fn an_external_valve_command_drives_the_push() {
     let mut sim = paper_sim(&p);
     let h = push_of(&step_1ms!(sim, |_| 0.7));
     // Measured 1.3e-10 relative velocity, 7.3e-12 s.
-    assert!(rel(h.takeoff_velocity, whole.takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.separation_time).abs() < 1e-9);
+    assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
     assert!(
-        whole.takeoff_velocity
+        whole.push.takeoff_velocity
             < 0.95
                 * simulate(&p, &SimOptions::default())
                     .unwrap()
                     .summary
+                    .push
                     .takeoff_velocity
     );
 
@@ -188,7 +189,7 @@ fn an_external_valve_command_drives_the_push() {
         let bound = if compressible { 1e-7 } else { 1e-10 };
         assert!(e.residual.abs() < bound * e.supply, "{e:?}");
         assert!(h.takeoff_time > 0.03, "{}", h.takeoff_time);
-        assert!(h.takeoff_velocity < open.takeoff_velocity);
+        assert!(h.takeoff_velocity < open.push.takeoff_velocity);
     }
 }
 
@@ -210,15 +211,18 @@ fn target_mode_peaks_do_not_depend_on_the_sample_rate() {
         assert_eq!(slow.len(), 2);
         for (a, b) in slow.iter().zip(&fast) {
             // Found on the dense output: the sample grid does not enter at all.
-            assert_eq!(a.peak_power, b.peak_power);
-            assert_eq!(a.peak_chamber_a_pressure, b.peak_chamber_a_pressure);
-            assert_eq!(a.peak_chamber_b_pressure, b.peak_chamber_b_pressure);
-            assert_eq!(a.peak_gas_pressure, b.peak_gas_pressure);
-            assert_eq!(a.peak_landing_force, b.peak_landing_force);
+            assert_eq!(a.hop.peak_power, b.hop.peak_power);
+            assert_eq!(a.hop.peak_chamber_a_pressure, b.hop.peak_chamber_a_pressure);
+            assert_eq!(a.hop.peak_chamber_b_pressure, b.hop.peak_chamber_b_pressure);
+            assert_eq!(a.hop.peak_gas_pressure, b.hop.peak_gas_pressure);
+            assert_eq!(
+                a.hop.peak_landing_force.unwrap_or(0.0),
+                b.hop.peak_landing_force.unwrap_or(0.0)
+            );
             assert!(
-                a.peak_chamber_a_pressure > 5e6,
+                a.hop.peak_chamber_a_pressure > 5e6,
                 "{}",
-                a.peak_chamber_a_pressure
+                a.hop.peak_chamber_a_pressure
             );
         }
     }
@@ -238,7 +242,7 @@ fn stepped_compressible_jump_converges_to_the_whole_one() {
         let whole = simulate(&p, &opts).unwrap().summary;
         let mut sim = compressible_sim(&p, rtol);
         let h = push_of(&step_1ms!(sim, |_| 1.0));
-        let d = rel(h.takeoff_velocity, whole.takeoff_velocity);
+        let d = rel(h.takeoff_velocity, whole.push.takeoff_velocity);
         assert!(
             d < 10.0 * rtol && d < 0.1 * last,
             "{d} at {rtol} (before {last})"

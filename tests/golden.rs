@@ -70,15 +70,21 @@ impl Golden {
 
 fn jump_report(g: &mut Golden, prefix: &str, r: &JumpReport) {
     let s = &r.jump.summary;
-    g.num(format!("{prefix}.takeoff_velocity"), s.takeoff_velocity);
-    g.num(format!("{prefix}.kinetic_energy"), s.kinetic_energy);
+    g.num(
+        format!("{prefix}.takeoff_velocity"),
+        s.push.takeoff_velocity,
+    );
+    g.num(format!("{prefix}.kinetic_energy"), s.push.kinetic_energy);
     g.num(format!("{prefix}.supply_energy"), s.energy.supply);
-    g.num(format!("{prefix}.separation_time"), s.separation_time);
+    g.num(format!("{prefix}.separation_time"), s.push.takeoff_time);
     g.num(
         format!("{prefix}.separation_position"),
-        s.separation_position,
+        s.push.takeoff_extension,
     );
-    g.text(format!("{prefix}.end_reason"), s.end_reason.as_str());
+    g.text(
+        format!("{prefix}.end_reason"),
+        s.push.takeoff_reason.as_str(),
+    );
     g.opt(
         format!("{prefix}.accumulator_empty_time"),
         s.accumulator_empty_time,
@@ -89,24 +95,33 @@ fn jump_report(g: &mut Golden, prefix: &str, r: &JumpReport) {
         r.baseline_kinetic_energy,
     );
     g.num(format!("{prefix}.energy_residual"), s.energy.residual);
-    g.num(format!("{prefix}.peak_power"), s.peak_power);
+    g.num(format!("{prefix}.peak_power"), s.push.peak_power);
     g.num(
         format!("{prefix}.peak_chamber_a_pressure"),
-        s.peak_chamber_a_pressure,
+        s.push.peak_chamber_a_pressure,
     );
-    g.num(format!("{prefix}.peak_gas_pressure"), s.peak_gas_pressure);
+    g.num(
+        format!("{prefix}.peak_gas_pressure"),
+        s.push.peak_gas_pressure,
+    );
     g.int(format!("{prefix}.steps"), s.steps);
 }
 
 /// A JumpResult as the node and `hopper_sim jump --velocity/--auto-precharge` give it.
 fn hop_report(g: &mut Golden, prefix: &str, h: &HopReport) {
-    g.num(format!("{prefix}.takeoff_velocity"), h.takeoff_velocity);
-    g.text(format!("{prefix}.end_reason"), h.end_reason);
-    g.num(format!("{prefix}.kinetic_energy"), h.kinetic_energy);
-    g.num(format!("{prefix}.supply_energy"), h.supply_energy);
+    g.num(format!("{prefix}.takeoff_velocity"), h.hop.takeoff_velocity);
+    g.text(
+        format!("{prefix}.end_reason"),
+        h.hop.takeoff_reason.as_str(),
+    );
+    g.num(format!("{prefix}.kinetic_energy"), h.hop.kinetic_energy);
+    g.num(format!("{prefix}.supply_energy"), h.hop.supply_energy);
     g.num(format!("{prefix}.work_amplification"), h.work_amplification);
-    g.num(format!("{prefix}.separation_time"), h.separation_time);
-    g.num(format!("{prefix}.precharge_pressure"), h.precharge_pressure);
+    g.num(format!("{prefix}.separation_time"), h.hop.takeoff_time);
+    g.num(
+        format!("{prefix}.precharge_pressure"),
+        h.accumulator.precharge_pressure,
+    );
 }
 
 fn compute() -> Golden {
@@ -142,7 +157,7 @@ fn compute() -> Golden {
     g.num("node.jump_result.energy_residual", h.energy_residual);
     g.num(
         "node.jump_result.separation_position",
-        h.separation_position,
+        h.hop.takeoff_extension,
     );
     g.int("node.jump_result.sample_count", h.samples.len());
 
@@ -207,8 +222,8 @@ fn compute() -> Golden {
         let r = simulate_with_baseline(&p, &opts).unwrap();
         let s = &r.jump.summary;
         let k = format!("components.accumulator_40ml.{case}");
-        g.num(format!("{k}.takeoff_velocity"), s.takeoff_velocity);
-        g.num(format!("{k}.kinetic_energy"), s.kinetic_energy);
+        g.num(format!("{k}.takeoff_velocity"), s.push.takeoff_velocity);
+        g.num(format!("{k}.kinetic_energy"), s.push.kinetic_energy);
         g.num(format!("{k}.work_amplification"), r.work_amplification);
         g.num(format!("{k}.gas_heat"), s.energy.gas_heat);
         g.num(format!("{k}.gas_stored"), s.energy.gas_stored);
@@ -229,14 +244,14 @@ fn compute() -> Golden {
             }
             let s = simulate(&row.params, &opts).unwrap().summary;
             let k = format!("fidelity_table.{case}.{}", row.key);
-            g.num(format!("{k}.takeoff_velocity"), s.takeoff_velocity);
-            g.num(format!("{k}.kinetic_energy"), s.kinetic_energy);
-            g.num(format!("{k}.separation_time"), s.separation_time);
+            g.num(format!("{k}.takeoff_velocity"), s.push.takeoff_velocity);
+            g.num(format!("{k}.kinetic_energy"), s.push.kinetic_energy);
+            g.num(format!("{k}.separation_time"), s.push.takeoff_time);
             g.opt(
                 format!("{k}.accumulator_empty_time"),
                 s.accumulator_empty_time,
             );
-            g.text(format!("{k}.end_reason"), s.end_reason.as_str());
+            g.text(format!("{k}.end_reason"), s.push.takeoff_reason.as_str());
             g.num(format!("{k}.energy_residual"), s.energy.residual);
             g.int(format!("{k}.steps"), s.steps);
         }

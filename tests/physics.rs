@@ -27,21 +27,21 @@ fn no_accumulator_matches_paper() {
     // 0.5*m*0.887^2, so it carries the velocity's rounding twice: +-1.1e-3 relative (we
     // are 7.6e-4 away).
     assert!(
-        (s.takeoff_velocity - 0.887).abs() <= 0.0005,
+        (s.push.takeoff_velocity - 0.887).abs() <= 0.0005,
         "v = {}",
-        s.takeoff_velocity
+        s.push.takeoff_velocity
     );
     assert!(
-        rel(s.kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
+        rel(s.push.kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
         "E = {}",
-        s.kinetic_energy
+        s.push.kinetic_energy
     );
-    assert_eq!(s.end_reason, EndReason::StrokeEnd);
-    assert!((s.separation_position - 0.1).abs() < 1e-12);
+    assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
+    assert!((s.push.takeoff_extension - 0.1).abs() < 1e-12);
     for (x, q) in [
-        (s.takeoff_velocity, "takeoff_velocity"),
-        (s.kinetic_energy, "kinetic_energy"),
-        (s.separation_time, "separation_time"),
+        (s.push.takeoff_velocity, "takeoff_velocity"),
+        (s.push.kinetic_energy, "kinetic_energy"),
+        (s.push.takeoff_time, "separation_time"),
         (s.energy.supply, "supply_energy"),
     ] {
         golden::assert_near(x, &format!("paper.no_accumulator.{q}"));
@@ -62,23 +62,23 @@ fn optimal_accumulator_matches_paper() {
         r.work_amplification
     );
     // Separation before the stroke end, once the accumulator is empty.
-    assert_eq!(s.end_reason, EndReason::Separation);
-    assert!(s.separation_position < 0.1);
+    assert_eq!(s.push.takeoff_reason, EndReason::Separation);
+    assert!(s.push.takeoff_extension < 0.1);
     let empty = s.accumulator_empty_time.expect("accumulator empties");
     // The accumulator empties and the load separates at the same located event.
-    assert_eq!(empty, s.separation_time);
+    assert_eq!(empty, s.push.takeoff_time);
     let kinds: Vec<SwitchKind> = s.events.iter().map(|e| e.kind).collect();
     assert_eq!(
         kinds,
         vec![SwitchKind::AccumulatorEmpty, SwitchKind::Separation]
     );
     for (x, q) in [
-        (s.takeoff_velocity, "takeoff_velocity"),
-        (s.kinetic_energy, "kinetic_energy"),
-        (s.separation_time, "separation_time"),
-        (s.separation_position, "separation_position"),
+        (s.push.takeoff_velocity, "takeoff_velocity"),
+        (s.push.kinetic_energy, "kinetic_energy"),
+        (s.push.takeoff_time, "separation_time"),
+        (s.push.takeoff_extension, "separation_position"),
         (s.energy.supply, "supply_energy"),
-        (s.peak_gas_pressure, "peak_gas_pressure"),
+        (s.push.peak_gas_pressure, "peak_gas_pressure"),
         (r.work_amplification, "work_amplification"),
     ] {
         golden::assert_near(x, &format!("paper.accumulator_40ml.{q}"));
@@ -86,7 +86,7 @@ fn optimal_accumulator_matches_paper() {
     // It separates because the valve alone cannot feed chamber A at that speed:
     // A_p*v > q_n, so chamber A would cavitate.
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
-    assert!(a_p * s.takeoff_velocity > 5e-4);
+    assert!(a_p * s.push.takeoff_velocity > 5e-4);
 }
 
 #[test]
@@ -112,7 +112,7 @@ fn optimal_precharge_for_40ml() {
         &SimOptions::default(),
     )
     .unwrap();
-    assert_eq!(at.jump.summary.kinetic_energy, o.kinetic_energy);
+    assert_eq!(at.jump.summary.push.kinetic_energy, o.kinetic_energy);
     assert_eq!(at.work_amplification, o.work_amplification);
     // It is a maximum: 1 bar either side gives less.
     for dp in [-1e5, 1e5] {
@@ -122,6 +122,7 @@ fn optimal_precharge_for_40ml() {
         )
         .unwrap()
         .summary
+        .push
         .kinetic_energy;
         assert!(e < o.kinetic_energy);
     }
@@ -190,7 +191,7 @@ fn fig3_trends() {
             &SimOptions::default(),
         )
         .unwrap();
-        assert_eq!(single.summary.kinetic_energy, p.kinetic_energy);
+        assert_eq!(single.summary.push.kinetic_energy, p.kinetic_energy);
     }
     // Each row's best grid point is within one grid step (1 bar) of the optimiser's optimum.
     for (&v, opt) in vols.iter().zip(&optima) {
@@ -296,8 +297,8 @@ fn converges_as_tolerance_tightens() {
     for rtol in [1e-5, 1e-7, 1e-9, 1e-11] {
         let s = run(rtol);
         errs.push((
-            (s.takeoff_velocity - reference.takeoff_velocity).abs(),
-            (s.separation_time - reference.separation_time).abs(),
+            (s.push.takeoff_velocity - reference.push.takeoff_velocity).abs(),
+            (s.push.takeoff_time - reference.push.takeoff_time).abs(),
         ));
     }
     for w in errs.windows(2) {
@@ -306,7 +307,7 @@ fn converges_as_tolerance_tightens() {
     // At the default tolerance the event time is good to 1e-9 s.
     let d = run(1e-10);
     // Measured: 3.8e-11 s at the default rtol 1e-10; 2.0e-12 m/s at rtol 1e-11.
-    assert!((d.separation_time - reference.separation_time).abs() < 4e-10);
+    assert!((d.push.takeoff_time - reference.push.takeoff_time).abs() < 4e-10);
     assert!(errs[3].0 < 2e-11, "{errs:?}");
 }
 
@@ -322,12 +323,12 @@ fn precharge_at_or_above_supply_is_no_accumulator() {
         // 2.8e-11: the idle accumulator changes only the step sequence (its volume enters
         // the absolute tolerances).
         assert!(
-            rel(s.kinetic_energy, base.kinetic_energy) < 3e-10,
+            rel(s.push.kinetic_energy, base.push.kinetic_energy) < 3e-10,
             "P0 = {p0}: {} vs {}",
-            s.kinetic_energy,
-            base.kinetic_energy
+            s.push.kinetic_energy,
+            base.push.kinetic_energy
         );
-        assert_eq!(s.end_reason, EndReason::StrokeEnd);
+        assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
         assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
     }
 }
@@ -337,6 +338,7 @@ fn tiny_volume_tends_to_no_accumulator() {
     let base = simulate(&paper().without_accumulator(), &SimOptions::default())
         .unwrap()
         .summary
+        .push
         .kinetic_energy;
     let mut last = f64::INFINITY;
     let mut diffs = vec![];
@@ -344,6 +346,7 @@ fn tiny_volume_tends_to_no_accumulator() {
         let e = simulate(&paper().with_accumulator(v, 92.3e5), &SimOptions::default())
             .unwrap()
             .summary
+            .push
             .kinetic_energy;
         let d = (e - base).abs();
         assert!(
@@ -366,7 +369,7 @@ fn tiny_volume_tends_to_no_accumulator() {
 fn trace_is_uniform_and_consistent() {
     let rate = 5000.0;
     let j = simulate(&paper(), &SimOptions::default().with_rate(rate)).unwrap();
-    let n_expected = (j.summary.separation_time * rate).floor() as usize + 1;
+    let n_expected = (j.summary.push.takeoff_time * rate).floor() as usize + 1;
     assert_eq!(j.trace.len(), n_expected);
     // The paper's equations written out here, apart from the model code: a sample whose
     // fields disagree with them shows a wrong component (area, alpha, orifice law, gas law).
@@ -440,11 +443,11 @@ proptest! {
         let s = simulate(&p, &SimOptions::default()).unwrap().summary;
         // Worst measured over 64 cases: 5.8e-10.
         prop_assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
-        prop_assert!(s.separation_position <= 0.1 + 1e-12);
-        prop_assert!(s.takeoff_velocity > 0.0);
-        prop_assert!(s.peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
+        prop_assert!(s.push.takeoff_extension <= 0.1 + 1e-12);
+        prop_assert!(s.push.takeoff_velocity > 0.0);
+        prop_assert!(s.push.peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
         // Kinetic energy cannot exceed what the supply delivered.
-        prop_assert!(s.kinetic_energy < s.energy.supply);
+        prop_assert!(s.push.kinetic_energy < s.energy.supply);
     }
 }
 
@@ -461,20 +464,26 @@ fn peaks_do_not_depend_on_sampling() {
         for rate in [100.0, 1000.0, 100_000.0] {
             let traced = simulate(&paper(), &opts.with_rate(rate)).unwrap();
             let s = &traced.summary;
-            assert_eq!(s.peak_power, plain.peak_power);
-            assert_eq!(s.peak_chamber_a_pressure, plain.peak_chamber_a_pressure);
-            assert_eq!(s.peak_chamber_b_pressure, plain.peak_chamber_b_pressure);
+            assert_eq!(s.push.peak_power, plain.push.peak_power);
+            assert_eq!(
+                s.push.peak_chamber_a_pressure,
+                plain.push.peak_chamber_a_pressure
+            );
+            assert_eq!(
+                s.push.peak_chamber_b_pressure,
+                plain.push.peak_chamber_b_pressure
+            );
             // And the sampled trace never exceeds them by more than the dense output's
             // error.
             for x in &traced.trace {
                 let at = format!("rtol {rtol}, {rate} Hz, t = {} s", x.time);
-                assert!(x.power <= s.peak_power * (1.0 + 1e-6), "power {at}");
+                assert!(x.power <= s.push.peak_power * (1.0 + 1e-6), "power {at}");
                 assert!(
-                    x.p_a <= s.peak_chamber_a_pressure * (1.0 + 1e-6),
+                    x.p_a <= s.push.peak_chamber_a_pressure * (1.0 + 1e-6),
                     "p_a {at}"
                 );
                 assert!(
-                    x.p_b <= s.peak_chamber_b_pressure * (1.0 + 1e-6),
+                    x.p_b <= s.push.peak_chamber_b_pressure * (1.0 + 1e-6),
                     "p_b {at}"
                 );
             }
@@ -588,12 +597,12 @@ fn no_accumulator_jump_equals_its_closed_form() {
         let t_end = cf.stroke_end_time(stroke);
         let v_end = cf.v(t_end);
         let s = simulate(p, &SimOptions::default()).unwrap().summary;
-        assert_eq!(s.end_reason, EndReason::StrokeEnd);
+        assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
         let a_p = std::f64::consts::PI / 4.0 * p.cylinder.piston_diameter.powi(2);
         let alpha = 1.0 - (p.cylinder.rod_diameter / p.cylinder.piston_diameter).powi(2);
         let errs = [
-            rel(s.takeoff_velocity, v_end),
-            (s.separation_time - t_end).abs(),
+            rel(s.push.takeoff_velocity, v_end),
+            (s.push.takeoff_time - t_end).abs(),
             rel(s.energy.supply, p.supply_pressure * a_p * stroke),
             (s.energy.tank - p.tank_pressure * alpha * a_p * stroke).abs() / s.energy.supply,
             rel(
@@ -628,7 +637,7 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
         p.accumulator.polytropic_index = n;
         let j = simulate(&p, &SimOptions::default().with_rate(100_000.0)).unwrap();
         let s = &j.summary;
-        let from_pressure = vol - vol * (p0 / s.peak_gas_pressure).powf(1.0 / n);
+        let from_pressure = vol - vol * (p0 / s.push.peak_gas_pressure).powf(1.0 / n);
         assert!(
             // Rounding only: the oil is V0 - V_gas, so its error is a few ulp of V0, not
             // of itself (measured 0.75 ulp of V0 at most: 3.6e-15 relative at 80 mL, n = 1).

@@ -1,8 +1,9 @@
 //! The JSON objects `hopper_sim --json` prints (SI units), pretty-printed.
 
-use serde_json::json;
+use serde_json::{json, Map, Value};
 
 use super::runs::{Commanded, Hops};
+use crate::actuator::HopReport;
 use crate::hop::Target;
 use crate::jump::JumpReport;
 use crate::optimize::Optimum;
@@ -12,46 +13,69 @@ fn pretty(v: &impl serde::Serialize) -> String {
     serde_json::to_string_pretty(v).expect("plain numbers serialise")
 }
 
-/// `hopper_sim jump --json`: the paper's jump and its work amplification.
+/// The fields of a `json!({...})`.
+fn object(v: Value) -> Map<String, Value> {
+    match v {
+        Value::Object(o) => o,
+        _ => unreachable!("json! of braces is an object"),
+    }
+}
+
+/// The numbers of a JumpResult, as the node publishes them for `r` (SI units, no trace
+/// range): what `jump --json` and `jump --velocity/--auto-precharge --json` share.
+fn result_fields(r: &HopReport) -> Map<String, Value> {
+    let h = &r.hop;
+    object(json!({
+        "end_reason": h.takeoff_reason.as_str(),
+        "takeoff_velocity": h.takeoff_velocity,
+        "kinetic_energy": h.kinetic_energy,
+        "supply_energy": h.supply_energy,
+        "energy_residual": r.energy_residual,
+        "work_amplification": r.work_amplification,
+        "separation_time": h.takeoff_time,
+        "separation_position": h.takeoff_extension,
+        "peak_power": h.peak_power,
+        "peak_chamber_a_pressure": h.peak_chamber_a_pressure,
+        "peak_chamber_b_pressure": h.peak_chamber_b_pressure,
+        "peak_gas_pressure": h.peak_gas_pressure,
+        "accumulator_enabled": r.accumulator.enabled,
+        "precharge_pressure": r.accumulator.precharge_pressure,
+        "accumulator_volume": r.accumulator.volume,
+    }))
+}
+
+/// `hopper_sim jump --json`: the paper's jump (its JumpResult's numbers with the energy
+/// audit, the switch events and the accumulator's oil) and its work amplification.
 pub fn jump(r: &JumpReport) -> String {
     let s = &r.jump.summary;
-    let v = json!({
-        "takeoff_velocity": s.takeoff_velocity,
-        "kinetic_energy": s.kinetic_energy,
-        "separation_time": s.separation_time,
-        "separation_position": s.separation_position,
-        "end_reason": s.end_reason.as_str(),
-        "supply_energy": s.energy.supply,
-        "energy_residual": s.energy.residual,
+    let mut o = result_fields(&HopReport::of_jump(r));
+    o.extend(object(json!({
         "energy": s.energy,
-        "peak_power": s.peak_power,
-        "peak_chamber_a_pressure": s.peak_chamber_a_pressure,
-        "peak_chamber_b_pressure": s.peak_chamber_b_pressure,
-        "peak_gas_pressure": s.peak_gas_pressure,
         "peak_oil_volume": s.peak_oil_volume,
-        "accumulator_enabled": s.accumulator_enabled,
         "accumulator_empty_time": s.accumulator_empty_time,
-        "precharge_pressure": s.precharge_pressure,
-        "accumulator_volume": s.accumulator_volume,
-        "work_amplification": r.work_amplification,
         "baseline_kinetic_energy": r.baseline_kinetic_energy,
         "events": s.events,
         "steps": s.steps,
-    });
-    pretty(&v)
+    })));
+    pretty(&o)
 }
 
 /// `hopper_sim jump --velocity/--auto-precharge --json`: the node's JumpResult for the
 /// command, without the trace range, with the command's `mode` and `target`.
 pub fn commanded(c: &Commanded) -> String {
     let (mode, target) = c.command.mode_target();
-    let mut v = serde_json::to_value(c.result()).expect("plain numbers serialise");
-    if let Some(o) = v.as_object_mut() {
-        o.remove("samples");
-        o.insert("mode".into(), json!(mode));
-        o.insert("target".into(), json!(target));
-    }
-    pretty(&v)
+    let r = c.result();
+    let mut o = result_fields(r);
+    o.extend(object(json!({
+        "hop": r.hop.index,
+        "apex_height": r.hop.apex_height,
+        // 0 when there was no landing, as in the message.
+        "peak_landing_force": r.hop.peak_landing_force.unwrap_or(0.0),
+        "landing_energy_recovered": r.hop.landing_energy_recovered.unwrap_or(0.0),
+        "mode": mode,
+        "target": target,
+    })));
+    pretty(&o)
 }
 
 /// `hopper_sim hop --json`: the target, every hop and the run's energy.

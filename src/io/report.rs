@@ -26,28 +26,29 @@ fn text(f: impl FnOnce(&mut String) -> std::fmt::Result) -> String {
 pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
     text(|o| {
         let s = &r.jump.summary;
-        if s.accumulator_enabled {
+        let (h, acc) = (&s.push, &s.accumulator);
+        if acc.enabled {
             writeln!(
                 o,
                 "jump with a {:.1} mL accumulator at {:.2} bar",
-                s.accumulator_volume * 1e6,
-                s.precharge_pressure / 1e5
+                acc.volume * 1e6,
+                acc.precharge_pressure / 1e5
             )?;
         } else {
             writeln!(o, "jump without accumulator")?;
         }
-        writeln!(o, "  takeoff velocity   {:.4} m/s", s.takeoff_velocity)?;
+        writeln!(o, "  takeoff velocity   {:.4} m/s", h.takeoff_velocity)?;
         writeln!(
             o,
             "  kinetic energy     {:.2} J (work amplification {:.4}; without accumulator {:.2} J)",
-            s.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy
+            h.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy
         )?;
         writeln!(
             o,
             "  ended by           {} at {:.5} s, x = {:.2} mm",
-            s.end_reason.as_str(),
-            s.separation_time,
-            s.separation_position * 1e3
+            h.takeoff_reason.as_str(),
+            h.takeoff_time,
+            h.takeoff_extension * 1e3
         )?;
         if let Some(t) = s.accumulator_empty_time {
             writeln!(
@@ -71,13 +72,13 @@ pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
             e.residual,
             e.residual / e.supply
         )?;
-        writeln!(o, "  peak power         {:.1} W", s.peak_power)?;
+        writeln!(o, "  peak power         {:.1} W", h.peak_power)?;
         writeln!(
             o,
             "  peak pressures     A {:.1} bar, B {:.1} bar, gas {:.1} bar",
-            s.peak_chamber_a_pressure / 1e5,
-            s.peak_chamber_b_pressure / 1e5,
-            s.peak_gas_pressure / 1e5
+            h.peak_chamber_a_pressure / 1e5,
+            h.peak_chamber_b_pressure / 1e5,
+            h.peak_gas_pressure / 1e5
         )?;
         trace_line(o, r.jump.trace.len(), trace)
     })
@@ -86,7 +87,8 @@ pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
 /// `hopper_sim jump --velocity/--auto-precharge`: the node's JumpResult for the command.
 pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
     text(|o| {
-        let h = c.result();
+        let r = c.result();
+        let (h, acc) = (&r.hop, &r.accumulator);
         match c.command.velocity {
             Some(v) => writeln!(o, "jump to a takeoff velocity of {v:.4} m/s")?,
             None => writeln!(o, "jump at full effort")?,
@@ -94,8 +96,8 @@ pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
         writeln!(
             o,
             "  accumulator        {:.1} mL at {:.2} bar{}",
-            h.accumulator_volume * 1e6,
-            h.precharge_pressure / 1e5,
+            acc.volume * 1e6,
+            acc.precharge_pressure / 1e5,
             if c.command.auto_precharge {
                 " (auto precharge)"
             } else {
@@ -106,19 +108,19 @@ pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
         writeln!(
             o,
             "  kinetic energy     {:.2} J (work amplification {:.4})",
-            h.kinetic_energy, h.work_amplification
+            h.kinetic_energy, r.work_amplification
         )?;
         writeln!(
             o,
             "  ended by           {} at {:.5} s, x = {:.2} mm",
-            h.end_reason,
-            h.separation_time,
-            h.separation_position * 1e3
+            h.takeoff_reason.as_str(),
+            h.takeoff_time,
+            h.takeoff_extension * 1e3
         )?;
         writeln!(
             o,
             "  supply energy      {:.2} J (residual {:.2e} J)",
-            h.supply_energy, h.energy_residual
+            h.supply_energy, r.energy_residual
         )?;
         if h.apex_height > 0.0 {
             writeln!(o, "  apex height        {:.2} mm", h.apex_height * 1e3)?;

@@ -370,7 +370,8 @@ impl HopperNode {
                         let header = self.live_header(out.sample.sample.time, lockstep);
                         let mut r = JumpResult::from_hop(h, &request, run_id, header);
                         r.hops = 0;
-                        r.message = format!("live run {run_id}, hop {}: {}", h.hop, r.message);
+                        r.message =
+                            format!("live run {run_id}, hop {}: {}", h.hop.index, r.message);
                         self.log.info(&r.message);
                         self.publish_result(r).await;
                     }

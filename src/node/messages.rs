@@ -5,7 +5,7 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
-use crate::actuator::{HopReport, JumpRequest};
+use crate::actuator::{HopReport, JumpMode, JumpRequest};
 use crate::hop::{HopSample, Phase};
 use crate::jump::{JumpReport, Sample};
 
@@ -231,75 +231,57 @@ pub fn hop_state_messages(
 impl JumpResult {
     /// One hop (or the single jump) of a command.
     pub fn from_hop(r: &HopReport, request: &JumpRequest, jump_id: u32, header: Header) -> Self {
+        let (h, acc) = (&r.hop, &r.accumulator);
         let mut m = JumpResult {
             header,
             jump_id,
             success: true,
             message: String::new(),
-            end_reason: r.end_reason.to_string(),
-            takeoff_velocity: r.takeoff_velocity,
-            kinetic_energy: r.kinetic_energy,
-            supply_energy: r.supply_energy,
+            end_reason: h.takeoff_reason.as_str().to_string(),
+            takeoff_velocity: h.takeoff_velocity,
+            kinetic_energy: h.kinetic_energy,
+            supply_energy: h.supply_energy,
             energy_residual: r.energy_residual,
             work_amplification: r.work_amplification,
-            separation_time: r.separation_time,
-            separation_position: r.separation_position,
-            peak_power: r.peak_power,
-            precharge_pressure: r.precharge_pressure,
-            accumulator_volume: r.accumulator_volume,
-            accumulator_enabled: r.accumulator_enabled,
-            peak_chamber_a_pressure: r.peak_chamber_a_pressure,
-            peak_chamber_b_pressure: r.peak_chamber_b_pressure,
-            peak_gas_pressure: r.peak_gas_pressure,
+            separation_time: h.takeoff_time,
+            separation_position: h.takeoff_extension,
+            peak_power: h.peak_power,
+            precharge_pressure: acc.precharge_pressure,
+            accumulator_volume: acc.volume,
+            accumulator_enabled: acc.enabled,
+            peak_chamber_a_pressure: h.peak_chamber_a_pressure,
+            peak_chamber_b_pressure: h.peak_chamber_b_pressure,
+            peak_gas_pressure: h.peak_gas_pressure,
             sample_count: u32::try_from(r.samples.len()).unwrap_or(u32::MAX),
             mode: request.mode.code(),
             target: request.target,
-            hop: r.hop,
+            hop: h.index,
             hops: request.hops,
-            apex_height: r.apex_height,
-            peak_landing_force: r.peak_landing_force,
-            landing_energy_recovered: r.landing_energy_recovered,
+            apex_height: h.apex_height,
+            // 0 when there was no landing.
+            peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
+            landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),
         };
         m.message = m.summary_line();
-        if request.hops > 1 || r.apex_height > 0.0 {
+        if request.hops > 1 || m.apex_height > 0.0 {
             m.message = format!(
                 "{}; hop {}/{}: apex {:.4} m, landing peak {:.0} N, {:.2} J back into the accumulator",
-                m.message, r.hop, request.hops, r.apex_height, r.peak_landing_force, r.landing_energy_recovered
+                m.message, m.hop, request.hops, m.apex_height, m.peak_landing_force, m.landing_energy_recovered
             );
         }
         m
     }
 
-    /// A finished jump.
+    /// A finished paper jump (a max-effort single jump).
     pub fn from_report(report: &JumpReport, jump_id: u32, header: Header) -> Self {
-        let s = &report.jump.summary;
-        let mut r = JumpResult {
-            header,
-            jump_id,
-            success: true,
-            message: String::new(),
-            end_reason: s.end_reason.as_str().to_string(),
-            takeoff_velocity: s.takeoff_velocity,
-            kinetic_energy: s.kinetic_energy,
-            supply_energy: s.energy.supply,
-            energy_residual: s.energy.residual,
-            work_amplification: report.work_amplification,
-            separation_time: s.separation_time,
-            separation_position: s.separation_position,
-            peak_power: s.peak_power,
-            precharge_pressure: s.precharge_pressure,
-            accumulator_volume: s.accumulator_volume,
-            accumulator_enabled: s.accumulator_enabled,
-            peak_chamber_a_pressure: s.peak_chamber_a_pressure,
-            peak_chamber_b_pressure: s.peak_chamber_b_pressure,
-            peak_gas_pressure: s.peak_gas_pressure,
-            sample_count: u32::try_from(report.jump.trace.len()).unwrap_or(u32::MAX),
-            hop: 1,
+        let request = JumpRequest {
+            mode: JumpMode::MaxEffort,
+            target: 0.0,
             hops: 1,
-            ..Default::default()
+            auto_precharge: false,
+            sample_rate: 0.0,
         };
-        r.message = r.summary_line();
-        r
+        Self::from_hop(&HopReport::of_jump(report), &request, jump_id, header)
     }
 
     /// A refused command: jump_id 0, numbers zero, `reason` in `message`.
@@ -409,13 +391,13 @@ mod tests {
         let r = JumpResult::from_report(&report, 3, Header::default());
         assert!(r.success);
         assert_eq!(r.jump_id, 3);
-        assert_eq!(r.end_reason, s.end_reason.as_str());
-        assert_eq!(r.takeoff_velocity, s.takeoff_velocity);
-        assert_eq!(r.kinetic_energy, s.kinetic_energy);
+        assert_eq!(r.end_reason, s.push.takeoff_reason.as_str());
+        assert_eq!(r.takeoff_velocity, s.push.takeoff_velocity);
+        assert_eq!(r.kinetic_energy, s.push.kinetic_energy);
         assert_eq!(r.supply_energy, s.energy.supply);
         assert_eq!(r.energy_residual, s.energy.residual);
         assert_eq!(r.work_amplification, report.work_amplification);
-        assert_eq!(r.separation_time, s.separation_time);
+        assert_eq!(r.separation_time, s.push.takeoff_time);
         assert_eq!(r.precharge_pressure, 92.3e5);
         assert_eq!(r.accumulator_volume, 40e-6);
         assert!(r.accumulator_enabled);

@@ -1,7 +1,9 @@
 //! What a run produces, shared by every model: the trace sample, the energy audit, the
-//! located switches and why a push ended.
+//! located switches, why a push ended and the accumulator the run had.
 
 use serde::Serialize;
+
+use crate::params::AccumulatorParams;
 
 /// Why the jump ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -22,6 +24,34 @@ impl EndReason {
             EndReason::Separation => "separation",
             EndReason::StrokeEnd => "stroke_end",
             EndReason::ValveCutoff => "valve_cutoff",
+        }
+    }
+}
+
+/// The accumulator a run had, as its results report it: connected or not, with its
+/// precharge and size (both 0 when it is disconnected).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AccumulatorSetting {
+    #[serde(rename = "accumulator_enabled")]
+    pub enabled: bool,
+    /// Pa
+    pub precharge_pressure: f64,
+    /// m^3
+    #[serde(rename = "accumulator_volume")]
+    pub volume: f64,
+}
+
+impl AccumulatorSetting {
+    pub fn of(acc: &AccumulatorParams) -> Self {
+        let (precharge_pressure, volume) = if acc.enabled {
+            (acc.precharge_pressure, acc.volume)
+        } else {
+            (0.0, 0.0)
+        };
+        AccumulatorSetting {
+            enabled: acc.enabled,
+            precharge_pressure,
+            volume,
         }
     }
 }
