@@ -7,14 +7,14 @@
 //! trials are snapshots of the running simulation: the full-effort push is recorded step
 //! by step once, and each trial resumes inside the step where it parts from it.
 
-use crate::integrator::{find_root, RosStep, Rosenbrock, Tolerances};
+use crate::integrator::{find_root, RosStep, Tolerances};
 use crate::params::ActuatorParams;
-use crate::sim::compressible::{Command, CompressibleLeg, Report, K, N, ND, V, VB};
+use crate::sim::compressible::{Command, CompressibleLeg, LegStepper, Report, K, N, V, VB};
 use crate::sim::leg::{HopRun, LegParams, Phase, Target};
 use crate::sim::{Record, SimError, SimOptions, Simulation, Status, EVENT_TIME_TOL};
 
 /// The compressible leg's simulation.
-type CSim = Simulation<CompressibleLeg, Rosenbrock<N, ND>, N, K>;
+type CSim = Simulation<CompressibleLeg, LegStepper, N, K>;
 
 /// A step of a recorded push and the simulation as it was at the step's start.
 struct Snapshot {

@@ -6,7 +6,7 @@ use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use hopper_actuator::config::Settings;
 use hopper_actuator::golden::all_effects;
 use hopper_actuator::hop::{LegParams, Orientation};
-use hopper_actuator::integrator::{Dopri5, Rosenbrock};
+use hopper_actuator::integrator::Dopri5;
 use hopper_actuator::jump::{simulate, SimOptions};
 use hopper_actuator::sim::compressible::{self, CompressibleLeg};
 use hopper_actuator::sim::leg::{HopResult, LegReport};
@@ -37,12 +37,8 @@ fn paper_sim(p: &ActuatorParams) -> PSim {
     Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
 }
 
-type CSim = Simulation<
-    CompressibleLeg,
-    Rosenbrock<{ compressible::N }, { compressible::ND }>,
-    { compressible::N },
-    { compressible::K },
->;
+type CSim =
+    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
 
 fn compressible_sim(p: &ActuatorParams, rtol: f64) -> CSim {
     let o = SimOptions::default();

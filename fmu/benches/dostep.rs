@@ -25,12 +25,8 @@ type PSim = Simulation<
     { hopper_actuator::sim::paper::K },
 >;
 
-type CSim = Simulation<
-    CompressibleLeg,
-    hopper_actuator::integrator::Rosenbrock<{ compressible::N }, { compressible::ND }>,
-    { compressible::N },
-    { compressible::K },
->;
+type CSim =
+    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
 
 /// The engine at rest, as the FMU builds it at exitInitializationMode.
 fn engine() -> PSim {

@@ -199,6 +199,8 @@ impl HybridModel<N, K> for CompressibleForce {
 
     fn sample(&self, _t: f64, _y: &State, _o: &Outputs, _ctx: &Ctx) {}
 
+    const TRACKS_PEAKS: bool = false;
+
     fn peak_quantities(&self, _y: &State, _o: &Outputs, _ctx: &Ctx) -> Peaks {
         [f64::NEG_INFINITY; peak::COUNT]
     }

@@ -18,12 +18,8 @@ use crate::force_compressible::{self as fc, CompressibleForce};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
 
 type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
-type CSim = Simulation<
-    CompressibleLeg,
-    Rosenbrock<{ compressible::N }, { compressible::ND }>,
-    { compressible::N },
-    { compressible::K },
->;
+type CSim =
+    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
 type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;
 type FCSim = Simulation<CompressibleForce, Rosenbrock<{ cm::N }, { cm::ND }>, { cm::N }, { fc::K }>;
 

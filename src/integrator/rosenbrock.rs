@@ -12,10 +12,15 @@
 //! Dense output: cubic Hermite through (y0, f0) and (y1, f1), third order like the
 //! method; f1 is the first stage of the next step.
 //!
-//! The state's first `D` components are the dynamic ones; the remaining `N - D` are
-//! quadratures (energy integrals) whose values the right-hand side does not read. The
-//! Jacobian then has zero columns beyond `D`, and the linear solve splits into an LU of
-//! the D x D block and an explicit update of the quadrature rows.
+//! The state's first `D` components are the ones the right-hand side reads; the
+//! remaining `N - D` are quadratures (energy integrals) whose values it does not read, so
+//! the Jacobian has zero columns beyond `D`. Of the D, the first `L` (default D) are the
+//! coupled block; states L..D are *passive*: no row below L reads them, and a passive
+//! row reads only passive states after it (e.g. the leg's body height z and velocity vb:
+//! dz/dt = vb, dvb/dt = f(x, v, p, ..), nothing else reads either). G = I/(h*gamma) - J is
+//! then block lower triangular, and the linear solve splits into an LU of the L x L block
+//! and an explicit update of the rows L..N, from the last up:
+//! `K_i = h*gamma*(r_i + sum_j J_ij*K_j)`, exactly the full solve's result.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -175,6 +180,12 @@ fn arr<const N: usize>(v: &V<N>) -> [f64; N] {
     v.data.0[0]
 }
 
+/// Whether the column-major N x D Jacobian `js` has the block structure the split solve
+/// needs: a passive column j in L..D is read only by the passive rows L..j before it.
+fn passive_structure<const N: usize, const D: usize, const L: usize>(cols: &[[f64; N]; D]) -> bool {
+    (L..D).all(|j| cols[j][..L].iter().chain(&cols[j][j..]).all(|&x| x == 0.0))
+}
+
 /// Forward-difference Jacobian of the first `D` columns of f at (t, y), f0 = f(t, y).
 /// `scale[j]` is a typical magnitude of y_j (the increment is sqrt(eps)*max(|y_j|, scale_j));
 /// columns with `active[j] == false` are left zero (states the right-hand side ignores).
@@ -203,9 +214,10 @@ pub fn fd_jacobian<const N: usize, const D: usize, F: FnMut(f64, &V<N>) -> V<N>>
 }
 
 /// Adaptive RODAS3 stepper. `autonomous = true` skips the df/dt term. Call
-/// [`Rosenbrock::reset`] after any discontinuity of the right-hand side.
+/// [`Rosenbrock::reset`] after any discontinuity of the right-hand side. The Jacobian has
+/// D columns, of which the first L form the block the LU factors (see the module's text).
 #[derive(Debug, Clone)]
-pub struct Rosenbrock<const N: usize, const D: usize> {
+pub struct Rosenbrock<const N: usize, const D: usize, const L: usize = D> {
     pub tol: Tolerances<N>,
     pub max_step: f64,
     pub min_step: f64,
@@ -218,9 +230,9 @@ pub struct Rosenbrock<const N: usize, const D: usize> {
     pub jacobians: usize,
 }
 
-impl<const N: usize, const D: usize> Rosenbrock<N, D> {
+impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
     pub fn new(tol: Tolerances<N>, max_step: f64) -> Self {
-        assert!(D <= N, "dynamic part larger than the state");
+        assert!(L <= D && D <= N, "dynamic part larger than the state");
         Rosenbrock {
             tol,
             max_step,
@@ -259,30 +271,37 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
         h: f64,
     ) -> Option<(V<N>, V<N>)> {
         let hg = h * GAMMA;
-        // Column-major N x D: column j is js[j*N..(j + 1)*N].
-        let js = jac.as_slice();
-        let mut g = [[0.0; D]; D];
+        // Column j of the N x D Jacobian is cols[j].
+        let cols: &[[f64; N]; D] = &jac.data.0;
+        debug_assert!(
+            passive_structure::<N, D, L>(cols),
+            "passive states read: {jac}"
+        );
+        let mut g = [[0.0; L]; L];
         for (i, row) in g.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
-                *x = -js[j * N + i];
+                *x = -cols[j][i];
             }
             row[i] += 1.0 / hg;
         }
         let lu = Lu::from_rows(g)?;
-        // Solves G*K = r with the quadrature rows K_q = h*gamma*(r_q + J_q*K_d).
+        // Solves G*K = r: the LU for the block, then K_i = h*gamma*(r_i + J_i*K) for the
+        // rows L..N from the last up (a passive row reads only passive states after it).
         let solve = |r: &[f64; N]| -> [f64; N] {
             let mut k = *r;
             lu.solve_into(r, &mut k);
-            let mut q = [0.0; N];
-            q[D..].copy_from_slice(&r[D..]);
-            for (j, col) in js.chunks_exact(N).enumerate() {
-                let kj = k[j];
-                for i in D..N {
+            let mut q = *r;
+            for (col, &kj) in cols.iter().zip(k.iter()).take(L) {
+                for i in L..N {
                     q[i] += col[i] * kj;
                 }
             }
-            for i in D..N {
-                k[i] = hg * q[i];
+            for i in (L..N).rev() {
+                let mut s = q[i];
+                for j in i + 1..D {
+                    s += cols[j][i] * k[j];
+                }
+                k[i] = hg * s;
             }
             k
         };
@@ -388,7 +407,7 @@ impl<const N: usize, const D: usize> Rosenbrock<N, D> {
                 let (y1, _) = res.expect("finite error implies a solution");
                 let f1 = f(t + h, &y1);
                 self.evaluations += 1;
-                if f1.iter().all(|x| x.is_finite()) {
+                if arr(&f1).iter().all(|x| x.is_finite()) {
                     let fac = if err == 0.0 {
                         6.0
                     } else {
@@ -558,6 +577,44 @@ mod tests {
         );
         assert!((split.0[0] + split.0[1] - 1.0).abs() < 1e-14);
         assert!((split.0[0] - 1.0 / 1.1).abs() < 1e-4);
+    }
+
+    /// Passive states solved after the LU give the full solve's step: y0' = -y0^2 (the
+    /// block), z' = vb, vb' = y0^2 (passive: vb read only by z's row), e' = y0 (a
+    /// quadrature), with L = 1 of D = 3 columns against the full 4 x 4 LU.
+    #[test]
+    fn passive_split_matches_full_solve() {
+        let mut f = |_t: f64, y: &V<4>| V::<4>::new(-y[0] * y[0], y[2], y[0] * y[0], y[0]);
+        let y0 = V::<4>::new(1.0, 0.3, -0.2, 0.0);
+        let f0 = f(0.0, &y0);
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: V::<4>::repeat(1e-6),
+        };
+        let jf = fd(&mut f, 0.0, &y0, &f0);
+        let js = fd_jacobian::<4, 3, _>(&mut f, 0.0, &y0, &f0, &V::<4>::repeat(1e-3), &[true; 3]);
+        assert!(passive_structure::<4, 3, 1>(&js.data.0));
+        assert!(
+            !passive_structure::<4, 3, 2>(&js.data.0),
+            "z's row reads vb"
+        );
+        let z = V::<4>::zeros();
+        let full = Rosenbrock::<4, 4>::new(tol, 1.0)
+            .attempt(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
+            .unwrap();
+        let split = Rosenbrock::<4, 3, 1>::new(tol, 1.0)
+            .attempt(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
+            .unwrap();
+        assert!(
+            (full.0 - split.0).amax() < 1e-14 && (full.1 - split.1).amax() < 1e-14,
+            "{:?} vs {:?}",
+            full,
+            split
+        );
+        // y0 = 1/(1 + t), vb = vb0 + t/(1 + t) and z = z0 + vb0*t + t - ln(1 + t).
+        let t = 0.1f64;
+        let z_exact = 0.3 - 0.2 * t + t - (1.0 + t).ln();
+        assert!((split.0[1] - z_exact).abs() < 1e-4, "{}", split.0[1]);
     }
 
     /// The small LU agrees with nalgebra's on a pivoting-heavy 7 x 7 system.

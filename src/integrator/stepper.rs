@@ -119,8 +119,8 @@ impl<const N: usize> StepControl<N> for Dopri5<N> {
     }
 }
 
-impl<const N: usize, const D: usize, P: Jacobian<N, D> + ?Sized> Stepper<N, P>
-    for Rosenbrock<N, D>
+impl<const N: usize, const D: usize, const L: usize, P: Jacobian<N, D> + ?Sized> Stepper<N, P>
+    for Rosenbrock<N, D, L>
 {
     #[inline]
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
@@ -135,7 +135,7 @@ impl<const N: usize, const D: usize, P: Jacobian<N, D> + ?Sized> Stepper<N, P>
     }
 }
 
-impl<const N: usize, const D: usize> StepControl<N> for Rosenbrock<N, D> {
+impl<const N: usize, const D: usize, const L: usize> StepControl<N> for Rosenbrock<N, D, L> {
     type Step = RosStep<N>;
     fn reset(&mut self) {
         Rosenbrock::reset(self)

@@ -151,6 +151,28 @@ pub struct Spool {
     pub zeta: f64,
 }
 
+/// The outputs a run's peaks are made of ([`CompressibleActuator::peak_outputs`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakOutputs {
+    pub p_a: f64,
+    pub p_b: f64,
+    pub p_gas: f64,
+    pub gas_volume: f64,
+    pub force: f64,
+}
+
+impl PeakOutputs {
+    pub fn of(o: &Outputs) -> Self {
+        PeakOutputs {
+            p_a: o.p_a,
+            p_b: o.p_b,
+            p_gas: o.p_gas,
+            gas_volume: o.gas_volume,
+            force: o.force,
+        }
+    }
+}
+
 /// Every algebraic quantity at one instant (SI; flows with the paper's signs).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Outputs {
@@ -444,6 +466,22 @@ impl CompressibleActuator {
                     Some(h) => (pg, h.gas_volume_at(pg, temp)),
                 }
             }
+        }
+    }
+
+    /// The chamber and gas pressures, the gas volume and the piston force alone, as
+    /// [`CompressibleActuator::outputs`] computes them (the same bits).
+    #[inline]
+    pub fn peak_outputs(&self, y: &State, mode: AccumulatorMode) -> PeakOutputs {
+        let p_a = y[idx::P_A].max(0.0);
+        let p_b = y[idx::P_B].max(0.0);
+        let (p_gas, gas_volume) = self.gas_state(y, mode);
+        PeakOutputs {
+            p_a,
+            p_b,
+            p_gas,
+            gas_volume,
+            force: self.cylinder.force(p_a, p_b),
         }
     }
 

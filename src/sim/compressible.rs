@@ -42,7 +42,7 @@ use crate::model::AccumulatorMode;
 use crate::params::ActuatorParams;
 
 /// The compressible model's dynamic states (HD) and energy integrals (HE).
-const HD: usize = c_nd::ND;
+pub const HD: usize = c_nd::ND;
 const HE: usize = c_nd::NE;
 /// Dynamic states: the compressible model's HD, then z and vb.
 pub const ND: usize = HD + 2;
@@ -437,8 +437,31 @@ impl CompressibleLeg {
 }
 
 impl CompressibleLeg {
+    /// The [`peak`] quantities from the outputs they need.
+    fn peaks_of(&self, y: &St, o: &c_nd::PeakOutputs, ctx: &Ctx) -> Peaks {
+        let mut q = [f64::NEG_INFINITY; peak::COUNT];
+        q[peak::POWER] = o.force * y[V];
+        q[peak::P_A] = o.p_a;
+        q[peak::P_B] = o.p_b;
+        q[peak::P_GAS] = o.p_gas;
+        if let Some(a) = self.sys.accumulator {
+            q[peak::OIL] = a.volume - o.gas_volume;
+        }
+        if ctx.phase == Phase::Landing {
+            q[peak::LEG_FORCE] = o.force;
+        }
+        q
+    }
+}
+
+/// The leg's RODAS3 stepper: the Jacobian's ND columns, the LU on the hydraulics' HD
+/// (z and vb are passive: dz/dt = v or vb, dvb/dt from the hydraulics, and nothing reads
+/// either, so they are solved after the LU).
+pub type LegStepper = Rosenbrock<N, ND, HD>;
+
+impl CompressibleLeg {
     /// The RODAS3 stepper at `rtol`, with absolute tolerances from the problem's scales.
-    pub fn stepper(&self, rtol: f64, max_step: f64) -> Rosenbrock<N, ND> {
+    pub fn stepper(&self, rtol: f64, max_step: f64) -> LegStepper {
         Rosenbrock::new(
             Tolerances {
                 rtol,
@@ -894,18 +917,12 @@ impl HybridModel<N, K> for CompressibleLeg {
 
     #[inline]
     fn peak_quantities(&self, y: &St, o: &Outputs, ctx: &Ctx) -> Peaks {
-        let mut q = [f64::NEG_INFINITY; peak::COUNT];
-        q[peak::POWER] = o.force * y[V];
-        q[peak::P_A] = o.p_a;
-        q[peak::P_B] = o.p_b;
-        q[peak::P_GAS] = o.p_gas;
-        if let Some(a) = self.sys.accumulator {
-            q[peak::OIL] = a.volume - o.gas_volume;
-        }
-        if ctx.phase == Phase::Landing {
-            q[peak::LEG_FORCE] = o.force;
-        }
-        q
+        self.peaks_of(y, &c_nd::PeakOutputs::of(o), ctx)
+    }
+
+    /// Without the flows, the oil's stiffness and the friction (a third of the cost).
+    fn peak_quantities_at(&self, y: &St, ctx: &Ctx) -> Peaks {
+        self.peaks_of(y, &self.sys.peak_outputs(&hydraulic(y), ctx.mode), ctx)
     }
 
     fn set_valve(&self, _y: &St, ctx: &mut Ctx, u: Option<f64>) -> bool {
@@ -932,7 +949,7 @@ mod tests {
     /// The leg's analytic Jacobian against central differences of its right-hand side,
     /// in every phase, held and free, with and without spool, gas heat exchange, seal
     /// friction and the accumulator's inlet throttle, inside and outside the position
-    /// loop's limits.
+    /// loop's limits; there too, the structure the split solve needs and the peak probes.
     #[test]
     fn jacobian_matches_finite_differences() {
         let leg = LegParams {
@@ -994,6 +1011,19 @@ mod tests {
                         ..lg.initial(None).1
                     };
                     let j = lg.leg_jacobian(&y, &ctx);
+                    // z and vb are passive for the split solve of LegStepper: a passive
+                    // column is read only by the passive rows before it (z's reads vb).
+                    for col in HD..ND {
+                        for r in (0..HD).chain(col..N) {
+                            assert_eq!(j[(r, col)], 0.0, "{phase:?} {lock:?}: row {r} reads {col}");
+                        }
+                    }
+                    // The driver's peak probes give the outputs' peak quantities, bit for bit.
+                    let o = lg.leg_outputs(&y, &ctx);
+                    assert_eq!(
+                        lg.peak_quantities_at(&y, &ctx).map(f64::to_bits),
+                        lg.peak_quantities(&y, &o, &ctx).map(f64::to_bits)
+                    );
                     let f = |y: &St| lg.derivative_from(y, &lg.leg_outputs(y, &ctx), &ctx);
                     let f0 = f(&y);
                     for col in 0..ND {

@@ -34,7 +34,8 @@ impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
     #[inline]
     fn outputs(&self, y: &V<N>) -> M::Outputs {
         match self.last.get() {
-            Some((yl, o)) if yl == *y => o,
+            // Compared as arrays: nalgebra's `==` walks an iterator (~5x the cost).
+            Some((yl, o)) if yl.data.0 == y.data.0 => o,
             _ => self.model.outputs(y, self.ctx),
         }
     }
@@ -349,14 +350,16 @@ where
                 (*step.y1(), o1)
             };
             let q_end = model.peak_quantities(&y_end, &o, ctx);
-            peaks::search_step(
-                &step,
-                t_end,
-                &mut self.peaks,
-                prev.map(|p| p.1),
-                q_end,
-                |y| model.peak_quantities(y, &model.outputs(y, ctx), ctx),
-            );
+            if M::TRACKS_PEAKS {
+                peaks::search_step(
+                    &step,
+                    t_end,
+                    &mut self.peaks,
+                    prev.map(|p| p.1),
+                    q_end,
+                    |y| model.peak_quantities_at(y, ctx),
+                );
+            }
             self.t = t_end;
             self.y = y_end;
             peaks::raise(&mut self.peaks, &q_end);

@@ -95,6 +95,16 @@ pub trait HybridModel<const N: usize, const K: usize> {
     /// phase.
     fn peak_quantities(&self, y: &V<N>, o: &Self::Outputs, ctx: &Self::Ctx) -> Peaks;
 
+    /// Whether the model reports any peak (false: the driver searches none).
+    const TRACKS_PEAKS: bool = true;
+
+    /// [`HybridModel::peak_quantities`] at y alone, for the driver's probes inside a
+    /// step. A model whose peaks need less than all its outputs computes them here, to
+    /// the same bits.
+    fn peak_quantities_at(&self, y: &V<N>, ctx: &Self::Ctx) -> Peaks {
+        self.peak_quantities(y, &self.outputs(y, ctx), ctx)
+    }
+
     /// Puts the valve under external command (`Some(u)`, u in [-1, 1]) or gives it back
     /// to the model's own controller (`None`). Returns true when the right-hand side
     /// changed (the driver then restarts its stepper).
