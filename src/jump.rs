@@ -94,6 +94,9 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         let (y, ctx) = model.initial(None);
         let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
         let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+        if !opts.peaks {
+            sim.without_peaks();
+        }
         let rec = sim.run(opts.max_time)?;
         let (energy, _) = model.energy(sim.state(), sim.ctx());
         return Ok(jump_of(
@@ -112,6 +115,9 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
     }
     let stepper = model.stepper(opts.rtol, opts.max_step);
     let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+    if !opts.peaks {
+        sim.without_peaks();
+    }
     let rec = sim.run(opts.max_time)?;
     let (energy, _) = model.energy(sim.state(), sim.ctx());
     Ok(jump_of(

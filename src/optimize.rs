@@ -75,8 +75,10 @@ pub fn optimal_precharge(
             "accumulator volume must be a finite number > 0 m^3, got {volume}"
         )));
     }
+    // Only the takeoff is read: no trace, no peaks.
     let sim = SimOptions {
         sample_rate: None,
+        peaks: false,
         ..*sim
     };
     let lo = opts.min_precharge.max(1.0);
@@ -137,8 +139,10 @@ pub fn sweep(
     precharges: &[f64],
     sim: &SimOptions,
 ) -> Result<Vec<SweepPoint>, SimError> {
+    // Only the takeoff is read: no trace, no peaks.
     let sim = SimOptions {
         sample_rate: None,
+        peaks: false,
         ..*sim
     };
     let baseline = simulate(&base.without_accumulator(), &sim)?

@@ -246,3 +246,29 @@ fn stepped_compressible_jump_converges_to_the_whole_one() {
         last = d;
     }
 }
+
+/// `SimOptions::peaks = false` (the sweep's and the optimiser's runs) changes nothing but
+/// the peaks: the takeoff, the energy audit and the step count are the same bits on both
+/// models, and the peaks stay at their values at t = 0.
+#[test]
+fn a_run_without_peaks_has_the_same_takeoff() {
+    for p in [ActuatorParams::default(), all_effects_params()] {
+        let with = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let opts = SimOptions {
+            peaks: false,
+            ..SimOptions::default()
+        };
+        let without = simulate(&p, &opts).unwrap().summary;
+        let (a, b) = (with.push, without.push);
+        assert_eq!(a.takeoff_time.to_bits(), b.takeoff_time.to_bits());
+        assert_eq!(a.takeoff_velocity.to_bits(), b.takeoff_velocity.to_bits());
+        assert_eq!(a.supply_energy.to_bits(), b.supply_energy.to_bits());
+        assert_eq!(with.energy, without.energy);
+        assert_eq!(with.steps, without.steps);
+        // The peak power is reached during the push; without the search it stays at its
+        // value at rest (0 W: the load is still).
+        assert!(a.peak_power > 1e3, "{}", a.peak_power);
+        assert_eq!(b.peak_power, 0.0);
+        assert!(b.peak_chamber_a_pressure < a.peak_chamber_a_pressure);
+    }
+}

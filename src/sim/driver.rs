@@ -114,6 +114,8 @@ pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
     events_since_report: usize,
     started: bool,
     ended: bool,
+    /// Whether the peaks are searched ([`Simulation::without_peaks`]).
+    track_peaks: bool,
 }
 
 impl<M, S, const N: usize, const K: usize> Simulation<M, S, N, K>
@@ -139,6 +141,7 @@ where
             events_since_report: 0,
             started: false,
             ended: false,
+            track_peaks: M::TRACKS_PEAKS,
         }
     }
 
@@ -185,6 +188,12 @@ where
     /// The stepper (its tolerances, its counters).
     pub fn stepper_mut(&mut self) -> &mut S {
         &mut self.stepper
+    }
+
+    /// Searches no peaks from now on: they keep their values so far (a run that reads
+    /// only its takeoff).
+    pub fn without_peaks(&mut self) {
+        self.track_peaks = false;
     }
 
     /// Records no trace from now on (a controller's trial run).
@@ -349,8 +358,8 @@ where
             } else {
                 (*step.y1(), o1)
             };
-            let q_end = model.peak_quantities(&y_end, &o, ctx);
-            if M::TRACKS_PEAKS {
+            let q_end = if self.track_peaks {
+                let q_end = model.peak_quantities(&y_end, &o, ctx);
                 peaks::search_step(
                     &step,
                     t_end,
@@ -359,7 +368,10 @@ where
                     q_end,
                     |y| model.peak_quantities_at(y, ctx),
                 );
-            }
+                q_end
+            } else {
+                [f64::NEG_INFINITY; super::model::peak::COUNT]
+            };
             self.t = t_end;
             self.y = y_end;
             peaks::raise(&mut self.peaks, &q_end);

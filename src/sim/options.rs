@@ -19,6 +19,10 @@ pub struct SimOptions {
     pub max_time: f64,
     /// Largest integration step (s).
     pub max_step: f64,
+    /// Track the peaks (pressures, power, oil held) on the interpolant. `false` leaves
+    /// them at their values at t = 0 and saves about a quarter of a paper jump, for the
+    /// sweeps and optimisers that read only the takeoff ([`crate::jump::simulate`]).
+    pub peaks: bool,
 }
 
 impl Default for SimOptions {
@@ -30,6 +34,7 @@ impl Default for SimOptions {
             valve_opening: 1.0,
             max_time: 10.0,
             max_step: 5e-3,
+            peaks: true,
         }
     }
 }
