@@ -3,7 +3,7 @@
 //! tracks its peaks on the interpolant, and can be advanced by any interval, snapshot and
 //! restored.
 
-use std::cell::Cell;
+use std::cell::RefCell;
 
 use nalgebra::SVector;
 
@@ -20,7 +20,9 @@ pub const MAX_EVENTS: usize = 10_000;
 
 /// The state and outputs of the last right-hand side evaluation: both steppers end a step
 /// with f(y1), so the step's events, peaks and the next step's Jacobian reuse its outputs.
-type LastOutputs<O, const N: usize> = Cell<Option<(V<N>, O)>>;
+/// A `RefCell`, not a `Cell`: the outputs are written and compared in place (a `Cell`
+/// copies the whole pair out and in at every evaluation).
+type LastOutputs<O, const N: usize> = RefCell<Option<(V<N>, O)>>;
 
 /// A model with its discrete state frozen for one step: the stepper's ODE.
 pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
@@ -33,9 +35,9 @@ impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
     /// The outputs at y, from the last evaluation when it was at y.
     #[inline]
     fn outputs(&self, y: &V<N>) -> M::Outputs {
-        match self.last.get() {
+        match &*self.last.borrow() {
             // Compared as arrays: nalgebra's `==` walks an iterator (~5x the cost).
-            Some((yl, o)) if yl.data.0 == y.data.0 => o,
+            Some((yl, o)) if yl.data.0 == y.data.0 => *o,
             _ => self.model.outputs(y, self.ctx),
         }
     }
@@ -45,7 +47,7 @@ impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_,
     #[inline]
     fn rhs(&self, y: &V<N>) -> V<N> {
         let o = self.model.outputs(y, self.ctx);
-        self.last.set(Some((*y, o)));
+        *self.last.borrow_mut() = Some((*y, o));
         self.model.rhs(y, &o, self.ctx)
     }
 }
@@ -137,7 +139,7 @@ where
             grid: SampleGrid::new(sample_rate),
             peaks: p,
             prev: None,
-            last: Cell::new(None),
+            last: RefCell::new(None),
             events_since_report: 0,
             started: false,
             ended: false,
