@@ -195,7 +195,11 @@ fn paper_sim(
         return Err(SimError::NoMotion(push));
     }
     let stepper = model.stepper(opts.rtol, opts.max_step);
-    Ok(Simulation::new(model, y, ctx, stepper, opts.sample_rate))
+    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+    if !opts.peaks {
+        sim.without_peaks();
+    }
+    Ok(sim)
 }
 
 /// The run `sim` has made, from what it recorded.

@@ -323,6 +323,9 @@ pub(crate) fn stop_hops(
     let (y, ctx) = model.initial(None);
     let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
     let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
+    if !opts.peaks {
+        sim.without_peaks();
+    }
     let mut rec = Record::default();
     let (mut hint, mut slope) = (None, None);
     loop {

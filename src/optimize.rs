@@ -193,8 +193,10 @@ pub fn optimal_precharge_for_motion(
     opts: &OptimizeOptions,
 ) -> Result<MotionOptimum, SimError> {
     use crate::hop::{simulate_hops, Target};
+    // Only takeoffs, apexes and energies are read: no trace, no peaks.
     let sim = SimOptions {
         sample_rate: None,
+        peaks: false,
         ..*sim
     };
     let volume = base.accumulator.volume;
@@ -245,8 +247,10 @@ pub fn optimal_precharge_for_leg(
     if leg.orientation == Orientation::Horizontal {
         return optimal_precharge(base, volume, sim, opts);
     }
+    // Only takeoffs, apexes and energies are read: no trace, no peaks.
     let sim = SimOptions {
         sample_rate: None,
+        peaks: false,
         ..*sim
     };
     let with_volume = base.with_accumulator(volume, base.accumulator.precharge_pressure);

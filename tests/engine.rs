@@ -272,3 +272,36 @@ fn a_run_without_peaks_has_the_same_takeoff() {
         assert!(b.peak_chamber_a_pressure < a.peak_chamber_a_pressure);
     }
 }
+
+/// The same for hop sequences, with the target-height controller's trial pushes, on both
+/// models: every hop's takeoff, apex and supply energy are the same bits without peaks.
+#[test]
+fn hops_without_peaks_have_the_same_takeoffs() {
+    use hopper_actuator::hop::{simulate_hops, Target};
+    let leg = LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    };
+    for p in [ActuatorParams::default(), all_effects_params()] {
+        for target in [Target::MaxEffort, Target::Height(0.03)] {
+            let with = simulate_hops(&p, &leg, target, 3, &SimOptions::default()).unwrap();
+            let opts = SimOptions {
+                peaks: false,
+                ..SimOptions::default()
+            };
+            let without = simulate_hops(&p, &leg, target, 3, &opts).unwrap();
+            assert_eq!(with.hops.len(), without.hops.len());
+            for (a, b) in with.hops.iter().zip(&without.hops) {
+                for (x, y) in [
+                    (a.takeoff_time, b.takeoff_time),
+                    (a.takeoff_velocity, b.takeoff_velocity),
+                    (a.apex_height, b.apex_height),
+                    (a.supply_energy, b.supply_energy),
+                ] {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{target:?}: {x} vs {y}");
+                }
+                assert!(a.peak_power > b.peak_power, "{target:?}");
+            }
+        }
+    }
+}

@@ -19,9 +19,10 @@ pub struct SimOptions {
     pub max_time: f64,
     /// Largest integration step (s).
     pub max_step: f64,
-    /// Track the peaks (pressures, power, oil held) on the interpolant. `false` leaves
-    /// them at their values at t = 0 and saves about a quarter of a paper jump, for the
-    /// sweeps and optimisers that read only the takeoff ([`crate::jump::simulate`]).
+    /// Track the peaks (pressures, power, oil held, landing force) on the interpolant.
+    /// `false` leaves them at their values at t = 0 and saves about a quarter of a paper
+    /// jump, for the sweeps and optimisers that read only takeoffs, apexes and energies
+    /// ([`crate::jump::simulate`], [`crate::hop::simulate_hops`]).
     pub peaks: bool,
 }
 
