@@ -106,10 +106,21 @@ impl<const D: usize> Lu<D> {
     }
 
     /// Factors the row-major matrix `m`; None when it is singular or not finite.
+    #[cfg(test)]
+    fn from_rows(m: [[f64; D]; D]) -> Option<Self> {
+        let mut lu = Lu {
+            m,
+            perm: std::array::from_fn(|i| i),
+            inv_diag: [0.0; D],
+        };
+        lu.factor().then_some(lu)
+    }
+
+    /// Factors `self.m` in place (the matrix is large enough that moving it costs a
+    /// copy); false when it is singular or not finite.
     #[inline]
-    fn from_rows(mut m: [[f64; D]; D]) -> Option<Self> {
-        let mut perm: [usize; D] = std::array::from_fn(|i| i);
-        let mut inv_diag = [0.0; D];
+    fn factor(&mut self) -> bool {
+        let Lu { m, perm, inv_diag } = self;
         for k in 0..D {
             let mut p = k;
             let mut best = m[k][k].abs();
@@ -120,7 +131,7 @@ impl<const D: usize> Lu<D> {
                 }
             }
             if best == 0.0 || !best.is_finite() {
-                return None;
+                return false;
             }
             m.swap(k, p);
             perm.swap(k, p);
@@ -137,7 +148,7 @@ impl<const D: usize> Lu<D> {
                 }
             }
         }
-        Some(Lu { m, perm, inv_diag })
+        true
     }
 
     /// x = A^-1*b for the first D entries of `b` (a gather by the permutation, then the
@@ -277,14 +288,21 @@ impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
             passive_structure::<N, D, L>(cols),
             "passive states read: {jac}"
         );
-        let mut g = [[0.0; L]; L];
-        for (i, row) in g.iter_mut().enumerate() {
+        // G is built in the factors' own storage and factored there.
+        let mut lu = Lu::<L> {
+            m: [[0.0; L]; L],
+            perm: std::array::from_fn(|i| i),
+            inv_diag: [0.0; L],
+        };
+        for (i, row) in lu.m.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
                 *x = -cols[j][i];
             }
             row[i] += 1.0 / hg;
         }
-        let lu = Lu::from_rows(g)?;
+        if !lu.factor() {
+            return None;
+        }
         // Solves G*K = r: the LU for the block, then K_i = h*gamma*(r_i + J_i*K) for the
         // rows L..N from the last up (a passive row reads only passive states after it).
         let solve = |r: &[f64; N]| -> [f64; N] {

@@ -369,11 +369,13 @@ impl CompressibleLeg {
             jh.column_mut(c::SPOOL).fill(0.0);
             jh.row_mut(c::SPOOL).fill(0.0);
         }
+        // The hydraulic rows and the energy rows, column by column (contiguous slices of
+        // the column-major storage; strided row views cost ~3x).
         let mut j = SMatrix::<f64, N, ND>::zeros();
-        j.fixed_view_mut::<HD, HD>(0, 0)
-            .copy_from(&jh.fixed_rows::<HD>(0));
-        j.fixed_view_mut::<HE, HD>(E0, 0)
-            .copy_from(&jh.fixed_rows::<HE>(c::E_SUPPLY));
+        for (dst, src) in j.data.0.iter_mut().zip(&jh.data.0) {
+            dst[..HD].copy_from_slice(&src[..HD]);
+            dst[E0..].copy_from_slice(&src[c::E_SUPPLY..]);
+        }
         // Mechanics: jh's v row is d(F_net)/dy / m (the load's equation).
         let r_a = jh.row(c::V).into_owned();
         j.row_mut(X).fill(0.0);

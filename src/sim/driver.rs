@@ -22,7 +22,8 @@ pub const MAX_EVENTS: usize = 10_000;
 /// with f(y1), so the step's events, peaks and the next step's Jacobian reuse its outputs.
 /// A `RefCell`, not a `Cell`: the outputs are written and compared in place (a `Cell`
 /// copies the whole pair out and in at every evaluation).
-type LastOutputs<O, const N: usize> = RefCell<Option<(V<N>, O)>>;
+/// The state starts as NaN, which equals no state.
+type LastOutputs<O, const N: usize> = RefCell<(V<N>, O)>;
 
 /// A model with its discrete state frozen for one step: the stepper's ODE.
 pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
@@ -37,7 +38,7 @@ impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
     fn outputs(&self, y: &V<N>) -> M::Outputs {
         match &*self.last.borrow() {
             // Compared as arrays: nalgebra's `==` walks an iterator (~5x the cost).
-            Some((yl, o)) if yl.data.0 == y.data.0 => *o,
+            (yl, o) if yl.data.0 == y.data.0 => *o,
             _ => self.model.outputs(y, self.ctx),
         }
     }
@@ -46,8 +47,10 @@ impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
 impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_, M, N, K> {
     #[inline]
     fn rhs(&self, y: &V<N>) -> V<N> {
+        // The outputs are computed straight into the cache (a local and a move into the
+        // cell copied them twice).
         let o = self.model.outputs(y, self.ctx);
-        *self.last.borrow_mut() = Some((*y, o));
+        *self.last.borrow_mut() = (*y, o);
         self.model.rhs(y, &o, self.ctx)
     }
 }
@@ -139,7 +142,7 @@ where
             grid: SampleGrid::new(sample_rate),
             peaks: p,
             prev: None,
-            last: RefCell::new(None),
+            last: RefCell::new((V::from_element(f64::NAN), M::Outputs::default())),
             events_since_report: 0,
             started: false,
             ended: false,

@@ -52,7 +52,7 @@ pub trait HybridModel<const N: usize, const K: usize> {
     /// The event kinds.
     type Event: Copy + Eq + std::fmt::Debug;
     /// The algebraic quantities at a state (pressures, flows, forces, powers).
-    type Outputs: Copy + std::fmt::Debug;
+    type Outputs: Copy + Default + std::fmt::Debug;
     /// One trace sample.
     type Sample: Clone + std::fmt::Debug;
     /// What an event reports to the caller (a takeoff, a finished hop, a switch).

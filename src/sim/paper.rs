@@ -109,7 +109,7 @@ impl Ctx {
 }
 
 /// The paper's outputs and the leg velocity they were computed at.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct LegOutputs {
     pub o: Outputs,
     /// Leg extension rate (m/s): the state's v, or the free piston's in flight.

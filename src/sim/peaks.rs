@@ -49,7 +49,7 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
         // The bracket and the evaluated point inside it to start from.
         let bracket = if qm[k] > qa[k].max(qb[k]) {
             Some((a, b, m, qm[k]))
-        } else if qb[k] > qa[k] && qb[k] >= so_far[k] {
+        } else if qb[k] > qa[k] && qb[k] >= so_far[k] && !rising_into_end(qa[k], qm[k], qb[k]) {
             let q_in = *qb_in.get_or_insert_with(|| at(b - eps));
             (q_in[k] > qb[k]).then_some((m, b, b - eps, q_in[k]))
         } else if qa[k] > qb[k] && qa[k] >= so_far[k] {
@@ -68,6 +68,20 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
         }
     }
     *peaks = seen.get();
+}
+
+/// Whether q still rises steeply into the step's end: the parabola through q at the
+/// start, the midpoint and the end has a slope there of more than half the secant's over
+/// the second half (3 q_b - 4 q_m + q_a > q_b - q_m, in units of the step). That slope
+/// differs from q's own by q^(3)/12 over the step, so q can only turn down before the end
+/// if its third derivative over one step is about six times its first; the error
+/// control's steps are far shorter. The end probe is then skipped: before, it ran in
+/// nearly every step and found a maximum in 0-8 of them per run (paper jump 0 of 34,
+/// compressible 1 of 489, five compressible hops 8 of 4498), none of them skipped now.
+#[inline]
+fn rising_into_end(qa: f64, qm: f64, qb: f64) -> bool {
+    let half = 2.0 * (qb - qm);
+    half > 0.0 && 3.0 * qb - 4.0 * qm + qa > 0.5 * half
 }
 
 /// Raises `peaks` to the quantities at one point.
