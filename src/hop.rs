@@ -175,7 +175,7 @@ pub fn simulate_hops(
 
 type PaperSim = Simulation<
     PaperLeg,
-    crate::integrator::Dopri5<{ crate::sim::paper::N }>,
+    crate::sim::paper::LegStepper,
     { crate::sim::paper::N },
     { crate::sim::paper::K },
 >;

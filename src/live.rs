@@ -24,7 +24,7 @@ use std::ops::Range;
 use crate::actuator::{hop_report, HopReport};
 use crate::config::Settings;
 use crate::hop::{simulate_hops, HopResult, HopSample, Orientation, Phase, Target};
-use crate::integrator::{Dopri5, StepControl, Stepper};
+use crate::integrator::{StepControl, Stepper};
 use crate::model::AccumulatorMode;
 use crate::sim::compressible::{self as comp, CompressibleLeg};
 use crate::sim::leg::LegReport;
@@ -32,7 +32,7 @@ use crate::sim::paper::{self, PaperLeg};
 use crate::sim::{Frozen, HybridModel, Record, SimError, SimOptions, Simulation, Status};
 use crate::ActuatorParams;
 
-type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
 type CSim = Simulation<CompressibleLeg, comp::LegStepper, { comp::N }, { comp::K }>;
 
 /// What a live run needs of a leg model beyond [`HybridModel`]: where its state keeps

@@ -6,7 +6,6 @@ use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use hopper_actuator::config::Settings;
 use hopper_actuator::golden::all_effects;
 use hopper_actuator::hop::{LegParams, Orientation};
-use hopper_actuator::integrator::Dopri5;
 use hopper_actuator::jump::{simulate, SimOptions};
 use hopper_actuator::sim::compressible::{self, CompressibleLeg};
 use hopper_actuator::sim::leg::{HopResult, LegReport};
@@ -28,7 +27,7 @@ fn push_of(reports: &[LegReport]) -> HopResult {
         .expect("the push ends")
 }
 
-type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
 
 fn paper_sim(p: &ActuatorParams) -> PSim {
     let o = SimOptions::default();

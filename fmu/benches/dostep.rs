@@ -20,7 +20,7 @@ const H: f64 = 1e-3;
 
 type PSim = Simulation<
     PaperLeg,
-    hopper_actuator::integrator::Dopri5<{ hopper_actuator::sim::paper::N }>,
+    hopper_actuator::sim::paper::LegStepper,
     { hopper_actuator::sim::paper::N },
     { hopper_actuator::sim::paper::K },
 >;

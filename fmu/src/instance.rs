@@ -17,7 +17,7 @@ use crate::force::{self, ForceElement};
 use crate::force_compressible::{self as fc, CompressibleForce};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
 
-type PSim = Simulation<PaperLeg, Dopri5<{ paper::N }>, { paper::N }, { paper::K }>;
+type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
 type CSim =
     Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
 type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;

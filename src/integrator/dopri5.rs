@@ -86,8 +86,14 @@ impl<const N: usize> Step<N> {
 
 /// Adaptive DOPRI5 stepper. Call [`Dopri5::reset`] after any discontinuity of the
 /// right-hand side, then [`Dopri5::step`] repeatedly.
+///
+/// The right-hand side reads only the state's first `D` components (default all); the
+/// rest are quadratures (energy integrals) it never reads. The inner stages' states are
+/// then formed for the first D only (the others keep y's values, which nothing reads);
+/// y1, the error estimate and the dense output still cover all N. The results are the
+/// full method's, bit for bit.
 #[derive(Debug, Clone)]
-pub struct Dopri5<const N: usize> {
+pub struct Dopri5<const N: usize, const D: usize = N> {
     pub tol: Tolerances<N>,
     /// Largest step allowed (s).
     pub max_step: f64,
@@ -100,8 +106,9 @@ pub struct Dopri5<const N: usize> {
     pub evaluations: usize,
 }
 
-impl<const N: usize> Dopri5<N> {
+impl<const N: usize, const D: usize> Dopri5<N, D> {
     pub fn new(tol: Tolerances<N>, max_step: f64) -> Self {
+        assert!(D <= N, "read part larger than the state");
         Dopri5 {
             tol,
             max_step,
@@ -152,17 +159,30 @@ impl<const N: usize> Dopri5<N> {
             if h < self.min_step && !last {
                 return Err(StepFailure { t, h });
             }
-            let k2 = f(t + C2 * h, &(y + k1 * (A21 * h)));
-            let k3 = f(t + C3 * h, &(y + (k1 * A31 + k2 * A32) * h));
-            let k4 = f(t + C4 * h, &(y + (k1 * A41 + k2 * A42 + k3 * A43) * h));
-            let k5 = f(
-                t + C5 * h,
-                &(y + (k1 * A51 + k2 * A52 + k3 * A53 + k4 * A54) * h),
-            );
-            let k6 = f(
-                t + h,
-                &(y + (k1 * A61 + k2 * A62 + k3 * A63 + k4 * A64 + k5 * A65) * h),
-            );
+            // The inner stages' states, first D components only (the same operations, in
+            // the same order, as the vector expressions y + (sum a_ij k_j) h).
+            let mut z = *y;
+            for i in 0..D {
+                z[i] = y[i] + k1[i] * (A21 * h);
+            }
+            let k2 = f(t + C2 * h, &z);
+            for i in 0..D {
+                z[i] = y[i] + (k1[i] * A31 + k2[i] * A32) * h;
+            }
+            let k3 = f(t + C3 * h, &z);
+            for i in 0..D {
+                z[i] = y[i] + (k1[i] * A41 + k2[i] * A42 + k3[i] * A43) * h;
+            }
+            let k4 = f(t + C4 * h, &z);
+            for i in 0..D {
+                z[i] = y[i] + (k1[i] * A51 + k2[i] * A52 + k3[i] * A53 + k4[i] * A54) * h;
+            }
+            let k5 = f(t + C5 * h, &z);
+            for i in 0..D {
+                z[i] = y[i]
+                    + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
+            }
+            let k6 = f(t + h, &z);
             let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
             let k7 = f(t + h, &y1);
             self.evaluations += 6;
@@ -225,7 +245,7 @@ mod tests {
                 rtol,
                 atol: V::<2>::repeat(rtol),
             };
-            let mut s = Dopri5::new(tol, 1.0);
+            let mut s = Dopri5::<2>::new(tol, 1.0);
             let mut f = |_t: f64, y: &V<2>| V::<2>::new(y[1], -y[0]);
             let (mut t, mut y) = (0.0, V::<2>::new(1.0, 0.0));
             let mut worst_dense: f64 = 0.0;

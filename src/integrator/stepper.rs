@@ -99,14 +99,14 @@ impl<const N: usize> DenseStep<N> for RosStep<N> {
     }
 }
 
-impl<const N: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N> {
+impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N, D> {
     #[inline]
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Step<N>, StepFailure> {
         Dopri5::step(self, &mut |_t, y: &V<N>| p.rhs(y), t, y, t_end)
     }
 }
 
-impl<const N: usize> StepControl<N> for Dopri5<N> {
+impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
     type Step = Step<N>;
     fn reset(&mut self) {
         Dopri5::reset(self)

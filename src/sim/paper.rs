@@ -44,6 +44,12 @@ pub mod idx {
 }
 use idx::*;
 
+/// The states the right-hand side reads: x, v, V_gas, z, vb (the energy integrals after
+/// them are quadratures).
+pub const ND: usize = 5;
+/// The leg's stepper: DOPRI5 forming its inner stages for the first [`ND`] states.
+pub type LegStepper = Dopri5<N, ND>;
+
 /// The leg's event kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
@@ -144,7 +150,7 @@ impl PaperLeg {
     }
 
     /// The DOPRI5 stepper at `rtol`, with absolute tolerances from the problem's scales.
-    pub fn stepper(&self, rtol: f64, max_step: f64) -> Dopri5<N> {
+    pub fn stepper(&self, rtol: f64, max_step: f64) -> LegStepper {
         let sys = &self.sys;
         let stroke = sys.cylinder.stroke;
         let e = sys.supply_pressure * sys.cylinder.area_a * stroke;
@@ -708,5 +714,64 @@ impl HybridModel<N, K> for PaperLeg {
         let v = self.outputs(y, ctx).v;
         ctx.mode = self.mode_for(y, v, ctx.opening());
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::leg::Orientation;
+
+    /// [`LegStepper`] forms its inner stages for the first [`ND`] states only, which is
+    /// exact only if the right-hand side never reads the rest: changing the energy
+    /// integrals changes no output, derivative or event function, in any phase, mode or
+    /// valve opening.
+    #[test]
+    fn right_hand_side_reads_only_the_first_nd_states() {
+        let params = ActuatorParams::default();
+        for orientation in [Orientation::Horizontal, Orientation::Vertical] {
+            for acc in [true, false] {
+                let mut p = params;
+                p.accumulator.enabled = acc;
+                let leg = LegParams {
+                    orientation,
+                    ..LegParams::default()
+                };
+                let model = PaperLeg::new(&p, &leg, 3, 1.0);
+                let (y0, ctx0, _) = model.initial(None);
+                for phase in [Phase::Stance, Phase::Flight, Phase::Landing] {
+                    for mode in [
+                        AccumulatorMode::Holding,
+                        AccumulatorMode::Empty,
+                        AccumulatorMode::Disabled,
+                    ] {
+                        for u in [1.0, 0.4, 0.0, -0.6] {
+                            let mut y = y0;
+                            y[X] = 0.03;
+                            y[V] = 0.7;
+                            y[GAS] = 0.8 * p.accumulator.volume;
+                            y[Z] = 0.05;
+                            y[VB] = 0.5;
+                            let ctx = Ctx {
+                                phase,
+                                mode,
+                                u,
+                                ..ctx0.clone()
+                            };
+                            let mut y2 = y;
+                            for (k, e) in (ND..N).enumerate() {
+                                y2[e] = 1.0 + k as f64;
+                            }
+                            let (o1, o2) = (model.outputs(&y, &ctx), model.outputs(&y2, &ctx));
+                            assert_eq!(format!("{o1:?}"), format!("{o2:?}"));
+                            assert_eq!(model.rhs(&y, &o1, &ctx), model.rhs(&y2, &o2, &ctx));
+                            let (g1, g2) =
+                                (model.events(&y, &o1, &ctx), model.events(&y2, &o2, &ctx));
+                            assert_eq!(format!("{g1:?}"), format!("{g2:?}"));
+                        }
+                    }
+                }
+            }
+        }
     }
 }
