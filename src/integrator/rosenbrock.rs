@@ -120,25 +120,30 @@ impl<const D: usize> Lu<D> {
     /// copy); false when it is singular or not finite.
     #[inline]
     fn factor(&mut self) -> bool {
+        // Index loops: the iterator adapters (`skip`, `enumerate`) and an unconditional
+        // row swap cost about as much as the arithmetic at this size.
         let Lu { m, perm, inv_diag } = self;
         for k in 0..D {
             let mut p = k;
             let mut best = m[k][k].abs();
-            for (i, row) in m.iter().enumerate().skip(k + 1) {
-                if row[k].abs() > best {
-                    best = row[k].abs();
+            for i in k + 1..D {
+                let a = m[i][k].abs();
+                if a > best {
+                    best = a;
                     p = i;
                 }
             }
             if best == 0.0 || !best.is_finite() {
                 return false;
             }
-            m.swap(k, p);
-            perm.swap(k, p);
+            if p != k {
+                m.swap(k, p);
+                perm.swap(k, p);
+            }
             let pivot = m[k];
             let inv = 1.0 / pivot[k];
             inv_diag[k] = inv;
-            for row in m.iter_mut().skip(k + 1) {
+            for row in &mut m[k + 1..] {
                 let l = row[k] * inv;
                 row[k] = l;
                 if l != 0.0 {
@@ -227,12 +232,18 @@ pub fn fd_jacobian<const N: usize, const D: usize, F: FnMut(f64, &V<N>) -> V<N>>
 /// Adaptive RODAS3 stepper. `autonomous = true` skips the df/dt term. Call
 /// [`Rosenbrock::reset`] after any discontinuity of the right-hand side. The Jacobian has
 /// D columns, of which the first L form the block the LU factors (see the module's text).
+/// With `reduced` set, the states R..L are inert for the run (zero rows and columns: a
+/// state held constant while its effect is off, e.g. the gas temperature without heat
+/// exchange) and the LU covers the first R only; they are then passive, and the results
+/// are the L-block's bit for bit (their K is 0 either way, and they add 0 to every sum).
 #[derive(Debug, Clone)]
-pub struct Rosenbrock<const N: usize, const D: usize, const L: usize = D> {
+pub struct Rosenbrock<const N: usize, const D: usize, const L: usize = D, const R: usize = L> {
     pub tol: Tolerances<N>,
     pub max_step: f64,
     pub min_step: f64,
     pub autonomous: bool,
+    /// The states R..L are inert: factor the R x R block only.
+    pub reduced: bool,
     h: f64,
     f0: Option<V<N>>,
     pub accepted: usize,
@@ -241,14 +252,18 @@ pub struct Rosenbrock<const N: usize, const D: usize, const L: usize = D> {
     pub jacobians: usize,
 }
 
-impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
+impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<N, D, L, R> {
     pub fn new(tol: Tolerances<N>, max_step: f64) -> Self {
-        assert!(L <= D && D <= N, "dynamic part larger than the state");
+        assert!(
+            R <= L && L <= D && D <= N,
+            "dynamic part larger than the state"
+        );
         Rosenbrock {
             tol,
             max_step,
             min_step: 1e-14,
             autonomous: true,
+            reduced: false,
             h: 0.0,
             f0: None,
             accepted: 0,
@@ -281,18 +296,38 @@ impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
         dfdt: &V<N>,
         h: f64,
     ) -> Option<(V<N>, V<N>)> {
+        if self.reduced {
+            self.attempt_block::<R, F>(f, t, y, f0, jac, dfdt, h)
+        } else {
+            self.attempt_block::<L, F>(f, t, y, f0, jac, dfdt, h)
+        }
+    }
+
+    /// [`Rosenbrock::attempt`] with the first B states as the LU's block.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn attempt_block<const B: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+        jac: &SMatrix<f64, N, D>,
+        dfdt: &V<N>,
+        h: f64,
+    ) -> Option<(V<N>, V<N>)> {
         let hg = h * GAMMA;
         // Column j of the N x D Jacobian is cols[j].
         let cols: &[[f64; N]; D] = &jac.data.0;
         debug_assert!(
-            passive_structure::<N, D, L>(cols),
+            passive_structure::<N, D, B>(cols),
             "passive states read: {jac}"
         );
         // G is built in the factors' own storage and factored there.
-        let mut lu = Lu::<L> {
-            m: [[0.0; L]; L],
+        let mut lu = Lu::<B> {
+            m: [[0.0; B]; B],
             perm: std::array::from_fn(|i| i),
-            inv_diag: [0.0; L],
+            inv_diag: [0.0; B],
         };
         for (i, row) in lu.m.iter_mut().enumerate() {
             for (j, x) in row.iter_mut().enumerate() {
@@ -309,12 +344,12 @@ impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
             let mut k = *r;
             lu.solve_into(r, &mut k);
             let mut q = *r;
-            for (col, &kj) in cols.iter().zip(k.iter()).take(L) {
-                for i in L..N {
+            for (col, &kj) in cols.iter().zip(k.iter()).take(B) {
+                for i in B..N {
                     q[i] += col[i] * kj;
                 }
             }
-            for i in (L..N).rev() {
+            for i in (B..N).rev() {
                 let mut s = q[i];
                 for j in i + 1..D {
                     s += cols[j][i] * k[j];
@@ -345,8 +380,10 @@ impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
         }
         add_dt(&mut r, GAMMA2);
         let k2 = solve(&r);
+        // Stage states for the first D components only: the right-hand side reads no
+        // others (the rest keep y's values).
         let mut z = y;
-        for i in 0..N {
+        for i in 0..D {
             z[i] += k1[i] * A31;
         }
         let f3 = arr(&f(t + ALPHA3 * h, &V::<N>::from(z)));
@@ -355,7 +392,7 @@ impl<const N: usize, const D: usize, const L: usize> Rosenbrock<N, D, L> {
             r[i] = f3[i] + k1[i] * c1 + k2[i] * c2;
         }
         let k3 = solve(&r);
-        for i in 0..N {
+        for i in 0..D {
             z[i] = y[i] + k1[i] * A41 + k3[i] * A43;
         }
         let f4 = arr(&f(t + ALPHA4 * h, &V::<N>::from(z)));

@@ -119,8 +119,13 @@ impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
     }
 }
 
-impl<const N: usize, const D: usize, const L: usize, P: Jacobian<N, D> + ?Sized> Stepper<N, P>
-    for Rosenbrock<N, D, L>
+impl<
+        const N: usize,
+        const D: usize,
+        const L: usize,
+        const R: usize,
+        P: Jacobian<N, D> + ?Sized,
+    > Stepper<N, P> for Rosenbrock<N, D, L, R>
 {
     #[inline]
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
@@ -135,7 +140,9 @@ impl<const N: usize, const D: usize, const L: usize, P: Jacobian<N, D> + ?Sized>
     }
 }
 
-impl<const N: usize, const D: usize, const L: usize> StepControl<N> for Rosenbrock<N, D, L> {
+impl<const N: usize, const D: usize, const L: usize, const R: usize> StepControl<N>
+    for Rosenbrock<N, D, L, R>
+{
     type Step = RosStep<N>;
     fn reset(&mut self) {
         Rosenbrock::reset(self)

@@ -95,14 +95,29 @@ pub struct Oil {
 }
 
 impl Oil {
+    /// R(p) = R0*(p_atm/p_abs)^(1/n_air): the air-to-liquid volume ratio at gauge pressure
+    /// p >= 0 (0 without air).
+    #[inline]
+    pub fn air_ratio_at(&self, p: f64) -> f64 {
+        if self.air_ratio == 0.0 {
+            return 0.0;
+        }
+        self.air_ratio * super::pow_pos(P_ATM / (p + P_ATM), 1.0 / self.air_index)
+    }
+
     /// beta_eff(p) (Pa) at gauge pressure p >= 0.
     #[inline]
     pub fn bulk_modulus_at(&self, p: f64) -> f64 {
+        self.bulk_modulus_with_ratio(p, self.air_ratio_at(p))
+    }
+
+    /// beta_eff(p) with R(p) = `r` already known ([`Oil::air_ratio_at`]).
+    #[inline]
+    pub fn bulk_modulus_with_ratio(&self, p: f64, r: f64) -> f64 {
         if self.air_ratio == 0.0 {
             return self.bulk_modulus;
         }
         let p_abs = p + P_ATM;
-        let r = self.air_ratio * super::pow_pos(P_ATM / p_abs, 1.0 / self.air_index);
         (1.0 + r) / (1.0 / self.bulk_modulus + r / (self.air_index * p_abs))
     }
 
@@ -113,12 +128,18 @@ impl Oil {
     /// ```
     #[inline]
     pub fn bulk_modulus_with_slope(&self, p: f64) -> (f64, f64) {
+        self.bulk_modulus_with_slope_from(p, self.air_ratio_at(p))
+    }
+
+    /// [`Oil::bulk_modulus_with_slope`] with R(p) = `r` already known (the outputs carry it,
+    /// so the Jacobian needs no second power law).
+    #[inline]
+    pub fn bulk_modulus_with_slope_from(&self, p: f64, r: f64) -> (f64, f64) {
         if self.air_ratio == 0.0 {
             return (self.bulk_modulus, 0.0);
         }
         let n = self.air_index;
         let p_abs = p + P_ATM;
-        let r = self.air_ratio * super::pow_pos(P_ATM / p_abs, 1.0 / n);
         let d = 1.0 / self.bulk_modulus + r / (n * p_abs);
         let dr = -r / (n * p_abs);
         let dd = -r * (1.0 + n) / (n * n * p_abs * p_abs);
@@ -220,6 +241,9 @@ pub struct Outputs {
     /// Oil compliances V/beta_eff of chambers A and B (m^3/Pa).
     pub compliance_a: f64,
     pub compliance_b: f64,
+    /// The entrained air's volume ratio R(p) in chambers A and B (-; 0 without air).
+    pub air_ratio_a: f64,
+    pub air_ratio_b: f64,
     /// Chamber A (B) is at the cavitation floor with dp/dt clipped to 0.
     pub cavitating_a: bool,
     pub cavitating_b: bool,
@@ -515,8 +539,9 @@ impl CompressibleActuator {
         let q_leak = self.leakage * (p_a - p_b);
 
         let (v_a, v_b) = self.chamber_volumes(x);
-        let c_oil_a = v_a / self.oil.bulk_modulus_at(p_a);
-        let c_oil_b = v_b / self.oil.bulk_modulus_at(p_b);
+        let (air_a, air_b) = (self.oil.air_ratio_at(p_a), self.oil.air_ratio_at(p_b));
+        let c_oil_a = v_a / self.oil.bulk_modulus_with_ratio(p_a, air_a);
+        let c_oil_b = v_b / self.oil.bulk_modulus_with_ratio(p_b, air_b);
         let area_a = self.cylinder.area_a;
         let area_b = self.cylinder.area_b();
 
@@ -626,6 +651,8 @@ impl CompressibleActuator {
             gas_compliance: c_gas,
             compliance_a: c_oil_a,
             compliance_b: c_oil_b,
+            air_ratio_a: air_a,
+            air_ratio_b: air_b,
             cavitating_a: cav_a,
             cavitating_b: cav_b,
             cavitating: cav_a || cav_b,
@@ -851,13 +878,13 @@ impl CompressibleActuator {
         let dca_a = if self.oil.air_ratio == 0.0 {
             0.0
         } else {
-            let (beta, slope) = self.oil.bulk_modulus_with_slope(p_a);
+            let (beta, slope) = self.oil.bulk_modulus_with_slope_from(p_a, o.air_ratio_a);
             -ca * slope / beta
         };
         let dcb_b = if self.oil.air_ratio == 0.0 {
             0.0
         } else {
-            let (beta, slope) = self.oil.bulk_modulus_with_slope(p_b);
+            let (beta, slope) = self.oil.bulk_modulus_with_slope_from(p_b, o.air_ratio_b);
             -cb * slope / beta
         };
 

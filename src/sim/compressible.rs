@@ -458,19 +458,22 @@ impl CompressibleLeg {
 
 /// The leg's RODAS3 stepper: the Jacobian's ND columns, the LU on the hydraulics' HD
 /// (z and vb are passive: dz/dt = v or vb, dvb/dt from the hydraulics, and nothing reads
-/// either, so they are solved after the LU).
-pub type LegStepper = Rosenbrock<N, ND, HD>;
+/// either, so they are solved after the LU). Without heat exchange the gas temperature
+/// (the last hydraulic state) is inert and the LU is 7 x 7.
+pub type LegStepper = Rosenbrock<N, ND, HD, { c::TEMPERATURE }>;
 
 impl CompressibleLeg {
     /// The RODAS3 stepper at `rtol`, with absolute tolerances from the problem's scales.
     pub fn stepper(&self, rtol: f64, max_step: f64) -> LegStepper {
-        Rosenbrock::new(
+        let mut s = Rosenbrock::new(
             Tolerances {
                 rtol,
                 atol: self.scales * rtol,
             },
             max_step,
-        )
+        );
+        s.reduced = self.sys.gas_heat.is_none();
+        s
     }
 
     /// At rest at the start of the first push (on the bottom stop until the push exceeds
@@ -1019,6 +1022,20 @@ mod tests {
                         for r in (0..HD).chain(col..N) {
                             assert_eq!(j[(r, col)], 0.0, "{phase:?} {lock:?}: row {r} reads {col}");
                         }
+                    }
+                    // Without heat exchange the temperature is inert (LegStepper's reduced
+                    // 7 x 7 LU): nothing reads it and it does not move.
+                    if !heat {
+                        assert!(lg.stepper(1e-7, 1e-3).reduced);
+                        let t = c::TEMPERATURE;
+                        for k in 0..N {
+                            assert_eq!(j[(k, t)], 0.0, "{phase:?} {lock:?}: row {k} reads T");
+                        }
+                        for k in 0..ND {
+                            assert_eq!(j[(t, k)], 0.0, "{phase:?} {lock:?}: T reads {k}");
+                        }
+                    } else {
+                        assert!(!lg.stepper(1e-7, 1e-3).reduced);
                     }
                     // The driver's peak probes give the outputs' peak quantities, bit for bit.
                     let o = lg.leg_outputs(&y, &ctx);
