@@ -283,30 +283,12 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         self.h
     }
 
-    /// One RODAS3 step of size h from (t, y) with Jacobian `jac` and f0 = f(t, y); returns
-    /// y1 and the error estimate, or None when the iteration matrix is singular.
-    #[allow(clippy::too_many_arguments)]
-    pub fn attempt<F: FnMut(f64, &V<N>) -> V<N>>(
-        &mut self,
-        f: &mut F,
-        t: f64,
-        y: &V<N>,
-        f0: &V<N>,
-        jac: &SMatrix<f64, N, D>,
-        dfdt: &V<N>,
-        h: f64,
-    ) -> Option<(V<N>, V<N>)> {
-        if self.reduced {
-            self.attempt_block::<R, F>(f, t, y, f0, jac, dfdt, h)
-        } else {
-            self.attempt_block::<L, F>(f, t, y, f0, jac, dfdt, h)
-        }
-    }
-
-    /// [`Rosenbrock::attempt`] with the first B states as the LU's block.
+    /// One RODAS3 step of size h from (t, y) with Jacobian `jac` and f0 = f(t, y), the
+    /// first B states as the LU's block (L, or R when `reduced`); returns y1 and the error
+    /// estimate, or None when the iteration matrix is singular.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    fn attempt_block<const B: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+    pub fn attempt<const B: usize, F: FnMut(f64, &V<N>) -> V<N>>(
         &mut self,
         f: &mut F,
         t: f64,
@@ -453,7 +435,11 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             if h < self.min_step && !last {
                 return Err(StepFailure { t, h });
             }
-            let res = self.attempt(f, t, y, &f0, &j, &dfdt, h);
+            let res = if self.reduced {
+                self.attempt::<R, F>(f, t, y, &f0, &j, &dfdt, h)
+            } else {
+                self.attempt::<L, F>(f, t, y, &f0, &j, &dfdt, h)
+            };
             let err = match &res {
                 Some((y1, e)) => self.tol.err_norm(y, y1, e),
                 None => f64::INFINITY,
@@ -531,7 +517,10 @@ mod tests {
             let j = fd(&mut f, t, &y, &f0);
             let dt = 1e-7;
             let dfdt = (f(t + dt, &y) - f0) / dt;
-            y = r.attempt(&mut f, t, &y, &f0, &j, &dfdt, h).unwrap().0;
+            y = r
+                .attempt::<N, _>(&mut f, t, &y, &f0, &j, &dfdt, h)
+                .unwrap()
+                .0;
         }
         y
     }
@@ -619,10 +608,10 @@ mod tests {
         let js = fd_jacobian::<2, 1, _>(&mut f, 0.0, &y0, &f0, &V::<2>::repeat(1e-3), &[true]);
         let z = V::<2>::zeros();
         let full = Rosenbrock::<2, 2>::new(tol, 1.0)
-            .attempt(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
+            .attempt::<2, _>(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
             .unwrap();
         let split = Rosenbrock::<2, 1>::new(tol, 1.0)
-            .attempt(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
+            .attempt::<1, _>(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
             .unwrap();
         assert!(
             (full.0 - split.0).amax() < 1e-14,
@@ -632,6 +621,36 @@ mod tests {
         );
         assert!((split.0[0] + split.0[1] - 1.0).abs() < 1e-14);
         assert!((split.0[0] - 1.0 / 1.1).abs() < 1e-4);
+    }
+
+    /// An inert state (zero row and column: held constant) left out of the LU gives the
+    /// full LU's steps bit for bit: y0' = -y0^2 + y1 (a coupled pair), T inert, e' = y0.
+    #[test]
+    fn reduced_block_is_bit_identical_with_an_inert_state() {
+        let f = |_t: f64, y: &V<4>| V::<4>::new(-y[0] * y[0] + y[1], -y[1] - y[0], 0.0, y[0]);
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: V::<4>::repeat(1e-6),
+        };
+        let run = |reduced: bool| {
+            let mut r = Rosenbrock::<4, 3, 3, 2>::new(tol, 1.0);
+            r.reduced = reduced;
+            let mut f = f;
+            let mut jac = |f: &mut _, t: f64, y: &V<4>, f0: &V<4>| {
+                fd_jacobian::<4, 3, _>(f, t, y, f0, &V::<4>::repeat(1e-3), &[true, true, false])
+            };
+            let (mut t, mut y) = (0.0, V::<4>::new(1.0, 0.5, 300.0, 0.0));
+            let mut ys = vec![];
+            while t < 2.0 {
+                let st = r.step(&mut f, &mut jac, t, &y, 2.0).unwrap();
+                (t, y) = (st.t1(), st.y1);
+                ys.push((t.to_bits(), y.map(f64::to_bits)));
+            }
+            ys
+        };
+        let (full, reduced) = (run(false), run(true));
+        assert!(full.len() > 5);
+        assert_eq!(full, reduced);
     }
 
     /// Passive states solved after the LU give the full solve's step: y0' = -y0^2 (the
@@ -655,10 +674,10 @@ mod tests {
         );
         let z = V::<4>::zeros();
         let full = Rosenbrock::<4, 4>::new(tol, 1.0)
-            .attempt(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
+            .attempt::<4, _>(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
             .unwrap();
         let split = Rosenbrock::<4, 3, 1>::new(tol, 1.0)
-            .attempt(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
+            .attempt::<1, _>(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
             .unwrap();
         assert!(
             (full.0 - split.0).amax() < 1e-14 && (full.1 - split.1).amax() < 1e-14,
