@@ -119,6 +119,7 @@ impl<const D: usize> Lu<D> {
     /// Factors `self.m` in place (the matrix is large enough that moving it costs a
     /// copy); false when it is singular or not finite.
     #[inline]
+    #[allow(clippy::needless_range_loop)] // the index loop is the fast one here (see below)
     fn factor(&mut self) -> bool {
         // Index loops: the iterator adapters (`skip`, `enumerate`) and an unconditional
         // row swap cost about as much as the arithmetic at this size.
