@@ -60,7 +60,14 @@ impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize>
 {
     #[inline]
     fn jacobian(&self, y: &V<N>, _f0: &V<N>) -> nalgebra::SMatrix<f64, N, D> {
-        self.model.jacobian(y, &self.outputs(y), self.ctx)
+        // The cached outputs by reference (no copy of them).
+        let last = self.last.borrow();
+        if last.0.data.0 == y.data.0 {
+            return self.model.jacobian(y, &last.1, self.ctx);
+        }
+        drop(last);
+        self.model
+            .jacobian(y, &self.model.outputs(y, self.ctx), self.ctx)
     }
 }
 
