@@ -688,6 +688,10 @@ impl HybridModel<N, K> for CompressibleLeg {
         self.leg_outputs(y, ctx)
     }
 
+    fn outputs_into(&self, y: &St, ctx: &Ctx, out: &mut Outputs) {
+        *out = self.leg_outputs(y, ctx);
+    }
+
     #[inline]
     fn rhs(&self, y: &St, o: &Outputs, ctx: &Ctx) -> St {
         self.derivative_from(y, o, ctx)

@@ -32,26 +32,15 @@ pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
     last: &'a LastOutputs<M::Outputs, N>,
 }
 
-impl<M: HybridModel<N, K>, const N: usize, const K: usize> Frozen<'_, M, N, K> {
-    /// The outputs at y, from the last evaluation when it was at y.
-    #[inline]
-    fn outputs(&self, y: &V<N>) -> M::Outputs {
-        match &*self.last.borrow() {
-            // Compared as arrays: nalgebra's `==` walks an iterator (~5x the cost).
-            (yl, o) if yl.data.0 == y.data.0 => *o,
-            _ => self.model.outputs(y, self.ctx),
-        }
-    }
-}
-
 impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_, M, N, K> {
     #[inline]
     fn rhs(&self, y: &V<N>) -> V<N> {
         // The outputs are computed straight into the cache (a local and a move into the
-        // cell copied them twice).
-        let o = self.model.outputs(y, self.ctx);
-        *self.last.borrow_mut() = (*y, o);
-        self.model.rhs(y, &o, self.ctx)
+        // cell copied them twice; see `HybridModel::outputs_into`).
+        let mut last = self.last.borrow_mut();
+        self.model.outputs_into(y, self.ctx, &mut last.1);
+        last.0 = *y;
+        self.model.rhs(y, &last.1, self.ctx)
     }
 }
 
@@ -60,7 +49,8 @@ impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize>
 {
     #[inline]
     fn jacobian(&self, y: &V<N>, _f0: &V<N>) -> nalgebra::SMatrix<f64, N, D> {
-        // The cached outputs by reference (no copy of them).
+        // The cached outputs by reference (no copy of them); compared as arrays:
+        // nalgebra's `==` walks an iterator (~5x the cost).
         let last = self.last.borrow();
         if last.0.data.0 == y.data.0 {
             return self.model.jacobian(y, &last.1, self.ctx);
@@ -341,8 +331,17 @@ where
             let g0 = prev.map_or_else(|| ev(step.y0()), |p| p.0);
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.
-            let o1 = frozen.outputs(step.y1());
-            let g1 = model.events(step.y1(), &o1, ctx);
+            // By reference into the cache: nothing evaluates the right-hand side again
+            // before the next step (the outputs are large enough that a copy shows).
+            let cache = self.last.borrow();
+            let o1_fresh;
+            let o1: &M::Outputs = if cache.0.data.0 == step.y1().data.0 {
+                &cache.1
+            } else {
+                o1_fresh = model.outputs(step.y1(), ctx);
+                &o1_fresh
+            };
+            let g1 = model.events(step.y1(), o1, ctx);
             // A phase that starts exactly on its boundary (the accumulator has just begun
             // to take oil at V0) can leave it again within the first step;
             // earliest_crossing brackets that from inside the step.
@@ -364,14 +363,17 @@ where
                     rec.samples.push(model.sample(ts, &ys, &o, ctx));
                 });
             }
-            let (y_end, o) = if hit.is_some() {
-                let y = step.truncated_state(t_end);
-                (y, model.outputs(&y, ctx))
+            let (y_end, o_cut);
+            let o: &M::Outputs = if hit.is_some() {
+                y_end = step.truncated_state(t_end);
+                o_cut = model.outputs(&y_end, ctx);
+                &o_cut
             } else {
-                (*step.y1(), o1)
+                y_end = *step.y1();
+                o1
             };
             let q_end = if self.track_peaks {
-                let q_end = model.peak_quantities(&y_end, &o, ctx);
+                let q_end = model.peak_quantities(&y_end, o, ctx);
                 peaks::search_step(
                     &step,
                     t_end,
@@ -387,7 +389,8 @@ where
             self.t = t_end;
             self.y = y_end;
             peaks::raise(&mut self.peaks, &q_end);
-            let changed = self.model.after_step(&self.y, &o, &mut self.ctx);
+            let changed = self.model.after_step(&self.y, o, &mut self.ctx);
+            drop(cache);
             let Some((_, slot)) = hit else {
                 if !changed {
                     self.prev = Some((g1, q_end));

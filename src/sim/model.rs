@@ -64,6 +64,13 @@ pub trait HybridModel<const N: usize, const K: usize> {
 
     fn outputs(&self, y: &V<N>, ctx: &Self::Ctx) -> Self::Outputs;
 
+    /// [`HybridModel::outputs`] written into `out` (the driver's cache of the last
+    /// evaluation): a model with large outputs builds them there instead of copying.
+    #[inline]
+    fn outputs_into(&self, y: &V<N>, ctx: &Self::Ctx, out: &mut Self::Outputs) {
+        *out = self.outputs(y, ctx);
+    }
+
     /// dy/dt at y, with `o = outputs(y, ctx)`.
     fn rhs(&self, y: &V<N>, o: &Self::Outputs, ctx: &Self::Ctx) -> V<N>;
 
