@@ -341,7 +341,8 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             }
             k
         };
-        let y = arr(y);
+        // The stage state z and the stage right-hand sides stay vectors (each conversion
+        // to and from an array is a copy); y is only read.
         let f0 = arr(f0);
         let dfdt = arr(dfdt);
         let nonaut = !self.autonomous;
@@ -365,11 +366,11 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         let k2 = solve(&r);
         // Stage states for the first D components only: the right-hand side reads no
         // others (the rest keep y's values).
-        let mut z = y;
+        let mut z = *y;
         for i in 0..D {
             z[i] += k1[i] * A31;
         }
-        let f3 = arr(&f(t + ALPHA3 * h, &V::<N>::from(z)));
+        let f3 = f(t + ALPHA3 * h, &z);
         let (c1, c2) = (C31 / h, C32 / h);
         for i in 0..N {
             r[i] = f3[i] + k1[i] * c1 + k2[i] * c2;
@@ -378,7 +379,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         for i in 0..D {
             z[i] = y[i] + k1[i] * A41 + k3[i] * A43;
         }
-        let f4 = arr(&f(t + ALPHA4 * h, &V::<N>::from(z)));
+        let f4 = f(t + ALPHA4 * h, &z);
         let (c1, c2, c3) = (C41 / h, C42 / h, C43 / h);
         for i in 0..N {
             r[i] = f4[i] + k1[i] * c1 + k2[i] * c2 + k3[i] * c3;
@@ -390,7 +391,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             z[i] = y[i] + k1[i] * M1 + k3[i] * M3 + k4[i] * M4;
             finite &= z[i].is_finite() && k4[i].is_finite();
         }
-        finite.then(|| (V::<N>::from(z), V::<N>::from(k4)))
+        finite.then(|| (z, V::<N>::from(k4)))
     }
 
     /// Takes one accepted step from (t, y), no further than `t_end`. `jac(t, y, f0)`
