@@ -38,20 +38,24 @@ impl<const N: usize> Tolerances<N> {
 
     /// RMS of the error estimate `e` over the controlled components, each scaled by
     /// `atol[i] + rtol*max(|y0_i|, |y1_i|)`; a step is accepted when this is <= 1.
+    #[inline(never)]
     pub fn err_norm(&self, y0: &V<N>, y1: &V<N>, e: &V<N>) -> f64 {
-        // One pass: the controlled components are counted on the way.
-        let mut s = 0.0;
-        let mut n = 0usize;
-        for i in 0..N {
-            if !self.controlled(i) {
-                continue;
-            }
+        // Branch-free, so the scaling vectorizes: the ratios first, then their squares
+        // summed in index order; an uncontrolled component adds exactly +0. (Not inlined:
+        // inlined, it moves the steppers' own inlining around.)
+        let r: [f64; N] = std::array::from_fn(|i| {
             let sc = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
-            let r = e[i] / sc;
-            s += r * r;
-            n += 1;
+            if self.controlled(i) {
+                e[i] / sc
+            } else {
+                0.0
+            }
+        });
+        let mut s = 0.0;
+        for x in r {
+            s += x * x;
         }
-        (s / n.max(1) as f64).sqrt()
+        (s / self.controlled_count() as f64).sqrt()
     }
 
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
