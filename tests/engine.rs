@@ -304,3 +304,104 @@ fn hops_without_peaks_have_the_same_takeoffs() {
         }
     }
 }
+
+/// The peak rates only spare probes: every scenario's reports (peaks, takeoffs, hops)
+/// and final peaks are the same bits with the rate gate as with a probe in every step,
+/// on both models, horizontal and vertical, with every effect alone and together, with
+/// a cutoff, part and reversed openings, and precharges from empty-early to never-empty.
+#[test]
+fn the_peak_rate_gate_finds_the_peaks_a_probe_in_every_step_finds() {
+    let vertical = LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    };
+    let horizontal = LegParams::default();
+    let mut paper_cases = vec![];
+    for (vol, pre) in [
+        (40e-6, 92.3e5),
+        (10e-6, 30e5),
+        (80e-6, 150e5),
+        (20e-6, 200e5),
+    ] {
+        let mut p = ActuatorParams::default();
+        p.accumulator.volume = vol;
+        p.accumulator.precharge_pressure = pre;
+        paper_cases.push((p, horizontal, 1, 1.0, None));
+    }
+    let d = ActuatorParams::default();
+    paper_cases.push((d.without_accumulator(), horizontal, 1, 1.0, None));
+    paper_cases.push((d, horizontal, 1, 0.5, None));
+    paper_cases.push((d, horizontal, 1, 1.0, Some(0.8)));
+    paper_cases.push((d, vertical, 3, 1.0, None));
+    paper_cases.push((d, vertical, 2, 1.0, Some(0.9)));
+    paper_cases.push((d.without_accumulator(), vertical, 2, 1.0, None));
+    for (p, leg, hops, u, v_cut) in paper_cases {
+        let model = PaperLeg::new(&p, &leg, hops, u);
+        let (y, ctx, _) = model.initial(v_cut);
+        let o = SimOptions::default();
+        let run = |gate: bool| {
+            let mut sim = Simulation::new(model, y, ctx.clone(), model.stepper(o.rtol, 1e-3), None);
+            if !gate {
+                sim.probe_every_step();
+            }
+            let rec = sim.run(10.0).unwrap();
+            format!("{:?} {:?}", rec.reports, sim.peaks())
+        };
+        assert_eq!(run(true), run(false), "paper {leg:?} {hops} {u} {v_cut:?}");
+    }
+    let mut effects = vec![ActuatorParams {
+        fidelity: hopper_actuator::fidelity::FidelityParams::compressible(),
+        ..ActuatorParams::default()
+    }];
+    let all = all_effects_params();
+    effects.push(all);
+    let heat_and_seal = |mut p: ActuatorParams| {
+        p.accumulator.thermal_time_constant = 0.5;
+        p.cylinder.coulomb_friction = 200.0;
+        p.cylinder.stribeck_friction = 100.0;
+        p
+    };
+    for k in 0..6 {
+        let mut p = effects[0];
+        let f = &mut p.fidelity;
+        match k {
+            0 => f.spool = all.fidelity.spool,
+            1 => f.accumulator_throttle = all.fidelity.accumulator_throttle,
+            2 => f.leakage = all.fidelity.leakage,
+            3 => f.compressibility = all.fidelity.compressibility,
+            4 => p.accumulator.thermal_time_constant = 0.5,
+            _ => {
+                p.cylinder.coulomb_friction = 200.0;
+                p.cylinder.stribeck_friction = 100.0;
+            }
+        }
+        effects.push(p);
+    }
+    effects.push(heat_and_seal(all));
+    effects.push(all.without_accumulator());
+    for (i, p) in effects.iter().enumerate() {
+        for (leg, hops, v_cut) in [
+            (horizontal, 1, None),
+            (horizontal, 1, Some(0.7)),
+            (vertical, 2, None),
+        ] {
+            let model = CompressibleLeg::new(p, &leg, hops, 1.0).unwrap();
+            let (y, ctx) = model.initial(v_cut);
+            let o = SimOptions::default();
+            let run = |gate: bool| {
+                let stepper = model.stepper(o.stiff_rtol, o.max_step);
+                let mut sim = Simulation::new(model, y, ctx.clone(), stepper, None);
+                if !gate {
+                    sim.probe_every_step();
+                }
+                let rec = sim.run(10.0).unwrap();
+                format!("{:?} {:?}", rec.reports, sim.peaks())
+            };
+            assert_eq!(
+                run(true),
+                run(false),
+                "compressible case {i} {leg:?} {v_cut:?}"
+            );
+        }
+    }
+}

@@ -55,6 +55,8 @@ pub struct Step<const N: usize> {
     pub h: f64,
     pub y0: V<N>,
     pub y1: V<N>,
+    /// Derivative at the start of the step (its first stage).
+    pub f0: V<N>,
     /// Derivative at the end of the step (FSAL stage).
     pub f1: V<N>,
     r: [V<N>; 4],
@@ -213,6 +215,7 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
                     h,
                     y0: *y,
                     y1,
+                    f0: k1,
                     f1: k7,
                     r,
                 });

@@ -32,6 +32,10 @@ pub trait DenseStep<const N: usize>: Clone {
     fn t1(&self) -> f64;
     fn y0(&self) -> &V<N>;
     fn y1(&self) -> &V<N>;
+    /// dy/dt at the step's start and end: the dense output's own slopes there (both
+    /// methods' interpolants match f at their ends).
+    fn f0(&self) -> &V<N>;
+    fn f1(&self) -> &V<N>;
     /// State at t in [t0, t1].
     fn eval(&self, t: f64) -> V<N>;
     /// The state at `t`, exactly y1 at or past the step's end.
@@ -74,6 +78,12 @@ impl<const N: usize> DenseStep<N> for Step<N> {
     fn y1(&self) -> &V<N> {
         &self.y1
     }
+    fn f0(&self) -> &V<N> {
+        &self.f0
+    }
+    fn f1(&self) -> &V<N> {
+        &self.f1
+    }
     #[inline]
     fn eval(&self, t: f64) -> V<N> {
         Step::eval(self, t)
@@ -92,6 +102,12 @@ impl<const N: usize> DenseStep<N> for RosStep<N> {
     }
     fn y1(&self) -> &V<N> {
         &self.y1
+    }
+    fn f0(&self) -> &V<N> {
+        &self.f0
+    }
+    fn f1(&self) -> &V<N> {
+        &self.f1
     }
     #[inline]
     fn eval(&self, t: f64) -> V<N> {

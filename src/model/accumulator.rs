@@ -39,6 +39,13 @@ impl Accumulator {
         self.precharge * super::pow_pos(self.volume / gas_volume, self.polytropic_index)
     }
 
+    /// dP_gas/dt on the polytrope (eq. 9) at `gas_volume`, where the pressure is `p`,
+    /// the volume changing at `volume_rate`: -n p V'/V (Pa/s).
+    #[inline]
+    pub fn gas_pressure_rate(&self, gas_volume: f64, p: f64, volume_rate: f64) -> f64 {
+        -self.polytropic_index * p / gas_volume * volume_rate
+    }
+
     /// Gas volume at pressure `p` (Pa) on the same polytrope (m^3), for p >= P0.
     pub fn gas_volume_at(&self, p: f64) -> f64 {
         self.volume * (self.precharge / p).powf(1.0 / self.polytropic_index)

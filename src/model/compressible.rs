@@ -509,6 +509,60 @@ impl CompressibleActuator {
         }
     }
 
+    /// The time derivatives of [`PeakOutputs`]' p_a, p_b, p_gas (Pa/s) and V_gas (m^3/s)
+    /// at y moving along `dy` (= dy/dt), `po` being the peak outputs there: the chamber
+    /// pressures are states (0 while clamped at 0); the gas follows [`Self::gas_state`]
+    /// differentiated: the polytrope -n p V'/V (eq. 9), the gas law
+    /// p_abs (T'/T - V'/V), or V_gas on either as a function of p_a.
+    #[inline]
+    pub fn peak_output_rates(
+        &self,
+        y: &State,
+        dy: &State,
+        mode: AccumulatorMode,
+        po: &PeakOutputs,
+    ) -> (f64, f64, f64, f64) {
+        let rate = |i: usize| if y[i] > 0.0 { dy[i] } else { 0.0 };
+        let (dp_a, dp_b) = (rate(idx::P_A), rate(idx::P_B));
+        let Some(acc) = self.accumulator else {
+            return (dp_a, dp_b, 0.0, 0.0);
+        };
+        let (temp, d_temp) = (y[idx::TEMPERATURE], dy[idx::TEMPERATURE]);
+        // T'/T, 0 without heat exchange (T inert).
+        let heat_rate = if self.gas_heat.is_some() {
+            d_temp / temp
+        } else {
+            0.0
+        };
+        let (p, v) = (po.p_gas, po.gas_volume);
+        if mode != AccumulatorMode::Holding {
+            return (dp_a, dp_b, (p + P_ATM) * heat_rate, 0.0);
+        }
+        let (dp_gas, dv_gas) = match (self.throttle, self.gas_heat) {
+            (Some(_), None) => {
+                let dv = dy[idx::GAS_VOLUME];
+                (acc.gas_pressure_rate(v, p, dv), dv)
+            }
+            (Some(_), Some(_)) => {
+                let dv = dy[idx::GAS_VOLUME];
+                ((p + P_ATM) * (heat_rate - dv / v), dv)
+            }
+            (None, heat) => {
+                let dp = if y[idx::P_A] > 1e-3 * acc.precharge {
+                    dy[idx::P_A]
+                } else {
+                    0.0
+                };
+                let dv = match heat {
+                    None => -v / (acc.polytropic_index * p) * dp,
+                    Some(_) => v * (heat_rate - dp / (p + P_ATM)),
+                };
+                (dp, dv)
+            }
+        };
+        (dp_a, dp_b, dp_gas, dv_gas)
+    }
+
     /// All algebraic quantities at state y in accumulator `mode`.
     #[inline(always)]
     pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {

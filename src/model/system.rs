@@ -225,6 +225,50 @@ impl Actuator {
         }
     }
 
+    /// The time derivatives (Pa/s) of [`Outputs`]'s p_a, p_b and p_gas at state y with
+    /// outputs `o`, the piston accelerating at `acc` and the gas volume changing at
+    /// `gas_rate` (the mode and the opening fixed): eq. 9 differentiated while the
+    /// accumulator holds oil, eq. 4 and 5 differentiated for the valve's edges; 0 where
+    /// a pressure is clamped at 0 or fixed (P0, a closed edge).
+    #[inline]
+    pub fn pressure_rates(
+        &self,
+        y: &State,
+        o: &Outputs,
+        mode: AccumulatorMode,
+        u: f64,
+        acc: f64,
+        gas_rate: f64,
+    ) -> (f64, f64, f64) {
+        let v = y[idx::V];
+        let (dq_a, dq_b) = (self.cylinder.flow_a(acc), self.cylinder.flow_b(acc));
+        let (dp_a, dp_gas) = match (mode, self.accumulator) {
+            (AccumulatorMode::Holding, Some(a)) => {
+                let d = a.gas_pressure_rate(y[idx::GAS_VOLUME], o.p_gas, gas_rate);
+                (d, d)
+            }
+            _ if u == 0.0 || o.p_a <= 0.0 => (0.0, 0.0),
+            _ if u > 0.0 => (
+                -self
+                    .valve
+                    .edge_pressure_drop_rate(u, self.cylinder.flow_a(v), dq_a),
+                0.0,
+            ),
+            _ => (
+                self.valve
+                    .edge_pressure_drop_rate(u, -self.cylinder.flow_a(v), -dq_a),
+                0.0,
+            ),
+        };
+        let dp_b = if u == 0.0 || o.p_b <= 0.0 {
+            0.0
+        } else {
+            self.valve
+                .edge_pressure_drop_rate(u, self.cylinder.flow_b(v), dq_b)
+        };
+        (dp_a, dp_b, dp_gas)
+    }
+
     /// dy/dt while the piston pushes the load.
     #[inline]
     pub fn derivative(&self, y: &State, mode: AccumulatorMode, u: f64) -> State {

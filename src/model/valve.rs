@@ -55,6 +55,18 @@ impl ServoValve {
         r * r.abs() * self.rated_pressure_drop
     }
 
+    /// d/dt of [`ServoValve::edge_pressure_drop`] at a fixed opening, the flow changing
+    /// at `flow_rate` (Pa/s): dp = p_n (q/(u q_n))^2 sign(q), so
+    /// d(dp)/dt = 2 p_n |q| q' / (u q_n)^2.
+    #[inline]
+    pub fn edge_pressure_drop_rate(&self, opening: f64, flow: f64, flow_rate: f64) -> f64 {
+        let open_flow = opening.abs() * self.rated_flow;
+        if open_flow == 0.0 {
+            return 0.0;
+        }
+        2.0 * self.rated_pressure_drop * flow.abs() * flow_rate / (open_flow * open_flow)
+    }
+
     /// The pressure-flow limit of the fully open valve into a chamber at pressure `p`
     /// from supply `p_s`: q_max(p) = q_n*sqrt((p_s - p)/p_n) (the green line of Fig. 4).
     pub fn limit_flow(&self, p_supply: f64, p_chamber: f64) -> f64 {

@@ -934,6 +934,27 @@ impl HybridModel<N, K> for CompressibleLeg {
         self.peaks_of(y, &self.sys.peak_outputs(&hydraulic(y), ctx.mode), ctx)
     }
 
+    /// The chain rule through [`CompressibleActuator::peak_output_rates`]:
+    /// F' = A_a p_a' - A_b p_b' (eq. 13), (F v)' = F' v + F v'.
+    #[inline]
+    fn peak_rates(&self, y: &St, o: &Outputs, dy: &St, ctx: &Ctx) -> Option<Peaks> {
+        let po = c_nd::PeakOutputs::of(o);
+        let (dp_a, dp_b, dp_gas, dv_gas) =
+            self.sys
+                .peak_output_rates(&hydraulic(y), &hydraulic(dy), ctx.mode, &po);
+        let df = self.sys.cylinder.force(dp_a, dp_b);
+        let mut r = [0.0; peak::COUNT];
+        r[peak::POWER] = df * y[V] + o.force * dy[V];
+        r[peak::P_A] = dp_a;
+        r[peak::P_B] = dp_b;
+        r[peak::P_GAS] = dp_gas;
+        r[peak::OIL] = -dv_gas;
+        if ctx.phase == Phase::Landing {
+            r[peak::LEG_FORCE] = df;
+        }
+        Some(r)
+    }
+
     fn set_valve(&self, _y: &St, ctx: &mut Ctx, u: Option<f64>) -> bool {
         if ctx.external == u {
             return false;
@@ -1049,6 +1070,12 @@ mod tests {
                     );
                     let f = |y: &St| lg.derivative_from(y, &lg.leg_outputs(y, &ctx), &ctx);
                     let f0 = f(&y);
+                    // The peak rates are the peak quantities' derivatives along f.
+                    let q = |y: &St| lg.peak_quantities(y, &lg.leg_outputs(y, &ctx), &ctx);
+                    let r = lg.peak_rates(&y, &o, &f0, &ctx).unwrap();
+                    let case =
+                        format!("heat {heat}, throttle {throttle}, {mode:?} {phase:?} {lock:?}");
+                    super::super::peaks::assert_rates(q, &y, &f0, &r, &case);
                     for col in 0..ND {
                         // Inert states have an infinite scale (and zero columns).
                         let hh = 1e-7 * lg.scales[col].min(1e4);

@@ -61,6 +61,9 @@ impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize>
     }
 }
 
+/// A step end's event functions, peak quantities and the quantities' rates (if known).
+type EndValues<const K: usize> = ([f64; K], Peaks, Option<Peaks>);
+
 /// A located event.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EventAt<E> {
@@ -109,15 +112,18 @@ pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
     stepper: S,
     grid: Option<SampleGrid>,
     peaks: Peaks,
-    /// The event functions and peak quantities at the current state, while the last
-    /// step's end values still hold (no event, no flag or input changed since).
-    prev: Option<([f64; K], Peaks)>,
+    /// The event functions, peak quantities and their rates at the current state, while
+    /// the last step's end values still hold (no event, no flag or input changed since).
+    prev: Option<EndValues<K>>,
     last: LastOutputs<M::Outputs, N>,
     events_since_report: usize,
     started: bool,
     ended: bool,
     /// Whether the peaks are searched ([`Simulation::without_peaks`]).
     track_peaks: bool,
+    /// Whether the model's peak rates spare the search of steps without an inner
+    /// maximum ([`Simulation::probe_every_step`]).
+    gate_peaks: bool,
 }
 
 impl<M, S, const N: usize, const K: usize> Simulation<M, S, N, K>
@@ -144,6 +150,7 @@ where
             started: false,
             ended: false,
             track_peaks: M::TRACKS_PEAKS,
+            gate_peaks: true,
         }
     }
 
@@ -196,6 +203,12 @@ where
     /// only its takeoff).
     pub fn without_peaks(&mut self) {
         self.track_peaks = false;
+    }
+
+    /// Searches every step for a peak inside it, as if the model had no peak rates: the
+    /// reference the rate gate is tested against (the same peaks, more probes).
+    pub fn probe_every_step(&mut self) {
+        self.gate_peaks = false;
     }
 
     /// Records no trace from now on (a controller's trial run).
@@ -327,8 +340,19 @@ where
                 .step(&frozen, self.t, &self.y, t_target)
                 .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
             let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
-            let prev = self.prev.take();
-            let g0 = prev.map_or_else(|| ev(step.y0()), |p| p.0);
+            let track_peaks = self.track_peaks;
+            // The start's values: the last step's end, or from one evaluation of the
+            // outputs there (after an event or a change of input).
+            let (g0, qa, ra) = self.prev.take().unwrap_or_else(|| {
+                let y0 = step.y0();
+                let o0 = model.outputs(y0, ctx);
+                let g0 = model.events(y0, &o0, ctx);
+                if !track_peaks {
+                    return (g0, [f64::NEG_INFINITY; super::model::peak::COUNT], None);
+                }
+                let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
+                (g0, model.peak_quantities(y0, &o0, ctx), ra)
+            });
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.
             // By reference into the cache: nothing evaluates the right-hand side again
@@ -372,19 +396,25 @@ where
                 y_end = *step.y1();
                 o1
             };
-            let q_end = if self.track_peaks {
+            let (q_end, r_end) = if track_peaks {
                 let q_end = model.peak_quantities(&y_end, o, ctx);
+                // The end's slopes are f(y1)'s; a step cut at an event has no f there.
+                let r_end = match hit {
+                    None => model.peak_rates(&y_end, o, step.f1(), ctx),
+                    Some(_) => None,
+                };
                 peaks::search_step(
                     &step,
                     t_end,
                     &mut self.peaks,
-                    prev.map(|p| p.1),
+                    Some(qa),
                     q_end,
+                    ra.zip(r_end).filter(|_| self.gate_peaks),
                     |y| model.peak_quantities_at(y, ctx),
                 );
-                q_end
+                (q_end, r_end)
             } else {
-                [f64::NEG_INFINITY; super::model::peak::COUNT]
+                ([f64::NEG_INFINITY; super::model::peak::COUNT], None)
             };
             self.t = t_end;
             self.y = y_end;
@@ -393,7 +423,7 @@ where
             drop(cache);
             let Some((_, slot)) = hit else {
                 if !changed {
-                    self.prev = Some((g1, q_end));
+                    self.prev = Some((g1, q_end, r_end));
                 }
                 continue;
             };

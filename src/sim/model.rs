@@ -102,6 +102,21 @@ pub trait HybridModel<const N: usize, const K: usize> {
     /// phase.
     fn peak_quantities(&self, y: &V<N>, o: &Self::Outputs, ctx: &Self::Ctx) -> Peaks;
 
+    /// The [`peak`] quantities' time derivatives at y moving along `dy` (= dy/dt there),
+    /// with `o = outputs(y, ctx)`; 0 for a slot not tracked. With them the driver looks
+    /// for a maximum inside a step only where the ends' values and slopes say there is
+    /// one ([`super::peaks::interior_maximum`]); `None` (the default, or a phase whose
+    /// quantities have no cheap derivative): it probes every step.
+    fn peak_rates(
+        &self,
+        _y: &V<N>,
+        _o: &Self::Outputs,
+        _dy: &V<N>,
+        _ctx: &Self::Ctx,
+    ) -> Option<Peaks> {
+        None
+    }
+
     /// Whether the model reports any peak (false: the driver searches none).
     const TRACKS_PEAKS: bool = true;
 

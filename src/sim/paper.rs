@@ -706,6 +706,32 @@ impl HybridModel<N, K> for PaperLeg {
         q
     }
 
+    /// The chain rule through [`Actuator::pressure_rates`]: F' = A_a p_a' - A_b p_b'
+    /// (eq. 13), (F v)' = F' v + F v'. In flight the massless piston's velocity is the
+    /// root of a force balance (no cheap derivative): `None`, every step is probed.
+    #[inline]
+    fn peak_rates(&self, y: &State, lo: &LegOutputs, dy: &State, ctx: &Ctx) -> Option<Peaks> {
+        if ctx.phase == Phase::Flight {
+            return None;
+        }
+        let o = &lo.o;
+        let core = Self::core_state(y, lo.v);
+        let (dp_a, dp_b, dp_gas) =
+            self.sys
+                .pressure_rates(&core, o, ctx.mode, ctx.opening(), dy[V], dy[GAS]);
+        let df = self.sys.cylinder.force(dp_a, dp_b);
+        let mut r = [0.0; peak::COUNT];
+        r[peak::POWER] = df * lo.v + o.force * dy[V];
+        r[peak::P_A] = dp_a;
+        r[peak::P_B] = dp_b;
+        r[peak::P_GAS] = dp_gas;
+        r[peak::OIL] = -dy[GAS];
+        if ctx.phase == Phase::Landing {
+            r[peak::LEG_FORCE] = df;
+        }
+        Some(r)
+    }
+
     fn set_valve(&self, y: &State, ctx: &mut Ctx, u: Option<f64>) -> bool {
         if ctx.external == u {
             return false;
@@ -721,6 +747,49 @@ impl HybridModel<N, K> for PaperLeg {
 mod tests {
     use super::*;
     use crate::sim::leg::Orientation;
+
+    /// The peak rates are the peak quantities' derivatives along f (central differences
+    /// over 1 ns), in stance and landing, every accumulator mode, open, part-open,
+    /// reversed and closed, extending and retracting; flight has none.
+    #[test]
+    fn peak_rates_are_the_peak_quantities_derivatives() {
+        let p = ActuatorParams::default();
+        let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
+        let (y0, ctx0, _) = model.initial(None);
+        let mut checked = 0;
+        for phase in [Phase::Stance, Phase::Landing, Phase::Flight] {
+            for mode in [
+                AccumulatorMode::Holding,
+                AccumulatorMode::Empty,
+                AccumulatorMode::Disabled,
+            ] {
+                for u in [1.0, 0.7, -0.6, 0.0] {
+                    for v in [0.4, -0.3] {
+                        let mut y = y0;
+                        y[X] = 0.03;
+                        y[V] = v;
+                        y[GAS] = 0.8 * p.accumulator.volume;
+                        let ctx = Ctx {
+                            phase,
+                            mode,
+                            u,
+                            ..ctx0.clone()
+                        };
+                        let q = |y: &State| model.peak_quantities(y, &model.outputs(y, &ctx), &ctx);
+                        let o = model.outputs(&y, &ctx);
+                        let f = model.rhs(&y, &o, &ctx);
+                        let Some(r) = model.peak_rates(&y, &o, &f, &ctx) else {
+                            assert_eq!(phase, Phase::Flight);
+                            continue;
+                        };
+                        let case = format!("{phase:?} {mode:?} u {u} v {v}");
+                        checked += super::super::peaks::assert_rates(q, &y, &f, &r, &case);
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "{checked}");
+    }
 
     /// [`LegStepper`] forms its inner stages for the first [`ND`] states only, which is
     /// exact only if the right-hand side never reads the rest: changing the energy

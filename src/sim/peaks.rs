@@ -18,14 +18,26 @@ use crate::integrator::DenseStep;
 /// at or above the peak so far: a maximum near the end of a step must then be the new
 /// peak. Every point evaluated raises all the slots. `qa` (if known) and `qb` are the
 /// quantities at the step's start and at `t_end`.
+///
+/// With `rates`, their time derivatives at both ends (the step uncut), the step is only
+/// searched when some slot may have a maximum inside it ([`interior_maximum`]); else
+/// every slot's maximum over the step is at an end, which the caller raises. The probes
+/// this saves are most of the search's cost (a midpoint in each of the paper jump's 34
+/// steps, where 3 steps hold a maximum).
 pub fn search_step<const N: usize, S: DenseStep<N>>(
     step: &S,
     t_end: f64,
     peaks: &mut Peaks,
     qa: Option<Peaks>,
     qb: Peaks,
+    rates: Option<(Peaks, Peaks)>,
     q: impl Fn(&SVector<f64, N>) -> Peaks,
 ) {
+    if let (Some(qa), Some((ra, rb))) = (qa, rates) {
+        if !(0..peak::COUNT).any(|k| interior_maximum(qa[k], qb[k], ra[k], rb[k])) {
+            return;
+        }
+    }
     let seen = Cell::new(*peaks);
     let at = |t: f64| {
         let v = q(&step.eval(t));
@@ -82,6 +94,44 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
 fn rising_into_end(qa: f64, qm: f64, qb: f64) -> bool {
     let half = 2.0 * (qb - qm);
     half > 0.0 && 3.0 * qb - 4.0 * qm + qa > 0.5 * half
+}
+
+/// Whether q, with values qa, qb and slopes ra, rb at a step's ends, has a maximum inside
+/// the step: it rises out of the start and falls into the end, or it rises out of the
+/// start and still ends lower, or it ends higher and falls into the end. A smooth q
+/// with none of these has at most a minimum inside (or a maximum and a minimum beside
+/// each other, which needs a third derivative far larger than the step control allows;
+/// see [`rising_into_end`]).
+#[inline]
+pub fn interior_maximum(qa: f64, qb: f64, ra: f64, rb: f64) -> bool {
+    (ra > 0.0 && (rb < 0.0 || qa > qb)) || (rb < 0.0 && qb > qa)
+}
+
+/// Test support: asserts that `r` are the derivatives of `q` at y along `f` (central
+/// differences over 1 ns, to 1e-5 or the differences' rounding), for the slots `q`
+/// tracks there; returns how many of them were not 0.
+#[cfg(test)]
+pub(crate) fn assert_rates<const N: usize>(
+    q: impl Fn(&SVector<f64, N>) -> Peaks,
+    y: &SVector<f64, N>,
+    f: &SVector<f64, N>,
+    r: &Peaks,
+    case: &str,
+) -> usize {
+    let (q0, dt) = (q(y), 1e-9);
+    let (qp, qm) = (q(&(y + f * dt)), q(&(y - f * dt)));
+    let mut nonzero = 0;
+    for k in (0..peak::COUNT).filter(|&k| q0[k].is_finite()) {
+        let fd = (qp[k] - qm[k]) / (2.0 * dt);
+        let noise = 1e3 * f64::EPSILON * q0[k].abs() / dt;
+        assert!(
+            (fd - r[k]).abs() <= 1e-5 * fd.abs().max(r[k].abs()) + noise,
+            "{case}: peak {k} rate {} (FD {fd})",
+            r[k]
+        );
+        nonzero += usize::from(r[k] != 0.0);
+    }
+    nonzero
 }
 
 /// Raises `peaks` to the quantities at one point.
