@@ -25,6 +25,20 @@ pub const MAX_EVENTS: usize = 10_000;
 /// The state starts as NaN, which equals no state.
 type LastOutputs<O, const N: usize> = RefCell<(V<N>, O)>;
 
+/// Whether two states are the same bits: the cache's key. Branch-free (the bits' XORs
+/// ORed together, which vectorizes): an array's `==` stops at the first difference,
+/// one compare and two branches per component (~4x the cost at N = 19), and nalgebra's
+/// walks an iterator. Stricter than `==` only for -0 against +0 (a miss: the outputs
+/// are computed again, to the same values). The cache's NaN start is never compared:
+/// every step evaluates f before it reads the cache.
+#[inline]
+fn same_bits<const N: usize>(a: &V<N>, b: &V<N>) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
+        == 0
+}
+
 /// A model with its discrete state frozen for one step: the stepper's ODE.
 pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
     pub model: &'a M,
@@ -49,10 +63,9 @@ impl<M: HybridJacobian<N, K, D>, const N: usize, const K: usize, const D: usize>
 {
     #[inline]
     fn jacobian(&self, y: &V<N>, _f0: &V<N>) -> nalgebra::SMatrix<f64, N, D> {
-        // The cached outputs by reference (no copy of them); compared as arrays:
-        // nalgebra's `==` walks an iterator (~5x the cost).
+        // The cached outputs by reference (no copy of them).
         let last = self.last.borrow();
-        if last.0.data.0 == y.data.0 {
+        if same_bits(&last.0, y) {
             return self.model.jacobian(y, &last.1, self.ctx);
         }
         drop(last);
@@ -359,7 +372,7 @@ where
             // before the next step (the outputs are large enough that a copy shows).
             let cache = self.last.borrow();
             let o1_fresh;
-            let o1: &M::Outputs = if cache.0.data.0 == step.y1().data.0 {
+            let o1: &M::Outputs = if same_bits(&cache.0, step.y1()) {
                 &cache.1
             } else {
                 o1_fresh = model.outputs(step.y1(), ctx);
