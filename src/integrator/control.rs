@@ -44,12 +44,14 @@ impl<const N: usize> Tolerances<N> {
         // summed in index order; an uncontrolled component adds exactly +0. (Not inlined:
         // inlined, it moves the steppers' own inlining around.)
         let r: [f64; N] = std::array::from_fn(|i| {
-            let sc = self.atol[i] + self.rtol * y0[i].abs().max(y1[i].abs());
-            if self.controlled(i) {
-                e[i] / sc
-            } else {
-                0.0
-            }
+            // max(|y0_i|, |y1_i|) as a plain select: the same as `f64::max` unless y0_i
+            // is NaN (y0 is an accepted state), and without its NaN fix-ups, which kept
+            // this from vectorizing.
+            let (a, b) = (y0[i].abs(), y1[i].abs());
+            let sc = self.atol[i] + self.rtol * if a < b { b } else { a };
+            // +0 for an uncontrolled component by a mask, not a branch.
+            let keep = 0u64.wrapping_sub(u64::from(self.controlled(i)));
+            f64::from_bits((e[i] / sc).to_bits() & keep)
         });
         let mut s = 0.0;
         for x in r {
