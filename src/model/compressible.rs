@@ -172,6 +172,27 @@ pub struct Spool {
     pub zeta: f64,
 }
 
+/// Where [`CompressibleActuator::jacobian_columns`] writes: its own N x ND matrix, or
+/// a composing model's larger one (the leg's, with its rows around these), which then
+/// needs no scratch copy.
+pub trait JacobianSink {
+    /// Column `col` of the actuator's Jacobian, all N rows.
+    fn set_column(&mut self, col: usize, c: &State);
+    /// One entry (row and column in the actuator's indices).
+    fn set(&mut self, row: usize, col: usize, v: f64);
+}
+
+impl JacobianSink for nalgebra::SMatrix<f64, N, ND> {
+    #[inline]
+    fn set_column(&mut self, col: usize, c: &State) {
+        nalgebra::Matrix::set_column(self, col, c);
+    }
+    #[inline]
+    fn set(&mut self, row: usize, col: usize, v: f64) {
+        self[(row, col)] = v;
+    }
+}
+
 /// The outputs a run's peaks are made of ([`CompressibleActuator::peak_outputs`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeakOutputs {
@@ -795,7 +816,7 @@ impl CompressibleActuator {
         y: &State,
         o: &Outputs,
         mode: AccumulatorMode,
-        j: &mut nalgebra::SMatrix<f64, N, ND>,
+        j: &mut impl JacobianSink,
     ) {
         let (x, v) = (y[idx::X], y[idx::V]);
         let (v_a, v_b) = self.chamber_volumes(x);
@@ -850,8 +871,8 @@ impl CompressibleActuator {
         j.set_column(idx::V, &cv);
         if let Some(sp) = self.spool {
             // Only the spool equations read the spool rate (linear).
-            j[(idx::SPOOL, idx::SPOOL_RATE)] = 1.0;
-            j[(idx::SPOOL_RATE, idx::SPOOL_RATE)] = -2.0 * sp.zeta * sp.omega;
+            j.set(idx::SPOOL, idx::SPOOL_RATE, 1.0);
+            j.set(idx::SPOOL_RATE, idx::SPOOL_RATE, -2.0 * sp.zeta * sp.omega);
         }
         self.pressure_columns(y, o, mode, j);
     }
@@ -891,7 +912,7 @@ impl CompressibleActuator {
         y: &State,
         o: &Outputs,
         mode: AccumulatorMode,
-        j: &mut nalgebra::SMatrix<f64, N, ND>,
+        j: &mut impl JacobianSink,
     ) {
         let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
         let (p_a, p_b, u) = (o.p_a, o.p_b, o.opening);

@@ -347,37 +347,32 @@ impl CompressibleLeg {
     fn leg_jacobian_with(&self, y: &St, o: &Outputs, ctx: &Ctx) -> SMatrix<f64, N, ND> {
         let (_, h) = self.hydraulics(y, ctx);
         let sys = &self.sys;
-        let mut jh = SMatrix::<f64, { c_nd::N }, HD>::zeros();
-        sys.jacobian_columns(&h, o, ctx.mode, &mut jh);
+        // The actuator's columns straight into the leg's rows (hydraulic, then energy).
+        let mut j = SMatrix::<f64, N, ND>::zeros();
+        sys.jacobian_columns(&h, o, ctx.mode, &mut LegRows(&mut j));
         let du_dx = match (ctx.external, ctx.cmd) {
             (None, Command::Position(x_ref)) if (self.gain * (x_ref - y[X])).abs() < self.u_r => {
                 -self.gain
             }
             _ => 0.0,
         };
+        // (The rows z and vb are still 0 here: the column operations leave them so.)
         if du_dx != 0.0 {
             if let Some(sp) = sys.spool {
-                jh[(c::SPOOL_RATE, c::X)] += sp.omega * sp.omega * du_dx;
+                j[(c::SPOOL_RATE, c::X)] += sp.omega * sp.omega * du_dx;
             } else {
-                let col = jh.column(c::SPOOL).into_owned();
-                let mut cx = jh.column_mut(c::X);
+                let col = j.column(c::SPOOL).into_owned();
+                let mut cx = j.column_mut(c::X);
                 cx += col * du_dx;
             }
         }
         if !self.spool {
             // The opening is the command, not a state.
-            jh.column_mut(c::SPOOL).fill(0.0);
-            jh.row_mut(c::SPOOL).fill(0.0);
+            j.column_mut(c::SPOOL).fill(0.0);
+            j.row_mut(c::SPOOL).fill(0.0);
         }
-        // The hydraulic rows and the energy rows, column by column (contiguous slices of
-        // the column-major storage; strided row views cost ~3x).
-        let mut j = SMatrix::<f64, N, ND>::zeros();
-        for (dst, src) in j.data.0.iter_mut().zip(&jh.data.0) {
-            dst[..HD].copy_from_slice(&src[..HD]);
-            dst[E0..].copy_from_slice(&src[c::E_SUPPLY..]);
-        }
-        // Mechanics: jh's v row is d(F_net)/dy / m (the load's equation).
-        let r_a = jh.row(c::V).into_owned();
+        // Mechanics: the actuator's v row is d(F_net)/dy / m (the load's equation).
+        let r_a = j.fixed_view::<1, HD>(c::V, 0).into_owned();
         j.row_mut(X).fill(0.0);
         j.row_mut(V).fill(0.0);
         let free = ctx.lock == Lock::Free;
@@ -453,6 +448,29 @@ impl CompressibleLeg {
             q[peak::LEG_FORCE] = o.force;
         }
         q
+    }
+}
+
+/// The leg's Jacobian as the actuator's [`c_nd::JacobianSink`]: its hydraulic rows are
+/// the leg's first HD, its energy rows the leg's from E0 on (z and vb between them).
+struct LegRows<'a>(&'a mut SMatrix<f64, N, ND>);
+
+impl c_nd::JacobianSink for LegRows<'_> {
+    #[inline]
+    fn set_column(&mut self, col: usize, c: &HState) {
+        // Contiguous slices of the column-major storage (strided row views cost ~3x).
+        let dst = &mut self.0.data.0[col];
+        dst[..HD].copy_from_slice(&c.as_slice()[..HD]);
+        dst[E0..].copy_from_slice(&c.as_slice()[c::E_SUPPLY..]);
+    }
+    #[inline]
+    fn set(&mut self, row: usize, col: usize, v: f64) {
+        let r = if row < HD {
+            row
+        } else {
+            row - c::E_SUPPLY + E0
+        };
+        self.0[(r, col)] = v;
     }
 }
 
