@@ -63,7 +63,7 @@ impl<const N: usize> Tolerances<N> {
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
     /// method whose local error goes as h^`error_power` (DOPRI5: 5, RODAS3: 4). Costs one
     /// evaluation of `f`.
-    pub fn initial_step<F: FnMut(f64, &V<N>) -> V<N>>(
+    pub fn initial_step<F: super::StageFn<N>>(
         &self,
         error_power: u32,
         max_step: f64,
@@ -86,7 +86,7 @@ impl<const N: usize> Tolerances<N> {
             0.01 * d0 / d1
         };
         let h0 = h0.min(max_step);
-        let f1 = f(t + h0, &(y + f0 * h0));
+        let f1 = f.stage(t + h0, &(y + f0 * h0));
         let mut d2 = 0.0;
         for i in (0..N).filter(|&i| self.controlled(i)) {
             d2 += ((f1[i] - f0[i]) / sc(i)).powi(2);

@@ -5,6 +5,7 @@
 use nalgebra::SVector;
 
 pub use super::control::{StepFailure, Tolerances};
+use super::StageFn;
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -134,7 +135,7 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
     }
 
     /// Takes one accepted step from (t, y), no further than `t_end`.
-    pub fn step<F: FnMut(f64, &V<N>) -> V<N>>(
+    pub fn step<F: StageFn<N>>(
         &mut self,
         f: &mut F,
         t: f64,
@@ -144,7 +145,7 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
         let k1 = match self.f0 {
             Some(k) => k,
             None => {
-                let k = f(t, y);
+                let k = f.end(t, y);
                 self.evaluations += 1;
                 self.h = self.tol.initial_step(5, self.max_step, f, t, y, &k);
                 self.evaluations += 1;
@@ -167,26 +168,26 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
             for i in 0..D {
                 z[i] = y[i] + k1[i] * (A21 * h);
             }
-            let k2 = f(t + C2 * h, &z);
+            let k2 = f.stage(t + C2 * h, &z);
             for i in 0..D {
                 z[i] = y[i] + (k1[i] * A31 + k2[i] * A32) * h;
             }
-            let k3 = f(t + C3 * h, &z);
+            let k3 = f.stage(t + C3 * h, &z);
             for i in 0..D {
                 z[i] = y[i] + (k1[i] * A41 + k2[i] * A42 + k3[i] * A43) * h;
             }
-            let k4 = f(t + C4 * h, &z);
+            let k4 = f.stage(t + C4 * h, &z);
             for i in 0..D {
                 z[i] = y[i] + (k1[i] * A51 + k2[i] * A52 + k3[i] * A53 + k4[i] * A54) * h;
             }
-            let k5 = f(t + C5 * h, &z);
+            let k5 = f.stage(t + C5 * h, &z);
             for i in 0..D {
                 z[i] = y[i]
                     + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
             }
-            let k6 = f(t + h, &z);
+            let k6 = f.stage(t + h, &z);
             let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
-            let k7 = f(t + h, &y1);
+            let k7 = f.end(t + h, &y1);
             self.evaluations += 6;
             let e = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
             let err = self.tol.err_norm(y, &y1, &e);

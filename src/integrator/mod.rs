@@ -18,4 +18,4 @@ pub use control::{SampleGrid, StepFailure, Tolerances};
 pub use dopri5::{Dopri5, Step};
 pub use events::{earliest_crossing, find_root};
 pub use rosenbrock::{fd_jacobian, RosStep, Rosenbrock};
-pub use stepper::{DenseStep, Jacobian, Ode, StepControl, Stepper};
+pub use stepper::{DenseStep, Jacobian, Ode, StageFn, StepControl, Stepper};

@@ -25,6 +25,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use super::control::{StepFailure, Tolerances};
+use super::StageFn;
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -289,7 +290,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
     /// estimate, or None when the iteration matrix is singular.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    pub fn attempt<const B: usize, F: FnMut(f64, &V<N>) -> V<N>>(
+    pub fn attempt<const B: usize, F: StageFn<N>>(
         &mut self,
         f: &mut F,
         t: f64,
@@ -370,7 +371,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         for i in 0..D {
             z[i] += k1[i] * A31;
         }
-        let f3 = f(t + ALPHA3 * h, &z);
+        let f3 = f.stage(t + ALPHA3 * h, &z);
         let (c1, c2) = (C31 / h, C32 / h);
         for i in 0..N {
             r[i] = f3[i] + k1[i] * c1 + k2[i] * c2;
@@ -379,7 +380,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         for i in 0..D {
             z[i] = y[i] + k1[i] * A41 + k3[i] * A43;
         }
-        let f4 = f(t + ALPHA4 * h, &z);
+        let f4 = f.stage(t + ALPHA4 * h, &z);
         let (c1, c2, c3) = (C41 / h, C42 / h, C43 / h);
         for i in 0..N {
             r[i] = f4[i] + k1[i] * c1 + k2[i] * c2 + k3[i] * c3;
@@ -405,13 +406,13 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         t_end: f64,
     ) -> Result<RosStep<N>, StepFailure>
     where
-        F: FnMut(f64, &V<N>) -> V<N>,
+        F: StageFn<N>,
         J: FnMut(&mut F, f64, &V<N>, &V<N>) -> SMatrix<f64, N, D>,
     {
         let f0 = match self.f0 {
             Some(k) => k,
             None => {
-                let k = f(t, y);
+                let k = f.end(t, y);
                 self.evaluations += 1;
                 self.h = self.tol.initial_step(4, self.max_step, f, t, y, &k);
                 self.evaluations += 1;
@@ -425,7 +426,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         } else {
             let dt = f64::EPSILON.sqrt() * t.abs().max(1e-5);
             self.evaluations += 1;
-            (f(t + dt, y) - f0) / dt
+            (f.stage(t + dt, y) - f0) / dt
         };
         let mut h = self.h.min(self.max_step);
         loop {
@@ -448,7 +449,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             };
             if err <= 1.0 {
                 let (y1, _) = res.expect("finite error implies a solution");
-                let f1 = f(t + h, &y1);
+                let f1 = f.end(t + h, &y1);
                 self.evaluations += 1;
                 if arr(&f1).iter().all(|x| x.is_finite()) {
                     let fac = if err == 0.0 {

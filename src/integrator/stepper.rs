@@ -17,6 +17,46 @@ type V<const N: usize> = SVector<f64, N>;
 /// An autonomous right-hand side.
 pub trait Ode<const N: usize> {
     fn rhs(&self, y: &V<N>) -> V<N>;
+
+    /// f at a state a step ends on (or starts from, after a restart): the same value as
+    /// [`Ode::rhs`]; an implementation may keep what it computed there for the caller
+    /// (the driver's outputs cache), which the inner stages need not pay for.
+    #[inline]
+    fn rhs_end(&self, y: &V<N>) -> V<N> {
+        self.rhs(y)
+    }
+}
+
+/// The right-hand side as the steppers call it: [`StageFn::stage`] at inner stages and
+/// trial points, [`StageFn::end`] at the state a step ends on (and at the start after a
+/// restart). A closure `FnMut(t, &y) -> f` is both.
+pub trait StageFn<const N: usize> {
+    fn stage(&mut self, t: f64, y: &V<N>) -> V<N>;
+    #[inline]
+    fn end(&mut self, t: f64, y: &V<N>) -> V<N> {
+        self.stage(t, y)
+    }
+}
+
+impl<const N: usize, F: FnMut(f64, &V<N>) -> V<N>> StageFn<N> for F {
+    #[inline]
+    fn stage(&mut self, t: f64, y: &V<N>) -> V<N> {
+        self(t, y)
+    }
+}
+
+/// An [`Ode`] as the steppers' [`StageFn`].
+struct Stages<'a, P: ?Sized>(&'a P);
+
+impl<const N: usize, P: Ode<N> + ?Sized> StageFn<N> for Stages<'_, P> {
+    #[inline]
+    fn stage(&mut self, _t: f64, y: &V<N>) -> V<N> {
+        self.0.rhs(y)
+    }
+    #[inline]
+    fn end(&mut self, _t: f64, y: &V<N>) -> V<N> {
+        self.0.rhs_end(y)
+    }
 }
 
 /// The Jacobian's first `D` columns (the dynamic states; the energy integrals after
@@ -118,7 +158,7 @@ impl<const N: usize> DenseStep<N> for RosStep<N> {
 impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N, D> {
     #[inline]
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Step<N>, StepFailure> {
-        Dopri5::step(self, &mut |_t, y: &V<N>| p.rhs(y), t, y, t_end)
+        Dopri5::step(self, &mut Stages(p), t, y, t_end)
     }
 }
 
@@ -147,7 +187,7 @@ impl<
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
         Rosenbrock::step(
             self,
-            &mut |_t, y: &V<N>| p.rhs(y),
+            &mut Stages(p),
             &mut |_f: &mut _, _t, y: &V<N>, f0: &V<N>| p.jacobian(y, f0),
             t,
             y,

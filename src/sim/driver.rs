@@ -47,8 +47,17 @@ pub struct Frozen<'a, M: HybridModel<N, K>, const N: usize, const K: usize> {
 }
 
 impl<M: HybridModel<N, K>, const N: usize, const K: usize> Ode<N> for Frozen<'_, M, N, K> {
+    /// An inner stage: its outputs stay local (nothing reads them again).
     #[inline]
     fn rhs(&self, y: &V<N>) -> V<N> {
+        let o = self.model.outputs(y, self.ctx);
+        self.model.rhs(y, &o, self.ctx)
+    }
+
+    /// A step's end (or start): its outputs go to the cache, for the step's events,
+    /// peaks and latches and the next step's Jacobian.
+    #[inline]
+    fn rhs_end(&self, y: &V<N>) -> V<N> {
         // The outputs are computed straight into the cache (a local and a move into the
         // cell copied them twice; see `HybridModel::outputs_into`).
         let mut last = self.last.borrow_mut();
