@@ -357,10 +357,13 @@ where
                 ctx,
                 last: &self.last,
             };
-            let step = self
-                .stepper
-                .step(&frozen, self.t, &self.y, t_target)
-                .map_err(|f| SimError::StepFailure { t: f.t, h: f.h })?;
+            // The step is read where the stepper put it: `map_err` and `?` would move it
+            // twice (~600 bytes each).
+            let result = self.stepper.step(&frozen, self.t, &self.y, t_target);
+            let step = match &result {
+                Ok(step) => step,
+                Err(f) => return Err(SimError::StepFailure { t: f.t, h: f.h }),
+            };
             let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
             let track_peaks = self.track_peaks;
             // The start's values: the last step's end, or from one evaluation of the
@@ -400,7 +403,7 @@ where
                 EVENT_TIME_TOL,
             );
             let t_end = hit.map_or(step.t1(), |(te, _)| te);
-            on_step(self, &step, t_end);
+            on_step(self, step, t_end);
             let (model, ctx) = (&self.model, &self.ctx);
             if let Some(g) = self.grid.as_mut() {
                 g.until(t_end, |ts| {
@@ -426,7 +429,7 @@ where
                     Some(_) => None,
                 };
                 peaks::search_step(
-                    &step,
+                    step,
                     t_end,
                     &mut self.peaks,
                     Some(qa),
