@@ -412,20 +412,20 @@ where
                     rec.samples.push(model.sample(ts, &ys, &o, ctx));
                 });
             }
-            let (y_end, o_cut);
-            let o: &M::Outputs = if hit.is_some() {
-                y_end = step.truncated_state(t_end);
-                o_cut = model.outputs(&y_end, ctx);
-                &o_cut
+            // The end state by reference until it becomes the simulation's (one copy).
+            let (y_cut, o_cut);
+            let (y_end, o): (&V<N>, &M::Outputs) = if hit.is_some() {
+                y_cut = step.truncated_state(t_end);
+                o_cut = model.outputs(&y_cut, ctx);
+                (&y_cut, &o_cut)
             } else {
-                y_end = *step.y1();
-                o1
+                (step.y1(), o1)
             };
             let (q_end, r_end) = if track_peaks {
-                let q_end = model.peak_quantities(&y_end, o, ctx);
+                let q_end = model.peak_quantities(y_end, o, ctx);
                 // The end's slopes are f(y1)'s; a step cut at an event has no f there.
                 let r_end = match hit {
-                    None => model.peak_rates(&y_end, o, step.f1(), ctx),
+                    None => model.peak_rates(y_end, o, step.f1(), ctx),
                     Some(_) => None,
                 };
                 peaks::search_step(
@@ -442,7 +442,7 @@ where
                 ([f64::NEG_INFINITY; super::model::peak::COUNT], None)
             };
             self.t = t_end;
-            self.y = y_end;
+            self.y = *y_end;
             peaks::raise(&mut self.peaks, &q_end);
             let changed = self.model.after_step(&self.y, o, &mut self.ctx);
             drop(cache);
