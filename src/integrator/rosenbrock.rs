@@ -289,7 +289,6 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
     /// first B states as the LU's block (L, or R when `reduced`); returns y1 and the error
     /// estimate, or None when the iteration matrix is singular.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
     pub fn attempt<const B: usize, F: StageFn<N>>(
         &mut self,
         f: &mut F,
@@ -300,6 +299,30 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         dfdt: &V<N>,
         h: f64,
     ) -> Option<(V<N>, V<N>)> {
+        let (mut y1, mut e) = (*y, V::<N>::zeros());
+        self.attempt_into::<B, F>(f, t, y, f0, jac, dfdt, h, &mut y1, &mut e)
+            .then_some((y1, e))
+    }
+
+    /// [`Rosenbrock::attempt`] into the caller's `y1` and `e` (no moves of them through
+    /// an `Option`); false when the iteration matrix is singular or the result not
+    /// finite. `y1` comes in as the stage-state buffer: its first D entries are
+    /// overwritten before each stage reads them, the rest are never read (y's on a first
+    /// attempt, a rejected attempt's after), and all N are y1's on return.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn attempt_into<const B: usize, F: StageFn<N>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        y: &V<N>,
+        f0: &V<N>,
+        jac: &SMatrix<f64, N, D>,
+        dfdt: &V<N>,
+        h: f64,
+        y1: &mut V<N>,
+        e: &mut V<N>,
+    ) -> bool {
         let hg = h * GAMMA;
         // Column j of the N x D Jacobian is cols[j].
         let cols: &[[f64; N]; D] = &jac.data.0;
@@ -320,7 +343,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             row[i] += 1.0 / hg;
         }
         if !lu.factor() {
-            return None;
+            return false;
         }
         // Solves G*K = r: the LU for the block, then K_i = h*gamma*(r_i + J_i*K) for the
         // rows L..N from the last up (a passive row reads only passive states after it).
@@ -366,12 +389,12 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         add_dt(&mut r, GAMMA2);
         let k2 = solve(&r);
         // Stage states for the first D components only: the right-hand side reads no
-        // others (the rest keep y's values).
-        let mut z = *y;
+        // others.
+        let z = y1;
         for i in 0..D {
-            z[i] += k1[i] * A31;
+            z[i] = y[i] + k1[i] * A31;
         }
-        let f3 = f.stage(t + ALPHA3 * h, &z);
+        let f3 = f.stage(t + ALPHA3 * h, z);
         let (c1, c2) = (C31 / h, C32 / h);
         for i in 0..N {
             r[i] = f3[i] + k1[i] * c1 + k2[i] * c2;
@@ -380,7 +403,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         for i in 0..D {
             z[i] = y[i] + k1[i] * A41 + k3[i] * A43;
         }
-        let f4 = f.stage(t + ALPHA4 * h, &z);
+        let f4 = f.stage(t + ALPHA4 * h, z);
         let (c1, c2, c3) = (C41 / h, C42 / h, C43 / h);
         for i in 0..N {
             r[i] = f4[i] + k1[i] * c1 + k2[i] * c2 + k3[i] * c3;
@@ -390,9 +413,10 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         let mut finite = true;
         for i in 0..N {
             z[i] = y[i] + k1[i] * M1 + k3[i] * M3 + k4[i] * M4;
+            e[i] = k4[i];
             finite &= z[i].is_finite() && k4[i].is_finite();
         }
-        finite.then(|| (z, V::<N>::from(k4)))
+        finite
     }
 
     /// Takes one accepted step from (t, y), no further than `t_end`. `jac(t, y, f0)`
@@ -428,6 +452,8 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             self.evaluations += 1;
             (f.stage(t + dt, y) - f0) / dt
         };
+        // The attempts' outputs, reused across rejections (see `attempt_into`).
+        let (mut y1, mut e) = (*y, V::<N>::zeros());
         let mut h = self.h.min(self.max_step);
         loop {
             let mut last = false;
@@ -438,17 +464,17 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             if h < self.min_step && !last {
                 return Err(StepFailure { t, h });
             }
-            let res = if self.reduced {
-                self.attempt::<R, F>(f, t, y, &f0, &j, &dfdt, h)
+            let ok = if self.reduced {
+                self.attempt_into::<R, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
             } else {
-                self.attempt::<L, F>(f, t, y, &f0, &j, &dfdt, h)
+                self.attempt_into::<L, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
             };
-            let err = match &res {
-                Some((y1, e)) => self.tol.err_norm(y, y1, e),
-                None => f64::INFINITY,
+            let err = if ok {
+                self.tol.err_norm(y, &y1, &e)
+            } else {
+                f64::INFINITY
             };
             if err <= 1.0 {
-                let (y1, _) = res.expect("finite error implies a solution");
                 let f1 = f.end(t + h, &y1);
                 self.evaluations += 1;
                 if arr(&f1).iter().all(|x| x.is_finite()) {
