@@ -286,32 +286,15 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
     }
 
     /// One RODAS3 step of size h from (t, y) with Jacobian `jac` and f0 = f(t, y), the
-    /// first B states as the LU's block (L, or R when `reduced`); returns y1 and the error
-    /// estimate, or None when the iteration matrix is singular.
-    #[allow(clippy::too_many_arguments)]
-    pub fn attempt<const B: usize, F: StageFn<N>>(
-        &mut self,
-        f: &mut F,
-        t: f64,
-        y: &V<N>,
-        f0: &V<N>,
-        jac: &SMatrix<f64, N, D>,
-        dfdt: &V<N>,
-        h: f64,
-    ) -> Option<(V<N>, V<N>)> {
-        let (mut y1, mut e) = (*y, V::<N>::zeros());
-        self.attempt_into::<B, F>(f, t, y, f0, jac, dfdt, h, &mut y1, &mut e)
-            .then_some((y1, e))
-    }
-
-    /// [`Rosenbrock::attempt`] into the caller's `y1` and `e` (no moves of them through
-    /// an `Option`); false when the iteration matrix is singular or the result not
-    /// finite. `y1` comes in as the stage-state buffer: its first D entries are
+    /// first B states as the LU's block (L, or R when `reduced`): y1 and the error
+    /// estimate into the caller's `y1` and `e` (no moves of them through an `Option`);
+    /// false when the iteration matrix is singular or the result not finite. `y1` comes
+    /// in as the stage-state buffer: its first D entries are
     /// overwritten before each stage reads them, the rest are never read (y's on a first
     /// attempt, a rejected attempt's after), and all N are y1's on return.
     #[allow(clippy::too_many_arguments)]
     #[inline]
-    fn attempt_into<const B: usize, F: StageFn<N>>(
+    pub fn attempt<const B: usize, F: StageFn<N>>(
         &mut self,
         f: &mut F,
         t: f64,
@@ -452,7 +435,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
             self.evaluations += 1;
             (f.stage(t + dt, y) - f0) / dt
         };
-        // The attempts' outputs, reused across rejections (see `attempt_into`).
+        // The attempts' outputs, reused across rejections (see `attempt`).
         let (mut y1, mut e) = (*y, V::<N>::zeros());
         let mut h = self.h.min(self.max_step);
         loop {
@@ -465,9 +448,9 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
                 return Err(StepFailure { t, h });
             }
             let ok = if self.reduced {
-                self.attempt_into::<R, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
+                self.attempt::<R, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
             } else {
-                self.attempt_into::<L, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
+                self.attempt::<L, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
             };
             let err = if ok {
                 self.tol.err_norm(y, &y1, &e)
@@ -516,6 +499,15 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
 mod tests {
     use super::*;
 
+    /// One attempt of h = 0.1 from (0, y): Some((y1, e)), or None where it failed.
+    macro_rules! attempt {
+        ($r:expr, $b:literal, $f:expr, $y:expr, $f0:expr, $j:expr, $dfdt:expr) => {{
+            let (mut y1, mut e) = (*$y, V::zeros());
+            $r.attempt::<$b, _>($f, 0.0, $y, $f0, $j, $dfdt, 0.1, &mut y1, &mut e)
+                .then_some((y1, e))
+        }};
+    }
+
     fn fd<const N: usize, F: FnMut(f64, &V<N>) -> V<N>>(
         f: &mut F,
         t: f64,
@@ -546,10 +538,9 @@ mod tests {
             let j = fd(&mut f, t, &y, &f0);
             let dt = 1e-7;
             let dfdt = (f(t + dt, &y) - f0) / dt;
-            y = r
-                .attempt::<N, _>(&mut f, t, &y, &f0, &j, &dfdt, h)
-                .unwrap()
-                .0;
+            let (mut y1, mut e) = (y, V::zeros());
+            assert!(r.attempt::<N, _>(&mut f, t, &y, &f0, &j, &dfdt, h, &mut y1, &mut e));
+            y = y1;
         }
         y
     }
@@ -636,12 +627,12 @@ mod tests {
         let jf = fd(&mut f, 0.0, &y0, &f0);
         let js = fd_jacobian::<2, 1, _>(&mut f, 0.0, &y0, &f0, &V::<2>::repeat(1e-3), &[true]);
         let z = V::<2>::zeros();
-        let full = Rosenbrock::<2, 2>::new(tol, 1.0)
-            .attempt::<2, _>(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
-            .unwrap();
-        let split = Rosenbrock::<2, 1>::new(tol, 1.0)
-            .attempt::<1, _>(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
-            .unwrap();
+        let (mut rf, mut rs) = (
+            Rosenbrock::<2, 2>::new(tol, 1.0),
+            Rosenbrock::<2, 1>::new(tol, 1.0),
+        );
+        let full = attempt!(rf, 2, &mut f, &y0, &f0, &jf, &z).unwrap();
+        let split = attempt!(rs, 1, &mut f, &y0, &f0, &js, &z).unwrap();
         assert!(
             (full.0 - split.0).amax() < 1e-14,
             "{:?} vs {:?}",
@@ -702,12 +693,10 @@ mod tests {
             "z's row reads vb"
         );
         let z = V::<4>::zeros();
-        let full = Rosenbrock::<4, 4>::new(tol, 1.0)
-            .attempt::<4, _>(&mut f, 0.0, &y0, &f0, &jf, &z, 0.1)
-            .unwrap();
-        let split = Rosenbrock::<4, 3, 1>::new(tol, 1.0)
-            .attempt::<1, _>(&mut f, 0.0, &y0, &f0, &js, &z, 0.1)
-            .unwrap();
+        let mut rf = Rosenbrock::<4, 4>::new(tol, 1.0);
+        let mut rs = Rosenbrock::<4, 3, 1>::new(tol, 1.0);
+        let full = attempt!(rf, 4, &mut f, &y0, &f0, &jf, &z).unwrap();
+        let split = attempt!(rs, 1, &mut f, &y0, &f0, &js, &z).unwrap();
         assert!(
             (full.0 - split.0).amax() < 1e-14 && (full.1 - split.1).amax() < 1e-14,
             "{:?} vs {:?}",
