@@ -115,6 +115,15 @@ class Ros:
                 # A callback of an entity destroyed after the wait (by rclpy itself,
                 # e.g. a client's future); the next spin builds a fresh wait set.
                 continue
+            except AttributeError as e:
+                # rclpy's ActionClient adds itself to its node's waitables before it
+                # creates its lock (rclpy/action/client.py, __init__): a wait set built
+                # in between fails once with "no attribute '_lock'" (it ended this
+                # thread, and with it every later callback, in a loaded CI run). The
+                # next spin sees the client whole. Anything else still ends the thread.
+                if "_lock" not in str(e):
+                    raise
+                continue
         self._apply_removals()
 
     def _apply_removals(self):
