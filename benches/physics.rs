@@ -67,7 +67,13 @@ fn stepping(c: &mut Criterion) {
     let p = ActuatorParams::default();
     let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
     let (y, ctx, _) = model.initial(None);
-    let mut sim = Simulation::new(model, y, ctx, model.stepper(opts.rtol, opts.max_step), None);
+    let mut sim = Simulation::new(
+        model,
+        y,
+        ctx,
+        model.stepper(opts.rtol, opts.paper_max_step),
+        None,
+    );
     sim.advance_to(0.03, Some(1.0)).unwrap();
     c.bench_function("step/paper_1ms_new_opening", |b| {
         let mut u = 0.99;

@@ -194,7 +194,7 @@ fn paper_sim(
     if push <= 0.0 {
         return Err(SimError::NoMotion(push));
     }
-    let stepper = model.stepper(opts.rtol, opts.max_step);
+    let stepper = model.stepper(opts.rtol, opts.paper_max_step);
     let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
     if !opts.peaks {
         sim.without_peaks();

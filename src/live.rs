@@ -236,7 +236,7 @@ impl LiveRun {
         } else {
             let model = PaperLeg::new(&params, &leg, u32::MAX, 1.0);
             let (y, ctx, _) = model.initial(None);
-            let stepper = model.stepper(opts.rtol, opts.max_step);
+            let stepper = model.stepper(opts.rtol, opts.paper_max_step);
             let mut sim = Simulation::new(model, y, ctx, stepper, None);
             sim.without_trace();
             sim.set_valve(Some(0.0));

@@ -33,7 +33,7 @@ fn paper_sim(p: &ActuatorParams) -> PSim {
     let o = SimOptions::default();
     let model = PaperLeg::new(p, &LegParams::default(), 1, 1.0);
     let (y, ctx, _) = model.initial(None);
-    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
+    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.paper_max_step), None)
 }
 
 type CSim =
@@ -111,6 +111,51 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
     assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
     assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
     assert_eq!(h.takeoff_reason, whole.push.takeoff_reason);
+}
+
+/// The paper jump on DOP853 (the engine's stepper for the paper model) and on the
+/// Dormand-Prince 5(4) stepper it replaced, each at its defaults and at rtol 1e-13: two
+/// independent methods, the same jump. At the defaults both are within 1e-9 of the
+/// tight runs; DOP853 is the closer, in a quarter of the steps.
+#[test]
+fn dop853_and_dopri5_give_the_same_jump() {
+    use hopper_actuator::integrator::Dopri5;
+    let p = ActuatorParams::default();
+    let o = SimOptions::default();
+    let run5 = |rtol: f64| {
+        let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
+        let (y, ctx, _) = model.initial(None);
+        let stepper =
+            Dopri5::<{ paper::N }, { paper::ND }>::new(model.tolerances(rtol), o.max_step);
+        let mut sim = Simulation::new(model, y, ctx, stepper, None);
+        let rec = sim.run(1.0).unwrap();
+        (push_of(&rec.reports), sim.steps())
+    };
+    let run8 = |rtol: f64| {
+        let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
+        let (y, ctx, _) = model.initial(None);
+        let mut sim = Simulation::new(model, y, ctx, model.stepper(rtol, o.paper_max_step), None);
+        let rec = sim.run(1.0).unwrap();
+        (push_of(&rec.reports), sim.steps())
+    };
+    let (ref5, _) = run5(1e-13);
+    let (ref8, _) = run8(1e-13);
+    let (d5, n5) = run5(o.rtol);
+    let (d8, n8) = run8(o.rtol);
+    // The two tight runs agree to about their own tolerance.
+    assert!(rel(ref5.takeoff_velocity, ref8.takeoff_velocity) < 1e-12);
+    assert!((ref5.takeoff_time - ref8.takeoff_time).abs() < 1e-13);
+    // Each within 1e-9 of the tight run (DOPRI5's supply energy is the farthest, 6.9e-10;
+    // DOP853's 3.9e-11), DOP853's event time 15x closer (2.6e-12 s against 3.9e-11 s).
+    for (d, name, tol, dt) in [(&d5, "DOPRI5", 1e-9, 1e-10), (&d8, "DOP853", 1e-10, 1e-11)] {
+        assert!(
+            rel(d.takeoff_velocity, ref8.takeoff_velocity) < tol,
+            "{name}"
+        );
+        assert!(rel(d.supply_energy, ref8.supply_energy) < tol, "{name}");
+        assert!((d.takeoff_time - ref8.takeoff_time).abs() < dt, "{name}");
+    }
+    assert!(4 * n8 <= n5 + 2, "DOP853 {n8} steps, DOPRI5 {n5}");
 }
 
 #[test]

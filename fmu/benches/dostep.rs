@@ -33,7 +33,7 @@ fn engine() -> PSim {
     let o = SimOptions::default();
     let model = PaperLeg::new(&ActuatorParams::default(), &LegParams::default(), 1, 1.0);
     let (y, ctx, _) = model.initial(None);
-    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.max_step), None)
+    Simulation::new(model, y, ctx, model.stepper(o.rtol, o.paper_max_step), None)
 }
 
 /// The compressible engine at rest, likewise.

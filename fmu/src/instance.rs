@@ -222,7 +222,7 @@ impl Instance {
             Variant::Load => {
                 let model = PaperLeg::new(p, &leg, 1, 1.0);
                 let (y, ctx, _) = model.initial(None);
-                let stepper = model.stepper(o.rtol, o.max_step);
+                let stepper = model.stepper(o.rtol, o.paper_max_step);
                 let mut sim = Simulation::new(model, y, ctx, stepper, None);
                 sim.set_valve(Some(u));
                 Engine::Paper(Box::new(sim))

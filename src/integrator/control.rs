@@ -43,21 +43,46 @@ impl<const N: usize> Tolerances<N> {
         // Branch-free, so the scaling vectorizes: the ratios first, then their squares
         // summed in index order; an uncontrolled component adds exactly +0. (Not inlined:
         // inlined, it moves the steppers' own inlining around.)
-        let r: [f64; N] = std::array::from_fn(|i| {
+        // The ratios into an array by a plain loop (`array::from_fn`'s closure is not
+        // always inlined here), the controlled components counted in the same pass.
+        let mut r = [0.0; N];
+        let mut n = 0u32;
+        for i in 0..N {
             // max(|y0_i|, |y1_i|) as a plain select: the same as `f64::max` unless y0_i
             // is NaN (y0 is an accepted state), and without its NaN fix-ups, which kept
             // this from vectorizing.
             let (a, b) = (y0[i].abs(), y1[i].abs());
             let sc = self.atol[i] + self.rtol * if a < b { b } else { a };
             // +0 for an uncontrolled component by a mask, not a branch.
-            let keep = 0u64.wrapping_sub(u64::from(self.controlled(i)));
-            f64::from_bits((e[i] / sc).to_bits() & keep)
-        });
+            let c = self.controlled(i);
+            let keep = 0u64.wrapping_sub(u64::from(c));
+            r[i] = f64::from_bits((e[i] / sc).to_bits() & keep);
+            n += u32::from(c);
+        }
         let mut s = 0.0;
         for x in r {
             s += x * x;
         }
-        (s / self.controlled_count() as f64).sqrt()
+        (s / f64::from(n.max(1))).sqrt()
+    }
+
+    /// The mean squares of two error estimates `a` and `b` over the controlled components,
+    /// scaled as in [`Tolerances::err_norm`] (the scales formed once): DOP853's 5th- and
+    /// 3rd-order estimates.
+    #[inline]
+    pub fn err_mean_squares(&self, y0: &V<N>, y1: &V<N>, a: &V<N>, b: &V<N>) -> (f64, f64) {
+        let (mut sa, mut sb) = (0.0, 0.0);
+        for i in 0..N {
+            let (p, q) = (y0[i].abs(), y1[i].abs());
+            let sc = self.atol[i] + self.rtol * if p < q { q } else { p };
+            let keep = 0u64.wrapping_sub(u64::from(self.controlled(i)));
+            let ra = f64::from_bits((a[i] / sc).to_bits() & keep);
+            let rb = f64::from_bits((b[i] / sc).to_bits() & keep);
+            sa += ra * ra;
+            sb += rb * rb;
+        }
+        let n = self.controlled_count() as f64;
+        (sa / n, sb / n)
     }
 
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
@@ -101,6 +126,20 @@ impl<const N: usize> Tolerances<N> {
     }
 }
 
+/// The step an attempt from t takes: `h`, or cut to end exactly at `t_end` (then `true`:
+/// the interval's last step); a failure when `h` has fallen below `min_step` short of the
+/// end. The same for every stepper.
+#[inline]
+pub fn attempt_size(t: f64, h: f64, t_end: f64, min_step: f64) -> Result<(f64, bool), StepFailure> {
+    if t + h >= t_end {
+        return Ok((t_end - t, true));
+    }
+    if h < min_step {
+        return Err(StepFailure { t, h });
+    }
+    Ok((h, false))
+}
+
 /// Sample times k*dt, k = 1, 2, ... (t = 0 is sampled before the first step), handed out
 /// step by step so a trace is uniform whatever steps the integrator takes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +155,12 @@ impl SampleGrid {
             dt: 1.0 / r,
             next: 1,
         })
+    }
+
+    /// Whether a grid time not yet handed out lies at or before `t_end`.
+    #[inline]
+    pub fn due(&self, t_end: f64) -> bool {
+        self.next as f64 * self.dt <= t_end
     }
 
     /// Calls `f(t)` for every grid time not yet handed out up to and including `t_end`.

@@ -4,6 +4,7 @@
 
 use nalgebra::SVector;
 
+use super::control::attempt_size;
 pub use super::control::{StepFailure, Tolerances};
 use super::StageFn;
 
@@ -154,14 +155,8 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
         };
         let mut h = self.h.min(self.max_step);
         loop {
-            let mut last = false;
-            if t + h >= t_end {
-                h = t_end - t;
-                last = true;
-            }
-            if h < self.min_step && !last {
-                return Err(StepFailure { t, h });
-            }
+            let last;
+            (h, last) = attempt_size(t, h, t_end, self.min_step)?;
             // The inner stages' states, first D components only (the same operations, in
             // the same order, as the vector expressions y + (sum a_ij k_j) h).
             let mut z = *y;

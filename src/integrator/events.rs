@@ -71,6 +71,13 @@ pub fn find_root<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, xtol: f64) -> f
     b
 }
 
+/// Whether [`earliest_crossing`] looks inside the step (and so needs its dense output):
+/// some function is at or above 0 at the start and at or below 0 at the end.
+#[inline]
+pub fn crossing_possible<const K: usize>(g0: &[f64; K], g1: &[f64; K]) -> bool {
+    g0.iter().zip(g1).any(|(a, b)| !(*a < 0.0 || *b > 0.0))
+}
+
 /// The earliest crossing in (t0, t1] of any of K event functions from > 0 to <= 0, given
 /// their values at both ends of a step and `g(t, i)` on its dense output. A function
 /// that starts exactly at 0 (a phase that begins on its own boundary) is bracketed by

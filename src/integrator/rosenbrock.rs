@@ -24,7 +24,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::control::{StepFailure, Tolerances};
+use super::control::{attempt_size, StepFailure, Tolerances};
 use super::StageFn;
 
 type V<const N: usize> = SVector<f64, N>;
@@ -439,14 +439,8 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
         let (mut y1, mut e) = (*y, V::<N>::zeros());
         let mut h = self.h.min(self.max_step);
         loop {
-            let mut last = false;
-            if t + h >= t_end {
-                h = t_end - t;
-                last = true;
-            }
-            if h < self.min_step && !last {
-                return Err(StepFailure { t, h });
-            }
+            let last;
+            (h, last) = attempt_size(t, h, t_end, self.min_step)?;
             let ok = if self.reduced {
                 self.attempt::<R, F>(f, t, y, &f0, &j, &dfdt, h, &mut y1, &mut e)
             } else {

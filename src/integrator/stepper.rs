@@ -10,7 +10,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::{Dopri5, RosStep, Rosenbrock, Step, StepFailure};
+use super::{Dop853, Dop853Step, Dopri5, RosStep, Rosenbrock, Step, StepFailure};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -92,11 +92,20 @@ pub trait DenseStep<const N: usize>: Clone {
 pub trait Stepper<const N: usize, P: ?Sized>: StepControl<N> {
     /// One accepted step from (t, y), no further than `t_end`.
     fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Self::Step, StepFailure>;
+
+    /// Makes `step`'s dense output before [`DenseStep::eval`] is called on it, for a
+    /// method whose continuous extension costs evaluations of its own (DOP853); the
+    /// others have theirs with every step, and do nothing here.
+    #[inline]
+    fn make_dense(&mut self, _p: &P, _step: &Self::Step) {}
 }
 
 /// What a stepper is apart from the problem it steps.
 pub trait StepControl<const N: usize>: Clone {
     type Step: DenseStep<N>;
+    /// Whether a step's dense output costs evaluations of its own and is made only on
+    /// demand ([`Stepper::make_dense`]); the driver then tracks which steps need it.
+    const LAZY_DENSE: bool = false;
     /// Forget what carries over from the last step (after any discontinuity).
     fn reset(&mut self);
     /// Steps accepted so far.
@@ -127,6 +136,31 @@ impl<const N: usize> DenseStep<N> for Step<N> {
     #[inline]
     fn eval(&self, t: f64) -> V<N> {
         Step::eval(self, t)
+    }
+}
+
+impl<const N: usize> DenseStep<N> for Dop853Step<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        Dop853Step::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    fn f0(&self) -> &V<N> {
+        Dop853Step::f0(self)
+    }
+    fn f1(&self) -> &V<N> {
+        Dop853Step::f1(self)
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        Dop853Step::eval(self, t)
     }
 }
 
@@ -172,6 +206,31 @@ impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
     }
     fn next_step_size(&self) -> f64 {
         Dopri5::next_step_size(self)
+    }
+}
+
+impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dop853<N, D> {
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Dop853Step<N>, StepFailure> {
+        Dop853::step(self, &mut Stages(p), t, y, t_end)
+    }
+    #[inline]
+    fn make_dense(&mut self, p: &P, step: &Dop853Step<N>) {
+        Dop853::make_dense(self, &mut Stages(p), step)
+    }
+}
+
+impl<const N: usize, const D: usize> StepControl<N> for Dop853<N, D> {
+    type Step = Dop853Step<N>;
+    const LAZY_DENSE: bool = true;
+    fn reset(&mut self) {
+        Dop853::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Dop853::next_step_size(self)
     }
 }
 

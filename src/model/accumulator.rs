@@ -20,23 +20,40 @@ pub struct Accumulator {
     pub precharge: f64,
     /// n (-)
     pub polytropic_index: f64,
+    /// ln V0: eq. 9 as P0*exp(n*(ln V0 - ln V_gas)) in the paper model
+    /// ([`Accumulator::gas_pressure_fast`]).
+    ln_volume: f64,
 }
 
 impl From<&AccumulatorParams> for Accumulator {
     fn from(p: &AccumulatorParams) -> Self {
-        Accumulator {
-            volume: p.volume,
-            precharge: p.precharge_pressure,
-            polytropic_index: p.polytropic_index,
-        }
+        Accumulator::new(p.volume, p.precharge_pressure, p.polytropic_index)
     }
 }
 
 impl Accumulator {
+    pub fn new(volume: f64, precharge: f64, polytropic_index: f64) -> Self {
+        Accumulator {
+            volume,
+            precharge,
+            polytropic_index,
+            ln_volume: volume.ln(),
+        }
+    }
+
     /// P_gas(V_gas) from eq. 9 (Pa).
     #[inline]
     pub fn gas_pressure(&self, gas_volume: f64) -> f64 {
         self.precharge * super::pow_pos(self.volume / gas_volume, self.polytropic_index)
+    }
+
+    /// P_gas(V_gas) from eq. 9 as P0*exp(n*(ln V0 - ln V_gas)): no division before the
+    /// logarithm, which the paper model's right-hand side waits on at every stage. Equal
+    /// to [`Accumulator::gas_pressure`] to about 1e-15 relative (exactly P0 at V0). The
+    /// compressible model keeps `gas_pressure`, so its numbers stay as they were.
+    #[inline]
+    pub fn gas_pressure_fast(&self, gas_volume: f64) -> f64 {
+        self.precharge * (self.polytropic_index * (self.ln_volume - gas_volume.ln())).exp()
     }
 
     /// dP_gas/dt on the polytrope (eq. 9) at `gas_volume`, where the pressure is `p`,
@@ -78,12 +95,13 @@ mod tests {
 
     #[test]
     fn polytrope_and_energy() {
-        let a = Accumulator {
-            volume: 40e-6,
-            precharge: 92.3e5,
-            polytropic_index: 1.4,
-        };
+        let a = Accumulator::new(40e-6, 92.3e5, 1.4);
         assert_eq!(a.gas_pressure(40e-6), 92.3e5);
+        assert_eq!(a.gas_pressure_fast(40e-6), 92.3e5);
+        for v in [39e-6, 30e-6, 20e-6, 10e-6, 41e-6] {
+            let (p, q) = (a.gas_pressure(v), a.gas_pressure_fast(v));
+            assert!((p - q).abs() <= 4e-15 * p, "{v}: {p} {q}");
+        }
         let v = a.gas_volume_at(150e5);
         assert!((a.gas_pressure(v) - 150e5).abs() < 1e-6);
         // Stored energy equals the numerical integral of P dV.
@@ -95,10 +113,7 @@ mod tests {
             e += 0.5 * (a.gas_pressure(v0) + a.gas_pressure(v1)) * (v0 - v1);
         }
         assert!((a.stored_energy(v) - e).abs() < 1e-6 * e);
-        let iso = Accumulator {
-            polytropic_index: 1.0,
-            ..a
-        };
+        let iso = Accumulator::new(a.volume, a.precharge, 1.0);
         assert!((iso.stored_energy(20e-6) - 92.3e5 * 40e-6 * 2f64.ln()).abs() < 1e-9);
     }
 }

@@ -554,11 +554,7 @@ mod tests {
     fn off_and_adiabatic_differ_by_the_atmosphere() {
         // The polytrope of eq. 9 on gauge pressure against the adiabatic gas here, at the
         // same gas volume: the offset p_atm*((V0/V)^n - 1) of the module header.
-        let acc = crate::model::Accumulator {
-            volume: 40e-6,
-            precharge: 92.3e5,
-            polytropic_index: 1.4,
-        };
+        let acc = crate::model::Accumulator::new(40e-6, 92.3e5, 1.4);
         let g = gas(f64::INFINITY);
         let v = acc.gas_volume_at(150e5);
         let t = g.temperature * (g.volume / v).powf(g.kappa - 1.0);

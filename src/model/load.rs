@@ -15,18 +15,26 @@ pub struct Load {
     pub mass: f64,
     /// B (N/(m/s))
     pub viscous_friction: f64,
+    /// 1/m (1/kg): eq. 14's division as a product (it is on the right-hand side's
+    /// critical path).
+    inv_mass: f64,
 }
 
 impl From<&LoadParams> for Load {
     fn from(p: &LoadParams) -> Self {
-        Load {
-            mass: p.mass,
-            viscous_friction: p.viscous_friction,
-        }
+        Load::new(p.mass, p.viscous_friction)
     }
 }
 
 impl Load {
+    pub fn new(mass: f64, viscous_friction: f64) -> Self {
+        Load {
+            mass,
+            viscous_friction,
+            inv_mass: 1.0 / mass,
+        }
+    }
+
     /// f = B*v (N)
     #[inline]
     pub fn friction(&self, v: f64) -> f64 {
@@ -42,7 +50,7 @@ impl Load {
     /// Acceleration while pushed (m/s^2), eq. 14.
     #[inline]
     pub fn acceleration(&self, force: f64, v: f64) -> f64 {
-        self.net_push(force, v) / self.mass
+        self.net_push(force, v) * self.inv_mass
     }
 
     /// 0.5*m*v^2 (J)

@@ -166,7 +166,7 @@ impl Actuator {
         // Chamber A: pressure and the valve's share of its flow.
         let (p_a, p_gas, q_v) = match (mode, self.accumulator) {
             (AccumulatorMode::Holding, Some(acc)) => {
-                let p = acc.gas_pressure(y[idx::GAS_VOLUME]);
+                let p = acc.gas_pressure_fast(y[idx::GAS_VOLUME]);
                 let q_v = if u >= 0.0 {
                     self.valve.edge_flow(u, p_s, p)
                 } else {

@@ -19,24 +19,32 @@ pub struct ServoValve {
     pub rated_flow: f64,
     /// p_n (Pa)
     pub rated_pressure_drop: f64,
+    /// q_n/sqrt(p_n) (m^3/s/Pa^0.5): eq. 4 as q = u*k*sqrt(dp), with no division on the
+    /// right-hand side's critical path.
+    flow_gain: f64,
 }
 
 impl From<&ValveParams> for ServoValve {
     fn from(p: &ValveParams) -> Self {
-        ServoValve {
-            rated_flow: p.rated_flow,
-            rated_pressure_drop: p.rated_pressure_drop,
-        }
+        ServoValve::new(p.rated_flow, p.rated_pressure_drop)
     }
 }
 
 impl ServoValve {
+    pub fn new(rated_flow: f64, rated_pressure_drop: f64) -> Self {
+        ServoValve {
+            rated_flow,
+            rated_pressure_drop,
+            flow_gain: rated_flow / rated_pressure_drop.sqrt(),
+        }
+    }
+
     /// Flow (m^3/s) through one metering edge of opening |u| from `p_up` to `p_down` (Pa).
     /// Positive from `p_up` to `p_down`.
     #[inline]
     pub fn edge_flow(&self, opening: f64, p_up: f64, p_down: f64) -> f64 {
         let dp = p_up - p_down;
-        let q = opening.abs() * self.rated_flow * (dp.abs() / self.rated_pressure_drop).sqrt();
+        let q = opening.abs() * (dp.abs().sqrt() * self.flow_gain);
         q.copysign(dp)
     }
 
@@ -79,10 +87,7 @@ mod tests {
     use super::*;
 
     fn valve() -> ServoValve {
-        ServoValve {
-            rated_flow: 5e-4,
-            rated_pressure_drop: 210e5,
-        }
+        ServoValve::new(5e-4, 210e5)
     }
 
     #[test]

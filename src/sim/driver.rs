@@ -10,7 +10,8 @@ use nalgebra::SVector;
 use super::model::{HybridJacobian, HybridModel, Peaks, Transition};
 use super::{peaks, SimError, EVENT_TIME_TOL};
 use crate::integrator::{
-    earliest_crossing, DenseStep, Jacobian, Ode, SampleGrid, StepControl, Stepper,
+    crossing_possible, earliest_crossing, DenseStep, Jacobian, Ode, SampleGrid, StepControl,
+    Stepper,
 };
 
 type V<const N: usize> = SVector<f64, N>;
@@ -33,10 +34,12 @@ type LastOutputs<O, const N: usize> = RefCell<(V<N>, O)>;
 /// every step evaluates f before it reads the cache.
 #[inline]
 fn same_bits<const N: usize>(a: &V<N>, b: &V<N>) -> bool {
-    a.iter()
-        .zip(b.iter())
-        .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
-        == 0
+    let (a, b) = (&a.data.0[0], &b.data.0[0]);
+    let mut acc = 0u64;
+    for i in 0..N {
+        acc |= a[i].to_bits() ^ b[i].to_bits();
+    }
+    acc == 0
 }
 
 /// A model with its discrete state frozen for one step: the stepper's ODE.
@@ -136,7 +139,10 @@ pub struct Simulation<M: HybridModel<N, K>, S, const N: usize, const K: usize> {
     peaks: Peaks,
     /// The event functions, peak quantities and their rates at the current state, while
     /// the last step's end values still hold (no event, no flag or input changed since).
-    prev: Option<EndValues<K>>,
+    /// (A flag beside the values, not an `Option`: the values are written in place at
+    /// every step's end, where a whole `Some(..)` moved through `memcpy`.)
+    prev: EndValues<K>,
+    prev_valid: bool,
     last: LastOutputs<M::Outputs, N>,
     events_since_report: usize,
     started: bool,
@@ -166,7 +172,12 @@ where
             stepper,
             grid: SampleGrid::new(sample_rate),
             peaks: p,
-            prev: None,
+            prev: (
+                [0.0; K],
+                [f64::NEG_INFINITY; super::model::peak::COUNT],
+                None,
+            ),
+            prev_valid: false,
             last: RefCell::new((V::from_element(f64::NAN), M::Outputs::default())),
             events_since_report: 0,
             started: false,
@@ -246,7 +257,7 @@ where
         self.t = t;
         self.y = y;
         f(&self.model, &mut self.ctx);
-        self.prev = None;
+        self.prev_valid = false;
         self.stepper.reset();
     }
 
@@ -254,7 +265,7 @@ where
     /// advances); the stepper restarts.
     pub fn edit(&mut self, f: impl FnOnce(&M, &mut V<N>, &mut M::Ctx)) {
         f(&self.model, &mut self.y, &mut self.ctx);
-        self.prev = None;
+        self.prev_valid = false;
         self.stepper.reset();
     }
 
@@ -262,7 +273,7 @@ where
     /// controller (`None`), from now on.
     pub fn set_valve(&mut self, u: Option<f64>) {
         if self.model.set_valve(&self.y, &mut self.ctx, u) {
-            self.prev = None;
+            self.prev_valid = false;
             self.stepper.reset();
         }
     }
@@ -286,7 +297,7 @@ where
             &self.peaks,
             &mut rec.reports,
         );
-        self.prev = None;
+        self.prev_valid = false;
         self.stepper.reset();
         if flow == Transition::End {
             self.ended = true;
@@ -326,7 +337,7 @@ where
         rec: &mut Record<M, N, K>,
         stop: impl FnMut(&M::Report) -> bool,
     ) -> Result<Status, SimError> {
-        self.advance_observed(t_target, rec, stop, |_, _, _| {})
+        self.advance_inner(t_target, rec, stop, |_, _, _| {}, false)
     }
 
     /// [`Simulation::advance`], handing every accepted step to `on_step` with the
@@ -337,8 +348,22 @@ where
         &mut self,
         t_target: f64,
         rec: &mut Record<M, N, K>,
+        stop: impl FnMut(&M::Report) -> bool,
+        on_step: impl FnMut(&Self, &S::Step, f64),
+    ) -> Result<Status, SimError> {
+        self.advance_inner(t_target, rec, stop, on_step, true)
+    }
+
+    /// The one loop. `observed`: every step goes to `on_step` with its dense output
+    /// made; else a step makes it only where it is sampled, holds an event or may hold
+    /// a peak.
+    fn advance_inner(
+        &mut self,
+        t_target: f64,
+        rec: &mut Record<M, N, K>,
         mut stop: impl FnMut(&M::Report) -> bool,
         mut on_step: impl FnMut(&Self, &S::Step, f64),
+        observed: bool,
     ) -> Result<Status, SimError> {
         if !self.started {
             self.started = true;
@@ -368,16 +393,19 @@ where
             let track_peaks = self.track_peaks;
             // The start's values: the last step's end, or from one evaluation of the
             // outputs there (after an event or a change of input).
-            let (g0, qa, ra) = self.prev.take().unwrap_or_else(|| {
+            let (g0, qa, ra) = if std::mem::replace(&mut self.prev_valid, false) {
+                self.prev
+            } else {
                 let y0 = step.y0();
                 let o0 = model.outputs(y0, ctx);
                 let g0 = model.events(y0, &o0, ctx);
-                if !track_peaks {
-                    return (g0, [f64::NEG_INFINITY; super::model::peak::COUNT], None);
+                if track_peaks {
+                    let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
+                    (g0, model.peak_quantities(y0, &o0, ctx), ra)
+                } else {
+                    (g0, [f64::NEG_INFINITY; super::model::peak::COUNT], None)
                 }
-                let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
-                (g0, model.peak_quantities(y0, &o0, ctx), ra)
-            });
+            };
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.
             // By reference into the cache: nothing evaluates the right-hand side again
@@ -391,6 +419,15 @@ where
                 &o1_fresh
             };
             let g1 = model.events(step.y1(), o1, ctx);
+            // The dense output now if anything below reads it before the peaks (whose
+            // need is known only at the step's end values).
+            let dense = !S::LAZY_DENSE
+                || observed
+                || crossing_possible(&g0, &g1)
+                || self.grid.as_ref().is_some_and(|g| g.due(step.t1()));
+            if dense {
+                self.stepper.make_dense(&frozen, step);
+            }
             // A phase that starts exactly on its boundary (the accumulator has just begun
             // to take oil at V0) can leave it again within the first step;
             // earliest_crossing brackets that from inside the step.
@@ -412,35 +449,39 @@ where
                     rec.samples.push(model.sample(ts, &ys, &o, ctx));
                 });
             }
-            // The end state by reference until it becomes the simulation's (one copy).
-            let (y_cut, o_cut);
-            let (y_end, o): (&V<N>, &M::Outputs) = if hit.is_some() {
-                y_cut = step.truncated_state(t_end);
-                o_cut = model.outputs(&y_cut, ctx);
-                (&y_cut, &o_cut)
-            } else {
-                (step.y1(), o1)
-            };
+            // A step cut at an event ends inside it (its dense output is made: the
+            // crossing was searched on it).
+            let cut = hit.map(|_| {
+                let y = step.truncated_state(t_end);
+                let o = model.outputs(&y, ctx);
+                (y, o)
+            });
             let (q_end, r_end) = if track_peaks {
-                let q_end = model.peak_quantities(y_end, o, ctx);
+                let (y, o) = cut.as_ref().map_or((step.y1(), o1), |(y, o)| (y, o));
+                let q_end = model.peak_quantities(y, o, ctx);
                 // The end's slopes are f(y1)'s; a step cut at an event has no f there.
                 let r_end = match hit {
-                    None => model.peak_rates(y_end, o, step.f1(), ctx),
+                    None => model.peak_rates(y, o, step.f1(), ctx),
                     Some(_) => None,
                 };
-                peaks::search_step(
-                    step,
-                    t_end,
-                    &mut self.peaks,
-                    Some(qa),
-                    q_end,
-                    ra.zip(r_end).filter(|_| self.gate_peaks),
-                    |y| model.peak_quantities_at(y, ctx),
-                );
                 (q_end, r_end)
             } else {
                 ([f64::NEG_INFINITY; super::model::peak::COUNT], None)
             };
+            // The step is searched (and made dense for it) only where a peak may be
+            // inside it.
+            let gated = ra.zip(r_end).filter(|_| self.gate_peaks);
+            if track_peaks && peaks::needs_search(Some(&qa), &q_end, gated.as_ref()) {
+                if !dense {
+                    self.stepper.make_dense(&frozen, step);
+                }
+                peaks::search_step(step, t_end, &mut self.peaks, Some(qa), q_end, |y| {
+                    model.peak_quantities_at(y, ctx)
+                });
+            }
+            // The end state by reference until it becomes the simulation's (one copy).
+            let (y_end, o): (&V<N>, &M::Outputs) =
+                cut.as_ref().map_or((step.y1(), o1), |(y, o)| (y, o));
             self.t = t_end;
             self.y = *y_end;
             peaks::raise(&mut self.peaks, &q_end);
@@ -448,7 +489,10 @@ where
             drop(cache);
             let Some((_, slot)) = hit else {
                 if !changed {
-                    self.prev = Some((g1, q_end, r_end));
+                    self.prev.0 = g1;
+                    self.prev.1 = q_end;
+                    self.prev.2 = r_end;
+                    self.prev_valid = true;
                 }
                 continue;
             };

@@ -3,7 +3,7 @@
 /// How to run the simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimOptions {
-    /// Relative tolerance of the paper model's DOPRI5 stepper; absolute tolerances follow
+    /// Relative tolerance of the paper model's DOP853 stepper; absolute tolerances follow
     /// from it and the problem's scales.
     pub rtol: f64,
     /// Relative tolerance of the compressible model's RODAS3 stepper (any `fidelity.*`
@@ -17,8 +17,12 @@ pub struct SimOptions {
     pub valve_opening: f64,
     /// Give up if the load has not left by this time (s).
     pub max_time: f64,
-    /// Largest integration step (s).
+    /// Largest step of the compressible model's RODAS3 (s).
     pub max_step: f64,
+    /// Largest step of the paper model's DOP853 (s). Its own steps at rtol 1e-10 are
+    /// about 9 ms in the paper jump; the bound keeps a flight's or a landing's events
+    /// within a few steps of each other.
+    pub paper_max_step: f64,
     /// Track the peaks (pressures, power, oil held, landing force) on the interpolant.
     /// `false` leaves them at their values at t = 0 and saves about a quarter of a paper
     /// jump, for the sweeps and optimisers that read only takeoffs, apexes and energies
@@ -35,6 +39,7 @@ impl Default for SimOptions {
             valve_opening: 1.0,
             max_time: 10.0,
             max_step: 5e-3,
+            paper_max_step: 2e-2,
             peaks: true,
         }
     }

@@ -23,7 +23,7 @@ use super::leg::{HopResult, HopSample, LegParams, Orientation, Phase};
 use super::model::{peak, HybridModel, Peaks, Transition};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
 use super::SimError;
-use crate::integrator::{Dopri5, Tolerances};
+use crate::integrator::{Dop853, Tolerances};
 use crate::model::{AccumulatorMode, Actuator, Outputs};
 use crate::params::ActuatorParams;
 
@@ -48,7 +48,7 @@ use idx::*;
 /// them are quadratures).
 pub const ND: usize = 5;
 /// The leg's stepper: DOPRI5 forming its inner stages for the first [`ND`] states.
-pub type LegStepper = Dopri5<N, ND>;
+pub type LegStepper = Dop853<N, ND>;
 
 /// The leg's event kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,15 +149,21 @@ impl PaperLeg {
         }
     }
 
-    /// The DOPRI5 stepper at `rtol`, with absolute tolerances from the problem's scales.
-    pub fn stepper(&self, rtol: f64, max_step: f64) -> LegStepper {
+    /// The tolerances at `rtol`: absolute tolerances from the problem's scales (stroke,
+    /// the valve's rated velocity, V0, the supply's work over a stroke).
+    pub fn tolerances(&self, rtol: f64) -> Tolerances<N> {
         let sys = &self.sys;
         let stroke = sys.cylinder.stroke;
         let e = sys.supply_pressure * sys.cylinder.area_a * stroke;
         let vol = sys.accumulator.map_or(1e-6, |a| a.volume);
         let vs = sys.valve.rated_flow / sys.cylinder.area_a;
         let atol = State::from_column_slice(&[stroke, vs, vol, stroke, vs, e, e, e, e]) * rtol;
-        Dopri5::new(Tolerances { rtol, atol }, max_step)
+        Tolerances { rtol, atol }
+    }
+
+    /// The DOP853 stepper at `rtol` ([`PaperLeg::tolerances`]).
+    pub fn stepper(&self, rtol: f64, max_step: f64) -> LegStepper {
+        Dop853::new(self.tolerances(rtol), max_step)
     }
 
     /// At rest at the start of the first push, with the cutoff `v_cut`; the net push
@@ -442,7 +448,7 @@ impl HybridModel<N, K> for PaperLeg {
             }
             _ => {
                 // eq. 14 with the body's weight.
-                let a = o.net_push / self.sys.load.mass - self.g;
+                let a = o.acceleration - self.g;
                 d[V] = a;
                 d[Z] = y[V];
                 d[VB] = a;
@@ -659,7 +665,7 @@ impl HybridModel<N, K> for PaperLeg {
         let phase = ctx.phase;
         let acc = match phase {
             Phase::Flight => 0.0,
-            _ => o.net_push / self.sys.load.mass - self.g,
+            _ => o.acceleration - self.g,
         };
         HopSample {
             sample: Sample {

@@ -19,25 +19,19 @@ use crate::integrator::DenseStep;
 /// peak. Every point evaluated raises all the slots. `qa` (if known) and `qb` are the
 /// quantities at the step's start and at `t_end`.
 ///
-/// With `rates`, their time derivatives at both ends (the step uncut), the step is only
-/// searched when some slot may have a maximum inside it ([`interior_maximum`]); else
-/// every slot's maximum over the step is at an end, which the caller raises. The probes
-/// this saves are most of the search's cost (a midpoint in each of the paper jump's 34
-/// steps, where 3 steps hold a maximum).
+/// The caller searches only the steps [`needs_search`] picks: with the quantities' time
+/// derivatives at both ends (the step uncut), a step where no slot may have a maximum
+/// inside ([`interior_maximum`]) has every slot's maximum over it at an end, which the
+/// caller raises. The probes this saves are most of the search's cost (on DOPRI5, a
+/// midpoint in each of the paper jump's 34 steps, where 3 steps hold a maximum).
 pub fn search_step<const N: usize, S: DenseStep<N>>(
     step: &S,
     t_end: f64,
     peaks: &mut Peaks,
     qa: Option<Peaks>,
     qb: Peaks,
-    rates: Option<(Peaks, Peaks)>,
     q: impl Fn(&SVector<f64, N>) -> Peaks,
 ) {
-    if let (Some(qa), Some((ra, rb))) = (qa, rates) {
-        if !(0..peak::COUNT).any(|k| interior_maximum(qa[k], qb[k], ra[k], rb[k])) {
-            return;
-        }
-    }
     let seen = Cell::new(*peaks);
     let at = |t: f64| {
         let v = q(&step.eval(t));
@@ -80,6 +74,18 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
         }
     }
     *peaks = seen.get();
+}
+
+/// Whether a step is searched with [`search_step`] (and so needs its dense output):
+/// always, unless the rates at both ends show no slot with a maximum inside.
+#[inline]
+pub fn needs_search(qa: Option<&Peaks>, qb: &Peaks, rates: Option<&(Peaks, Peaks)>) -> bool {
+    match (qa, rates) {
+        (Some(qa), Some((ra, rb))) => {
+            (0..peak::COUNT).any(|k| interior_maximum(qa[k], qb[k], ra[k], rb[k]))
+        }
+        _ => true,
+    }
 }
 
 /// Whether q still rises steeply into the step's end: the parabola through q at the
