@@ -16,7 +16,7 @@ pub struct FidelityRow {
     pub params: ActuatorParams,
 }
 
-/// The fidelity table's tolerances: DOPRI5 and RODAS3 both at rtol 1e-8.
+/// The fidelity table's tolerances: DOP853 and RODAS3 both at rtol 1e-8.
 pub fn fidelity_table_options() -> SimOptions {
     SimOptions {
         rtol: 1e-8,

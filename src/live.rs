@@ -4,7 +4,7 @@
 //! feeds it the commands and publishes what it returns.
 //!
 //! The run is the leg the jump controller runs, on the model the settings select: the
-//! paper-fidelity leg ([`PaperLeg`], DOPRI5) or, with any `fidelity.*` effect, seal
+//! paper-fidelity leg ([`PaperLeg`], DOP853) or, with any `fidelity.*` effect, seal
 //! friction or gas heat exchange on, the compressible leg ([`CompressibleLeg`], RODAS3).
 //! A live run adds what only it needs:
 //! - rest (paper leg): in stance at v = 0, a valve command that cannot lift the load

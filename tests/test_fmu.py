@@ -123,7 +123,7 @@ def test_simulate_fmu_gives_hopper_sims_jump(accumulator, step):
     end = r[-1]
     assert not end["pushing"]
     # The separation is located inside doStep: the communication step does not enter.
-    # Measured 4.7e-12 / 8.4e-11 m/s off at 0.1 / 5 ms with the accumulator.
+    # Measured 2.9e-11 / 2.8e-11 m/s off at 0.1 / 5 ms with the accumulator (DOP853).
     assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6
     assert abs(end["takeoff_kinetic_energy"] - ref["kinetic_energy"]) < 1e-6 * ref["kinetic_energy"]
     assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6

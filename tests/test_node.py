@@ -72,7 +72,10 @@ STREAM_TOL = {
     "chamber_b": 3e-15,  # q_b vs q_n*sqrt((p_b - p_t)/p_n); measured 3.4e-16
     "q_a": 1e-15,  # q_a vs A_p*v (incompressible oil); measured 0
     "q_b": 1e-15,  # q_b vs alpha*A_p*v; measured 0
-    "gas": 1e-15,  # P_gas vs P0*(V0/V_gas)^n while holding oil (eq. 9); measured 0
+    # P_gas vs P0*(V0/V_gas)^n while holding oil (eq. 9). The model computes it as
+    # P0*exp(n*(ln V0 - ln V_gas)) (no division on its critical path): the two logarithms'
+    # rounding (~1 ulp of ln V ~ -10, 1.8e-15 each) times n; measured 1.5e-15 (0 before).
+    "gas": 6e-15,
     "acceleration": 1e-15,  # a vs (F - B*v)/m; measured 0
     "position": 5e-8,  # x step vs the corrected trapezoid of v and a; measured 7.8e-9
     "velocity": 5e-4,  # v step vs the trapezoid of a; measured 7.4e-5

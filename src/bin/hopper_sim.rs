@@ -44,7 +44,7 @@ struct ModelArgs {
     /// Polytropic index n of the gas (1.0 isothermal .. 1.67)
     #[arg(long, value_name = "N", value_parser = ratio)]
     polytropic_index: Option<f64>,
-    /// Relative tolerance of the paper model's integrator (DOPRI5)
+    /// Relative tolerance of the paper model's integrator (DOP853)
     #[arg(long, value_name = "RTOL", default_value_t = 1e-10)]
     rtol: f64,
     /// Relative tolerance of the compressible model's integrator (RODAS3), used when any

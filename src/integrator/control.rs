@@ -86,7 +86,7 @@ impl<const N: usize> Tolerances<N> {
     }
 
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
-    /// method whose local error goes as h^`error_power` (DOPRI5: 5, RODAS3: 4). Costs one
+    /// method whose local error goes as h^`error_power` (DOPRI5: 5, DOP853: 8, RODAS3: 4). Costs one
     /// evaluation of `f`.
     pub fn initial_step<F: super::StageFn<N>>(
         &self,

@@ -1,6 +1,7 @@
-//! Numerical integration: an adaptive Dormand-Prince 5(4) stepper with dense output,
-//! a stiffly stable Rosenbrock RODAS3 stepper (for the compressible model), and event
-//! location on the dense output by Brent's method.
+//! Numerical integration: Hairer's adaptive Dormand-Prince 8(5,3) stepper DOP853 with its
+//! 7th-order dense output (the paper model), the Dormand-Prince 5(4) stepper it replaced
+//! (kept as an independent check), a stiffly stable Rosenbrock RODAS3 stepper (the
+//! compressible model), and event location on the dense output by Brent's method.
 //!
 //! Why hand-written: the hybrid jump needs to stop exactly at a switch (the accumulator
 //! starts or stops holding oil, the load separates, the stroke ends), change the

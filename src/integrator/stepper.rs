@@ -1,5 +1,5 @@
 //! What the event-driven driver ([`crate::sim`]) needs from a one-step method, so the
-//! paper model (DOPRI5) and the compressible model (RODAS3) run in the same loop:
+//! paper model (DOP853) and the compressible model (RODAS3) run in the same loop:
 //! - [`Ode`]: an autonomous right-hand side dy/dt = f(y) (the hybrid model with its
 //!   discrete state frozen for the step), and [`Jacobian`] for the methods that need
 //!   df/dy;

@@ -1,7 +1,7 @@
 //! The simulation engine: one hybrid model trait ([`HybridModel`]), one event-driven
 //! driver over it ([`Simulation`]: exact event location, dense-output sampling, peaks on
 //! the interpolant, advance by any interval, snapshot and restore), and the models that
-//! plug into it: the paper-fidelity leg ([`paper`], DOPRI5) and the compressible leg
+//! plug into it: the paper-fidelity leg ([`paper`], DOP853) and the compressible leg
 //! ([`compressible`], RODAS3 with an analytic Jacobian).
 
 pub mod compressible;

@@ -47,7 +47,7 @@ use idx::*;
 /// The states the right-hand side reads: x, v, V_gas, z, vb (the energy integrals after
 /// them are quadratures).
 pub const ND: usize = 5;
-/// The leg's stepper: DOPRI5 forming its inner stages for the first [`ND`] states.
+/// The leg's stepper: DOP853 forming its inner stages for the first [`ND`] states.
 pub type LegStepper = Dop853<N, ND>;
 
 /// The leg's event kinds.
