@@ -181,6 +181,41 @@ impl SampleGrid {
 mod tests {
     use super::*;
 
+    /// DOP853's two mean squares, formed in one pass, against `err_norm` squared for each
+    /// estimate alone, written out: the scale is atol + rtol*max(|y0|, |y1|) (components
+    /// where either end is the larger), and an uncontrolled component (atol = inf) counts
+    /// neither in the sums nor in their number.
+    #[test]
+    fn err_mean_squares_are_err_norms_squared() {
+        let tol = Tolerances {
+            rtol: 1e-3,
+            atol: V::<4>::new(1e-6, 2e-5, f64::INFINITY, 3e-4),
+        };
+        let y0 = V::<4>::new(0.5, -2.0, 7.0, 0.01);
+        let y1 = V::<4>::new(-1.5, 1.0, -9.0, 0.02);
+        let a = V::<4>::new(3e-4, -1e-3, 5.0, 2e-5);
+        let b = V::<4>::new(-2e-3, 4e-4, -1.0, 7e-5);
+        let (ma, mb) = tol.err_mean_squares(&y0, &y1, &a, &b);
+        let by_hand = |e: &V<4>| {
+            let sc = [
+                1e-6 + 1e-3 * 1.5,
+                2e-5 + 1e-3 * 2.0,
+                0.0,
+                3e-4 + 1e-3 * 0.02,
+            ];
+            [0, 1, 3]
+                .iter()
+                .map(|&i| (e[i] / sc[i]).powi(2))
+                .sum::<f64>()
+                / 3.0
+        };
+        for (m, e) in [(ma, &a), (mb, &b)] {
+            let n = tol.err_norm(&y0, &y1, e);
+            assert!((m - n * n).abs() <= 1e-14 * m, "{m} {}", n * n);
+            assert!((m - by_hand(e)).abs() <= 1e-14 * m, "{m} {}", by_hand(e));
+        }
+    }
+
     #[test]
     fn grid_hands_out_each_time_once_in_order() {
         let mut g = SampleGrid::new(Some(1000.0)).unwrap();
