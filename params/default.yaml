@@ -57,6 +57,7 @@ hopper_actuator:
       reposition_opening: 1.0          # valve opening used to retract the leg in flight
       foot_mass: 0.5                   # kg, piston + rod + foot (compressible model only)
       position_gain: 200.0             # 1/m, flight position loop (compressible model only)
+      rest_velocity: 0.05              # m/s, a slower takeoff ends at rest, not in a hop (0 = off)
     state_rate_hz: 1000.0              # Hz
     real_time_factor: 1.0              # 1 = real time, 0 = as fast as possible
     joint_state_rate_hz: 100.0         # Hz, /joint_states and /tf
@@ -66,6 +67,9 @@ hopper_actuator:
     record:
       path: ""                         # rosbag2 bag directory to record to; "" = off
       split_per_jump: false            # true: one bag per jump under record.path
+      max_bag_size: 0.0                # B, split into DIR_1.mcap, ... at this size; 0 = no split
+      max_bag_duration: 0.0            # s, split after this long; 0 = no split
+      sync: false                      # true: fsync at every flush (power loss)
     control:
       source: internal                 # internal (jump controller) or external (~/valve_command)
       command_timeout: 0.05            # s of simulated time without a command: valve closes

@@ -26,6 +26,14 @@ pub struct NodeSettings {
     pub record_path: String,
     /// One bag per jump under `record_path`.
     pub record_split_per_jump: bool,
+    /// Split a bag into a new file at this size (bytes); 0 = never (rosbag2's
+    /// `max_bagfile_size`).
+    pub record_max_bag_size: f64,
+    /// Split a bag into a new file after this long (s); 0 = never (rosbag2's
+    /// `max_bagfile_duration`).
+    pub record_max_bag_duration: f64,
+    /// fsync the bag at every flush, not only when a file closes.
+    pub record_sync: bool,
     /// Who drives the valve: the jump controller or `~/valve_command`.
     pub control_source: ControlSource,
     /// Simulated time without a valve command after which the valve closes (s).
@@ -61,6 +69,9 @@ impl Default for NodeSettings {
             real_time_factor: 1.0,
             record_path: String::new(),
             record_split_per_jump: false,
+            record_max_bag_size: 0.0,
+            record_max_bag_duration: 0.0,
+            record_sync: false,
             control_source: ControlSource::Internal,
             command_timeout: 0.05,
             lockstep: false,
@@ -265,8 +276,12 @@ pub static PARAMETERS: &[ParamSpec] = &[
         max: 1.0,
         access: Access::Bool(|s| s.actuator.accumulator.enabled, |s, v| s.actuator.accumulator.enabled = v),
     },
-    double!("accumulator.volume", actuator.accumulator.volume, "m^3", 1e-8, 1e-2,
-        "Accumulator size V0: gas volume at precharge (40 mL = 4e-5)"),
+    // At most 1 L: a miniature accumulator (the paper sweeps 10-80 mL on its 49 mL
+    // cylinder). At 1 L a full stroke of the default cylinder moves the gas pressure by 7 %
+    // only (P*V^1.4): a second supply, no longer the gas spring the precharge is tuned for.
+    // The bound refuses the unit slip of litres typed as m^3 (4e-3 for 4 mL).
+    double!("accumulator.volume", actuator.accumulator.volume, "m^3", 1e-8, 1e-3,
+        "Accumulator size V0: gas volume at precharge (40 mL = 4e-5); a miniature accumulator, at most 1 L"),
     double!("accumulator.precharge_pressure", actuator.accumulator.precharge_pressure, "Pa", 1e4, 1e8,
         "Gas precharge pressure P0; must be below supply_pressure while the accumulator is enabled"),
     double!("accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
@@ -360,6 +375,8 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Moving mass below the cylinder (piston, rod and foot), in flight and at touchdown; compressible model (any fidelity.* effect) only, the paper-fidelity leg is massless"),
     double!("leg.position_gain", leg.position_gain, "1/m", 1.0, 1e5,
         "Gain K_x of the flight position loop, u = K_x*(x_ref - x) limited to leg.reposition_opening; compressible model only (paper fidelity moves at full opening)"),
+    double!("leg.rest_velocity", leg.rest_velocity, "m/s", 0.0, 0.5,
+        "Rest rule of the vertical leg: a takeoff slower than this ends in contact, at rest (its kinetic energy booked as an impact loss) instead of a hop; the default 0.05 m/s is a 10 ms flight to 0.13 mm, below a real foot pad's compliance; 0 = off"),
     double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,
@@ -373,7 +390,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     ParamSpec {
         name: "record.path",
         unit: "",
-        description: "rosbag2 (MCAP) bag directory the node records its topics and /rosout lines to, created by the node (new or empty); empty = no recording. With record.split_per_jump: the directory of one bag per jump (jump_0001, ...)",
+        description: "rosbag2 (MCAP) bag directory the node records its topics and /rosout lines to, created by the node (new or empty; a file, a directory with files in it or one the node cannot write is refused, at start and at a set); empty = no recording. With record.split_per_jump: the directory of one bag per jump (jump_0001, ...)",
         min: 0.0,
         max: 0.0,
         access: Access::Str(
@@ -391,6 +408,18 @@ pub static PARAMETERS: &[ParamSpec] = &[
         min: 0.0,
         max: 1.0,
         access: Access::Bool(|s| s.node.record_split_per_jump, |s, v| s.node.record_split_per_jump = v),
+    },
+    double!("record.max_bag_size", node.record_max_bag_size, "B", 0.0, 1e15,
+        "Split the bag into a new file (DIR_1.mcap, DIR_2.mcap, ..., all in one metadata.yaml) once its file reaches this size, as rosbag2's --max-bag-size; 0 = no split. Also bounds the chunk index kept in memory until a file closes (about 0.2 kB per jump)"),
+    double!("record.max_bag_duration", node.record_max_bag_duration, "s", 0.0, 1e9,
+        "Split the bag into a new file once a message is this long after the file's first, as rosbag2's --max-bag-duration; 0 = no split"),
+    ParamSpec {
+        name: "record.sync",
+        unit: "",
+        description: "fsync the bag file and metadata.yaml at every flush (every JumpResult, and every 2 s of idle streams), for power loss; off: a killed node loses nothing flushed, the OS keeps it",
+        min: 0.0,
+        max: 1.0,
+        access: Access::Bool(|s| s.node.record_sync, |s, v| s.node.record_sync = v),
     },
     ParamSpec {
         name: "control.source",
@@ -478,9 +507,10 @@ pub fn spec(name: &str) -> Option<&'static ParamSpec> {
 }
 
 impl Settings {
-    /// Cross-field checks for user-facing settings (on top of each value's range).
+    /// Cross-field checks for user-facing settings (on top of each value's range): the
+    /// actuator's ([`Settings::validate_actuator`]) and the leg's against the cylinder.
     pub fn validate(&self) -> Result<(), String> {
-        self.actuator.check_physical()?;
+        self.validate_actuator()?;
         let a = &self.actuator;
         if self.leg.landing_extension > a.cylinder.stroke {
             return Err(format!(
@@ -488,6 +518,15 @@ impl Settings {
                 self.leg.landing_extension, a.cylinder.stroke
             ));
         }
+        Ok(())
+    }
+
+    /// The cross-field checks of the actuator alone (valve, cylinder, load, accumulator,
+    /// fidelity values), without the leg's: what a model without the leg (the FMUs, whose
+    /// parameters have no `leg.*`) must satisfy.
+    pub fn validate_actuator(&self) -> Result<(), String> {
+        self.actuator.check_physical()?;
+        let a = &self.actuator;
         if a.accumulator.enabled && a.accumulator.precharge_pressure >= a.supply_pressure {
             return Err(format!(
                 "accumulator.precharge_pressure ({:.2} bar) must be below supply_pressure ({:.2} bar): \
@@ -776,6 +815,12 @@ mod tests {
                 ParamValue::Double(2.0),
                 "out of range",
             ),
+            // 4 mL typed in litres as m^3: 4 L, no miniature accumulator.
+            (
+                "accumulator.volume",
+                ParamValue::Double(4e-3),
+                "out of range",
+            ),
             (
                 "fidelity.spool.enabled",
                 ParamValue::Bool(true),
@@ -840,6 +885,23 @@ mod tests {
         s.set_all(&[("load.mass".into(), ParamValue::Integer(150))])
             .unwrap();
         assert_eq!(s.actuator.load.mass, 150.0);
+    }
+
+    /// The leg's check against the cylinder is the leg's: the actuator alone (as the FMUs
+    /// have it) takes a stroke shorter than leg.landing_extension.
+    #[test]
+    fn the_actuator_alone_does_not_answer_for_the_leg() {
+        let mut s = Settings::default();
+        s.actuator.cylinder.stroke = 0.05;
+        assert!(s.leg.landing_extension > 0.05);
+        assert_eq!(s.validate_actuator(), Ok(()));
+        let err = s.validate().unwrap_err();
+        assert!(err.contains("leg.landing_extension"), "{err}");
+        // The actuator's own cross-field checks stay in both.
+        s.actuator.accumulator.precharge_pressure = 250e5;
+        for e in [s.validate_actuator(), s.validate()] {
+            assert!(e.unwrap_err().contains("below supply_pressure"));
+        }
     }
 
     #[test]

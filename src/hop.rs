@@ -208,7 +208,7 @@ fn hop_run(
     rec: Record<PaperLeg, { crate::sim::paper::N }, { crate::sim::paper::K }>,
 ) -> HopRun {
     let end = sim.model().energy(sim.state(), sim.ctx());
-    HopRun::from_reports(&rec.reports, rec.samples, end, 0.0, sim.time())
+    HopRun::from_reports(&rec.reports, rec.samples, end, sim.ctx().impact, sim.time())
 }
 
 /// [`simulate_hops`] stopped safely at `t_stop` (s): the run as it went

@@ -70,6 +70,11 @@ impl LiveLeg<{ paper::N }, { paper::K }> for PaperLeg {
         if ctx.phase != Phase::Stance || y[paper::idx::V] != 0.0 {
             return false;
         }
+        if y[paper::idx::X] >= self.sys.cylinder.stroke {
+            // On the top stop (a push at the stroke's end came to rest there): a push
+            // presses the load into the stop, anything less is the hydraulic lock.
+            return true;
+        }
         let mut core = crate::model::State::zeros();
         core[0] = y[paper::idx::X];
         core[2] = y[paper::idx::GAS];
@@ -279,6 +284,19 @@ impl LiveRun {
         matches!(self.engine, Engine::Compressible(_))
     }
 
+    /// The run's supply work so far and its energy balance's residual (J).
+    pub fn energy(&self) -> (f64, f64) {
+        fn of<L, S, const N: usize, const K: usize>(sim: &Simulation<L, S, N, K>) -> (f64, f64)
+        where
+            L: LiveLeg<N, K>,
+            S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, L, N, K>>,
+        {
+            let residual = sim.model().residual(sim.state(), sim.ctx());
+            (L::supply_energy(sim.state()), residual)
+        }
+        on_engine!(&self.engine, sim => of(sim.as_ref()))
+    }
+
     /// The state now, stamped with the run's time.
     pub fn sample(&self) -> HopSample {
         let mut s = on_engine!(&self.engine, sim => sim.sample_now());
@@ -329,7 +347,9 @@ where
         sim.resume_at(t1, y, |_, _| {});
         return Ok(());
     }
-    loop {
+    // A period ends on its time or at rest; a model that ends its run again and again
+    // without time advancing would hold the node here for ever.
+    for _ in 0..MAX_RESTARTS {
         let u_eff = if L::phase(sim.ctx()) == Phase::Flight {
             L::flight_opening(u)
         } else {
@@ -348,10 +368,26 @@ where
                 *over = true;
                 return Ok(());
             }
-            Status::Ended => rearm(sim),
+            Status::Ended => {
+                rearm(sim);
+                // At rest (the rest rule, or too weak to push): nothing moves this period.
+                if sim.model().rests(sim.state(), sim.ctx(), u) {
+                    let y = *sim.state();
+                    sim.set_valve(Some(u));
+                    sim.resume_at(t1, y, |_, _| {});
+                    return Ok(());
+                }
+            }
         }
     }
+    Err(SimError::StepFailure {
+        t: sim.time(),
+        h: 0.0,
+    })
 }
+
+/// Restarts of a run (a rest, a leg too weak to push) allowed in one control period.
+const MAX_RESTARTS: usize = 1000;
 
 fn on_report<L, S, const N: usize, const K: usize>(
     sim: &Simulation<L, S, N, K>,
@@ -550,6 +586,104 @@ mod tests {
                 assert!(h.hop.takeoff_velocity > 0.5, "{h:?}");
             }
         }
+    }
+
+    /// The valve fully open for `pulse` periods, then closed for `secs` s of 1 kHz
+    /// periods (a watchdog's close after one command): the takeoffs, the last takeoff's
+    /// time, and the run.
+    fn pulse_then_closed(s: &Settings, pulse: u32, secs: f64) -> (Vec<HopReport>, f64, LiveRun) {
+        let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
+        let mut hops = Vec::new();
+        let mut last = 0.0;
+        for k in 0..(secs * 1000.0) as u32 {
+            let out = run.step(if k < pulse { 1.0 } else { 0.0 }).unwrap();
+            if !out.takeoffs.is_empty() {
+                last = run.time();
+            }
+            hops.extend(out.takeoffs);
+        }
+        (hops, last, run)
+    }
+
+    #[test]
+    fn a_bouncing_leg_comes_to_rest() {
+        for model in [None, Some(false), Some(true)] {
+            let s = vertical(model);
+            let (hops, last, mut run) = pulse_then_closed(&s, 51, 20.0);
+            // The gas spring bounces the leg on its closed valve; each bounce loses energy
+            // to B*v^2 (and, compressible, the foot's touchdown), so the takeoffs fall
+            // until one is slower than leg.rest_velocity, which ends in contact.
+            assert!(!hops.is_empty(), "{model:?}: no hop at all");
+            assert!(hops.len() < 200, "{model:?}: {} hops", hops.len());
+            for w in hops.windows(2) {
+                let (a, b) = (w[0].hop.takeoff_velocity, w[1].hop.takeoff_velocity);
+                assert!(b < a, "{model:?}: the bounces grow, {a} -> {b}");
+            }
+            let slowest = hops.last().unwrap().hop.takeoff_velocity;
+            assert!(slowest >= s.leg.rest_velocity, "{model:?}: {slowest}");
+            // At rest for the last half of the run: no takeoff, no motion, in stance.
+            assert!(last < 10.0, "{model:?}: a hop at {last} s");
+            let x0 = run.sample();
+            for _ in 0..100 {
+                let x = run.step(0.0).unwrap();
+                assert!(x.takeoffs.is_empty());
+                assert_eq!(x.sample.phase, Phase::Stance, "{model:?}");
+                // Every effect includes the leakage past the piston: the closed leg then
+                // creeps (measured 6.5e-4 m/s, extending: A leaks into the smaller B),
+                // the others hold still (0 and 4e-25 m/s).
+                let creep = if model == Some(true) { 2e-3 } else { 1e-9 };
+                assert!(x.sample.sample.velocity.abs() < creep, "{model:?}: {x:?}");
+                assert!((x.sample.sample.position - x0.sample.position).abs() < creep * 0.1);
+            }
+            // The rest rule's settle is booked: the audit still closes.
+            let (supply, residual) = run.energy();
+            assert!(
+                residual.abs() < 1e-6 * supply,
+                "{model:?}: {residual} of {supply} J"
+            );
+            eprintln!(
+                "{model:?}: {} hops, {:.4} -> {:.4} m/s, the last at {last:.3} s; at rest at x = {:.6} m, v = {:.2e} m/s",
+                hops.len(),
+                hops[0].hop.takeoff_velocity,
+                slowest,
+                x0.sample.position,
+                run.sample().sample.velocity
+            );
+        }
+    }
+
+    #[test]
+    fn a_standing_opening_comes_to_rest_on_the_top_stop() {
+        // `ros2 topic pub -r 1000 ... "{opening: 0.2}"` on the vertical leg held at 50 mm:
+        // the leg extends to its stroke's end and bounces there on the gas, ever lower,
+        // until the rest rule holds it on the top stop (this once hung the node: the
+        // run restarted at the stop for ever within one period).
+        for model in [None, Some(false)] {
+            let s = vertical(model);
+            let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+            let mut hops = 0;
+            for _ in 0..6000 {
+                hops += run.step(0.2).unwrap().takeoffs.len();
+            }
+            let x = run.sample().sample;
+            assert!(
+                (x.position - s.actuator.cylinder.stroke).abs() < 1e-9,
+                "{model:?}: {x:?}"
+            );
+            assert!(x.velocity.abs() < 1e-9, "{model:?}: {x:?}");
+            assert!(hops < 500, "{model:?}: {hops}");
+            eprintln!("{model:?}: {hops} hops, then at rest on the top stop");
+        }
+    }
+
+    #[test]
+    fn the_rest_rule_off_keeps_bouncing() {
+        // Without the rest rule the same pulse bounces on and on (the defect it cures).
+        let mut s = vertical(None);
+        s.leg.rest_velocity = 0.0;
+        let (hops, last, _) = pulse_then_closed(&s, 51, 6.0);
+        assert!(hops.len() > 200, "{}", hops.len());
+        assert!(last > 5.9, "{last}");
     }
 
     #[test]

@@ -196,6 +196,8 @@ pub struct CompressibleLeg {
     pub u_r: f64,
     pub vertical: bool,
     pub landing_extension: f64,
+    /// The rest rule's takeoff velocity (m/s, `leg.rest_velocity`).
+    pub rest_velocity: f64,
     pub spool: bool,
     /// Typical magnitudes of the state components (for the tolerances).
     pub scales: St,
@@ -254,6 +256,7 @@ impl CompressibleLeg {
             u_r: leg.reposition_opening,
             vertical,
             landing_extension: leg.landing_extension,
+            rest_velocity: leg.rest_velocity,
             spool: sys.spool.is_some(),
             scales,
         })
@@ -607,6 +610,21 @@ impl CompressibleLeg {
         peaks: &Peaks,
         reports: &mut Vec<Report>,
     ) -> Transition {
+        if reason == EndReason::StrokeEnd && self.vertical && y[V] < self.rest_velocity {
+            // The rest rule at the top stop: the barrel reaches the rod's end too slowly
+            // to take the foot along; the body stops there (a plastic impact with the
+            // foot on the ground) and stands on the stop while the push presses it up.
+            ctx.impact += 0.5 * self.m * y[V] * y[V];
+            y[V] = 0.0;
+            y[VB] = 0.0;
+            let pressed = self.leg_outputs(y, ctx).net_push >= self.m * self.g;
+            ctx.lock = if pressed { Lock::Top } else { Lock::Free };
+            if ctx.cut_done || ctx.stopping {
+                self.rest_on_oil(t, y, ctx, peaks, reports);
+                return Transition::End;
+            }
+            return Transition::Continue;
+        }
         if reason == EndReason::StrokeEnd && self.vertical {
             // The barrel hits the rod's end: plastic impact that takes the foot along.
             let v = y[V];
@@ -641,6 +659,23 @@ impl CompressibleLeg {
         };
         reports.push(Report::Takeoff(ctx.hop));
         Transition::Continue
+    }
+
+    /// The hop ends at rest on the oil at (t, y), with no flight (v = 0 already).
+    fn rest_on_oil(&self, t: f64, y: &St, ctx: &mut Ctx, peaks: &Peaks, reports: &mut Vec<Report>) {
+        ctx.hop.rests_at(t, EndReason::ValveCutoff, y[X], y[Z]);
+        self.finish_hop(y, ctx, peaks, reports);
+    }
+
+    /// The next hop's push from (t, y), its peaks from scratch.
+    fn next_push(&self, t: f64, y: &St, ctx: &mut Ctx, peaks: &mut Peaks) {
+        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        let v_cut = ctx.v_cut;
+        self.start_push(y, ctx, v_cut);
+        for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
+            peaks[k] = 0.0;
+        }
+        peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
     }
 
     /// The safe stop at (t, y), as [`super::paper::PaperLeg::stop`] on this model: the
@@ -738,7 +773,10 @@ impl HybridModel<N, K> for CompressibleLeg {
             Phase::Stance => {
                 match ctx.lock {
                     Lock::Bottom => set(Event::LeaveBottomStop, self.m * self.g - f),
-                    _ => set(Event::StrokeEnd, stroke - y[X]),
+                    // Standing on the top stop (the rest rule): until the push falls below
+                    // the weight.
+                    Lock::Top => set(Event::LeaveTopStop, f - self.m * self.g),
+                    Lock::Free => set(Event::StrokeEnd, stroke - y[X]),
                 }
                 if ctx.armed && ctx.lock == Lock::Free {
                     set(Event::Liftoff, f + self.m_f * self.g);
@@ -820,6 +858,23 @@ impl HybridModel<N, K> for CompressibleLeg {
                 y[X] = stroke;
                 self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
             }
+            (Phase::Stance, Event::Liftoff) if self.vertical && y[V] < self.rest_velocity => {
+                // The rest rule (`leg.rest_velocity`, see [`LegParams`]): too slow a
+                // liftoff for a hop. The foot stays down and the body stops on the oil:
+                // its kinetic energy goes to the impact loss (a plastic settle).
+                ctx.impact += 0.5 * self.m * y[V] * y[V];
+                y[V] = 0.0;
+                y[VB] = 0.0;
+                if ctx.cut_done || ctx.stopping {
+                    // After the controller's cutoff: the hop ends at rest, as at RestOnOil.
+                    self.rest_on_oil(t, y, ctx, peaks, reports);
+                    return Ok(End);
+                }
+                // A live run: the leg stands on its closed oil and gas spring, re-armed
+                // once the ground reaction is back above 0 (`after_step`).
+                ctx.armed = false;
+                Continue
+            }
             (Phase::Stance, Event::Liftoff) => {
                 let reason = if ctx.cut_done {
                     EndReason::ValveCutoff
@@ -833,16 +888,7 @@ impl HybridModel<N, K> for CompressibleLeg {
                 // hop ends here with no flight.
                 y[V] = 0.0;
                 y[VB] = 0.0;
-                let cur = &mut ctx.hop;
-                cur.takeoff_time = t;
-                cur.takeoff_velocity = 0.0;
-                cur.takeoff_reason = EndReason::ValveCutoff;
-                cur.takeoff_extension = y[X];
-                cur.takeoff_height = y[Z];
-                cur.kinetic_energy = 0.0;
-                cur.apex_time = t;
-                cur.apex_height = 0.0;
-                self.finish_hop(y, ctx, peaks, reports);
+                self.rest_on_oil(t, y, ctx, peaks, reports);
                 End
             }
             (Phase::Stance, Event::ValveCutoff) => {
@@ -850,6 +896,11 @@ impl HybridModel<N, K> for CompressibleLeg {
                 ctx.cut_done = true;
                 ctx.cmd = Command::Hold(0.0);
                 reports.push(switch(SwitchKind::ValveCutoff, y));
+                Continue
+            }
+            (Phase::Stance, Event::LeaveTopStop) => {
+                ctx.lock = Lock::Free;
+                ctx.armed = self.ground_reaction(y, ctx) > 0.0;
                 Continue
             }
             (Phase::Flight, Event::LeaveTopStop | Event::LeaveBottomStop) => {
@@ -904,6 +955,20 @@ impl HybridModel<N, K> for CompressibleLeg {
                     self.finish_hop(y, ctx, peaks, reports);
                     return Ok(End);
                 }
+                if y[V] > 0.0 && !ctx.stopping {
+                    // The foot is down while the body still rises (an external valve that
+                    // extends the leg in flight): no fall to catch. The hop ends here and
+                    // the next push starts at once, with the stance's stroke end and
+                    // liftoff armed (a landing has neither: the leg ran through its stop).
+                    ctx.hop.landing_energy_recovered = Some(0.0);
+                    ctx.hop.landing_bottom_extension = Some(y[X]);
+                    self.finish_hop(y, ctx, peaks, reports);
+                    if ctx.hops_done >= self.hops {
+                        return Ok(End);
+                    }
+                    self.next_push(t, y, ctx, peaks);
+                    return Ok(Continue);
+                }
                 Continue
             }
             (Phase::Landing, Event::LandingBottom) => {
@@ -918,13 +983,7 @@ impl HybridModel<N, K> for CompressibleLeg {
                 if ctx.hops_done >= self.hops || ctx.stopping {
                     return Ok(End);
                 }
-                ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
-                let v_cut = ctx.v_cut;
-                self.start_push(y, ctx, v_cut);
-                for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {
-                    peaks[k] = 0.0;
-                }
-                peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
+                self.next_push(t, y, ctx, peaks);
                 Continue
             }
             (Phase::Landing, Event::BottomedOut) => {

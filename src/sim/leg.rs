@@ -33,6 +33,14 @@ pub struct LegParams {
     /// `reposition_opening` (1/m). Compressible model only: the paper-fidelity leg moves
     /// at full `reposition_opening` and stops dead.
     pub position_gain: f64,
+    /// Rest rule of the vertical leg (m/s): a takeoff slower than this ends in contact,
+    /// at rest (its kinetic energy booked as an impact loss), instead of a hop. Such a
+    /// hop's flight, 2*v/g, and apex, v^2/(2*g), are below what a rigid ground and foot
+    /// can stand for: at the default 0.05 m/s a 10 ms flight to 0.13 mm, less than a
+    /// real foot pad's compliance, where the foot would not leave the ground. Without it
+    /// a bouncing leg (the closed valve's gas spring) makes ever shorter micro-hops
+    /// without end, as a ball does without a restitution threshold. 0 switches it off.
+    pub rest_velocity: f64,
 }
 
 impl Default for LegParams {
@@ -44,6 +52,7 @@ impl Default for LegParams {
             reposition_opening: 1.0,
             foot_mass: 0.5,
             position_gain: 200.0,
+            rest_velocity: 0.05,
         }
     }
 }
@@ -176,6 +185,19 @@ pub enum LegReport {
 }
 
 impl HopResult {
+    /// The push ends at `t` with the body at rest, with no flight: a takeoff at 0 m/s
+    /// and its apex where it stands (extension and height in m).
+    pub fn rests_at(&mut self, t: f64, reason: EndReason, extension: f64, height: f64) {
+        self.takeoff_time = t;
+        self.takeoff_velocity = 0.0;
+        self.takeoff_reason = reason;
+        self.takeoff_extension = extension;
+        self.takeoff_height = height;
+        self.kinetic_energy = 0.0;
+        self.apex_time = t;
+        self.apex_height = 0.0;
+    }
+
     /// The hop's peaks so far (the engine's running maxima) into its result.
     pub fn book_peaks(&mut self, peaks: &Peaks) {
         self.peak_power = peaks[peak::POWER];

@@ -104,6 +104,9 @@ pub struct Ctx {
     /// Stance: the controller has cut this push off, but the leg still pushes (see
     /// `takeoff`): the valve is already reversed, the cutoff event disarmed.
     pub cut_done: bool,
+    /// Kinetic energy taken by the rest rule so far (J): a takeoff slower than
+    /// `leg.rest_velocity` settles in contact (see `takeoff`).
+    pub impact: f64,
 }
 
 impl Ctx {
@@ -189,6 +192,7 @@ impl PaperLeg {
             hops_done: 0,
             stopping: false,
             cut_done: false,
+            impact: 0.0,
         };
         let push = self.hydraulics(&y, 0.0, mode, u).net_push - self.sys.load.mass * self.g;
         (y, ctx, push)
@@ -283,7 +287,7 @@ impl PaperLeg {
             friction: y[EF],
             gas_stored: gas,
             kinetic,
-            residual: y[ES] - (y[ET] + y[ETH] + y[EF] + gas + kinetic + potential),
+            residual: y[ES] - (y[ET] + y[ETH] + y[EF] + gas + kinetic + potential + ctx.impact),
             ..EnergyAudit::default()
         };
         (audit, potential)
@@ -323,6 +327,9 @@ impl PaperLeg {
                 return Transition::Continue;
             }
         }
+        if self.vertical && y[V] < self.leg.rest_velocity {
+            return self.come_to_rest(y, ctx, t, reason, peaks, reports);
+        }
         let cur = &mut ctx.hop;
         cur.takeoff_time = t;
         cur.takeoff_velocity = y[V];
@@ -356,6 +363,36 @@ impl PaperLeg {
         ctx.mode = self.mode_for(y, 0.0, ctx.opening());
         reports.push(Report::Takeoff(ctx.hop));
         Transition::Continue
+    }
+
+    /// The rest rule (`leg.rest_velocity`): a takeoff this slow would be a flight of
+    /// less than 2*v_rest/g that a rigid foot and ground cannot stand for. The body stays
+    /// in contact and stops: its kinetic energy goes to the impact loss (a plastic
+    /// settle, as the compressible leg's foot impacts), and the hop ends here with no
+    /// flight, at rest in stance (a live run holds it there until the valve moves it).
+    fn come_to_rest(
+        &self,
+        y: &mut State,
+        ctx: &mut Ctx,
+        t: f64,
+        reason: EndReason,
+        peaks: &Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        ctx.impact += self.sys.load.kinetic_energy(y[V]);
+        y[V] = 0.0;
+        y[VB] = 0.0;
+        let cur = &mut ctx.hop;
+        cur.rests_at(t, reason, y[X], y[Z]);
+        cur.gas_energy_at_takeoff = self.gas_energy(y);
+        cur.supply_energy = y[ES] - ctx.supply_at_push;
+        cur.book_peaks(peaks);
+        ctx.hops_done += 1;
+        ctx.phase = Phase::Stance;
+        ctx.u = 0.0;
+        ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+        reports.push(Report::HopDone(ctx.hop));
+        Transition::End
     }
 
     /// A hop's peaks run from its push's start to the next push's start (the landing
