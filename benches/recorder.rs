@@ -2,6 +2,11 @@
 //! them during a jump (three state messages per sample). At state_rate_hz 10 kHz the node
 //! needs 30 000 messages/s; these report how far above that the recorder is.
 //!
+//! The node also flushes the bag at every JumpResult (closes the chunk, hands it to the
+//! OS, rewrites metadata.yaml), so an answered jump survives a killed node; the
+//! `*_flush_per_jump` cases measure that cost with the default jump's 74 samples per
+//! jump, without and with `record.sync` (fsync at every flush).
+//!
 //! `cargo bench --bench recorder`
 
 use std::path::PathBuf;
@@ -29,10 +34,17 @@ impl Drop for Done {
     }
 }
 
+/// Samples per jump of the node's default jump at 1 kHz (a JumpResult's sample_count).
+const JUMP_SAMPLES: usize = 74;
+
 fn open(k: u64) -> (BagWriter, [u16; 3]) {
+    open_with(k, BagOptions::default())
+}
+
+fn open_with(k: u64, options: BagOptions) -> (BagWriter, [u16; 3]) {
     let dir = bag_dir(k);
     let _ = std::fs::remove_dir_all(&dir);
-    let mut bag = BagWriter::create(&dir, BagOptions::default()).expect("temp dir is writable");
+    let mut bag = BagWriter::create(&dir, options).expect("temp dir is writable");
     let q = [OfferedQos::reliable_volatile(1000)];
     let ch = [
         bag.add_topic(
@@ -115,6 +127,39 @@ fn bench(c: &mut Criterion) {
             BatchSize::PerIteration,
         )
     });
+    // As the node writes a jump: its samples, then a flush at its JumpResult.
+    for (name, sync) in [
+        ("write_3x1000_msgs_flush_per_jump", false),
+        ("write_3x1000_msgs_flush_per_jump_sync", true),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter_batched(
+                || {
+                    k += 1;
+                    open_with(
+                        k,
+                        BagOptions {
+                            sync,
+                            ..BagOptions::default()
+                        },
+                    )
+                },
+                |(mut bag, ch)| {
+                    for (i, m) in bytes.iter().enumerate() {
+                        let t = 1_700_000_000_000_000_000 + i as u64 * 100_000;
+                        for (c, data) in ch.iter().zip(m) {
+                            bag.write(*c, t, data).unwrap();
+                        }
+                        if i % JUMP_SAMPLES == JUMP_SAMPLES - 1 {
+                            bag.flush().unwrap();
+                        }
+                    }
+                    Done(bag)
+                },
+                BatchSize::PerIteration,
+            )
+        });
+    }
     g.finish();
 }
 

@@ -4,16 +4,19 @@
     source launch_scripts/ros_env.sh && python3 tests/soak.py --minutes 60
 
 Runs target/release/hopper_node at `state_rate_hz:=1000.0 real_time_factor:=1.0` with
-`record.path` set, and an rclpy subscriber on every stream it publishes (Pressures,
+`record.path` set (and `record.max_bag_duration`, `--max-bag-duration`, 60 s unless told:
+every jump is flushed as a closed chunk, whose index entry the MCAP writer keeps until
+the file closes, and a split closes it), and an rclpy subscriber on every stream it publishes (Pressures,
 Flows, PistonState at 1 kHz, JumpResult). It sends default jumps back to back, each as
 soon as the last one's samples are in, until N minutes are up, and reports:
 - samples published (JumpResult.sample_count per stream) and received, and the difference
   (lost: must be 0);
 - the node's resident memory (VmRSS from /proc) every minute, and its growth after the
-  first minute, extrapolated to an hour (must be under 1 MiB per hour; judged only on
+  first minute, extrapolated to an hour (must be under 0.5 MiB per hour; judged only on
   runs of 5 minutes or more, where a page or two of allocator slack is not the trend);
 - the node's CPU time per jump (utime + stime from /proc);
-- the bag's message count per topic (metadata.yaml), which must equal what was published.
+- the bag's message count per topic (metadata.yaml, over all its files), which must equal
+  what was published.
 Exits 1 if anything is lost, the bag disagrees, or the memory grows. Not collected by
 pytest (no test_ prefix); tests/run_all.sh runs it for 1 minute.
 """
@@ -48,8 +51,9 @@ def rss_bytes(pid):
     raise RuntimeError("no VmRSS")
 
 
-def soak(ros, minutes, bag):
-    args = ["-p", "state_rate_hz:=1000.0", "-p", "real_time_factor:=1.0", "-p", f"record.path:={bag}"]
+def soak(ros, minutes, bag, max_bag_duration):
+    args = ["-p", "state_rate_hz:=1000.0", "-p", "real_time_factor:=1.0", "-p", f"record.path:={bag}",
+            "-p", f"record.max_bag_duration:={float(max_bag_duration)}"]
     h = HopperNode(ros, args)
     pid = h.proc.pid
     published = dict.fromkeys(STREAMS, 0)
@@ -97,14 +101,17 @@ def bag_counts(bag):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=1.0, help="how long to jump (min)")
+    ap.add_argument("--max-bag-duration", type=float, default=60.0,
+                    help="record.max_bag_duration (s): split the bag this often; 0 = one file")
     args = ap.parse_args()
     ros = Ros()
     try:
         with tempfile.TemporaryDirectory() as tmp:
             bag = Path(tmp) / "soak"
-            r = soak(ros, args.minutes, bag)
+            r = soak(ros, args.minutes, bag, args.max_bag_duration)
             counts = bag_counts(bag)
             size = sum(f.stat().st_size for f in bag.iterdir())
+            files = len(list(bag.glob("*.mcap")))
     finally:
         ros.shutdown()
 
@@ -121,8 +128,8 @@ def main():
     print("RSS " + ", ".join(f"{t / 60:.0f} min {b / MIB:.2f} MiB" for t, b in r["rss"]))
     if first is not None and last[0] - first[0] >= 240.0:
         growth = (last[1] - first[1]) / ((last[0] - first[0]) / 3600.0)
-        print(f"RSS growth after the first minute: {growth / MIB:+.3f} MiB per hour (limit 1)")
-        ok &= growth < MIB
+        print(f"RSS growth after the first minute: {growth / MIB:+.3f} MiB per hour (limit 0.5)")
+        ok &= growth < 0.5 * MIB
     else:
         print("RSS growth: not judged (under 5 minutes)")
     topics = {
@@ -135,7 +142,8 @@ def main():
         print(f"bag {topic}: {n} messages, published {r['published'][name]}")
         ok &= n == r["published"][name]
     n = counts.get("/hopper_actuator/jump_result", 0)
-    print(f"bag /hopper_actuator/jump_result: {n}, jumps {r['jumps'] + r['refused']}; bag {size / 1e6:.1f} MB")
+    print(f"bag /hopper_actuator/jump_result: {n}, jumps {r['jumps'] + r['refused']}; bag {size / 1e6:.1f} MB "
+          f"in {files} file(s)")
     ok &= n == r["jumps"] + r["refused"]
     print("soak OK" if ok else "SOAK FAILED")
     return 0 if ok else 1

@@ -23,7 +23,7 @@ mcap_reader = require("mcap.reader", PIP)
 DecoderFactory = require("mcap_ros2.decoder", PIP).DecoderFactory
 require("rclpy")
 
-from conftest import sim_jump, wait_for  # noqa: E402
+from conftest import sim_jump  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
@@ -250,27 +250,24 @@ def test_signal_mid_jump_leaves_a_complete_bag(start_node, tmp_path, sig):
 
 
 @pytest.mark.parametrize("path", ["/proc/hopper_no_bag", "FILE/bag"])
-def test_unwritable_path_is_reported_and_jumps_go_on(start_node, tmp_path, rosout, path):
+def test_unwritable_path_is_refused_at_start(tmp_path, path):
+    """An unwritable record.path is refused at start, as rclcpp refuses an invalid
+    override: exit status 2 and one line naming the path and why (the other bad paths
+    and the parameter service: tests/test_recording_durability.py)."""
+    from conftest import DOMAIN_ID, node_binary
+
     if path.startswith("FILE"):
         blocker = tmp_path / "file"
         blocker.write_text("x")
         path = str(blocker / "bag")
-    h = start_node("-p", f"record.path:={path}", "-p", "real_time_factor:=0.0")
-    result, pressures, _, _ = h.jump()
-    assert result.success and len(pressures) == result.sample_count
-    # The error at start-up (ERROR), and a WARN at each jump while recording is off.
-    wait_for(
-        lambda: any(m.level >= 30 and path in m.msg and "record" in m.msg for m in rosout()),
-        5.0,
-        "the recording error on /rosout",
+    run = subprocess.run(
+        [str(node_binary()), "--ros-args", "-p", f"record.path:={path}", "-p", "real_time_factor:=0.0"],
+        capture_output=True, text=True, timeout=30, env=dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID)),
     )
-    # Still serving jumps.
-    again, _, _, _ = h.jump()
-    assert again.success and again.jump_id == 2
+    lines = (run.stdout + run.stderr).strip().splitlines()
+    assert run.returncode == 2, (run.returncode, lines)
+    assert len(lines) == 1 and path in lines[0] and "is not writable" in lines[0], lines
     assert not Path(path).exists()
-    code, err = h.stop()
-    assert code == 0, err
-    assert any(line.startswith("[ERROR]") and path in line for line in err.splitlines()), err
 
 
 def test_split_per_jump(start_node, tmp_path):

@@ -175,6 +175,23 @@ enum Command {
         #[arg(long, value_name = "LIST", default_value = "10mL,20mL,40mL,80mL")]
         volumes: String,
     },
+    /// Work on a rosbag2 bag the node recorded
+    #[command(subcommand)]
+    Bag(BagCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum BagCommand {
+    /// Finish a bag whose node was killed (SIGKILL, OOM killer, power loss): rewrites each
+    /// unfinished MCAP file from its complete records (every answered jump) with the
+    /// summary, chunk indexes and statistics that seeking readers (rosbags, mcap) need, and
+    /// rewrites metadata.yaml to match. Finished files are kept as they are
+    #[command(visible_alias = "reindex")]
+    Recover {
+        /// The bag directory (record.path)
+        #[arg(value_name = "BAG_DIR")]
+        dir: PathBuf,
+    },
 }
 
 /// `NAME:=VALUE` with the value typed as a ROS 2 `-p` override.
@@ -409,6 +426,31 @@ fn run(cli: Cli) -> Result<(), String> {
             for f in jumps.figures(&s, model.supply, &out)? {
                 println!("{}", f.display());
             }
+            Ok(())
+        }
+        Command::Bag(BagCommand::Recover { dir }) => {
+            let r = hopper_actuator::record::recover::recover(&dir).map_err(|e| e.to_string())?;
+            for f in &r.files {
+                if f.was_finished {
+                    println!("{}: finished, kept: {} messages", f.name, f.messages);
+                } else {
+                    println!(
+                        "{}: recovered {} messages ({} -> {} bytes)",
+                        f.name, f.messages, f.bytes_before, f.bytes_after
+                    );
+                }
+            }
+            println!(
+                "{}: {} messages in {} file(s), metadata.yaml rewritten{}",
+                dir.display(),
+                r.info.message_count,
+                r.files.len(),
+                if r.repaired() {
+                    ""
+                } else {
+                    " (nothing needed recovering)"
+                }
+            );
             Ok(())
         }
         Command::Plot {

@@ -385,6 +385,11 @@ fn apply(current: &Settings, params: &[Parameter]) -> Result<(Settings, Vec<Para
         }
     }
     let next = current.with_changes(&changes)?;
+    if next.node.record_path != current.node.record_path {
+        // A path that cannot take a bag is refused at the set, with the reason
+        // (creating the directory is the check).
+        super::recording::prepare_path(&next.node.record_path)?;
+    }
     let stored = stored(&next, params);
     Ok((next, stored))
 }

@@ -11,9 +11,21 @@
 //!   published between jumps (log lines, refusals) goes into the next jump's bag, with
 //!   its own time; what is left after the last jump is not recorded.
 //!
-//! A failure (unwritable directory, full disk) switches recording off and is handed back
-//! once as a message for the caller to log; the node keeps running jumps. Setting
-//! `record.path` again (or to a new value) starts over.
+//! - `record.max_bag_size` (bytes), `record.max_bag_duration` (s): rosbag2's bag
+//!   splitting, 0 = off; the bag's files are `<name>_0.mcap`, `<name>_1.mcap`, ...
+//! - `record.sync`: fsync at every flush (power loss), not only when a file closes.
+//!
+//! Durability: a JumpResult is written and flushed to the OS (its chunk closed) before
+//! the node publishes it, so a killed node has every answered jump in the file, readable
+//! by a streaming reader and, after `hopper_sim bag recover`, by every reader. Idle
+//! streams are flushed every 2 s ([`BagOptions::flush_interval`]).
+//!
+//! A failure (full disk) switches recording off and is handed back once as a message for
+//! the caller to log, naming the cause and which jumps the bag keeps; every later jump
+//! gets a [`Note::NotRecorded`]; the node keeps running jumps. A bag that could not be
+//! finished is remembered ([`Recorder::unfinished`]) for the shutdown. [`prepare_path`]
+//! refuses an unusable `record.path` where it is given. Setting `record.path` to a new
+//! value starts over.
 //!
 //! Calls take a `&self` and a short lock; the bytes are the wire bytes (see
 //! [`crate::record::cdr`]). Nothing here logs, so the logger can record its own lines.
@@ -21,6 +33,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
+use std::time::Duration;
 
 use ros2_client::log::Log;
 use serde::Serialize;
@@ -39,11 +52,16 @@ const STRING: &str = "std_msgs/msg/String";
 use crate::record::{now_ns, BagOptions, BagWriter, OfferedQos, RecordError, INFINITE};
 
 /// What the settings ask for.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct RecordConfig {
     /// Bag directory (or directory of bags when split); empty = off.
     pub path: String,
     pub split_per_jump: bool,
+    /// rosbag2's split limits: bytes and seconds per file, 0 = no split.
+    pub max_bag_size: u64,
+    pub max_bag_duration: f64,
+    /// fsync at every flush.
+    pub sync: bool,
 }
 
 impl From<&NodeSettings> for RecordConfig {
@@ -51,8 +69,80 @@ impl From<&NodeSettings> for RecordConfig {
         RecordConfig {
             path: s.record_path.clone(),
             split_per_jump: s.record_split_per_jump,
+            max_bag_size: s.record_max_bag_size as u64,
+            max_bag_duration: s.record_max_bag_duration,
+            sync: s.record_sync,
         }
     }
+}
+
+impl RecordConfig {
+    /// Whether `other` records to the same place in the same way (only the limits differ).
+    fn same_bags(&self, other: &RecordConfig) -> bool {
+        self.path == other.path && self.split_per_jump == other.split_per_jump
+    }
+
+    fn apply_to(&self, options: &mut BagOptions) {
+        options.max_bag_size = self.max_bag_size;
+        options.max_bag_duration = Duration::from_secs_f64(self.max_bag_duration.max(0.0));
+        options.sync = self.sync;
+    }
+}
+
+/// The command that finishes a bag a killed node left behind.
+pub fn recover_command(dir: &Path) -> String {
+    format!("hopper_sim bag recover {}", dir.display())
+}
+
+/// Checks that `path` can take a new bag (or, with `record.split_per_jump`, new bags):
+/// it is created if it does not exist; an existing one must be an empty directory the
+/// node can write to. Checked by creating the directory and a file in it, where the
+/// path is given (at start, and at a `ros2 param set`), not at the first write. The
+/// reason names the path and what is wrong; empty = recording off, always fine.
+pub fn prepare_path(path: &str) -> Result<(), String> {
+    if path.is_empty() {
+        return Ok(());
+    }
+    let dir = Path::new(path);
+    let unwritable = |e: std::io::Error| format!("record.path '{path}' is not writable: {e}");
+    match std::fs::metadata(dir) {
+        Ok(m) if !m.is_dir() => {
+            return Err(format!(
+                "record.path '{path}' is a file, not a directory: give a new or empty \
+                 directory for the bag"
+            ))
+        }
+        Ok(_) => {
+            let mut entries = std::fs::read_dir(dir).map_err(unwritable)?;
+            if entries.next().is_some() {
+                let unfinished = crate::record::recover::unfinished_files(dir);
+                if dir.join("metadata.yaml").exists() && !unfinished.is_empty() {
+                    return Err(format!(
+                        "record.path '{path}' holds a bag that was not finished (its node \
+                         was killed); `{}` finishes it. Record to a new directory",
+                        recover_command(dir)
+                    ));
+                }
+                return Err(format!(
+                    "record.path '{path}' exists and is not empty: the node records only \
+                     into a new or empty directory"
+                ));
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            std::fs::create_dir_all(dir).map_err(unwritable)?;
+        }
+        Err(e) => return Err(unwritable(e)),
+    }
+    // Writable: a file can be made in it (a read-only mount lets the directory exist).
+    let probe = dir.join(format!(".hopper_write_check_{}", std::process::id()));
+    std::fs::File::options()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+        .map_err(unwritable)?;
+    std::fs::remove_file(&probe).map_err(unwritable)?;
+    Ok(())
 }
 
 /// Fully resolved names of the recorded topics.
@@ -124,14 +214,40 @@ struct State {
     failed: Option<String>,
     /// Where the single (unsplit) bag went; it is not reopened after finishing.
     used_single: bool,
+    /// The options bags open with (the node's, with the record.* limits).
+    options: BagOptions,
+    /// First and last jump whose JumpResult is durable in the bag (split: whose bag is
+    /// finished), for the failure message.
+    kept: Option<(u32, u32)>,
+    /// Bags stopped by an error before they were finished: (directory, why).
+    unfinished: Vec<(PathBuf, String)>,
 }
 
 /// What happened to a bag, for the log.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Note {
     Started(PathBuf),
-    Finished { dir: PathBuf, messages: u64 },
-    Failed(String),
+    Finished {
+        dir: PathBuf,
+        messages: u64,
+    },
+    /// Recording stopped (an ERROR): why, and what the bag keeps.
+    Failed {
+        reason: String,
+        kept: String,
+    },
+    /// A jump's result that is not in a bag (a WARN, one per jump).
+    NotRecorded {
+        jump_id: u32,
+        reason: String,
+    },
+}
+
+impl Note {
+    /// Whether the note is an error or a warning (else information).
+    pub fn is_problem(&self) -> bool {
+        matches!(self, Note::Failed { .. } | Note::NotRecorded { .. })
+    }
 }
 
 impl std::fmt::Display for Note {
@@ -141,14 +257,32 @@ impl std::fmt::Display for Note {
             Note::Finished { dir, messages } => {
                 write!(f, "bag {} finished: {messages} messages", dir.display())
             }
-            Note::Failed(e) => write!(f, "recording stopped: {e}; jumps go on without recording"),
+            Note::Failed { reason, kept } => write!(
+                f,
+                "recording stopped: {reason}; {kept}, later jumps are not recorded (jumps go on)"
+            ),
+            Note::NotRecorded { jump_id, reason } => {
+                write!(f, "jump {jump_id} is not recorded: {reason}")
+            }
         }
+    }
+}
+
+/// "jumps 1-2 are in the bag" and the like.
+fn kept_text(kept: Option<(u32, u32)>, split: bool) -> String {
+    let what = if split { "complete bags" } else { "in the bag" };
+    match kept {
+        None if split => "no jump's bag is complete".into(),
+        None => "no jump is in the bag".into(),
+        Some((a, b)) if a == b => format!("jump {a} is {what}"),
+        Some((a, b)) => format!("jumps {a}-{b} are {what}"),
     }
 }
 
 /// The node's recorder. Cheap when off: one atomic load per call.
 pub struct Recorder {
     topics: TopicNames,
+    /// The node's options; `record.*` limits go on top ([`RecordConfig::apply_to`]).
     options: BagOptions,
     active: AtomicBool,
     state: Mutex<State>,
@@ -162,9 +296,12 @@ impl Recorder {
     pub fn new(topics: TopicNames, options: BagOptions) -> Self {
         Recorder {
             topics,
+            state: Mutex::new(State {
+                options: options.clone(),
+                ..State::default()
+            }),
             options,
             active: AtomicBool::new(false),
-            state: Mutex::new(State::default()),
         }
     }
 
@@ -187,11 +324,25 @@ impl Recorder {
         if st.config == *config {
             return Vec::new();
         }
+        let mut options = self.options.clone();
+        config.apply_to(&mut options);
+        if st.config.same_bags(config) {
+            // Only the limits changed: the open bag takes them from its next message.
+            if let Some(s) = st.session.as_mut() {
+                s.bag
+                    .set_limits(options.max_bag_size, options.max_bag_duration, options.sync);
+            }
+            st.options = options;
+            st.config = config.clone();
+            return Vec::new();
+        }
         let mut notes = self.close(&mut st);
         st.config = config.clone();
+        st.options = options;
         st.failed = None;
         st.used_single = false;
         st.bags_done = 0;
+        st.kept = None;
         st.pending.clear();
         if config.path.is_empty() {
             self.active.store(false, Ordering::Relaxed);
@@ -221,14 +372,20 @@ impl Recorder {
         st.failed = Some(e.to_string());
         if let Some(mut s) = st.session.take() {
             // A bag that failed is left as it is; one that is only being given up is finished.
-            let _ = s.bag.finish();
+            if let Err(why) = s.bag.finish() {
+                st.unfinished
+                    .push((s.bag.dir().to_path_buf(), failure_cause(&why, &e)));
+            }
         }
         self.active.store(false, Ordering::Relaxed);
-        Note::Failed(e.to_string())
+        Note::Failed {
+            reason: e.to_string(),
+            kept: kept_text(st.kept, st.config.split_per_jump),
+        }
     }
 
-    fn open(&self, dir: &Path) -> Result<Session, RecordError> {
-        let mut bag = BagWriter::create(dir, self.options.clone())?;
+    fn open(&self, dir: &Path, options: &BagOptions) -> Result<Session, RecordError> {
+        let mut bag = BagWriter::create(dir, options.clone())?;
         let t = &self.topics;
         let sq = state_qos();
         let jump = bag.add_topic(&t.jump, JUMP_COMMAND, &[OfferedQos::reliable_volatile(10)])?;
@@ -288,7 +445,7 @@ impl Recorder {
         } else {
             PathBuf::from(&st.config.path)
         };
-        match self.open(&dir) {
+        match self.open(&dir, &st.options) {
             Ok(s) => {
                 st.used_single = !st.config.split_per_jump;
                 st.session = Some(s);
@@ -310,8 +467,12 @@ impl Recorder {
             }],
             Err(e) => {
                 st.failed = Some(e.to_string());
+                st.unfinished.push((dir, e.to_string()));
                 self.active.store(false, Ordering::Relaxed);
-                vec![Note::Failed(e.to_string())]
+                vec![Note::Failed {
+                    reason: e.to_string(),
+                    kept: kept_text(st.kept, st.config.split_per_jump),
+                }]
             }
         }
     }
@@ -443,11 +604,22 @@ impl Recorder {
         notes
     }
 
-    /// A JumpResult about to be published. In split mode the result of a jump's last
-    /// hop closes its bag.
+    /// A JumpResult about to be published: written, and the bag flushed to the OS
+    /// before this returns (in split mode the result of a jump's last hop finishes its
+    /// bag), so the answered jump survives a killed node. A jump's last result that
+    /// cannot be recorded gets a [`Note::NotRecorded`].
     pub fn result(&self, r: &JumpResult) -> Vec<Note> {
+        let last_hop = r.hop >= r.hops.max(1);
+        let answered = r.jump_id != 0 && last_hop;
         if !self.is_active() {
-            return Vec::new();
+            let st = self.lock();
+            return match (&st.failed, answered && !st.config.path.is_empty()) {
+                (Some(reason), true) => vec![Note::NotRecorded {
+                    jump_id: r.jump_id,
+                    reason: format!("recording stopped at an earlier error: {reason}"),
+                }],
+                _ => Vec::new(),
+            };
         }
         let mut notes = Vec::new();
         let Some(b) = self.encode(r, &mut notes) else {
@@ -455,16 +627,31 @@ impl Recorder {
         };
         notes.extend(self.write(&[(|s| s.result, b.as_slice())], false));
         let mut st = self.lock();
-        let last_hop = r.hop >= r.hops.max(1);
-        if st.config.split_per_jump && r.jump_id != 0 && last_hop && st.session.is_some() {
-            notes.extend(self.close(&mut st));
+        let mut durable = false;
+        if st.config.split_per_jump && answered && st.session.is_some() {
+            let closed = self.close(&mut st);
+            durable = closed.iter().all(|n| !n.is_problem());
+            notes.extend(closed);
             st.bags_done += 1;
         } else if let Some(s) = st.session.as_mut() {
-            // A jump is a natural point to make the bag durable, at most once per
-            // flush interval: a flush per jump (5 a second back to back) gave the MCAP
-            // summary a chunk index entry per jump, +1.6 MiB per hour (tests/soak.py).
-            if let Err(e) = s.bag.flush_if_due() {
-                notes.push(self.stop(&mut st, e));
+            // Each flush closes a chunk: one per jump (and per refusal) here; the split
+            // limits bound the index the MCAP writer keeps for them.
+            match s.bag.flush() {
+                Ok(()) => durable = true,
+                Err(e) => notes.push(self.stop(&mut st, e)),
+            }
+        }
+        if answered {
+            if durable {
+                st.kept = Some(
+                    st.kept
+                        .map_or((r.jump_id, r.jump_id), |(a, _)| (a, r.jump_id)),
+                );
+            } else if let Some(reason) = &st.failed {
+                notes.push(Note::NotRecorded {
+                    jump_id: r.jump_id,
+                    reason: reason.clone(),
+                });
             }
         }
         notes
@@ -498,12 +685,32 @@ impl Recorder {
         self.lock().failed.clone()
     }
 
+    /// The bags an error stopped before they were finished, with the cause and what they
+    /// keep: after a shutdown, what the node must report (and exit non-zero for).
+    pub fn unfinished(&self) -> Vec<(PathBuf, String)> {
+        let st = self.lock();
+        let kept = kept_text(st.kept, st.config.split_per_jump);
+        st.unfinished
+            .iter()
+            .map(|(d, why)| (d.clone(), format!("{why}; {kept}")))
+            .collect()
+    }
+
     /// The bag being written, if any.
     pub fn current_bag(&self) -> Option<PathBuf> {
         self.lock()
             .session
             .as_ref()
             .map(|s| s.bag.dir().to_path_buf())
+    }
+}
+
+/// The cause of a bag's failure: the error that stopped it, unless finishing it failed
+/// for another reason.
+fn failure_cause(finish: &RecordError, cause: &RecordError) -> String {
+    match finish {
+        RecordError::Failed { .. } => cause.to_string(),
+        other => other.to_string(),
     }
 }
 
@@ -601,7 +808,7 @@ mod tests {
         assert!(rec.command(&JumpCommand::default()).is_empty());
         let notes = rec.configure(&RecordConfig {
             path: dir.to_string_lossy().into(),
-            split_per_jump: false,
+            ..Default::default()
         });
         assert_eq!(notes, vec![Note::Started(dir.clone())]);
         one_jump(&rec, 1, 5, 1);
@@ -652,6 +859,7 @@ mod tests {
             rec.configure(&RecordConfig {
                 path: dir.to_string_lossy().into(),
                 split_per_jump: split,
+                ..Default::default()
             });
             // Before any jump: an idle pose opens the single bag; in split mode no bag
             // is open, so it is not kept for the first jump's.
@@ -685,6 +893,141 @@ mod tests {
         }
     }
 
+    /// A jump's result is flushed before the node publishes it: a copy of the bag taken
+    /// right after (what a SIGKILL leaves) holds every answered jump, and recovers to a
+    /// finished bag with exactly those messages.
+    #[test]
+    fn every_answered_jump_is_in_the_file_at_its_result() {
+        use crate::record::jumps::recorded_jumps;
+        let dir = tmp("durable");
+        let rec = Recorder::new(topics(), BagOptions::default());
+        rec.configure(&RecordConfig {
+            path: dir.to_string_lossy().into(),
+            ..Default::default()
+        });
+        for id in 1..=3 {
+            one_jump(&rec, id, 74, 1);
+        }
+        // The 4th is cut off mid-jump (its samples may or may not be in the file).
+        rec.command(&JumpCommand::default());
+        hop_samples(&rec, 4, 20);
+        let killed = tmp("durable_killed");
+        std::fs::create_dir_all(&killed).unwrap();
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), killed.join(e.file_name())).unwrap();
+        }
+        let r = crate::record::recover::recover(&killed).unwrap();
+        assert!(r.repaired());
+        let bag = read_bag(&killed).unwrap();
+        let jumps = recorded_jumps(&bag).unwrap();
+        assert_eq!(jumps.len(), 3);
+        for (k, j) in jumps.iter().enumerate() {
+            assert_eq!(j.jump_id, k as u32 + 1);
+            assert_eq!(
+                (
+                    j.pressures.len(),
+                    j.flows.len(),
+                    j.piston.len(),
+                    j.results.len()
+                ),
+                (74, 74, 74, 1)
+            );
+        }
+        // URDF, 3 jumps of (command, 3 x 74 samples, result); the 4th jump's command and
+        // samples came after the last flush.
+        assert_eq!(bag.info.message_count, 1 + 3 * (1 + 3 * 74 + 1));
+        rec.finish();
+        assert_eq!(recorded_jumps(&read_bag(&dir).unwrap()).unwrap().len(), 4);
+        std::fs::remove_dir_all(&dir).unwrap();
+        std::fs::remove_dir_all(&killed).unwrap();
+    }
+
+    /// A path that cannot take a bag is refused with its reason, before anything is
+    /// recorded; a new one is created, an empty one taken.
+    #[test]
+    fn bad_paths_are_refused_where_given() {
+        let root = tmp("paths");
+        std::fs::create_dir_all(&root).unwrap();
+        let p = |n: &str| root.join(n).to_string_lossy().into_owned();
+        assert_eq!(prepare_path(""), Ok(()));
+        assert_eq!(prepare_path(&p("new/bag")), Ok(()));
+        assert!(root.join("new/bag").is_dir());
+        assert_eq!(prepare_path(&p("new/bag")), Ok(()), "an empty directory");
+        std::fs::write(root.join("file"), "x").unwrap();
+        let e = prepare_path(&p("file")).unwrap_err();
+        assert!(e.contains(&p("file")) && e.contains("is a file"), "{e}");
+        let e = prepare_path(&p("file/bag")).unwrap_err();
+        assert!(
+            e.contains("is not writable") && e.contains("Not a directory"),
+            "{e}"
+        );
+        std::fs::create_dir_all(root.join("busy")).unwrap();
+        std::fs::write(root.join("busy/notes.txt"), "x").unwrap();
+        let e = prepare_path(&p("busy")).unwrap_err();
+        assert!(e.contains("exists and is not empty"), "{e}");
+        let e = prepare_path("/proc/hopper_no_bag").unwrap_err();
+        assert!(
+            e.contains("/proc/hopper_no_bag") && e.contains("not writable"),
+            "{e}"
+        );
+        // A bag a killed node left: the reason names the command that finishes it.
+        let crashed = root.join("crashed");
+        let rec = Recorder::new(topics(), BagOptions::default());
+        rec.configure(&RecordConfig {
+            path: crashed.to_string_lossy().into(),
+            ..Default::default()
+        });
+        one_jump(&rec, 1, 3, 1);
+        let killed = root.join("killed");
+        std::fs::create_dir_all(&killed).unwrap();
+        for e in std::fs::read_dir(&crashed).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), killed.join(e.file_name())).unwrap();
+        }
+        let e = prepare_path(&p("killed")).unwrap_err();
+        assert!(
+            e.contains(&format!("hopper_sim bag recover {}", p("killed"))),
+            "{e}"
+        );
+        // A finished bag is only "not empty".
+        rec.finish();
+        let e = prepare_path(&p("crashed")).unwrap_err();
+        assert!(e.contains("exists and is not empty"), "{e}");
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// The split limits and fsync change an open bag without starting a new one.
+    #[test]
+    fn limits_apply_to_the_open_bag() {
+        let dir = tmp("limits");
+        let rec = Recorder::new(topics(), BagOptions::default());
+        let mut config = RecordConfig {
+            path: dir.to_string_lossy().into(),
+            ..Default::default()
+        };
+        rec.configure(&config);
+        one_jump(&rec, 1, 5, 1);
+        config.max_bag_duration = 1e-9;
+        config.sync = true;
+        assert!(rec.configure(&config).is_empty());
+        one_jump(&rec, 2, 5, 1);
+        let notes = rec.finish();
+        assert!(
+            matches!(notes.as_slice(), [Note::Finished { .. }]),
+            "{notes:?}"
+        );
+        let bag = read_bag(&dir).unwrap();
+        assert!(
+            bag.info.files.len() > 2,
+            "{:?}",
+            bag.info.relative_file_paths
+        );
+        assert_eq!(bag.info.message_count, 1 + 2 * (1 + 15 + 1));
+        assert_eq!(bag.messages.len() as u64, bag.info.message_count);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn split_per_jump_and_failures() {
         let dir = tmp("split");
@@ -692,6 +1035,7 @@ mod tests {
         rec.configure(&RecordConfig {
             path: dir.to_string_lossy().into(),
             split_per_jump: true,
+            ..Default::default()
         });
         // Nothing is open before the first command; a line logged now goes into jump 1's bag.
         assert!(rec.log(&log_line("before")).is_empty());
@@ -729,10 +1073,10 @@ mod tests {
         let rec = Recorder::new(topics(), BagOptions::default());
         let notes = rec.configure(&RecordConfig {
             path: "/proc/hopper_no_bag".into(),
-            split_per_jump: false,
+            ..Default::default()
         });
         assert!(
-            matches!(notes.as_slice(), [Note::Failed(e)] if e.contains("/proc/hopper_no_bag")),
+            matches!(notes.as_slice(), [Note::Failed { reason, .. }] if reason.contains("/proc/hopper_no_bag")),
             "{notes:?}"
         );
         assert!(!rec.is_active());

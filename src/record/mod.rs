@@ -1,5 +1,6 @@
-//! rosbag2 bags written by the node itself: a bag directory with `metadata.yaml` and one
-//! MCAP file (`<dir name>_0.mcap`), laid out as rosbag2's MCAP storage plugin writes them
+//! rosbag2 bags written by the node itself: a bag directory with `metadata.yaml` and its
+//! MCAP files (`<dir name>_0.mcap`, and `_1`, `_2`, ... when split by size or duration as
+//! rosbag2 splits), laid out as rosbag2's MCAP storage plugin writes them
 //! (jazzy/kilted, metadata version 9), so `ros2 bag info/play`, rosbags and the mcap
 //! tools read them.
 //!
@@ -12,8 +13,13 @@
 //! A [`BagWriter`] turns every I/O failure into a [`RecordError`] and stays usable as a
 //! value: after the first failure it refuses further writes, and `finish` is idempotent,
 //! so it can be called from a shutdown path without knowing what happened before.
+//!
+//! Durability: [`BagWriter::flush`] closes the open chunk and hands the bytes to the OS,
+//! so a killed process loses nothing flushed (the node flushes before every JumpResult it
+//! publishes). A killed bag has no summary; [`recover`] rewrites it into a finished one.
 
 pub mod read;
+pub mod recover;
 pub mod schemas;
 
 #[cfg(feature = "ros")]
@@ -23,8 +29,10 @@ pub mod jumps;
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
@@ -50,7 +58,7 @@ pub enum RecordError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("cannot write the MCAP file {path}: {source}")]
+    #[error("cannot write the MCAP file {path}: {}", mcap_cause(source))]
     Mcap {
         path: PathBuf,
         source: mcap::McapError,
@@ -67,6 +75,15 @@ pub enum RecordError {
     Finished(PathBuf),
     #[error("cannot serialize a message: {0}")]
     Serialize(String),
+}
+
+/// What an MCAP error comes from: the OS's words for an I/O error ("No space left on
+/// device (os error 28)"), which the mcap crate's own message leaves out.
+pub fn mcap_cause(e: &mcap::McapError) -> String {
+    match e {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// QoS history policy.
@@ -225,15 +242,24 @@ pub struct MetadataFile {
 pub struct BagOptions {
     /// `ros_distro` in the metadata.
     pub ros_distro: String,
-    /// Finish the open chunk, flush and rewrite metadata.yaml at least this often while
-    /// messages arrive, so a crash loses at most about this much. Each flush ends a chunk,
-    /// and the MCAP summary keeps an index entry per chunk (about 0.2 kB) in memory until
-    /// the bag closes: at 2 s that is at most 0.4 MiB per hour of recording.
+    /// Idle streams: finish the open chunk, flush and rewrite metadata.yaml at least this
+    /// often while messages arrive, so a crash loses at most about this much of them. The
+    /// node also flushes at every JumpResult ([`BagWriter::flush`]). Each flush ends a
+    /// chunk, and the MCAP writer keeps an index entry per chunk (about 0.2 kB) in memory
+    /// until the file closes; `max_bag_size` / `max_bag_duration` bound that.
     pub flush_interval: Duration,
     /// Target uncompressed chunk size (bytes).
     pub chunk_size: u64,
     /// Free-form `custom_data` entries.
     pub custom_data: BTreeMap<String, String>,
+    /// Split the bag into a new file once the current one reaches this many bytes
+    /// (rosbag2's `max_bagfile_size`); 0 = never.
+    pub max_bag_size: u64,
+    /// Split the bag into a new file once a message comes this long after the current
+    /// file's first (rosbag2's `max_bagfile_duration`); zero = never.
+    pub max_bag_duration: Duration,
+    /// fsync the file and metadata.yaml at every flush (power loss), not only at the end.
+    pub sync: bool,
 }
 
 impl Default for BagOptions {
@@ -243,8 +269,24 @@ impl Default for BagOptions {
             flush_interval: Duration::from_secs(2),
             chunk_size: 768 * 1024,
             custom_data: BTreeMap::new(),
+            max_bag_size: 0,
+            max_bag_duration: Duration::ZERO,
+            sync: false,
         }
     }
+}
+
+/// The MCAP writer options of every file (also of a recovered one).
+fn mcap_write_options(chunk_size: u64) -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(format!(
+            "hopper_actuator-{} mcap-rs",
+            env!("CARGO_PKG_VERSION")
+        ))
+        .compression(None)
+        .chunk_size(Some(chunk_size))
+        .calculate_chunk_crcs(false)
 }
 
 struct Topic {
@@ -253,21 +295,111 @@ struct Topic {
     qos: Vec<OfferedQos>,
     type_hash: String,
     channel: u16,
+    schema: u16,
+    metadata: BTreeMap<String, String>,
     count: u64,
     sequence: u32,
 }
 
-type Sink = mcap::Writer<BufWriter<File>>;
+/// A `BufWriter<File>` that knows its position without asking the file: the MCAP writer
+/// asks for it at every chunk, and `BufWriter`'s own answer flushes the buffer.
+pub(crate) struct Counted {
+    inner: BufWriter<File>,
+    pos: u64,
+    /// The position for the bag (the file's size between the MCAP writer's calls).
+    shared: Arc<AtomicU64>,
+}
 
-/// Writes one rosbag2 bag directory.
+impl Counted {
+    pub(crate) fn new(file: File) -> Self {
+        Counted {
+            inner: BufWriter::with_capacity(256 * 1024, file),
+            pos: 0,
+            shared: Arc::new(AtomicU64::new(0)),
+        }
+    }
+
+    pub(crate) fn into_file(self) -> Result<File, std::io::Error> {
+        self.inner.into_inner().map_err(|e| e.into_error())
+    }
+}
+
+impl Write for Counted {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos += n as u64;
+        self.shared.store(self.pos, Ordering::Relaxed);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl Seek for Counted {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        self.shared.store(self.pos, Ordering::Relaxed);
+        Ok(self.pos)
+    }
+
+    fn stream_position(&mut self) -> std::io::Result<u64> {
+        Ok(self.pos)
+    }
+}
+
+type Sink = mcap::Writer<Counted>;
+
+/// The MCAP file being written.
+struct OpenFile {
+    name: String,
+    path: PathBuf,
+    writer: Sink,
+    /// The same file, for fsync (the MCAP writer owns the buffered one).
+    file: File,
+    first_ns: Option<u64>,
+    last_ns: u64,
+    count: u64,
+    /// Bytes handed to the file so far.
+    size: Arc<AtomicU64>,
+}
+
+impl OpenFile {
+    fn information(&self) -> FileInformation {
+        file_information(&self.name, self.first_ns, self.last_ns, self.count)
+    }
+}
+
+fn file_information(name: &str, first: Option<u64>, last: u64, count: u64) -> FileInformation {
+    FileInformation {
+        path: name.to_string(),
+        starting_time: NanosecondsSinceEpoch {
+            nanoseconds_since_epoch: first.unwrap_or(0),
+        },
+        duration: Nanoseconds {
+            nanoseconds: first.map_or(0, |f| last - f),
+        },
+        message_count: count,
+    }
+}
+
+/// Writes one rosbag2 bag directory: `<name>_0.mcap`, and with `max_bag_size` or
+/// `max_bag_duration` `<name>_1.mcap`, ... (rosbag2's split files), all in one
+/// metadata.yaml.
 pub struct BagWriter {
     dir: PathBuf,
+    base: String,
+    /// Files finished so far (split).
+    done: Vec<FileInformation>,
+    /// Name of the current (or last) file.
     file_name: String,
     mcap_path: PathBuf,
-    writer: Option<Sink>,
+    current: Option<OpenFile>,
     options: BagOptions,
     topics: Vec<Topic>,
-    schemas: BTreeMap<String, u16>,
+    /// Schema id and text by type name (written again into every split file).
+    schemas: BTreeMap<String, (u16, String)>,
     first_ns: Option<u64>,
     last_ns: u64,
     count: u64,
@@ -281,10 +413,22 @@ impl std::fmt::Debug for BagWriter {
         f.debug_struct("BagWriter")
             .field("dir", &self.dir)
             .field("count", &self.count)
+            .field(
+                "files",
+                &(self.done.len() + self.current.is_some() as usize),
+            )
             .field("failed", &self.failed)
             .field("finished", &self.finished)
             .finish()
     }
+}
+
+/// The base name of a bag's files: the directory's own name, as rosbag2 names them.
+pub fn bag_base_name(dir: &Path) -> String {
+    dir.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .filter(|n| !n.is_empty() && n != "." && n != "..")
+        .unwrap_or_else(|| "rosbag2".into())
 }
 
 impl BagWriter {
@@ -305,21 +449,9 @@ impl BagWriter {
         if non_empty {
             return Err(RecordError::NotEmpty(dir.to_path_buf()));
         }
-        let base = dir
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .filter(|n| !n.is_empty() && n != "." && n != "..")
-            .unwrap_or_else(|| "rosbag2".into());
+        let base = bag_base_name(dir);
         let file_name = format!("{base}_0.mcap");
-        let mcap_path = dir.join(&file_name);
-        let file = File::options()
-            .write(true)
-            .create_new(true)
-            .open(&mcap_path)
-            .map_err(|source| RecordError::Io {
-                path: mcap_path.clone(),
-                source,
-            })?;
+        let file = create_new(&dir.join(&file_name))?;
         Self::with_file(dir, file_name, file, options)
     }
 
@@ -331,26 +463,13 @@ impl BagWriter {
         options: BagOptions,
     ) -> Result<Self, RecordError> {
         let mcap_path = dir.join(&file_name);
-        let opts = mcap::WriteOptions::new()
-            .profile("ros2")
-            .library(format!(
-                "hopper_actuator-{} mcap-rs",
-                env!("CARGO_PKG_VERSION")
-            ))
-            .compression(None)
-            .chunk_size(Some(options.chunk_size))
-            .calculate_chunk_crcs(false);
-        let writer = opts
-            .create(BufWriter::with_capacity(256 * 1024, file))
-            .map_err(|source| RecordError::Mcap {
-                path: mcap_path.clone(),
-                source,
-            })?;
         let mut bag = BagWriter {
             dir: dir.to_path_buf(),
-            file_name,
-            mcap_path,
-            writer: Some(writer),
+            base: bag_base_name(dir),
+            done: Vec::new(),
+            file_name: file_name.clone(),
+            mcap_path: mcap_path.clone(),
+            current: None,
             options,
             topics: Vec::new(),
             schemas: BTreeMap::new(),
@@ -361,9 +480,59 @@ impl BagWriter {
             failed: None,
             finished: false,
         };
+        let open = bag.open_file(file_name, mcap_path, file)?;
+        bag.current = Some(open);
         // A metadata.yaml from the start: a crashed bag still says what it is.
         bag.write_metadata_file(false)?;
         Ok(bag)
+    }
+
+    /// Starts the MCAP writer on `file`, with every schema and channel so far.
+    fn open_file(
+        &mut self,
+        name: String,
+        path: PathBuf,
+        file: File,
+    ) -> Result<OpenFile, RecordError> {
+        let err = |source| RecordError::Mcap {
+            path: path.clone(),
+            source,
+        };
+        let sync = file.try_clone().map_err(|source| RecordError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let sink = Counted::new(file);
+        let size = Arc::clone(&sink.shared);
+        let mut writer = mcap_write_options(self.options.chunk_size)
+            .create(sink)
+            .map_err(err)?;
+        for (type_name, (id, text)) in &self.schemas {
+            writer
+                .add_schema_with_id(*id, type_name, "ros2msg", text.as_bytes())
+                .map_err(err)?;
+        }
+        for t in &self.topics {
+            writer
+                .add_channel_with_id(
+                    t.channel,
+                    t.schema,
+                    &t.name,
+                    SERIALIZATION_FORMAT,
+                    &t.metadata,
+                )
+                .map_err(err)?;
+        }
+        Ok(OpenFile {
+            name,
+            path,
+            writer,
+            file: sync,
+            first_ns: None,
+            last_ns: 0,
+            count: 0,
+            size,
+        })
     }
 
     /// The bag directory.
@@ -371,9 +540,18 @@ impl BagWriter {
         &self.dir
     }
 
-    /// The MCAP file.
+    /// The MCAP file being written (the last one once finished).
     pub fn mcap_path(&self) -> &Path {
         &self.mcap_path
+    }
+
+    /// The bag's MCAP files so far, in order (names relative to the directory).
+    pub fn file_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.done.iter().map(|f| f.path.clone()).collect();
+        if self.current.is_some() {
+            v.push(self.file_name.clone());
+        }
+        v
     }
 
     /// Messages written so far.
@@ -386,7 +564,15 @@ impl BagWriter {
         self.failed.as_deref()
     }
 
-    fn usable(&mut self) -> Result<&mut Sink, RecordError> {
+    /// Changes the split limits and fsync of an open bag (they apply from the next
+    /// message).
+    pub fn set_limits(&mut self, max_bag_size: u64, max_bag_duration: Duration, sync: bool) {
+        self.options.max_bag_size = max_bag_size;
+        self.options.max_bag_duration = max_bag_duration;
+        self.options.sync = sync;
+    }
+
+    fn usable(&mut self) -> Result<&mut OpenFile, RecordError> {
         if let Some(reason) = &self.failed {
             return Err(RecordError::Failed {
                 path: self.dir.clone(),
@@ -396,7 +582,7 @@ impl BagWriter {
         if self.finished {
             return Err(RecordError::Finished(self.dir.clone()));
         }
-        self.writer
+        self.current
             .as_mut()
             .ok_or_else(|| RecordError::Finished(self.dir.clone()))
     }
@@ -406,9 +592,9 @@ impl BagWriter {
         if self.failed.is_none() {
             self.failed = Some(e.to_string());
         }
-        if let Some(w) = self.writer.take() {
+        if let Some(f) = self.current.take() {
             // into_inner skips the summary: nothing more goes to a broken file.
-            let _ = w.into_inner();
+            let _ = f.writer.into_inner();
         }
         e
     }
@@ -433,18 +619,19 @@ impl BagWriter {
         }
         let type_name = schemas::normalize(type_name);
         let schema_id = match self.schemas.get(&type_name) {
-            Some(&id) => id,
+            Some(&(id, _)) => id,
             None => {
                 let text =
                     schemas::full_text(&type_name).map_err(|e| RecordError::UnknownType(e.0))?;
                 let r = self
                     .usable()?
+                    .writer
                     .add_schema(&type_name, "ros2msg", text.as_bytes());
                 let id = r.map_err(|e| {
                     let e = self.mcap_err(e);
                     self.fail(e)
                 })?;
-                self.schemas.insert(type_name.clone(), id);
+                self.schemas.insert(type_name.clone(), (id, text));
                 id
             }
         };
@@ -455,6 +642,7 @@ impl BagWriter {
         meta.insert("topic_type_hash".to_string(), type_hash.clone());
         let r = self
             .usable()?
+            .writer
             .add_channel(schema_id, name, SERIALIZATION_FORMAT, &meta);
         let channel = r.map_err(|e| {
             let e = self.mcap_err(e);
@@ -466,10 +654,83 @@ impl BagWriter {
             qos: qos.to_vec(),
             type_hash,
             channel,
+            schema: schema_id,
+            metadata: meta,
             count: 0,
             sequence: 0,
         });
         Ok(channel)
+    }
+
+    /// Whether a message at `time_ns` goes into a new file (rosbag2's rule: the file has
+    /// reached `max_bag_size`, or the message is more than `max_bag_duration` after the
+    /// file's first).
+    fn split_due(&self, time_ns: u64) -> bool {
+        let Some(f) = &self.current else {
+            return false;
+        };
+        if f.count == 0 {
+            return false;
+        }
+        let size = self.options.max_bag_size;
+        let duration = self.options.max_bag_duration.as_nanos() as u64;
+        (size > 0 && f.size.load(Ordering::Relaxed) >= size)
+            || (duration > 0
+                && f.first_ns
+                    .is_some_and(|t0| time_ns.saturating_sub(t0) > duration))
+    }
+
+    /// Finishes the current file and starts `<name>_<n+1>.mcap`.
+    fn split(&mut self) -> Result<(), RecordError> {
+        self.close_file()?;
+        let name = format!("{}_{}.mcap", self.base, self.done.len());
+        let path = self.dir.join(&name);
+        let file = create_new(&path).map_err(|e| self.fail(e))?;
+        let open = self
+            .open_file(name.clone(), path.clone(), file)
+            .map_err(|e| self.fail(e))?;
+        self.file_name = name;
+        self.mcap_path = path;
+        self.current = Some(open);
+        self.write_metadata_file(self.options.sync)
+    }
+
+    /// Writes the rosbag2 metadata record, the summary and footer of the current file,
+    /// and syncs it.
+    fn close_file(&mut self) -> Result<(), RecordError> {
+        let info = self.information();
+        let serialized =
+            serde_yaml_ng::to_string(&info).map_err(|e| RecordError::Serialize(e.to_string()))?;
+        let mut record = BTreeMap::new();
+        record.insert("serialized_metadata".to_string(), serialized);
+        record.insert("ROS_DISTRO".to_string(), self.options.ros_distro.clone());
+        let metadata = mcap::records::Metadata {
+            name: "rosbag2".into(),
+            metadata: record,
+        };
+        let Some(mut f) = self.current.take() else {
+            return Err(RecordError::Finished(self.dir.clone()));
+        };
+        let done = f.information();
+        let r = f
+            .writer
+            .write_metadata(&metadata)
+            .and_then(|_| f.writer.finish().map(|_| ()));
+        let sink = f.writer.into_inner();
+        let path = f.path.clone();
+        let r = r.map_err(|e| self.mcap_err(e)).and_then(|_| {
+            let file = sink.into_file().map_err(|source| RecordError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            file.sync_data()
+                .map_err(|source| RecordError::Io { path, source })
+        });
+        if let Err(e) = r {
+            return Err(self.fail(e));
+        }
+        self.done.push(done);
+        Ok(())
     }
 
     /// Writes one serialized message (CDR with its 4-byte encapsulation header) received
@@ -479,6 +740,9 @@ impl BagWriter {
         let Some(k) = self.topics.iter().position(|t| t.channel == channel) else {
             return Err(RecordError::UnknownChannel(channel));
         };
+        if self.split_due(time_ns) {
+            self.split()?;
+        }
         let topic = &mut self.topics[k];
         topic.sequence = topic.sequence.wrapping_add(1);
         let header = mcap::records::MessageHeader {
@@ -487,11 +751,15 @@ impl BagWriter {
             log_time: time_ns,
             publish_time: time_ns,
         };
-        let r = self.usable()?.write_to_known_channel(&header, cdr);
+        let f = self.usable()?;
+        let r = f.writer.write_to_known_channel(&header, cdr);
         if let Err(e) = r {
             let e = self.mcap_err(e);
             return Err(self.fail(e));
         }
+        f.count += 1;
+        f.first_ns = Some(f.first_ns.map_or(time_ns, |t| t.min(time_ns)));
+        f.last_ns = f.last_ns.max(time_ns);
         self.topics[k].count += 1;
         self.count += 1;
         self.first_ns = Some(self.first_ns.map_or(time_ns, |f| f.min(time_ns)));
@@ -507,15 +775,32 @@ impl BagWriter {
         Ok(())
     }
 
-    /// Closes the open chunk, flushes the file and rewrites metadata.yaml with the counts
-    /// so far.
+    /// Closes the open chunk and hands the file everything written (a process crash
+    /// keeps it; with `sync` also fsyncs, for power loss), and rewrites metadata.yaml with
+    /// the counts so far.
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.last_flush = Instant::now();
-        if let Err(e) = self.usable()?.flush() {
-            let e = self.mcap_err(e);
-            return Err(self.fail(e));
+        let sync = self.options.sync;
+        let f = self.usable()?;
+        let r = f.writer.flush().map_err(Err).and_then(|_| {
+            if sync {
+                f.file.sync_data().map_err(Ok)
+            } else {
+                Ok(())
+            }
+        });
+        match r {
+            Ok(()) => {}
+            Err(Err(e)) => {
+                let e = self.mcap_err(e);
+                return Err(self.fail(e));
+            }
+            Err(Ok(source)) => {
+                let path = self.mcap_path.clone();
+                return Err(self.fail(RecordError::Io { path, source }));
+            }
         }
-        self.write_metadata_file(false)
+        self.write_metadata_file(sync)
     }
 
     /// Writes the `rosbag2` metadata record, the MCAP summary and footer, and the final
@@ -531,43 +816,18 @@ impl BagWriter {
                 reason: reason.clone(),
             });
         }
-        let info = self.information();
-        let serialized =
-            serde_yaml_ng::to_string(&info).map_err(|e| RecordError::Serialize(e.to_string()))?;
-        let mut record = BTreeMap::new();
-        record.insert("serialized_metadata".to_string(), serialized);
-        record.insert("ROS_DISTRO".to_string(), self.options.ros_distro.clone());
-        let metadata = mcap::records::Metadata {
-            name: "rosbag2".into(),
-            metadata: record,
-        };
-        let Some(mut writer) = self.writer.take() else {
-            return Err(RecordError::Finished(self.dir.clone()));
-        };
-        let r = writer
-            .write_metadata(&metadata)
-            .and_then(|_| writer.finish().map(|_| ()));
-        let file = writer.into_inner();
-        let r = r.map_err(|e| self.mcap_err(e)).and_then(|_| {
-            let file = file.into_inner().map_err(|e| RecordError::Io {
-                path: self.mcap_path.clone(),
-                source: e.into_error(),
-            })?;
-            file.sync_data().map_err(|source| RecordError::Io {
-                path: self.mcap_path.clone(),
-                source,
-            })
-        });
-        if let Err(e) = r {
-            return Err(self.fail(e));
-        }
+        self.close_file()?;
         self.finished = true;
         self.write_metadata_file(true)?;
-        Ok(info)
+        Ok(self.information())
     }
 
     /// The bag's metadata as it stands.
     pub fn information(&self) -> BagInformation {
+        let mut files = self.done.clone();
+        if let Some(f) = &self.current {
+            files.push(f.information());
+        }
         let start = self.first_ns.unwrap_or(0);
         let duration = self.first_ns.map_or(0, |f| self.last_ns - f);
         BagInformation {
@@ -596,47 +856,71 @@ impl BagWriter {
                 .collect(),
             compression_format: String::new(),
             compression_mode: String::new(),
-            relative_file_paths: vec![self.file_name.clone()],
-            files: vec![FileInformation {
-                path: self.file_name.clone(),
-                starting_time: NanosecondsSinceEpoch {
-                    nanoseconds_since_epoch: start,
-                },
-                duration: Nanoseconds {
-                    nanoseconds: duration,
-                },
-                message_count: self.count,
-            }],
+            relative_file_paths: files.iter().map(|f| f.path.clone()).collect(),
+            files,
             custom_data: (!self.options.custom_data.is_empty())
                 .then(|| self.options.custom_data.clone()),
             ros_distro: self.options.ros_distro.clone(),
         }
     }
 
-    /// metadata.yaml, replaced atomically; `durable` also waits for the disk (at finish
-    /// only: the periodic rewrite must not stall the publishing path).
+    /// metadata.yaml, replaced atomically; `durable` also waits for the disk (at finish,
+    /// and at every flush with `sync`).
     fn write_metadata_file(&mut self, durable: bool) -> Result<(), RecordError> {
-        let text = serde_yaml_ng::to_string(&MetadataFile {
-            rosbag2_bagfile_information: self.information(),
-        })
-        .map_err(|e| RecordError::Serialize(e.to_string()))?;
-        let path = self.dir.join("metadata.yaml");
-        let tmp = self.dir.join(".metadata.yaml.tmp");
-        let r = std::fs::File::create(&tmp)
-            .and_then(|mut f| {
-                f.write_all(text.as_bytes())?;
-                if durable {
-                    f.sync_data()?;
-                }
-                Ok(())
-            })
-            .and_then(|_| std::fs::rename(&tmp, &path));
-        if let Err(source) = r {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(self.fail(RecordError::Io { path, source }));
+        let info = self.information();
+        if let Err(e) = write_metadata(&self.dir, &info, durable) {
+            return Err(self.fail(e));
         }
         Ok(())
     }
+}
+
+/// Creates a new file (never overwrites one).
+fn create_new(path: &Path) -> Result<File, RecordError> {
+    File::options()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// Writes `dir/metadata.yaml` atomically (a temporary file renamed over it); `durable`
+/// fsyncs the file and the directory.
+pub(crate) fn write_metadata(
+    dir: &Path,
+    info: &BagInformation,
+    durable: bool,
+) -> Result<(), RecordError> {
+    let text = serde_yaml_ng::to_string(&MetadataFile {
+        rosbag2_bagfile_information: info.clone(),
+    })
+    .map_err(|e| RecordError::Serialize(e.to_string()))?;
+    let path = dir.join("metadata.yaml");
+    let tmp = dir.join(".metadata.yaml.tmp");
+    let r = std::fs::File::create(&tmp)
+        .and_then(|mut f| {
+            f.write_all(text.as_bytes())?;
+            if durable {
+                f.sync_data()?;
+            }
+            Ok(())
+        })
+        .and_then(|_| std::fs::rename(&tmp, &path))
+        .and_then(|_| {
+            if durable {
+                // The rename itself survives a power loss once the directory is synced.
+                File::open(dir)?.sync_all()?;
+            }
+            Ok(())
+        });
+    if let Err(source) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(RecordError::Io { path, source });
+    }
+    Ok(())
 }
 
 impl Drop for BagWriter {

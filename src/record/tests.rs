@@ -331,7 +331,13 @@ fn full_disk_stops_the_bag_with_an_error() {
         Ok(ch) => (ch, (0..100).find_map(|k| bag.write(ch, k, &big).err())),
     };
     let e = first_err.expect("writes to /dev/full must fail");
+    // The path and the OS's own words, not only the mcap crate's "I/O error".
     assert!(e.to_string().contains("full_0.mcap"), "{e}");
+    assert!(
+        e.to_string()
+            .contains("No space left on device (os error 28)"),
+        "{e}"
+    );
     assert!(bag.failure().is_some());
     assert!(matches!(
         bag.write(ch, 1, &big),
@@ -340,4 +346,237 @@ fn full_disk_stops_the_bag_with_an_error() {
     assert!(matches!(bag.finish(), Err(RecordError::Failed { .. })));
     drop(bag);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The bag directory as a killed process leaves it: what the OS has of its files (the
+/// writer's buffer is lost with the process).
+fn killed_copy(from: &Path, tag: &str) -> PathBuf {
+    let to = tmp_dir(tag).join(from.file_name().unwrap());
+    std::fs::create_dir_all(&to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+    to
+}
+
+/// Messages a streaming reader gets from a file that may be cut short (as `mcap
+/// recover` reads it): those in complete records, up to the first broken one.
+fn streamed(path: &Path) -> u64 {
+    let bytes = std::fs::read(path).unwrap();
+    let Ok(records) = mcap::read::ChunkFlattener::new_with_options(
+        &bytes,
+        mcap::read::Options::IgnoreEndMagic.into(),
+    ) else {
+        return 0;
+    };
+    records
+        .map_while(Result::ok)
+        .filter(|r| matches!(r, mcap::records::Record::Message { .. }))
+        .count() as u64
+}
+
+fn flows_bag(dir: &Path, opts: BagOptions) -> (BagWriter, u16) {
+    let mut bag = BagWriter::create(dir, opts).unwrap();
+    let ch = bag
+        .add_topic(
+            "/a",
+            "hopper_actuator/msg/Flows",
+            &[OfferedQos::reliable_volatile(10)],
+        )
+        .unwrap();
+    (bag, ch)
+}
+
+/// What the node does at a JumpResult: everything written so far is in closed chunks in
+/// the file before flush returns, so a killed writer loses none of it; what came after
+/// the last flush may be lost. Recovery then gives every reader exactly the flushed part.
+#[test]
+fn flush_is_durable_and_recover_finishes_a_killed_bag() {
+    let dir = tmp_dir("kill").join("run");
+    let opts = BagOptions {
+        flush_interval: Duration::from_secs(3600),
+        ..Default::default()
+    };
+    let (mut bag, ch) = flows_bag(&dir, opts);
+    for k in 0..300u64 {
+        bag.write(ch, 1_000 + k, &payload(k as u8, 100)).unwrap();
+    }
+    bag.flush().unwrap();
+    // After the "answer": 200 more, unflushed (in the buffer and an open chunk).
+    for k in 300..500u64 {
+        bag.write(ch, 1_000 + k, &payload(k as u8, 100)).unwrap();
+    }
+    let killed = killed_copy(&dir, "kill_copy");
+    let file = killed.join("run_0.mcap");
+    assert_eq!(streamed(&file), 300);
+    assert!(!recover::is_finished(&file).unwrap());
+    // metadata.yaml, rewritten at the flush, says the same.
+    let meta: MetadataFile =
+        serde_yaml_ng::from_str(&std::fs::read_to_string(killed.join("metadata.yaml")).unwrap())
+            .unwrap();
+    assert_eq!(meta.rosbag2_bagfile_information.message_count, 300);
+    // A seeking reader needs the summary, which the killed file lacks.
+    assert!(mcap::Summary::read(&std::fs::read(&file).unwrap()).is_err());
+
+    let r = recover::recover(&killed).unwrap();
+    assert!(r.repaired());
+    assert_eq!(r.info.message_count, 300);
+    assert_eq!(r.files[0].messages, 300);
+    assert!(recover::is_finished(&file).unwrap());
+    let bytes = std::fs::read(&file).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let stats = summary.stats.unwrap();
+    assert_eq!(stats.message_count, 300);
+    assert!(!summary.chunk_indexes.is_empty());
+    // Every message in order, with its time, sequence and bytes; the channel's QoS and
+    // hash in metadata.yaml as the writer had them.
+    let read = read_bag(&killed).unwrap();
+    assert_eq!(read.messages.len(), 300);
+    for (k, m) in read.messages.iter().enumerate() {
+        assert_eq!(
+            (m.log_time, m.sequence, &m.data),
+            (1_000 + k as u64, k as u32 + 1, &payload(k as u8, 100))
+        );
+    }
+    let t = &read.info.topics_with_message_count[0];
+    assert_eq!(
+        (t.topic_metadata.name.as_str(), t.message_count),
+        ("/a", 300)
+    );
+    assert_eq!(
+        t.topic_metadata.offered_qos_profiles,
+        vec![OfferedQos::reliable_volatile(10).to_yaml()]
+    );
+    assert!(t
+        .topic_metadata
+        .type_description_hash
+        .starts_with("RIHS01_"));
+    assert_eq!(read.info.starting_time.nanoseconds_since_epoch, 1_000);
+    assert_eq!(read.info.duration.nanoseconds, 299);
+    assert_eq!(read.records["rosbag2"]["ROS_DISTRO"], read.info.ros_distro);
+    // Again: nothing to do, the same bag.
+    let again = recover::recover(&killed).unwrap();
+    assert!(!again.repaired());
+    assert_eq!(again.info, r.info);
+    assert_eq!(std::fs::read(&file).unwrap(), bytes);
+    bag.finish().unwrap();
+    assert_eq!(read_bag(&dir).unwrap().messages.len(), 500);
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
+    std::fs::remove_dir_all(killed.parent().unwrap()).unwrap();
+}
+
+/// Killed before any message, or with the file cut inside its first records: a valid,
+/// empty bag (with the topics it knew).
+#[test]
+fn recover_an_empty_or_cut_file() {
+    let dir = tmp_dir("kill_empty").join("e");
+    let (bag, _) = flows_bag(&dir, BagOptions::default());
+    let killed = killed_copy(&dir, "kill_empty_copy");
+    drop(bag);
+    let r = recover::recover(&killed).unwrap();
+    assert_eq!(r.info.message_count, 0);
+    let read = read_bag(&killed).unwrap();
+    assert!(read.messages.is_empty());
+    // A file cut 10 bytes in: no records at all.
+    let f = killed.join("e_0.mcap");
+    let bytes = std::fs::read(&f).unwrap();
+    std::fs::write(&f, &bytes[..10]).unwrap();
+    let r = recover::recover(&killed).unwrap();
+    assert_eq!((r.info.message_count, r.files[0].was_finished), (0, false));
+    assert!(read_bag(&killed).unwrap().messages.is_empty());
+    assert!(recover::recover(&killed.join("nope")).is_err());
+    std::fs::remove_dir_all(dir.parent().unwrap()).unwrap();
+    std::fs::remove_dir_all(killed.parent().unwrap()).unwrap();
+}
+
+/// rosbag2's splitting: a new `<name>_<n>.mcap` once the file reaches max_bag_size, or a
+/// message is more than max_bag_duration after the file's first; all in one
+/// metadata.yaml, every file finished on its own.
+#[test]
+fn split_by_size_and_duration() {
+    // Duration: 10 ns, a message every 4 ns: 3 per file (12 - 0 > 10 opens the next).
+    let dir = tmp_dir("split_t").join("d");
+    let (mut bag, ch) = flows_bag(
+        &dir,
+        BagOptions {
+            max_bag_duration: Duration::from_nanos(10),
+            ..Default::default()
+        },
+    );
+    for k in 0..30u64 {
+        bag.write(ch, k * 4, &payload(k as u8, 16)).unwrap();
+    }
+    let info = bag.finish().unwrap();
+    let names: Vec<String> = (0..10).map(|n| format!("d_{n}.mcap")).collect();
+    assert_eq!(info.relative_file_paths, names);
+    assert!(info.files.iter().all(|f| f.message_count == 3));
+    assert_eq!(info.files[1].starting_time.nanoseconds_since_epoch, 12);
+    assert_eq!(info.files[1].duration.nanoseconds, 8);
+    for n in &names {
+        let bytes = std::fs::read(dir.join(n)).unwrap();
+        let s = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(s.stats.unwrap().message_count, 3);
+        // Each file has the channel and schema of its own.
+        assert_eq!(s.channels.len(), 1);
+    }
+    let read = read_bag(&dir).unwrap();
+    assert_eq!(read.info, info);
+    let seq: Vec<u32> = read.messages.iter().map(|m| m.sequence).collect();
+    assert_eq!(seq, (1..=30).collect::<Vec<_>>());
+
+    // Size: 64 kB files, flushed every 10 messages of 1 kB (the size counts what the
+    // file was handed, buffered or not).
+    let dir2 = tmp_dir("split_s").join("s");
+    let (mut bag, ch) = flows_bag(
+        &dir2,
+        BagOptions {
+            max_bag_size: 64 * 1024,
+            ..Default::default()
+        },
+    );
+    for k in 0..500u64 {
+        bag.write(ch, k, &payload(k as u8, 1000)).unwrap();
+        if k % 10 == 9 {
+            bag.flush().unwrap();
+        }
+    }
+    let info = bag.finish().unwrap();
+    let files = info.files.len();
+    assert!((7..=9).contains(&files), "{files} files");
+    for f in &info.files[..files - 1] {
+        let size = std::fs::metadata(dir2.join(&f.path)).unwrap().len();
+        // At most one message (and the summary) past the limit.
+        assert!((64 * 1024..80 * 1024).contains(&size), "{}: {size}", f.path);
+    }
+    assert_eq!(info.files.iter().map(|f| f.message_count).sum::<u64>(), 500);
+    assert_eq!(read_bag(&dir2).unwrap().messages.len(), 500);
+
+    // Killed in its second file: the first is kept as it is, the second recovered.
+    let dir3 = tmp_dir("split_k").join("k");
+    let (mut bag, ch) = flows_bag(
+        &dir3,
+        BagOptions {
+            max_bag_duration: Duration::from_nanos(10),
+            ..Default::default()
+        },
+    );
+    for k in 0..5u64 {
+        bag.write(ch, k * 4, &payload(k as u8, 16)).unwrap();
+    }
+    bag.flush().unwrap();
+    let killed = killed_copy(&dir3, "split_k_copy");
+    let r = recover::recover(&killed).unwrap();
+    assert_eq!(
+        r.files
+            .iter()
+            .map(|f| (f.name.as_str(), f.was_finished, f.messages))
+            .collect::<Vec<_>>(),
+        [("k_0.mcap", true, 3), ("k_1.mcap", false, 2)]
+    );
+    assert_eq!(read_bag(&killed).unwrap().messages.len(), 5);
+    drop(bag);
+    for d in [&dir, &dir2, &dir3, &killed] {
+        std::fs::remove_dir_all(d.parent().unwrap()).unwrap();
+    }
 }
