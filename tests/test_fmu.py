@@ -1,11 +1,13 @@
 """The actuator as an FMI 3.0 co-simulation FMU (target/fmu/, built by
 launch_scripts/build_fmu.sh), checked by a client nobody here wrote: FMPy validates both
 variants against the FMI 3.0 schema it ships, simulates variant 1's jump at two
-communication steps against `hopper_sim jump`, couples variant 2 to a mass in a Python
-loop, rolls back with getFMUState/setFMUState, replays a serialized state, and sees bad
+communication steps against `hopper_sim jump`, couples variant 2 to a mass with the
+README's example (and sees x follow the stroke, a stroke below the leg's landing extension
+taken, positions just outside the stroke meet the end stop), rolls back with getFMUState/setFMUState, replays a serialized state, and sees bad
 input refused with fmi3Error and a logged reason."""
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -17,7 +19,7 @@ fmpy = require("fmpy")
 
 from fmpy import extract, read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback  # noqa: E402
-from fmpy.fmi3 import fmi3Error  # noqa: E402
+from fmpy.fmi3 import fmi3Error, fmi3Warning  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
@@ -198,44 +200,72 @@ def test_each_fidelity_switch_through_the_fmu_gives_hopper_sims_jump(switch):
     assert abs(end["takeoff_velocity"] - alone) > 1e-4
 
 
-def couple(step, params=None, t_end=0.2):
-    """Variant 2 with the mechanics in Python: a 200 kg mass with viscous friction B,
-    explicit coupling (the force of the step's start drives the mass over the step,
-    semi-implicit Euler). Returns the takeoff velocity: the velocity where the push
-    F - F_seal - B*v falls to zero (once it has been > 0: the compressible model starts
-    at tank pressure), interpolated linearly between two steps."""
-    f = Opened(FORCE).start(**(params or {}))
-    try:
-        t, x, v = 0.0, 0.0, 0.0
-        prev = None
-        while t < t_end:
-            f.fmu.setFloat64([f.vr["u"], f.vr["x"], f.vr["v"]], [1.0, x, v])
-            force, seal = f.get("force", "seal_friction")
-            push = force - seal - B * v
-            if prev is not None and push <= 0.0:
-                v0, p0 = prev
-                return v0 + (v - v0) * p0 / (p0 - push)
-            if push > 0.0:
-                prev = (v, push)
-            f.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-            v += push / MASS * step
-            x = min(x + v * step, 0.1)
-            t += step
-        raise AssertionError("no separation")
-    finally:
-        f.close()
+def readme_coupling():
+    """The README's coupling example, `push_a_mass`, as it is typed there (its `print` line,
+    which runs from the repository's root, left out); the FMUs it unzips are removed."""
+    text = (REPO / "README.md").read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "def push_a_mass(" in b]
+    assert len(blocks) == 1, "README.md: one python block defines push_a_mass"
+    code = "\n".join(line for line in blocks[0].splitlines() if not line.startswith("print("))
+    ns = {}
+    exec(compile(code, "README.md:push_a_mass", "exec"), ns)
+    unzip = ns["extract"]
+
+    def extract_and_remember(path):
+        d = unzip(path)
+        UNZIPPED.append(d)
+        return d
+
+    ns["extract"] = extract_and_remember
+    return ns["push_a_mass"]
+
+
+UNZIPPED = []
+
+
+@pytest.fixture(scope="module")
+def push_a_mass():
+    f = readme_coupling()
+    yield lambda h, params=None: f(h, params=params or {}, fmu_path=fmu_path(FORCE))
+    for d in UNZIPPED:
+        shutil.rmtree(d, ignore_errors=True)
 
 
 STEPS = (1e-3, 3e-4, 1e-4)
 
 
-def test_force_element_coupled_to_a_mass_converges_to_the_jump():
-    ref = sim_jump()["takeoff_velocity"]
-    errors = {h: abs(couple(h) - ref) / ref for h in STEPS}
-    print("coupling errors:", errors)
-    assert errors[1e-4] < 0.005
-    # First order in the step (explicit coupling): the error falls as the step shrinks.
-    assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+def first_order(errors):
+    """The errors fall in proportion to the step: each ratio within 0.6..1.6 of the
+    steps' ratio (second order would be ~10 and no convergence ~1 for 3.3x and 3x)."""
+    for a, b in zip(STEPS, STEPS[1:]):
+        assert 0.6 * a / b < errors[a] / errors[b] < 1.6 * a / b, errors
+
+
+def test_force_element_coupled_to_a_mass_as_the_readme_does_converges_to_the_jump(push_a_mass):
+    # The README's example: the 200 kg mass with B = 1000 N s/m in Python, explicit
+    # coupling (the force at the step's start drives the mass over the step, x and v held
+    # in the FMU), against `hopper_sim jump`. Measured: takeoff energy 1.44 %, 0.43 %,
+    # 0.17 % off at 1, 0.3, 0.1 ms (velocity 0.72 %, 0.22 %, 0.087 %), over, as the force
+    # lags the velocity by the step.
+    ref = sim_jump()
+    got = {h: push_a_mass(h) for h in STEPS}
+    energy = {h: (got[h][1] - ref["kinetic_energy"]) / ref["kinetic_energy"] for h in STEPS}
+    velocity = {h: (got[h][0] - ref["takeoff_velocity"]) / ref["takeoff_velocity"] for h in STEPS}
+    print("coupling errors: energy", energy, "velocity", velocity)
+    assert all(e > 0 for e in energy.values())
+    assert energy[1e-4] < 0.003 and velocity[1e-4] < 0.0015
+    first_order(energy)
+    first_order(velocity)
+
+
+def couple(step, params=None):
+    """Variant 2 coupled to the 200 kg mass as the README does it: the takeoff velocity."""
+    f = readme_coupling()
+    try:
+        return f(step, params=params or {}, fmu_path=fmu_path(FORCE))[0]
+    finally:
+        while UNZIPPED:
+            shutil.rmtree(UNZIPPED.pop(), ignore_errors=True)
 
 
 @pytest.mark.parametrize("params", [COMPRESSIBLE, ALL_SWITCHES, SEAL_AND_HEAT],
@@ -432,5 +462,89 @@ def test_force_element_state_round_trips_through_bytes():
         assert f.get("force", "gas_volume") == a
         f.fmu.freeFMUState(s)
         f.fmu.freeFMUState(s2)
+    finally:
+        f.close()
+
+
+def warnings_in(f):
+    return [m for m in f.log if m[0] == fmi3Warning]
+
+
+def test_force_elements_x_ranges_over_the_stroke_it_runs_with():
+    # FMI 3.0 fixes min/max when the FMU is built, and x's range is [0, cylinder.stroke], a
+    # parameter: the XML leaves x unbounded and the FMU checks it against the stroke set.
+    md = read_model_description(fmu_path(FORCE))
+    x = {v.name: v for v in md.modelVariables}["x"]
+    assert (x.min, x.max) == (None, None)
+    f = Opened(FORCE).start(**{"cylinder.stroke": 0.2})
+    try:
+        f.fmu.setFloat64([f.vr["x"], f.vr["v"]], [0.15, 0.3])
+        f.fmu.doStep(0.0, 1e-3)
+        assert f.get("x") == [0.15] and f.get("force")[0] > 1e3
+        msg = refused(f, lambda: f.set("x", 0.25))
+        assert "x = 0.25 m" in msg and "[0, 0.2] m" in msg, msg
+        assert f.get("x") == [0.15]  # unchanged
+        f.fmu.doStep(1e-3, 1e-3)  # and the run goes on
+        assert not warnings_in(f)
+    finally:
+        f.close()
+
+
+def test_force_element_takes_a_stroke_below_the_legs_landing_extension(push_a_mass):
+    # leg.landing_extension (0.08 m) bounds the stroke of the hopping leg, which this FMU
+    # does not have (no leg.* parameter): a 50 mm stroke is accepted. The mass meets the
+    # end stop at 50 mm before the separation (52.7 mm), as in `hopper_sim jump` (which
+    # has the leg, so needs a landing extension within the stroke).
+    md = read_model_description(fmu_path(FORCE))
+    assert not [v.name for v in md.modelVariables if v.name.startswith("leg.")]
+    ref = sim_jump("-p", "cylinder.stroke:=0.05", "-p", "leg.landing_extension:=0.04")
+    assert ref["end_reason"] == "stroke_end"
+    got = {h: push_a_mass(h, {"cylinder.stroke": 0.05})[0] for h in STEPS}
+    errors = {h: abs(got[h] - ref["takeoff_velocity"]) / ref["takeoff_velocity"] for h in STEPS}
+    # Measured 0.79 %, 0.18 %, 0.059 % at 1, 0.3, 0.1 ms.
+    print("stroke-end coupling errors:", errors)
+    assert errors[1e-4] < 0.002
+    assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+
+
+@pytest.mark.parametrize("x, stop", [(0.1 + 1e-9, 0.1), (-1e-12, 0.0), (0.1 + 1e-3, 0.1)],
+                         ids=["1e-9_past_the_stroke", "1e-12_below_0", "1mm_past_the_stroke"])
+def test_positions_just_outside_the_stroke_meet_the_end_stop(x, stop):
+    # Within min(1 mm, 10 % of the stroke) outside [0, stroke] the piston is at its end
+    # stop: the hydraulics run there (on the compressible model, whose chamber volumes
+    # follow x), the FMU says so once through the logger, and the run goes on.
+    names = ["force", "p_a", "p_b", "gas_volume", "energy.oil_compression"]
+
+    def run(xs):
+        f = Opened(FORCE).start(**COMPRESSIBLE)
+        try:
+            out = []
+            for k, xk in enumerate(xs):
+                f.fmu.setFloat64([f.vr["u"], f.vr["x"], f.vr["v"]], [1.0, xk, 0.2])
+                f.fmu.doStep(k * 1e-3, 1e-3)
+                out.append(f.get(*names))
+            return out, warnings_in(f), f.get("x")[0]
+        finally:
+            f.close()
+
+    clamped, said, last = run([x, x, stop, x])
+    exact, none, _ = run([stop] * 4)
+    assert clamped == exact and not none
+    assert last == x  # the input reads back as set
+    assert len(said) == 1, said
+    status, category, msg = said[0]
+    assert category == "logStatusWarning" and f"x = {x!r} m" in msg and "0.001 m" in msg, msg
+
+
+def test_positions_beyond_the_end_stops_tolerance_are_refused():
+    f = Opened(FORCE).start()
+    try:
+        f.set("x", 0.05)
+        for bad in (0.1 + 2e-3, -1.5e-3):
+            msg = refused(f, lambda: f.set("x", bad))
+            assert f"x = {bad!r} m" in msg and "tolerance of 0.001 m" in msg, msg
+        assert f.get("x") == [0.05]
+        f.fmu.doStep(0.0, 1e-3)  # the run goes on
+        assert f.get("force")[0] > 1e3
     finally:
         f.close()

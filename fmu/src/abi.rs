@@ -17,6 +17,7 @@ use crate::variables::Variant;
 
 pub type Status = c_int;
 pub const OK: Status = 0;
+pub const WARNING: Status = 1;
 pub const ERROR: Status = 3;
 
 type Env = *mut c_void;
@@ -30,6 +31,9 @@ pub struct Component {
     env: Env,
     log: LogMessage,
     logging_on: bool,
+    /// Kinds of notice said already ([`crate::instance::Notice::key`]): each once per
+    /// instance, also across rollbacks with setFMUState (cleared by reset).
+    said: Vec<&'static str>,
 }
 
 impl Component {
@@ -47,6 +51,17 @@ impl Component {
     fn info(&self, message: &str) {
         if self.logging_on {
             self.log(OK, "logEvents", message);
+        }
+    }
+
+    /// The instance's warnings, each kind once (as refusals, whether or not debug logging
+    /// is on: the importer needs them to trust the run).
+    fn say_notices(&mut self) {
+        for n in self.inst.take_notices() {
+            if !self.said.contains(&n.key) {
+                self.said.push(n.key);
+                self.log(WARNING, "logStatusWarning", &n.message);
+            }
         }
     }
 }
@@ -68,7 +83,9 @@ unsafe fn with(
         return ERROR;
     }
     let c = &mut *(instance as *mut Component);
-    match catch_unwind(AssertUnwindSafe(|| f(c))) {
+    let r = catch_unwind(AssertUnwindSafe(|| f(c)));
+    c.say_notices();
+    match r {
         Ok(Ok(())) => OK,
         Ok(Err(e)) => {
             c.log(ERROR, "logStatusError", &format!("{call}: {e}"));
@@ -177,6 +194,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
         env: instance_environment,
         log: log_message,
         logging_on,
+        said: Vec::new(),
     };
     c.info(&format!(
         "instantiated {} ({})",
@@ -279,6 +297,12 @@ pub unsafe extern "C" fn fmi3Terminate(instance: *mut c_void) -> Status {
                 1e6 * c.inst.step_seconds / c.inst.step_calls as f64
             ));
         }
+        if c.inst.end_stop_steps > 0 {
+            c.info(&format!(
+                "x met the end stops (clamped) in {} doSteps, at most {:e} m outside the stroke",
+                c.inst.end_stop_steps, c.inst.end_stop_max_overshoot
+            ));
+        }
         Ok(())
     })
 }
@@ -287,6 +311,7 @@ pub unsafe extern "C" fn fmi3Terminate(instance: *mut c_void) -> Status {
 pub unsafe extern "C" fn fmi3Reset(instance: *mut c_void) -> Status {
     with(instance, "fmi3Reset", |c| {
         c.inst.reset();
+        c.said.clear();
         Ok(())
     })
 }

@@ -137,6 +137,12 @@ pub fn model_description(variant: Variant) -> String {
         w,
         r#"    <Category name="logStatusError" description="Refused calls and values, failed steps, with the reason"/>"#
     );
+    if variant == Variant::Force {
+        let _ = writeln!(
+            w,
+            r#"    <Category name="logStatusWarning" description="The input x clamped to an end stop (said once), with the tolerance"/>"#
+        );
+    }
     let _ = writeln!(
         w,
         r#"    <Category name="logEvents" description="Instantiation and the doStep timing at terminate (with debug logging on)"/>"#

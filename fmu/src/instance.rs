@@ -79,6 +79,33 @@ pub struct Instance {
     /// Wall-clock time spent in doStep (s) and doStep calls, for the speed report.
     pub step_seconds: f64,
     pub step_calls: u64,
+    /// Messages for the importer's logger (warnings), taken by [`Instance::take_notices`].
+    notices: Vec<Notice>,
+    /// The end stops' clamp has been said (once per instance).
+    end_stop_said: bool,
+    /// doSteps whose x met an end stop (clamped), and the largest distance clamped (m).
+    pub end_stop_steps: u64,
+    pub end_stop_max_overshoot: f64,
+}
+
+/// A warning for the importer's logger; `key` names its kind, which the ABI says once per
+/// instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Notice {
+    pub key: &'static str,
+    pub message: String,
+}
+
+/// How far outside [0, cylinder.stroke] the input x may lie and still meet the end stop
+/// (m): min(1 mm, 10 % of the stroke). A master's position passes the stroke by its
+/// integrator's rounding (1e-9 m) or by the penetration F/k of a compliant end stop: the
+/// stall force p_s*A_a = 10.3 kN on a 1e7 N/m stop, 1 mm. Clamping 1 mm moves chamber A's
+/// volume by A_a*1 mm = 4.9e-7 m^3, what the zero-order hold of x misses anyway at 1 m/s
+/// and 1 ms steps, so the clamp adds nothing beyond the coupling's own error. 10 % of the
+/// stroke caps it on short cylinders (0.1 mm on a 1 mm stroke). Further out the mechanical
+/// side has no end stop (or has run away): an error, for its modeller to fix.
+pub fn end_stop_tolerance(stroke: f64) -> f64 {
+    (1e-3f64).min(0.1 * stroke)
 }
 
 fn sim_err(e: SimError) -> String {
@@ -124,7 +151,59 @@ impl Instance {
             steps: Vec::new(),
             step_seconds: 0.0,
             step_calls: 0,
+            notices: Vec::new(),
+            end_stop_said: false,
+            end_stop_steps: 0,
+            end_stop_max_overshoot: 0.0,
         }
+    }
+
+    /// The warnings since the last call, for the importer's logger.
+    pub fn take_notices(&mut self) -> Vec<Notice> {
+        std::mem::take(&mut self.notices)
+    }
+
+    /// The piston position the hydraulics see for the input `x`: x itself inside
+    /// [0, cylinder.stroke]; the end stop it meets within [`end_stop_tolerance`] outside
+    /// (the cylinder's ends stop the piston; the chamber volumes are those at the stop,
+    /// the velocity stays the mechanical side's); refused further out, naming the value.
+    pub fn end_stop(&self, x: f64) -> Result<f64, String> {
+        let stroke = self.settings.actuator.cylinder.stroke;
+        let tol = end_stop_tolerance(stroke);
+        let at = x.clamp(0.0, stroke);
+        // (As stroke + tol, not x - stroke > tol: x = 0.101 on a 0.1 m stroke is 1 mm out.)
+        if !(x >= -tol && x <= stroke + tol) {
+            let x = num(x);
+            return Err(format!(
+                "input x = {x} m is outside the stroke [0, {stroke}] m by more than the end \
+                 stops' tolerance of {tol} m (min(1 mm, 10 % of cylinder.stroke)): the \
+                 mechanical side's piston must stop at the cylinder's ends"
+            ));
+        }
+        Ok(at)
+    }
+
+    /// [`Instance::end_stop`] for the held input, with the notice (once) when it clamps.
+    fn engine_position(&mut self) -> Result<f64, String> {
+        let x = self.inputs.x;
+        let at = self.end_stop(x)?;
+        if at != x && !self.end_stop_said {
+            self.end_stop_said = true;
+            let stroke = self.settings.actuator.cylinder.stroke;
+            self.notices.push(Notice {
+                key: END_STOP,
+                message: format!(
+                    "input x = {} m is {:.3e} m outside the stroke [0, {stroke}] m: the piston \
+                     meets its end stop, the hydraulics run at x = {at} m (v as given). \
+                     Positions up to {} m (min(1 mm, 10 % of cylinder.stroke)) outside the \
+                     stroke are clamped so, further ones are refused; said once",
+                    num(x),
+                    (x - at).abs(),
+                    end_stop_tolerance(stroke)
+                ),
+            });
+        }
+        Ok(at)
     }
 
     pub fn settings(&self) -> &Settings {
@@ -202,8 +281,15 @@ impl Instance {
         if self.engine.is_some() {
             return Ok(());
         }
+        // The actuator's own cross-field checks: the FMUs have no leg (no `leg.*`
+        // parameter), so the leg's checks against the cylinder do not apply.
+        self.settings.validate_actuator()?;
+        let x = if self.variant == Variant::Force {
+            self.engine_position()?
+        } else {
+            self.inputs.x
+        };
         let s = &self.settings;
-        s.validate()?;
         let p = &s.actuator;
         let o = SimOptions::default();
         let u = self.inputs.u;
@@ -228,19 +314,17 @@ impl Instance {
                 Engine::Paper(Box::new(sim))
             }
             Variant::Force if p.needs_compressible_model() => {
-                p.check_physical()?;
                 p.fidelity.check()?;
                 let model = CompressibleForce::new(p);
                 let (mut y, ctx) = model.initial(u);
-                CompressibleForce::set_kinematics(&mut y, self.inputs.x, self.inputs.v);
+                CompressibleForce::set_kinematics(&mut y, x, self.inputs.v);
                 let stepper = model.stepper(o.stiff_rtol, o.max_step);
                 Engine::ForceCompressible(Box::new(Simulation::new(model, y, ctx, stepper, None)))
             }
             Variant::Force => {
-                p.check_physical()?;
                 let model = ForceElement::new(p);
                 let (y, mut ctx) = model.initial(u);
-                model.set_kinematics(&y, &mut ctx, self.inputs.x, self.inputs.v);
+                model.set_kinematics(&y, &mut ctx, x, self.inputs.v);
                 let stepper = Dopri5::new(
                     hopper_actuator::integrator::Tolerances {
                         rtol: o.rtol,
@@ -361,17 +445,23 @@ impl Instance {
                 self.settings.set_one(p.name, &value)
             }
             Role::Input(which) => {
-                if !(x.is_finite() && x >= var.min && x <= var.max) {
+                if !x.is_finite() {
+                    return Err(format!(
+                        "input {} = {x} {} must be a finite number",
+                        var.name, var.unit
+                    ));
+                }
+                if !(x >= var.min && x <= var.max) {
                     return Err(format!(
                         "input {} = {x} {} is out of range [{}, {}]",
                         var.name, var.unit, var.min, var.max
                     ));
                 }
-                if which == Input::Position && x > self.settings.actuator.cylinder.stroke {
-                    return Err(format!(
-                        "input x = {x} m is beyond cylinder.stroke = {} m",
-                        self.settings.actuator.cylinder.stroke
-                    ));
+                // The stroke is fixed from initialization's end on: x is checked against it
+                // now; before, the stroke may still change, and x is checked when
+                // initialization ends.
+                if which == Input::Position && self.mode == Mode::Step {
+                    self.end_stop(x)?;
                 }
                 match which {
                     Input::Opening => self.inputs.u = x,
@@ -409,6 +499,15 @@ impl Instance {
         };
         match self.advance(t + h) {
             Ok(()) => {
+                let x = self.inputs.x;
+                match self.end_stop(x) {
+                    Ok(at) if self.variant == Variant::Force && at != x => {
+                        self.end_stop_steps += 1;
+                        let d = (x - at).abs();
+                        self.end_stop_max_overshoot = self.end_stop_max_overshoot.max(d);
+                    }
+                    _ => {}
+                }
                 self.steps.push(call);
                 Ok(self.takeoff.is_some())
             }
@@ -424,7 +523,12 @@ impl Instance {
     /// doStep holds them.
     fn apply_inputs(&mut self) -> Result<(), String> {
         self.build()?;
-        let Inputs { u, x, v } = self.inputs;
+        let Inputs { u, v, .. } = self.inputs;
+        let x = if self.variant == Variant::Force {
+            self.engine_position()?
+        } else {
+            self.inputs.x
+        };
         match self.engine.as_mut().expect("built") {
             Engine::Paper(sim) => sim.set_valve(Some(u)),
             Engine::Compressible(sim) => sim.set_valve(Some(u)),
@@ -682,6 +786,19 @@ impl Instance {
 
 const MAGIC: &[u8; 8] = b"HAFMU\x01\x00\x00";
 
+/// A number in a message as a person (and Python's repr) reads it: -1e-12, not
+/// -0.000000000001; 0.100000001 as it is.
+fn num(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && (x.abs() < 1e-4 || x.abs() >= 1e16) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// [`Notice::key`] of the end stops' clamp.
+pub const END_STOP: &str = "end stop";
+
 /// Absolute tolerances of the force element's states from the problem's scales.
 fn force_atol(m: &ForceElement, rtol: f64) -> force::State {
     let sys = &m.sys;
@@ -770,6 +887,95 @@ mod tests {
         for (f, c) in fine.iter().zip(coarse) {
             assert!((f - c).abs() <= 1e-6 * f.abs(), "{fine:?} vs {coarse:?}");
         }
+    }
+
+    fn vr(a: &Instance, name: &str) -> u32 {
+        a.vars.iter().find(|v| v.name == name).unwrap().vr
+    }
+
+    /// Variant 2 started with `params`, at rest.
+    fn force(params: &[(&str, f64)], compressible: bool) -> Instance {
+        let mut a = Instance::new(Variant::Force);
+        let c = vr(&a, "fidelity.compressibility.enabled");
+        a.set_bool(&[c], &[compressible]).unwrap();
+        for (name, value) in params {
+            a.set_f64(&[vr(&a, name)], &[*value]).unwrap();
+        }
+        a.enter_initialization_mode(0.0).unwrap();
+        a.exit_initialization_mode().unwrap();
+        a
+    }
+
+    /// The range of x is the stroke the FMU runs with, and the leg's settings (which the
+    /// FMU has no parameter for) do not bound the stroke.
+    #[test]
+    fn x_ranges_over_the_stroke_set() {
+        let mut a = force(&[("cylinder.stroke", 0.2)], false);
+        let x = vr(&a, "x");
+        a.set_f64(&[x], &[0.15]).unwrap();
+        a.do_step(0.0, 1e-3).unwrap();
+        let e = a.set_f64(&[x], &[0.25]).unwrap_err();
+        assert!(e.contains("x = 0.25 m") && e.contains("[0, 0.2] m"), "{e}");
+        assert_eq!(a.inputs.x, 0.15);
+        // Below leg.landing_extension (0.08 m): a force element has no leg.
+        assert!(Settings::default().leg.landing_extension > 0.05);
+        let mut b = force(&[("cylinder.stroke", 0.05)], false);
+        b.set_f64(&[x], &[0.04]).unwrap();
+        b.do_step(0.0, 1e-3).unwrap();
+        // An x beyond the stroke set in initialization is refused when it ends.
+        let mut c = Instance::new(Variant::Force);
+        c.enter_initialization_mode(0.0).unwrap();
+        c.set_f64(&[x], &[0.15]).unwrap();
+        let e = c.exit_initialization_mode().unwrap_err();
+        assert!(e.contains("x = 0.15 m") && e.contains("[0, 0.1] m"), "{e}");
+    }
+
+    /// x just outside the stroke meets the end stop: the hydraulics run at the stop (the
+    /// compressible model's chamber volumes are x's), said once; further out, refused.
+    #[test]
+    fn x_just_outside_the_stroke_meets_the_end_stop() {
+        assert_eq!(end_stop_tolerance(0.1), 1e-3);
+        assert_eq!(end_stop_tolerance(0.01), 1e-3);
+        assert_eq!(end_stop_tolerance(0.005), 5e-4);
+        let names = [
+            "force",
+            "p_a",
+            "p_b",
+            "gas_volume",
+            "energy.oil_compression",
+        ];
+        let run = |x_over: f64, x_at: f64| {
+            let mut a = force(&[("fidelity.compressibility.air_fraction", 0.01)], true);
+            let (x, v) = (vr(&a, "x"), vr(&a, "v"));
+            let mut notices = Vec::new();
+            let mut outs = Vec::new();
+            for (k, xi) in [x_at, x_over, x_over, x_at, x_over].into_iter().enumerate() {
+                a.set_f64(&[x, v], &[xi, 0.2]).unwrap();
+                a.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+                outs.push(names.map(|n| output(&mut a, n)));
+                notices.extend(a.take_notices());
+            }
+            (outs, notices, a.end_stop_steps, a.end_stop_max_overshoot)
+        };
+        for (over, at) in [(0.1 + 1e-9, 0.1), (-1e-12, 0.0), (0.1 + 1e-3, 0.1)] {
+            let (clamped, notices, steps, max) = run(over, at);
+            let (exact, none, _, _) = run(at, at);
+            assert_eq!(clamped, exact, "x = {over}");
+            assert!(none.is_empty());
+            assert_eq!(notices.len(), 1, "{notices:?}");
+            assert!(notices[0].message.contains(&format!("x = {} m", num(over))));
+            assert_eq!((steps, max), (3, (over - at).abs()));
+        }
+        // Beyond the tolerance: refused, naming the value, and the run goes on.
+        let mut a = force(&[], false);
+        let x = vr(&a, "x");
+        a.set_f64(&[x], &[0.05]).unwrap();
+        for bad in [0.1 + 1.001e-3, -2e-3, f64::NAN] {
+            let e = a.set_f64(&[x], &[bad]).unwrap_err();
+            assert!(e.contains(&format!("x = {} m", num(bad))), "{e}");
+        }
+        assert_eq!(a.inputs.x, 0.05);
+        a.do_step(0.0, 1e-3).unwrap();
     }
 
     #[test]

@@ -272,15 +272,19 @@ pub fn variables(variant: Variant) -> Vec<Var> {
         Input::Opening,
     ));
     if variant == Variant::Force {
-        let stroke = Settings::default().actuator.cylinder.stroke;
+        // No min/max in the XML: FMI 3.0 fixes them when the FMU is built, but x's range is
+        // [0, cylinder.stroke], a parameter, and a master overshoots it a little. The FMU
+        // checks x against the stroke it runs with (`Instance::end_stop`).
         v.push(input(
             2,
             "x",
             "m",
-            "Piston position from the mechanical side, 0 .. cylinder.stroke (held over a step)",
+            "Piston position from the mechanical side, 0 .. cylinder.stroke (held over a step); \
+             up to min(1 mm, 10 % of the stroke) outside it meets the end stop (clamped, said once \
+             through the logger), further is refused",
             0.0,
-            0.0,
-            stroke,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
             Input::Position,
         ));
         v.push(input(
