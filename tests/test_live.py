@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 
+import pytest
 from conftest import require
 
 require("rclpy")
@@ -343,3 +344,124 @@ def test_joint_states_between_jumps(start_node):
     stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
     assert abs(now - stamp) < 5.0, (now, stamp)
 
+
+
+COMPRESSIBLE = ("-p", "fidelity.compressibility.enabled:=true")
+
+
+def pulse_law(seconds=0.051):
+    """Fully open for the first `seconds` of the run's time it answers, then closed."""
+    t0 = []
+
+    def law(s):
+        if not t0:
+            t0.append(s.time)
+        return 1.0 if s.time - t0[0] < seconds - 1e-9 else 0.0
+
+    return law
+
+
+def bounces_settle(h, quiet_s):
+    """Waits until the run's simulated time is `quiet_s` s past its last hop (simulated
+    time: a loaded machine slows a free-running node down, not its physics); the hops."""
+
+    def quiet():
+        hops, x = live_hops(h), h.piston.snapshot()
+        return hops and x and x[-1].time > hops[-1].separation_time + quiet_s
+
+    h.wait(quiet, 180, "the bounces to end")
+    return live_hops(h)
+
+
+def live_hops(h):
+    return [r for r in h.results.snapshot() if r.success and r.hop >= 1 and r.hops == 0]
+
+
+@pytest.mark.parametrize("model", ["paper", "compressible"])
+def test_a_51_ms_pulse_comes_to_rest_free_running(start_node, model):
+    # The issue a user hit: one full-open command, then the watchdog closes the valve; the
+    # charged gas bounces the leg on its closed valve. With the rest rule the bounces end
+    # (leg.rest_velocity 0.05 m/s): src/live.rs measures 75 hops on the paper model and
+    # 11 with compressible oil, at 1 kHz. Free-running, the pulse is as long as the
+    # commands keep coming, so the count differs a little from run to run.
+    h = start_node(*EXTERNAL, *VERTICAL, *(COMPRESSIBLE if model == "compressible" else ()))
+    log = rosout(h)
+    loop = Loop(h, pulse_law())
+    # Answer states for 51 ms of the run's time, then fall silent (the watchdog closes
+    # the valve 50 ms later).
+    h.wait(lambda: any(s.time - loop.snapshot()[0].time >= 0.051 for s in loop.snapshot()), 10, "the pulse")
+    h.node.destroy_subscription(loop.sub)
+    hops = bounces_settle(h, 2.0)
+    assert len(hops) >= 1
+    speeds = [r.takeoff_velocity for r in hops]
+    assert min(speeds) >= 0.05, speeds
+    # At rest: in stance, not moving, stream still going.
+    h.piston.clear()
+    h.wait(lambda: len(h.piston) >= 50, 10, "states at rest")
+    x = h.piston.snapshot()
+    # (Compressible oil: the closed leg's last ripple on its oil spring, which decays
+    # over seconds: 7e-5 m/s seen 2 s after the last hop.)
+    still = 1e-9 if model == "paper" else 1e-3
+    assert all(s.in_contact and abs(s.velocity) < still for s in x), x[-1]
+    assert max(s.position for s in x) - min(s.position for s in x) < still
+    # Hop lines on /rosout: at most 5 a second, the rest counted; each hop a JumpResult.
+    msgs = [m.msg for m in log.snapshot() if m.msg.startswith("live run")]
+    lines = [m for m in msgs if ", hop " in m]
+    held = sum(int(m.split(": ")[1].split()[0]) for m in msgs if "more hop lines not logged" in m)
+    held += sum(int(m.rsplit("(", 1)[1].split()[0]) for m in lines if "similar lines not logged" in m)
+    # Every hop has its line or is counted (the results this subscriber got, with its
+    # depth of 1, can be fewer: a burst of hops outruns it).
+    total = len(lines) + held
+    assert len(hops) <= total < 500, (len(lines), held, len(hops))
+    if total > 10:
+        assert held > 0, msgs
+
+
+@pytest.mark.parametrize("model", ["paper", "compressible"])
+def test_a_51_ms_pulse_comes_to_rest_in_lockstep(start_node, model):
+    # Lock-step, the same pulse is exactly 51 periods: the count is the unit test's.
+    h = start_node(*EXTERNAL, *VERTICAL, *LOCKSTEP, *(COMPRESSIBLE if model == "compressible" else ()))
+    loop = Loop(h, pulse_law())
+    # Paper: the last hop at 4.35 s of the run's time, compressible at 0.72 s.
+    h.wait(lambda: any(s.time >= 6.0 for s in loop.snapshot()), 180, "6 s of lock-step")
+    hops = live_hops(h)
+    speeds = [r.takeoff_velocity for r in hops]
+    if model == "paper":
+        # Bit for bit the run of src/live.rs's a_bouncing_leg_comes_to_rest.
+        assert len(hops) == 75, (len(hops), speeds)
+    assert 1 <= len(hops) < 200 and min(speeds) >= 0.05, speeds
+    assert all(b < a for a, b in zip(speeds, speeds[1:])), speeds
+    assert all(r.separation_time < 5.0 for r in hops)
+    late = [s for s in loop.snapshot() if s.time >= 5.0]
+    still = 1e-9 if model == "paper" else 1e-5
+    assert late and all(s.in_contact and abs(s.velocity) < still for s in late), late[-1]
+
+
+def test_reset_during_a_bounce_then_a_parameter_change(start_node):
+    # A user's other live-mode paths: ~/reset while the leg bounces, and a parameter set
+    # during a run, which the next reset takes.
+    h = start_node(*EXTERNAL, *VERTICAL, *LOCKSTEP)
+    log = rosout(h)
+    loop = Loop(h, pulse_law())
+    h.wait(lambda: len(live_hops(h)) >= 3, 60, "three bounces")
+    first = live_hops(h)[0]
+    assert first.precharge_pressure == 9.23e6, first.precharge_pressure
+    # A parameter set mid-run: accepted, pending until the reset (said once).
+    ok = set_params(h, accumulator__precharge_pressure=8.0e6)
+    assert ok[0].successful, ok[0].reason
+    h.wait(lambda: any("parameter change pending" in m.msg for m in log.snapshot()), 10, "the pending note")
+    # Reset mid-bounce: answered, and the new run starts from rest at t = 0.
+    h.node.destroy_subscription(loop.sub)
+    h.results.clear()
+    resp = reset(h)
+    assert resp.success and "live run 2" in resp.message, resp.message
+    loop = Loop(h, pulse_law())
+    h.wait(lambda: len(live_hops(h)) >= 1, 60, "the new run's first hop")
+    states = loop.snapshot()
+    assert states[0].time == 0.0 and states[0].position == 0.0 and states[0].velocity == 0.0, states[0]
+    hop = live_hops(h)[0]
+    assert hop.jump_id != first.jump_id
+    # The new precharge is in force: the same pulse, another takeoff.
+    assert hop.precharge_pressure == 8.0e6, hop.precharge_pressure
+    assert hop.takeoff_velocity != first.takeoff_velocity
+    assert h.proc.poll() is None

@@ -31,7 +31,10 @@ fn main() -> ExitCode {
     match run(config) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hopper_node: {e}");
+            // Empty: the node has logged why already (an unfinished bag at shutdown).
+            if !e.is_empty() {
+                eprintln!("hopper_node: {e}");
+            }
             ExitCode::from(1)
         }
     }

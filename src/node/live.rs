@@ -2,7 +2,9 @@
 //! ([`crate::live::LiveRun`]) and its valve follows `~/valve_command`.
 //!
 //! - free-running (default): step k+1 is computed at `start + t_(k+1) / real_time_factor`
-//!   on the wall clock with the latest good opening (zero-order hold);
+//!   on the wall clock with the latest good opening (zero-order hold); a step more than
+//!   [`STALL`] late (the process was stopped: Ctrl-Z, SIGSTOP, a debugger) moves `start`
+//!   on instead of running the missed steps in a burst no controller could answer;
 //! - lock-step (`control.lockstep`): after publishing step k (and `/clock` = t_k) the node
 //!   waits for the command that answers it (stamped t_k, unstamped, or stamped later
 //!   than t_k, e.g. with the wall clock), then advances one step. Stamps of the state
@@ -125,9 +127,19 @@ fn live_relevant(s: &Settings) -> Settings {
     let mut s = s.clone();
     s.node.record_path.clear();
     s.node.record_split_per_jump = false;
+    s.node.record_max_bag_size = 0.0;
+    s.node.record_max_bag_duration = 0.0;
+    s.node.record_sync = false;
     s.node.joint_state_rate_hz = 0.0;
     s
 }
+
+/// Hop lines of a live run on `/rosout` at most per wall-clock second (the rest counted).
+const HOP_LINES_PER_SECOND: u32 = 5;
+
+/// Free-running: a step this late is a stall (a stopped process), not scheduling jitter
+/// (a few ms even on a loaded machine), and the schedule moves on by it.
+const STALL: Duration = Duration::from_millis(100);
 
 /// Why a live run stopped driving.
 enum Stop {
@@ -285,10 +297,13 @@ impl HopperNode {
                 .recorder
                 .configure(&super::recording::RecordConfig::from(&self.snapshot().node)),
         );
-        let start = Instant::now();
+        let mut start = Instant::now();
         let mut pending_noted = false;
         let mut waiting_noted = false;
         let mut failed = false;
+        // A bouncing leg can take off many times a second: its hop lines are throttled
+        // (every hop still has its JumpResult).
+        let mut hop_lines = super::throttle::Throttle::new(HOP_LINES_PER_SECOND);
         self.publish_live(&run.sample(), run_id, lockstep).await;
         loop {
             let t = run.time();
@@ -327,7 +342,17 @@ impl HopperNode {
                     }
                 }
             } else if rtf > 0.0 {
-                let deadline = start + Duration::from_secs_f64((t + run.period()) / rtf);
+                let mut deadline = start + Duration::from_secs_f64((t + run.period()) / rtf);
+                let late = Instant::now().saturating_duration_since(deadline);
+                if late > STALL {
+                    start += late;
+                    deadline += late;
+                    self.log.warn(&format!(
+                        "free-running: the node did not run for {:.3} s (stopped, or starved \
+                         of CPU); simulated time goes on from t = {t:.6} s without catching up",
+                        late.as_secs_f64()
+                    ));
+                }
                 loop {
                     tokio::select! {
                         biased;
@@ -372,8 +397,13 @@ impl HopperNode {
                         r.hops = 0;
                         r.message =
                             format!("live run {run_id}, hop {}: {}", h.hop.index, r.message);
-                        self.log.info(&r.message);
+                        if let Some(line) = hop_lines.line(Instant::now().into_std(), &r.message) {
+                            self.log.info(&line);
+                        }
                         self.publish_result(r).await;
+                    }
+                    if let Some(line) = hop_lines.flush(Instant::now().into_std(), "hop lines") {
+                        self.log.info(&format!("live run {run_id}: {line}"));
                     }
                     if run.is_over() && out.takeoffs.len() == 1 {
                         self.log.info(&format!(

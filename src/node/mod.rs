@@ -1,6 +1,7 @@
 //! The ROS 2 adapter: the `hopper_actuator` node over the physics core.
 //!
 //! - [`ros_args`]: `--ros-args` parsing, name resolution and remapping, `ROS_DOMAIN_ID`.
+//! - [`dds_health`]: RustDDS's log lines on stderr; exit when a DDS thread has died.
 //! - [`messages`]: the package's messages and service as serde structs.
 //! - [`runner`]: the node itself.
 //! - [`robot`]: robot_description, joint_states and tf.
@@ -8,9 +9,11 @@
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.
+//! - [`throttle`]: a per-second budget for log lines that come in bursts.
 //! - [`type_hash`]: RIHS01 type hashes in the endpoints' USER_DATA.
 
 pub mod action;
+pub mod dds_health;
 pub mod live;
 pub mod messages;
 pub mod parameters;
@@ -20,6 +23,7 @@ pub mod reply;
 pub mod robot;
 pub mod ros_args;
 pub mod runner;
+pub mod throttle;
 pub mod type_hash;
 
 pub use runner::{run, HopperNode, NodeConfig, NODE_NAME};

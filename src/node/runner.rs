@@ -91,6 +91,9 @@ impl NodeConfig {
         let args = RosArgs::parse(args)?;
         let identity = args.identity(NODE_NAME, "/");
         let settings = args.settings(&identity.fully_qualified_name())?;
+        // A record.path that cannot take a bag is refused here, as rclcpp refuses an
+        // invalid override (the node exits with status 2).
+        super::recording::prepare_path(&settings.node.record_path)?;
         let domain_id = domain_id_from_env()?;
         let log_level = args.log_level_for(&identity.logger_name(), &identity.name);
         Ok(NodeConfig {
@@ -103,6 +106,10 @@ impl NodeConfig {
     }
 }
 
+/// "jump N is not recorded" lines at most per wall-clock second (the rest counted), as a
+/// live run's hop lines (src/node/live.rs).
+const UNRECORDED_LINES_PER_SECOND: u32 = 5;
+
 /// Writes log lines to stderr (rclcpp's console format) and to `/rosout`.
 pub struct Logger {
     rosout: Option<NodeLoggingHandle>,
@@ -111,6 +118,8 @@ pub struct Logger {
     stdout: bool,
     /// Records the `/rosout` lines (and, through [`HopperNode`], every topic).
     pub(super) recorder: Arc<Recorder>,
+    /// The "jump N is not recorded" lines, as many a second as a live run's hop lines.
+    pub(super) unrecorded: Mutex<super::throttle::Throttle>,
 }
 
 impl Logger {
@@ -166,7 +175,17 @@ impl Logger {
     pub fn notes(&self, notes: Vec<Note>) {
         for n in notes {
             match n {
-                Note::Failed(_) => self.error(&n.to_string()),
+                Note::Failed { .. } => self.error(&n.to_string()),
+                Note::NotRecorded { .. } => {
+                    let line = self
+                        .unrecorded
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .line(std::time::Instant::now(), &n.to_string());
+                    if let Some(line) = line {
+                        self.warn(&line);
+                    }
+                }
                 _ => self.info(&n.to_string()),
             }
         }
@@ -469,16 +488,12 @@ impl HopperNode {
         Ok((request, settings))
     }
 
-    /// Applies the current record.* settings (a changed path starts a new bag), records
-    /// the command, and says when a requested recording is off.
+    /// Applies the current record.* settings (a changed path starts a new bag) and
+    /// records the command. A jump that is not recorded is said at its result.
     fn record_command(&self, cmd: &JumpCommand) {
         let rec = &self.log.recorder;
         self.log
             .notes(rec.configure(&RecordConfig::from(&self.snapshot().node)));
-        if let Some(reason) = rec.failure() {
-            self.log
-                .warn(&format!("this jump is not recorded: {reason}"));
-        }
         self.log.notes(rec.command(cmd));
     }
 
@@ -851,16 +866,19 @@ impl HopperNode {
     }
 }
 
-/// Waits for SIGINT or SIGTERM and names it.
-async fn shutdown_signal() -> Result<&'static str, String> {
+/// Installs the SIGINT and SIGTERM handlers at once (a signal from then on is held for
+/// the returned future) and returns a future that waits for one and names it.
+fn shutdown_signal() -> Result<impl std::future::Future<Output = &'static str>, String> {
     use tokio::signal::unix::{signal, SignalKind};
     let mut int =
         signal(SignalKind::interrupt()).map_err(|e| format!("cannot handle SIGINT: {e}"))?;
     let mut term =
         signal(SignalKind::terminate()).map_err(|e| format!("cannot handle SIGTERM: {e}"))?;
-    Ok(tokio::select! {
-        _ = int.recv() => "SIGINT",
-        _ = term.recv() => "SIGTERM",
+    Ok(async move {
+        tokio::select! {
+            _ = int.recv() => "SIGINT",
+            _ = term.recv() => "SIGTERM",
+        }
     })
 }
 
@@ -892,6 +910,8 @@ fn describe(s: &Settings) -> String {
 /// Runs the node until SIGINT or SIGTERM, then tears it down so the DDS participant
 /// announces its departure.
 pub fn run(config: NodeConfig) -> Result<(), String> {
+    // RustDDS's and ros2-client's own warnings and errors, on stderr beside the node's.
+    super::dds_health::install_library_logger(&config.args);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -901,9 +921,11 @@ pub fn run(config: NodeConfig) -> Result<(), String> {
 }
 
 async fn run_async(config: NodeConfig) -> Result<(), String> {
-    // Handlers first, so an early signal is not fatal.
-    let signal = shutdown_signal();
+    // Handlers first, so an early signal is not fatal (an async fn would install them
+    // only when first polled, after start-up: a SIGINT before that killed the process).
+    let signal = shutdown_signal()?;
     pin_mut!(signal);
+    let end_thread = super::dds_health::end_thread_hook()?;
 
     // The participant announces every endpoint's type hash (super::type_hash).
     let context =
@@ -930,6 +952,7 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
         min: config.log_level,
         stdout: config.args.stdout_logs,
         recorder: Arc::clone(&recorder),
+        unrecorded: Mutex::new(super::throttle::Throttle::new(UNRECORDED_LINES_PER_SECOND)),
     };
     let settings = Arc::new(Mutex::new(config.settings.clone()));
     let actuator: Arc<dyn Actuator> = Arc::new(SimulatedActuator::default());
@@ -948,11 +971,28 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
         config.domain_id,
         describe(&config.settings)
     ));
+    // A node whose DDS threads have died must not look alive (super::dds_health).
+    let participant = context.domain_participant();
+    let liveness = participant.thread_liveness();
+    let dds = super::dds_health::watch(liveness.clone());
+    if let Some(thread) = end_thread {
+        hopper.log.warn(&format!(
+            "{}: ending {thread} (test hook)",
+            super::dds_health::END_THREAD_ENV
+        ));
+        participant.end_thread_for_test(thread);
+    }
+    drop(participant);
 
     let outcome = tokio::select! {
-        s = &mut signal => s.map(|name| format!("{name} received, shutting down")),
+        name = &mut signal => Ok(format!("{name} received, shutting down")),
         r = spinner.spin() => Err(format!("the node's spinner stopped: {r:?}")),
         _ = hopper.serve() => Err("the node's loops ended".to_string()),
+        reason = dds => Err(reason),
+    };
+    let outcome = match outcome {
+        Err(e) => Err(super::dds_health::explain(&liveness, e).await),
+        ok => ok,
     };
     match &outcome {
         Ok(msg) => hopper.log.info(msg),
@@ -960,9 +1000,33 @@ async fn run_async(config: NodeConfig) -> Result<(), String> {
     }
     // The bag is complete before the node goes: summary, footer, metadata.yaml.
     hopper.log.notes(recorder.finish());
-    // Endpoints, then the node, then the participant: RustDDS sends its goodbyes on drop.
-    drop(hopper);
-    drop(node);
-    drop(context);
-    outcome.map(|_| ())
+    // A bag an error left unfinished: one ERROR, and a failed exit.
+    let unfinished = recorder.unfinished();
+    for (dir, why) in &unfinished {
+        hopper.log.error(&format!(
+            "the bag {} could not be finished ({why}); `{}` makes it readable by every reader",
+            dir.display(),
+            super::recording::recover_command(dir)
+        ));
+    }
+    if super::dds_health::failure(&liveness).is_some() {
+        // A dead participant has nothing to say goodbye with: its drop would only log an
+        // error for every endpoint it can no longer remove. The process exits next.
+        std::mem::forget(hopper);
+        std::mem::forget(node);
+        std::mem::forget(context);
+    } else {
+        // Endpoints, then the node, then the participant: RustDDS sends its goodbyes on
+        // drop.
+        drop(hopper);
+        drop(node);
+        drop(context);
+    }
+    outcome.map(|_| ())?;
+    if unfinished.is_empty() {
+        Ok(())
+    } else {
+        // Already said in the ERROR above: an empty message exits 1 without repeating it.
+        Err(String::new())
+    }
 }

@@ -11,6 +11,8 @@
 //! `_Request` type and its reply endpoints that of `_Response`, as rmw_fastrtps does
 //! (checked with rclpy's `get_*_info_by_topic("rq/...Request", no_mangle=True)`).
 
+use std::time::Duration;
+
 use rustdds::{DomainParticipant, DomainParticipantBuilder};
 
 use crate::record::schemas::{
@@ -61,9 +63,33 @@ pub fn all_user_data() -> Result<Vec<(String, Vec<u8>)>, UnknownType> {
     Ok(out)
 }
 
-/// A DDS participant on `domain_id` whose endpoints announce their type hashes.
+/// The environment variable that sets the participant lease the node announces, in
+/// seconds (default 50 s): a peer that hears nothing from the node for this long
+/// forgets it until it is heard again.
+pub const LEASE_ENV: &str = "HOPPER_DDS_LEASE_DURATION";
+
+/// The participant lease from [`LEASE_ENV`]'s value: seconds, finite, 0.1 s to one day.
+pub fn parse_lease(value: &str) -> Result<Duration, String> {
+    let s: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("{LEASE_ENV}={value:?}: not a number of seconds"))?;
+    if !(0.1..=86_400.0).contains(&s) {
+        return Err(format!(
+            "{LEASE_ENV}={value:?}: the lease must be 0.1 s to 86400 s"
+        ));
+    }
+    Ok(Duration::from_secs_f64(s))
+}
+
+/// A DDS participant on `domain_id` whose endpoints announce their type hashes, with
+/// the lease of [`LEASE_ENV`] if set.
 pub fn participant(domain_id: u16) -> Result<DomainParticipant, String> {
-    let dp = DomainParticipantBuilder::new(domain_id)
+    let mut builder = DomainParticipantBuilder::new(domain_id);
+    if let Ok(value) = std::env::var(LEASE_ENV) {
+        builder = builder.lease_duration(parse_lease(&value)?);
+    }
+    let dp = builder
         .build()
         .map_err(|e| format!("cannot create the DDS participant: {e}"))?;
     for (dds, data) in all_user_data().map_err(|e| format!("type hash: {e}"))? {
@@ -75,6 +101,16 @@ pub fn participant(domain_id: u16) -> Result<DomainParticipant, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lease_from_the_environment_is_checked() {
+        assert_eq!(parse_lease("2.5"), Ok(Duration::from_millis(2500)));
+        assert_eq!(parse_lease(" 50 "), Ok(Duration::from_secs(50)));
+        for bad in ["", "abc", "0", "0.05", "-3", "1e9", "NaN", "inf"] {
+            let e = parse_lease(bad).unwrap_err();
+            assert!(e.starts_with(LEASE_ENV), "{bad:?}: {e}");
+        }
+    }
 
     #[test]
     fn dds_names_follow_rmw_fastrtps() {

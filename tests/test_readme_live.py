@@ -1,0 +1,119 @@
+"""The README's live-mode command block (External control), run as typed, in its order,
+against a free-running node and a lock-step one, with the printed outcome checked.
+
+`ros2 run hopper_actuator hopper_node --ros-args ...` starts the built node with those
+arguments (the conftest fixture); other `ros2 ...` lines run tests/ros2_cli.py, the
+stand-in that takes ros2cli's arguments (ros2cli is not installable here); `python3 ...`
+lines run as they are, from the repository root. A `ros2 topic pub -r` line runs until
+Ctrl-C, as a user's does: here for 2 s, then SIGINT."""
+
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from conftest import require
+
+require("rclpy")
+require("hopper_actuator.msg")
+require("std_srvs.srv")
+
+from conftest import DOMAIN_ID, REPO  # noqa: E402
+
+CLI = REPO / "tests" / "ros2_cli.py"
+
+
+def readme_block(heading):
+    """The commands of the first ```bash block under `heading`, comments stripped."""
+    text = (REPO / "README.md").read_text()
+    start = text.index(heading)
+    body = text[start : text.find("\n#", start + len(heading))]
+    block = re.search(r"```bash\n(.*?)```", body, re.S)
+    assert block, f"no bash block under {heading!r}"
+    return [shlex.split(line, comments=True) for line in block.group(1).splitlines() if line.strip()]
+
+
+def run_line(argv, env, seconds=None):
+    if argv[0] == "ros2":
+        cmd = [sys.executable, str(CLI), *argv[1:]]
+    elif argv[0] == "python3":
+        cmd = [sys.executable, *argv[1:]]
+    else:
+        raise AssertionError(f"a README line this test cannot run: {argv}")
+    if seconds is None:
+        return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=180)
+    # Runs `seconds` from its first message on (a Python process may take seconds to
+    # start on a loaded machine), then Ctrl-C.
+    p = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    head = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and p.poll() is None:
+        line = p.stdout.readline()
+        head.append(line)
+        if line.startswith("publishing #1"):
+            break
+    time.sleep(seconds)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=30)
+    return subprocess.CompletedProcess(cmd, p.returncode, "".join(head) + out, err)
+
+
+def kept_up(stdout, rate_hz=1000.0):
+    """valve_controller.py pd answered at least 90 % of the states of its run."""
+    m = re.search(r"at t = ([0-9.]+) s .* after (\d+) commands", stdout)
+    if not m or "pd:" not in stdout:
+        return True  # paper-jump: a run as long as it takes
+    t0 = float(re.search(r"over the last ([0-9.e+-]+) s", stdout).group(1)) * 4.0
+    return int(m.group(2)) >= 0.9 * t0 * rate_hz
+
+
+@pytest.mark.parametrize("clock", ["free-running", "lock-step"])
+def test_external_control_block_as_typed(start_node, clock):
+    lines = readme_block("### External control")
+    assert lines[0][:3] == ["ros2", "run", "hopper_actuator"], lines[0]
+    ros_args = lines[0][lines[0].index("--ros-args") + 1 :]
+    if clock == "lock-step":
+        ros_args += ["-p", "control.lockstep:=true"]
+    h = start_node(*ros_args)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
+    # A user types the next line a while after the node started: its simulated clock has
+    # run on (free-running), or waits for a first command (lock-step).
+    time.sleep(2.0)
+    seen = []
+    for argv in lines[1:]:
+        what = " ".join(argv)
+        if argv[:3] == ["ros2", "topic", "pub"] and "--once" not in argv and "-t" not in argv:
+            h.piston.clear()
+            out = run_line(argv, env, seconds=2.0)
+            assert out.returncode == 0, what + "\n" + out.stdout + out.stderr
+            assert "publishing #1: hopper_actuator.msg.ValveCommand(" in out.stdout, out.stdout
+            opening = float(re.search(r"opening: ([-0-9.e]+)", what).group(1))
+            h.wait(lambda: any(s.valve_opening == opening for s in h.piston.snapshot()), 10, what)
+            seen.append("pub")
+            continue
+        out = run_line(argv, env)
+        if clock == "free-running" and "valve_controller.py" in what:
+            # Free-running, the controller must keep up with the node's 1 kHz in wall
+            # time. On a loaded machine a Python process may answer only a fraction of
+            # the states: then its late commands make another run (that is what
+            # lock-step is for). Such a run says nothing about the README's command, so
+            # it is repeated (up to 3 times); a run that kept up must succeed.
+            for _ in range(2):
+                if kept_up(out.stdout):
+                    break
+                out = run_line(argv, env)
+            assert kept_up(out.stdout), "the machine was too loaded 3 times:\n" + out.stdout
+        assert out.returncode == 0, what + "\n" + out.stdout + out.stderr
+        if "valve_controller.py" in what and " pd" in what:
+            assert re.search(r"pd: x = 0\.0(4|5)\d+ m", out.stdout), out.stdout
+            assert "held" in out.stdout and "not held" not in out.stdout, out.stdout
+            seen.append("pd")
+        elif argv[:3] == ["ros2", "service", "call"] and argv[3].endswith("/reset"):
+            assert "success=True" in out.stdout, out.stdout
+            seen.append("reset")
+    assert seen == ["pd", "pub", "reset"], seen
+    assert h.proc.poll() is None, h.output()[-2000:]
