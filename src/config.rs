@@ -376,7 +376,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
     double!("leg.position_gain", leg.position_gain, "1/m", 1.0, 1e5,
         "Gain K_x of the flight position loop, u = K_x*(x_ref - x) limited to leg.reposition_opening; compressible model only (paper fidelity moves at full opening)"),
     double!("leg.rest_velocity", leg.rest_velocity, "m/s", 0.0, 0.5,
-        "Rest rule of the vertical leg: a takeoff slower than this ends in contact, at rest (its kinetic energy booked as an impact loss) instead of a hop; the default 0.05 m/s is a 10 ms flight to 0.13 mm, below a real foot pad's compliance; 0 = off"),
+        "Rest rule of the vertical leg: a bounce (valve closed or reversed, or on the top stop) slower than this ends in contact, at rest (its kinetic energy booked as an impact loss) instead of a hop; the default 0.05 m/s is a 10 ms flight to 0.13 mm, below a real foot pad's compliance; 0 = off"),
     double!("state_rate_hz", node.state_rate_hz, "Hz", 1.0, 100_000.0,
         "Sample rate of the pressures, flows and piston_state topics, in simulated time"),
     double!("real_time_factor", node.real_time_factor, "", 0.0, 100.0,

@@ -677,6 +677,29 @@ mod tests {
     }
 
     #[test]
+    fn a_pd_controller_holds_with_its_commands_late() {
+        // Free-running, a controller's command reaches the node a period or two after
+        // the state it answers. The PD still holds, and the rest rule leaves the open
+        // valve's slow creep alone (it once made such a run restart its leg dozens of
+        // times a period, too slow for 1 kHz).
+        for delay in [1usize, 2] {
+            let mut run = LiveRun::new(&vertical(None), 1000.0, &SimOptions::default()).unwrap();
+            let mut sent = vec![0.0; delay];
+            let mut x = run.sample().sample;
+            let mut worst_late: f64 = 0.0;
+            for k in 0..1000 {
+                sent.push((20.0 * (0.05 - x.position) - 0.5 * x.velocity).clamp(-1.0, 1.0));
+                x = run.step(sent[k]).unwrap().sample.sample;
+                if k >= 750 {
+                    worst_late = worst_late.max((x.position - 0.05).abs());
+                }
+            }
+            eprintln!("delay {delay}: worst {worst_late:.3e} m over the last 0.25 s");
+            assert!(worst_late < 1e-3, "delay {delay}: {worst_late}");
+        }
+    }
+
+    #[test]
     fn the_rest_rule_off_keeps_bouncing() {
         // Without the rest rule the same pulse bounces on and on (the defect it cures).
         let mut s = vertical(None);

@@ -33,7 +33,8 @@ pub struct LegParams {
     /// `reposition_opening` (1/m). Compressible model only: the paper-fidelity leg moves
     /// at full `reposition_opening` and stops dead.
     pub position_gain: f64,
-    /// Rest rule of the vertical leg (m/s): a takeoff slower than this ends in contact,
+    /// Rest rule of the vertical leg (m/s): a bounce (the valve closed or reversed, or on
+    /// the top stop; the paper leg's open-valve creep is left alone) slower than this ends in contact,
     /// at rest (its kinetic energy booked as an impact loss), instead of a hop. Such a
     /// hop's flight, 2*v/g, and apex, v^2/(2*g), are below what a rigid ground and foot
     /// can stand for: at the default 0.05 m/s a 10 ms flight to 0.13 mm, less than a

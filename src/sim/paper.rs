@@ -327,7 +327,11 @@ impl PaperLeg {
                 return Transition::Continue;
             }
         }
-        if self.vertical && y[V] < self.leg.rest_velocity {
+        // A bounce (closed or reversed valve: the gas alone pushed) or the top stop. An
+        // open valve's slow takeoff is the massless leg outrunning its valve-limited
+        // flow: the foot follows at once and lands, a creep the rule must not stutter.
+        let bounce = ctx.opening() <= 0.0 || reason == EndReason::StrokeEnd;
+        if self.vertical && bounce && y[V] < self.leg.rest_velocity {
             return self.come_to_rest(y, ctx, t, reason, peaks, reports);
         }
         let cur = &mut ctx.hop;
