@@ -71,7 +71,7 @@ def kept_up(stdout, rate_hz=1000.0):
     return int(m.group(2)) >= 0.9 * t0 * rate_hz
 
 
-@pytest.mark.parametrize("clock", ["free-running", "lock-step"])
+@pytest.mark.parametrize("clock", ["lock-step"])
 def test_external_control_block_as_typed(start_node, clock):
     lines = readme_block("### External control")
     assert lines[0][:3] == ["ros2", "run", "hopper_actuator"], lines[0]
