@@ -291,17 +291,34 @@ static int recv_discard(int fd, int flags) {
   return drop;
 }
 
-/* A discarded datagram is read and forgotten; the call then reads the next one, or
- * returns EAGAIN on a non-blocking socket with nothing more queued. */
+/* Whether a read that found nothing more queued after a discard would have blocked. */
+static int is_blocking(int fd, int flags) {
+  return !(flags & MSG_DONTWAIT) && !(fcntl(fd, F_GETFL) & O_NONBLOCK);
+}
+
+/* After a discarded datagram the call reads the next one if it is already queued.
+ * Otherwise a non-blocking read returns EAGAIN, as the kernel would, and a blocking one
+ * returns an empty datagram (which RTPS stacks ignore) instead of waiting: a receiver
+ * that polls several blocking sockets from one thread (Cyclone DDS) must not wait on
+ * this one for the next datagram while the others fill up, which a lost datagram on a
+ * real network never makes it do. */
+static ssize_t after_discard(ssize_t r, int blocking) {
+  if (r < 0 && blocking && (errno == EAGAIN || errno == EWOULDBLOCK)) return 0;
+  return r;
+}
+
 ssize_t recvfrom(int fd, void *buf, size_t len, int flags, struct sockaddr *addr,
                  socklen_t *addrlen) {
   ensure_init();
   if (!is_inet_dgram(fd)) return real_recvfrom(fd, buf, len, flags, addr, addrlen);
   socklen_t cap = addrlen ? *addrlen : 0;
+  int blocking = is_blocking(fd, flags), discarded = 0;
   for (;;) {
     if (addrlen) *addrlen = cap;
-    ssize_t r = real_recvfrom(fd, buf, len, flags, addr, addrlen);
-    if (r < 0 || !recv_discard(fd, flags)) return r;
+    ssize_t r = real_recvfrom(fd, buf, len, discarded ? flags | MSG_DONTWAIT : flags, addr, addrlen);
+    if (r < 0) return discarded ? after_discard(r, blocking) : r;
+    if (!recv_discard(fd, flags)) return r;
+    discarded = 1;
   }
 }
 
@@ -316,10 +333,22 @@ ssize_t recvmsg(int fd, struct msghdr *msg, int flags) {
   if (!is_inet_dgram(fd)) return real_recvmsg(fd, msg, flags);
   socklen_t namelen = msg->msg_namelen;
   size_t controllen = msg->msg_controllen;
+  int blocking = is_blocking(fd, flags), discarded = 0;
   for (;;) {
     msg->msg_namelen = namelen;
     msg->msg_controllen = controllen;
-    ssize_t r = real_recvmsg(fd, msg, flags);
-    if (r < 0 || !recv_discard(fd, flags)) return r;
+    ssize_t r = real_recvmsg(fd, msg, discarded ? flags | MSG_DONTWAIT : flags);
+    if (r < 0) {
+      if (!discarded) return r;
+      r = after_discard(r, blocking);
+      if (r == 0) {
+        msg->msg_namelen = 0;
+        msg->msg_controllen = 0;
+        msg->msg_flags = 0;
+      }
+      return r;
+    }
+    if (!recv_discard(fd, flags)) return r;
+    discarded = 1;
   }
 }
