@@ -660,19 +660,38 @@ mod tests {
         // run restarted at the stop for ever within one period).
         for model in [None, Some(false)] {
             let s = vertical(model);
+            let stroke = s.actuator.cylinder.stroke;
             let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
-            let mut hops = 0;
-            for _ in 0..6000 {
-                hops += run.step(0.2).unwrap().takeoffs.len();
+            // 1 s of the README's PD (launch_scripts/valve_controller.py pd) first.
+            let mut x = run.sample().sample;
+            for _ in 0..1000 {
+                let u = (20.0 * (0.05 - x.position) - 0.5 * x.velocity).clamp(-1.0, 1.0);
+                x = run.step(u).unwrap().sample.sample;
+            }
+            assert!((x.position - 0.05).abs() < 1e-3, "{model:?}: {x:?}");
+            let (mut hops, mut at_top, mut last_takeoff) = (0, None, 0.0);
+            for k in 1..=6000 {
+                let out = run.step(0.2).unwrap();
+                if !out.takeoffs.is_empty() {
+                    last_takeoff = k as f64 * 1e-3;
+                }
+                hops += out.takeoffs.len();
+                if at_top.is_none() && out.sample.sample.position >= stroke {
+                    at_top = Some(k as f64 * 1e-3);
+                }
             }
             let x = run.sample().sample;
-            assert!(
-                (x.position - s.actuator.cylinder.stroke).abs() < 1e-9,
-                "{model:?}: {x:?}"
-            );
+            assert!((x.position - stroke).abs() < 1e-9, "{model:?}: {x:?}");
             assert!(x.velocity.abs() < 1e-9, "{model:?}: {x:?}");
             assert!(hops < 500, "{model:?}: {hops}");
-            eprintln!("{model:?}: {hops} hops, then at rest on the top stop");
+            // The README: at the top stop within a second, at rest within 5 s.
+            let at_top = at_top.unwrap();
+            assert!(at_top < 1.0, "{model:?}: {at_top}");
+            assert!(last_takeoff < 5.0, "{model:?}: {last_takeoff}");
+            eprintln!(
+                "{model:?}: from 50 mm, at the top stop after {at_top:.3} s, {hops} hops, \
+                 the last {last_takeoff:.3} s after the opening, then at rest on the top stop"
+            );
         }
     }
 

@@ -5,13 +5,18 @@ what ros2cli prints for them, so a test can run a README line as typed with `ros
 replaced by `python tests/ros2_cli.py`:
 
     ros2 topic pub [--once | -r RATE | -t TIMES] [-w N] TOPIC TYPE [VALUES]
+    ros2 topic echo [--once] [--field FIELD] TOPIC [TYPE]
     ros2 service call SERVICE TYPE [VALUES]
     ros2 param set NODE NAME VALUE
     ros2 param get NODE NAME
 
 VALUES is YAML, as for ros2cli (`"{opening: 0.2}"`). `topic pub` publishes with ros2cli's
 default QoS (reliable, volatile, keep_last 1) at RATE Hz (default 1) until Ctrl-C, or
-TIMES messages, or once; like ros2cli it first waits for a matching subscription."""
+TIMES messages, or once; like ros2cli it first waits for a matching subscription.
+`topic echo` finds the type from the graph when it is not given, subscribes reliable
+when every publisher is (best effort otherwise), and prints each message (or FIELD of
+it, dotted for sub-fields) followed by `---`, as ros2cli does; `--once` exits after the
+first."""
 
 import argparse
 import importlib
@@ -84,6 +89,69 @@ def topic_pub(node, a):
     return 0
 
 
+def topic_type(node, topic, timeout=30.0):
+    """The type of `topic` once a publisher of it is seen: (module type, reliable?)."""
+    found = {}
+
+    def seen():
+        for name, types in node.get_topic_names_and_types():
+            if name == topic and types:
+                infos = node.get_publishers_info_by_topic(topic)
+                if infos:
+                    found["type"] = types[0]
+                    found["reliable"] = all(
+                        i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+                    return True
+        return False
+
+    if not spin_until(node, seen, timeout):
+        return None, None
+    return message_type(found["type"]), found["reliable"]
+
+
+def echo_text(value, indent=""):
+    """A message or field as ros2cli's echo prints it (YAML, floats as Python repr)."""
+    if hasattr(value, "get_fields_and_field_types"):
+        lines = []
+        for name in value.get_fields_and_field_types():
+            v = getattr(value, name)
+            if hasattr(v, "get_fields_and_field_types"):
+                lines.append(f"{indent}{name}:")
+                lines.append(echo_text(v, indent + "  "))
+            else:
+                lines.append(f"{indent}{name}: {v!r}" if isinstance(v, str) else f"{indent}{name}: {v}")
+        return "\n".join(lines)
+    return f"{indent}{value}"
+
+
+def topic_echo(node, a):
+    typ, reliable = (message_type(a.type), True) if a.type else topic_type(node, a.topic)
+    if typ is None:
+        print(f"WARNING: topic [{a.topic}] does not appear to be published yet", file=sys.stderr)
+        return 1
+    qos = QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.VOLATILE,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=10,
+    )
+    got = []
+
+    def on_message(msg):
+        if a.once and got:
+            return
+        got.append(msg)
+        value = msg
+        for part in (a.field.split(".") if a.field else []):
+            value = getattr(value, part)
+        print(echo_text(value) + "\n---", flush=True)
+
+    node.create_subscription(typ, a.topic, on_message, qos)
+    while not (a.once and got):
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return 0
+
+
 def service_call(node, a):
     srv = message_type(a.type)
     req = fill(srv.Request(), yaml.safe_load(a.values) if a.values else {})
@@ -137,6 +205,11 @@ def main():
     p.add_argument("topic")
     p.add_argument("type")
     p.add_argument("values", nargs="?")
+    e = topic.add_parser("echo")
+    e.add_argument("--once", action="store_true")
+    e.add_argument("--field")
+    e.add_argument("topic")
+    e.add_argument("type", nargs="?")
     s = sub.add_parser("service").add_subparsers(dest="verb", required=True).add_parser("call")
     s.add_argument("service")
     s.add_argument("type")
@@ -156,7 +229,7 @@ def main():
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         if a.cmd == "topic":
-            return topic_pub(node, a)
+            return topic_pub(node, a) if a.verb == "pub" else topic_echo(node, a)
         if a.cmd == "service":
             return service_call(node, a)
         return param(node, a)

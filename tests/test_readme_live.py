@@ -5,7 +5,8 @@ against a free-running node and a lock-step one, with the printed outcome checke
 arguments (the conftest fixture); other `ros2 ...` lines run tests/ros2_cli.py, the
 stand-in that takes ros2cli's arguments (ros2cli is not installable here); `python3 ...`
 lines run as they are, from the repository root. A `ros2 topic pub -r` line runs until
-Ctrl-C, as a user's does: here for 2 s, then SIGINT."""
+Ctrl-C, as a user's does: the `ros2 topic echo` line after it runs meanwhile (a user's
+second terminal), then SIGINT."""
 
 import os
 import re
@@ -37,17 +38,22 @@ def readme_block(heading):
     return [shlex.split(line, comments=True) for line in block.group(1).splitlines() if line.strip()]
 
 
-def run_line(argv, env, seconds=None):
+def command(argv):
     if argv[0] == "ros2":
-        cmd = [sys.executable, str(CLI), *argv[1:]]
-    elif argv[0] == "python3":
-        cmd = [sys.executable, *argv[1:]]
-    else:
-        raise AssertionError(f"a README line this test cannot run: {argv}")
-    if seconds is None:
-        return subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=180)
-    # Runs `seconds` from its first message on (a Python process may take seconds to
-    # start on a loaded machine), then Ctrl-C.
+        return [sys.executable, str(CLI), *argv[1:]]
+    if argv[0] == "python3":
+        return [sys.executable, *argv[1:]]
+    raise AssertionError(f"a README line this test cannot run: {argv}")
+
+
+def run_line(argv, env):
+    return subprocess.run(command(argv), cwd=REPO, env=env, capture_output=True, text=True, timeout=180)
+
+
+def run_until_ctrl_c(argv, env, meanwhile):
+    """Runs a line that runs until Ctrl-C: from its first message on (a Python process
+    may take seconds to start on a loaded machine), `meanwhile()` runs, then SIGINT."""
+    cmd = command(argv)
     p = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     head = []
     deadline = time.monotonic() + 60
@@ -56,10 +62,12 @@ def run_line(argv, env, seconds=None):
         head.append(line)
         if line.startswith("publishing #1"):
             break
-    time.sleep(seconds)
-    p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=30)
-    return subprocess.CompletedProcess(cmd, p.returncode, "".join(head) + out, err)
+    try:
+        during = meanwhile()
+    finally:
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    return subprocess.CompletedProcess(cmd, p.returncode, "".join(head) + out, err), during
 
 
 def kept_up(stdout, rate_hz=1000.0):
@@ -71,7 +79,7 @@ def kept_up(stdout, rate_hz=1000.0):
     return int(m.group(2)) >= 0.9 * t0 * rate_hz
 
 
-@pytest.mark.parametrize("clock", ["lock-step"])
+@pytest.mark.parametrize("clock", ["free-running", "lock-step"])
 def test_external_control_block_as_typed(start_node, clock):
     lines = readme_block("### External control")
     assert lines[0][:3] == ["ros2", "run", "hopper_actuator"], lines[0]
@@ -84,15 +92,41 @@ def test_external_control_block_as_typed(start_node, clock):
     # run on (free-running), or waits for a first command (lock-step).
     time.sleep(2.0)
     seen = []
-    for argv in lines[1:]:
+    rest = list(lines[1:])
+    while rest:
+        argv = rest.pop(0)
         what = " ".join(argv)
         if argv[:3] == ["ros2", "topic", "pub"] and "--once" not in argv and "-t" not in argv:
-            h.piston.clear()
-            out = run_line(argv, env, seconds=2.0)
+            # The echo line is typed in a second terminal while this one publishes.
+            echo = rest.pop(0) if rest and rest[0][:3] == ["ros2", "topic", "echo"] else None
+            assert echo, f"the README shows no `ros2 topic echo` to watch {what}"
+            top = 0.1  # cylinder.stroke (m): the opening drives the leg to its top stop
+
+            def watch():
+                # A user retypes the echo until the leg is there; each is a fresh
+                # process that prints one message and exits.
+                shown = []
+                deadline = time.monotonic() + 30
+                while time.monotonic() < deadline:
+                    r = run_line(echo, env)
+                    assert r.returncode == 0, r.stdout + r.stderr
+                    fields = dict(re.findall(r"^(position|valve_opening|in_contact): (\S+)$", r.stdout, re.M))
+                    assert r.stdout.rstrip().endswith("---") and len(fields) == 3, r.stdout
+                    shown.append(fields)
+                    if float(fields["position"]) == top:
+                        return shown
+                raise AssertionError(f"the leg never reached its top stop: {shown}\n{h.output()[-3000:]}")
+
+            out, shown = run_until_ctrl_c(argv, env, watch)
             assert out.returncode == 0, what + "\n" + out.stdout + out.stderr
             assert "publishing #1: hopper_actuator.msg.ValveCommand(" in out.stdout, out.stdout
             opening = float(re.search(r"opening: ([-0-9.e]+)", what).group(1))
-            h.wait(lambda: any(s.valve_opening == opening for s in h.piston.snapshot()), 10, what)
+            # The opening that acts: the command in contact; in flight the paper leg's
+            # massless leg only holds, so 0.0 (and for one period after a touchdown).
+            for f in shown:
+                assert float(f["valve_opening"]) in (opening, 0.0), shown
+                if f["in_contact"] == "False":
+                    assert float(f["valve_opening"]) == 0.0, shown
             seen.append("pub")
             continue
         out = run_line(argv, env)
