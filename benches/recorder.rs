@@ -12,8 +12,8 @@
 use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use hopper_actuator::interfaces::messages::{state_messages, Header};
 use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
-use hopper_actuator::node::messages::{state_messages, Header};
 use hopper_actuator::record::cdr::to_cdr;
 use hopper_actuator::record::{BagOptions, BagWriter, OfferedQos};
 use hopper_actuator::ActuatorParams;

@@ -248,46 +248,9 @@ pub fn stop_hops(
     let mut sim = paper_sim(params, leg, v_cut, hops.max(1), opts)?;
     let mut rec = Record::default();
     if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
-        finish_stop(&mut sim, &mut rec, opts, |m, t, y, ctx, peaks, reports| {
+        crate::sim::leg::finish_stop(&mut sim, &mut rec, opts, |m, t, y, ctx, peaks, reports| {
             m.stop(t, y, ctx, peaks, reports)
         })?;
     }
     Ok(hop_run(&sim, rec))
-}
-
-/// The safe stop `stop` applied to `sim` now, then the run to its end (one cutoff,
-/// flight and landing at most: within `opts.max_time`), and the state it ends in (at
-/// rest) added to the trace after the last grid sample.
-pub(crate) fn finish_stop<M, S, const N: usize, const K: usize>(
-    sim: &mut Simulation<M, S, N, K>,
-    rec: &mut Record<M, N, K>,
-    opts: &SimOptions,
-    stop: impl FnOnce(
-        &M,
-        f64,
-        &mut nalgebra::SVector<f64, N>,
-        &mut M::Ctx,
-        &crate::sim::Peaks,
-        &mut Vec<M::Report>,
-    ) -> crate::sim::Transition,
-) -> Result<(), SimError>
-where
-    M: crate::sim::HybridModel<N, K, Sample = HopSample> + Clone,
-    S: crate::integrator::StepControl<N>
-        + for<'a> crate::integrator::Stepper<N, crate::sim::Frozen<'a, M, N, K>>,
-{
-    let t_end = sim.time() + opts.max_time;
-    let status = sim.intervene(rec, stop);
-    if status != Status::Ended && sim.advance(t_end, rec, |_| false)? != Status::Ended {
-        return Err(SimError::Timeout(t_end));
-    }
-    if opts.sample_rate.is_some()
-        && rec
-            .samples
-            .last()
-            .is_some_and(|s| s.sample.time < sim.time())
-    {
-        rec.samples.push(sim.sample_now());
-    }
-    Ok(())
 }

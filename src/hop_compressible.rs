@@ -335,7 +335,7 @@ pub(crate) fn stop_hops(
         let until = t_stop.min(t_limit);
         match sim.advance(until, &mut rec, |r| matches!(r, Report::HopDone(_)))? {
             Status::Reached if until < t_limit => {
-                crate::hop::finish_stop(&mut sim, &mut rec, opts, |m, _, y, ctx, _, _| {
+                crate::sim::leg::finish_stop(&mut sim, &mut rec, opts, |m, _, y, ctx, _, _| {
                     m.stop(y, ctx)
                 })?;
                 break;

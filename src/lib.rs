@@ -11,6 +11,8 @@ pub mod golden;
 pub mod hop;
 mod hop_compressible;
 pub mod integrator;
+#[cfg(feature = "ros")]
+pub mod interfaces;
 pub mod io;
 pub mod jump;
 pub mod live;

@@ -7,7 +7,7 @@
 
 use hopper_actuator::fidelity::FidelityParams;
 use hopper_actuator::jump::{simulate, simulate_with_baseline, JumpSummary, SimOptions};
-use hopper_actuator::model::compressible::P_ATM;
+use hopper_actuator::model::P_ATM;
 use hopper_actuator::ActuatorParams;
 
 fn opts(rtol: f64) -> SimOptions {

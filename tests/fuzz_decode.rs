@@ -17,7 +17,7 @@ use std::cell::Cell;
 
 use hopper_actuator::actuator::{JumpRequest, MAX_HOPS};
 use hopper_actuator::config::Settings;
-use hopper_actuator::node::messages::{JumpCommand, OptimizePrechargeRequest};
+use hopper_actuator::interfaces::messages::{JumpCommand, OptimizePrechargeRequest};
 use hopper_actuator::node::parameters::{
     declared_names, describe_parameters, get_parameter_types, get_parameters, list_parameters,
     set_parameters, set_parameters_atomically,

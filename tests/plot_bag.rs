@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use hopper_actuator::interfaces::messages::{state_messages, Header, JumpResult};
 use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
-use hopper_actuator::node::messages::{state_messages, Header, JumpResult};
 use hopper_actuator::record::cdr::{from_cdr, to_cdr};
 use hopper_actuator::record::jumps::recorded_jumps;
 use hopper_actuator::record::read::read_bag;
@@ -161,7 +161,7 @@ fn plot_subcommand_draws_a_bag() {
 #[test]
 fn hop_sequence_bag_gets_its_hop_cycle() {
     use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Phase, Target};
-    use hopper_actuator::node::messages::hop_state_messages;
+    use hopper_actuator::interfaces::messages::hop_state_messages;
     let dir = tmp("hops");
     let p = ActuatorParams {
         fidelity: hopper_actuator::fidelity::FidelityParams::compressible(),

@@ -2,14 +2,15 @@
 # Every check of hopper_actuator, as CI runs it (`.ci/run` calls this):
 #   1. the ROS 2 Python environment from PyPI and the interfaces built with colcon
 #      (launch_scripts/setup_ros_env.sh; uses a sourced ROS 2 install if ROS_DISTRO is set),
-#   2. cargo fmt --check and cargo clippy -D warnings,
+#   2. cargo fmt --check, cargo clippy -D warnings, and no import cycles between the
+#      crate's files or top-level modules (tests/check_imports.py),
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests), and the unit tests
 #      of the vendored RustDDS (its own workspace and lock file),
 #   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, the
 #      scipy reference in tests/reference/ against hopper_sim, and the FMUs (built by
 #      launch_scripts/build_fmu.sh) through FMPy in tests/test_fmu.py. HOPPER_REQUIRE_ROS=1 makes
 #      any skip, xfail or missing module a failure (tests/conftest.py).
-#   5. a 1-minute soak (tests/soak.py): back-to-back jumps at 1 kHz with recording on,
+#   5. a 1-minute soak (tests/soak.py): 5 jumps a second at 1 kHz with recording on,
 #      nothing lost, the bag holding what was published.
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
@@ -35,6 +36,7 @@ bash launch_scripts/setup_ros_env.sh
 step "format and lint"
 cargo fmt --all -- --check
 cargo clippy --locked --workspace --all-targets -- -D warnings
+python3 tests/check_imports.py
 
 step "cargo test"
 cargo test --locked --release --workspace

@@ -3,6 +3,8 @@
 
 use nalgebra::SVector;
 
+use super::stepper::{StageFn, StepFailure};
+
 type V<const N: usize> = SVector<f64, N>;
 
 /// Mixed error tolerance: component i is accepted when its error is below
@@ -14,13 +16,6 @@ type V<const N: usize> = SVector<f64, N>;
 pub struct Tolerances<const N: usize> {
     pub rtol: f64,
     pub atol: V<N>,
-}
-
-/// The integrator could not make progress.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StepFailure {
-    pub t: f64,
-    pub h: f64,
 }
 
 impl<const N: usize> Tolerances<N> {
@@ -88,7 +83,7 @@ impl<const N: usize> Tolerances<N> {
     /// Hairer's starting step (Solving ODEs I, II.4) from (t, y) with f0 = f(t, y), for a
     /// method whose local error goes as h^`error_power` (DOPRI5: 5, DOP853: 8, RODAS3: 4). Costs one
     /// evaluation of `f`.
-    pub fn initial_step<F: super::StageFn<N>>(
+    pub fn initial_step<F: StageFn<N>>(
         &self,
         error_power: u32,
         max_step: f64,

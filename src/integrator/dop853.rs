@@ -17,8 +17,9 @@ use std::cell::OnceCell;
 use nalgebra::SVector;
 
 use super::control::attempt_size;
-pub use super::control::{StepFailure, Tolerances};
-use super::StageFn;
+pub use super::control::Tolerances;
+pub use super::stepper::StepFailure;
+use super::stepper::{DenseStep, Ode, StageFn, Stages, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -567,6 +568,58 @@ impl<const N: usize, const D: usize> Dop853<N, D> {
             r[3 + m] = combine(d, &k, 16, N) * h;
         }
         let _ = st.dense.set(r);
+    }
+}
+
+// The driver's traits (stepper.rs) for this method.
+
+impl<const N: usize> DenseStep<N> for Dop853Step<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        Dop853Step::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    fn f0(&self) -> &V<N> {
+        Dop853Step::f0(self)
+    }
+    fn f1(&self) -> &V<N> {
+        Dop853Step::f1(self)
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        Dop853Step::eval(self, t)
+    }
+}
+
+impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dop853<N, D> {
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Dop853Step<N>, StepFailure> {
+        Dop853::step(self, &mut Stages(p), t, y, t_end)
+    }
+    #[inline]
+    fn make_dense(&mut self, p: &P, step: &Dop853Step<N>) {
+        Dop853::make_dense(self, &mut Stages(p), step)
+    }
+}
+
+impl<const N: usize, const D: usize> StepControl<N> for Dop853<N, D> {
+    type Step = Dop853Step<N>;
+    const LAZY_DENSE: bool = true;
+    fn reset(&mut self) {
+        Dop853::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Dop853::next_step_size(self)
     }
 }
 

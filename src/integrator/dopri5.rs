@@ -5,8 +5,9 @@
 use nalgebra::SVector;
 
 use super::control::attempt_size;
-pub use super::control::{StepFailure, Tolerances};
-use super::StageFn;
+pub use super::control::Tolerances;
+pub use super::stepper::StepFailure;
+use super::stepper::{DenseStep, Ode, StageFn, Stages, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -227,6 +228,53 @@ impl<const N: usize, const D: usize> Dopri5<N, D> {
                 return Err(StepFailure { t, h });
             }
         }
+    }
+}
+
+// The driver's traits (stepper.rs) for this method.
+
+impl<const N: usize> DenseStep<N> for Step<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        Step::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    fn f0(&self) -> &V<N> {
+        &self.f0
+    }
+    fn f1(&self) -> &V<N> {
+        &self.f1
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        Step::eval(self, t)
+    }
+}
+
+impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N, D> {
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Step<N>, StepFailure> {
+        Dopri5::step(self, &mut Stages(p), t, y, t_end)
+    }
+}
+
+impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
+    type Step = Step<N>;
+    fn reset(&mut self) {
+        Dopri5::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Dopri5::next_step_size(self)
     }
 }
 

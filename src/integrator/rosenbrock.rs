@@ -24,8 +24,9 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::control::{attempt_size, StepFailure, Tolerances};
-use super::StageFn;
+use super::control::{attempt_size, Tolerances};
+use super::stepper::StepFailure;
+use super::stepper::{DenseStep, Jacobian, StageFn, Stages, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -486,6 +487,69 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> Rosenbrock<
                 return Err(StepFailure { t, h });
             }
         }
+    }
+}
+
+// The driver's traits (stepper.rs) for this method.
+
+impl<const N: usize> DenseStep<N> for RosStep<N> {
+    fn t0(&self) -> f64 {
+        self.t0
+    }
+    fn t1(&self) -> f64 {
+        RosStep::t1(self)
+    }
+    fn y0(&self) -> &V<N> {
+        &self.y0
+    }
+    fn y1(&self) -> &V<N> {
+        &self.y1
+    }
+    fn f0(&self) -> &V<N> {
+        &self.f0
+    }
+    fn f1(&self) -> &V<N> {
+        &self.f1
+    }
+    #[inline]
+    fn eval(&self, t: f64) -> V<N> {
+        RosStep::eval(self, t)
+    }
+}
+
+impl<
+        const N: usize,
+        const D: usize,
+        const L: usize,
+        const R: usize,
+        P: Jacobian<N, D> + ?Sized,
+    > Stepper<N, P> for Rosenbrock<N, D, L, R>
+{
+    #[inline]
+    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
+        Rosenbrock::step(
+            self,
+            &mut Stages(p),
+            &mut |_f: &mut _, _t, y: &V<N>, f0: &V<N>| p.jacobian(y, f0),
+            t,
+            y,
+            t_end,
+        )
+    }
+}
+
+impl<const N: usize, const D: usize, const L: usize, const R: usize> StepControl<N>
+    for Rosenbrock<N, D, L, R>
+{
+    type Step = RosStep<N>;
+    fn reset(&mut self) {
+        Rosenbrock::reset(self)
+    }
+    fn accepted(&self) -> usize {
+        self.accepted
+    }
+    fn next_step_size(&self) -> f64 {
+        Rosenbrock::next_step_size(self)
     }
 }
 

@@ -10,9 +10,14 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::{Dop853, Dop853Step, Dopri5, RosStep, Rosenbrock, Step, StepFailure};
-
 type V<const N: usize> = SVector<f64, N>;
+
+/// The integrator could not make progress.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepFailure {
+    pub t: f64,
+    pub h: f64,
+}
 
 /// An autonomous right-hand side.
 pub trait Ode<const N: usize> {
@@ -46,7 +51,7 @@ impl<const N: usize, F: FnMut(f64, &V<N>) -> V<N>> StageFn<N> for F {
 }
 
 /// An [`Ode`] as the steppers' [`StageFn`].
-struct Stages<'a, P: ?Sized>(&'a P);
+pub(crate) struct Stages<'a, P: ?Sized>(pub(crate) &'a P);
 
 impl<const N: usize, P: Ode<N> + ?Sized> StageFn<N> for Stages<'_, P> {
     #[inline]
@@ -112,160 +117,4 @@ pub trait StepControl<const N: usize>: Clone {
     fn accepted(&self) -> usize;
     /// The step size the next call starts from.
     fn next_step_size(&self) -> f64;
-}
-
-impl<const N: usize> DenseStep<N> for Step<N> {
-    fn t0(&self) -> f64 {
-        self.t0
-    }
-    fn t1(&self) -> f64 {
-        Step::t1(self)
-    }
-    fn y0(&self) -> &V<N> {
-        &self.y0
-    }
-    fn y1(&self) -> &V<N> {
-        &self.y1
-    }
-    fn f0(&self) -> &V<N> {
-        &self.f0
-    }
-    fn f1(&self) -> &V<N> {
-        &self.f1
-    }
-    #[inline]
-    fn eval(&self, t: f64) -> V<N> {
-        Step::eval(self, t)
-    }
-}
-
-impl<const N: usize> DenseStep<N> for Dop853Step<N> {
-    fn t0(&self) -> f64 {
-        self.t0
-    }
-    fn t1(&self) -> f64 {
-        Dop853Step::t1(self)
-    }
-    fn y0(&self) -> &V<N> {
-        &self.y0
-    }
-    fn y1(&self) -> &V<N> {
-        &self.y1
-    }
-    fn f0(&self) -> &V<N> {
-        Dop853Step::f0(self)
-    }
-    fn f1(&self) -> &V<N> {
-        Dop853Step::f1(self)
-    }
-    #[inline]
-    fn eval(&self, t: f64) -> V<N> {
-        Dop853Step::eval(self, t)
-    }
-}
-
-impl<const N: usize> DenseStep<N> for RosStep<N> {
-    fn t0(&self) -> f64 {
-        self.t0
-    }
-    fn t1(&self) -> f64 {
-        RosStep::t1(self)
-    }
-    fn y0(&self) -> &V<N> {
-        &self.y0
-    }
-    fn y1(&self) -> &V<N> {
-        &self.y1
-    }
-    fn f0(&self) -> &V<N> {
-        &self.f0
-    }
-    fn f1(&self) -> &V<N> {
-        &self.f1
-    }
-    #[inline]
-    fn eval(&self, t: f64) -> V<N> {
-        RosStep::eval(self, t)
-    }
-}
-
-impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dopri5<N, D> {
-    #[inline]
-    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Step<N>, StepFailure> {
-        Dopri5::step(self, &mut Stages(p), t, y, t_end)
-    }
-}
-
-impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
-    type Step = Step<N>;
-    fn reset(&mut self) {
-        Dopri5::reset(self)
-    }
-    fn accepted(&self) -> usize {
-        self.accepted
-    }
-    fn next_step_size(&self) -> f64 {
-        Dopri5::next_step_size(self)
-    }
-}
-
-impl<const N: usize, const D: usize, P: Ode<N> + ?Sized> Stepper<N, P> for Dop853<N, D> {
-    #[inline]
-    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<Dop853Step<N>, StepFailure> {
-        Dop853::step(self, &mut Stages(p), t, y, t_end)
-    }
-    #[inline]
-    fn make_dense(&mut self, p: &P, step: &Dop853Step<N>) {
-        Dop853::make_dense(self, &mut Stages(p), step)
-    }
-}
-
-impl<const N: usize, const D: usize> StepControl<N> for Dop853<N, D> {
-    type Step = Dop853Step<N>;
-    const LAZY_DENSE: bool = true;
-    fn reset(&mut self) {
-        Dop853::reset(self)
-    }
-    fn accepted(&self) -> usize {
-        self.accepted
-    }
-    fn next_step_size(&self) -> f64 {
-        Dop853::next_step_size(self)
-    }
-}
-
-impl<
-        const N: usize,
-        const D: usize,
-        const L: usize,
-        const R: usize,
-        P: Jacobian<N, D> + ?Sized,
-    > Stepper<N, P> for Rosenbrock<N, D, L, R>
-{
-    #[inline]
-    fn step(&mut self, p: &P, t: f64, y: &V<N>, t_end: f64) -> Result<RosStep<N>, StepFailure> {
-        Rosenbrock::step(
-            self,
-            &mut Stages(p),
-            &mut |_f: &mut _, _t, y: &V<N>, f0: &V<N>| p.jacobian(y, f0),
-            t,
-            y,
-            t_end,
-        )
-    }
-}
-
-impl<const N: usize, const D: usize, const L: usize, const R: usize> StepControl<N>
-    for Rosenbrock<N, D, L, R>
-{
-    type Step = RosStep<N>;
-    fn reset(&mut self) {
-        Rosenbrock::reset(self)
-    }
-    fn accepted(&self) -> usize {
-        self.accepted
-    }
-    fn next_step_size(&self) -> f64 {
-        Rosenbrock::next_step_size(self)
-    }
 }

@@ -42,7 +42,9 @@
 
 use nalgebra::SVector;
 
-use super::{Accumulator, AccumulatorMode, Cylinder, GasHeat, Load, SealFriction, ServoValve};
+use super::{
+    Accumulator, AccumulatorMode, Cylinder, GasHeat, Load, SealFriction, ServoValve, P_ATM,
+};
 use crate::params::ActuatorParams;
 
 /// Dynamic states (the Rosenbrock Jacobian's columns).
@@ -79,9 +81,6 @@ pub mod idx {
     /// Heat from the gas to the accumulator shell, Q_w (0 without heat exchange).
     pub const E_HEAT: usize = 16;
 }
-
-/// Atmospheric pressure for the entrained-air law (Pa); model pressures are gauge.
-pub const P_ATM: f64 = 101_325.0;
 
 /// Oil with optional entrained air.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -38,7 +38,7 @@
 //!   E_gas = m_g*c_v*(T - T0) - p_atm*(V0 - V_gas)   (the atmosphere's share p_atm*dV leaves)
 //! ```
 
-use super::compressible::P_ATM;
+use super::P_ATM;
 use crate::params::AccumulatorParams;
 
 /// Specific gas constant of nitrogen (J/(kg*K)), for [`GasHeat::gas_mass`] only: the

@@ -19,6 +19,10 @@ pub use seal_friction::SealFriction;
 pub use system::{AccumulatorMode, Actuator, Outputs, State};
 pub use valve::ServoValve;
 
+/// Atmospheric pressure (Pa): model pressures are gauge; the entrained-air law
+/// ([`compressible`]) and the gas's absolute pressure ([`gas_heat`]) add it.
+pub const P_ATM: f64 = 101_325.0;
+
 /// x^y for x > 0 as exp(y*ln x): within about |y*ln x| ulp of `powf` (below 1e-15 relative
 /// for the gas and air laws' ratios), at about two thirds of its cost. The polytropes
 /// (eq. 9, the entrained air's) are the models' most frequent transcendental calls.

@@ -29,11 +29,11 @@ use ros2_client::{
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
-use super::messages::*;
 use super::reply::ReaderWait;
 use super::ros_args::{NameKind, NodeIdentity};
 use super::runner::{command_qos, ros_name, service_qos, HopperNode, Job};
 use crate::hop::HopSample;
+use crate::interfaces::messages::*;
 
 /// Why a run stops early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

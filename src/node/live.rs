@@ -24,11 +24,11 @@ use ros2_client::{MessageTypeName, Publisher, QosProfile, Server, Subscription};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
-use super::messages::*;
 use super::ros_args::{NameKind, NodeIdentity};
 use super::runner::{command_qos, ros_name, HopperNode};
 use crate::actuator::{JumpMode, JumpRequest};
 use crate::config::{ControlSource, Settings};
+use crate::interfaces::messages::*;
 use crate::jump::SimOptions;
 use crate::live::{check_opening, LiveRun};
 

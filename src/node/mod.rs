@@ -2,7 +2,7 @@
 //!
 //! - [`ros_args`]: `--ros-args` parsing, name resolution and remapping, `ROS_DOMAIN_ID`.
 //! - [`dds_health`]: RustDDS's log lines on stderr; exit when a DDS thread has died.
-//! - [`messages`]: the package's messages and service as serde structs.
+//! - the package's messages and service as serde structs are in [`crate::interfaces::messages`], shared with the recorder.
 //! - [`runner`]: the node itself.
 //! - [`robot`]: robot_description, joint_states and tf.
 //! - [`live`]: control.source external: the leg run live under `~/valve_command`.
@@ -15,7 +15,6 @@
 pub mod action;
 pub mod dds_health;
 pub mod live;
-pub mod messages;
 pub mod parameters;
 pub mod rcl_interfaces;
 pub mod recording;

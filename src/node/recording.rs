@@ -38,10 +38,12 @@ use std::time::Duration;
 use ros2_client::log::Log;
 use serde::Serialize;
 
-use super::messages::{Flows, JumpCommand, JumpResult, PistonState, Pressures, STATE_DEPTH};
 use super::robot::{JointState, StringMsg, TfMessage, URDF};
 use super::ros_args::{NameKind, NodeIdentity};
 use crate::config::NodeSettings;
+use crate::interfaces::messages::{
+    Flows, JumpCommand, JumpResult, PistonState, Pressures, STATE_DEPTH,
+};
 use crate::record::cdr::to_cdr;
 use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
 
@@ -723,7 +725,7 @@ impl Drop for Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::messages::Header;
+    use crate::interfaces::messages::Header;
     use crate::record::cdr::from_cdr;
     use crate::record::read::read_bag;
 

@@ -12,10 +12,10 @@ use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{Message, MessageTypeName, Publisher, QosProfile};
 use serde::{Deserialize, Serialize};
 
-use super::messages::Header;
 use super::ros_args::{NameKind, NodeIdentity};
 use super::runner::ros_name;
 use crate::hop::HopSample;
+use crate::interfaces::messages::Header;
 
 /// The leg's URDF, as installed in `share/hopper_actuator/urdf/`.
 pub const URDF: &str = include_str!("../../urdf/hopper_leg.urdf");

@@ -21,7 +21,6 @@ use tokio::time::Instant;
 
 use super::action::{GoalFeedback, HopEndpoints, RunStats, StopCause};
 use super::live::LiveEndpoints;
-use super::messages::*;
 use super::parameters::ParameterServer;
 use super::recording::{Note, RecordConfig, Recorder, TopicNames};
 use super::reply::{ReaderWait, ReplyGate};
@@ -32,13 +31,14 @@ use crate::actuator::{
 };
 use crate::config::{spec, ParamValue, Settings};
 use crate::hop::HopSample;
+use crate::interfaces::messages::*;
 use crate::jump::SimOptions;
 use crate::optimize::{optimal_precharge_for_leg, OptimizeOptions};
 
 /// Default node name.
 pub const NODE_NAME: &str = "hopper_actuator";
 
-pub use super::messages::STATE_DEPTH;
+pub use crate::interfaces::messages::STATE_DEPTH;
 
 /// State topics: reliable, volatile, keep_last(STATE_DEPTH). A full send window waits
 /// up to 1 s for acknowledgements before a sample is reported as not sent.

@@ -29,7 +29,7 @@ pub fn from_cdr<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::node::messages::{Header, Pressures};
+    use crate::interfaces::messages::{Header, Pressures};
     use ros2_client::builtin_interfaces::Time;
 
     #[test]

@@ -7,7 +7,7 @@ use serde::de::DeserializeOwned;
 
 use super::cdr::from_cdr;
 use super::read::Bag;
-use crate::node::messages::{Flows, JumpResult, PistonState, Pressures};
+use crate::interfaces::messages::{Flows, JumpResult, PistonState, Pressures};
 use crate::plot::{HopSeries, JumpSeries};
 
 /// Type names of the node's state and result messages.
