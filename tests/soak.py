@@ -6,9 +6,13 @@
 Runs target/release/hopper_node at `state_rate_hz:=1000.0 real_time_factor:=1.0` with
 `record.path` set (and `record.max_bag_duration`, `--max-bag-duration`, 60 s unless told:
 every jump is flushed as a closed chunk, whose index entry the MCAP writer keeps until
-the file closes, and a split closes it), and an rclpy subscriber on every stream it publishes (Pressures,
-Flows, PistonState at 1 kHz, JumpResult). It sends default jumps back to back, each as
-soon as the last one's samples are in, until N minutes are up, and reports:
+the file closes, and a split closes it). The client is Eclipse Cyclone DDS in this process
+(the types of tests/test_interop_cyclone.py), which takes the samples in batches: rclpy's
+executor, one callback a sample, keeps up with about 900 samples a second, less than the
+3 x 74 samples of 5 jumps a second. It subscribes to every stream the node publishes
+(Pressures, Flows, PistonState at 1 kHz, JumpResult), sends default jumps at `--rate`
+jumps a second (5 unless told; each once the last one is answered, never faster than the
+rate), counts every state sample by its jump_id, until N minutes are up, and reports:
 - samples published (JumpResult.sample_count per stream) and received, and the difference
   (lost: must be 0);
 - the node's resident memory (VmRSS from /proc) every minute, and its growth after the
@@ -25,18 +29,129 @@ import argparse
 import os
 import sys
 import tempfile
+import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import cyclonedds.idl.annotations as annotate  # noqa: E402
 import yaml  # noqa: E402
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.types import float64, uint8, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
 
-from conftest import HopperNode, Ros  # noqa: E402
+import faults  # noqa: E402
+from conftest import DOMAIN_ID  # noqa: E402
+from test_interop_cyclone import Header, JumpCommand, JumpResult, Pressures, Time  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 MIB = 1024 * 1024
-STREAMS = ("pressures", "flows", "piston")
+STREAMS = ("pressures", "flows", "piston_state")
+
+
+@dataclass
+@annotate.final
+class Flows(IdlStruct, typename="hopper_actuator::msg::dds_::Flows_"):
+    header: Header
+    jump_id: uint32
+    time: float64
+    valve: float64
+    accumulator: float64
+    chamber_a: float64
+    chamber_b: float64
+    gas_volume: float64
+
+
+@dataclass
+@annotate.final
+class PistonState(IdlStruct, typename="hopper_actuator::msg::dds_::PistonState_"):
+    header: Header
+    jump_id: uint32
+    time: float64
+    position: float64
+    velocity: float64
+    acceleration: float64
+    force: float64
+    power: float64
+    valve_opening: float64
+    in_contact: bool
+    phase: uint8
+    height: float64
+
+
+class Client:
+    """The node's streams counted by jump_id, its results by target, and a jump writer."""
+
+    def __init__(self, ns):
+        def qos(durability, depth):
+            return Qos(Policy.Reliability.Reliable(duration(seconds=1)), durability, Policy.History.KeepLast(depth))
+
+        dp = DomainParticipant(DOMAIN_ID)
+        vol = qos(Policy.Durability.Volatile, 5000)
+        self.readers = {
+            name: DataReader(dp, Topic(dp, f"rt{ns}/{name}", typ), qos=vol)
+            for name, typ in (("pressures", Pressures), ("flows", Flows), ("piston_state", PistonState))
+        }
+        self.result_reader = DataReader(dp, Topic(dp, f"rt{ns}/jump_result", JumpResult),
+                                        qos=qos(Policy.Durability.TransientLocal, 10))
+        self.writer = DataWriter(dp, Topic(dp, f"rt{ns}/jump", JumpCommand),
+                                 qos=qos(Policy.Durability.Volatile, 10))
+        self.dp = dp
+        self.lock = threading.Lock()
+        self.counts = {name: {} for name in STREAMS}
+        self.results = {}  # target -> JumpResult
+        self.stop = False
+        self.thread = threading.Thread(target=self._poll, daemon=True)
+        self.thread.start()
+
+    def _poll(self):
+        while not self.stop:
+            for name, r in self.readers.items():
+                got = r.take(N=10000)
+                if got:
+                    with self.lock:
+                        c = self.counts[name]
+                        for m in got:
+                            # An instance state change comes as an InvalidSample, with no fields.
+                            if hasattr(m, "jump_id"):
+                                c[m.jump_id] = c.get(m.jump_id, 0) + 1
+            for m in self.result_reader.take(N=100):
+                if hasattr(m, "jump_id"):
+                    with self.lock:
+                        self.results[m.target] = m
+            time.sleep(0.002)
+
+    def matched(self):
+        return (len(self.writer.get_matched_subscriptions()) > 0
+                and all(len(r.get_matched_publications()) > 0 for r in self.readers.values())
+                and len(self.result_reader.get_matched_publications()) > 0)
+
+    def jump(self, target):
+        self.writer.write(JumpCommand(Header(Time(0, 0), ""), 0, float(target), 0, False))
+
+    def result(self, target, timeout):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if target in self.results:
+                    return self.results.pop(target)
+            time.sleep(0.001)
+        raise AssertionError(f"jump {target} not answered within {timeout} s")
+
+    def snapshot(self):
+        with self.lock:
+            return {name: dict(c) for name, c in self.counts.items()}
+
+    def close(self):
+        self.stop = True
+        self.thread.join(timeout=5)
 
 
 def cpu_seconds(pid):
@@ -51,45 +166,70 @@ def rss_bytes(pid):
     raise RuntimeError("no VmRSS")
 
 
-def soak(ros, minutes, bag, max_bag_duration):
+def soak(minutes, bag, max_bag_duration, rate):
     args = ["-p", "state_rate_hz:=1000.0", "-p", "real_time_factor:=1.0", "-p", f"record.path:={bag}",
             "-p", f"record.max_bag_duration:={float(max_bag_duration)}"]
-    h = HopperNode(ros, args)
-    pid = h.proc.pid
-    published = dict.fromkeys(STREAMS, 0)
-    received = dict.fromkeys(STREAMS, 0)
-    jumps = refused = 0
-    rss = [(0.0, rss_bytes(pid))]
-    t0 = time.monotonic()
-    c0 = cpu_seconds(pid)
-    next_mark = 60.0
+    node = faults.Node(DOMAIN_ID, args)
+    client = Client(node.ns)
     try:
+        deadline = time.monotonic() + 30
+        while not client.matched():
+            assert time.monotonic() < deadline and node.proc.poll() is None, "no match:\n" + node.output()
+            time.sleep(0.05)
+        pid = node.proc.pid
+        expected = {}  # jump_id -> sample_count of each stream
+        jumps = refused = 0
+        rss = [(0.0, rss_bytes(pid))]
+        t0 = time.monotonic()
+        c0 = cpu_seconds(pid)
+        next_mark = 60.0
         while time.monotonic() - t0 < minutes * 60.0:
-            result, *streams = h.jump(timeout=30.0)
+            # Paced: jump k is sent at t0 + k / rate at the earliest.
+            k = jumps + refused
+            wait = t0 + k / rate - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            client.jump(float(k + 1))
+            result = client.result(float(k + 1), 30.0)
             if not result.success:
                 refused += 1
                 continue
             jumps += 1
-            for name, got in zip(STREAMS, streams):
-                published[name] += result.sample_count
-                received[name] += len(got)
+            expected[result.jump_id] = result.sample_count
             elapsed = time.monotonic() - t0
             if elapsed >= next_mark:
                 rss.append((elapsed, rss_bytes(pid)))
+                counts = client.snapshot()
+                missing = sum(n - counts[s].get(j, 0) for s in STREAMS for j, n in expected.items()
+                              if j != result.jump_id)
                 print(
-                    f"{elapsed / 60:5.1f} min: {jumps} jumps, RSS {rss[-1][1] / MIB:.2f} MiB, "
-                    f"lost {sum(published.values()) - sum(received.values())}",
+                    f"{elapsed / 60:5.1f} min: {jumps} jumps ({jumps / elapsed:.2f}/s), "
+                    f"RSS {rss[-1][1] / MIB:.2f} MiB, samples not yet in {missing}",
                     flush=True,
                 )
                 next_mark += 60.0
         cpu = cpu_seconds(pid) - c0
         wall = time.monotonic() - t0
         rss.append((wall, rss_bytes(pid)))
+        # The last samples may still be on their way.
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            counts = client.snapshot()
+            if all(counts[s].get(j, 0) >= n for s in STREAMS for j, n in expected.items()):
+                break
+            time.sleep(0.05)
+        time.sleep(0.2)  # anything beyond would be a duplicate
+        counts = client.snapshot()
     finally:
-        code, err = h.stop()
-    assert code == 0, err
+        client.close()
+        code = node.stop()
+    assert code == 0, node.output()
+    published = {s: sum(expected.values()) for s in STREAMS}
+    received = {s: sum(counts[s].get(j, 0) for j in expected) for s in STREAMS}
+    extra = {s: sum(n for j, n in counts[s].items() if j not in expected) for s in STREAMS}
     return dict(
-        jumps=jumps, refused=refused, published=published, received=received, rss=rss, cpu=cpu, wall=wall
+        jumps=jumps, refused=refused, published=published, received=received, extra=extra, rss=rss, cpu=cpu,
+        wall=wall, ns=node.ns
     )
 
 
@@ -101,27 +241,25 @@ def bag_counts(bag):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=1.0, help="how long to jump (min)")
+    ap.add_argument("--rate", type=float, default=5.0, help="jumps a second at most")
     ap.add_argument("--max-bag-duration", type=float, default=60.0,
                     help="record.max_bag_duration (s): split the bag this often; 0 = one file")
     args = ap.parse_args()
-    ros = Ros()
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            bag = Path(tmp) / "soak"
-            r = soak(ros, args.minutes, bag, args.max_bag_duration)
-            counts = bag_counts(bag)
-            size = sum(f.stat().st_size for f in bag.iterdir())
-            files = len(list(bag.glob("*.mcap")))
-    finally:
-        ros.shutdown()
+    with tempfile.TemporaryDirectory() as tmp:
+        bag = Path(tmp) / "soak"
+        r = soak(args.minutes, bag, args.max_bag_duration, args.rate)
+        counts = bag_counts(bag)
+        size = sum(f.stat().st_size for f in bag.iterdir())
+        files = len(list(bag.glob("*.mcap")))
 
     ok = True
     sent, got = sum(r["published"].values()), sum(r["received"].values())
     print(
-        f"{r['jumps']} jumps in {r['wall'] / 60:.1f} min ({r['refused']} refused); "
-        f"samples published {sent}, received {got}, lost {sent - got}"
+        f"{r['jumps']} jumps in {r['wall'] / 60:.1f} min ({r['jumps'] / r['wall']:.2f}/s, {r['refused']} "
+        f"refused); samples published {sent}, received {got}, lost {sent - got}, "
+        f"duplicated or unknown {sum(r['extra'].values())}"
     )
-    ok &= sent == got and r["refused"] == 0
+    ok &= sent == got and r["refused"] == 0 and sum(r["extra"].values()) == 0
     print(f"node CPU {r['cpu'] / max(r['jumps'], 1) * 1e3:.1f} ms per jump ({r['cpu'] / r['wall'] * 100:.1f} % of a core)")
     first = next(((t, b) for t, b in r["rss"] if t >= 60.0), None)
     last = r["rss"][-1]
@@ -132,17 +270,13 @@ def main():
         ok &= growth < 0.5 * MIB
     else:
         print("RSS growth: not judged (under 5 minutes)")
-    topics = {
-        "pressures": "/hopper_actuator/pressures",
-        "flows": "/hopper_actuator/flows",
-        "piston": "/hopper_actuator/piston_state",
-    }
-    for name, topic in topics.items():
+    for name in STREAMS:
+        topic = f"{r['ns']}/{name}"
         n = counts.get(topic, 0)
         print(f"bag {topic}: {n} messages, published {r['published'][name]}")
         ok &= n == r["published"][name]
-    n = counts.get("/hopper_actuator/jump_result", 0)
-    print(f"bag /hopper_actuator/jump_result: {n}, jumps {r['jumps'] + r['refused']}; bag {size / 1e6:.1f} MB "
+    n = counts.get(f"{r['ns']}/jump_result", 0)
+    print(f"bag {r['ns']}/jump_result: {n}, jumps {r['jumps'] + r['refused']}; bag {size / 1e6:.1f} MB "
           f"in {files} file(s)")
     ok &= n == r["jumps"] + r["refused"]
     print("soak OK" if ok else "SOAK FAILED")
