@@ -26,14 +26,10 @@ SRC = Path(__file__).resolve().parent.parent / "src"
 CRATE = "hopper_actuator"
 
 # Cycles known and not yet broken: each must stay exactly as listed (a new file in it, or
-# a new cycle, fails; so does one that is gone, so that this list only shrinks).
-# - The node's hub: `HopperNode` (runner.rs) has `impl` blocks in action.rs and live.rs,
-#   which use runner.rs's helpers, and runner.rs joins them all. It goes when the node is
-#   split into parts that each own their endpoints and state.
-KNOWN_FILE_CYCLES = [
-    {"src/node/action.rs", "src/node/live.rs", "src/node/recording.rs", "src/node/robot.rs",
-     "src/node/runner.rs"},
-]
+# a new cycle, fails; so does one that is gone, so that this list only shrinks). None
+# today: a cycle found is a failure; one may be listed here, with its reason and what
+# breaks it, only while it is being broken.
+KNOWN_FILE_CYCLES = []
 
 
 def module_of(path):

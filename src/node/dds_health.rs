@@ -32,7 +32,7 @@ const WATCH_PERIOD: Duration = Duration::from_millis(100);
 pub const END_THREAD_ENV: &str = "HOPPER_TEST_END_DDS_THREAD";
 
 /// A `log` backend: `[LEVEL] [sec.nsec] [target.with.dots]: message` on stderr, as the
-/// node's own lines (`super::runner::Logger`) and rclcpp's console output.
+/// node's own lines (`super::common::Logger`) and rclcpp's console output.
 struct LibraryLogger {
     /// (crate, least severe level shown), for [`LIBRARY_LOGGERS`].
     levels: Vec<(&'static str, log::LevelFilter)>,

@@ -14,7 +14,7 @@
 //! a command; a bad opening is refused (logged at most once a second) and the last good
 //! one stays. `~/reset` starts the live run again from rest with the current parameters.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Duration;
 
 use futures::{pin_mut, FutureExt, Stream, StreamExt};
@@ -24,8 +24,10 @@ use ros2_client::{MessageTypeName, Publisher, QosProfile, Server, Subscription};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
-use super::ros_args::{NameKind, NodeIdentity};
-use super::runner::{command_qos, ros_name, HopperNode};
+use super::common::{Common, Logger};
+use super::endpoints::{command_qos, topic, trigger_server};
+use super::state::StateTopics;
+use super::throttle::Throttle;
 use crate::actuator::{JumpMode, JumpRequest};
 use crate::config::{ControlSource, Settings};
 use crate::interfaces::messages::*;
@@ -43,39 +45,48 @@ fn clock_qos() -> QosProfile {
 
 type ResetReply = oneshot::Sender<TriggerResponse>;
 
+/// A `~/valve_command` sample as read.
+type ValveItem = ros2_client::ReadResult<(ValveCommand, ros2_client::MessageInfo)>;
+
+/// The `~/valve_command` samples.
+type Valves<'a> = dyn Stream<Item = ValveItem> + Unpin + 'a;
+
+/// The `~/reset` requests, for the live loop.
+type Resets = mpsc::UnboundedReceiver<ResetReply>;
+
 /// The live run's endpoints and the reset requests between its loops.
-pub struct LiveEndpoints {
+pub struct LiveBridge {
+    common: Arc<Common>,
+    state: Arc<StateTopics>,
     valve: Subscription<ValveCommand>,
     reset: Server<TriggerRequest, TriggerResponse>,
     /// Created only when the node starts in lock-step: `/clock` exists only then.
     clock: Option<Publisher<Clock>>,
     resets: mpsc::UnboundedSender<ResetReply>,
-    reset_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<ResetReply>>,
-    /// The live run drives the valve (jump commands are refused meanwhile).
-    pub(super) active: AtomicBool,
-    /// The watchdog has closed the valve (for /diagnostics).
-    tripped: AtomicBool,
+    reset_rx: tokio::sync::Mutex<Resets>,
 }
 
-impl LiveEndpoints {
+impl LiveBridge {
+    /// Creates the endpoints on `node` (`/clock` when the settings now say lock-step).
     pub fn new(
         node: &mut ros2_client::Node,
-        identity: &NodeIdentity,
-        settings: &Settings,
+        common: Arc<Common>,
+        state: Arc<StateTopics>,
     ) -> Result<Self, String> {
         let err = |what: &str, e: &dyn std::fmt::Display| format!("cannot create {what}: {e}");
-        let (full, n) = ros_name(identity, "~/valve_command", NameKind::Topic)?;
-        let t = node
-            .create_topic(
-                &n,
-                MessageTypeName::new(PACKAGE, "ValveCommand"),
-                &command_qos(),
-            )
-            .map_err(|e| err(&full, &e))?;
+        let identity = common.identity();
+        let settings = common.snapshot();
+        let (full, t) = topic(
+            node,
+            identity,
+            "~/valve_command",
+            (PACKAGE, "ValveCommand"),
+            &command_qos(),
+        )?;
         let valve = node
             .create_subscription(&t, None)
             .map_err(|e| err(&full, &e))?;
-        let reset = super::action::trigger_server(node, identity, "~/reset")?;
+        let reset = trigger_server(node, identity, "~/reset")?;
         let clock = if settings.node.lockstep {
             let n = ros2_client::Name::new("/", "clock").map_err(|e| err("/clock", &e))?;
             let t = node
@@ -93,26 +104,420 @@ impl LiveEndpoints {
             None
         };
         let (resets, reset_rx) = mpsc::unbounded_channel();
-        Ok(LiveEndpoints {
+        Ok(LiveBridge {
+            common,
+            state,
             valve,
             reset,
             clock,
             resets,
             reset_rx: tokio::sync::Mutex::new(reset_rx),
-            active: AtomicBool::new(false),
-            tripped: AtomicBool::new(false),
         })
     }
 
-    /// The watchdog's state, for /diagnostics.
-    pub fn watchdog_state(&self) -> &'static str {
-        if !self.active.load(Ordering::SeqCst) {
-            "inactive (control.source internal)"
-        } else if self.tripped.load(Ordering::SeqCst) {
-            "tripped: no ~/valve_command, valve closed"
-        } else {
-            "ok: the valve follows ~/valve_command"
+    fn log(&self) -> &Logger {
+        self.common.log()
+    }
+
+    /// Serves `~/reset`: each request is handed to the live loop, answered when the run
+    /// has restarted.
+    pub async fn reset_loop(&self) {
+        let stopped = || TriggerResponse {
+            success: false,
+            message: "the live loop has stopped".into(),
+        };
+        self.common
+            .serve_trigger(&self.reset, "~/reset", || async {
+                let (tx, rx) = oneshot::channel();
+                if self.resets.send(tx).is_ok() {
+                    rx.await.unwrap_or_else(|_| stopped())
+                } else {
+                    stopped()
+                }
+            })
+            .await
+    }
+
+    /// Runs the live leg while `control.source` is external; restarts it at each reset.
+    pub async fn live_loop(&self) {
+        let stream = self.valve.async_stream();
+        pin_mut!(stream);
+        let mut resets = self.reset_rx.lock().await;
+        let mut pending: Option<ResetReply> = None;
+        loop {
+            let settings = self.common.snapshot();
+            let started = self.start_live(&settings);
+            let reply = |message: String, success: bool| TriggerResponse { success, message };
+            let run = match started {
+                Ok(r) => r,
+                Err(reason) => {
+                    self.common.set_live(false);
+                    if let Some(tx) = pending.take() {
+                        let _ = tx.send(reply(reason, false));
+                    } else if settings.node.control_source == ControlSource::External {
+                        self.log()
+                            .error(&format!("the live run cannot start: {reason}"));
+                    }
+                    // Wait for the next reset; valve commands meanwhile are not used.
+                    loop {
+                        tokio::select! {
+                            r = resets.recv() => match r {
+                                Some(tx) => { pending = Some(tx); break; }
+                                None => return,
+                            },
+                            c = stream.next() => if c.is_none() { return },
+                        }
+                    }
+                    continue;
+                }
+            };
+            self.common.set_live(true);
+            let run_id = self.common.jumps_done() + 1;
+            self.common.set_jumps_done(run_id);
+            let mode = if settings.node.lockstep {
+                "lock-step: one step per ~/valve_command, /clock is simulated time"
+            } else {
+                "free-running, paced by real_time_factor"
+            };
+            let msg = format!(
+                "live run {run_id}: the valve follows ~/valve_command at {} Hz ({mode}), \
+                 from rest at t = 0",
+                settings.node.state_rate_hz
+            );
+            self.log().info(&msg);
+            if let Some(tx) = pending.take() {
+                let _ = tx.send(reply(format!("reset: {msg}"), true));
+            }
+            match self
+                .drive(run, &settings, run_id, &mut stream, &mut resets)
+                .await
+            {
+                Stop::Reset(tx) => pending = Some(tx),
+                Stop::Closed => return,
+            }
         }
+    }
+
+    /// The live run for `settings`, or why there is none.
+    fn start_live(&self, settings: &Settings) -> Result<LiveRun, String> {
+        let node = &settings.node;
+        if node.control_source != ControlSource::External {
+            return Err(
+                "control.source is internal: the jump controller drives the valve on ~/jump \
+                 commands (set control.source to external, then call ~/reset)"
+                    .into(),
+            );
+        }
+        if node.lockstep && self.clock.is_none() {
+            return Err(
+                "control.lockstep was false when the node started, so it has no /clock \
+                 publisher: restart the node with -p control.lockstep:=true"
+                    .into(),
+            );
+        }
+        LiveRun::new(settings, node.state_rate_hz, &SimOptions::default())
+    }
+
+    /// Steps `run` until a reset (or the end of the loops).
+    async fn drive<'a>(
+        &self,
+        run: LiveRun,
+        settings: &'a Settings,
+        run_id: u32,
+        stream: &'a mut Valves<'a>,
+        resets: &'a mut Resets,
+    ) -> Stop {
+        let node = &settings.node;
+        let request = JumpRequest {
+            mode: JumpMode::MaxEffort,
+            target: 0.0,
+            hops: 1,
+            auto_precharge: false,
+            sample_rate: node.state_rate_hz,
+        };
+        let valve = Valve {
+            u: 0.0,
+            last: None,
+            tripped: false,
+            last_refusal_log: None,
+            refused_since_log: 0,
+        };
+        // Commands sent before this run started answer nothing in it.
+        while let Some(Some(_)) = stream.next().now_or_never() {}
+        self.common.configure_recorder();
+        let mut d = Drive {
+            stream,
+            resets,
+            run,
+            settings,
+            run_id,
+            request,
+            valve,
+            start: Instant::now(),
+            pending_noted: false,
+            waiting_noted: false,
+            failed: false,
+            hop_lines: Throttle::new(HOP_LINES_PER_SECOND),
+        };
+        self.publish_live(&d.run.sample(), run_id, node.lockstep)
+            .await;
+        loop {
+            let t = d.run.time();
+            if let Some(stop) = self.await_step(&mut d, t).await {
+                return stop;
+            }
+            let u = self.watchdog(&mut d.valve, t, node.command_timeout);
+            if d.failed {
+                // Held after a failure until a reset.
+                return d.resets.recv().await.map_or(Stop::Closed, Stop::Reset);
+            }
+            self.step(&mut d, u).await;
+            let changed = live_relevant(&self.common.snapshot()) != live_relevant(settings);
+            if !d.pending_noted && changed {
+                d.pending_noted = true;
+                self.log()
+                    .info("parameter change pending: the live run takes it at the next ~/reset");
+            }
+        }
+    }
+
+    /// Waits until the step from `t` is due, taking the valve commands that arrive
+    /// meanwhile: lock-step, for the command that answers it; free-running, until its
+    /// wall-clock time; unpaced, not at all. A reset (or the end of the loops) instead.
+    async fn await_step(&self, d: &mut Drive<'_>, t: f64) -> Option<Stop> {
+        let node = &d.settings.node;
+        if node.lockstep {
+            self.await_answer(d, t).await
+        } else if node.real_time_factor > 0.0 {
+            self.await_deadline(d, t).await
+        } else {
+            // As fast as possible: take what has arrived, let the other loops run.
+            if let Some(r) = d.resets.recv().now_or_never() {
+                return Some(r.map_or(Stop::Closed, Stop::Reset));
+            }
+            while let Some(c) = d.stream.next().now_or_never() {
+                match c {
+                    None => return Some(Stop::Closed),
+                    Some(c) => {
+                        self.take_command(c, t, &mut d.valve, None);
+                    }
+                }
+            }
+            if d.run.steps() % 16 == 15 {
+                tokio::task::yield_now().await;
+            }
+            None
+        }
+    }
+
+    /// Lock-step: waits for the command that answers the step at `t`.
+    async fn await_answer(&self, d: &mut Drive<'_>, t: f64) -> Option<Stop> {
+        let timeout = d.settings.node.lockstep_timeout;
+        let limit = Duration::from_secs_f64(timeout);
+        let mut deadline = Instant::now() + limit;
+        loop {
+            tokio::select! {
+                biased;
+                input = next_input(d.resets, d.stream) => match input {
+                    Err(stop) => return Some(stop),
+                    Ok(c) => if self.take_command(c, t, &mut d.valve, Some(t)) { return None },
+                },
+                _ = tokio::time::sleep_until(deadline) => {
+                    if d.valve.last.is_none() {
+                        // No controller heard yet (it may have joined after this
+                        // state went out): say it again and keep waiting, so the
+                        // run starts with its first command.
+                        if !d.waiting_noted {
+                            d.waiting_noted = true;
+                            self.log().info(&format!(
+                                "lock-step: waiting for the first ~/valve_command \
+                                 (t = {t:.6} s is republished every {timeout} s)"));
+                        }
+                        self.publish_live(&d.run.sample(), d.run_id, true).await;
+                        deadline = Instant::now() + limit;
+                        continue;
+                    }
+                    self.log().warn(&format!(
+                        "lock-step: no ~/valve_command for t = {t:.6} s within {timeout} s; \
+                         holding the last opening {}", d.valve.u));
+                    return None;
+                }
+            }
+        }
+    }
+
+    /// Free-running: waits for the wall-clock time of the step from `t` (a stall moves
+    /// the schedule on).
+    async fn await_deadline(&self, d: &mut Drive<'_>, t: f64) -> Option<Stop> {
+        let rtf = d.settings.node.real_time_factor;
+        let mut deadline = d.start + Duration::from_secs_f64((t + d.run.period()) / rtf);
+        let late = Instant::now().saturating_duration_since(deadline);
+        if late > STALL {
+            d.start += late;
+            deadline += late;
+            self.log().warn(&format!(
+                "free-running: the node did not run for {:.3} s (stopped, or starved \
+                 of CPU); simulated time goes on from t = {t:.6} s without catching up",
+                late.as_secs_f64()
+            ));
+        }
+        loop {
+            tokio::select! {
+                biased;
+                input = next_input(d.resets, d.stream) => match input {
+                    Err(stop) => return Some(stop),
+                    Ok(c) => { self.take_command(c, t, &mut d.valve, None); }
+                },
+                _ = tokio::time::sleep_until(deadline) => return None,
+            }
+        }
+    }
+
+    /// One step with the opening `u`: its state, and the JumpResult of each hop that
+    /// took off in it; a failure holds the run until a reset.
+    async fn step(&self, d: &mut Drive<'_>, u: f64) {
+        let lockstep = d.settings.node.lockstep;
+        let run_id = d.run_id;
+        let log = self.log();
+        match d.run.step(u) {
+            Ok(out) => {
+                self.publish_live(&out.sample, run_id, lockstep).await;
+                for h in &out.takeoffs {
+                    let header = self.live_header(out.sample.sample.time, lockstep);
+                    let mut r = JumpResult::from_hop(h, &d.request, run_id, header);
+                    r.hops = 0;
+                    r.message = format!("live run {run_id}, hop {}: {}", h.hop.index, r.message);
+                    if let Some(line) = d.hop_lines.line(Instant::now().into_std(), &r.message) {
+                        log.info(&line);
+                    }
+                    self.state.publish_result(r).await;
+                }
+                if let Some(line) = d.hop_lines.flush(Instant::now().into_std(), "hop lines") {
+                    log.info(&format!("live run {run_id}: {line}"));
+                }
+                if d.run.is_over() && out.takeoffs.len() == 1 {
+                    log.info(&format!(
+                        "live run {run_id}: the load has left; call ~/reset to start again"
+                    ));
+                }
+            }
+            Err(e) => {
+                log.error(&format!(
+                    "live run {run_id} stopped: {e}; call ~/reset to start again"
+                ));
+                d.failed = true;
+            }
+        }
+    }
+
+    /// Takes one valve command read at simulated time `t`; in lock-step (`step` = t_k)
+    /// returns whether it answers step k.
+    fn take_command(&self, item: ValveItem, t: f64, valve: &mut Valve, step: Option<f64>) -> bool {
+        let cmd = match item {
+            Ok((cmd, _)) => cmd,
+            Err(e) => {
+                self.log().warn(&format!(
+                    "skipped a ~/valve_command message that could not be read: {e}"
+                ));
+                return false;
+            }
+        };
+        if let Some(tk) = step {
+            // Unstamped, stamped with t_k, or later (a wall-clock stamp): it answers
+            // step k. Stamped with an earlier step's time: a late answer, not used.
+            let s = cmd.header.stamp.to_nanos();
+            if s != 0 && s < stamp(tk).to_nanos() {
+                return false;
+            }
+        }
+        match check_opening(cmd.opening) {
+            Ok(u) => {
+                valve.u = u;
+                valve.last = Some(t);
+                true
+            }
+            Err(reason) => {
+                valve.refused_since_log += 1;
+                let now = Instant::now();
+                let due = valve
+                    .last_refusal_log
+                    .is_none_or(|l| now.duration_since(l) >= Duration::from_secs(1));
+                if due {
+                    self.log().warn(&format!(
+                        "~/valve_command refused: {reason}; keeping the last good opening {} \
+                         ({} refused since the last line)",
+                        valve.u, valve.refused_since_log
+                    ));
+                    valve.last_refusal_log = Some(now);
+                    valve.refused_since_log = 0;
+                }
+                // A refused command still answers its lock-step step (with the old
+                // opening): the controller has spoken.
+                step.is_some()
+            }
+        }
+    }
+
+    /// The opening for the next step: the last good one, or closed after
+    /// `timeout` of simulated time without a command (said once each way).
+    fn watchdog(&self, valve: &mut Valve, t: f64, timeout: f64) -> f64 {
+        let silent = valve.last.is_none_or(|l| t - l > timeout + 1e-12);
+        if silent && !valve.tripped && t >= timeout - 1e-12 {
+            valve.tripped = true;
+            self.log().warn(&format!(
+                "watchdog: no ~/valve_command for {timeout} s of simulated time (t = {t:.4} s): \
+                 valve closed"
+            ));
+        } else if !silent && valve.tripped {
+            valve.tripped = false;
+            self.log().info(&format!(
+                "watchdog: ~/valve_command is back at t = {t:.4} s: the valve follows it again"
+            ));
+        }
+        self.common.set_tripped(valve.tripped);
+        if valve.tripped || valve.last.is_none() {
+            0.0
+        } else {
+            valve.u
+        }
+    }
+
+    fn live_header(&self, t: f64, lockstep: bool) -> Header {
+        if lockstep {
+            Header {
+                stamp: stamp(t),
+                frame_id: self.common.identity().name.clone(),
+            }
+        } else {
+            self.common.header()
+        }
+    }
+
+    /// The state topics of one live sample (and `/clock` in lock-step).
+    async fn publish_live(&self, s: &crate::hop::HopSample, run_id: u32, lockstep: bool) {
+        let t = s.sample.time;
+        if lockstep {
+            if let Some(c) = &self.clock {
+                if let Err(e) = c.async_publish(Clock { clock: stamp(t) }).await {
+                    self.log().error(&format!("cannot publish /clock: {e:?}"));
+                }
+            }
+        }
+        let header = self.live_header(t, lockstep);
+        if let Some(e) = self.state.publish_sample(s, run_id, &header).await.first() {
+            self.log().error(&format!(
+                "live run {run_id}: state not sent at t = {t}: {e}"
+            ));
+        }
+    }
+}
+/// What comes first for a live run: a reset (or the end of the loops), or a valve
+/// command.
+async fn next_input(resets: &mut Resets, stream: &mut Valves<'_>) -> Result<ValveItem, Stop> {
+    tokio::select! {
+        biased;
+        r = resets.recv() => Err(r.map_or(Stop::Closed, Stop::Reset)),
+        c = stream.next() => c.ok_or(Stop::Closed),
     }
 }
 
@@ -162,374 +567,25 @@ struct Valve {
     refused_since_log: u32,
 }
 
-impl HopperNode {
-    /// Serves `~/reset`: each request is handed to the live loop, answered when the run
-    /// has restarted.
-    pub(super) async fn reset_loop(&self) {
-        let stopped = || TriggerResponse {
-            success: false,
-            message: "the live loop has stopped".into(),
-        };
-        self.serve_trigger(&self.live.reset, "~/reset", || async {
-            let (tx, rx) = oneshot::channel();
-            if self.live.resets.send(tx).is_ok() {
-                rx.await.unwrap_or_else(|_| stopped())
-            } else {
-                stopped()
-            }
-        })
-        .await
-    }
-
-    /// Runs the live leg while `control.source` is external; restarts it at each reset.
-    pub(super) async fn live_loop(&self) {
-        let stream = self.live.valve.async_stream();
-        pin_mut!(stream);
-        let mut resets = self.live.reset_rx.lock().await;
-        let mut pending: Option<ResetReply> = None;
-        loop {
-            let settings = self.snapshot();
-            let started = self.start_live(&settings);
-            let reply = |message: String, success: bool| TriggerResponse { success, message };
-            let run = match started {
-                Ok(r) => r,
-                Err(reason) => {
-                    self.live.active.store(false, Ordering::SeqCst);
-                    if let Some(tx) = pending.take() {
-                        let _ = tx.send(reply(reason, false));
-                    } else if settings.node.control_source == ControlSource::External {
-                        self.log
-                            .error(&format!("the live run cannot start: {reason}"));
-                    }
-                    // Wait for the next reset; valve commands meanwhile are not used.
-                    loop {
-                        tokio::select! {
-                            r = resets.recv() => match r {
-                                Some(tx) => { pending = Some(tx); break; }
-                                None => return,
-                            },
-                            c = stream.next() => if c.is_none() { return },
-                        }
-                    }
-                    continue;
-                }
-            };
-            self.live.active.store(true, Ordering::SeqCst);
-            let run_id = self.jumps_done.load(Ordering::SeqCst) + 1;
-            self.jumps_done.store(run_id, Ordering::SeqCst);
-            let mode = if settings.node.lockstep {
-                "lock-step: one step per ~/valve_command, /clock is simulated time"
-            } else {
-                "free-running, paced by real_time_factor"
-            };
-            let msg = format!(
-                "live run {run_id}: the valve follows ~/valve_command at {} Hz ({mode}), \
-                 from rest at t = 0",
-                settings.node.state_rate_hz
-            );
-            self.log.info(&msg);
-            if let Some(tx) = pending.take() {
-                let _ = tx.send(reply(format!("reset: {msg}"), true));
-            }
-            match self
-                .drive(run, &settings, run_id, &mut stream, &mut resets)
-                .await
-            {
-                Stop::Reset(tx) => pending = Some(tx),
-                Stop::Closed => return,
-            }
-        }
-    }
-
-    /// The live run for `settings`, or why there is none.
-    fn start_live(&self, settings: &Settings) -> Result<LiveRun, String> {
-        let node = &settings.node;
-        if node.control_source != ControlSource::External {
-            return Err(
-                "control.source is internal: the jump controller drives the valve on ~/jump \
-                 commands (set control.source to external, then call ~/reset)"
-                    .into(),
-            );
-        }
-        if node.lockstep && self.live.clock.is_none() {
-            return Err(
-                "control.lockstep was false when the node started, so it has no /clock \
-                 publisher: restart the node with -p control.lockstep:=true"
-                    .into(),
-            );
-        }
-        LiveRun::new(settings, node.state_rate_hz, &SimOptions::default())
-    }
-
-    /// Steps `run` until a reset (or the end of the loops).
-    async fn drive<S>(
-        &self,
-        mut run: LiveRun,
-        settings: &Settings,
-        run_id: u32,
-        stream: &mut std::pin::Pin<&mut S>,
-        resets: &mut mpsc::UnboundedReceiver<ResetReply>,
-    ) -> Stop
-    where
-        S: Stream<Item = ros2_client::ReadResult<(ValveCommand, ros2_client::MessageInfo)>>,
-    {
-        let node = &settings.node;
-        let lockstep = node.lockstep;
-        let rtf = node.real_time_factor;
-        let request = JumpRequest {
-            mode: JumpMode::MaxEffort,
-            target: 0.0,
-            hops: 1,
-            auto_precharge: false,
-            sample_rate: node.state_rate_hz,
-        };
-        let mut valve = Valve {
-            u: 0.0,
-            last: None,
-            tripped: false,
-            last_refusal_log: None,
-            refused_since_log: 0,
-        };
-        // Commands sent before this run started answer nothing in it.
-        while let Some(Some(_)) = stream.next().now_or_never() {}
-        self.log.notes(
-            self.log
-                .recorder
-                .configure(&super::recording::RecordConfig::from(&self.snapshot().node)),
-        );
-        let mut start = Instant::now();
-        let mut pending_noted = false;
-        let mut waiting_noted = false;
-        let mut failed = false;
-        // A bouncing leg can take off many times a second: its hop lines are throttled
-        // (every hop still has its JumpResult).
-        let mut hop_lines = super::throttle::Throttle::new(HOP_LINES_PER_SECOND);
-        self.publish_live(&run.sample(), run_id, lockstep).await;
-        loop {
-            let t = run.time();
-            if lockstep {
-                let limit = Duration::from_secs_f64(node.lockstep_timeout);
-                let mut deadline = Instant::now() + limit;
-                'wait: loop {
-                    tokio::select! {
-                        biased;
-                        r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
-                        c = stream.next() => match c {
-                            None => return Stop::Closed,
-                            Some(c) => if self.take_command(c, t, &mut valve, Some(t)) { break 'wait },
-                        },
-                        _ = tokio::time::sleep_until(deadline) => {
-                            if valve.last.is_none() {
-                                // No controller heard yet (it may have joined after this
-                                // state went out): say it again and keep waiting, so the
-                                // run starts with its first command.
-                                if !waiting_noted {
-                                    waiting_noted = true;
-                                    self.log.info(&format!(
-                                        "lock-step: waiting for the first ~/valve_command \
-                                         (t = {t:.6} s is republished every {} s)",
-                                        node.lockstep_timeout));
-                                }
-                                self.publish_live(&run.sample(), run_id, lockstep).await;
-                                deadline = Instant::now() + limit;
-                                continue 'wait;
-                            }
-                            self.log.warn(&format!(
-                                "lock-step: no ~/valve_command for t = {t:.6} s within {} s; \
-                                 holding the last opening {}", node.lockstep_timeout, valve.u));
-                            break;
-                        }
-                    }
-                }
-            } else if rtf > 0.0 {
-                let mut deadline = start + Duration::from_secs_f64((t + run.period()) / rtf);
-                let late = Instant::now().saturating_duration_since(deadline);
-                if late > STALL {
-                    start += late;
-                    deadline += late;
-                    self.log.warn(&format!(
-                        "free-running: the node did not run for {:.3} s (stopped, or starved \
-                         of CPU); simulated time goes on from t = {t:.6} s without catching up",
-                        late.as_secs_f64()
-                    ));
-                }
-                loop {
-                    tokio::select! {
-                        biased;
-                        r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
-                        c = stream.next() => match c {
-                            None => return Stop::Closed,
-                            Some(c) => { self.take_command(c, t, &mut valve, None); }
-                        },
-                        _ = tokio::time::sleep_until(deadline) => break,
-                    }
-                }
-            } else {
-                // As fast as possible: take what has arrived, let the other loops run.
-                if let Some(r) = resets.recv().now_or_never() {
-                    return r.map_or(Stop::Closed, Stop::Reset);
-                }
-                while let Some(c) = stream.next().now_or_never() {
-                    match c {
-                        None => return Stop::Closed,
-                        Some(c) => {
-                            self.take_command(c, t, &mut valve, None);
-                        }
-                    }
-                }
-                if run.steps() % 16 == 15 {
-                    tokio::task::yield_now().await;
-                }
-            }
-            let u = self.watchdog(&mut valve, t, node.command_timeout);
-            if failed {
-                // Held after a failure until a reset.
-                tokio::select! {
-                    r = resets.recv() => return r.map_or(Stop::Closed, Stop::Reset),
-                }
-            }
-            match run.step(u) {
-                Ok(out) => {
-                    self.publish_live(&out.sample, run_id, lockstep).await;
-                    for h in &out.takeoffs {
-                        let header = self.live_header(out.sample.sample.time, lockstep);
-                        let mut r = JumpResult::from_hop(h, &request, run_id, header);
-                        r.hops = 0;
-                        r.message =
-                            format!("live run {run_id}, hop {}: {}", h.hop.index, r.message);
-                        if let Some(line) = hop_lines.line(Instant::now().into_std(), &r.message) {
-                            self.log.info(&line);
-                        }
-                        self.publish_result(r).await;
-                    }
-                    if let Some(line) = hop_lines.flush(Instant::now().into_std(), "hop lines") {
-                        self.log.info(&format!("live run {run_id}: {line}"));
-                    }
-                    if run.is_over() && out.takeoffs.len() == 1 {
-                        self.log.info(&format!(
-                            "live run {run_id}: the load has left; call ~/reset to start again"
-                        ));
-                    }
-                }
-                Err(e) => {
-                    self.log.error(&format!(
-                        "live run {run_id} stopped: {e}; call ~/reset to start again"
-                    ));
-                    failed = true;
-                }
-            }
-            if !pending_noted && live_relevant(&self.snapshot()) != live_relevant(settings) {
-                pending_noted = true;
-                self.log
-                    .info("parameter change pending: the live run takes it at the next ~/reset");
-            }
-        }
-    }
-
-    /// Takes one valve command read at simulated time `t`; in lock-step (`step` = t_k)
-    /// returns whether it answers step k.
-    fn take_command(
-        &self,
-        item: ros2_client::ReadResult<(ValveCommand, ros2_client::MessageInfo)>,
-        t: f64,
-        valve: &mut Valve,
-        step: Option<f64>,
-    ) -> bool {
-        let cmd = match item {
-            Ok((cmd, _)) => cmd,
-            Err(e) => {
-                self.log.warn(&format!(
-                    "skipped a ~/valve_command message that could not be read: {e}"
-                ));
-                return false;
-            }
-        };
-        if let Some(tk) = step {
-            // Unstamped, stamped with t_k, or later (a wall-clock stamp): it answers
-            // step k. Stamped with an earlier step's time: a late answer, not used.
-            let s = cmd.header.stamp.to_nanos();
-            if s != 0 && s < stamp(tk).to_nanos() {
-                return false;
-            }
-        }
-        match check_opening(cmd.opening) {
-            Ok(u) => {
-                valve.u = u;
-                valve.last = Some(t);
-                true
-            }
-            Err(reason) => {
-                valve.refused_since_log += 1;
-                let now = Instant::now();
-                let due = valve
-                    .last_refusal_log
-                    .is_none_or(|l| now.duration_since(l) >= Duration::from_secs(1));
-                if due {
-                    self.log.warn(&format!(
-                        "~/valve_command refused: {reason}; keeping the last good opening {} \
-                         ({} refused since the last line)",
-                        valve.u, valve.refused_since_log
-                    ));
-                    valve.last_refusal_log = Some(now);
-                    valve.refused_since_log = 0;
-                }
-                // A refused command still answers its lock-step step (with the old
-                // opening): the controller has spoken.
-                step.is_some()
-            }
-        }
-    }
-
-    /// The opening for the next step: the last good one, or closed after
-    /// `timeout` of simulated time without a command (said once each way).
-    fn watchdog(&self, valve: &mut Valve, t: f64, timeout: f64) -> f64 {
-        let silent = valve.last.is_none_or(|l| t - l > timeout + 1e-12);
-        if silent && !valve.tripped && t >= timeout - 1e-12 {
-            valve.tripped = true;
-            self.log.warn(&format!(
-                "watchdog: no ~/valve_command for {timeout} s of simulated time (t = {t:.4} s): \
-                 valve closed"
-            ));
-        } else if !silent && valve.tripped {
-            valve.tripped = false;
-            self.log.info(&format!(
-                "watchdog: ~/valve_command is back at t = {t:.4} s: the valve follows it again"
-            ));
-        }
-        self.live.tripped.store(valve.tripped, Ordering::SeqCst);
-        if valve.tripped || valve.last.is_none() {
-            0.0
-        } else {
-            valve.u
-        }
-    }
-
-    fn live_header(&self, t: f64, lockstep: bool) -> Header {
-        if lockstep {
-            Header {
-                stamp: stamp(t),
-                frame_id: self.identity.name.clone(),
-            }
-        } else {
-            self.header()
-        }
-    }
-
-    /// The state topics of one live sample (and `/clock` in lock-step).
-    async fn publish_live(&self, s: &crate::hop::HopSample, run_id: u32, lockstep: bool) {
-        let t = s.sample.time;
-        if lockstep {
-            if let Some(c) = &self.live.clock {
-                if let Err(e) = c.async_publish(Clock { clock: stamp(t) }).await {
-                    self.log.error(&format!("cannot publish /clock: {e:?}"));
-                }
-            }
-        }
-        let header = self.live_header(t, lockstep);
-        if let Some(e) = self.publish_sample(s, run_id, &header).await.first() {
-            self.log.error(&format!(
-                "live run {run_id}: state not sent at t = {t}: {e}"
-            ));
-        }
-    }
+/// One live run being driven, its inputs, and what it keeps from step to step.
+struct Drive<'a> {
+    stream: &'a mut Valves<'a>,
+    resets: &'a mut Resets,
+    run: LiveRun,
+    settings: &'a Settings,
+    run_id: u32,
+    /// What its hops' JumpResults are reported against.
+    request: JumpRequest,
+    valve: Valve,
+    /// Free-running: the wall time of t = 0 (moved on by a stall).
+    start: Instant,
+    /// "parameter change pending" has been said.
+    pending_noted: bool,
+    /// Lock-step: "waiting for the first ~/valve_command" has been said.
+    waiting_noted: bool,
+    /// A step failed: the run is held until a reset.
+    failed: bool,
+    /// A bouncing leg can take off many times a second: its hop lines are throttled
+    /// (every hop still has its JumpResult).
+    hop_lines: Throttle,
 }

@@ -9,11 +9,11 @@ use std::time::{Duration, Instant};
 
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::qos::{Durability, History, WhenFull};
-use ros2_client::{Message, MessageTypeName, Publisher, QosProfile};
+use ros2_client::{Message, Publisher, QosProfile};
 use serde::{Deserialize, Serialize};
 
-use super::ros_args::{NameKind, NodeIdentity};
-use super::runner::ros_name;
+use super::endpoints::topic;
+use super::ros_args::NodeIdentity;
 use crate::hop::HopSample;
 use crate::interfaces::messages::Header;
 
@@ -169,11 +169,7 @@ impl RobotTopics {
                 .history(History::KeepLast { depth })
         };
         let topic = |name: &str, pkg: &str, ty: &str, q: QosProfile| {
-            let (full, n) = ros_name(identity, name, NameKind::Topic)?;
-            let t = node
-                .create_topic(&n, MessageTypeName::new(pkg, ty), &q)
-                .map_err(|e| err(&full, &e))?;
-            Ok::<_, String>((full, t))
+            topic(node, identity, name, (pkg, ty), &q)
         };
         // robot_state_publisher's QoS: latched description, tf2's keep_last(100).
         let (d, td) = topic(
