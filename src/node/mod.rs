@@ -15,6 +15,7 @@
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.
+//! - [`memory`]: the heap's freed memory handed back to the OS every 30 s.
 //! - [`throttle`]: a per-second budget for log lines that come in bursts.
 //! - [`type_hash`]: RIHS01 type hashes in the endpoints' USER_DATA.
 
@@ -25,6 +26,7 @@ pub mod diagnostics;
 pub mod endpoints;
 pub mod jumps;
 pub mod live;
+pub mod memory;
 pub mod parameters;
 pub mod rcl_interfaces;
 pub mod recording;

@@ -144,6 +144,7 @@ impl HopperNode {
             self.live.live_loop(),
             self.live.reset_loop(),
             self.state.hold_robot_between_runs(),
+            super::memory::trim_loop(),
         );
     }
 }
