@@ -200,7 +200,7 @@ class HopperNode:
     """A running hopper_node and an rclpy node talking to it."""
 
     def __init__(self, ros, ros_args=(), namespace="/hopper_actuator", env=None, result_topic=None,
-                 binary=None):
+                 binary=None, process_group=None):
         self.ros = ros
         self.binary = Path(binary or NODE_BIN)  # another build, e.g. main's for a before/after
         self.ns = namespace.rstrip("/")
@@ -212,7 +212,12 @@ class HopperNode:
         # The node's output goes to a file, not a pipe: a pipe nobody reads until the
         # node stops fills after ~64 KiB of log lines and then blocks the node.
         self.log = tempfile.TemporaryFile(mode="w+", prefix="hopper_node_", suffix=".log")
-        self.proc = subprocess.Popen(args, env=full_env, stdout=self.log, stderr=subprocess.STDOUT, text=True)
+        # process_group=0: a process group of its own, as a shell's job control gives each
+        # job. Ctrl-Z (SIGTSTP) then stops it even where the test's own group is orphaned
+        # (pytest started in the background of a shell that has exited), which discards
+        # SIGTSTP.
+        self.proc = subprocess.Popen(args, env=full_env, stdout=self.log, stderr=subprocess.STDOUT, text=True,
+                                     process_group=process_group)
         self.node = ros.new_node()
         n = self.node
         self.pressures = Recorder(n, Pressures, f"{self.ns}/pressures", STATE_QOS)
@@ -473,8 +478,8 @@ def start_node(ros):
     at teardown, which must exit 0."""
     started = []
 
-    def start(*ros_args, namespace="/hopper_actuator", env=None, result_topic=None):
-        h = HopperNode(ros, ros_args, namespace, env, result_topic)
+    def start(*ros_args, namespace="/hopper_actuator", env=None, result_topic=None, process_group=None):
+        h = HopperNode(ros, ros_args, namespace, env, result_topic, process_group=process_group)
         started.append(h)
         return h
 

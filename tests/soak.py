@@ -16,7 +16,7 @@ rate), counts every state sample by its jump_id, until N minutes are up, and rep
 - samples published (JumpResult.sample_count per stream) and received, and the difference
   (lost: must be 0);
 - the node's resident memory (VmRSS from /proc) every minute, and its growth after the
-  first minute, extrapolated to an hour (must be under 0.5 MiB per hour; judged only on
+  first minute (the least-squares slope through those samples), extrapolated to an hour (must be under 0.5 MiB per hour; judged only on
   runs of 5 minutes or more, where a page or two of allocator slack is not the trend);
 - the node's CPU time per jump (utime + stime from /proc);
 - the bag's message count per topic (metadata.yaml, over all its files), which must equal
@@ -261,12 +261,17 @@ def main():
     )
     ok &= sent == got and r["refused"] == 0 and sum(r["extra"].values()) == 0
     print(f"node CPU {r['cpu'] / max(r['jumps'], 1) * 1e3:.1f} ms per jump ({r['cpu'] / r['wall'] * 100:.1f} % of a core)")
-    first = next(((t, b) for t, b in r["rss"] if t >= 60.0), None)
-    last = r["rss"][-1]
     print("RSS " + ", ".join(f"{t / 60:.0f} min {b / MIB:.2f} MiB" for t, b in r["rss"]))
-    if first is not None and last[0] - first[0] >= 240.0:
-        growth = (last[1] - first[1]) / ((last[0] - first[0]) / 3600.0)
-        print(f"RSS growth after the first minute: {growth / MIB:+.3f} MiB per hour (limit 0.5)")
+    # The trend: a least-squares line through the samples from the first minute on (the
+    # heap is trimmed every 30 s, so single samples scatter by a few hundred KiB).
+    pts = [(t, b) for t, b in r["rss"] if t >= 60.0]
+    if len(pts) >= 2 and pts[-1][0] - pts[0][0] >= 240.0:
+        mt = sum(t for t, _ in pts) / len(pts)
+        mb = sum(b for _, b in pts) / len(pts)
+        slope = sum((t - mt) * (b - mb) for t, b in pts) / sum((t - mt) ** 2 for t, _ in pts)
+        growth = slope * 3600.0
+        print(f"RSS growth after the first minute (least squares over {len(pts)} samples): "
+              f"{growth / MIB:+.3f} MiB per hour (limit 0.5)")
         ok &= growth < 0.5 * MIB
     else:
         print("RSS growth: not judged (under 5 minutes)")

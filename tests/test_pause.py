@@ -101,7 +101,9 @@ def check_no_error(h):
 
 @pytest.mark.parametrize("kind", PAUSES)
 def test_idle_node_answers_after_a_pause(start_node, kind):
-    h = start_node()  # as a user starts it: internal control, real time
+    # As a user starts it from a shell (a job: a process group of its own): internal
+    # control, real time.
+    h = start_node(process_group=0)
     paper = sim_jump()
     before = fresh_jump()
     assert float(before["kinetic_energy"]) == paper["kinetic_energy"]
@@ -117,7 +119,7 @@ def test_idle_node_answers_after_a_pause(start_node, kind):
 
 @pytest.mark.parametrize("kind", PAUSES)
 def test_streaming_node_answers_after_a_pause(start_node, kind):
-    h = start_node(*STREAMING)
+    h = start_node(*STREAMING, process_group=0)
     # The 1 kHz stream runs: at real time a second gives ~1000 samples; 200 is a floor.
     h.wait(lambda: len(h.piston) >= 200, 10, "the live stream")
     continued = pause(h.proc.pid, *PAUSES[kind])
