@@ -2,7 +2,7 @@
 against a free-running node and a lock-step one, with the printed outcome checked.
 
 `ros2 run hopper_actuator hopper_node --ros-args ...` starts the built node with those
-arguments (the conftest fixture); other `ros2 ...` lines run tests/ros2_cli.py, the
+arguments (a plain subprocess with no subscriber of the test's own); other `ros2 ...` lines run tests/ros2_cli.py, the
 stand-in that takes ros2cli's arguments (ros2cli is not installable here); `python3 ...`
 lines run as they are, from the repository root. A `ros2 topic pub -r` line runs until
 Ctrl-C, as a user's does: the `ros2 topic echo` line after it runs meanwhile (a user's
@@ -23,7 +23,8 @@ require("rclpy")
 require("hopper_actuator.msg")
 require("std_srvs.srv")
 
-from conftest import DOMAIN_ID, REPO  # noqa: E402
+import faults  # noqa: E402
+from conftest import DOMAIN_ID, REPO, node_binary  # noqa: E402
 
 CLI = REPO / "tests" / "ros2_cli.py"
 
@@ -79,14 +80,34 @@ def kept_up(stdout, rate_hz=1000.0):
     return int(m.group(2)) >= 0.9 * t0 * rate_hz
 
 
+@pytest.fixture
+def plain_node():
+    """hopper_node as a user starts it, with no subscriber of the test's own: the
+    fixture's rclpy recorders (three 1 kHz streams, more than rclpy's executor keeps up
+    with) would be a reliable reader falling seconds behind, and its backpressure would
+    slow a free-running node, which no user's terminal does. Stopped with SIGINT at
+    teardown, which must exit 0."""
+    started = []
+
+    def start(*ros_args):
+        node_binary()
+        n = faults.Node(DOMAIN_ID, ros_args, name="hopper_actuator")
+        started.append(n)
+        return n
+
+    yield start
+    for n in started:
+        assert n.stop() == 0, n.output()
+
+
 @pytest.mark.parametrize("clock", ["free-running", "lock-step"])
-def test_external_control_block_as_typed(start_node, clock):
+def test_external_control_block_as_typed(plain_node, clock):
     lines = readme_block("### External control")
     assert lines[0][:3] == ["ros2", "run", "hopper_actuator"], lines[0]
     ros_args = lines[0][lines[0].index("--ros-args") + 1 :]
     if clock == "lock-step":
         ros_args += ["-p", "control.lockstep:=true"]
-    h = start_node(*ros_args)
+    h = plain_node(*ros_args)
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID))
     # A user types the next line a while after the node started: its simulated clock has
     # run on (free-running), or waits for a first command (lock-step).
@@ -115,7 +136,7 @@ def test_external_control_block_as_typed(start_node, clock):
                     shown.append(fields)
                     if float(fields["position"]) == top:
                         return shown
-                raise AssertionError(f"the leg never reached its top stop: {shown}\n{h.output()[-3000:]}")
+                raise AssertionError(f"the leg never reached its top stop: {shown}\n{h.output(60)}")
 
             out, shown = run_until_ctrl_c(argv, env, watch)
             assert out.returncode == 0, what + "\n" + out.stdout + out.stderr
@@ -153,4 +174,4 @@ def test_external_control_block_as_typed(start_node, clock):
             assert "success=True" in out.stdout, out.stdout
             seen.append("reset")
     assert seen == ["pd", "pub", "reset"], seen
-    assert h.proc.poll() is None, h.output()[-2000:]
+    assert h.proc.poll() is None, h.output(40)
