@@ -3,9 +3,10 @@
 //!   cargo bench --no-default-features --bench fidelity
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::options::SimOptions;
 
 fn jumps(c: &mut Criterion) {
     let mut compressible = ActuatorParams::default();
@@ -38,7 +39,9 @@ fn jumps(c: &mut Criterion) {
 /// simulated time) and five 3 cm target-height hops (1.11 s), with compressibility alone
 /// and with every effect.
 fn hopping(c: &mut Criterion) {
-    use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Target};
+    use hopper_actuator::params::leg::{LegParams, Orientation};
+    use hopper_actuator::scenario::hop::simulate_hops;
+    use hopper_actuator::sim::leg::Target;
     let mut compressible = ActuatorParams::default();
     compressible.fidelity = FidelityParams::compressible();
     let mut all = compressible;

@@ -1,9 +1,10 @@
 //! Speed of the physics core (criterion). Numbers go in the README.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use hopper_actuator::sim::options::SimOptions;
 
 fn jumps(c: &mut Criterion) {
     let p = ActuatorParams::default();
@@ -40,7 +41,9 @@ fn optimiser(c: &mut Criterion) {
 }
 
 fn hopping(c: &mut Criterion) {
-    use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Target};
+    use hopper_actuator::params::leg::{LegParams, Orientation};
+    use hopper_actuator::scenario::hop::simulate_hops;
+    use hopper_actuator::sim::leg::Target;
     let p = ActuatorParams::default();
     let leg = LegParams {
         orientation: Orientation::Vertical,
@@ -58,11 +61,11 @@ fn hopping(c: &mut Criterion) {
 /// `advance_to` by one 1 ms control period with a new valve opening, in the middle of a
 /// push (t = 30 ms, the accumulator holding oil): what a 1 kHz external loop costs.
 fn stepping(c: &mut Criterion) {
-    use hopper_actuator::golden::all_effects;
-    use hopper_actuator::hop::LegParams;
-    use hopper_actuator::sim::compressible::CompressibleLeg;
-    use hopper_actuator::sim::paper::PaperLeg;
-    use hopper_actuator::sim::Simulation;
+    use hopper_actuator::params::leg::LegParams;
+    use hopper_actuator::scenario::cases::all_effects;
+    use hopper_actuator::sim::compressible_leg::CompressibleLeg;
+    use hopper_actuator::sim::driver::Simulation;
+    use hopper_actuator::sim::paper_leg::PaperLeg;
     let opts = SimOptions::default();
     let p = ActuatorParams::default();
     let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);

@@ -13,10 +13,11 @@ use std::path::PathBuf;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use hopper_actuator::interfaces::messages::{state_messages, Header};
-use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
+use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::record::cdr::to_cdr;
 use hopper_actuator::record::{BagOptions, BagWriter, OfferedQos};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::simulate_with_baseline;
+use hopper_actuator::sim::options::SimOptions;
 
 const SAMPLES: usize = 1000;
 

@@ -3,9 +3,10 @@
 //! energy, work amplification and the energy each books.
 //! `cargo run --release --example components_table`
 
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::scenario::jump::simulate_with_baseline;
+use hopper_actuator::sim::options::SimOptions;
 
 fn main() {
     let opts = SimOptions {

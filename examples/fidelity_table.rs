@@ -1,13 +1,14 @@
 //! What each effect beyond the paper contributes to the 40 mL / 92.3 bar jump (the
-//! README's fidelity table; the rows' settings are `hopper_actuator::golden`'s, which
+//! README's fidelity table; the rows' settings are `hopper_actuator::scenario::cases`'s, which
 //! tests/golden.json pins):
 //!   cargo run --release --no-default-features --example fidelity_table
 
-use hopper_actuator::golden::{
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::scenario::cases::{
     fidelity_rows, fidelity_rows_without_accumulator, fidelity_table_options, FidelityRow,
 };
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::options::SimOptions;
 
 fn main() {
     let opts = fidelity_table_options();

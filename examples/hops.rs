@@ -2,11 +2,13 @@
 //!   cargo run --release --example hops [-- compressible | all]
 //! `compressible` switches oil compressibility on, `all` every fidelity effect
 //! (0.5 % air, 150 Hz spool, inlet throttle, leakage); the settings are
-//! `hopper_actuator::golden`'s, which tests/golden.json pins.
-use hopper_actuator::golden::{hop_fidelities, hop_options};
-use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Target};
-use hopper_actuator::jump::SimOptions;
-use hopper_actuator::ActuatorParams;
+//! `hopper_actuator::scenario::cases`'s, which tests/golden.json pins.
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::leg::{LegParams, Orientation};
+use hopper_actuator::scenario::cases::{hop_fidelities, hop_options};
+use hopper_actuator::scenario::hop::simulate_hops;
+use hopper_actuator::sim::leg::Target;
+use hopper_actuator::sim::options::SimOptions;
 
 fn main() {
     let mut p = ActuatorParams::default();

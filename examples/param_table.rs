@@ -3,5 +3,5 @@
 //! `cargo run --example param_table`. tests/readme.rs checks the README holds it.
 
 fn main() {
-    print!("{}", hopper_actuator::config::markdown_table());
+    print!("{}", hopper_actuator::params::table::markdown_table());
 }

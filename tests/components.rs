@@ -5,10 +5,11 @@
 //! law are reached, and the results converge. Bounds are derived (stated at each test)
 //! with the measured figure in a comment; none is a pinned result.
 
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::jump::{simulate, simulate_with_baseline, JumpSummary, SimOptions};
 use hopper_actuator::model::P_ATM;
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline, JumpSummary};
+use hopper_actuator::sim::options::SimOptions;
 
 fn opts(rtol: f64) -> SimOptions {
     SimOptions {

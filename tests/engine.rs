@@ -2,16 +2,17 @@
 //! jump, a snapshot continues bit for bit, an external valve command drives it, and the
 //! peaks of a result do not depend on the trace's sample rate.
 
-use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
-use hopper_actuator::config::Settings;
-use hopper_actuator::golden::all_effects;
-use hopper_actuator::hop::{LegParams, Orientation};
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::sim::compressible::{self, CompressibleLeg};
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::leg::{LegParams, Orientation};
+use hopper_actuator::params::table::Settings;
+use hopper_actuator::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
+use hopper_actuator::scenario::cases::all_effects;
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::compressible_leg::{self, CompressibleLeg};
+use hopper_actuator::sim::driver::{Simulation, Status};
 use hopper_actuator::sim::leg::{HopResult, LegReport};
-use hopper_actuator::sim::paper::{self, PaperLeg};
-use hopper_actuator::sim::{Simulation, Status};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::paper_leg::{self, PaperLeg};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
@@ -27,7 +28,7 @@ fn push_of(reports: &[LegReport]) -> HopResult {
         .expect("the push ends")
 }
 
-type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
+type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
 
 fn paper_sim(p: &ActuatorParams) -> PSim {
     let o = SimOptions::default();
@@ -36,8 +37,12 @@ fn paper_sim(p: &ActuatorParams) -> PSim {
     Simulation::new(model, y, ctx, model.stepper(o.rtol, o.paper_max_step), None)
 }
 
-type CSim =
-    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
+type CSim = Simulation<
+    CompressibleLeg,
+    compressible_leg::LegStepper,
+    { compressible_leg::N },
+    { compressible_leg::K },
+>;
 
 fn compressible_sim(p: &ActuatorParams, rtol: f64) -> CSim {
     let o = SimOptions::default();
@@ -119,14 +124,14 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
 /// tight runs; DOP853 is the closer, in a quarter of the steps.
 #[test]
 fn dop853_and_dopri5_give_the_same_jump() {
-    use hopper_actuator::integrator::Dopri5;
+    use hopper_actuator::numerics::dopri5::Dopri5;
     let p = ActuatorParams::default();
     let o = SimOptions::default();
     let run5 = |rtol: f64| {
         let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
         let (y, ctx, _) = model.initial(None);
         let stepper =
-            Dopri5::<{ paper::N }, { paper::ND }>::new(model.tolerances(rtol), o.max_step);
+            Dopri5::<{ paper_leg::N }, { paper_leg::ND }>::new(model.tolerances(rtol), o.max_step);
         let mut sim = Simulation::new(model, y, ctx, stepper, None);
         let rec = sim.run(1.0).unwrap();
         (push_of(&rec.reports), sim.steps())
@@ -321,7 +326,8 @@ fn a_run_without_peaks_has_the_same_takeoff() {
 /// models: every hop's takeoff, apex and supply energy are the same bits without peaks.
 #[test]
 fn hops_without_peaks_have_the_same_takeoffs() {
-    use hopper_actuator::hop::{simulate_hops, Target};
+    use hopper_actuator::scenario::hop::simulate_hops;
+    use hopper_actuator::sim::leg::Target;
     let leg = LegParams {
         orientation: Orientation::Vertical,
         ..LegParams::default()
@@ -395,7 +401,7 @@ fn the_peak_rate_gate_finds_the_peaks_a_probe_in_every_step_finds() {
         assert_eq!(run(true), run(false), "paper {leg:?} {hops} {u} {v_cut:?}");
     }
     let mut effects = vec![ActuatorParams {
-        fidelity: hopper_actuator::fidelity::FidelityParams::compressible(),
+        fidelity: hopper_actuator::params::fidelity::FidelityParams::compressible(),
         ..ActuatorParams::default()
     }];
     let all = all_effects_params();

@@ -9,10 +9,12 @@ mod common;
 
 use common::golden;
 
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::jump::{simulate, EndReason, JumpSummary, Sample, SimOptions, SwitchKind};
-use hopper_actuator::model::ServoValve;
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::model::valve::ServoValve;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::scenario::jump::{simulate, JumpSummary};
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::{EndReason, Sample, SwitchKind};
 
 fn paper() -> ActuatorParams {
     ActuatorParams::default()
@@ -24,13 +26,13 @@ fn with(f: FidelityParams) -> ActuatorParams {
     p
 }
 
-use hopper_actuator::golden::all_effects;
+use hopper_actuator::scenario::cases::all_effects;
 
 /// Each effect alone on top of compressible oil, then all of them: the fidelity table's
 /// rows (src/golden.rs) but the paper's, the spool's other frequencies and the larger
 /// dead volumes.
 fn effect_cases() -> Vec<(&'static str, FidelityParams)> {
-    hopper_actuator::golden::fidelity_rows(&paper())
+    hopper_actuator::scenario::cases::fidelity_rows(&paper())
         .into_iter()
         .filter(|r| {
             [
@@ -522,7 +524,7 @@ fn robust_across_sizes_precharges_and_masses() {
 
 #[test]
 fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
-    use hopper_actuator::optimize::{optimal_precharge, OptimizeOptions};
+    use hopper_actuator::scenario::optimize::{optimal_precharge, OptimizeOptions};
     let mut f = FidelityParams::compressible();
     f.spool.enabled = true;
     let o = optimal_precharge(&with(f), 40e-6, &opts(1e-7), &OptimizeOptions::default()).unwrap();
@@ -566,8 +568,8 @@ fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
 /// longer stops the load at once, so the controller shoots for the cutoff velocity.
 #[test]
 fn target_velocity_with_compressibility_and_spool() {
-    use hopper_actuator::actuator::{Actuator, JumpRequest, SimulatedActuator};
-    use hopper_actuator::config::Settings;
+    use hopper_actuator::params::table::Settings;
+    use hopper_actuator::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
     let mut s = Settings::default();
     s.actuator.fidelity = FidelityParams::compressible();
     s.actuator.fidelity.spool.enabled = true;
@@ -606,7 +608,7 @@ fn target_velocity_with_compressibility_and_spool() {
         .unwrap_err();
     assert!(err.to_string().contains("reachable maximum"), "{err}");
     // Heights and hops run at this fidelity too (tests/hop_fidelity.rs checks them).
-    s.leg.orientation = hopper_actuator::hop::Orientation::Vertical;
+    s.leg.orientation = hopper_actuator::params::leg::Orientation::Vertical;
     let run = act
         .jump(&s, &JumpRequest::new(2, 0.02, 3, false, 1000.0).unwrap())
         .unwrap();

@@ -15,14 +15,14 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use hopper_actuator::actuator::{JumpRequest, MAX_HOPS};
-use hopper_actuator::config::Settings;
 use hopper_actuator::interfaces::messages::{JumpCommand, OptimizePrechargeRequest};
 use hopper_actuator::node::parameters::{
     declared_names, describe_parameters, get_parameter_types, get_parameters, list_parameters,
     set_parameters, set_parameters_atomically,
 };
 use hopper_actuator::node::rcl_interfaces::*;
+use hopper_actuator::params::table::Settings;
+use hopper_actuator::scenario::actuator::{JumpRequest, MAX_HOPS};
 use proptest::prelude::*;
 use rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
 use rustdds::{CDRDeserializerAdapter, CDRSerializerAdapter, RepresentationIdentifier};
@@ -137,7 +137,7 @@ fn all_paths(bytes: &[u8]) -> Result<(), TestCaseError> {
     for r in decode::<OptimizePrechargeRequest>(bytes)? {
         // What ~/optimize_precharge accepts: 0 (the current volume) or a finite volume
         // in accumulator.volume's range; anything else is refused before optimising.
-        let _ = hopper_actuator::node::runner::optimize_volume(&Settings::default(), r.volume)
+        let _ = hopper_actuator::node::jumps::optimize_volume(&Settings::default(), r.volume)
             .map(|v| assert!(v.is_finite() && v > 0.0));
     }
     for r in decode::<ListParametersRequest>(bytes)? {
@@ -323,7 +323,7 @@ proptest! {
         let req = OptimizePrechargeRequest { volume, apply };
         let d = &decode::<OptimizePrechargeRequest>(&encode(&req))?[0];
         let s = Settings::default();
-        match hopper_actuator::node::runner::optimize_volume(&s, d.volume) {
+        match hopper_actuator::node::jumps::optimize_volume(&s, d.volume) {
             Ok(v) => prop_assert!(v.is_finite() && v > 0.0 && (volume == 0.0 || v == volume)),
             Err(reason) => {
                 prop_assert!(!volume.is_finite() || volume != 0.0);

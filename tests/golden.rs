@@ -15,16 +15,19 @@ mod common;
 use std::collections::BTreeMap;
 
 use common::golden::{self, Value, UPDATE_COMMAND};
-use hopper_actuator::actuator::{Actuator, HopReport, JumpRequest, SimulatedActuator};
-use hopper_actuator::config::Settings;
-use hopper_actuator::golden::{
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::leg::{LegParams, Orientation};
+use hopper_actuator::params::table::Settings;
+use hopper_actuator::scenario::actuator::{Actuator, HopReport, JumpRequest, SimulatedActuator};
+use hopper_actuator::scenario::cases::{
     fidelity_rows, fidelity_rows_without_accumulator, fidelity_table_options, hop_fidelities,
     hop_options,
 };
-use hopper_actuator::hop::{reachable_maximum, simulate_hops, LegParams, Orientation, Target};
-use hopper_actuator::jump::{simulate, simulate_with_baseline, JumpReport, SimOptions};
-use hopper_actuator::optimize::{optimal_precharge, OptimizeOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::scenario::hop::{reachable_maximum, simulate_hops};
+use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline, JumpReport};
+use hopper_actuator::scenario::optimize::{optimal_precharge, OptimizeOptions};
+use hopper_actuator::sim::leg::Target;
+use hopper_actuator::sim::options::SimOptions;
 
 /// Relative tolerance of the comparison. The file is written and checked on the same kind
 /// of machine (x86-64, the same compiler and flags) and the code is deterministic (no
@@ -132,7 +135,7 @@ fn compute() -> Golden {
     // The paper's jump, and the same with compressible oil, at the CLI's tolerances.
     g.text("paper.settings", &format!("{paper:?}"));
     let mut compressible = paper;
-    compressible.fidelity = hopper_actuator::fidelity::FidelityParams::compressible();
+    compressible.fidelity = hopper_actuator::params::fidelity::FidelityParams::compressible();
     for (section, p) in [("paper", paper), ("compressible", compressible)] {
         for (case, p) in [
             ("no_accumulator", p.without_accumulator()),
@@ -183,7 +186,7 @@ fn compute() -> Golden {
     }
     // The optimum with compressible oil and the spool (tests/fidelity.rs), stiff_rtol 1e-7.
     let mut spool = paper;
-    spool.fidelity = hopper_actuator::fidelity::FidelityParams::compressible();
+    spool.fidelity = hopper_actuator::params::fidelity::FidelityParams::compressible();
     spool.fidelity.spool.enabled = true;
     let o = optimal_precharge(
         &spool,

@@ -1,11 +1,12 @@
 //! The jump controller and the vertical hopping leg.
 
-use hopper_actuator::hop::{
-    check_target, reachable_maximum, simulate_hops, LegParams, Orientation, Phase, TakeoffReason,
-    Target,
-};
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::leg::{LegParams, Orientation};
+use hopper_actuator::scenario::hop::{check_target, reachable_maximum, simulate_hops};
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::leg::{Phase, Target};
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::EndReason as TakeoffReason;
 
 mod common;
 use common::golden;
@@ -246,7 +247,7 @@ fn without_accumulator_lands_through_the_valve() {
 
 #[test]
 fn auto_precharge_for_the_motion() {
-    use hopper_actuator::optimize::{
+    use hopper_actuator::scenario::optimize::{
         optimal_precharge, optimal_precharge_for_motion, OptimizeOptions,
     };
     let p = ActuatorParams::default();
@@ -292,7 +293,7 @@ fn auto_precharge_for_the_motion() {
 
 #[test]
 fn vertical_optimum_beats_its_neighbours() {
-    use hopper_actuator::optimize::{optimal_precharge_for_leg, OptimizeOptions};
+    use hopper_actuator::scenario::optimize::{optimal_precharge_for_leg, OptimizeOptions};
     let p = ActuatorParams::default();
     let o = optimal_precharge_for_leg(&p, &vertical(), 40e-6, &opts(), &OptimizeOptions::default())
         .unwrap();

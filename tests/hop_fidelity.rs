@@ -9,13 +9,14 @@ mod common;
 
 use common::golden;
 
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::hop::{
-    check_target, reachable_maximum, simulate_hops, HopRun, LegParams, Orientation, Phase,
-    TakeoffReason, Target,
-};
-use hopper_actuator::jump::{simulate, SimOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::params::leg::{LegParams, Orientation};
+use hopper_actuator::scenario::hop::{check_target, reachable_maximum, simulate_hops};
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::leg::{HopRun, Phase, Target};
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::EndReason as TakeoffReason;
 
 fn vertical() -> LegParams {
     LegParams {

@@ -1,9 +1,11 @@
 //! The physics core against the paper's numbers and against physics.
 
-use hopper_actuator::jump::{simulate, simulate_with_baseline, EndReason, SimOptions, SwitchKind};
-use hopper_actuator::model::ServoValve;
-use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::model::valve::ServoValve;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
+use hopper_actuator::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::{EndReason, SwitchKind};
 use proptest::prelude::*;
 
 mod common;

@@ -6,12 +6,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use hopper_actuator::interfaces::messages::{state_messages, Header, JumpResult};
-use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
+use hopper_actuator::output::bag_jumps::recorded_jumps;
+use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::record::cdr::{from_cdr, to_cdr};
-use hopper_actuator::record::jumps::recorded_jumps;
 use hopper_actuator::record::read::read_bag;
 use hopper_actuator::record::{BagOptions, BagWriter, OfferedQos};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::simulate_with_baseline;
+use hopper_actuator::sim::options::SimOptions;
 
 fn tmp(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("hopper_plot_bag_{tag}_{}", std::process::id()));
@@ -160,11 +161,13 @@ fn plot_subcommand_draws_a_bag() {
 /// publishes it: the plot adds its hop cycle, whose series match the simulated trace.
 #[test]
 fn hop_sequence_bag_gets_its_hop_cycle() {
-    use hopper_actuator::hop::{simulate_hops, LegParams, Orientation, Phase, Target};
     use hopper_actuator::interfaces::messages::hop_state_messages;
+    use hopper_actuator::params::leg::{LegParams, Orientation};
+    use hopper_actuator::scenario::hop::simulate_hops;
+    use hopper_actuator::sim::leg::{Phase, Target};
     let dir = tmp("hops");
     let p = ActuatorParams {
-        fidelity: hopper_actuator::fidelity::FidelityParams::compressible(),
+        fidelity: hopper_actuator::params::fidelity::FidelityParams::compressible(),
         ..ActuatorParams::default()
     };
     let leg = LegParams {

@@ -428,7 +428,7 @@ fn check(regions: &[Region]) {
 fn readme_lists_every_parameter_as_the_code_has_it() {
     check(&[block(
         "parameter table",
-        hopper_actuator::config::markdown_table(),
+        hopper_actuator::params::table::markdown_table(),
     )]);
 }
 

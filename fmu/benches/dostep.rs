@@ -7,12 +7,13 @@
 //!     cargo bench -p hopper_actuator_fmu --bench dostep
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use hopper_actuator::fidelity::FidelityParams;
-use hopper_actuator::hop::LegParams;
-use hopper_actuator::sim::compressible::{self, CompressibleLeg};
-use hopper_actuator::sim::paper::PaperLeg;
-use hopper_actuator::sim::{SimOptions, Simulation, Status};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::params::leg::LegParams;
+use hopper_actuator::sim::compressible_leg::{self, CompressibleLeg};
+use hopper_actuator::sim::driver::{Simulation, Status};
+use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::paper_leg::PaperLeg;
 use hopper_actuator_fmu::instance::Instance;
 use hopper_actuator_fmu::variables::Variant;
 
@@ -20,13 +21,17 @@ const H: f64 = 1e-3;
 
 type PSim = Simulation<
     PaperLeg,
-    hopper_actuator::sim::paper::LegStepper,
-    { hopper_actuator::sim::paper::N },
-    { hopper_actuator::sim::paper::K },
+    hopper_actuator::sim::paper_leg::LegStepper,
+    { hopper_actuator::sim::paper_leg::N },
+    { hopper_actuator::sim::paper_leg::K },
 >;
 
-type CSim =
-    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
+type CSim = Simulation<
+    CompressibleLeg,
+    compressible_leg::LegStepper,
+    { compressible_leg::N },
+    { compressible_leg::K },
+>;
 
 /// The engine at rest, as the FMU builds it at exitInitializationMode.
 fn engine() -> PSim {

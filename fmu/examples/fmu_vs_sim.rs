@@ -6,8 +6,10 @@
 
 use std::path::PathBuf;
 
-use hopper_actuator::plot::{line_chart, Series};
-use hopper_actuator::{simulate, ActuatorParams, SimOptions};
+use hopper_actuator::output::plot::{line_chart, Series};
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::options::SimOptions;
 
 fn main() -> Result<(), String> {
     let args: Vec<PathBuf> = std::env::args_os().skip(1).map(PathBuf::from).collect();
@@ -41,7 +43,7 @@ fn main() -> Result<(), String> {
         &SimOptions::default().with_rate(1e4),
     )
     .map_err(|e| e.to_string())?;
-    let sim = |f: fn(&hopper_actuator::Sample) -> f64| -> Vec<(f64, f64)> {
+    let sim = |f: fn(&hopper_actuator::sim::outcome::Sample) -> f64| -> Vec<(f64, f64)> {
         let mut p: Vec<(f64, f64)> = jump.trace.iter().map(|s| (1e3 * s.time, f(s))).collect();
         // After the separation the load keeps its takeoff velocity (the FMU holds it).
         if let Some(&(te, ve)) = p.last() {

@@ -12,10 +12,11 @@
 //! event: holding V0 - V_gas (empty), empty P0 - p_a(valve only) (charging)
 //! ```
 
-use hopper_actuator::model::{AccumulatorMode, Actuator, Outputs};
+use hopper_actuator::model::paper_actuator::{AccumulatorMode, Actuator, Outputs};
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::sim::hybrid::{peak, HybridModel, Peaks, Transition};
 use hopper_actuator::sim::outcome::{SwitchEvent, SwitchKind};
-use hopper_actuator::sim::{peak, HybridModel, Peaks, SimError, Transition};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::sim::SimError;
 use nalgebra::SVector;
 
 pub const N: usize = 4;
@@ -68,9 +69,9 @@ impl ForceElement {
     }
 
     /// The paper model's state (x, v, V_gas).
-    fn core(y: &State, ctx: &Ctx) -> hopper_actuator::model::State {
-        use hopper_actuator::model::system::idx;
-        let mut s = hopper_actuator::model::State::zeros();
+    fn core(y: &State, ctx: &Ctx) -> hopper_actuator::model::paper_actuator::State {
+        use hopper_actuator::model::paper_actuator::idx;
+        let mut s = hopper_actuator::model::paper_actuator::State::zeros();
         s[idx::X] = ctx.x;
         s[idx::V] = ctx.v;
         s[idx::GAS_VOLUME] = y[GAS];

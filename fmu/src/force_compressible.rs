@@ -1,4 +1,4 @@
-//! Variant 2 on the compressible model ([`hopper_actuator::model::compressible`]), run when
+//! Variant 2 on the compressible model ([`hopper_actuator::model::compressible_actuator`]), run when
 //! a `fidelity.*` effect (or seal friction, or gas heat exchange) is on, stepped by RODAS3
 //! with the hydraulics' analytic Jacobian. The chamber pressures are the FMU's states, with
 //! the spool (opening and rate), the throttled gas volume and the gas temperature where
@@ -20,15 +20,17 @@
 //! The load (`load.*`) belongs to the mechanical side: its viscous friction is not
 //! integrated here; the piston seals' friction (a cylinder setting) is, and is an output.
 
-use hopper_actuator::integrator::{Rosenbrock, Tolerances};
-use hopper_actuator::model::compressible::{idx, CompressibleActuator, Outputs, N, ND};
-use hopper_actuator::model::AccumulatorMode;
+use hopper_actuator::model::compressible_actuator::{idx, CompressibleActuator, Outputs, N, ND};
+use hopper_actuator::model::paper_actuator::AccumulatorMode;
+use hopper_actuator::numerics::control::Tolerances;
+use hopper_actuator::numerics::rosenbrock::Rosenbrock;
+use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::sim::hybrid::{peak, HybridJacobian, HybridModel, Peaks, Transition};
 use hopper_actuator::sim::outcome::{SwitchEvent, SwitchKind};
-use hopper_actuator::sim::{peak, HybridJacobian, HybridModel, Peaks, SimError, Transition};
-use hopper_actuator::ActuatorParams;
+use hopper_actuator::sim::SimError;
 use nalgebra::SMatrix;
 
-pub use hopper_actuator::model::compressible::State;
+pub use hopper_actuator::model::compressible_actuator::State;
 
 pub const K: usize = 1;
 
@@ -237,7 +239,7 @@ impl HybridJacobian<N, K, ND> for CompressibleForce {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hopper_actuator::fidelity::FidelityParams;
+    use hopper_actuator::params::fidelity::FidelityParams;
 
     /// The Jacobian against central differences of the right-hand side, with every effect
     /// on and off, in both accumulator modes.

@@ -1,25 +1,34 @@
 //! One FMU instance: the FMI 3.0 co-simulation state machine around the engine
-//! ([`hopper_actuator::sim::Simulation`]), in plain Rust (the C ABI in [`crate::abi`] only
+//! ([`hopper_actuator::sim::driver::Simulation`]), in plain Rust (the C ABI in [`crate::abi`] only
 //! converts). Every refusal is an `Err` with the reason, which the ABI logs and turns
 //! into `fmi3Error`; a refused value changes nothing.
 
-use hopper_actuator::config::{ParamValue, Settings};
-use hopper_actuator::integrator::{Dopri5, Rosenbrock};
-use hopper_actuator::model::compressible::{self as cm, idx as cidx};
-use hopper_actuator::model::AccumulatorMode;
-use hopper_actuator::sim::compressible::{self, CompressibleLeg};
-use hopper_actuator::sim::leg::{HopResult, LegParams, LegReport, Phase};
+use hopper_actuator::model::compressible_actuator::{self as cm, idx as cidx};
+use hopper_actuator::model::paper_actuator::AccumulatorMode;
+use hopper_actuator::numerics::dopri5::Dopri5;
+use hopper_actuator::numerics::rosenbrock::Rosenbrock;
+use hopper_actuator::params::leg::LegParams;
+use hopper_actuator::params::table::{ParamValue, Settings};
+use hopper_actuator::sim::compressible_leg::{self, CompressibleLeg};
+use hopper_actuator::sim::driver::{Simulation, Status};
+use hopper_actuator::sim::hybrid::HybridModel;
+use hopper_actuator::sim::leg::{HopResult, LegReport, Phase};
+use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
-use hopper_actuator::sim::paper::{self, PaperLeg};
-use hopper_actuator::sim::{HybridModel, SimError, SimOptions, Simulation, Status};
+use hopper_actuator::sim::paper_leg::{self, PaperLeg};
+use hopper_actuator::sim::SimError;
 
 use crate::force::{self, ForceElement};
 use crate::force_compressible::{self as fc, CompressibleForce};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
 
-type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
-type CSim =
-    Simulation<CompressibleLeg, compressible::LegStepper, { compressible::N }, { compressible::K }>;
+type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
+type CSim = Simulation<
+    CompressibleLeg,
+    compressible_leg::LegStepper,
+    { compressible_leg::N },
+    { compressible_leg::K },
+>;
 type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;
 type FCSim = Simulation<CompressibleForce, Rosenbrock<{ cm::N }, { cm::ND }>, { cm::N }, { fc::K }>;
 
@@ -326,7 +335,7 @@ impl Instance {
                 let (y, mut ctx) = model.initial(u);
                 model.set_kinematics(&y, &mut ctx, x, self.inputs.v);
                 let stepper = Dopri5::new(
-                    hopper_actuator::integrator::Tolerances {
+                    hopper_actuator::numerics::control::Tolerances {
                         rtol: o.rtol,
                         atol: force_atol(&model, o.rtol),
                     },
@@ -656,7 +665,7 @@ impl Instance {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
                 let e = |i: usize| y[i];
                 Values {
-                    s: compressible::sample_of(&m.sys, sim.time(), y, &o, ctx.mode),
+                    s: compressible_leg::sample_of(&m.sys, sim.time(), y, &o, ctx.mode),
                     supply_power: o.supply_power,
                     seal_friction: o.seal_force,
                     energy: EnergyAudit {

@@ -2,7 +2,7 @@
 //! parameters are the physical settings of the parameter table (`config::PARAMETERS`), so
 //! the FMU, the ROS 2 node and `hopper_sim` name, bound and describe them alike.
 
-use hopper_actuator::config::{ParamKind, ParamSpec, ParamValue, Settings, PARAMETERS};
+use hopper_actuator::params::table::{ParamKind, ParamSpec, ParamValue, Settings, PARAMETERS};
 use hopper_actuator::sim::leg::HopResult;
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
 

@@ -35,7 +35,7 @@ fn readme_lists_the_fmus_variables_as_the_code_has_them() {
 
 #[test]
 fn model_description_units_and_ranges_are_the_parameter_tables() {
-    use hopper_actuator::config::spec;
+    use hopper_actuator::params::table::spec;
     use hopper_actuator_fmu::variables::{variables, Role, Variant};
     for variant in Variant::ALL {
         let xml = hopper_actuator_fmu::description::model_description(variant);

@@ -4,7 +4,7 @@
 
 use std::process::ExitCode;
 
-use hopper_actuator::node::{run, NodeConfig};
+use hopper_actuator::node::runner::{run, NodeConfig};
 
 const USAGE: &str = "usage: hopper_node [--ros-args [-p NAME:=VALUE] [--params-file FILE] \
 [-r __ns:=/NS] [-r __node:=NAME] [-r FROM:=TO] [--log-level [NAME:=]LEVEL] ... [--]]";

@@ -2,20 +2,21 @@
 //! Fig. 3 sweep and the paper's figures, with SI units inside and units on every flag.
 //!
 //! Arguments and dispatch only: the runs, CSV, JSON, text and figures are
-//! `hopper_actuator::io`'s; this prints what they return.
+//! `hopper_actuator::output`'s; this prints what they return.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use hopper_actuator::actuator::MAX_HOPS;
-use hopper_actuator::config::{load_params_file, parse_param_value, ParamValue, Settings};
-use hopper_actuator::hop::Target;
-use hopper_actuator::io::figures::BagJumps;
-use hopper_actuator::io::report::TraceFile;
-use hopper_actuator::io::{self, runs};
-use hopper_actuator::jump::{simulate_with_baseline, SimOptions};
-use hopper_actuator::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use hopper_actuator::output::figures::BagJumps;
+use hopper_actuator::output::report::TraceFile;
+use hopper_actuator::output::{self, runs};
+use hopper_actuator::params::table::{load_params_file, parse_param_value, ParamValue, Settings};
+use hopper_actuator::scenario::actuator::MAX_HOPS;
+use hopper_actuator::scenario::jump::simulate_with_baseline;
+use hopper_actuator::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use hopper_actuator::sim::leg::Target;
+use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::units::{parse_list, parse_quantity, parse_range, Dimension};
 
 #[derive(Parser, Debug)]
@@ -199,7 +200,7 @@ fn param_override(s: &str) -> Result<(String, ParamValue), String> {
     let (name, value) = s
         .split_once(":=")
         .ok_or_else(|| format!("'{s}' is not NAME:=VALUE"))?;
-    if hopper_actuator::config::spec(name).is_none() {
+    if hopper_actuator::params::table::spec(name).is_none() {
         return Err(format!(
             "'{name}' is not a parameter (the README's parameter table lists them)"
         ));
@@ -329,12 +330,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 };
                 let c = runs::commanded_jump(&s, &sim_options(&model), command)?;
                 if let Some(path) = &csv {
-                    io::csv::write_file(path, &c.run.trace)?;
+                    output::csv::write_file(path, &c.run.trace)?;
                 }
                 if json {
-                    println!("{}", io::json::commanded(&c));
+                    println!("{}", output::json::commanded(&c));
                 } else {
-                    print!("{}", io::report::commanded(&c, trace));
+                    print!("{}", output::report::commanded(&c, trace));
                 }
                 return Ok(());
             }
@@ -344,12 +345,12 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             let report = simulate_with_baseline(&s.actuator, &opts).map_err(|e| e.to_string())?;
             if let Some(path) = &csv {
-                io::csv::write_file(path, &report.jump.trace)?;
+                output::csv::write_file(path, &report.jump.trace)?;
             }
             if json {
-                println!("{}", io::json::jump(&report));
+                println!("{}", output::json::jump(&report));
             } else {
-                print!("{}", io::report::jump(&report, trace));
+                print!("{}", output::report::jump(&report, trace));
             }
             Ok(())
         }
@@ -375,9 +376,9 @@ fn run(cli: Cli) -> Result<(), String> {
             )
             .map_err(|e| e.to_string())?;
             if json {
-                println!("{}", io::json::optimum(&o));
+                println!("{}", output::json::optimum(&o));
             } else {
-                print!("{}", io::report::optimum(&o));
+                print!("{}", output::report::optimum(&o));
             }
             Ok(())
         }
@@ -404,13 +405,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 Some(p) => {
                     let file = std::fs::File::create(p)
                         .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-                    io::csv::write(file, &grid).map_err(|e| e.to_string())?;
+                    output::csv::write(file, &grid).map_err(|e| e.to_string())?;
                     eprint!(
                         "{}",
-                        io::report::sweep(grid.len(), vols.len(), pres.len(), p)
+                        output::report::sweep(grid.len(), vols.len(), pres.len(), p)
                     );
                 }
-                None => io::csv::write(std::io::stdout(), &grid).map_err(|e| e.to_string())?,
+                None => output::csv::write(std::io::stdout(), &grid).map_err(|e| e.to_string())?,
             }
             Ok(())
         }
@@ -465,7 +466,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let vols =
                 parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
             let opts = sim_options(&model);
-            for f in io::figures::simulated(&s, &opts, volume, precharge, &vols, &out)? {
+            for f in output::figures::simulated(&s, &opts, volume, precharge, &vols, &out)? {
                 println!("{}", f.display());
             }
             Ok(())
@@ -496,16 +497,16 @@ fn hop(a: &HopArgs) -> Result<(), String> {
     }
     let h = runs::hops(&s, target, a.hops, a.auto_precharge, &opts)?;
     if let Some(path) = &a.csv {
-        io::csv::write_file(path, &h.run.trace)?;
+        output::csv::write_file(path, &h.run.trace)?;
     }
     if a.json {
-        println!("{}", io::json::hops(&h));
+        println!("{}", output::json::hops(&h));
     } else {
         let trace = a
             .csv
             .as_deref()
             .map(|path| TraceFile { path, rate: a.rate });
-        print!("{}", io::report::hops(&h, trace));
+        print!("{}", output::report::hops(&h, trace));
     }
     Ok(())
 }

@@ -5,9 +5,10 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
-use crate::actuator::{HopReport, JumpMode, JumpRequest};
-use crate::hop::{HopSample, Phase};
-use crate::jump::{JumpReport, Sample};
+use crate::scenario::actuator::{HopReport, JumpMode, JumpRequest};
+use crate::scenario::jump::JumpReport;
+use crate::sim::leg::{HopSample, Phase};
+use crate::sim::outcome::Sample;
 
 /// ROS 2 package that owns the interfaces.
 pub const PACKAGE: &str = "hopper_actuator";
@@ -327,8 +328,9 @@ impl JumpResult {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jump::{simulate_with_baseline, SimOptions};
-    use crate::params::ActuatorParams;
+    use crate::params::actuator::ActuatorParams;
+    use crate::scenario::jump::simulate_with_baseline;
+    use crate::sim::options::SimOptions;
 
     #[test]
     fn sample_conversion_keeps_every_field() {

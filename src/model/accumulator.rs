@@ -10,7 +10,7 @@
 //! V_gas < V0; at V_gas = V0 it is out of the circuit until the chamber pressure rises
 //! above P0 again.
 
-use crate::params::AccumulatorParams;
+use crate::params::actuator::AccumulatorParams;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Accumulator {

@@ -6,7 +6,7 @@
 //!   F = p_a*A_p - p_b*alpha*A_p                       (eq. 13)
 //! ```
 
-use crate::params::CylinderParams;
+use crate::params::actuator::CylinderParams;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cylinder {
@@ -65,7 +65,7 @@ mod tests {
             piston_diameter: 0.025,
             rod_diameter: 0.016,
             stroke: 0.1,
-            ..crate::params::ActuatorParams::default().cylinder
+            ..crate::params::actuator::ActuatorParams::default().cylinder
         });
         assert!((c.area_a - 4.908738521234052e-4).abs() < 1e-15);
         assert!((c.alpha - 0.5904).abs() < 1e-12);

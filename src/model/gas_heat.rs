@@ -39,7 +39,7 @@
 //! ```
 
 use super::P_ATM;
-use crate::params::AccumulatorParams;
+use crate::params::actuator::AccumulatorParams;
 
 /// Specific gas constant of nitrogen (J/(kg*K)), for [`GasHeat::gas_mass`] only: the
 /// dynamics need m_g*R, not R.
@@ -104,7 +104,7 @@ pub struct HeldRatePartials {
 
 impl GasHeat {
     /// From the settings: `None` while the accumulator is disabled or its
-    /// `thermal_time_constant` is 0 (off: the polytrope of [`super::Accumulator`] stays).
+    /// `thermal_time_constant` is 0 (off: the polytrope of [`crate::model::accumulator::Accumulator`] stays).
     pub fn from_params(p: &AccumulatorParams) -> Option<Self> {
         (p.enabled && p.thermal_time_constant > 0.0).then_some(GasHeat {
             volume: p.volume,
@@ -201,7 +201,7 @@ impl GasHeat {
 
     /// E_gas = m_g*c_v*(T - T0) - p_atm*(V0 - V_gas): the gauge work the oil has put into
     /// the gas and can get back (J), so that -integral p dV_gas = E_gas + integral Q_w dt.
-    /// The counterpart of [`super::Accumulator::stored_energy`].
+    /// The counterpart of [`crate::model::accumulator::Accumulator::stored_energy`].
     #[inline]
     pub fn stored_energy(&self, gas_volume: f64, temperature: f64) -> f64 {
         self.internal_energy(temperature) - P_ATM * (self.volume - gas_volume)
@@ -263,7 +263,7 @@ impl GasHeat {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::ActuatorParams;
+    use crate::params::actuator::ActuatorParams;
 
     /// The paper's 40 mL at 92.3 bar, nitrogen at 20 degC.
     fn gas(tau: f64) -> GasHeat {
@@ -554,7 +554,7 @@ mod tests {
     fn off_and_adiabatic_differ_by_the_atmosphere() {
         // The polytrope of eq. 9 on gauge pressure against the adiabatic gas here, at the
         // same gas volume: the offset p_atm*((V0/V)^n - 1) of the module header.
-        let acc = crate::model::Accumulator::new(40e-6, 92.3e5, 1.4);
+        let acc = crate::model::accumulator::Accumulator::new(40e-6, 92.3e5, 1.4);
         let g = gas(f64::INFINITY);
         let v = acc.gas_volume_at(150e5);
         let t = g.temperature * (g.volume / v).powf(g.kappa - 1.0);

@@ -7,7 +7,7 @@
 //! The piston can push but not pull: when the net push F - f would turn negative, the
 //! load separates and keeps its velocity (the takeoff velocity).
 
-use crate::params::LoadParams;
+use crate::params::actuator::LoadParams;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Load {

@@ -3,21 +3,13 @@
 //! composes them into one hybrid ODE.
 
 pub mod accumulator;
-pub mod compressible;
+pub mod compressible_actuator;
 pub mod cylinder;
 pub mod gas_heat;
 pub mod load;
+pub mod paper_actuator;
 pub mod seal_friction;
-pub mod system;
 pub mod valve;
-
-pub use accumulator::Accumulator;
-pub use cylinder::Cylinder;
-pub use gas_heat::GasHeat;
-pub use load::Load;
-pub use seal_friction::SealFriction;
-pub use system::{AccumulatorMode, Actuator, Outputs, State};
-pub use valve::ServoValve;
 
 /// Atmospheric pressure (Pa): model pressures are gauge; the entrained-air law
 /// ([`compressible`]) and the gas's absolute pressure ([`gas_heat`]) add it.

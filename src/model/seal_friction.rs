@@ -31,7 +31,7 @@
 //! with F_c = 0 the peak of F_f reaches 93 % of F_st at v_eps = v_s/10 (the defaults),
 //! 99.8 % at v_s/100, only 38 % at v_eps = v_s.
 
-use crate::params::CylinderParams;
+use crate::params::actuator::CylinderParams;
 
 /// Seal friction F_f(v).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -128,7 +128,7 @@ impl SealFriction {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::ActuatorParams;
+    use crate::params::actuator::ActuatorParams;
 
     fn seal() -> SealFriction {
         SealFriction {

@@ -11,7 +11,7 @@
 //! (u = 0) passes no flow. Flow reverses with the sign of the pressure drop, so the
 //! square root never sees a negative argument.
 
-use crate::params::ValveParams;
+use crate::params::actuator::ValveParams;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ServoValve {

@@ -8,7 +8,7 @@
 //! (a leg still landing) that it could not see.
 //!
 //! A cancel of the running goal and `~/stop` take the same safe path
-//! ([`crate::actuator::Actuator::stop`]): the valve closes, a vertical leg finishes its
+//! ([`crate::scenario::actuator::Actuator::stop`]): the valve closes, a vertical leg finishes its
 //! flight and lands on the closed valve, and no further push starts. The goal ends
 //! CANCELED (cancel) or ABORTED (`~/stop`) with the hops done so far.
 
@@ -30,8 +30,8 @@ use super::diagnostics::Stats;
 use super::endpoints::{command_qos, ros_name, service_qos, trigger_server};
 use super::reply::ReaderWait;
 use super::ros_args::NameKind;
-use crate::hop::HopSample;
 use crate::interfaces::messages::*;
+use crate::sim::leg::HopSample;
 
 /// Why a run stops early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -17,12 +17,12 @@ use super::recording::{Note, RecordConfig, Recorder};
 use super::reply::ReplyGate;
 use super::ros_args::{NodeIdentity, Severity};
 use super::throttle::Throttle;
-use crate::actuator::JumpRequest;
-use crate::config::Settings;
 use crate::interfaces::messages::{Header, HopGoal, TriggerRequest, TriggerResponse};
+use crate::params::table::Settings;
+use crate::scenario::actuator::JumpRequest;
 
 /// "jump N is not recorded" lines at most per wall-clock second (the rest counted), as a
-/// live run's hop lines (src/node/live.rs).
+/// live run's hop lines (src/node/live_bridge.rs).
 const UNRECORDED_LINES_PER_SECOND: u32 = 5;
 
 /// Writes log lines to stderr (rclcpp's console format) and to `/rosout`.

@@ -9,8 +9,8 @@ use ros2_client::{MessageTypeName, Publisher, QosProfile};
 
 use super::common::Common;
 use super::endpoints::command_qos;
-use crate::hop::HopSample;
 use crate::interfaces::messages::*;
+use crate::sim::leg::HopSample;
 
 /// What `/diagnostics` reports beside the settings: refusals (of `~/jump` and `~/hop`)
 /// and the last run.
@@ -317,8 +317,8 @@ mod tests {
     fn run_stats_take_samples_and_peaks() {
         let mut r = RunStats::default();
         let mut s = HopSample {
-            sample: crate::jump::Sample::default(),
-            phase: crate::hop::Phase::Stance,
+            sample: crate::sim::outcome::Sample::default(),
+            phase: crate::sim::leg::Phase::Stance,
             height: 0.0,
             body_velocity: 0.0,
         };

@@ -10,7 +10,7 @@ use rustdds::Topic;
 use super::ros_args::{NameKind, NodeIdentity};
 use crate::interfaces::messages::{TriggerRequest, TriggerResponse};
 
-pub use crate::interfaces::messages::STATE_DEPTH;
+use crate::interfaces::messages::STATE_DEPTH;
 
 /// State topics: reliable, volatile, keep_last(STATE_DEPTH). A full send window waits
 /// up to 1 s for acknowledgements before a sample is reported as not sent.

@@ -19,12 +19,12 @@ use super::parameters::ParameterServer;
 use super::reply::ReaderWait;
 use super::ros_args::NameKind;
 use super::state::StateTopics;
-use crate::actuator::{Actuator, ActuatorError, HopReport, JumpRequest, JumpRun};
-use crate::config::{spec, ParamValue, Settings};
-use crate::hop::HopSample;
 use crate::interfaces::messages::*;
-use crate::jump::SimOptions;
-use crate::optimize::{optimal_precharge_for_leg, OptimizeOptions};
+use crate::params::table::{spec, ParamValue, Settings};
+use crate::scenario::actuator::{Actuator, ActuatorError, HopReport, JumpRequest, JumpRun};
+use crate::scenario::optimize::{optimal_precharge_for_leg, OptimizeOptions};
+use crate::sim::leg::HopSample;
+use crate::sim::options::SimOptions;
 
 /// The accumulator volume (m^3) an ~/optimize_precharge request optimises for: the
 /// requested one, or the current accumulator.volume for 0; refused (with the reason)

@@ -25,7 +25,7 @@ pub mod dds_health;
 pub mod diagnostics;
 pub mod endpoints;
 pub mod jumps;
-pub mod live;
+pub mod live_bridge;
 pub mod memory;
 pub mod parameters;
 pub mod rcl_interfaces;
@@ -37,5 +37,3 @@ pub mod runner;
 pub mod state;
 pub mod throttle;
 pub mod type_hash;
-
-pub use runner::{run, HopperNode, NodeConfig, NODE_NAME};

@@ -1,5 +1,5 @@
 //! The node's ROS 2 parameter services, served like an rclcpp node serves them, over the
-//! settings table of [`crate::config`].
+//! settings table of [`crate::params::table`].
 //!
 //! NOTE FOR THE NODE CODE (how to call this):
 //! - Create the node with `NodeOptions::new().start_parameter_services(false)`. ros2-client
@@ -14,7 +14,7 @@
 //! - `set_internal` applies a batch all-or-none, like `set_parameters_atomically`.
 //!
 //! Behaviour (rclcpp's `ParameterService` + `NodeParameters`, with these choices):
-//! - Declared parameters: every entry of [`config::PARAMETERS`] plus `use_sim_time`, which
+//! - Declared parameters: every entry of [`table::PARAMETERS`] plus `use_sim_time`, which
 //!   every rclcpp node has. This node has no `/clock`, so `use_sim_time` is always `false`:
 //!   setting it to `false` is accepted, to `true` refused with a reason.
 //! - Unknown names: get -> `PARAMETER_NOT_SET`, get_parameter_types -> 0, describe -> a
@@ -55,7 +55,7 @@ use super::rcl_interfaces::{
     SetParametersResponse, SetParametersResult, PACKAGE,
 };
 use super::reply::{ReaderWait, ReplyGate};
-use crate::config::{self, ParamKind, ParamSpec, ParamValue, Settings};
+use crate::params::table::{self, ParamKind, ParamSpec, ParamValue, Settings};
 
 /// The built-in parameter every rclcpp node declares.
 pub const USE_SIM_TIME: &str = "use_sim_time";
@@ -78,13 +78,13 @@ fn declared(name: &str) -> Option<Declared> {
     if name == USE_SIM_TIME {
         Some(Declared::UseSimTime)
     } else {
-        config::spec(name).map(Declared::Setting)
+        table::spec(name).map(Declared::Setting)
     }
 }
 
 /// All declared names in rclcpp's order (a `std::map`: byte-wise sorted).
 pub fn declared_names() -> Vec<&'static str> {
-    let mut names: Vec<&'static str> = config::PARAMETERS.iter().map(|p| p.name).collect();
+    let mut names: Vec<&'static str> = table::PARAMETERS.iter().map(|p| p.name).collect();
     names.push(USE_SIM_TIME);
     names.sort_unstable();
     names
@@ -787,7 +787,7 @@ mod tests {
     #[test]
     fn list_all_is_sorted_with_prefixes() {
         let all = list_parameters(&[], 0);
-        let mut expected: Vec<String> = config::PARAMETERS
+        let mut expected: Vec<String> = table::PARAMETERS
             .iter()
             .map(|p| p.name.to_string())
             .collect();
@@ -879,7 +879,7 @@ mod tests {
         assert!(pre.additional_constraints.contains("supply_pressure"));
         assert!(pre.additional_constraints.contains("accumulator.enabled"));
 
-        if config::spec("fidelity.spool.enabled").is_some() {
+        if table::spec("fidelity.spool.enabled").is_some() {
             let spool = describe("fidelity.spool.enabled");
             assert!(spool
                 .additional_constraints
@@ -896,7 +896,7 @@ mod tests {
         assert_eq!(unknown[1].r#type, ParameterType::PARAMETER_NOT_SET);
 
         // Every setting's descriptor agrees with its spec.
-        for p in config::PARAMETERS {
+        for p in table::PARAMETERS {
             let d = describe(p.name);
             assert_eq!(d.description, p.full_description());
             assert_ne!(d.r#type, ParameterType::PARAMETER_NOT_SET);
@@ -918,7 +918,7 @@ mod tests {
             get_parameter_types(&names(&["load.mass", "accumulator.enabled", "nope"])),
             [3, 1, 0]
         );
-        assert_eq!(all_parameters(&s).len(), config::PARAMETERS.len() + 1);
+        assert_eq!(all_parameters(&s).len(), table::PARAMETERS.len() + 1);
     }
 
     #[test]
@@ -1096,7 +1096,7 @@ mod tests {
         let s = Settings::default();
         let e = parameter_event("/hopper_actuator", Time::ZERO, all_parameters(&s), vec![]);
         assert_eq!(e.node, "/hopper_actuator");
-        assert_eq!(e.new_parameters.len(), config::PARAMETERS.len() + 1);
+        assert_eq!(e.new_parameters.len(), table::PARAMETERS.len() + 1);
         assert!(e.changed_parameters.is_empty() && e.deleted_parameters.is_empty());
         let mass = e
             .new_parameters

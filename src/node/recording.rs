@@ -40,12 +40,12 @@ use serde::Serialize;
 
 use super::robot::{JointState, StringMsg, TfMessage, URDF};
 use super::ros_args::{NameKind, NodeIdentity};
-use crate::config::NodeSettings;
 use crate::interfaces::messages::{
     Flows, JumpCommand, JumpResult, PistonState, Pressures, STATE_DEPTH,
 };
+use crate::params::table::NodeSettings;
 use crate::record::cdr::to_cdr;
-use crate::record::jumps::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
+use crate::record::schemas::{FLOWS, JUMP_COMMAND, JUMP_RESULT, LOG, PISTON_STATE, PRESSURES};
 
 /// The robot topics' types (src/node/robot.rs).
 const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
@@ -900,7 +900,7 @@ mod tests {
     /// finished bag with exactly those messages.
     #[test]
     fn every_answered_jump_is_in_the_file_at_its_result() {
-        use crate::record::jumps::recorded_jumps;
+        use crate::output::bag_jumps::recorded_jumps;
         let dir = tmp("durable");
         let rec = Recorder::new(topics(), BagOptions::default());
         rec.configure(&RecordConfig {

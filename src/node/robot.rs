@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 
 use super::endpoints::topic;
 use super::ros_args::NodeIdentity;
-use crate::hop::HopSample;
 use crate::interfaces::messages::Header;
+use crate::sim::leg::HopSample;
 
 /// The leg's URDF, as installed in `share/hopper_actuator/urdf/`.
 pub const URDF: &str = include_str!("../../urdf/hopper_leg.urdf");
@@ -289,20 +289,23 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hop::Phase;
+    use crate::sim::leg::Phase;
 
     #[test]
     fn the_urdf_has_the_leg_and_its_stroke() {
         assert!(URDF.contains(r#"<joint name="leg_extension" type="prismatic">"#));
         // cylinder.stroke's default.
-        let stroke = crate::config::Settings::default().actuator.cylinder.stroke;
+        let stroke = crate::params::table::Settings::default()
+            .actuator
+            .cylinder
+            .stroke;
         assert!(URDF.contains(&format!(r#"upper="{stroke}""#)), "{stroke}");
     }
 
     #[test]
     fn poses_follow_the_height_and_extension() {
-        let settings = crate::config::Settings::default();
-        let mut s = crate::live::LiveRun::new(&settings, 1000.0, &Default::default())
+        let settings = crate::params::table::Settings::default();
+        let mut s = crate::scenario::live_run::LiveRun::new(&settings, 1000.0, &Default::default())
             .unwrap()
             .sample();
         s.sample.position = 0.08;

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use crate::config::{parse_params_yaml, ParamValue, Settings};
+use crate::params::table::{parse_params_yaml, ParamValue, Settings};
 
 /// Severity of a log line, as rcutils numbers them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -397,7 +397,7 @@ fn validate_full_name(name: &str) -> Result<(), String> {
     }
 }
 
-pub use crate::config::parse_param_value;
+use crate::params::table::parse_param_value;
 
 /// `ROS_DOMAIN_ID` as rcl reads it: unset or empty -> 0, else an integer in 0..=232.
 pub fn domain_id_from(value: Option<&str>) -> Result<u16, String> {

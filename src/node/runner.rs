@@ -16,16 +16,14 @@ use super::action::HopAction;
 use super::common::{Common, Logger};
 use super::diagnostics::{Diagnostics, Stats};
 use super::jumps::JumpCommands;
-use super::live::LiveBridge;
+use super::live_bridge::LiveBridge;
 use super::parameters::ParameterServer;
 use super::recording::{RecordConfig, Recorder, TopicNames};
 use super::reply::ReplyGate;
 use super::ros_args::{domain_id_from_env, NodeIdentity, RosArgs, Severity};
 use super::state::StateTopics;
-use crate::actuator::{Actuator, SimulatedActuator};
-use crate::config::Settings;
-
-pub use super::jumps::optimize_volume;
+use crate::params::table::Settings;
+use crate::scenario::actuator::{Actuator, SimulatedActuator};
 
 /// Default node name.
 pub const NODE_NAME: &str = "hopper_actuator";
@@ -73,7 +71,7 @@ pub struct HopperNode {
     state: Arc<StateTopics>,
     /// `~/jump`, `~/optimize_precharge`, the jump loop (src/node/jumps.rs).
     jumps: JumpCommands,
-    /// control.source external: `~/valve_command`, `/clock`, `~/reset` (src/node/live.rs).
+    /// control.source external: `~/valve_command`, `/clock`, `~/reset` (src/node/live_bridge.rs).
     live: LiveBridge,
     /// `~/hop`, `~/stop` (src/node/action.rs).
     hop: HopAction,

@@ -10,8 +10,8 @@ use super::common::Common;
 use super::endpoints::{result_qos, state_qos, topic};
 use super::robot::RobotTopics;
 use super::ros_args::NodeIdentity;
-use crate::hop::HopSample;
 use crate::interfaces::messages::*;
+use crate::sim::leg::HopSample;
 
 /// The state and result publishers, and the robot topics.
 pub struct StateTopics {

@@ -24,8 +24,6 @@ pub mod schemas;
 
 #[cfg(feature = "ros")]
 pub mod cdr;
-#[cfg(feature = "ros")]
-pub mod jumps;
 
 use std::collections::BTreeMap;
 use std::fs::File;

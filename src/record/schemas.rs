@@ -9,6 +9,14 @@
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 
 /// `builtin_interfaces/msg/Time`.
+/// Type names of the node's state and result messages.
+pub const PRESSURES: &str = "hopper_actuator/msg/Pressures";
+pub const FLOWS: &str = "hopper_actuator/msg/Flows";
+pub const PISTON_STATE: &str = "hopper_actuator/msg/PistonState";
+pub const JUMP_RESULT: &str = "hopper_actuator/msg/JumpResult";
+pub const JUMP_COMMAND: &str = "hopper_actuator/msg/JumpCommand";
+pub const LOG: &str = "rcl_interfaces/msg/Log";
+
 pub const BUILTIN_INTERFACES_TIME: &str = "# This message communicates ROS Time defined here:
 # https://design.ros2.org/articles/clock_and_time.html
 
@@ -129,7 +137,7 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("rcl_interfaces/msg/Log", RCL_INTERFACES_LOG),
     // The node's other foreign endpoint types, for their type hashes (copied verbatim
     // from the kilted packages, Apache-2.0, into src/record/interfaces/).
-    // The live node's robot topics, /clock and ~/reset (src/node/live.rs, robot.rs).
+    // The live node's robot topics, /clock and ~/reset (src/node/live_bridge.rs, robot.rs).
     iface!("std_msgs/msg/String", "msg"),
     iface!("sensor_msgs/msg/JointState", "msg"),
     iface!("geometry_msgs/msg/Vector3", "msg"),

@@ -7,12 +7,11 @@ use std::cell::RefCell;
 
 use nalgebra::SVector;
 
-use super::model::{HybridJacobian, HybridModel, Peaks, Transition};
+use super::hybrid::{HybridJacobian, HybridModel, Peaks, Transition};
 use super::{peaks, SimError, EVENT_TIME_TOL};
-use crate::integrator::{
-    crossing_possible, earliest_crossing, DenseStep, Jacobian, Ode, SampleGrid, StepControl,
-    Stepper,
-};
+use crate::numerics::control::SampleGrid;
+use crate::numerics::events::{crossing_possible, earliest_crossing};
+use crate::numerics::stepper::{DenseStep, Jacobian, Ode, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;
 
@@ -162,7 +161,7 @@ where
     /// A run from (y, ctx) at t = 0, sampled at `sample_rate` (Hz; `None`: no trace).
     pub fn new(model: M, y: V<N>, ctx: M::Ctx, stepper: S, sample_rate: Option<f64>) -> Self {
         let o = model.outputs(&y, &ctx);
-        let mut p = [0.0; super::model::peak::COUNT];
+        let mut p = [0.0; super::hybrid::peak::COUNT];
         peaks::raise(&mut p, &model.peak_quantities(&y, &o, &ctx));
         Simulation {
             model,
@@ -174,7 +173,7 @@ where
             peaks: p,
             prev: (
                 [0.0; K],
-                [f64::NEG_INFINITY; super::model::peak::COUNT],
+                [f64::NEG_INFINITY; super::hybrid::peak::COUNT],
                 None,
             ),
             prev_valid: false,
@@ -403,7 +402,7 @@ where
                     let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
                     (g0, model.peak_quantities(y0, &o0, ctx), ra)
                 } else {
-                    (g0, [f64::NEG_INFINITY; super::model::peak::COUNT], None)
+                    (g0, [f64::NEG_INFINITY; super::hybrid::peak::COUNT], None)
                 }
             };
             // The outputs at the step's end serve its events, and (no event in the step)
@@ -466,7 +465,7 @@ where
                 };
                 (q_end, r_end)
             } else {
-                ([f64::NEG_INFINITY; super::model::peak::COUNT], None)
+                ([f64::NEG_INFINITY; super::hybrid::peak::COUNT], None)
             };
             // The step is searched (and made dense for it) only where a peak may be
             // inside it.

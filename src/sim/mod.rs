@@ -4,18 +4,14 @@
 //! plug into it: the paper-fidelity leg ([`paper`], DOP853) and the compressible leg
 //! ([`compressible`], RODAS3 with an analytic Jacobian).
 
-pub mod compressible;
+pub mod compressible_leg;
 pub mod driver;
+pub mod hybrid;
 pub mod leg;
-pub mod model;
 pub mod options;
 pub mod outcome;
-pub mod paper;
+pub mod paper_leg;
 pub mod peaks;
-
-pub use driver::{EventAt, Frozen, Record, Simulation, Status};
-pub use model::{peak, HybridJacobian, HybridModel, Peaks, Transition};
-pub use options::SimOptions;
 
 /// Event times are located to this absolute tolerance (s).
 pub const EVENT_TIME_TOL: f64 = 1e-12;

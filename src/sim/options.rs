@@ -26,7 +26,7 @@ pub struct SimOptions {
     /// Track the peaks (pressures, power, oil held, landing force) on the interpolant.
     /// `false` leaves them at their values at t = 0 and saves about a quarter of a paper
     /// jump, for the sweeps and optimisers that read only takeoffs, apexes and energies
-    /// ([`crate::jump::simulate`], [`crate::hop::simulate_hops`]).
+    /// ([`crate::scenario::jump::simulate`], [`crate::scenario::hop::simulate_hops`]).
     pub peaks: bool,
 }
 

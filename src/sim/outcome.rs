@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::params::AccumulatorParams;
+use crate::params::actuator::AccumulatorParams;
 
 /// Why the jump ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -5,8 +5,8 @@ use std::cell::Cell;
 
 use nalgebra::SVector;
 
-use super::model::{peak, Peaks};
-use crate::integrator::DenseStep;
+use super::hybrid::{peak, Peaks};
+use crate::numerics::stepper::DenseStep;
 
 /// Raises `peaks` to the maxima of `q(t)` over [t0, t_end] of one step.
 ///
@@ -70,7 +70,7 @@ pub fn search_step<const N: usize, S: DenseStep<N>>(
                 continue;
             }
             searched[k] = Some(key);
-            crate::search::brent_max(|tt| at(tt)[k], lo, hi, x0, f0, 1e-4 * (b - a));
+            crate::numerics::search::brent_max(|tt| at(tt)[k], lo, hi, x0, f0, 1e-4 * (b - a));
         }
     }
     *peaks = seen.get();

@@ -1,8 +1,8 @@
 //! One jump: the paper's jump of the actuator from rest until the load leaves the piston,
 //! with its events, energy audit, peaks and sampled trace. It is the horizontal, one-hop,
 //! full-effort scenario of a leg model run by the engine ([`crate::sim`]): the paper
-//! model ([`crate::sim::paper`]) or, with any `fidelity.*` effect on, the compressible
-//! one ([`crate::sim::compressible`]).
+//! model ([`crate::sim::paper_leg`]) or, with any `fidelity.*` effect on, the compressible
+//! one ([`crate::sim::compressible_leg`]).
 //!
 //! Its switches, each located on the dense output to `EVENT_TIME_TOL`:
 //! - the accumulator becomes empty (V_gas reaches V0) or starts holding oil again
@@ -14,15 +14,18 @@
 
 use serde::Serialize;
 
-use crate::params::ActuatorParams;
-use crate::sim::compressible::CompressibleLeg;
-use crate::sim::leg::{HopResult, HopSample, LegParams, LegReport};
-pub use crate::sim::outcome::{
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::LegParams;
+use crate::sim::compressible_leg::CompressibleLeg;
+use crate::sim::driver::Simulation;
+use crate::sim::hybrid::{peak, Peaks};
+use crate::sim::leg::{HopResult, HopSample, LegReport};
+use crate::sim::options::SimOptions;
+use crate::sim::outcome::{
     AccumulatorSetting, EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind,
 };
-use crate::sim::paper::PaperLeg;
-use crate::sim::{peak, Peaks, Simulation};
-pub use crate::sim::{SimError, SimOptions, EVENT_TIME_TOL};
+use crate::sim::paper_leg::PaperLeg;
+use crate::sim::SimError;
 
 /// The outcome of one jump.
 #[derive(Debug, Clone, PartialEq, Serialize)]

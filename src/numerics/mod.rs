@@ -14,11 +14,5 @@ pub mod dop853;
 pub mod dopri5;
 pub mod events;
 pub mod rosenbrock;
+pub mod search;
 pub mod stepper;
-
-pub use control::{SampleGrid, Tolerances};
-pub use dop853::{Dop853, Dop853Step};
-pub use dopri5::{Dopri5, Step};
-pub use events::{crossing_possible, earliest_crossing, find_root};
-pub use rosenbrock::{fd_jacobian, RosStep, Rosenbrock};
-pub use stepper::{DenseStep, Jacobian, Ode, StageFn, StepControl, StepFailure, Stepper};

@@ -4,9 +4,12 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::jump::{simulate, EndReason, SimError, SimOptions};
-use crate::params::ActuatorParams;
-use crate::search::scan_golden_max;
+use crate::numerics::search::scan_golden_max;
+use crate::params::actuator::ActuatorParams;
+use crate::scenario::jump::simulate;
+use crate::sim::options::SimOptions;
+use crate::sim::outcome::EndReason;
+use crate::sim::SimError;
 
 /// Precharge search settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -187,12 +190,13 @@ pub struct MotionOptimum {
 /// section as [`optimal_precharge`], over one hop.
 pub fn optimal_precharge_for_motion(
     base: &ActuatorParams,
-    leg: &crate::hop::LegParams,
-    target: crate::hop::Target,
+    leg: &crate::params::leg::LegParams,
+    target: crate::sim::leg::Target,
     sim: &SimOptions,
     opts: &OptimizeOptions,
 ) -> Result<MotionOptimum, SimError> {
-    use crate::hop::{simulate_hops, Target};
+    use crate::scenario::hop::simulate_hops;
+    use crate::sim::leg::Target;
     // Only takeoffs, apexes and energies are read: no trace, no peaks.
     let sim = SimOptions {
         sample_rate: None,
@@ -238,12 +242,14 @@ pub fn optimal_precharge_for_motion(
 /// vertical maximises the first hop's takeoff energy against gravity.
 pub fn optimal_precharge_for_leg(
     base: &ActuatorParams,
-    leg: &crate::hop::LegParams,
+    leg: &crate::params::leg::LegParams,
     volume: f64,
     sim: &SimOptions,
     opts: &OptimizeOptions,
 ) -> Result<Optimum, SimError> {
-    use crate::hop::{simulate_hops, Orientation, Target};
+    use crate::params::leg::Orientation;
+    use crate::scenario::hop::simulate_hops;
+    use crate::sim::leg::Target;
     if leg.orientation == Orientation::Horizontal {
         return optimal_precharge(base, volume, sim, opts);
     }

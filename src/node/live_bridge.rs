@@ -1,5 +1,5 @@
 //! The live node: with `control.source external` the leg runs continuously
-//! ([`crate::live::LiveRun`]) and its valve follows `~/valve_command`.
+//! ([`crate::scenario::live_run::LiveRun`]) and its valve follows `~/valve_command`.
 //!
 //! - free-running (default): step k+1 is computed at `start + t_(k+1) / real_time_factor`
 //!   on the wall clock with the latest good opening (zero-order hold); a step more than
@@ -28,11 +28,11 @@ use super::common::{Common, Logger};
 use super::endpoints::{command_qos, topic, trigger_server};
 use super::state::StateTopics;
 use super::throttle::Throttle;
-use crate::actuator::{JumpMode, JumpRequest};
-use crate::config::{ControlSource, Settings};
 use crate::interfaces::messages::*;
-use crate::jump::SimOptions;
-use crate::live::{check_opening, LiveRun};
+use crate::params::table::{ControlSource, Settings};
+use crate::scenario::actuator::{JumpMode, JumpRequest};
+use crate::scenario::live_run::{check_opening, LiveRun};
+use crate::sim::options::SimOptions;
 
 /// `/clock`: reliable (so rclpy's default subscription matches too), keep_last(1), so a
 /// slow reader never holds the simulation back.
@@ -494,7 +494,7 @@ impl LiveBridge {
     }
 
     /// The state topics of one live sample (and `/clock` in lock-step).
-    async fn publish_live(&self, s: &crate::hop::HopSample, run_id: u32, lockstep: bool) {
+    async fn publish_live(&self, s: &crate::sim::leg::HopSample, run_id: u32, lockstep: bool) {
         let t = s.sample.time;
         if lockstep {
             if let Some(c) = &self.clock {

@@ -4,13 +4,13 @@
 
 use serde::Serialize;
 
-use crate::config::Settings;
-use crate::hop::{
-    check_target, simulate_hops, stop_hops, HopResult, HopRun, HopSample, Orientation, Phase,
-    Target,
-};
-use crate::jump::{simulate_with_baseline, JumpReport, SimOptions};
-use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
+use crate::params::leg::Orientation;
+use crate::params::table::Settings;
+use crate::scenario::hop::{check_target, simulate_hops, stop_hops};
+use crate::scenario::jump::{simulate_with_baseline, JumpReport};
+use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
+use crate::sim::leg::{HopResult, HopRun, HopSample, Phase, Target};
+use crate::sim::options::SimOptions;
 use crate::sim::outcome::AccumulatorSetting;
 use crate::sim::SimError;
 
@@ -288,8 +288,8 @@ impl Actuator for SimulatedActuator {
 /// Kinetic energy (J) of the same leg's max-effort push without accumulator: the work
 /// amplification's denominator (NaN when it cannot be computed).
 fn baseline_energy(
-    params: &crate::params::ActuatorParams,
-    leg: &crate::hop::LegParams,
+    params: &crate::params::actuator::ActuatorParams,
+    leg: &crate::params::leg::LegParams,
     opts: &SimOptions,
 ) -> f64 {
     let base_opts = SimOptions {
@@ -311,7 +311,7 @@ fn baseline_energy(
 fn reports_of(
     run: &HopRun,
     baseline: f64,
-    params: &crate::params::ActuatorParams,
+    params: &crate::params::actuator::ActuatorParams,
 ) -> Vec<HopReport> {
     let mut hops = Vec::with_capacity(run.hops.len());
     for (k, h) in run.hops.iter().enumerate() {
@@ -376,7 +376,7 @@ fn report_of(
     end_time: f64,
     baseline: f64,
     residual: f64,
-    params: &crate::params::ActuatorParams,
+    params: &crate::params::actuator::ActuatorParams,
 ) -> HopReport {
     let first = trace.partition_point(|s| s.sample.time < h.push_start_time);
     let end = trace.partition_point(|s| s.sample.time < end_time);
@@ -391,7 +391,7 @@ pub(crate) fn hop_report(
     samples: std::ops::Range<usize>,
     baseline: f64,
     residual: f64,
-    params: &crate::params::ActuatorParams,
+    params: &crate::params::actuator::ActuatorParams,
 ) -> HopReport {
     HopReport {
         hop: *h,
@@ -606,7 +606,7 @@ mod tests {
     /// Compressible oil and the 150 Hz spool.
     fn compressible() -> Settings {
         let mut s = Settings::default();
-        s.actuator.fidelity = crate::fidelity::FidelityParams::compressible();
+        s.actuator.fidelity = crate::params::fidelity::FidelityParams::compressible();
         s.actuator.fidelity.spool.enabled = true;
         s
     }

@@ -17,8 +17,11 @@
 
 use nalgebra::SVector;
 
-use super::{Accumulator, Cylinder, Load, ServoValve};
-use crate::params::ActuatorParams;
+use crate::model::accumulator::Accumulator;
+use crate::model::cylinder::Cylinder;
+use crate::model::load::Load;
+use crate::model::valve::ServoValve;
+use crate::params::actuator::ActuatorParams;
 
 /// Number of state variables.
 pub const N: usize = 7;

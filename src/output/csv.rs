@@ -8,9 +8,9 @@
 //! text that parses back to the same `f64`, no exponent), bools as `true`/`false`, unit
 //! enum variants by their serde name.
 //!
-//! [`Sample`]: crate::jump::Sample
-//! [`HopSample`]: crate::hop::HopSample
-//! [`SweepPoint`]: crate::optimize::SweepPoint
+//! [`Sample`]: crate::sim::outcome::Sample
+//! [`HopSample`]: crate::sim::leg::HopSample
+//! [`SweepPoint`]: crate::scenario::optimize::SweepPoint
 
 use std::fmt::Display;
 use std::path::Path;
@@ -248,10 +248,12 @@ impl SerializeStruct for Field<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hop::{HopSample, Phase};
-    use crate::jump::{simulate, EndReason, Sample, SimOptions};
-    use crate::optimize::SweepPoint;
-    use crate::ActuatorParams;
+    use crate::params::actuator::ActuatorParams;
+    use crate::scenario::jump::simulate;
+    use crate::scenario::optimize::SweepPoint;
+    use crate::sim::leg::{HopSample, Phase};
+    use crate::sim::options::SimOptions;
+    use crate::sim::outcome::{EndReason, Sample};
 
     fn text<T: Serialize>(rows: &[T]) -> String {
         let mut out = Vec::new();

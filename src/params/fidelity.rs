@@ -3,9 +3,9 @@
 //! dynamics, accumulator inlet throttling and internal leakage. SI units.
 //!
 //! `FidelityParams::default()` switches every effect off, and then
-//! [`crate::jump::simulate`] runs the paper-fidelity model exactly as without this
+//! [`crate::scenario::jump::simulate`] runs the paper-fidelity model exactly as without this
 //! module. Each effect's physical values are the defaults used once it is switched on.
-//! The model is in [`crate::model::compressible`].
+//! The model is in [`crate::model::compressible_actuator`].
 
 use serde::{Deserialize, Serialize};
 

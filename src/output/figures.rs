@@ -3,10 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config::Settings;
-use crate::hop::{simulate_hops, LegParams, Orientation, Target};
-use crate::jump::SimOptions;
-use crate::plot;
+use crate::output::plot;
+use crate::params::leg::{LegParams, Orientation};
+use crate::params::table::Settings;
+use crate::scenario::hop::simulate_hops;
+use crate::sim::leg::Target;
+use crate::sim::options::SimOptions;
 
 /// Figs. 3, 4, 6, 7, 8 ([`plot::paper_figures`]) and the 5-hop cycle ([`hop_cycle`])
 /// into `out`; returns the files in that order.
@@ -67,7 +69,7 @@ const LEG_POSES: usize = 16;
 
 /// The jumps of a bag recorded from the node (at least one).
 #[cfg(feature = "ros")]
-pub struct BagJumps(Vec<crate::record::jumps::RecordedJump>);
+pub struct BagJumps(Vec<crate::output::bag_jumps::RecordedJump>);
 
 /// Without the `ros` feature no bag can be read: there are no values of this type.
 #[cfg(not(feature = "ros"))]
@@ -77,7 +79,8 @@ pub enum BagJumps {}
 impl BagJumps {
     /// Reads the bag directory `bag`; an error when it holds no jump.
     pub fn read(bag: &Path) -> Result<Self, String> {
-        use crate::record::{jumps::recorded_jumps, read::read_bag};
+        use crate::output::bag_jumps::recorded_jumps;
+        use crate::record::read::read_bag;
         let b = read_bag(bag).map_err(|e| e.to_string())?;
         let jumps = recorded_jumps(&b)?;
         if jumps.is_empty() {
@@ -117,7 +120,7 @@ impl BagJumps {
         supply: Option<f64>,
         out: &Path,
     ) -> Result<Vec<PathBuf>, String> {
-        use crate::model::ServoValve;
+        use crate::model::valve::ServoValve;
         let jumps = &self.0;
         let supply = supply
             .or_else(|| jumps.iter().find_map(|j| j.supply_pressure()))

@@ -5,8 +5,8 @@
 use nalgebra::SVector;
 
 use super::control::attempt_size;
-pub use super::control::Tolerances;
-pub use super::stepper::StepFailure;
+use super::control::Tolerances;
+use super::stepper::StepFailure;
 use super::stepper::{DenseStep, Ode, StageFn, Stages, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;

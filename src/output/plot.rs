@@ -5,10 +5,11 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::jump::{simulate, Jump, SimOptions};
-use crate::model::ServoValve;
-use crate::optimize::{optimal_precharge, sweep, OptimizeOptions};
-use crate::params::ActuatorParams;
+use crate::model::valve::ServoValve;
+use crate::params::actuator::ActuatorParams;
+use crate::scenario::jump::{simulate, Jump};
+use crate::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use crate::sim::options::SimOptions;
 
 /// One line on a chart.
 #[derive(Debug, Clone, PartialEq)]
@@ -240,7 +241,7 @@ pub struct HopSeries {
 
 impl HopSeries {
     /// The trace of a simulated hop run.
-    pub fn from_run(label: impl Into<String>, run: &crate::hop::HopRun) -> Self {
+    pub fn from_run(label: impl Into<String>, run: &crate::sim::leg::HopRun) -> Self {
         let t = &run.trace;
         HopSeries {
             label: label.into(),
@@ -252,7 +253,7 @@ impl HopSeries {
             p_gas: t.iter().map(|s| s.sample.p_gas).collect(),
             flight: t
                 .iter()
-                .map(|s| s.phase == crate::hop::Phase::Flight)
+                .map(|s| s.phase == crate::sim::leg::Phase::Flight)
                 .collect(),
         }
     }
@@ -461,7 +462,8 @@ impl JumpSeries {
     /// The traces of a simulated jump.
     pub fn from_jump(label: impl Into<String>, jump: &Jump) -> Self {
         let t = &jump.trace;
-        let col = |f: fn(&crate::jump::Sample) -> f64| t.iter().map(f).collect::<Vec<f64>>();
+        let col =
+            |f: fn(&crate::sim::outcome::Sample) -> f64| t.iter().map(f).collect::<Vec<f64>>();
         let s = &jump.summary;
         JumpSeries {
             label: label.into(),
@@ -664,7 +666,7 @@ pub fn paper_figures(
     out: &Path,
 ) -> Result<Vec<PathBuf>, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let e = |e: crate::jump::SimError| e.to_string();
+    let e = |e: crate::sim::SimError| e.to_string();
     let mut files = Vec::new();
 
     // Fig. 3: kinetic energy over precharge for each volume.

@@ -1,6 +1,6 @@
-//! The hopping leg on the compressible model ([`crate::model::compressible`]) as a
+//! The hopping leg on the compressible model ([`crate::model::compressible_actuator`]) as a
 //! [`HybridModel`], stepped by RODAS3 with its analytic Jacobian. Same hop cycle and
-//! outputs as the paper-fidelity leg ([`super::paper`]), with what compressible oil
+//! outputs as the paper-fidelity leg ([`super::paper_leg`]), with what compressible oil
 //! changes; the compressible jump is its horizontal, one-hop, full-effort scenario:
 //!
 //! ```text
@@ -30,16 +30,18 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::leg::{HopResult, HopSample, LegParams, Orientation, Phase};
-use super::model::{peak, HybridJacobian, HybridModel, Peaks, Transition};
+use super::hybrid::{peak, HybridJacobian, HybridModel, Peaks, Transition};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
 use super::SimError;
-use crate::integrator::{Rosenbrock, Tolerances};
-use crate::model::compressible::{
+use crate::model::compressible_actuator::{
     self as c_nd, idx as c, CompressibleActuator, Outputs, State as HState,
 };
-use crate::model::AccumulatorMode;
-use crate::params::ActuatorParams;
+use crate::model::paper_actuator::AccumulatorMode;
+use crate::numerics::control::Tolerances;
+use crate::numerics::rosenbrock::Rosenbrock;
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::{LegParams, Orientation};
+use crate::sim::leg::{HopResult, HopSample, Phase};
 
 /// The compressible model's dynamic states (HD) and energy integrals (HE).
 pub const HD: usize = c_nd::ND;
@@ -153,7 +155,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 13;
 
-pub use super::leg::LegReport as Report;
+use super::leg::LegReport as Report;
 
 /// Phase, accumulator mode, stop, valve command, the controller's flags and the hop's
 /// bookkeeping.
@@ -678,7 +680,7 @@ impl CompressibleLeg {
         peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
     }
 
-    /// The safe stop at (t, y), as [`super::paper::PaperLeg::stop`] on this model: the
+    /// The safe stop at (t, y), as [`super::paper_leg::PaperLeg::stop`] on this model: the
     /// valve closes (through the spool when it is on) and stays closed. In a push the
     /// controller's cutoff happens now, and the body lifts off or comes to rest on the
     /// oil as after any cutoff; a vertical leg then flies, lands on the closed valve (the
@@ -1051,7 +1053,7 @@ impl HybridJacobian<N, K, ND> for CompressibleLeg {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fidelity::FidelityParams;
+    use crate::params::fidelity::FidelityParams;
 
     /// The leg's analytic Jacobian against central differences of its right-hand side,
     /// in every phase, held and free, with and without spool, gas heat exchange, seal

@@ -1,6 +1,6 @@
 //! The jump controller and the vertical hopping leg (paper fidelity: incompressible oil,
 //! massless piston and leg). With any `fidelity.*` effect on, [`simulate_hops`] runs
-//! [`crate::hop_compressible`] instead (foot mass, compressible chambers).
+//! [`crate::scenario::hop_compressible`] instead (foot mass, compressible chambers).
 //!
 //! Controller: the valve is fully open from t = 0, so the accumulator stores and returns
 //! energy exactly as in the paper, and it closes when the load reaches the takeoff
@@ -27,13 +27,15 @@
 //! with a massless leg a ground spring would only add a stiff mode that says nothing
 //! about the actuator, and touchdown stays an exactly located event.
 
-use crate::params::ActuatorParams;
-use crate::sim::paper::PaperLeg;
-use crate::sim::{Record, SimError, SimOptions, Simulation, Status};
+use crate::params::actuator::ActuatorParams;
+use crate::sim::driver::{Record, Simulation, Status};
+use crate::sim::options::SimOptions;
+use crate::sim::paper_leg::PaperLeg;
+use crate::sim::SimError;
 
-pub use crate::sim::leg::{HopResult, HopRun, HopSample, LegParams, Orientation, Phase, Target};
-/// Why a push ended: the same reasons as a jump's.
-pub use crate::sim::outcome::EndReason as TakeoffReason;
+use crate::params::leg::{LegParams, Orientation};
+use crate::sim::leg::{HopRun, Target};
+
 /// The takeoff velocity the controller closes the valve at, or `None` for max effort.
 fn cutoff_velocity(target: Target, leg: &LegParams) -> Result<Option<f64>, String> {
     let check = |x: f64, what: &str| {
@@ -101,8 +103,8 @@ pub fn check_target(
     };
     if params.needs_compressible_model() && !too_high {
         // Spool lag and oil compliance: even a cutoff at once gives a small hop.
-        let (v_min, h_min) =
-            crate::hop_compressible::smallest_hop(params, leg, opts).map_err(|e| e.to_string())?;
+        let (v_min, h_min) = crate::scenario::hop_compressible::smallest_hop(params, leg, opts)
+            .map_err(|e| e.to_string())?;
         match target {
             Target::Height(h) if h < h_min - 1e-3 => {
                 return Err(format!(
@@ -162,7 +164,7 @@ pub fn simulate_hops(
             .fidelity
             .check()
             .map_err(SimError::InvalidParameters)?;
-        return crate::hop_compressible::simulate_hops(params, leg, target, hops, opts);
+        return crate::scenario::hop_compressible::simulate_hops(params, leg, target, hops, opts);
     }
     let mut sim = paper_sim(params, leg, v_cut, hops, opts)?;
     let t_limit = opts.max_time * hops as f64;
@@ -175,9 +177,9 @@ pub fn simulate_hops(
 
 type PaperSim = Simulation<
     PaperLeg,
-    crate::sim::paper::LegStepper,
-    { crate::sim::paper::N },
-    { crate::sim::paper::K },
+    crate::sim::paper_leg::LegStepper,
+    { crate::sim::paper_leg::N },
+    { crate::sim::paper_leg::K },
 >;
 
 /// The paper-fidelity leg at rest at the start of its first push, cutting off at
@@ -205,7 +207,7 @@ fn paper_sim(
 /// The run `sim` has made, from what it recorded.
 fn hop_run(
     sim: &PaperSim,
-    rec: Record<PaperLeg, { crate::sim::paper::N }, { crate::sim::paper::K }>,
+    rec: Record<PaperLeg, { crate::sim::paper_leg::N }, { crate::sim::paper_leg::K }>,
 ) -> HopRun {
     let end = sim.model().energy(sim.state(), sim.ctx());
     HopRun::from_reports(&rec.reports, rec.samples, end, sim.ctx().impact, sim.time())
@@ -213,7 +215,7 @@ fn hop_run(
 
 /// [`simulate_hops`] stopped safely at `t_stop` (s): the run as it went
 /// until then, and from there the leg's safe stop ([`PaperLeg::stop`], on the compressible
-/// model [`crate::sim::compressible::CompressibleLeg::stop`]: the valve closes,
+/// model [`crate::sim::compressible_leg::CompressibleLeg::stop`]: the valve closes,
 /// a vertical leg finishes its flight and lands on the closed valve, no further push).
 /// The hops are those completed, the last one cut at `t_stop` if it was pushing. A
 /// `t_stop` after the run's end gives the whole run.
@@ -239,7 +241,14 @@ pub fn stop_hops(
             .check()
             .map_err(SimError::InvalidParameters)?;
         cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-        return crate::hop_compressible::stop_hops(params, leg, target, hops.max(1), opts, t_stop);
+        return crate::scenario::hop_compressible::stop_hops(
+            params,
+            leg,
+            target,
+            hops.max(1),
+            opts,
+            t_stop,
+        );
     }
     params
         .check_physical()

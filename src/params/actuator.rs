@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::fidelity::FidelityParams;
+use crate::params::fidelity::FidelityParams;
 
 /// 4-way flow servo valve rated by its nominal flow at a nominal pressure drop (eq. 3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -167,7 +167,7 @@ impl ActuatorParams {
     /// Checks that the model can be evaluated at all (finite, positive where it must be,
     /// rod narrower than piston, supply above tank). A precharge at or above supply is
     /// physically fine here (the accumulator then never takes oil); the stricter checks
-    /// for user-facing settings live in [`crate::config`].
+    /// for user-facing settings live in [`crate::params::table`].
     pub fn check_physical(&self) -> Result<(), String> {
         let positive = [
             ("valve.rated_flow", self.valve.rated_flow),

@@ -12,8 +12,8 @@ use std::fmt;
 
 use serde::Serialize;
 
-use crate::hop::Orientation;
-use crate::params::ActuatorParams;
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::Orientation;
 
 /// Settings of the node that are not physics.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -87,7 +87,7 @@ impl Default for NodeSettings {
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Settings {
     pub actuator: ActuatorParams,
-    pub leg: crate::hop::LegParams,
+    pub leg: crate::params::leg::LegParams,
     pub node: NodeSettings,
 }
 
@@ -733,7 +733,7 @@ pub fn load_params_file(
 mod tests {
     use super::*;
 
-    const DEFAULT_YAML: &str = include_str!("../params/default.yaml");
+    const DEFAULT_YAML: &str = include_str!("../../params/default.yaml");
 
     #[test]
     fn default_file_is_table_ii() {

@@ -1,6 +1,6 @@
 //! The paper-fidelity leg as a [`HybridModel`]: incompressible oil, a massless piston
 //! and leg (paper Section II, eq. 1-14), the hop cycle and its controller (see
-//! [`crate::hop`] for the cycle). The paper's jump is its horizontal, one-hop,
+//! [`crate::scenario::hop`] for the cycle). The paper's jump is its horizontal, one-hop,
 //! full-effort scenario.
 //!
 //! ```text
@@ -19,13 +19,15 @@
 
 use nalgebra::SVector;
 
-use super::leg::{HopResult, HopSample, LegParams, Orientation, Phase};
-use super::model::{peak, HybridModel, Peaks, Transition};
+use super::hybrid::{peak, HybridModel, Peaks, Transition};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
 use super::SimError;
-use crate::integrator::{Dop853, Tolerances};
-use crate::model::{AccumulatorMode, Actuator, Outputs};
-use crate::params::ActuatorParams;
+use crate::model::paper_actuator::{AccumulatorMode, Actuator, Outputs};
+use crate::numerics::control::Tolerances;
+use crate::numerics::dop853::Dop853;
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::{LegParams, Orientation};
+use crate::sim::leg::{HopResult, HopSample, Phase};
 
 /// State size.
 pub const N: usize = 9;
@@ -76,7 +78,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 9;
 
-pub use super::leg::LegReport as Report;
+use super::leg::LegReport as Report;
 
 /// The discrete state of the leg and its controller.
 #[derive(Debug, Clone, PartialEq)]
@@ -200,8 +202,8 @@ impl PaperLeg {
 
     /// The paper model's state vector (x, v, V_gas) from the leg's.
     #[inline]
-    fn core_state(y: &State, v: f64) -> crate::model::State {
-        let mut s = crate::model::State::zeros();
+    fn core_state(y: &State, v: f64) -> crate::model::paper_actuator::State {
+        let mut s = crate::model::paper_actuator::State::zeros();
         s[0] = y[X];
         s[1] = v;
         s[2] = y[GAS];
@@ -408,7 +410,7 @@ impl PaperLeg {
     }
 
     /// A safe stop at t (a cancelled command), applied with
-    /// [`super::Simulation::intervene`]: the valve closes now and no push follows.
+    /// [`crate::sim::driver::Simulation::intervene`]: the valve closes now and no push follows.
     /// - stance, load moving: a closed 4-way valve blocks chamber B, so the piston stops
     ///   and the load leaves at its velocity (as at the controller's cutoff); a vertical
     ///   leg then flies and lands as below;
@@ -793,7 +795,7 @@ impl HybridModel<N, K> for PaperLeg {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::leg::Orientation;
+    use crate::params::leg::Orientation;
 
     /// The peak rates are the peak quantities' derivatives along f (central differences
     /// over 1 ns), in stance and landing, every accumulator mode, open, part-open,

@@ -1,5 +1,5 @@
 //! The hybrid model trait: what a model of the actuator (and its leg) tells the one
-//! event-driven driver ([`super::Simulation`]).
+//! event-driven driver ([`crate::sim::driver::Simulation`]).
 //!
 //! A model is a set of smooth phases. Its continuous state `y` (fixed size N, the energy
 //! integrals included) moves by `rhs`; its discrete state (`Ctx`: phase, accumulator

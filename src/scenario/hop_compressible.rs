@@ -1,5 +1,5 @@
-//! The jump controller on the compressible leg ([`crate::sim::compressible`]; any
-//! `fidelity.*` effect on, [`crate::hop::simulate_hops`] dispatches here).
+//! The jump controller on the compressible leg ([`crate::sim::compressible_leg`]; any
+//! `fidelity.*` effect on, [`crate::scenario::hop::simulate_hops`] dispatches here).
 //!
 //! Target modes: with compressible oil (and a spool) closing the valve does not stop the
 //! push at once, so each hop's cutoff velocity is found by shooting from that hop's own
@@ -7,11 +7,17 @@
 //! trials are snapshots of the running simulation: the full-effort push is recorded step
 //! by step once, and each trial resumes inside the step where it parts from it.
 
-use crate::integrator::{find_root, RosStep, Tolerances};
-use crate::params::ActuatorParams;
-use crate::sim::compressible::{Command, CompressibleLeg, LegStepper, Report, K, N, V, VB};
-use crate::sim::leg::{HopRun, LegParams, Phase, Target};
-use crate::sim::{Record, SimError, SimOptions, Simulation, Status, EVENT_TIME_TOL};
+use crate::numerics::control::Tolerances;
+use crate::numerics::events::find_root;
+use crate::numerics::rosenbrock::RosStep;
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::LegParams;
+use crate::sim::compressible_leg::{Command, CompressibleLeg, LegStepper, K, N, V, VB};
+use crate::sim::driver::{Record, Simulation, Status};
+use crate::sim::leg::LegReport as Report;
+use crate::sim::leg::{HopRun, Phase, Target};
+use crate::sim::options::SimOptions;
+use crate::sim::{SimError, EVENT_TIME_TOL};
 
 /// The compressible leg's simulation.
 type CSim = Simulation<CompressibleLeg, LegStepper, N, K>;
@@ -292,7 +298,7 @@ pub(crate) fn smallest_hop(
     Ok((cur.takeoff_velocity, cur.apex_height))
 }
 
-/// [`crate::hop::simulate_hops`] on the compressible model; the arguments are checked.
+/// [`crate::scenario::hop::simulate_hops`] on the compressible model; the arguments are checked.
 pub(crate) fn simulate_hops(
     params: &ActuatorParams,
     leg: &LegParams,
@@ -303,7 +309,7 @@ pub(crate) fn simulate_hops(
     stop_hops(params, leg, target, hops, opts, f64::INFINITY)
 }
 
-/// [`crate::hop::stop_hops`] on the compressible model: the run until `t_stop` (s), then
+/// [`crate::scenario::hop::stop_hops`] on the compressible model: the run until `t_stop` (s), then
 /// [`CompressibleLeg::stop`] (the valve closes and stays closed, a vertical leg lands on
 /// it, no further push). An infinite `t_stop` is the whole run.
 pub(crate) fn stop_hops(

@@ -5,9 +5,9 @@ use std::fmt::Write;
 use std::path::Path;
 
 use super::runs::{Commanded, Hops};
-use crate::hop::Target;
-use crate::jump::JumpReport;
-use crate::optimize::Optimum;
+use crate::scenario::jump::JumpReport;
+use crate::scenario::optimize::Optimum;
+use crate::sim::leg::Target;
 
 /// Where a sampled trace went: its CSV file and sample rate (Hz).
 #[derive(Debug, Clone, Copy)]

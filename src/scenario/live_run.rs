@@ -1,6 +1,6 @@
 //! A live run: the leg stepped one control period at a time with its valve under an
 //! external command (zero-order hold over each period), as a simulated robot that a
-//! user's own controller drives. Plain Rust: the node ([`crate::node::live`]) paces it,
+//! user's own controller drives. Plain Rust: the node ([`crate::node::live_bridge`]) paces it,
 //! feeds it the commands and publishes what it returns.
 //!
 //! The run is the leg the jump controller runs, on the model the settings select: the
@@ -21,18 +21,23 @@
 
 use std::ops::Range;
 
-use crate::actuator::{hop_report, HopReport};
-use crate::config::Settings;
-use crate::hop::{simulate_hops, HopResult, HopSample, Orientation, Phase, Target};
-use crate::integrator::{StepControl, Stepper};
-use crate::model::AccumulatorMode;
-use crate::sim::compressible::{self as comp, CompressibleLeg};
+use crate::model::paper_actuator::AccumulatorMode;
+use crate::numerics::stepper::{StepControl, Stepper};
+use crate::params::actuator::ActuatorParams;
+use crate::params::leg::Orientation;
+use crate::params::table::Settings;
+use crate::scenario::actuator::{hop_report, HopReport};
+use crate::scenario::hop::simulate_hops;
+use crate::sim::compressible_leg::{self as comp, CompressibleLeg};
+use crate::sim::driver::{Frozen, Record, Simulation, Status};
+use crate::sim::hybrid::HybridModel;
 use crate::sim::leg::LegReport;
-use crate::sim::paper::{self, PaperLeg};
-use crate::sim::{Frozen, HybridModel, Record, SimError, SimOptions, Simulation, Status};
-use crate::ActuatorParams;
+use crate::sim::leg::{HopResult, HopSample, Phase, Target};
+use crate::sim::options::SimOptions;
+use crate::sim::paper_leg::{self, PaperLeg};
+use crate::sim::SimError;
 
-type PSim = Simulation<PaperLeg, paper::LegStepper, { paper::N }, { paper::K }>;
+type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
 type CSim = Simulation<CompressibleLeg, comp::LegStepper, { comp::N }, { comp::K }>;
 
 /// What a live run needs of a leg model beyond [`HybridModel`]: where its state keeps
@@ -53,31 +58,31 @@ trait LiveLeg<const N: usize, const K: usize>:
     fn rearm(&self, t: f64, y: &mut nalgebra::SVector<f64, N>, ctx: &mut Self::Ctx);
 }
 
-impl LiveLeg<{ paper::N }, { paper::K }> for PaperLeg {
-    fn supply_energy(y: &paper::State) -> f64 {
-        y[paper::idx::ES]
+impl LiveLeg<{ paper_leg::N }, { paper_leg::K }> for PaperLeg {
+    fn supply_energy(y: &paper_leg::State) -> f64 {
+        y[paper_leg::idx::ES]
     }
-    fn phase(ctx: &paper::Ctx) -> Phase {
+    fn phase(ctx: &paper_leg::Ctx) -> Phase {
         ctx.phase
     }
-    fn supply_at_push(ctx: &paper::Ctx) -> f64 {
+    fn supply_at_push(ctx: &paper_leg::Ctx) -> f64 {
         ctx.supply_at_push
     }
-    fn residual(&self, y: &paper::State, ctx: &paper::Ctx) -> f64 {
+    fn residual(&self, y: &paper_leg::State, ctx: &paper_leg::Ctx) -> f64 {
         self.energy(y, ctx).0.residual
     }
-    fn rests(&self, y: &paper::State, ctx: &paper::Ctx, u: f64) -> bool {
-        if ctx.phase != Phase::Stance || y[paper::idx::V] != 0.0 {
+    fn rests(&self, y: &paper_leg::State, ctx: &paper_leg::Ctx, u: f64) -> bool {
+        if ctx.phase != Phase::Stance || y[paper_leg::idx::V] != 0.0 {
             return false;
         }
-        if y[paper::idx::X] >= self.sys.cylinder.stroke {
+        if y[paper_leg::idx::X] >= self.sys.cylinder.stroke {
             // On the top stop (a push at the stroke's end came to rest there): a push
             // presses the load into the stop, anything less is the hydraulic lock.
             return true;
         }
-        let mut core = crate::model::State::zeros();
-        core[0] = y[paper::idx::X];
-        core[2] = y[paper::idx::GAS];
+        let mut core = crate::model::paper_actuator::State::zeros();
+        core[0] = y[paper_leg::idx::X];
+        core[2] = y[paper_leg::idx::GAS];
         let mode = self.sys.mode_for(&core, u);
         let weight = self.sys.load.mass * self.g;
         if u <= 0.0 {
@@ -90,12 +95,12 @@ impl LiveLeg<{ paper::N }, { paper::K }> for PaperLeg {
     fn flight_opening(u: f64) -> f64 {
         u.min(0.0)
     }
-    fn rearm(&self, t: f64, y: &mut paper::State, ctx: &mut paper::Ctx) {
-        y[paper::idx::V] = 0.0;
-        y[paper::idx::VB] = 0.0;
+    fn rearm(&self, t: f64, y: &mut paper_leg::State, ctx: &mut paper_leg::Ctx) {
+        y[paper_leg::idx::V] = 0.0;
+        y[paper_leg::idx::VB] = 0.0;
         ctx.phase = Phase::Stance;
         ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
-        ctx.supply_at_push = y[paper::idx::ES];
+        ctx.supply_at_push = y[paper_leg::idx::ES];
         ctx.leg_locked = false;
         ctx.apex_seen = false;
         ctx.cut_done = false;
@@ -446,7 +451,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::jump::simulate;
+    use crate::scenario::jump::simulate;
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs()
@@ -484,9 +489,9 @@ mod tests {
         s.leg.orientation = Orientation::Vertical;
         if let Some(all) = all_effects {
             s.actuator.fidelity = if all {
-                crate::golden::all_effects()
+                crate::scenario::cases::all_effects()
             } else {
-                crate::fidelity::FidelityParams::compressible()
+                crate::params::fidelity::FidelityParams::compressible()
             };
         }
         s

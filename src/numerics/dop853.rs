@@ -17,8 +17,8 @@ use std::cell::OnceCell;
 use nalgebra::SVector;
 
 use super::control::attempt_size;
-pub use super::control::Tolerances;
-pub use super::stepper::StepFailure;
+use super::control::Tolerances;
+use super::stepper::StepFailure;
 use super::stepper::{DenseStep, Ode, StageFn, Stages, StepControl, Stepper};
 
 type V<const N: usize> = SVector<f64, N>;
@@ -312,7 +312,7 @@ impl<const N: usize> Dop853Step<N> {
 /// Adaptive DOP853 stepper. Call [`Dop853::reset`] after any discontinuity of the
 /// right-hand side, then [`Dop853::step`] repeatedly.
 ///
-/// As with [`super::Dopri5`], the right-hand side reads only the state's first `D`
+/// As with [`crate::numerics::dopri5::Dopri5`], the right-hand side reads only the state's first `D`
 /// components; the inner stages are formed for those only, while y1, the error estimate
 /// and the dense output cover all N.
 #[derive(Debug, Clone)]

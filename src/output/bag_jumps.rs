@@ -5,18 +5,11 @@ use std::collections::BTreeMap;
 
 use serde::de::DeserializeOwned;
 
-use super::cdr::from_cdr;
-use super::read::Bag;
+use super::plot::{HopSeries, JumpSeries};
 use crate::interfaces::messages::{Flows, JumpResult, PistonState, Pressures};
-use crate::plot::{HopSeries, JumpSeries};
-
-/// Type names of the node's state and result messages.
-pub const PRESSURES: &str = "hopper_actuator/msg/Pressures";
-pub const FLOWS: &str = "hopper_actuator/msg/Flows";
-pub const PISTON_STATE: &str = "hopper_actuator/msg/PistonState";
-pub const JUMP_RESULT: &str = "hopper_actuator/msg/JumpResult";
-pub const JUMP_COMMAND: &str = "hopper_actuator/msg/JumpCommand";
-pub const LOG: &str = "rcl_interfaces/msg/Log";
+use crate::record::cdr::from_cdr;
+use crate::record::read::Bag;
+use crate::record::schemas::{FLOWS, JUMP_RESULT, PISTON_STATE, PRESSURES};
 
 /// One jump as recorded.
 #[derive(Debug, Clone, Default, PartialEq)]

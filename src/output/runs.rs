@@ -2,12 +2,13 @@
 //! from settings to results. [`json`](super::json) and [`report`](super::report) format
 //! what they return.
 
-use crate::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
-use crate::config::Settings;
-use crate::hop::{check_target, simulate_hops, HopRun, Target};
-use crate::jump::SimOptions;
-use crate::optimize::{optimal_precharge_for_motion, OptimizeOptions};
-use crate::params::ActuatorParams;
+use crate::params::actuator::ActuatorParams;
+use crate::params::table::Settings;
+use crate::scenario::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
+use crate::scenario::hop::{check_target, simulate_hops};
+use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
+use crate::sim::leg::{HopRun, Target};
+use crate::sim::options::SimOptions;
 
 /// A run of hop cycles with the parameters it ran with.
 #[derive(Debug, Clone, PartialEq)]

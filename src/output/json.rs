@@ -3,10 +3,10 @@
 use serde_json::{json, Map, Value};
 
 use super::runs::{Commanded, Hops};
-use crate::actuator::HopReport;
-use crate::hop::Target;
-use crate::jump::JumpReport;
-use crate::optimize::Optimum;
+use crate::scenario::actuator::HopReport;
+use crate::scenario::jump::JumpReport;
+use crate::scenario::optimize::Optimum;
+use crate::sim::leg::Target;
 
 fn pretty(v: &impl serde::Serialize) -> String {
     // Structs of numbers, strings and flags with derived Serialize: no error case.

@@ -1,6 +1,6 @@
 //! The actuator with compressible oil (co-simulation grade; beyond the paper's Section II
 //! assumptions 2 and 3). Chamber pressures are states; optional spool dynamics,
-//! accumulator inlet throttle and internal leakage. Settings: [`crate::fidelity`].
+//! accumulator inlet throttle and internal leakage. Settings: [`crate::params::fidelity`].
 //!
 //! ```text
 //! Oil with entrained air (mixture law, e.g. Merritt, "Hydraulic Control Systems" (1967)
@@ -36,16 +36,21 @@
 //!   supply = tank + valve + friction + inlet throttle + leakage + compression + gas
 //!            + seal friction + gas heat + kinetic,
 //!   friction = integral B*v^2 dt (viscous), seal friction = integral F_f(v)*v dt,
-//!   gas heat = integral Q_w dt (to the shell), gas = [`super::GasHeat::stored_energy`] with
+//!   gas heat = integral Q_w dt (to the shell), gas = [`crate::model::gas_heat::GasHeat::stored_energy`] with
 //!   heat exchange (eq. 11 without).
 //! ```
 
 use nalgebra::SVector;
 
-use super::{
-    Accumulator, AccumulatorMode, Cylinder, GasHeat, Load, SealFriction, ServoValve, P_ATM,
-};
-use crate::params::ActuatorParams;
+use crate::model::accumulator::Accumulator;
+use crate::model::cylinder::Cylinder;
+use crate::model::gas_heat::GasHeat;
+use crate::model::load::Load;
+use crate::model::paper_actuator::AccumulatorMode;
+use crate::model::seal_friction::SealFriction;
+use crate::model::valve::ServoValve;
+use crate::model::P_ATM;
+use crate::params::actuator::ActuatorParams;
 
 /// Dynamic states (the Rosenbrock Jacobian's columns).
 pub const ND: usize = 8;
@@ -1194,7 +1199,7 @@ mod tests {
     #[test]
     fn analytic_columns_match_finite_differences() {
         let mut p = ActuatorParams {
-            fidelity: crate::fidelity::FidelityParams::compressible(),
+            fidelity: crate::params::fidelity::FidelityParams::compressible(),
             ..ActuatorParams::default()
         };
         p.fidelity.compressibility.air_fraction = 0.005;
@@ -1269,7 +1274,7 @@ mod tests {
                 for spool in [false, true] {
                     for leak in [false, true] {
                         let mut p = ActuatorParams {
-                            fidelity: crate::fidelity::FidelityParams::compressible(),
+                            fidelity: crate::params::fidelity::FidelityParams::compressible(),
                             ..ActuatorParams::default()
                         };
                         p.fidelity.compressibility.air_fraction = air;
@@ -1346,7 +1351,7 @@ mod tests {
             }
         }
         let p = ActuatorParams {
-            fidelity: crate::fidelity::FidelityParams::compressible(),
+            fidelity: crate::params::fidelity::FidelityParams::compressible(),
             ..ActuatorParams::default()
         };
         assert_eq!(CompressibleActuator::new(&p, 1.0).fd_states(), [false; ND]);

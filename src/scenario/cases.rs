@@ -3,9 +3,9 @@
 //! (`examples/fidelity_table.rs`, `examples/hops.rs`) and the golden test
 //! (`tests/golden.rs`), so that all three run the same settings.
 
-use crate::fidelity::FidelityParams;
-use crate::jump::SimOptions;
-use crate::params::ActuatorParams;
+use crate::params::actuator::ActuatorParams;
+use crate::params::fidelity::FidelityParams;
+use crate::sim::options::SimOptions;
 
 /// One row of the fidelity table: a short key (the golden file's row name), the label
 /// `examples/fidelity_table.rs` prints, and the settings.
