@@ -12,7 +12,7 @@
 //! event: holding V0 - V_gas (empty), empty P0 - p_a(valve only) (charging)
 //! ```
 
-use hopper_actuator::model::paper_actuator::{AccumulatorMode, Actuator, Outputs};
+use hopper_actuator::model::paper_actuator::{AccumulatorMode, Outputs, PaperActuator};
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::sim::hybrid::{peak, HybridModel, Peaks, Transition};
 use hopper_actuator::sim::outcome::{SwitchEvent, SwitchKind};
@@ -44,13 +44,13 @@ pub struct Ctx {
 
 #[derive(Debug, Clone, Copy)]
 pub struct ForceElement {
-    pub sys: Actuator,
+    pub sys: PaperActuator,
 }
 
 impl ForceElement {
     pub fn new(params: &ActuatorParams) -> Self {
         ForceElement {
-            sys: Actuator::from(params),
+            sys: PaperActuator::from(params),
         }
     }
 

@@ -85,7 +85,7 @@ pub struct Outputs {
 
 /// The composed system.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Actuator {
+pub struct PaperActuator {
     pub supply_pressure: f64,
     pub tank_pressure: f64,
     pub valve: ServoValve,
@@ -94,9 +94,9 @@ pub struct Actuator {
     pub accumulator: Option<Accumulator>,
 }
 
-impl From<&ActuatorParams> for Actuator {
+impl From<&ActuatorParams> for PaperActuator {
     fn from(p: &ActuatorParams) -> Self {
-        Actuator {
+        PaperActuator {
             supply_pressure: p.supply_pressure,
             tank_pressure: p.tank_pressure,
             valve: ServoValve::from(&p.valve),
@@ -110,7 +110,7 @@ impl From<&ActuatorParams> for Actuator {
     }
 }
 
-impl Actuator {
+impl PaperActuator {
     /// Load at rest at x = 0, accumulator holding no oil (gas at P0, V0), zero energies.
     pub fn initial_state(&self) -> State {
         let mut y = State::zeros();
@@ -309,7 +309,7 @@ mod tests {
             tank_pressure: 3e5,
             ..ActuatorParams::default()
         };
-        let sys = Actuator::from(&p);
+        let sys = PaperActuator::from(&p);
         let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
         let (q_n, p_n, p_s, p_t) = (5e-4, 210e5, 210e5, 3e5);
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
@@ -343,7 +343,7 @@ mod tests {
     #[test]
     fn accumulator_mode_switches_at_the_precharge() {
         let p = ActuatorParams::default();
-        let sys = Actuator::from(&p);
+        let sys = PaperActuator::from(&p);
         let mut y = sys.initial_state();
         // At rest, open valve: chamber A would be at supply (210 bar) > P0: holding.
         assert_eq!(sys.mode_for(&y, 1.0), AccumulatorMode::Holding);
@@ -355,7 +355,7 @@ mod tests {
         y[idx::GAS_VOLUME] = 0.9 * p.accumulator.volume;
         assert_eq!(sys.mode_for(&y, 1.0), AccumulatorMode::Holding);
         // Without accumulator: disabled, whatever the state.
-        let none = Actuator::from(&p.without_accumulator());
+        let none = PaperActuator::from(&p.without_accumulator());
         assert_eq!(none.mode_for(&y, 1.0), AccumulatorMode::Disabled);
     }
 }

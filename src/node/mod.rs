@@ -11,7 +11,7 @@
 //! - [`action`]: the `~/hop` action and `~/stop`.
 //! - [`diagnostics`]: the `/diagnostics` status.
 //! - [`robot`]: robot_description, joint_states and tf.
-//! - [`live`]: control.source external: the leg run live under `~/valve_command`.
+//! - [`live_bridge`]: control.source external: the leg run live under `~/valve_command`.
 //! - [`parameters`]: the rcl_interfaces parameter services.
 //! - [`recording`]: the node's own rosbag2 recorder (`record.path`).
 //! - [`reply`]: service replies that wait for the client's reply reader.

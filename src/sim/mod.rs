@@ -1,8 +1,8 @@
-//! The simulation engine: one hybrid model trait ([`HybridModel`]), one event-driven
-//! driver over it ([`Simulation`]: exact event location, dense-output sampling, peaks on
+//! The simulation engine: one hybrid model trait ([`hybrid::HybridModel`]), one event-driven
+//! driver over it ([`driver::Simulation`]: exact event location, dense-output sampling, peaks on
 //! the interpolant, advance by any interval, snapshot and restore), and the models that
-//! plug into it: the paper-fidelity leg ([`paper`], DOP853) and the compressible leg
-//! ([`compressible`], RODAS3 with an analytic Jacobian).
+//! plug into it: the paper-fidelity leg ([`paper_leg`], DOP853) and the compressible leg
+//! ([`compressible_leg`], RODAS3 with an analytic Jacobian).
 
 pub mod compressible_leg;
 pub mod driver;

@@ -22,7 +22,7 @@ use nalgebra::SVector;
 use super::hybrid::{peak, HybridModel, Peaks, Transition};
 use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
 use super::SimError;
-use crate::model::paper_actuator::{AccumulatorMode, Actuator, Outputs};
+use crate::model::paper_actuator::{AccumulatorMode, Outputs, PaperActuator};
 use crate::numerics::control::Tolerances;
 use crate::numerics::dop853::Dop853;
 use crate::params::actuator::ActuatorParams;
@@ -130,7 +130,7 @@ pub struct LegOutputs {
 /// The paper-fidelity leg: the actuator, the leg, and the run's scenario.
 #[derive(Debug, Clone, Copy)]
 pub struct PaperLeg {
-    pub sys: Actuator,
+    pub sys: PaperActuator,
     pub leg: LegParams,
     /// Gravity on the body (0 horizontal).
     pub g: f64,
@@ -145,7 +145,7 @@ impl PaperLeg {
     pub fn new(params: &ActuatorParams, leg: &LegParams, hops: u32, push_opening: f64) -> Self {
         let vertical = leg.orientation == Orientation::Vertical;
         PaperLeg {
-            sys: Actuator::from(params),
+            sys: PaperActuator::from(params),
             leg: *leg,
             g: if vertical { leg.gravity } else { 0.0 },
             vertical,
@@ -755,7 +755,7 @@ impl HybridModel<N, K> for PaperLeg {
         q
     }
 
-    /// The chain rule through [`Actuator::pressure_rates`]: F' = A_a p_a' - A_b p_b'
+    /// The chain rule through [`PaperActuator::pressure_rates`]: F' = A_a p_a' - A_b p_b'
     /// (eq. 13), (F v)' = F' v + F v'. In flight the massless piston's velocity is the
     /// root of a force balance (no cheap derivative): `None`, every step is probed.
     #[inline]
