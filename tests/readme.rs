@@ -1,14 +1,20 @@
-//! The README's numbers are the code's: the parameter table is rendered from
-//! `config::markdown_table()`, and every table of results (and the number lists in the
-//! prose) from `tests/golden.json`, the code's own numbers that tests/golden.rs checks
-//! against the code. Each region sits between `<!-- NAME start -->` and
-//! `<!-- NAME end -->` markers; a region that differs fails with both texts.
+//! The user docs (README.md and docs/*.md) say what the code does: the parameter table
+//! is rendered from `config::markdown_table()`, and every table of results (and the
+//! number lists in the prose) from `tests/golden.json`, the code's own numbers that
+//! tests/golden.rs checks against the code. Each region sits between
+//! `<!-- NAME start -->` and `<!-- NAME end -->` markers, in whichever page holds it (each
+//! exactly once over all pages); a region that differs fails with both texts.
+//!
+//! Also: every `hopper_sim` command the docs show runs, and prints the numbers quoted
+//! after its `# ->`; every relative link points to a file; no page carries work tracking.
 //!
 //! `UPDATE_README=1 cargo test --release --test readme` rewrites the marked regions that
 //! differ (after `UPDATE_GOLDEN=1 cargo test --release --test golden` for new numbers).
 
 mod common;
 
+use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::sync::Mutex;
 
 use common::golden::{integer, optional, text, value as v};
@@ -333,23 +339,82 @@ fn golden_regions() -> Vec<Region> {
     ]
 }
 
-/// The byte range of a region's content in `readme`.
-fn locate(readme: &str, r: &Region) -> Result<std::ops::Range<usize>, String> {
+/// The user docs: README.md, then docs/*.md by name (not drafts, whose names start with
+/// `_`: they are not linked and not for users yet).
+fn doc_paths() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut pages: Vec<PathBuf> = std::fs::read_dir(root.join("docs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "md")
+                && !p.file_name().unwrap().to_string_lossy().starts_with('_')
+        })
+        .collect();
+    pages.sort();
+    let mut all = vec![root.join("README.md")];
+    all.extend(pages);
+    all
+}
+
+/// A path relative to the repository, for messages.
+fn shown(path: &Path) -> String {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    path.strip_prefix(root)
+        .unwrap_or(path)
+        .display()
+        .to_string()
+}
+
+/// Which of `docs` (path, text) holds region `r`, and the byte range of its content there:
+/// its start marker must be in exactly one page, once, with its end marker after it.
+fn locate(
+    docs: &[(PathBuf, String)],
+    r: &Region,
+) -> Result<(usize, std::ops::Range<usize>), String> {
     let newline = if r.kind == Kind::Block { "\n" } else { "" };
     let start = format!("<!-- {} start -->{newline}", r.name);
     let end = format!("<!-- {} end -->", r.name);
-    let once = |marker: &str| match readme.match_indices(marker).count() {
-        1 => Ok(readme.find(marker).unwrap()),
-        n => Err(format!(
-            "README.md has {n} markers `{}`, not 1",
-            marker.trim()
-        )),
+    let holders: Vec<(usize, usize)> = docs
+        .iter()
+        .enumerate()
+        .map(|(i, (_, text))| (i, text.match_indices(start.as_str()).count()))
+        .filter(|&(_, n)| n > 0)
+        .collect();
+    let i = match holders.as_slice() {
+        [(i, 1)] => *i,
+        [] => return Err(format!("no page has the marker `{}`", start.trim())),
+        _ => {
+            let list: Vec<String> = holders
+                .iter()
+                .map(|&(i, n)| format!("{} ({n}x)", shown(&docs[i].0)))
+                .collect();
+            return Err(format!(
+                "the marker `{}` must be in one page, once: {}",
+                start.trim(),
+                list.join(", ")
+            ));
+        }
     };
-    let (s, e) = (once(&start)? + start.len(), once(&end)?);
-    if e < s {
-        return Err(format!("README.md: `{end}` before `{}`", start.trim()));
+    let (path, text) = (&docs[i].0, &docs[i].1);
+    for (j, (other, t)) in docs.iter().enumerate() {
+        let n = t.match_indices(end.as_str()).count();
+        if (j == i && n != 1) || (j != i && n != 0) {
+            return Err(format!("{} has {n} markers `{end}`", shown(other)));
+        }
     }
-    Ok(s..e)
+    let (s, e) = (
+        text.find(start.as_str()).unwrap() + start.len(),
+        text.find(end.as_str()).unwrap(),
+    );
+    if e < s {
+        return Err(format!(
+            "{}: `{end}` before `{}`",
+            shown(path),
+            start.trim()
+        ));
+    }
+    Ok((i, s..e))
 }
 
 fn same(kind: Kind, readme: &str, rendered: &str) -> bool {
@@ -381,42 +446,53 @@ fn keep_line_breaks(old: &str, new: &str) -> String {
     out + rest
 }
 
-/// Checks the regions against README.md, or with UPDATE_README set rewrites those that
-/// differ.
+/// Checks the regions against the page that holds each, or with UPDATE_README set
+/// rewrites those that differ.
 fn check(regions: &[Region]) {
-    // The tests of this file run in parallel; one at a time reads and rewrites the README.
+    // The tests of this file run in parallel; one at a time reads and rewrites the pages.
     static README: Mutex<()> = Mutex::new(());
     let _guard = README.lock().unwrap_or_else(|e| e.into_inner());
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
-    let mut readme = std::fs::read_to_string(path).unwrap();
+    let mut docs: Vec<(PathBuf, String)> = doc_paths()
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p, text)
+        })
+        .collect();
     let update = std::env::var_os("UPDATE_README").is_some();
     let mut stale = vec![];
+    let mut changed = vec![false; docs.len()];
     for r in regions {
-        let range = locate(&readme, r).unwrap_or_else(|e| panic!("{e}"));
-        let now = &readme[range.clone()];
-        if same(r.kind, now, &r.text) {
+        let (i, range) = locate(&docs, r).unwrap_or_else(|e| panic!("{e}"));
+        let now = docs[i].1[range.clone()].to_string();
+        if same(r.kind, &now, &r.text) {
             continue;
         }
         if update {
             let text = match r.kind {
                 Kind::Block => r.text.clone(),
-                Kind::Inline => keep_line_breaks(now, &r.text),
+                Kind::Inline => keep_line_breaks(&now, &r.text),
             };
-            readme.replace_range(range, &text);
-            eprintln!("README.md: rewrote `{}`", r.name);
+            docs[i].1.replace_range(range, &text);
+            changed[i] = true;
+            eprintln!("{}: rewrote `{}`", shown(&docs[i].0), r.name);
         } else {
             stale.push(format!(
-                "`{}` in README.md:\n{now}\n-- should be --\n{}",
-                r.name, r.text
+                "`{}` in {}:\n{now}\n-- should be --\n{}",
+                r.name,
+                shown(&docs[i].0),
+                r.text
             ));
         }
     }
-    if update {
-        std::fs::write(path, readme).unwrap();
+    for (i, (path, text)) in docs.iter().enumerate() {
+        if changed[i] {
+            std::fs::write(path, text).unwrap();
+        }
     }
     assert!(
         stale.is_empty(),
-        "{} README region(s) differ from the code's numbers (tests/golden.json, \
+        "{} doc region(s) differ from the code's numbers (tests/golden.json, \
          config::markdown_table()):\n\n{}\n\nRewrite them with `{UPDATE_COMMAND}` (after \
          `UPDATE_GOLDEN=1 cargo test --release --test golden` if the numbers changed).",
         stale.len(),
@@ -455,4 +531,276 @@ fn python_repr() {
     assert_eq!(py_repr(0.0001), "0.0001");
     assert_eq!(py_repr(1e16), "1e+16");
     assert_eq!(py_repr(0.0), "0.0");
+}
+
+/// Relative links that may point to a page not written yet (repository-relative paths).
+/// Empty it once the page exists.
+const NOT_YET_WRITTEN: &[&str] = &["docs/architecture.md"];
+
+/// The targets of a page's Markdown links and images, `[text](target)`, outside code.
+fn link_targets(text: &str) -> Vec<String> {
+    let mut out = vec![];
+    let mut in_fence = false;
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            in_fence = !in_fence;
+            continue;
+        }
+        if in_fence {
+            continue;
+        }
+        // Inline code spans are not links.
+        let plain: String = line
+            .split('`')
+            .enumerate()
+            .filter(|(i, _)| i % 2 == 0)
+            .map(|(_, s)| s)
+            .collect::<Vec<_>>()
+            .join(" ");
+        let mut rest = plain.as_str();
+        while let Some(i) = rest.find("](") {
+            let after = &rest[i + 2..];
+            let Some(j) = after.find(')') else { break };
+            out.push(after[..j].trim().to_string());
+            rest = &after[j..];
+        }
+    }
+    out
+}
+
+#[test]
+fn every_relative_link_points_to_a_file() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut broken = vec![];
+    let mut checked = 0;
+    for page in doc_paths() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for target in link_targets(&text) {
+            if target.contains("://") || target.starts_with('#') || target.starts_with("mailto:") {
+                continue;
+            }
+            let file = target.split('#').next().unwrap();
+            let path = page.parent().unwrap().join(file);
+            let normal: PathBuf = path.components().fold(PathBuf::new(), |mut p, c| {
+                match c {
+                    std::path::Component::ParentDir => {
+                        p.pop();
+                    }
+                    std::path::Component::CurDir => {}
+                    c => p.push(c),
+                }
+                p
+            });
+            checked += 1;
+            let relative = shown(&normal);
+            if !normal.exists() && !NOT_YET_WRITTEN.contains(&relative.as_str()) {
+                broken.push(format!("{}: ({target}) -> {relative}", shown(&page)));
+            }
+        }
+    }
+    assert!(
+        checked > 20,
+        "only {checked} links found: is the link parser broken?"
+    );
+    assert!(
+        broken.is_empty(),
+        "links to no file:\n{}",
+        broken.join("\n")
+    );
+    for waiting in NOT_YET_WRITTEN {
+        assert!(
+            !root.join(waiting).exists(),
+            "{waiting} exists now: take it out of NOT_YET_WRITTEN"
+        );
+    }
+}
+
+/// Words of work tracking, which user docs never carry: issue numbers and work stops.
+fn work_tracking(line: &str) -> bool {
+    let lower = line.to_lowercase();
+    let issue_number = lower.match_indices("issue ").any(|(i, m)| {
+        lower[i + m.len()..]
+            .trim_start_matches('#')
+            .starts_with(|c: char| c.is_ascii_digit())
+    });
+    issue_number || lower.contains("this stop") || lower.contains("last stop")
+}
+
+#[test]
+fn user_docs_carry_no_work_tracking() {
+    assert!(work_tracking("as issue 10 asked") && work_tracking("Issue #26"));
+    assert!(work_tracking("measured at This stop") && work_tracking("the last stop's main"));
+    assert!(!work_tracking(
+        "`~/stop` ends the run; the top stop; an issue with 3 cases"
+    ));
+    let mut found = vec![];
+    for page in doc_paths() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for (n, line) in text.lines().enumerate() {
+            if work_tracking(line) {
+                found.push(format!("{}:{}: {line}", shown(&page), n + 1));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "user docs name issues or work stops (history goes to CHANGELOG.md):\n{}",
+        found.join("\n")
+    );
+}
+
+/// A `hopper_sim` command line of a page's ```bash block: its arguments and what its
+/// `# ->` comment quotes (empty when it has none).
+struct SimLine {
+    page: String,
+    line: String,
+    args: Vec<String>,
+    expected: String,
+}
+
+/// Arguments that name a bag the node recorded: the command needs one, which
+/// tests/plot_bag.rs (`hopper_sim plot BAG`) and tests/test_recording_durability.py
+/// (`hopper_sim bag recover`) write and run it on.
+fn names_a_recorded_bag(arg: &str) -> bool {
+    arg == "BAG_DIR" || arg.starts_with("bags/")
+}
+
+fn sim_lines() -> Vec<SimLine> {
+    let mut out = vec![];
+    for page in doc_paths() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let mut in_bash = false;
+        for line in text.lines() {
+            let t = line.trim();
+            if t.starts_with("```") {
+                in_bash = !in_bash && (t == "```bash" || t == "```sh");
+                continue;
+            }
+            if !in_bash {
+                continue;
+            }
+            let (command, comment) = match t.find(" #") {
+                Some(i) => (&t[..i], t[i + 2..].trim()),
+                None => (t, ""),
+            };
+            let words: Vec<&str> = command.split_whitespace().collect();
+            let args = match words.as_slice() {
+                ["target/release/hopper_sim", rest @ ..] | ["hopper_sim", rest @ ..] => rest,
+                ["cargo", "run", "--release", "--bin", "hopper_sim", "--", rest @ ..] => rest,
+                _ => continue,
+            };
+            assert!(
+                !command.contains(['"', '\'', '$', '|', '>', '<', ';', '&']),
+                "{}: `{t}`: keep hopper_sim lines free of shell syntax, the test runs them as words",
+                shown(&page)
+            );
+            out.push(SimLine {
+                page: shown(&page),
+                line: t.to_string(),
+                args: args.iter().map(|s| s.to_string()).collect(),
+                expected: comment.strip_prefix("->").map_or("", str::trim).to_string(),
+            });
+        }
+    }
+    out
+}
+
+/// The numbers of a text, as written (`92.39`, `-1.23e-7`, `1.1518`).
+fn numbers(text: &str) -> Vec<String> {
+    let mut out = vec![];
+    let chars: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts = chars[i].is_ascii_digit()
+            || (chars[i] == '-' && chars.get(i + 1).is_some_and(|c| c.is_ascii_digit()));
+        let inside_word = i > 0 && (chars[i - 1].is_alphanumeric() || chars[i - 1] == '.');
+        if starts && !inside_word {
+            let mut j = i + 1;
+            while j < chars.len()
+                && (chars[j].is_ascii_digit()
+                    || (chars[j] == '.' && chars.get(j + 1).is_some_and(|c| c.is_ascii_digit()))
+                    || ((chars[j] == 'e' || chars[j] == 'E')
+                        && chars
+                            .get(j + 1)
+                            .is_some_and(|c| c.is_ascii_digit() || *c == '-' || *c == '+')))
+            {
+                if chars[j] == 'e' || chars[j] == 'E' {
+                    j += 1; // the exponent's sign or first digit
+                }
+                j += 1;
+            }
+            out.push(chars[i..j].iter().collect());
+            i = j;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+#[test]
+fn numbers_are_read_as_written() {
+    assert_eq!(
+        numbers("-> 92.39 bar, 132.66 J (1.1518 m/s); residual -1.23e-7 J, 10mL x2"),
+        ["92.39", "132.66", "1.1518", "-1.23e-7", "10"]
+    );
+}
+
+#[test]
+fn every_hopper_sim_command_in_the_docs_runs_and_prints_what_it_quotes() {
+    let lines = sim_lines();
+    assert!(
+        lines.len() >= 10,
+        "only {} hopper_sim lines found",
+        lines.len()
+    );
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // A scratch directory as the user's working directory (the commands write trace.csv,
+    // figures/, ...), with the repository's parameter files where the commands name them.
+    let dir = std::env::temp_dir().join(format!("hopper_readme_commands_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::os::unix::fs::symlink(root.join("params"), dir.join("params")).unwrap();
+    let mut failures = vec![];
+    let mut ran = 0;
+    for l in &lines {
+        if l.args.iter().any(|a| names_a_recorded_bag(a)) {
+            continue;
+        }
+        let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
+            .args(&l.args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        ran += 1;
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        let refused = l.expected.starts_with("refused");
+        if out.status.success() == refused {
+            failures.push(format!(
+                "{}: `{}` exited {} (expected {}):\n{stdout}{stderr}",
+                l.page,
+                l.line,
+                out.status,
+                if refused { "non-zero" } else { "0" }
+            ));
+            continue;
+        }
+        let printed = numbers(if refused { &stderr } else { &stdout });
+        let missing: Vec<String> = numbers(&l.expected)
+            .into_iter()
+            .filter(|n| !printed.contains(n))
+            .collect();
+        if !missing.is_empty() {
+            failures.push(format!(
+                "{}: `{}` does not print {missing:?}:\n{stdout}{stderr}",
+                l.page, l.line
+            ));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(ran >= 10, "ran only {ran} hopper_sim lines");
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }

@@ -1,4 +1,4 @@
-//! The README's table of the FMU's variables is the code's: rendered from the same
+//! The table of the FMU's variables in docs/fmu.md is the code's: rendered from the same
 //! variable list as modelDescription.xml (and so from the parameter table), between
 //! `<!-- fmu variables start -->` and `<!-- fmu variables end -->`.
 //! `UPDATE_README=1 cargo test --release -p hopper_actuator_fmu --test readme` rewrites it.
@@ -6,12 +6,18 @@
 use hopper_actuator_fmu::description::markdown_table;
 
 #[test]
-fn readme_lists_the_fmus_variables_as_the_code_has_them() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+fn fmu_page_lists_the_fmus_variables_as_the_code_has_them() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/fmu.md");
     let readme = std::fs::read_to_string(path).unwrap();
     let (start, end) = (
         "<!-- fmu variables start -->\n",
         "<!-- fmu variables end -->",
+    );
+    assert_eq!(
+        readme.matches(start).count(),
+        1,
+        "docs/fmu.md: one `{}`",
+        start.trim()
     );
     let a = readme.find(start).expect("start marker") + start.len();
     let b = a + readme[a..].find(end).expect("end marker");
@@ -23,10 +29,10 @@ fn readme_lists_the_fmus_variables_as_the_code_has_them() {
         let mut new = readme.clone();
         new.replace_range(a..b, &table);
         std::fs::write(path, new).unwrap();
-        eprintln!("README.md: rewrote `fmu variables`");
+        eprintln!("docs/fmu.md: rewrote `fmu variables`");
     } else {
         panic!(
-            "`fmu variables` in README.md differs from the code:\n{}\n-- should be --\n{table}\n\
+            "`fmu variables` in docs/fmu.md differs from the code:\n{}\n-- should be --\n{table}\n\
              Rewrite it with `UPDATE_README=1 cargo test --release -p hopper_actuator_fmu --test readme`.",
             &readme[a..b]
         );
