@@ -2,13 +2,15 @@
 launch_scripts/build_fmu.sh), checked by a client nobody here wrote: FMPy validates both
 variants against the FMI 3.0 schema it ships, simulates variant 1's jump at two
 communication steps against `hopper_sim jump`, couples variant 2 to a mass with the
-README's example (and sees x follow the stroke, a stroke below the leg's landing extension
+docs/fmu.md's example (and sees x follow the stroke, a stroke below the leg's landing extension
 taken, positions just outside the stroke meet the end stop), rolls back with getFMUState/setFMUState, replays a serialized state, and sees bad
 input refused with fmi3Error and a logged reason."""
 
 import os
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -201,14 +203,14 @@ def test_each_fidelity_switch_through_the_fmu_gives_hopper_sims_jump(switch):
 
 
 def readme_coupling():
-    """The README's coupling example, `push_a_mass`, as it is typed there (its `print` line,
+    """docs/fmu.md's coupling example, `push_a_mass`, as it is typed there (its `print` line,
     which runs from the repository's root, left out); the FMUs it unzips are removed."""
-    text = (REPO / "README.md").read_text()
+    text = (REPO / "docs" / "fmu.md").read_text()
     blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "def push_a_mass(" in b]
-    assert len(blocks) == 1, "README.md: one python block defines push_a_mass"
+    assert len(blocks) == 1, "docs/fmu.md: one python block defines push_a_mass"
     code = "\n".join(line for line in blocks[0].splitlines() if not line.startswith("print("))
     ns = {}
-    exec(compile(code, "README.md:push_a_mass", "exec"), ns)
+    exec(compile(code, "docs/fmu.md:push_a_mass", "exec"), ns)
     unzip = ns["extract"]
 
     def extract_and_remember(path):
@@ -242,7 +244,7 @@ def first_order(errors):
 
 
 def test_force_element_coupled_to_a_mass_as_the_readme_does_converges_to_the_jump(push_a_mass):
-    # The README's example: the 200 kg mass with B = 1000 N s/m in Python, explicit
+    # docs/fmu.md's example: the 200 kg mass with B = 1000 N s/m in Python, explicit
     # coupling (the force at the step's start drives the mass over the step, x and v held
     # in the FMU), against `hopper_sim jump`. Measured: takeoff energy 1.44 %, 0.43 %,
     # 0.17 % off at 1, 0.3, 0.1 ms (velocity 0.72 %, 0.22 %, 0.087 %), over, as the force
@@ -259,7 +261,7 @@ def test_force_element_coupled_to_a_mass_as_the_readme_does_converges_to_the_jum
 
 
 def couple(step, params=None):
-    """Variant 2 coupled to the 200 kg mass as the README does it: the takeoff velocity."""
+    """Variant 2 coupled to the 200 kg mass as docs/fmu.md does it: the takeoff velocity."""
     f = readme_coupling()
     try:
         return f(step, params=params or {}, fmu_path=fmu_path(FORCE))[0]
@@ -548,3 +550,19 @@ def test_positions_beyond_the_end_stops_tolerance_are_refused():
         assert f.get("force")[0] > 1e3
     finally:
         f.close()
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/fmu.md"])
+def test_the_docs_fmpy_block_runs_as_typed(page):
+    """The `simulate_fmu` example of the README's tour and of docs/fmu.md, run as typed from
+    the repository's root (its FMU path is target/fmu/): it prints hopper_sim's takeoff
+    velocity, 1.15177381... m/s."""
+    fmu_path(LOAD)
+    if FMU_DIR.resolve() != (REPO / "target" / "fmu").resolve():
+        pytest.fail(f"the example reads target/fmu/, not HOPPER_FMU_DIR={FMU_DIR}")
+    text = (REPO / page).read_text()
+    blocks = [b for b in re.findall(r"```python\n(.*?)```", text, re.S) if "simulate_fmu(" in b]
+    assert len(blocks) == 1, f"{page}: one python block calls simulate_fmu"
+    r = subprocess.run([sys.executable, "-c", blocks[0]], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("1.15177381"), r.stdout

@@ -1,5 +1,7 @@
-"""The README's live-mode command block (External control), run as typed, in its order,
-against a free-running node and a lock-step one, with the printed outcome checked.
+"""The live-mode command block of docs/node.md (External control), run as typed, in its
+order, against a free-running node and a lock-step one, with the printed outcome checked;
+the README's tour block (an external controller in lock-step) is that block's lines with
+lock-step switched on.
 
 `ros2 run hopper_actuator hopper_node --ros-args ...` starts the built node with those
 arguments (a plain subprocess with no subscriber of the test's own); other `ros2 ...` lines run tests/ros2_cli.py, the
@@ -29,9 +31,9 @@ from conftest import DOMAIN_ID, REPO, node_binary  # noqa: E402
 CLI = REPO / "tests" / "ros2_cli.py"
 
 
-def readme_block(heading):
-    """The commands of the first ```bash block under `heading`, comments stripped."""
-    text = (REPO / "README.md").read_text()
+def readme_block(heading, page="docs/node.md"):
+    """The commands of the first ```bash block under `heading` in `page`, comments stripped."""
+    text = (REPO / page).read_text()
     start = text.index(heading)
     body = text[start : text.find("\n#", start + len(heading))]
     block = re.search(r"```bash\n(.*?)```", body, re.S)
@@ -44,7 +46,7 @@ def command(argv):
         return [sys.executable, str(CLI), *argv[1:]]
     if argv[0] == "python3":
         return [sys.executable, *argv[1:]]
-    raise AssertionError(f"a README line this test cannot run: {argv}")
+    raise AssertionError(f"a docs line this test cannot run: {argv}")
 
 
 def run_line(argv, env):
@@ -102,7 +104,7 @@ def plain_node():
 
 @pytest.mark.parametrize("clock", ["free-running", "lock-step"])
 def test_external_control_block_as_typed(plain_node, clock):
-    lines = readme_block("### External control")
+    lines = readme_block("## External control")
     assert lines[0][:3] == ["ros2", "run", "hopper_actuator"], lines[0]
     ros_args = lines[0][lines[0].index("--ros-args") + 1 :]
     if clock == "lock-step":
@@ -120,7 +122,7 @@ def test_external_control_block_as_typed(plain_node, clock):
         if argv[:3] == ["ros2", "topic", "pub"] and "--once" not in argv and "-t" not in argv:
             # The echo line is typed in a second terminal while this one publishes.
             echo = rest.pop(0) if rest and rest[0][:3] == ["ros2", "topic", "echo"] else None
-            assert echo, f"the README shows no `ros2 topic echo` to watch {what}"
+            assert echo, f"docs/node.md shows no `ros2 topic echo` to watch {what}"
             top = 0.1  # cylinder.stroke (m): the opening drives the leg to its top stop
 
             def watch():
@@ -175,3 +177,15 @@ def test_external_control_block_as_typed(plain_node, clock):
             seen.append("reset")
     assert seen == ["pd", "pub", "reset"], seen
     assert h.proc.poll() is None, h.output(40)
+
+
+def test_readme_tour_block_is_the_one_run_here():
+    """The README's lock-step block: the node line of docs/node.md's block with
+    `-p control.lockstep:=true` (as the lock-step run above starts it), and then lines of
+    that block, in its order."""
+    tour = readme_block("An external controller in lock-step", page="README.md")
+    tested = readme_block("## External control")
+    assert tour[0] == tested[0] + ["-p", "control.lockstep:=true"], tour[0]
+    rest = iter(tested[1:])
+    for line in tour[1:]:
+        assert any(line == t for t in rest), f"README line not in docs/node.md's block (in order): {line}"
