@@ -4,7 +4,7 @@
 # pressures, flight shaded) and the leg's poses over the first hop (leg_poses.png beside
 # FIGURE):
 #   bash launch_scripts/record_hops.sh [BAG_DIR] [FIGURE] [--ros-args NODE_ARGS...]
-# defaults: out/bags/hops_<date>_<time> and docs/figures/hop_cycle.png (the README's),
+# defaults: out/bags/hops_<date>_<time> and docs/figures/hop_cycle.png (the docs'),
 # recorded with the compressible model (compressibility and the 150 Hz spool on); extra
 # node arguments are appended, e.g. --ros-args -p fidelity.spool.enabled:=false
 set -euo pipefail

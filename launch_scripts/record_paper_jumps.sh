@@ -2,7 +2,7 @@
 # Records the paper's two jumps into one rosbag2 MCAP bag with the node's built-in
 # recorder (40 mL at 92.3 bar, then without accumulator) and plots them:
 #   bash launch_scripts/record_paper_jumps.sh [BAG_DIR] [FIGURE_DIR]
-# defaults: out/bags/paper_jumps and docs/figures (the README's figures).
+# defaults: out/bags/paper_jumps and docs/figures (the docs' figures).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bag="${1:-$repo/out/bags/paper_jumps}"

@@ -27,7 +27,7 @@ hopper_actuator:
       polytropic_index: 1.4            # adiabatic
       thermal_time_constant: 0.0       # s, gas-to-shell heat exchange: 0 = off (adiabatic)
       gas_temperature: 293.15          # K, precharge and shell temperature
-    # Effects beyond the paper's equations (README "Fidelity"), all off: with every
+    # Effects beyond the paper's equations (docs/physics.md, "Fidelity"), all off: with every
     # *.enabled false the paper's incompressible model runs unchanged. The values are
     # the physical defaults used once an effect is switched on.
     fidelity:

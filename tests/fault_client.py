@@ -14,7 +14,7 @@ It subscribes to ~/pressures, ~/flows, ~/piston_state (reliable, volatile, keep_
          {"matched": bool}, {"stats": {stream: {jump_id: {count, distinct, in_order},
          "_jumps_in_order": bool, "_last_rx": monotonic time of its latest sample}}}
 The domain is ROS_DOMAIN_ID. With --vendor cyclone the client is Eclipse Cyclone DDS
-(the types of tests/test_interop_cyclone.py) instead of rclpy with Fast DDS.
+(tests/cyclone_client.py) instead of rclpy with Fast DDS.
 """
 
 import argparse
@@ -139,56 +139,25 @@ class RclpyClient:
 
 
 class CycloneClient:
+    """The same client on Eclipse Cyclone DDS (tests/cyclone_client.py): ~/pressures
+    counted, results emitted."""
+
     def __init__(self, ns, streams):
-        from cyclonedds.core import Policy, Qos
-        from cyclonedds.domain import DomainParticipant
-        from cyclonedds.pub import DataWriter
-        from cyclonedds.sub import DataReader
-        from cyclonedds.topic import Topic
-        from cyclonedds.util import duration
-        from test_interop_cyclone import Header, JumpCommand, JumpResult, Pressures, Time
+        import cyclone_client
 
-        self.Header, self.JumpCommand, self.Time = Header, JumpCommand, Time
-
-        def qos(durability, depth):
-            return Qos(Policy.Reliability.Reliable(duration(seconds=1)), durability,
-                       Policy.History.KeepLast(depth))
-
-        dp = DomainParticipant(int(os.environ.get("ROS_DOMAIN_ID", "0")))
-        dds_ns = "rt" + ns
-        self.pressures = DataReader(dp, Topic(dp, f"{dds_ns}/pressures", Pressures),
-                                    qos=qos(Policy.Durability.Volatile, 5000))
-        self.results = DataReader(dp, Topic(dp, f"{dds_ns}/jump_result", JumpResult),
-                                  qos=qos(Policy.Durability.TransientLocal, 10))
-        self.writer = DataWriter(dp, Topic(dp, f"{dds_ns}/jump", JumpCommand),
-                                 qos=qos(Policy.Durability.Volatile, 10))
-        self.dp = dp
-        self.streams = streams
-        self.stop = False
-        threading.Thread(target=self._poll, daemon=True).start()
-
-    def _poll(self):
-        while not self.stop:
-            # An instance state change (e.g. the node's writer lost when its lease
-            # expired) comes as an InvalidSample, with no fields.
-            for p in self.pressures.take(N=10000):
-                if hasattr(p, "jump_id"):
-                    self.streams.add("pressures", p.jump_id, p.time)
-            for r in self.results.take(N=100):
-                if hasattr(r, "jump_id"):
-                    emit({"result": result_dict(r), "t": time.monotonic()})
-            time.sleep(0.002)
+        self.dds = cyclone_client.Client(
+            int(os.environ.get("ROS_DOMAIN_ID", "0")), ns, ("pressures",),
+            lambda name, got: [streams.add(name, p.jump_id, p.time) for p in got],
+            lambda r: emit({"result": result_dict(r), "t": time.monotonic()}))
 
     def matched(self):
-        return (len(self.writer.get_matched_subscriptions()) > 0
-                and len(self.pressures.get_matched_publications()) > 0
-                and len(self.results.get_matched_publications()) > 0)
+        return self.dds.matched()
 
     def jump(self, target):
-        self.writer.write(self.JumpCommand(self.Header(self.Time(0, 0), ""), 0, float(target), 0, False))
+        self.dds.jump(target)
 
     def close(self):
-        self.stop = True
+        self.dds.close()
 
 
 def main():

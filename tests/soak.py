@@ -31,110 +31,46 @@ import sys
 import tempfile
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import cyclonedds.idl.annotations as annotate  # noqa: E402
 import yaml  # noqa: E402
-from cyclonedds.core import Policy, Qos  # noqa: E402
-from cyclonedds.domain import DomainParticipant  # noqa: E402
-from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import float64, uint8, uint32  # noqa: E402
-from cyclonedds.pub import DataWriter  # noqa: E402
-from cyclonedds.sub import DataReader  # noqa: E402
-from cyclonedds.topic import Topic  # noqa: E402
-from cyclonedds.util import duration  # noqa: E402
 
+import cyclone_client  # noqa: E402
 import faults  # noqa: E402
 from conftest import DOMAIN_ID  # noqa: E402
-from test_interop_cyclone import Header, JumpCommand, JumpResult, Pressures, Time  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 MIB = 1024 * 1024
 STREAMS = ("pressures", "flows", "piston_state")
 
 
-@dataclass
-@annotate.final
-class Flows(IdlStruct, typename="hopper_actuator::msg::dds_::Flows_"):
-    header: Header
-    jump_id: uint32
-    time: float64
-    valve: float64
-    accumulator: float64
-    chamber_a: float64
-    chamber_b: float64
-    gas_volume: float64
-
-
-@dataclass
-@annotate.final
-class PistonState(IdlStruct, typename="hopper_actuator::msg::dds_::PistonState_"):
-    header: Header
-    jump_id: uint32
-    time: float64
-    position: float64
-    velocity: float64
-    acceleration: float64
-    force: float64
-    power: float64
-    valve_opening: float64
-    in_contact: bool
-    phase: uint8
-    height: float64
-
-
 class Client:
-    """The node's streams counted by jump_id, its results by target, and a jump writer."""
+    """The node's streams counted by jump_id, its results by target, and a jump writer
+    (a Cyclone DDS client: tests/cyclone_client.py)."""
 
     def __init__(self, ns):
-        def qos(durability, depth):
-            return Qos(Policy.Reliability.Reliable(duration(seconds=1)), durability, Policy.History.KeepLast(depth))
-
-        dp = DomainParticipant(DOMAIN_ID)
-        vol = qos(Policy.Durability.Volatile, 5000)
-        self.readers = {
-            name: DataReader(dp, Topic(dp, f"rt{ns}/{name}", typ), qos=vol)
-            for name, typ in (("pressures", Pressures), ("flows", Flows), ("piston_state", PistonState))
-        }
-        self.result_reader = DataReader(dp, Topic(dp, f"rt{ns}/jump_result", JumpResult),
-                                        qos=qos(Policy.Durability.TransientLocal, 10))
-        self.writer = DataWriter(dp, Topic(dp, f"rt{ns}/jump", JumpCommand),
-                                 qos=qos(Policy.Durability.Volatile, 10))
-        self.dp = dp
         self.lock = threading.Lock()
         self.counts = {name: {} for name in STREAMS}
         self.results = {}  # target -> JumpResult
-        self.stop = False
-        self.thread = threading.Thread(target=self._poll, daemon=True)
-        self.thread.start()
+        self.dds = cyclone_client.Client(DOMAIN_ID, ns, STREAMS, self._samples, self._result)
 
-    def _poll(self):
-        while not self.stop:
-            for name, r in self.readers.items():
-                got = r.take(N=10000)
-                if got:
-                    with self.lock:
-                        c = self.counts[name]
-                        for m in got:
-                            # An instance state change comes as an InvalidSample, with no fields.
-                            if hasattr(m, "jump_id"):
-                                c[m.jump_id] = c.get(m.jump_id, 0) + 1
-            for m in self.result_reader.take(N=100):
-                if hasattr(m, "jump_id"):
-                    with self.lock:
-                        self.results[m.target] = m
-            time.sleep(0.002)
+    def _samples(self, name, got):
+        with self.lock:
+            c = self.counts[name]
+            for m in got:
+                c[m.jump_id] = c.get(m.jump_id, 0) + 1
+
+    def _result(self, m):
+        with self.lock:
+            self.results[m.target] = m
 
     def matched(self):
-        return (len(self.writer.get_matched_subscriptions()) > 0
-                and all(len(r.get_matched_publications()) > 0 for r in self.readers.values())
-                and len(self.result_reader.get_matched_publications()) > 0)
+        return self.dds.matched()
 
     def jump(self, target):
-        self.writer.write(JumpCommand(Header(Time(0, 0), ""), 0, float(target), 0, False))
+        self.dds.jump(target)
 
     def result(self, target, timeout):
         deadline = time.monotonic() + timeout
@@ -150,8 +86,7 @@ class Client:
             return {name: dict(c) for name, c in self.counts.items()}
 
     def close(self):
-        self.stop = True
-        self.thread.join(timeout=5)
+        self.dds.close()
 
 
 def cpu_seconds(pid):

@@ -5,7 +5,6 @@ the node jump; Cyclone DDS readers get ~/pressures and ~/jump_result, with the v
 rclpy (Fast DDS) receives from the same jump and the paper's supply pressure."""
 
 import time
-from dataclasses import dataclass
 
 from conftest import require
 
@@ -13,95 +12,13 @@ require("rclpy")
 require("hopper_actuator.msg")
 require("cyclonedds", hint="bash launch_scripts/setup_ros_env.sh installs it (cyclonedds==11.0.1)")
 
-import cyclonedds.idl.annotations as annotate  # noqa: E402
 from conftest import DOMAIN_ID, wait_for  # noqa: E402
-from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclone_client import Header, JumpCommand, JumpResult, Pressures, Time, qos  # noqa: E402
+from cyclonedds.core import Policy  # noqa: E402
 from cyclonedds.domain import DomainParticipant  # noqa: E402
-from cyclonedds.idl import IdlStruct  # noqa: E402
-from cyclonedds.idl.types import float64, int32, uint8, uint32  # noqa: E402
 from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
-from cyclonedds.util import duration  # noqa: E402
-
-
-# The ROS 2 types as DDS sees them: module path pkg::msg::dds_, a trailing underscore,
-# final extensibility (plain CDR), fields in .msg order.
-@dataclass
-@annotate.final
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: int32
-    nanosec: uint32
-
-
-@dataclass
-@annotate.final
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-@annotate.final
-class JumpCommand(IdlStruct, typename="hopper_actuator::msg::dds_::JumpCommand_"):
-    header: Header
-    mode: uint8
-    target: float64
-    hops: uint32
-    auto_precharge: bool
-
-
-@dataclass
-@annotate.final
-class Pressures(IdlStruct, typename="hopper_actuator::msg::dds_::Pressures_"):
-    header: Header
-    jump_id: uint32
-    time: float64
-    supply: float64
-    chamber_a: float64
-    chamber_b: float64
-    gas: float64
-    tank: float64
-
-
-@dataclass
-@annotate.final
-class JumpResult(IdlStruct, typename="hopper_actuator::msg::dds_::JumpResult_"):
-    header: Header
-    jump_id: uint32
-    success: bool
-    message: str
-    end_reason: str
-    takeoff_velocity: float64
-    kinetic_energy: float64
-    supply_energy: float64
-    energy_residual: float64
-    work_amplification: float64
-    separation_time: float64
-    separation_position: float64
-    peak_power: float64
-    precharge_pressure: float64
-    accumulator_volume: float64
-    accumulator_enabled: bool
-    peak_chamber_a_pressure: float64
-    peak_chamber_b_pressure: float64
-    peak_gas_pressure: float64
-    sample_count: uint32
-    mode: uint8
-    target: float64
-    hop: uint32
-    hops: uint32
-    apex_height: float64
-    peak_landing_force: float64
-    landing_energy_recovered: float64
-
-
-def qos(durability, depth):
-    return Qos(
-        Policy.Reliability.Reliable(duration(seconds=1)),
-        durability,
-        Policy.History.KeepLast(depth),
-    )
 
 
 def test_cyclone_dds_commands_and_receives(hopper):

@@ -1,4 +1,4 @@
-//! The FMI 3.0 C ABI, written by hand (see the README for why not `fmi-export`): every
+//! The FMI 3.0 C ABI, written by hand (see docs/fmu.md for why not `fmi-export`): every
 //! function of fmi3FunctionTypes.h is exported, so any importer can load the library.
 //! Each one checks its pointers, runs [`crate::instance::Instance`] inside
 //! `catch_unwind` (a panic becomes `fmi3Error`, never an abort of the importer) and logs

@@ -1,4 +1,4 @@
-//! modelDescription.xml and the README's table of the FMU's variables, both from
+//! modelDescription.xml and the table of the FMU's variables in docs/fmu.md, both from
 //! [`crate::variables::variables`] (and so from the parameter table).
 
 use std::fmt::Write;
@@ -206,7 +206,7 @@ fn md_num(x: f64) -> String {
     }
 }
 
-/// The README's table of both FMUs' variables.
+/// docs/fmu.md's table of both FMUs' variables.
 pub fn markdown_table() -> String {
     let load = variables(Variant::Load);
     let force = variables(Variant::Force);

@@ -7,7 +7,7 @@
 //! - [`force`]: variant 2's hybrid model (held kinematics, integrated gas state).
 //! - [`force_compressible`]: variant 2 on the compressible model (pressure states).
 //! - [`abi`]: the exported `fmi3*` C functions.
-//! - [`description`]: modelDescription.xml and the README's variable table.
+//! - [`description`]: modelDescription.xml and the variable table of docs/fmu.md.
 
 pub mod abi;
 pub mod description;

@@ -202,7 +202,7 @@ fn param_override(s: &str) -> Result<(String, ParamValue), String> {
         .ok_or_else(|| format!("'{s}' is not NAME:=VALUE"))?;
     if hopper_actuator::params::table::spec(name).is_none() {
         return Err(format!(
-            "'{name}' is not a parameter (the README's parameter table lists them)"
+            "'{name}' is not a parameter (the parameter table in docs/node.md lists them)"
         ));
     }
     Ok((name.to_string(), parse_param_value(value)?))

@@ -7,7 +7,7 @@
 //! starts or stops holding oil, the load separates, the stroke ends), change the
 //! right-hand side there and restart, thousands of times per second in the optimiser.
 //! That needs the step, its dense polynomial and the restart under our control, on a
-//! fixed-size stack state with no allocation per step. See README "Numerics".
+//! fixed-size stack state with no allocation per step. See docs/physics.md, "Numerics".
 
 pub mod control;
 pub mod dop853;

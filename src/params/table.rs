@@ -1,7 +1,7 @@
 //! Named settings: every physical parameter and the node's own settings, under the names
 //! the ROS 2 node declares and `params/*.yaml` uses, each with its unit, range and
 //! description. One table serves the simulator's `--params-file`, the node's parameter
-//! services and the README.
+//! services and the docs (docs/node.md).
 //!
 //! Setting values is transactional: a batch is applied to a copy, the copy is checked
 //! as a whole, and only then replaces the current settings. A rejected batch changes
@@ -138,7 +138,7 @@ pub struct ParamSpec {
     pub name: &'static str,
     /// Unit of the value ("" for booleans and ratios).
     pub unit: &'static str,
-    /// What it is, for `ros2 param describe` and the README.
+    /// What it is, for `ros2 param describe` and the docs.
     pub description: &'static str,
     /// Inclusive range for doubles.
     pub min: f64,
@@ -586,7 +586,7 @@ fn num(v: f64) -> String {
 }
 
 /// The parameters as a Markdown table (name, type, unit, default, range, description),
-/// for the README.
+/// for docs/node.md.
 pub fn markdown_table() -> String {
     let defaults = Settings::default();
     let mut out = String::from(

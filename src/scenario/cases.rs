@@ -1,4 +1,4 @@
-//! The settings of the cases whose numbers the README's tables show and
+//! The settings of the cases whose numbers the docs' tables show and
 //! `tests/golden.json` pins, shared by the examples that print those tables
 //! (`examples/fidelity_table.rs`, `examples/hops.rs`) and the golden test
 //! (`tests/golden.rs`), so that all three run the same settings.

@@ -667,7 +667,7 @@ mod tests {
             let s = vertical(model);
             let stroke = s.actuator.cylinder.stroke;
             let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
-            // 1 s of the README's PD (launch_scripts/valve_controller.py pd) first.
+            // 1 s of the docs' PD (launch_scripts/valve_controller.py pd) first.
             let mut x = run.sample().sample;
             for _ in 0..1000 {
                 let u = (20.0 * (0.05 - x.position) - 0.5 * x.velocity).clamp(-1.0, 1.0);
@@ -689,7 +689,7 @@ mod tests {
             assert!((x.position - stroke).abs() < 1e-9, "{model:?}: {x:?}");
             assert!(x.velocity.abs() < 1e-9, "{model:?}: {x:?}");
             assert!(hops < 500, "{model:?}: {hops}");
-            // The README: at the top stop within a second, at rest within 5 s.
+            // docs/node.md: at the top stop within a second, at rest within 5 s.
             let at_top = at_top.unwrap();
             assert!(at_top < 1.0, "{model:?}: {at_top}");
             assert!(last_takeoff < 5.0, "{model:?}: {last_takeoff}");

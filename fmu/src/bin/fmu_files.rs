@@ -29,7 +29,7 @@ fn main() -> std::io::Result<()> {
              the piston's position x and velocity v, held over each communication step; \
              output the piston force. The fidelity.*.enabled switches (structural \
              parameters, both variants) select the compressible model, with the chamber \
-             pressures as states. All values in SI units. See the project's README, \
+             pressures as states. All values in SI units. See the project's docs/fmu.md, \
              section \"The actuator as an FMU\".</p>\n<h2>Variables</h2>\n<pre>\n{table}</pre>\n\
              </body></html>\n",
             id = variant.model_identifier(),
