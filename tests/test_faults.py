@@ -153,8 +153,8 @@ def test_blackout_mid_jump(workdir, started):
     assert got, f"no answer after the blackout; node log:\n{node.output()}"
     result, t = got
     assert result["success"] and result["kinetic_energy"] == faults.DEFAULT_KE
-    # Measured 0.05-0.1 s after the end (a heartbeat period at most); 2 s would mean the
-    # repair waited for something else.
+    # Measured 0.05-0.1 s after the end (a heartbeat period at most); 2 s keeps 10x over
+    # that on a loaded machine, and would mean the repair waited for something else.
     assert t - end < 2.0, f"answered {t - end:.2f} s after the blackout"
     check_trace(client, [result], "rclpy")
     assert nf.stats()["dropped"] > 0

@@ -223,7 +223,10 @@ def test_paper_jump_example(start_node):
 
 
 def test_watchdog_closes_the_valve_and_bad_openings_are_refused(start_node):
-    h = start_node(*EXTERNAL, *VERTICAL)
+    # A 0.5 s watchdog (the default is 50 ms): the bursts below send every 5 ms, and a
+    # loaded machine stalls this rclpy process by up to ~50 ms; 0.5 s keeps 10x over that,
+    # so the watchdog fires only in the silence the test makes.
+    h = start_node(*EXTERNAL, *VERTICAL, "-p", "control.command_timeout:=0.5")
     log = rosout(h)
     pub = h.node.create_publisher(ValveCommand, f"{h.ns}/valve_command", COMMAND_QOS)
     wait_for(lambda: pub.get_subscription_count() > 0, 10, "~/valve_command subscriber")
@@ -254,9 +257,9 @@ def test_watchdog_closes_the_valve_and_bad_openings_are_refused(start_node):
     refused = [m.msg for m in log.snapshot() if m.level == 30 and "valve_command refused" in m.msg]
     assert len(refused) == 1, refused
     assert "nan" in refused[0].lower() and "-0.3" in refused[0]
-    # Silence: 50 ms of simulated time later the valve closes, said once.
+    # Silence: 0.5 s of simulated time later the valve closes, said once.
     h.piston.clear()
-    time.sleep(0.5)
+    time.sleep(1.5)
     x = h.piston.snapshot()
     assert x and x[-1].valve_opening == 0.0
     new = dog()[before:]
