@@ -28,6 +28,21 @@ Spool (optional): u'' = w_n^2*(u_cmd - u) - 2*zeta*w_n*u', w_n = 2*pi*f_n, u_cmd
 Leakage (optional): q_l = c_l*(p_a - p_b).
 Load (eq. 13, 14): F = p_a*A_p - p_b*alpha*A_p, m*dv/dt = F - B*v while F - B*v > 0.
 
+Gas heat exchange (accumulator.thermal_time_constant tau > 0; header of
+src/model/gas_heat.rs and compressible_actuator.rs), no throttle: the gas temperature T is
+a state, m_g*R = (P0 + p_atm)*V0/T0, kappa = n, shell T_w = T0,
+  holding: V_gas = m_g*R*T/p_abs(p_a), C_gas = V_gas/(kappa*p_abs),
+           q_th = m_g*R*(T_w - T)/(kappa*tau*p_abs),
+           (C_A + C_gas)*dp_a/dt = q_v + q_th - q_l - A_p*v,  q_c = -C_gas*dp_a/dt + q_th,
+           dT/dt = (T_w - T)/(kappa*tau) + (kappa - 1)/kappa*T/p_abs*dp_a/dt
+  empty:   V_gas = V0, dT/dt = (T_w - T)/tau; it holds oil again once p_a > P_gas(V0, T)
+           = m_g*R*T/V0 - p_atm, and empties when V_gas reaches V0;
+  heat to the shell Q_w = m_g*c_v*(T - T_w)/tau, m_g*c_v = m_g*R/(kappa - 1)
+  (energy.gas_heat = integral Q_w dt); the gas's energy m_g*c_v*(T - T0) - p_atm*(V0 - V_gas).
+Seal friction (seal_friction.rs header): F_f(v) = (F_c + F_st*exp(-(v/v_s)^2))*tanh(v/v_eps),
+  m*dv/dt = F - B*v - F_f(v), separation when F - B*v - F_f(v) falls to 0,
+  energy.seal_friction = integral F_f(v)*v dt.
+
 Events (each a zero of its function falling through 0; solve_ivp locates them on the
 integrator's dense output and the integration restarts there):
   - stroke end: L - x;
@@ -64,8 +79,8 @@ P_ATM = 101325.0
 P_LAM = 1e4
 RTOL = 1e-10
 
-X, V, PA, PB, U, UDOT, GAS, E_SUPPLY, E_FRICTION = range(9)
-NSTATE = 9
+X, V, PA, PB, U, UDOT, GAS, E_SUPPLY, E_FRICTION, TEMP, E_HEAT, E_SEAL = range(12)
+NSTATE = 12
 
 
 
@@ -91,6 +106,43 @@ class CompressibleModel:
         self.air_ratio = p.air_fraction / (1.0 - p.air_fraction)
         self.omega = 2.0 * math.pi * p.spool_frequency
         self.command = 1.0
+        self.heat = p.thermal_time_constant > 0.0 and p.accumulator
+        self.mgr = (p.precharge + P_ATM) * p.volume / p.gas_temperature
+        self.seal = p.coulomb_friction > 0.0 or p.stribeck_friction > 0.0
+
+    def seal_force(self, v):
+        p = self.p
+        if not self.seal:
+            return 0.0
+        g = p.coulomb_friction + p.stribeck_friction * math.exp(-(v / p.stribeck_velocity) ** 2)
+        return g * math.tanh(v / p.friction_smoothing_velocity)
+
+    def threshold(self, y):
+        """Chamber A pressure at which the accumulator starts / stops holding oil."""
+        if self.heat:
+            return self.mgr * y[TEMP] / self.p.volume - P_ATM
+        return self.p.precharge
+
+    def gas_volume(self, y, holding):
+        p = self.p
+        if not self.has_acc:
+            return 0.0
+        if not holding:
+            return p.volume
+        if self.throttle:
+            return y[GAS]
+        if self.heat:
+            return self.mgr * y[TEMP] / (max(y[PA], 0.0) + P_ATM)
+        return p.volume * (p.precharge / y[PA]) ** (1.0 / p.polytropic_index)
+
+    def gas_pressure_state(self, y, holding):
+        if not self.has_acc:
+            return 0.0
+        if self.heat:
+            return self.mgr * y[TEMP] / self.gas_volume(y, holding) - P_ATM
+        if holding and not self.throttle:
+            return y[PA]
+        return self.gas_pressure(self.gas_volume(y, holding))
 
     def beta(self, p):
         if self.air_ratio == 0.0:
@@ -123,26 +175,34 @@ class CompressibleModel:
         q_l = self.leak * (p_a - p_b)
         c_a = (self.dead_a + self.area * x) / self.beta(p_a)
         c_b = (p.dead_volume_b + self.area_b * (p.stroke - x)) / self.beta(p_b)
-        q_c, c_gas = 0.0, 0.0
+        q_c, c_gas, q_th = 0.0, 0.0, 0.0
         if holding:
-            if self.throttle:
+            if self.heat and not self.throttle:
+                kappa, tau = p.polytropic_index, p.thermal_time_constant
+                p_abs = p_a + P_ATM
+                v_gas = self.mgr * y[TEMP] / p_abs
+                c_gas = v_gas / (kappa * p_abs)
+                q_th = self.mgr * (p.gas_temperature - y[TEMP]) / (kappa * tau * p_abs)
+            elif self.throttle:
                 q_c = -orifice(self.k_throttle, p_a - self.gas_pressure(y[GAS]))
             else:
                 n = p.polytropic_index
                 p_gas = p_a  # on the polytrope at p_a
                 v_gas = p.volume * (p.precharge / p_gas) ** (1.0 / n)
                 c_gas = v_gas / (n * p_gas)
-        dp_a = (q_v + q_c - q_l - self.area * v) / (c_a + c_gas)
+        dp_a = (q_v + q_c + q_th - q_l - self.area * v) / (c_a + c_gas)
         if y[PA] <= 0.0 and dp_a < 0.0:
             dp_a = 0.0
         if holding and not self.throttle:
-            q_c = -c_gas * dp_a
+            q_c = -c_gas * dp_a + q_th
         dp_b = (q_l + self.area_b * v - q_bt) / c_b
         if y[PB] <= 0.0 and dp_b < 0.0:
             dp_b = 0.0
         force = p_a * self.area - p_b * self.area_b
-        net = force - p.viscous_friction * v
+        net = force - p.viscous_friction * v - self.seal_force(v)
         acc = 0.0 if (x <= 0.0 and v <= 0.0 and net < 0.0) else net / p.mass
+        self.last = dict(p_a=p_a, p_b=p_b, q_v=q_v, q_c=q_c, force=force, acc=acc,
+                         power=force * v, dp_a=dp_a)
         return dp_a, dp_b, q_c, q_supply, net, acc
 
     def rhs(self, t, y, holding):
@@ -160,18 +220,28 @@ class CompressibleModel:
             dy[GAS] = q_c
         dy[E_SUPPLY] = p.supply_pressure * q_supply
         dy[E_FRICTION] = p.viscous_friction * y[V] ** 2
+        if self.heat:
+            kappa, tau, tw = p.polytropic_index, p.thermal_time_constant, p.gas_temperature
+            if holding and not self.throttle:
+                p_abs = max(y[PA], 0.0) + P_ATM
+                dy[TEMP] = (tw - y[TEMP]) / (kappa * tau) + (kappa - 1.0) / kappa * y[TEMP] / p_abs * dp_a
+            else:
+                dy[TEMP] = (tw - y[TEMP]) / tau
+            dy[E_HEAT] = self.mgr / (kappa - 1.0) * (y[TEMP] - tw) / tau
+        dy[E_SEAL] = self.seal_force(y[V]) * y[V]
         return dy
 
     def net_push(self, y):
         p_a, p_b = max(y[PA], 0.0), max(y[PB], 0.0)
-        return p_a * self.area - p_b * self.area_b - self.p.viscous_friction * y[V]
+        return (p_a * self.area - p_b * self.area_b - self.p.viscous_friction * y[V]
+                - self.seal_force(y[V]))
 
     def is_holding(self, y):
         if not self.has_acc:
             return False
         if self.throttle:
             return y[GAS] < self.p.volume or y[PA] > self.p.precharge
-        return y[PA] > self.p.precharge
+        return y[PA] > self.threshold(y)
 
     def jump(self, rtol=RTOL, method="Radau", max_time=2.0):
         p = self.p
@@ -179,7 +249,9 @@ class CompressibleModel:
         y[PA] = y[PB] = p.tank_pressure
         y[U] = 0.0 if p.spool else self.command
         y[GAS] = p.volume if self.has_acc else 0.0
+        y[TEMP] = p.gas_temperature if self.heat else 0.0
         t = 0.0
+        segments = []
         holding = self.is_holding(y)
         armed = self.net_push(y) > 0.0
         clamped = y[U] >= 1.0 and p.spool
@@ -193,7 +265,7 @@ class CompressibleModel:
         v_scale = p.rated_flow / self.area
         e_scale = p.supply_pressure * self.area * p.stroke
         scale = np.array([p.stroke, v_scale, p.supply_pressure, p.supply_pressure, 1.0,
-                          self.omega, p.volume, e_scale, e_scale])
+                          self.omega, p.volume, e_scale, e_scale, p.gas_temperature, e_scale, e_scale])
         atol = scale * rtol * 1e-2
 
         while True:
@@ -211,8 +283,8 @@ class CompressibleModel:
                 if not self.has_acc:
                     return 1.0
                 if not holding:
-                    return p.precharge - y[PA]
-                return p.volume - y[GAS] if self.throttle else y[PA] - p.precharge
+                    return self.threshold(y) - y[PA]
+                return p.volume - y[GAS] if self.throttle else y[PA] - self.threshold(y)
 
             def spool_clamp(t, y, clamped=clamped):
                 if not p.spool or t > spool_quiet:
@@ -223,11 +295,13 @@ class CompressibleModel:
             for e in evs:
                 e.terminal, e.direction = True, -1
             sol = solve_ivp(lambda t, y: self.rhs(t, y, holding), (t, max_time), y, method=method,
-                            rtol=rtol, atol=atol, events=evs)
+                            rtol=rtol, atol=atol, events=evs, dense_output=True)
             steps += len(sol.t) - 1
             if sol.status != 1:
                 raise RuntimeError(f"no event before {max_time} s: {sol.message}")
-            t, which = min((te[0], i) for i, te in enumerate(sol.t_events) if len(te))
+            t_hit, which = min((te[0], i) for i, te in enumerate(sol.t_events) if len(te))
+            segments.append((t, t_hit, sol.sol, holding))
+            t = t_hit
             y = sol.y_events[which][0].copy()
             kind = evs[which].__name__
             if kind == "stroke_end":
@@ -246,13 +320,13 @@ class CompressibleModel:
                     if self.throttle:
                         y[GAS] = p.volume
                     else:
-                        y[PA] = p.precharge
+                        y[PA] = self.threshold(y)
                     holding = False
                     if empty_time is None:
                         empty_time = t
                     events.append(("accumulator_empty", t))
                 else:
-                    y[PA] = p.precharge
+                    y[PA] = self.threshold(y)
                     y[GAS] = p.volume
                     holding = True
                     events.append(("accumulator_charging", t))
@@ -260,6 +334,7 @@ class CompressibleModel:
                 y[U] = 1.0
                 clamped = y[UDOT] > 0.0
 
+        self.segments, self.final = segments, y
         v = y[V]
         return Result(
             takeoff_velocity=v,
@@ -273,6 +348,53 @@ class CompressibleModel:
             events=events,
             steps=steps,
         )
+
+
+    def sample(self, t):
+        """The trace's quantities at time t (on the integrator's dense output)."""
+        for t0, t1, sol, holding in self.segments:
+            if t0 <= t < t1:
+                break
+        y = sol(min(max(t, t0), t1))
+        self.outputs(y, holding)
+        o = self.last
+        return dict(position_m=y[X], velocity_m_per_s=y[V], p_a_Pa=o["p_a"], p_b_Pa=o["p_b"],
+                    p_gas_Pa=self.gas_pressure_state(y, holding),
+                    gas_volume_m3=self.gas_volume(y, holding), force_N=o["force"], power_W=o["power"])
+
+    def peaks(self, n=150):
+        """Largest F*v, p_a, p_b, P_gas over the jump (grid, then bounded Brent)."""
+        from scipy.optimize import minimize_scalar
+        out = {}
+        for key in ("power_W", "p_a_Pa", "p_b_Pa", "p_gas_Pa"):
+            best = -math.inf
+            for t0, t1, sol, holding in self.segments:
+                if t1 <= t0:
+                    continue
+
+                def value(t, sol=sol, holding=holding, key=key):
+                    y = sol(t)
+                    self.outputs(y, holding)
+                    if key == "p_gas_Pa":
+                        return self.gas_pressure_state(y, holding)
+                    return {"power_W": self.last["power"], "p_a_Pa": self.last["p_a"],
+                            "p_b_Pa": self.last["p_b"]}[key]
+                ts = np.linspace(t0, t1, n)
+                vals = [value(x) for x in ts]
+                i = int(np.argmax(vals))
+                best = max(best, vals[i])
+                lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, n - 1)]
+                r = minimize_scalar(lambda x: -value(x), bounds=(lo, hi), method="bounded",
+                                    options={"xatol": 1e-14})
+                best = max(best, -r.fun)
+            out[key] = best
+        return {"peak_power": out["power_W"], "peak_chamber_a_pressure": out["p_a_Pa"],
+                "peak_chamber_b_pressure": out["p_b_Pa"], "peak_gas_pressure": out["p_gas_Pa"]}
+
+    def energies(self):
+        y = self.final
+        return {"gas_heat": y[E_HEAT], "seal_friction": y[E_SEAL], "friction": y[E_FRICTION],
+                "supply": y[E_SUPPLY]}
 
 
 def jump(p: Params, rtol=RTOL, method="Radau"):

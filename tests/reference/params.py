@@ -37,6 +37,12 @@ _CLI_NAMES = {
     "throttle_rated_pressure_drop": "fidelity.accumulator_throttle.rated_pressure_drop",
     "leakage": "fidelity.leakage.enabled",
     "leakage_coefficient": "fidelity.leakage.coefficient",
+    "thermal_time_constant": "accumulator.thermal_time_constant",
+    "gas_temperature": "accumulator.gas_temperature",
+    "coulomb_friction": "cylinder.coulomb_friction",
+    "stribeck_friction": "cylinder.stribeck_friction",
+    "stribeck_velocity": "cylinder.stribeck_velocity",
+    "friction_smoothing_velocity": "cylinder.friction_smoothing_velocity",
 }
 
 
@@ -73,6 +79,14 @@ class Params:
     throttle_rated_pressure_drop: float = 5e5
     leakage: bool = False
     leakage_coefficient: float = 1e-13
+    # gas heat exchange (docs/physics.md, src/model/gas_heat.rs header): 0 = off
+    thermal_time_constant: float = 0.0
+    gas_temperature: float = 293.15
+    # piston seal friction (docs/physics.md, src/model/seal_friction.rs header): 0 = off
+    coulomb_friction: float = 0.0
+    stribeck_friction: float = 0.0
+    stribeck_velocity: float = 0.01
+    friction_smoothing_velocity: float = 0.001
 
     def replace(self, **kw):
         return replace(self, **kw)
