@@ -75,7 +75,6 @@ fn bench(c: &mut Criterion) {
     .expect("the paper's jump simulates");
     let header = Header::now("hopper_actuator");
     let msgs: Vec<_> = report
-        .jump
         .trace
         .iter()
         .cycle()

@@ -47,17 +47,17 @@ fn main() {
     );
     for (name, p) in cases {
         let r = simulate_with_baseline(&p, &opts).unwrap();
-        let s = &r.jump.summary;
+        let s = &r;
         println!(
             "{:<34} {:>9.5} {:>9.3} {:>7.4} {:>9.3} {:>9.3} {:>9.3} {:>10.3} {:>9.1e}",
             name,
-            s.push.takeoff_velocity,
-            s.push.kinetic_energy,
-            r.work_amplification,
+            s.hops[0].takeoff_velocity,
+            s.hops[0].kinetic_energy,
+            r.work_amplification(0),
             s.energy.seal_friction,
             s.energy.gas_heat,
             s.energy.gas_stored,
-            s.push.takeoff_extension * 1e3,
+            s.hops[0].takeoff_extension * 1e3,
             s.energy.residual / s.energy.supply
         );
     }

@@ -27,25 +27,25 @@ fn table(rows: &[FidelityRow], opts: &SimOptions) {
     // Row 0 is the paper model, row 1 compressible oil alone.
     let mut base = vec![];
     for row in rows {
-        let s = simulate(&row.params, opts).expect("jump").summary;
+        let s = simulate(&row.params, opts).expect("jump");
         if base.len() < 2 {
-            base.push(s.push.takeoff_velocity);
+            base.push(s.hops[0].takeoff_velocity);
         }
         let vs_c = if base.len() < 2 {
             String::new()
         } else {
-            format!("{:+.4}", s.push.takeoff_velocity - base[1])
+            format!("{:+.4}", s.hops[0].takeoff_velocity - base[1])
         };
         println!(
             "| {} | {:.4} | {:+.4} | {vs_c} | {:.2} | {:.5} | {} | {} | {:.1e} | {} |",
             row.label,
-            s.push.takeoff_velocity,
-            s.push.takeoff_velocity - base[0],
-            s.push.kinetic_energy,
-            s.push.takeoff_time,
-            s.accumulator_empty_time
+            s.hops[0].takeoff_velocity,
+            s.hops[0].takeoff_velocity - base[0],
+            s.hops[0].kinetic_energy,
+            s.hops[0].takeoff_time,
+            s.accumulator_empty_time()
                 .map_or("-".to_string(), |t| format!("{t:.5}")),
-            s.push.takeoff_reason.as_str(),
+            s.hops[0].takeoff_reason.as_str(),
             s.energy.residual / s.energy.supply,
             s.steps
         );

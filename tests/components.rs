@@ -8,7 +8,8 @@
 use hopper_actuator::model::P_ATM;
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::fidelity::FidelityParams;
-use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline, JumpSummary};
+use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
+use hopper_actuator::sim::leg::HopRun;
 use hopper_actuator::sim::options::SimOptions;
 
 fn opts(rtol: f64) -> SimOptions {
@@ -27,8 +28,8 @@ fn compressible() -> ActuatorParams {
     }
 }
 
-fn run(p: &ActuatorParams, rtol: f64) -> JumpSummary {
-    simulate(p, &opts(rtol)).unwrap().summary
+fn run(p: &ActuatorParams, rtol: f64) -> HopRun {
+    simulate(p, &opts(rtol)).unwrap()
 }
 
 fn heat(tau: f64) -> ActuatorParams {
@@ -45,7 +46,7 @@ fn seal(coulomb: f64, stribeck: f64) -> ActuatorParams {
 }
 
 /// |residual|/supply of a run.
-fn residual(s: &JumpSummary) -> f64 {
+fn residual(s: &HopRun) -> f64 {
     (s.energy.residual / s.energy.supply).abs()
 }
 
@@ -68,7 +69,10 @@ fn each_component_alone_switches_to_the_compressible_model() {
         let mut with = compressible();
         set(&mut with);
         let (a, b) = (run(&alone, 1e-8), run(&with, 1e-8));
-        assert_eq!(a.push.takeoff_velocity, b.push.takeoff_velocity, "{name}");
+        assert_eq!(
+            a.hops[0].takeoff_velocity, b.hops[0].takeoff_velocity,
+            "{name}"
+        );
         assert_eq!(a.energy, b.energy, "{name}");
         assert!(
             a.energy.seal_friction > 0.0 || a.energy.gas_heat > 0.0,
@@ -109,7 +113,7 @@ fn heat_exchange_energy_balance_closes_with_the_heat_booked() {
         // Over a jump much shorter than tau the heat goes as 1/tau (4.78, 1.26, 0.256 J).
         assert!(s.energy.gas_heat < last_heat);
         last_heat = s.energy.gas_heat;
-        assert!(s.push.kinetic_energy < adiabatic.push.kinetic_energy);
+        assert!(s.hops[0].kinetic_energy < adiabatic.hops[0].kinetic_energy);
     }
 }
 
@@ -127,8 +131,8 @@ fn long_time_constant_is_the_adiabatic_gas_on_absolute_pressure() {
     let longer = run(&heat(1e12), 1e-10);
     // The limit exists: heat ~t/tau.
     assert!(
-        (long.push.kinetic_energy - longer.push.kinetic_energy).abs()
-            < 1e-6 * off.push.kinetic_energy
+        (long.hops[0].kinetic_energy - longer.hops[0].kinetic_energy).abs()
+            < 1e-6 * off.hops[0].kinetic_energy
     );
     assert!(long.energy.gas_heat.abs() < 1e-6);
     let n = compressible().accumulator.polytropic_index;
@@ -136,14 +140,14 @@ fn long_time_constant_is_the_adiabatic_gas_on_absolute_pressure() {
     let v_min = v0 - off.peak_oil_volume;
     let dp = P_ATM * ((v0 / v_min).powf(n) - 1.0);
     let bound = dp * off.peak_oil_volume;
-    let dke = long.push.kinetic_energy - off.push.kinetic_energy;
-    let dpeak = long.push.peak_gas_pressure - off.push.peak_gas_pressure;
+    let dke = long.hops[0].kinetic_energy - off.hops[0].kinetic_energy;
+    let dpeak = long.hops[0].peak_gas_pressure - off.hops[0].peak_gas_pressure;
     eprintln!(
         "tau inf: dKE {dke:.4} J (bound {bound:.4} J), dpeak {:.3} bar (dp {:.3} bar), \
          dv {:.2e}",
         dpeak / 1e5,
         dp / 1e5,
-        long.push.takeoff_velocity / off.push.takeoff_velocity - 1.0
+        long.hops[0].takeoff_velocity / off.hops[0].takeoff_velocity - 1.0
     );
     assert!(dke.abs() < bound, "{dke} vs {bound}");
     // The stiffer gas peaks higher by about dp (the peak volume moves a little too).
@@ -168,13 +172,13 @@ fn short_time_constant_approaches_the_isothermal_gas() {
     let mut last = f64::INFINITY;
     for tau in [1e-2, 1e-3, 1e-4] {
         let s = run(&heat(tau), 1e-9);
-        let d = (s.push.kinetic_energy - iso.push.kinetic_energy).abs();
+        let d = (s.hops[0].kinetic_energy - iso.hops[0].kinetic_energy).abs();
         eprintln!(
             "tau {tau}: KE {:.4} (iso {:.4}, adiabatic {:.4}), |dKE| {d:.2e} (bound {bound:.2e}), \
              heat {:.3e} J, residual {:.1e}",
-            s.push.kinetic_energy,
-            iso.push.kinetic_energy,
-            adiabatic.push.kinetic_energy,
+            s.hops[0].kinetic_energy,
+            iso.hops[0].kinetic_energy,
+            adiabatic.hops[0].kinetic_energy,
             s.energy.gas_heat,
             residual(&s)
         );
@@ -195,9 +199,9 @@ fn heat_exchange_converges_in_tolerance() {
     // The takeoff velocity at rtol 1e-6, 1e-8 against 1e-10: the error falls with the
     // tolerance.
     let p = heat(2.0);
-    let reference = run(&p, 1e-10).push.takeoff_velocity;
-    let e6 = (run(&p, 1e-6).push.takeoff_velocity / reference - 1.0).abs();
-    let e8 = (run(&p, 1e-8).push.takeoff_velocity / reference - 1.0).abs();
+    let reference = run(&p, 1e-10).hops[0].takeoff_velocity;
+    let e6 = (run(&p, 1e-6).hops[0].takeoff_velocity / reference - 1.0).abs();
+    let e8 = (run(&p, 1e-8).hops[0].takeoff_velocity / reference - 1.0).abs();
     eprintln!("heat convergence: {e6:.2e} {e8:.2e}");
     assert!(e8 < e6 && e8 < 1e-7, "{e6:e} {e8:e}");
 }
@@ -214,8 +218,8 @@ fn seal_friction_energy_balance_and_takeoff() {
     let base = run(&compressible(), 1e-8);
     for (fc, fst) in [(50.0, 0.0), (200.0, 0.0), (200.0, 100.0)] {
         let s = run(&seal(fc, fst), 1e-8);
-        let w = fc * s.push.takeoff_extension;
-        let dke = base.push.kinetic_energy - s.push.kinetic_energy;
+        let w = fc * s.hops[0].takeoff_extension;
+        let dke = base.hops[0].kinetic_energy - s.hops[0].kinetic_energy;
         eprintln!(
             "seal {fc} {fst}: booked {:.4} J, F_c*x {w:.4} J, dKE {dke:.4} J ({:.3}), \
              dsupply {:.4} J, dthrottling {:.4} J, residual {:.1e}",
@@ -246,7 +250,7 @@ fn seal_smoothing_refinement_converges() {
     for eps in [4e-3, 2e-3, 1e-3, 5e-4] {
         let mut p = seal(200.0, 0.0);
         p.cylinder.friction_smoothing_velocity = eps;
-        kes.push(run(&p, 1e-10).push.kinetic_energy);
+        kes.push(run(&p, 1e-10).hops[0].kinetic_energy);
     }
     let d: Vec<f64> = kes.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     eprintln!("seal smoothing: {kes:?} differences {d:?}");
@@ -262,9 +266,9 @@ fn work_amplification_with_both_components() {
     p.cylinder.coulomb_friction = 100.0;
     p.cylinder.stribeck_friction = 50.0;
     let r = simulate_with_baseline(&p, &opts(1e-8)).unwrap();
-    let s = &r.jump.summary;
+    let s = &r;
     let free = simulate_with_baseline(&compressible(), &opts(1e-8)).unwrap();
     assert!(residual(s) < 1e-8);
     assert!(s.energy.seal_friction > 0.0 && s.energy.gas_heat > 0.0);
-    assert!(r.work_amplification > 1.0 && r.work_amplification < free.work_amplification);
+    assert!(r.work_amplification(0) > 1.0 && r.work_amplification(0) < free.work_amplification(0));
 }

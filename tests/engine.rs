@@ -92,15 +92,15 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
         ActuatorParams::default(),
         ActuatorParams::default().without_accumulator(),
     ] {
-        let whole = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let whole = simulate(&p, &SimOptions::default()).unwrap();
         let mut sim = paper_sim(&p);
         let h = push_of(&step_1ms!(sim, |_| 1.0));
         // Measured: velocity 5.3e-12 relative, takeoff time 3.9e-11 s, supply energy
         // 6.9e-10 relative (that time difference times the supply power).
-        assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
-        assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
+        assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
+        assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
         assert!(rel(h.supply_energy, whole.energy.supply) < 1e-9);
-        assert_eq!(h.takeoff_reason, whole.push.takeoff_reason);
+        assert_eq!(h.takeoff_reason, whole.hops[0].takeoff_reason);
     }
     // The compressible model with every effect: the periods clip RODAS3's steps, which
     // moves the solution at the level of its tolerance; at stiff_rtol 1e-9 the two agree
@@ -110,12 +110,12 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
         stiff_rtol: 1e-9,
         ..SimOptions::default()
     };
-    let whole = simulate(&p, &opts).unwrap().summary;
+    let whole = simulate(&p, &opts).unwrap();
     let mut sim = compressible_sim(&p, opts.stiff_rtol);
     let h = push_of(&step_1ms!(sim, |_| 1.0));
-    assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
-    assert_eq!(h.takeoff_reason, whole.push.takeoff_reason);
+    assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
+    assert_eq!(h.takeoff_reason, whole.hops[0].takeoff_reason);
 }
 
 /// The paper jump on DOP853 (the engine's stepper for the paper model) and on the
@@ -198,20 +198,15 @@ fn an_external_valve_command_drives_the_push() {
         valve_opening: 0.7,
         ..SimOptions::default()
     };
-    let whole = simulate(&p, &opts).unwrap().summary;
+    let whole = simulate(&p, &opts).unwrap();
     let mut sim = paper_sim(&p);
     let h = push_of(&step_1ms!(sim, |_| 0.7));
     // Measured 1.3e-10 relative velocity, 7.3e-12 s.
-    assert!(rel(h.takeoff_velocity, whole.push.takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.push.takeoff_time).abs() < 1e-9);
+    assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
+    assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
     assert!(
-        whole.push.takeoff_velocity
-            < 0.95
-                * simulate(&p, &SimOptions::default())
-                    .unwrap()
-                    .summary
-                    .push
-                    .takeoff_velocity
+        whole.hops[0].takeoff_velocity
+            < 0.95 * simulate(&p, &SimOptions::default()).unwrap().hops[0].takeoff_velocity
     );
 
     // A controller that throttles the valve to 0.3 at 30 ms: the energy balance holds
@@ -220,7 +215,7 @@ fn an_external_valve_command_drives_the_push() {
     let step_down = |t: f64| if t < 0.03 - 1e-12 { 1.0 } else { 0.3 };
     for p in [ActuatorParams::default(), all_effects_params()] {
         let compressible = p.fidelity.any_enabled();
-        let open = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let open = simulate(&p, &SimOptions::default()).unwrap();
         let (h, e) = if compressible {
             let mut sim = compressible_sim(&p, 1e-7);
             let h = push_of(&step_1ms!(sim, step_down));
@@ -234,7 +229,7 @@ fn an_external_valve_command_drives_the_push() {
         let bound = if compressible { 1e-7 } else { 1e-10 };
         assert!(e.residual.abs() < bound * e.supply, "{e:?}");
         assert!(h.takeoff_time > 0.03, "{}", h.takeoff_time);
-        assert!(h.takeoff_velocity < open.push.takeoff_velocity);
+        assert!(h.takeoff_velocity < open.hops[0].takeoff_velocity);
     }
 }
 
@@ -256,18 +251,18 @@ fn target_mode_peaks_do_not_depend_on_the_sample_rate() {
         assert_eq!(slow.len(), 2);
         for (a, b) in slow.iter().zip(&fast) {
             // Found on the dense output: the sample grid does not enter at all.
-            assert_eq!(a.hop.peak_power, b.hop.peak_power);
-            assert_eq!(a.hop.peak_chamber_a_pressure, b.hop.peak_chamber_a_pressure);
-            assert_eq!(a.hop.peak_chamber_b_pressure, b.hop.peak_chamber_b_pressure);
-            assert_eq!(a.hop.peak_gas_pressure, b.hop.peak_gas_pressure);
+            assert_eq!(a.peak_power, b.peak_power);
+            assert_eq!(a.peak_chamber_a_pressure, b.peak_chamber_a_pressure);
+            assert_eq!(a.peak_chamber_b_pressure, b.peak_chamber_b_pressure);
+            assert_eq!(a.peak_gas_pressure, b.peak_gas_pressure);
             assert_eq!(
-                a.hop.peak_landing_force.unwrap_or(0.0),
-                b.hop.peak_landing_force.unwrap_or(0.0)
+                a.peak_landing_force.unwrap_or(0.0),
+                b.peak_landing_force.unwrap_or(0.0)
             );
             assert!(
-                a.hop.peak_chamber_a_pressure > 5e6,
+                a.peak_chamber_a_pressure > 5e6,
                 "{}",
-                a.hop.peak_chamber_a_pressure
+                a.peak_chamber_a_pressure
             );
         }
     }
@@ -284,10 +279,10 @@ fn stepped_compressible_jump_converges_to_the_whole_one() {
             stiff_rtol: rtol,
             ..SimOptions::default()
         };
-        let whole = simulate(&p, &opts).unwrap().summary;
+        let whole = simulate(&p, &opts).unwrap();
         let mut sim = compressible_sim(&p, rtol);
         let h = push_of(&step_1ms!(sim, |_| 1.0));
-        let d = rel(h.takeoff_velocity, whole.push.takeoff_velocity);
+        let d = rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity);
         assert!(
             d < 10.0 * rtol && d < 0.1 * last,
             "{d} at {rtol} (before {last})"
@@ -302,13 +297,13 @@ fn stepped_compressible_jump_converges_to_the_whole_one() {
 #[test]
 fn a_run_without_peaks_has_the_same_takeoff() {
     for p in [ActuatorParams::default(), all_effects_params()] {
-        let with = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let with = simulate(&p, &SimOptions::default()).unwrap();
         let opts = SimOptions {
             peaks: false,
             ..SimOptions::default()
         };
-        let without = simulate(&p, &opts).unwrap().summary;
-        let (a, b) = (with.push, without.push);
+        let without = simulate(&p, &opts).unwrap();
+        let (a, b) = (with.hops[0], without.hops[0]);
         assert_eq!(a.takeoff_time.to_bits(), b.takeoff_time.to_bits());
         assert_eq!(a.takeoff_velocity.to_bits(), b.takeoff_velocity.to_bits());
         assert_eq!(a.supply_energy.to_bits(), b.supply_energy.to_bits());

@@ -12,7 +12,8 @@ use common::golden;
 use hopper_actuator::model::valve::ServoValve;
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::fidelity::FidelityParams;
-use hopper_actuator::scenario::jump::{simulate, JumpSummary};
+use hopper_actuator::scenario::jump::simulate;
+use hopper_actuator::sim::leg::HopRun;
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{EndReason, Sample, SwitchKind};
 
@@ -57,8 +58,8 @@ fn opts(rtol: f64) -> SimOptions {
     }
 }
 
-fn run(p: &ActuatorParams, rtol: f64) -> JumpSummary {
-    simulate(p, &opts(rtol)).unwrap().summary
+fn run(p: &ActuatorParams, rtol: f64) -> HopRun {
+    simulate(p, &opts(rtol)).unwrap()
 }
 
 #[test]
@@ -67,11 +68,11 @@ fn all_off_is_the_paper_model_bit_for_bit() {
     // paper-fidelity jump (1.1518 m/s, 132.66 J).
     let reference = run(&paper(), 1e-10);
     golden::assert_near(
-        reference.push.takeoff_velocity,
+        reference.hops[0].takeoff_velocity,
         "paper.accumulator_40ml.takeoff_velocity",
     );
     golden::assert_near(
-        reference.push.kinetic_energy,
+        reference.hops[0].kinetic_energy,
         "paper.accumulator_40ml.kinetic_energy",
     );
     // Every effect's values changed, every effect off: nothing may change.
@@ -97,11 +98,11 @@ fn all_off_is_the_paper_model_bit_for_bit() {
     // 0.8868 m/s, 78.64 J.
     let none = run(&paper().without_accumulator(), 1e-10);
     golden::assert_near(
-        none.push.takeoff_velocity,
+        none.hops[0].takeoff_velocity,
         "paper.no_accumulator.takeoff_velocity",
     );
     golden::assert_near(
-        none.push.kinetic_energy,
+        none.hops[0].kinetic_energy,
         "paper.no_accumulator.kinetic_energy",
     );
     // Parameter files written before the fidelity settings existed read as all off.
@@ -184,8 +185,8 @@ fn converges_as_tolerance_tightens() {
         for rtol in [1e-5, 1e-7, 1e-9] {
             let s = run(&p, rtol);
             errs.push((
-                (s.push.takeoff_velocity - reference.push.takeoff_velocity).abs(),
-                (s.push.takeoff_time - reference.push.takeoff_time).abs(),
+                (s.hops[0].takeoff_velocity - reference.hops[0].takeoff_velocity).abs(),
+                (s.hops[0].takeoff_time - reference.hops[0].takeoff_time).abs(),
             ));
         }
         println!("|dv|, |dt_sep| at rtol 1e-5, 1e-7, 1e-9: {errs:?}");
@@ -209,7 +210,10 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
     f.line_volume = 0.0;
     for p in [with(f), with(f).without_accumulator()] {
         let s = run(&p, 1e-7);
-        println!("stiff: {} steps, v = {}", s.steps, s.push.takeoff_velocity);
+        println!(
+            "stiff: {} steps, v = {}",
+            s.steps, s.hops[0].takeoff_velocity
+        );
         // Measured: 323 steps (accumulator), 491 (none); residual 9.9e-9, 7.2e-9 of the
         // supply at rtol 1e-7.
         assert!(s.steps < 2_500, "{} steps", s.steps);
@@ -227,17 +231,20 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
             },
             1e-10,
         );
-        let dv = (s.push.takeoff_velocity - incompressible.push.takeoff_velocity).abs();
+        let dv = (s.hops[0].takeoff_velocity - incompressible.hops[0].takeoff_velocity).abs();
         // Measured: 3.0e-4 relative with the accumulator (its charging is the stiffest
         // part), 1.5e-7 without.
         let tol = if p.accumulator.enabled { 1e-3 } else { 1e-6 };
         assert!(
-            dv < tol * incompressible.push.takeoff_velocity,
+            dv < tol * incompressible.hops[0].takeoff_velocity,
             "{} vs {}",
-            s.push.takeoff_velocity,
-            incompressible.push.takeoff_velocity
+            s.hops[0].takeoff_velocity,
+            incompressible.hops[0].takeoff_velocity
         );
-        assert_eq!(s.push.takeoff_reason, incompressible.push.takeoff_reason);
+        assert_eq!(
+            s.hops[0].takeoff_reason,
+            incompressible.hops[0].takeoff_reason
+        );
     }
     // Stiffer still with the spool on: a stiff integrator keeps the step count bounded.
     f.spool.enabled = true;
@@ -249,7 +256,7 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
 #[test]
 fn compressible_model_tends_to_the_paper_model() {
     // Softer oil / larger dead volumes move the result further from the paper's.
-    let paper_v = run(&paper(), 1e-10).push.takeoff_velocity;
+    let paper_v = run(&paper(), 1e-10).hops[0].takeoff_velocity;
     let mut last = 0.0;
     for (beta, vol) in [(1e10, 1e-8), (1.4e9, 1e-6), (0.5e9, 20e-6)] {
         let mut f = FidelityParams::compressible();
@@ -257,7 +264,7 @@ fn compressible_model_tends_to_the_paper_model() {
         f.dead_volume_a = vol;
         f.dead_volume_b = vol;
         f.line_volume = vol;
-        let d = (run(&with(f), 1e-8).push.takeoff_velocity - paper_v).abs();
+        let d = (run(&with(f), 1e-8).hops[0].takeoff_velocity - paper_v).abs();
         assert!(d > last, "{d} at beta {beta} Pa, {vol} m^3");
         last = d;
     }
@@ -271,33 +278,36 @@ fn moves_toward_the_co_simulation() {
     let s = run(&with(all_effects()), 1e-8);
     println!(
         "all effects: v = {:.4} m/s, E = {:.2} J, separation {:.5} s, empty {:?}",
-        s.push.takeoff_velocity,
-        s.push.kinetic_energy,
-        s.push.takeoff_time,
-        s.accumulator_empty_time
+        s.hops[0].takeoff_velocity,
+        s.hops[0].kinetic_energy,
+        s.hops[0].takeoff_time,
+        s.accumulator_empty_time()
     );
     assert!(
-        (s.push.takeoff_velocity - 1.144).abs() < (paper_s.push.takeoff_velocity - 1.144).abs()
+        (s.hops[0].takeoff_velocity - 1.144).abs()
+            < (paper_s.hops[0].takeoff_velocity - 1.144).abs()
     );
-    assert!((s.push.kinetic_energy - 130.9).abs() < (paper_s.push.kinetic_energy - 130.9).abs());
+    assert!(
+        (s.hops[0].kinetic_energy - 130.9).abs() < (paper_s.hops[0].kinetic_energy - 130.9).abs()
+    );
     // Agreement with the paper's co-simulation: measured 1.14331 m/s (6.9e-4 below
     // 1.144) and 130.717 J (0.18 J below 130.9); the bounds are that difference plus the
     // paper's rounding of its last digit.
-    assert!((s.push.takeoff_velocity - 1.144).abs() < 6.9e-4 + 5e-4);
-    assert!((s.push.kinetic_energy - 130.9).abs() < 0.184 + 0.05);
+    assert!((s.hops[0].takeoff_velocity - 1.144).abs() < 6.9e-4 + 5e-4);
+    assert!((s.hops[0].kinetic_energy - 130.9).abs() < 0.184 + 0.05);
     // The code's own numbers (the fidelity table's all-effects row, same settings and
     // tolerances).
     golden::assert_near(
-        s.push.takeoff_velocity,
+        s.hops[0].takeoff_velocity,
         "fidelity_table.accumulator_40ml.all_effects.takeoff_velocity",
     );
     golden::assert_near(
-        s.push.kinetic_energy,
+        s.hops[0].kinetic_energy,
         "fidelity_table.accumulator_40ml.all_effects.kinetic_energy",
     );
-    assert_eq!(s.push.takeoff_reason, EndReason::Separation);
-    let empty = s.accumulator_empty_time.expect("the accumulator empties");
-    assert!(empty <= s.push.takeoff_time);
+    assert_eq!(s.hops[0].takeoff_reason, EndReason::Separation);
+    let empty = s.accumulator_empty_time().expect("the accumulator empties");
+    assert!(empty <= s.hops[0].takeoff_time);
     let kinds: Vec<SwitchKind> = s.events.iter().map(|e| e.kind).collect();
     assert_eq!(kinds.first(), Some(&SwitchKind::AccumulatorCharging));
     assert_eq!(kinds.last(), Some(&SwitchKind::Separation));
@@ -306,19 +316,19 @@ fn moves_toward_the_co_simulation() {
     // and 78.7 J: measured 0.88691 m/s (9.1e-5 off) and 78.661 J (0.039 J off), bounded by
     // that plus the paper's rounding.
     let none = run(&with(all_effects()).without_accumulator(), 1e-8);
-    assert_eq!(none.push.takeoff_reason, EndReason::StrokeEnd);
+    assert_eq!(none.hops[0].takeoff_reason, EndReason::StrokeEnd);
     assert!(
-        (none.push.takeoff_velocity - 0.887).abs() < 9.1e-5 + 5e-4,
+        (none.hops[0].takeoff_velocity - 0.887).abs() < 9.1e-5 + 5e-4,
         "{}",
-        none.push.takeoff_velocity
+        none.hops[0].takeoff_velocity
     );
     assert!(
-        (none.push.kinetic_energy - 78.7).abs() < 0.039 + 0.05,
+        (none.hops[0].kinetic_energy - 78.7).abs() < 0.039 + 0.05,
         "{}",
-        none.push.kinetic_energy
+        none.hops[0].kinetic_energy
     );
     golden::assert_near(
-        none.push.takeoff_velocity,
+        none.hops[0].takeoff_velocity,
         "fidelity_table.no_accumulator.all_effects.takeoff_velocity",
     );
 }
@@ -366,8 +376,8 @@ fn compressible_trace_is_consistent() {
             .with_rate(rate),
         )
         .unwrap();
-        let n_expected = (j.summary.push.takeoff_time * rate).floor() as usize + 1;
-        assert_eq!(j.trace.len(), n_expected, "{name}");
+        let n_expected = (j.hops[0].takeoff_time * rate).floor() as usize + 1;
+        assert_eq!(j.samples().len(), n_expected, "{name}");
         let valve = ServoValve::from(&p.valve);
         let c_leak = if f.leakage.enabled {
             f.leakage.coefficient
@@ -376,7 +386,7 @@ fn compressible_trace_is_consistent() {
         };
         let (mut e_force, mut e_accel, mut e_qv, mut e_qb, mut e_gas) =
             (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-        for s in &j.trace {
+        for s in &j.samples() {
             assert!(s.p_a >= 0.0 && s.p_b >= 0.0, "{name}: cavitation floor");
             assert!(
                 s.p_a <= s.p_supply * 1.02,
@@ -452,8 +462,8 @@ fn compressible_trace_is_consistent() {
         let (mut e_cont_a, mut e_cont_b) = (0.0_f64, 0.0_f64);
         // From the third sample on: without spool the valve opens at t = 0 and chamber A
         // fills in less than a sample interval, which trapezoids cannot follow.
-        let gas0 = j.trace[2].gas_volume;
-        for w in j.trace[2..].windows(2) {
+        let gas0 = j.samples()[2].gas_volume;
+        for w in j.samples()[2..].windows(2) {
             let (s0, s1) = (&w[0], &w[1]);
             let x = 0.5 * (s0.position + s1.position);
             lhs_a += compressed(v_dead_a + area_a * x, s0.p_a, s1.p_a);
@@ -465,7 +475,7 @@ fn compressible_trace_is_consistent() {
         }
         // Relative to the volume swept at separation (the compressed volumes are 5.9e-4 ..
         // 1.9e-3 (A) and 6.6e-3 .. 1.2e-2 (B) of it).
-        let swept = area_a * j.summary.push.takeoff_extension;
+        let swept = area_a * j.hops[0].takeoff_extension;
         let (e_cont_a, e_cont_b) = (e_cont_a / swept, e_cont_b / swept);
         println!(
             "{name}: force {e_force:.1e}, acceleration {e_accel:.1e}, q_v {e_qv:.1e}, \
@@ -487,7 +497,7 @@ fn compressible_trace_is_consistent() {
             "{name}: continuity A {e_cont_a:e}, B {e_cont_b:e} of the swept volume"
         );
         // The spool opens from 0; without it the valve is open from t = 0.
-        let u0 = j.trace[0].valve_opening;
+        let u0 = j.samples()[0].valve_opening;
         assert_eq!(u0, if f.spool.enabled { 0.0 } else { 1.0 }, "{name}");
     }
 }
@@ -515,8 +525,8 @@ fn robust_across_sizes_precharges_and_masses() {
                     e.supply
                 );
                 assert!(s.steps < 10_000, "{} steps", s.steps);
-                assert!(s.push.takeoff_extension <= 0.1 && s.push.takeoff_velocity > 0.0);
-                assert!(s.push.kinetic_energy < e.supply);
+                assert!(s.hops[0].takeoff_extension <= 0.1 && s.hops[0].takeoff_velocity > 0.0);
+                assert!(s.hops[0].kinetic_energy < e.supply);
             }
         }
     }
@@ -578,7 +588,6 @@ fn target_velocity_with_compressibility_and_spool() {
         .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
         .unwrap()
         .hops[0]
-        .hop
         .takeoff_velocity;
     for k in [2, 5, 8, 10] {
         let target = max * k as f64 / 10.0 * 0.999;
@@ -589,15 +598,15 @@ fn target_velocity_with_compressibility_and_spool() {
         // Measured: 3.8e-5 relative at the largest target, 2.5e-5 at half of it, 7e-7 at
         // the others (the README promises 1e-4); residual <= 1.3e-8 of the supply.
         assert!(
-            (h.hop.takeoff_velocity - target).abs() < 2e-4 * target,
+            (h.takeoff_velocity - target).abs() < 2e-4 * target,
             "target {target}: got {}",
-            h.hop.takeoff_velocity
+            h.takeoff_velocity
         );
         assert!(
-            h.energy_residual.abs() < 1e-7 * h.hop.supply_energy,
+            run.energy.residual.abs() < 1e-7 * h.supply_energy,
             "residual {} of {}",
-            h.energy_residual,
-            h.hop.supply_energy
+            run.energy.residual,
+            h.supply_energy
         );
     }
     let err = act
@@ -615,10 +624,6 @@ fn target_velocity_with_compressibility_and_spool() {
     assert_eq!(run.hops.len(), 3);
     // Measured: within 2.2e-6 m of the target (the README promises 0.02 mm).
     for h in &run.hops {
-        assert!(
-            (h.hop.apex_height - 0.02).abs() < 2e-5,
-            "{}",
-            h.hop.apex_height
-        );
+        assert!((h.apex_height - 0.02).abs() < 2e-5, "{}", h.apex_height);
     }
 }

@@ -18,15 +18,15 @@ use common::golden::{self, Value, UPDATE_COMMAND};
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::leg::{LegParams, Orientation};
 use hopper_actuator::params::table::Settings;
-use hopper_actuator::scenario::actuator::{Actuator, HopReport, JumpRequest, SimulatedActuator};
+use hopper_actuator::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use hopper_actuator::scenario::cases::{
     fidelity_rows, fidelity_rows_without_accumulator, fidelity_table_options, hop_fidelities,
     hop_options,
 };
 use hopper_actuator::scenario::hop::{reachable_maximum, simulate_hops};
-use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline, JumpReport};
+use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
 use hopper_actuator::scenario::optimize::{optimal_precharge, OptimizeOptions};
-use hopper_actuator::sim::leg::Target;
+use hopper_actuator::sim::leg::{HopRun, Target};
 use hopper_actuator::sim::options::SimOptions;
 
 /// Relative tolerance of the comparison. The file is written and checked on the same kind
@@ -71,59 +71,63 @@ impl Golden {
     }
 }
 
-fn jump_report(g: &mut Golden, prefix: &str, r: &JumpReport) {
-    let s = &r.jump.summary;
+fn jump_report(g: &mut Golden, prefix: &str, r: &HopRun) {
+    let s = &r;
     g.num(
         format!("{prefix}.takeoff_velocity"),
-        s.push.takeoff_velocity,
+        s.hops[0].takeoff_velocity,
     );
-    g.num(format!("{prefix}.kinetic_energy"), s.push.kinetic_energy);
+    g.num(format!("{prefix}.kinetic_energy"), s.hops[0].kinetic_energy);
     g.num(format!("{prefix}.supply_energy"), s.energy.supply);
-    g.num(format!("{prefix}.separation_time"), s.push.takeoff_time);
+    g.num(format!("{prefix}.separation_time"), s.hops[0].takeoff_time);
     g.num(
         format!("{prefix}.separation_position"),
-        s.push.takeoff_extension,
+        s.hops[0].takeoff_extension,
     );
     g.text(
         format!("{prefix}.end_reason"),
-        s.push.takeoff_reason.as_str(),
+        s.hops[0].takeoff_reason.as_str(),
     );
     g.opt(
         format!("{prefix}.accumulator_empty_time"),
-        s.accumulator_empty_time,
+        s.accumulator_empty_time(),
     );
-    g.num(format!("{prefix}.work_amplification"), r.work_amplification);
+    g.num(
+        format!("{prefix}.work_amplification"),
+        r.work_amplification(0),
+    );
     g.num(
         format!("{prefix}.baseline_kinetic_energy"),
-        r.baseline_kinetic_energy,
+        r.baseline_kinetic_energy.unwrap(),
     );
     g.num(format!("{prefix}.energy_residual"), s.energy.residual);
-    g.num(format!("{prefix}.peak_power"), s.push.peak_power);
+    g.num(format!("{prefix}.peak_power"), s.hops[0].peak_power);
     g.num(
         format!("{prefix}.peak_chamber_a_pressure"),
-        s.push.peak_chamber_a_pressure,
+        s.hops[0].peak_chamber_a_pressure,
     );
     g.num(
         format!("{prefix}.peak_gas_pressure"),
-        s.push.peak_gas_pressure,
+        s.hops[0].peak_gas_pressure,
     );
     g.int(format!("{prefix}.steps"), s.steps);
 }
 
 /// A JumpResult as the node and `hopper_sim jump --velocity/--auto-precharge` give it.
-fn hop_report(g: &mut Golden, prefix: &str, h: &HopReport) {
-    g.num(format!("{prefix}.takeoff_velocity"), h.hop.takeoff_velocity);
-    g.text(
-        format!("{prefix}.end_reason"),
-        h.hop.takeoff_reason.as_str(),
+fn hop_report(g: &mut Golden, prefix: &str, run: &HopRun) {
+    let h = &run.hops[0];
+    g.num(format!("{prefix}.takeoff_velocity"), h.takeoff_velocity);
+    g.text(format!("{prefix}.end_reason"), h.takeoff_reason.as_str());
+    g.num(format!("{prefix}.kinetic_energy"), h.kinetic_energy);
+    g.num(format!("{prefix}.supply_energy"), h.supply_energy);
+    g.num(
+        format!("{prefix}.work_amplification"),
+        run.work_amplification(0),
     );
-    g.num(format!("{prefix}.kinetic_energy"), h.hop.kinetic_energy);
-    g.num(format!("{prefix}.supply_energy"), h.hop.supply_energy);
-    g.num(format!("{prefix}.work_amplification"), h.work_amplification);
-    g.num(format!("{prefix}.separation_time"), h.hop.takeoff_time);
+    g.num(format!("{prefix}.separation_time"), h.takeoff_time);
     g.num(
         format!("{prefix}.precharge_pressure"),
-        h.accumulator.precharge_pressure,
+        run.accumulator.precharge_pressure,
     );
 }
 
@@ -156,13 +160,10 @@ fn compute() -> Golden {
         )
         .unwrap();
     let h = &run.hops[0];
-    hop_report(&mut g, "node.jump_result", h);
-    g.num("node.jump_result.energy_residual", h.energy_residual);
-    g.num(
-        "node.jump_result.separation_position",
-        h.hop.takeoff_extension,
-    );
-    g.int("node.jump_result.sample_count", h.samples.len());
+    hop_report(&mut g, "node.jump_result", &run);
+    g.num("node.jump_result.energy_residual", run.energy.residual);
+    g.num("node.jump_result.separation_position", h.takeoff_extension);
+    g.int("node.jump_result.sample_count", run.samples_of(0).len());
 
     // Fig. 3: the optimal precharge per volume (hopper_sim optimize --volume V).
     for ml in [10, 20, 40, 80] {
@@ -223,11 +224,11 @@ fn compute() -> Golden {
     }
     for (case, p) in cases {
         let r = simulate_with_baseline(&p, &opts).unwrap();
-        let s = &r.jump.summary;
+        let s = &r;
         let k = format!("components.accumulator_40ml.{case}");
-        g.num(format!("{k}.takeoff_velocity"), s.push.takeoff_velocity);
-        g.num(format!("{k}.kinetic_energy"), s.push.kinetic_energy);
-        g.num(format!("{k}.work_amplification"), r.work_amplification);
+        g.num(format!("{k}.takeoff_velocity"), s.hops[0].takeoff_velocity);
+        g.num(format!("{k}.kinetic_energy"), s.hops[0].kinetic_energy);
+        g.num(format!("{k}.work_amplification"), r.work_amplification(0));
         g.num(format!("{k}.gas_heat"), s.energy.gas_heat);
         g.num(format!("{k}.gas_stored"), s.energy.gas_stored);
         g.num(format!("{k}.seal_friction"), s.energy.seal_friction);
@@ -245,16 +246,16 @@ fn compute() -> Golden {
                     &format!("{:?}", row.params.fidelity),
                 );
             }
-            let s = simulate(&row.params, &opts).unwrap().summary;
+            let s = simulate(&row.params, &opts).unwrap();
             let k = format!("fidelity_table.{case}.{}", row.key);
-            g.num(format!("{k}.takeoff_velocity"), s.push.takeoff_velocity);
-            g.num(format!("{k}.kinetic_energy"), s.push.kinetic_energy);
-            g.num(format!("{k}.separation_time"), s.push.takeoff_time);
+            g.num(format!("{k}.takeoff_velocity"), s.hops[0].takeoff_velocity);
+            g.num(format!("{k}.kinetic_energy"), s.hops[0].kinetic_energy);
+            g.num(format!("{k}.separation_time"), s.hops[0].takeoff_time);
             g.opt(
                 format!("{k}.accumulator_empty_time"),
-                s.accumulator_empty_time,
+                s.accumulator_empty_time(),
             );
-            g.text(format!("{k}.end_reason"), s.push.takeoff_reason.as_str());
+            g.text(format!("{k}.end_reason"), s.hops[0].takeoff_reason.as_str());
             g.num(format!("{k}.energy_residual"), s.energy.residual);
             g.int(format!("{k}.steps"), s.steps);
         }
@@ -313,7 +314,7 @@ fn compute() -> Golden {
     ] {
         let request = JumpRequest::new(mode, target, 1, auto, 100.0).unwrap();
         let run = node.jump(&settings, &request).unwrap();
-        hop_report(&mut g, &format!("target.{case}"), &run.hops[0]);
+        hop_report(&mut g, &format!("target.{case}"), &run);
     }
     let horizontal = LegParams::default();
     let h = simulate_hops(&paper, &horizontal, Target::Velocity(1.0), 1, &defaults).unwrap();

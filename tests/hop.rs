@@ -29,11 +29,11 @@ fn max_effort_horizontal_is_the_paper_jump() {
         ActuatorParams::default().without_accumulator(),
     ] {
         let hop = simulate_hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).unwrap();
-        let jump = simulate(&p, &opts()).unwrap().summary;
+        let jump = simulate(&p, &opts()).unwrap();
         let h = &hop.hops[0];
         // Two integrations of the same push (measured 1.2e-10 m/s, 1.2e-12 s, 2.7e-11).
-        assert!((h.takeoff_velocity - jump.push.takeoff_velocity).abs() < 1e-9);
-        assert!((h.takeoff_time - jump.push.takeoff_time).abs() < 1e-11);
+        assert!((h.takeoff_velocity - jump.hops[0].takeoff_velocity).abs() < 1e-9);
+        assert!((h.takeoff_time - jump.hops[0].takeoff_time).abs() < 1e-11);
         assert!((h.supply_energy - jump.energy.supply).abs() < 3e-10 * jump.energy.supply);
     }
 }
@@ -43,7 +43,7 @@ fn target_velocity_to_the_event_tolerance() {
     let p = ActuatorParams::default();
     let (v_max, _) = reachable_maximum(&p, &LegParams::default(), &opts()).unwrap();
     // The reachable maximum is the paper's jump (1.2e-10 m/s apart: two integrations).
-    let paper_jump = simulate(&p, &opts()).unwrap().summary.push.takeoff_velocity;
+    let paper_jump = simulate(&p, &opts()).unwrap().hops[0].takeoff_velocity;
     assert!((v_max - paper_jump).abs() < 1e-9 * paper_jump, "{v_max}");
     for k in 1..=10 {
         let target = v_max * k as f64 / 10.0;

@@ -178,12 +178,12 @@ fn compressible_leg_tends_to_the_paper_leg() {
 fn horizontal_push_is_the_compressible_jump() {
     for p in [compressible(), all_effects()] {
         let hop = hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).hops[0];
-        let jump = simulate(&p, &opts()).unwrap().summary;
+        let jump = simulate(&p, &opts()).unwrap();
         // Measured (compressible, all effects): velocity 3.5e-9, 1.2e-8 relative; time
         // 3.5e-10, 1.6e-9 s; supply 5.6e-9, 2.9e-8 relative.
-        let dv =
-            (hop.takeoff_velocity - jump.push.takeoff_velocity).abs() / jump.push.takeoff_velocity;
-        let dt = (hop.takeoff_time - jump.push.takeoff_time).abs();
+        let dv = (hop.takeoff_velocity - jump.hops[0].takeoff_velocity).abs()
+            / jump.hops[0].takeoff_velocity;
+        let dt = (hop.takeoff_time - jump.hops[0].takeoff_time).abs();
         let de = (hop.supply_energy - jump.energy.supply).abs() / jump.energy.supply;
         assert!(dv < 1e-7 && dt < 1e-8 && de < 2e-7, "{dv:e} {dt:e} {de:e}");
     }

@@ -21,29 +21,27 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn no_accumulator_matches_paper() {
-    let s = simulate(&paper().without_accumulator(), &SimOptions::default())
-        .unwrap()
-        .summary;
+    let s = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
     // Agreement with the paper (Sec. III-B), not our accuracy (the closed-form test below
     // is that): 0.887 m/s to its last digit (+-0.0005; we are 2.3e-4 away). Its 78.7 J is
     // 0.5*m*0.887^2, so it carries the velocity's rounding twice: +-1.1e-3 relative (we
     // are 7.6e-4 away).
     assert!(
-        (s.push.takeoff_velocity - 0.887).abs() <= 0.0005,
+        (s.hops[0].takeoff_velocity - 0.887).abs() <= 0.0005,
         "v = {}",
-        s.push.takeoff_velocity
+        s.hops[0].takeoff_velocity
     );
     assert!(
-        rel(s.push.kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
+        rel(s.hops[0].kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
         "E = {}",
-        s.push.kinetic_energy
+        s.hops[0].kinetic_energy
     );
-    assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
-    assert!((s.push.takeoff_extension - 0.1).abs() < 1e-12);
+    assert_eq!(s.hops[0].takeoff_reason, EndReason::StrokeEnd);
+    assert!((s.hops[0].takeoff_extension - 0.1).abs() < 1e-12);
     for (x, q) in [
-        (s.push.takeoff_velocity, "takeoff_velocity"),
-        (s.push.kinetic_energy, "kinetic_energy"),
-        (s.push.takeoff_time, "separation_time"),
+        (s.hops[0].takeoff_velocity, "takeoff_velocity"),
+        (s.hops[0].kinetic_energy, "kinetic_energy"),
+        (s.hops[0].takeoff_time, "separation_time"),
         (s.energy.supply, "supply_energy"),
     ] {
         golden::assert_near(x, &format!("paper.no_accumulator.{q}"));
@@ -53,42 +51,42 @@ fn no_accumulator_matches_paper() {
 #[test]
 fn optimal_accumulator_matches_paper() {
     let r = simulate_with_baseline(&paper(), &SimOptions::default()).unwrap();
-    let s = &r.jump.summary;
+    let s = &r;
     // Agreement with the paper, not our accuracy: its "about 1.66" (co-simulation
     // 130.9 J / 78.7 J = 1.663) against our 1.6869 from eq. 1-14. The numbers themselves are
     // checked against the scipy solution in tests/reference/ (to 1e-9) and pinned in
     // tests/golden.json.
     assert!(
-        (r.work_amplification - 1.66).abs() < 0.03,
+        (r.work_amplification(0) - 1.66).abs() < 0.03,
         "amplification {}",
-        r.work_amplification
+        r.work_amplification(0)
     );
     // Separation before the stroke end, once the accumulator is empty.
-    assert_eq!(s.push.takeoff_reason, EndReason::Separation);
-    assert!(s.push.takeoff_extension < 0.1);
-    let empty = s.accumulator_empty_time.expect("accumulator empties");
+    assert_eq!(s.hops[0].takeoff_reason, EndReason::Separation);
+    assert!(s.hops[0].takeoff_extension < 0.1);
+    let empty = s.accumulator_empty_time().expect("accumulator empties");
     // The accumulator empties and the load separates at the same located event.
-    assert_eq!(empty, s.push.takeoff_time);
+    assert_eq!(empty, s.hops[0].takeoff_time);
     let kinds: Vec<SwitchKind> = s.events.iter().map(|e| e.kind).collect();
     assert_eq!(
         kinds,
         vec![SwitchKind::AccumulatorEmpty, SwitchKind::Separation]
     );
     for (x, q) in [
-        (s.push.takeoff_velocity, "takeoff_velocity"),
-        (s.push.kinetic_energy, "kinetic_energy"),
-        (s.push.takeoff_time, "separation_time"),
-        (s.push.takeoff_extension, "separation_position"),
+        (s.hops[0].takeoff_velocity, "takeoff_velocity"),
+        (s.hops[0].kinetic_energy, "kinetic_energy"),
+        (s.hops[0].takeoff_time, "separation_time"),
+        (s.hops[0].takeoff_extension, "separation_position"),
         (s.energy.supply, "supply_energy"),
-        (s.push.peak_gas_pressure, "peak_gas_pressure"),
-        (r.work_amplification, "work_amplification"),
+        (s.hops[0].peak_gas_pressure, "peak_gas_pressure"),
+        (r.work_amplification(0), "work_amplification"),
     ] {
         golden::assert_near(x, &format!("paper.accumulator_40ml.{q}"));
     }
     // It separates because the valve alone cannot feed chamber A at that speed:
     // A_p*v > q_n, so chamber A would cavitate.
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
-    assert!(a_p * s.push.takeoff_velocity > 5e-4);
+    assert!(a_p * s.hops[0].takeoff_velocity > 5e-4);
 }
 
 #[test]
@@ -114,8 +112,8 @@ fn optimal_precharge_for_40ml() {
         &SimOptions::default(),
     )
     .unwrap();
-    assert_eq!(at.jump.summary.push.kinetic_energy, o.kinetic_energy);
-    assert_eq!(at.work_amplification, o.work_amplification);
+    assert_eq!(at.hops[0].kinetic_energy, o.kinetic_energy);
+    assert_eq!(at.work_amplification(0), o.work_amplification);
     // It is a maximum: 1 bar either side gives less.
     for dp in [-1e5, 1e5] {
         let e = simulate(
@@ -123,9 +121,8 @@ fn optimal_precharge_for_40ml() {
             &SimOptions::default(),
         )
         .unwrap()
-        .summary
-        .push
-        .kinetic_energy;
+        .hops[0]
+            .kinetic_energy;
         assert!(e < o.kinetic_energy);
     }
 }
@@ -193,7 +190,7 @@ fn fig3_trends() {
             &SimOptions::default(),
         )
         .unwrap();
-        assert_eq!(single.summary.push.kinetic_energy, p.kinetic_energy);
+        assert_eq!(single.hops[0].kinetic_energy, p.kinetic_energy);
     }
     // Each row's best grid point is within one grid step (1 bar) of the optimiser's optimum.
     for (&v, opt) in vols.iter().zip(&optima) {
@@ -219,7 +216,7 @@ fn fig4_valve_limit() {
     // true by construction (p_a is obtained by inverting the valve law, so it holds for
     // any velocity); the closed-form test below checks the motion itself.
     let none = simulate(&paper().without_accumulator(), &opts).unwrap();
-    for s in &none.trace {
+    for s in &none.samples() {
         let limit = valve.limit_flow(p_s, s.p_a);
         assert!(
             (s.q_a - limit).abs() < 1e-9 * 5e-4 + 1e-9 * limit,
@@ -233,11 +230,11 @@ fn fig4_valve_limit() {
     // README's figure): from the time the gas starts giving oil back to the separation.
     let with = simulate(&paper(), &opts).unwrap();
     let beyond = with
-        .trace
+        .samples()
         .iter()
         .filter(|s| s.q_a > valve.limit_flow(p_s, s.p_a) * 1.01)
         .count();
-    let fraction = beyond as f64 / with.trace.len() as f64;
+    let fraction = beyond as f64 / with.samples().len() as f64;
     // 0.5771 at 10 kHz: the README says 58 %.
     assert!(
         (0.572..0.582).contains(&fraction),
@@ -246,14 +243,16 @@ fn fig4_valve_limit() {
     // Before that, the gas takes oil (q_c < 0) and chamber A gets less than the valve's
     // limit; the limit is crossed once, where the accumulator turns from taking to giving.
     let first = with
-        .trace
+        .samples()
         .iter()
         .position(|s| s.q_a > valve.limit_flow(p_s, s.p_a))
         .unwrap();
-    assert!(with.trace[first..]
+    assert!(with.samples()[first..]
         .iter()
         .all(|s| s.q_a >= valve.limit_flow(p_s, s.p_a) * (1.0 - 1e-12)));
-    assert!(with.trace[..first].iter().all(|s| s.q_accumulator <= 0.0));
+    assert!(with.samples()[..first]
+        .iter()
+        .all(|s| s.q_accumulator <= 0.0));
 }
 
 #[test]
@@ -265,7 +264,7 @@ fn energy_balance_closes() {
         paper().with_accumulator(80e-6, 150e5),
         paper().with_accumulator(40e-6, 15e5),
     ] {
-        let s = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let s = simulate(&p, &SimOptions::default()).unwrap();
         let e = &s.energy;
         // Worst of these five: 4.6e-10 of the supply work (10 mL at 50 bar).
         assert!(
@@ -292,15 +291,14 @@ fn converges_as_tolerance_tightens() {
             },
         )
         .unwrap()
-        .summary
     };
     let reference = run(1e-13);
     let mut errs = vec![];
     for rtol in [1e-5, 1e-7, 1e-9, 1e-11] {
         let s = run(rtol);
         errs.push((
-            (s.push.takeoff_velocity - reference.push.takeoff_velocity).abs(),
-            (s.push.takeoff_time - reference.push.takeoff_time).abs(),
+            (s.hops[0].takeoff_velocity - reference.hops[0].takeoff_velocity).abs(),
+            (s.hops[0].takeoff_time - reference.hops[0].takeoff_time).abs(),
         ));
     }
     for w in errs.windows(2) {
@@ -309,28 +307,24 @@ fn converges_as_tolerance_tightens() {
     // At the default tolerance the event time is good to 1e-9 s.
     let d = run(1e-10);
     // Measured: 3.8e-11 s at the default rtol 1e-10; 2.0e-12 m/s at rtol 1e-11.
-    assert!((d.push.takeoff_time - reference.push.takeoff_time).abs() < 4e-10);
+    assert!((d.hops[0].takeoff_time - reference.hops[0].takeoff_time).abs() < 4e-10);
     assert!(errs[3].0 < 2e-11, "{errs:?}");
 }
 
 #[test]
 fn precharge_at_or_above_supply_is_no_accumulator() {
-    let base = simulate(&paper().without_accumulator(), &SimOptions::default())
-        .unwrap()
-        .summary;
+    let base = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
     for p0 in [210e5, 250e5, 210e5 * (1.0 - 1e-9)] {
-        let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default())
-            .unwrap()
-            .summary;
+        let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default()).unwrap();
         // 2.8e-11: the idle accumulator changes only the step sequence (its volume enters
         // the absolute tolerances).
         assert!(
-            rel(s.push.kinetic_energy, base.push.kinetic_energy) < 3e-10,
+            rel(s.hops[0].kinetic_energy, base.hops[0].kinetic_energy) < 3e-10,
             "P0 = {p0}: {} vs {}",
-            s.push.kinetic_energy,
-            base.push.kinetic_energy
+            s.hops[0].kinetic_energy,
+            base.hops[0].kinetic_energy
         );
-        assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
+        assert_eq!(s.hops[0].takeoff_reason, EndReason::StrokeEnd);
         assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
     }
 }
@@ -339,16 +333,14 @@ fn precharge_at_or_above_supply_is_no_accumulator() {
 fn tiny_volume_tends_to_no_accumulator() {
     let base = simulate(&paper().without_accumulator(), &SimOptions::default())
         .unwrap()
-        .summary
-        .push
+        .hops[0]
         .kinetic_energy;
     let mut last = f64::INFINITY;
     let mut diffs = vec![];
     for v in [1e-6, 1e-7, 1e-8, 1e-9] {
         let e = simulate(&paper().with_accumulator(v, 92.3e5), &SimOptions::default())
             .unwrap()
-            .summary
-            .push
+            .hops[0]
             .kinetic_energy;
         let d = (e - base).abs();
         assert!(
@@ -371,8 +363,8 @@ fn tiny_volume_tends_to_no_accumulator() {
 fn trace_is_uniform_and_consistent() {
     let rate = 5000.0;
     let j = simulate(&paper(), &SimOptions::default().with_rate(rate)).unwrap();
-    let n_expected = (j.summary.push.takeoff_time * rate).floor() as usize + 1;
-    assert_eq!(j.trace.len(), n_expected);
+    let n_expected = (j.hops[0].takeoff_time * rate).floor() as usize + 1;
+    assert_eq!(j.samples().len(), n_expected);
     // The paper's equations written out here, apart from the model code: a sample whose
     // fields disagree with them shows a wrong component (area, alpha, orifice law, gas law).
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
@@ -380,7 +372,7 @@ fn trace_is_uniform_and_consistent() {
     let (q_n, p_n, p_s, m, b) = (30e-3 / 60.0, 210e5, 210e5, 200.0, 1000.0);
     let (v0, p0, n) = (40e-6, 92.3e5, 1.4);
     let mut worst = [0.0f64; 7];
-    for (k, s) in j.trace.iter().enumerate() {
+    for (k, s) in j.samples().iter().enumerate() {
         assert!((s.time - k as f64 / rate).abs() < 1e-12);
         assert!(s.p_a <= s.p_supply + 1e-6 && s.p_a >= 0.0);
         // Invariants that hold by construction of the model (eq. 7; chamber A is the gas
@@ -442,14 +434,14 @@ proptest! {
     fn balance_and_bounds(vol_ml in 1.0f64..200.0, p0_bar in 2.0f64..209.0, mass in 20.0f64..500.0) {
         let mut p = paper().with_accumulator(vol_ml * 1e-6, p0_bar * 1e5);
         p.load.mass = mass;
-        let s = simulate(&p, &SimOptions::default()).unwrap().summary;
+        let s = simulate(&p, &SimOptions::default()).unwrap();
         // Worst measured over 64 cases: 5.8e-10.
         prop_assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
-        prop_assert!(s.push.takeoff_extension <= 0.1 + 1e-12);
-        prop_assert!(s.push.takeoff_velocity > 0.0);
-        prop_assert!(s.push.peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
+        prop_assert!(s.hops[0].takeoff_extension <= 0.1 + 1e-12);
+        prop_assert!(s.hops[0].takeoff_velocity > 0.0);
+        prop_assert!(s.hops[0].peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
         // Kinetic energy cannot exceed what the supply delivered.
-        prop_assert!(s.push.kinetic_energy < s.energy.supply);
+        prop_assert!(s.hops[0].kinetic_energy < s.energy.supply);
     }
 }
 
@@ -462,30 +454,30 @@ fn peaks_do_not_depend_on_sampling() {
             rtol,
             ..SimOptions::default()
         };
-        let plain = simulate(&paper(), &opts).unwrap().summary;
+        let plain = simulate(&paper(), &opts).unwrap();
         for rate in [100.0, 1000.0, 100_000.0] {
             let traced = simulate(&paper(), &opts.with_rate(rate)).unwrap();
-            let s = &traced.summary;
-            assert_eq!(s.push.peak_power, plain.push.peak_power);
+            let s = &traced;
+            assert_eq!(s.hops[0].peak_power, plain.hops[0].peak_power);
             assert_eq!(
-                s.push.peak_chamber_a_pressure,
-                plain.push.peak_chamber_a_pressure
+                s.hops[0].peak_chamber_a_pressure,
+                plain.hops[0].peak_chamber_a_pressure
             );
             assert_eq!(
-                s.push.peak_chamber_b_pressure,
-                plain.push.peak_chamber_b_pressure
+                s.hops[0].peak_chamber_b_pressure,
+                plain.hops[0].peak_chamber_b_pressure
             );
             // And the sampled trace never exceeds them by more than the dense output's
             // error.
-            for x in &traced.trace {
+            for x in &traced.samples() {
                 let at = format!("rtol {rtol}, {rate} Hz, t = {} s", x.time);
-                assert!(x.power <= s.push.peak_power * (1.0 + 1e-6), "power {at}");
+                assert!(x.power <= s.hops[0].peak_power * (1.0 + 1e-6), "power {at}");
                 assert!(
-                    x.p_a <= s.push.peak_chamber_a_pressure * (1.0 + 1e-6),
+                    x.p_a <= s.hops[0].peak_chamber_a_pressure * (1.0 + 1e-6),
                     "p_a {at}"
                 );
                 assert!(
-                    x.p_b <= s.push.peak_chamber_b_pressure * (1.0 + 1e-6),
+                    x.p_b <= s.hops[0].peak_chamber_b_pressure * (1.0 + 1e-6),
                     "p_b {at}"
                 );
             }
@@ -598,13 +590,13 @@ fn no_accumulator_jump_equals_its_closed_form() {
         let stroke = p.cylinder.stroke;
         let t_end = cf.stroke_end_time(stroke);
         let v_end = cf.v(t_end);
-        let s = simulate(p, &SimOptions::default()).unwrap().summary;
-        assert_eq!(s.push.takeoff_reason, EndReason::StrokeEnd);
+        let s = simulate(p, &SimOptions::default()).unwrap();
+        assert_eq!(s.hops[0].takeoff_reason, EndReason::StrokeEnd);
         let a_p = std::f64::consts::PI / 4.0 * p.cylinder.piston_diameter.powi(2);
         let alpha = 1.0 - (p.cylinder.rod_diameter / p.cylinder.piston_diameter).powi(2);
         let errs = [
-            rel(s.push.takeoff_velocity, v_end),
-            (s.push.takeoff_time - t_end).abs(),
+            rel(s.hops[0].takeoff_velocity, v_end),
+            (s.hops[0].takeoff_time - t_end).abs(),
             rel(s.energy.supply, p.supply_pressure * a_p * stroke),
             (s.energy.tank - p.tank_pressure * alpha * a_p * stroke).abs() / s.energy.supply,
             rel(
@@ -638,8 +630,8 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
         let mut p = paper().with_accumulator(vol, p0);
         p.accumulator.polytropic_index = n;
         let j = simulate(&p, &SimOptions::default().with_rate(100_000.0)).unwrap();
-        let s = &j.summary;
-        let from_pressure = vol - vol * (p0 / s.push.peak_gas_pressure).powf(1.0 / n);
+        let s = &j;
+        let from_pressure = vol - vol * (p0 / s.hops[0].peak_gas_pressure).powf(1.0 / n);
         assert!(
             // Rounding only: the oil is V0 - V_gas, so its error is a few ulp of V0, not
             // of itself (measured 0.75 ulp of V0 at most: 3.6e-15 relative at 80 mL, n = 1).
@@ -649,7 +641,7 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
         );
         // And the trace never holds more, and at 100 kHz comes within 2e-8 of it.
         let traced = j
-            .trace
+            .samples()
             .iter()
             .map(|x| vol - x.gas_volume)
             .fold(0.0, f64::max);
@@ -658,5 +650,5 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
     }
     // Without accumulator it holds nothing.
     let none = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
-    assert_eq!(none.summary.peak_oil_volume, 0.0);
+    assert_eq!(none.peak_oil_volume, 0.0);
 }

@@ -11,6 +11,7 @@ use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::record::cdr::{from_cdr, to_cdr};
 use hopper_actuator::record::read::read_bag;
 use hopper_actuator::record::{BagOptions, BagWriter, OfferedQos};
+use hopper_actuator::scenario::actuator::JumpRequest;
 use hopper_actuator::scenario::jump::simulate_with_baseline;
 use hopper_actuator::sim::options::SimOptions;
 
@@ -69,14 +70,16 @@ fn write_bag(dir: &Path) -> Vec<JumpResult> {
     ] {
         let report =
             simulate_with_baseline(&params, &SimOptions::default().with_rate(2000.0)).unwrap();
-        for s in &report.jump.trace {
+        for s in &report.trace {
             let (mp, mf, mx) = state_messages(s, id, &Header::default());
             t += 500_000;
             bag.write(p, t, &to_cdr(&mp).unwrap()).unwrap();
             bag.write(f, t, &to_cdr(&mf).unwrap()).unwrap();
             bag.write(x, t, &to_cdr(&mx).unwrap()).unwrap();
         }
-        let result = JumpResult::from_report(&report, id, Header::default());
+        // What the node publishes for a max-effort JumpCommand of one hop.
+        let command = JumpRequest::new(0, 0.0, 1, false, 2000.0).unwrap();
+        let result = JumpResult::of_hop(&report, 0, Some(&command), id, Header::default());
         bag.write(r, t, &to_cdr(&result).unwrap()).unwrap();
         results.push(result);
     }
@@ -161,7 +164,7 @@ fn plot_subcommand_draws_a_bag() {
 /// publishes it: the plot adds its hop cycle, whose series match the simulated trace.
 #[test]
 fn hop_sequence_bag_gets_its_hop_cycle() {
-    use hopper_actuator::interfaces::messages::hop_state_messages;
+    use hopper_actuator::interfaces::messages::state_messages;
     use hopper_actuator::params::leg::{LegParams, Orientation};
     use hopper_actuator::scenario::hop::simulate_hops;
     use hopper_actuator::sim::leg::{Phase, Target};
@@ -199,7 +202,7 @@ fn hop_sequence_bag_gets_its_hop_cycle() {
             .unwrap()
         });
         for (k, s) in run.trace.iter().enumerate() {
-            let (mp, mf, mx) = hop_state_messages(s, 1, &Header::default());
+            let (mp, mf, mx) = state_messages(s, 1, &Header::default());
             let t = 1_000_000 * k as u64;
             bag.write(topics[0], t, &to_cdr(&mp).unwrap()).unwrap();
             bag.write(topics[1], t, &to_cdr(&mf).unwrap()).unwrap();

@@ -44,7 +44,11 @@ fn main() -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     let sim = |f: fn(&hopper_actuator::sim::outcome::Sample) -> f64| -> Vec<(f64, f64)> {
-        let mut p: Vec<(f64, f64)> = jump.trace.iter().map(|s| (1e3 * s.time, f(s))).collect();
+        let mut p: Vec<(f64, f64)> = jump
+            .trace
+            .iter()
+            .map(|s| (1e3 * s.sample.time, f(&s.sample)))
+            .collect();
         // After the separation the load keeps its takeoff velocity (the FMU holds it).
         if let Some(&(te, ve)) = p.last() {
             p.push((t_end.max(te), ve));

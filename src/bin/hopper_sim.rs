@@ -330,12 +330,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 };
                 let c = runs::commanded_jump(&s, &sim_options(&model), command)?;
                 if let Some(path) = &csv {
-                    output::csv::write_file(path, &c.run.trace)?;
+                    output::csv::write_file(path, &c.trace)?;
                 }
                 if json {
-                    println!("{}", output::json::commanded(&c));
+                    println!("{}", output::json::commanded(&command, &c));
                 } else {
-                    print!("{}", output::report::commanded(&c, trace));
+                    print!("{}", output::report::commanded(&command, &c, trace));
                 }
                 return Ok(());
             }
@@ -345,7 +345,8 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             let report = simulate_with_baseline(&s.actuator, &opts).map_err(|e| e.to_string())?;
             if let Some(path) = &csv {
-                output::csv::write_file(path, &report.jump.trace)?;
+                let samples = report.samples();
+                output::csv::write_file(path, &samples)?;
             }
             if json {
                 println!("{}", output::json::jump(&report));
@@ -495,18 +496,21 @@ fn hop(a: &HopArgs) -> Result<(), String> {
     if a.csv.is_some() {
         opts.sample_rate = Some(a.rate);
     }
-    let h = runs::hops(&s, target, a.hops, a.auto_precharge, &opts)?;
+    let (params, run) = runs::hops(&s, target, a.hops, a.auto_precharge, &opts)?;
     if let Some(path) = &a.csv {
-        output::csv::write_file(path, &h.run.trace)?;
+        output::csv::write_file(path, &run.trace)?;
     }
     if a.json {
-        println!("{}", output::json::hops(&h));
+        println!("{}", output::json::hops(target, &params, &run));
     } else {
         let trace = a
             .csv
             .as_deref()
             .map(|path| TraceFile { path, rate: a.rate });
-        print!("{}", output::report::hops(&h, trace));
+        print!(
+            "{}",
+            output::report::hops(target, (&params, a.auto_precharge), &run, trace)
+        );
     }
     Ok(())
 }

@@ -5,10 +5,8 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
-use crate::scenario::actuator::{HopReport, JumpMode, JumpRequest};
-use crate::scenario::jump::JumpReport;
-use crate::sim::leg::{HopSample, Phase};
-use crate::sim::outcome::Sample;
+use crate::scenario::actuator::JumpRequest;
+use crate::sim::leg::{HopRun, HopSample, Phase};
 
 /// ROS 2 package that owns the interfaces.
 pub const PACKAGE: &str = "hopper_actuator";
@@ -164,12 +162,14 @@ pub struct OptimizePrechargeResponse {
 }
 impl Message for OptimizePrechargeResponse {}
 
-/// The three state messages of one trace sample.
+/// The three state messages of one sample of a run: its numbers, the leg's phase and the
+/// body's height.
 pub fn state_messages(
-    s: &Sample,
+    h: &HopSample,
     jump_id: u32,
     header: &Header,
 ) -> (Pressures, Flows, PistonState) {
+    let s = &h.sample;
     let pressures = Pressures {
         header: header.clone(),
         jump_id,
@@ -201,38 +201,27 @@ pub fn state_messages(
         power: s.power,
         valve_opening: s.valve_opening,
         in_contact: s.in_contact,
-        phase: if s.in_contact {
-            PistonState::PHASE_STANCE
-        } else {
-            PistonState::PHASE_FLIGHT
+        phase: match h.phase {
+            Phase::Stance => PistonState::PHASE_STANCE,
+            Phase::Flight => PistonState::PHASE_FLIGHT,
+            Phase::Landing => PistonState::PHASE_LANDING,
         },
-        // The load rides on the piston until it separates.
-        height: s.position,
+        height: h.height,
     };
     (pressures, flows, piston)
 }
 
-/// The three state messages of one sample of a jump or hop sequence, with the leg's
-/// phase and the body's height.
-pub fn hop_state_messages(
-    h: &HopSample,
-    jump_id: u32,
-    header: &Header,
-) -> (Pressures, Flows, PistonState) {
-    let (p, f, mut x) = state_messages(&h.sample, jump_id, header);
-    x.phase = match h.phase {
-        Phase::Stance => PistonState::PHASE_STANCE,
-        Phase::Flight => PistonState::PHASE_FLIGHT,
-        Phase::Landing => PistonState::PHASE_LANDING,
-    };
-    x.height = h.height;
-    (p, f, x)
-}
-
 impl JumpResult {
-    /// One hop (or the single jump) of a command.
-    pub fn from_hop(r: &HopReport, request: &JumpRequest, jump_id: u32, header: Header) -> Self {
-        let (h, acc) = (&r.hop, &r.accumulator);
+    /// Hop `k` of `run`, with the command that asked for it (`None`: a live run, which
+    /// has none: `mode`, `target` and `hops` 0).
+    pub fn of_hop(
+        run: &HopRun,
+        k: usize,
+        command: Option<&JumpRequest>,
+        jump_id: u32,
+        header: Header,
+    ) -> Self {
+        let (h, acc) = (&run.hops[k], &run.accumulator);
         let mut m = JumpResult {
             header,
             jump_id,
@@ -242,8 +231,8 @@ impl JumpResult {
             takeoff_velocity: h.takeoff_velocity,
             kinetic_energy: h.kinetic_energy,
             supply_energy: h.supply_energy,
-            energy_residual: r.energy_residual,
-            work_amplification: r.work_amplification,
+            energy_residual: run.energy.residual,
+            work_amplification: run.work_amplification(k),
             separation_time: h.takeoff_time,
             separation_position: h.takeoff_extension,
             peak_power: h.peak_power,
@@ -253,36 +242,37 @@ impl JumpResult {
             peak_chamber_a_pressure: h.peak_chamber_a_pressure,
             peak_chamber_b_pressure: h.peak_chamber_b_pressure,
             peak_gas_pressure: h.peak_gas_pressure,
-            sample_count: u32::try_from(r.samples.len()).unwrap_or(u32::MAX),
-            mode: request.mode.code(),
-            target: request.target,
+            sample_count: u32::try_from(run.samples_of(k).len()).unwrap_or(u32::MAX),
+            mode: command.map_or(0, |c| c.mode.code()),
+            target: command.map_or(0.0, |c| c.target),
             hop: h.index,
-            hops: request.hops,
+            hops: command.map_or(0, |c| c.hops),
             apex_height: h.apex_height,
             // 0 when there was no landing.
             peak_landing_force: h.peak_landing_force.unwrap_or(0.0),
             landing_energy_recovered: h.landing_energy_recovered.unwrap_or(0.0),
         };
-        m.message = m.summary_line();
-        if request.hops > 1 || m.apex_height > 0.0 {
-            m.message = format!(
-                "{}; hop {}/{}: apex {:.4} m, landing peak {:.0} N, {:.2} J back into the accumulator",
-                m.message, m.hop, request.hops, m.apex_height, m.peak_landing_force, m.landing_energy_recovered
-            );
-        }
+        m.message = m.description();
         m
     }
 
-    /// A finished paper jump (a max-effort single jump).
-    pub fn from_report(report: &JumpReport, jump_id: u32, header: Header) -> Self {
-        let request = JumpRequest {
-            mode: JumpMode::MaxEffort,
-            target: 0.0,
-            hops: 1,
-            auto_precharge: false,
-            sample_rate: 0.0,
+    /// The `message` of a hop's result: the [`JumpResult::summary_line`], and for a hop
+    /// with a flight or of several its apex, landing peak and energy back ("hop k/n" of
+    /// a command's n, "hop k" of a live run's).
+    pub fn description(&self) -> String {
+        let line = self.summary_line();
+        if !(self.hops > 1 || self.apex_height > 0.0) {
+            return line;
+        }
+        let of = if self.hops > 0 {
+            format!("/{}", self.hops)
+        } else {
+            String::new()
         };
-        Self::from_hop(&HopReport::of_jump(report), &request, jump_id, header)
+        format!(
+            "{line}; hop {}{of}: apex {:.4} m, landing peak {:.0} N, {:.2} J back into the accumulator",
+            self.hop, self.apex_height, self.peak_landing_force, self.landing_energy_recovered
+        )
     }
 
     /// A refused command: jump_id 0, numbers zero, `reason` in `message`.
@@ -339,9 +329,9 @@ mod tests {
             &SimOptions::default().with_rate(1000.0),
         )
         .unwrap();
-        let s = report.jump.trace[10];
+        let s = report.trace[10].sample;
         let h = Header::now("hopper_actuator");
-        let (p, f, x) = state_messages(&s, 7, &h);
+        let (p, f, x) = state_messages(&report.trace[10], 7, &h);
         assert_eq!((p.jump_id, f.jump_id, x.jump_id), (7, 7, 7));
         assert_eq!((p.time, f.time, x.time), (s.time, s.time, s.time));
         assert_eq!(p.header.frame_id, "hopper_actuator");
@@ -389,21 +379,24 @@ mod tests {
             &SimOptions::default().with_rate(1000.0),
         )
         .unwrap();
-        let s = &report.jump.summary;
-        let r = JumpResult::from_report(&report, 3, Header::default());
+        let (s, h) = (&report, &report.hops[0]);
+        let r = JumpResult::of_hop(&report, 0, None, 3, Header::default());
         assert!(r.success);
         assert_eq!(r.jump_id, 3);
-        assert_eq!(r.end_reason, s.push.takeoff_reason.as_str());
-        assert_eq!(r.takeoff_velocity, s.push.takeoff_velocity);
-        assert_eq!(r.kinetic_energy, s.push.kinetic_energy);
+        assert_eq!(r.end_reason, h.takeoff_reason.as_str());
+        assert_eq!(r.takeoff_velocity, h.takeoff_velocity);
+        assert_eq!(r.kinetic_energy, h.kinetic_energy);
         assert_eq!(r.supply_energy, s.energy.supply);
         assert_eq!(r.energy_residual, s.energy.residual);
-        assert_eq!(r.work_amplification, report.work_amplification);
-        assert_eq!(r.separation_time, s.push.takeoff_time);
+        assert_eq!(
+            r.work_amplification,
+            h.kinetic_energy / report.baseline_kinetic_energy.unwrap()
+        );
+        assert_eq!(r.separation_time, h.takeoff_time);
         assert_eq!(r.precharge_pressure, 92.3e5);
         assert_eq!(r.accumulator_volume, 40e-6);
         assert!(r.accumulator_enabled);
-        assert_eq!(r.sample_count as usize, report.jump.trace.len());
+        assert_eq!(r.sample_count as usize, report.trace.len());
         // The paper's jump.
         assert!(
             (r.takeoff_velocity - 1.152).abs() < 0.005,
@@ -517,7 +510,7 @@ impl Message for HopFeedback {}
 impl HopFeedback {
     /// The feedback of one published sample of hop `hop`.
     pub fn of(h: &HopSample, jump_id: u32, hop: u32) -> Self {
-        let (_, _, x) = hop_state_messages(h, jump_id, &Header::default());
+        let (_, _, x) = state_messages(h, jump_id, &Header::default());
         HopFeedback {
             jump_id,
             hop,

@@ -21,9 +21,9 @@ use super::ros_args::NameKind;
 use super::state::StateTopics;
 use crate::interfaces::messages::*;
 use crate::params::table::{spec, ParamValue, Settings};
-use crate::scenario::actuator::{Actuator, ActuatorError, HopReport, JumpRequest, JumpRun};
+use crate::scenario::actuator::{Actuator, ActuatorError, JumpRequest};
 use crate::scenario::optimize::{optimal_precharge_for_leg, OptimizeOptions};
-use crate::sim::leg::HopSample;
+use crate::sim::leg::{HopRun, HopSample};
 use crate::sim::options::SimOptions;
 
 /// The accumulator volume (m^3) an ~/optimize_precharge request optimises for: the
@@ -264,7 +264,7 @@ impl JumpCommands {
     /// ([`Actuator::stop`]), published on the same clock.
     async fn publish_run(
         &self,
-        mut run: JumpRun,
+        mut run: HopRun,
         job: &mut Job,
         jump_id: u32,
         hop: &HopAction,
@@ -296,10 +296,8 @@ impl JumpCommands {
             }
             let s = run.trace[k];
             // Hops whose samples are all out (none for a hop with no samples of its own).
-            while next_hop < run.hops.len() && run.hops[next_hop].samples.end <= k {
-                let r = self
-                    .publish_hop(&run.hops[next_hop], &request, jump_id)
-                    .await;
+            while next_hop < run.hops.len() && run.samples_of(next_hop).end <= k {
+                let r = self.publish_hop(&run, next_hop, &request, jump_id).await;
                 stats.hop(&r);
                 out.results.push(r);
                 next_hop += 1;
@@ -327,8 +325,8 @@ impl JumpCommands {
             out.last = Some(s);
             k += 1;
         }
-        for h in &run.hops[next_hop..] {
-            let r = self.publish_hop(h, &request, jump_id).await;
+        for h in next_hop..run.hops.len() {
+            let r = self.publish_hop(&run, h, &request, jump_id).await;
             stats.hop(&r);
             out.results.push(r);
         }
@@ -347,12 +345,12 @@ impl JumpCommands {
     /// its sample to go on with.
     async fn stop_run(
         &self,
-        run: JumpRun,
+        run: HopRun,
         job: &Job,
         cause: StopCause,
         clock: Option<f64>,
         out: &mut Published,
-    ) -> (JumpRun, usize) {
+    ) -> (HopRun, usize) {
         let published = out.last.map_or(0.0, |s| s.sample.time);
         let t_stop = clock.unwrap_or(published).max(published);
         let run = self.stopped_run(run, job, t_stop).await;
@@ -368,11 +366,14 @@ impl JumpCommands {
 
     /// `run` stopped safely at `t_stop` (the engine's continuation; the run to the end of
     /// the current hop if that fails).
-    async fn stopped_run(&self, run: JumpRun, job: &Job, t_stop: f64) -> JumpRun {
+    async fn stopped_run(&self, run: HopRun, job: &Job, t_stop: f64) -> HopRun {
         let actuator = Arc::clone(&self.actuator);
         let settings = job.settings().clone();
         let request = job.request();
         let t0 = std::time::Instant::now();
+        let mut cut = run.clone();
+        cut.trace.clear();
+        cut.hops.clear();
         let (run, outcome) = tokio::task::spawn_blocking(move || {
             let stopped = actuator.stop(&settings, &request, &run, t_stop);
             (run, stopped)
@@ -380,10 +381,7 @@ impl JumpCommands {
         .await
         .unwrap_or_else(|e| {
             (
-                JumpRun {
-                    trace: Vec::new(),
-                    hops: Vec::new(),
-                },
+                cut,
                 Err(ActuatorError::Failed(format!("the stop task failed: {e}"))),
             )
         });
@@ -405,13 +403,15 @@ impl JumpCommands {
         }
     }
 
+    /// Publishes hop `k` of `run`'s JumpResult.
     async fn publish_hop(
         &self,
-        hop: &HopReport,
+        run: &HopRun,
+        k: usize,
         request: &JumpRequest,
         jump_id: u32,
     ) -> JumpResult {
-        let result = JumpResult::from_hop(hop, request, jump_id, self.common.header());
+        let result = JumpResult::of_hop(run, k, Some(request), jump_id, self.common.header());
         self.log().info(&result.message);
         self.state.publish_result(result.clone()).await;
         result

@@ -30,7 +30,6 @@ use super::state::StateTopics;
 use super::throttle::Throttle;
 use crate::interfaces::messages::*;
 use crate::params::table::{ControlSource, Settings};
-use crate::scenario::actuator::{JumpMode, JumpRequest};
 use crate::scenario::live_run::{check_opening, LiveRun};
 use crate::sim::options::SimOptions;
 
@@ -228,13 +227,6 @@ impl LiveBridge {
         resets: &'a mut Resets,
     ) -> Stop {
         let node = &settings.node;
-        let request = JumpRequest {
-            mode: JumpMode::MaxEffort,
-            target: 0.0,
-            hops: 1,
-            auto_precharge: false,
-            sample_rate: node.state_rate_hz,
-        };
         let valve = Valve {
             u: 0.0,
             last: None,
@@ -251,7 +243,6 @@ impl LiveBridge {
             run,
             settings,
             run_id,
-            request,
             valve,
             start: Instant::now(),
             pending_noted: false,
@@ -382,11 +373,13 @@ impl LiveBridge {
         match d.run.step(u) {
             Ok(out) => {
                 self.publish_live(&out.sample, run_id, lockstep).await;
-                for h in &out.takeoffs {
+                for (h, periods) in &out.takeoffs {
                     let header = self.live_header(out.sample.sample.time, lockstep);
-                    let mut r = JumpResult::from_hop(h, &d.request, run_id, header);
-                    r.hops = 0;
-                    r.message = format!("live run {run_id}, hop {}: {}", h.hop.index, r.message);
+                    // No command: mode, target and hops 0; a sample each period.
+                    let mut r = JumpResult::of_hop(h, 0, None, run_id, header);
+                    r.sample_count = u32::try_from(*periods).unwrap_or(u32::MAX);
+                    r.message = r.description();
+                    r.message = format!("live run {run_id}, hop {}: {}", r.hop, r.message);
                     if let Some(line) = d.hop_lines.line(Instant::now().into_std(), &r.message) {
                         log.info(&line);
                     }
@@ -574,8 +567,6 @@ struct Drive<'a> {
     run: LiveRun,
     settings: &'a Settings,
     run_id: u32,
-    /// What its hops' JumpResults are reported against.
-    request: JumpRequest,
     valve: Valve,
     /// Free-running: the wall time of t = 0 (moved on by a stall).
     start: Instant,

@@ -66,7 +66,7 @@ impl StateTopics {
         header: &Header,
     ) -> Vec<String> {
         let log = self.common.log();
-        let (p, f, x) = hop_state_messages(s, jump_id, header);
+        let (p, f, x) = state_messages(s, jump_id, header);
         log.notes(log.recorder().state(&p, &f, &x));
         let results = [
             self.pressures

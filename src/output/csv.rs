@@ -273,12 +273,13 @@ mod tests {
             &ActuatorParams::default(),
             &SimOptions::default().with_rate(1000.0),
         )
-        .unwrap();
-        assert!(jump.trace.len() > 10);
-        let text = text(&jump.trace);
+        .unwrap()
+        .samples();
+        assert!(jump.len() > 10);
+        let text = text(&jump);
         let mut lines = text.lines();
         assert_eq!(lines.next(), Some(SAMPLE_HEADER));
-        for (line, s) in lines.zip(&jump.trace) {
+        for (line, s) in lines.zip(&jump) {
             let f: Vec<&str> = line.split(',').collect();
             assert_eq!(f.len(), 19);
             let num = |k: usize| f[k].parse::<f64>().unwrap();
@@ -291,7 +292,7 @@ mod tests {
             assert_eq!(f[17], s.in_contact.to_string());
             assert_eq!(f[18], s.accumulator_holding.to_string());
         }
-        assert_eq!(text.lines().count(), 1 + jump.trace.len());
+        assert_eq!(text.lines().count(), 1 + jump.len());
     }
 
     /// A hop sample is its sample's columns, then the leg's; numbers as `Display` prints

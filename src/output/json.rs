@@ -2,11 +2,11 @@
 
 use serde_json::{json, Map, Value};
 
-use super::runs::{Commanded, Hops};
-use crate::scenario::actuator::HopReport;
-use crate::scenario::jump::JumpReport;
+use super::runs::Command;
+use crate::interfaces::messages::{Header, JumpResult};
+use crate::params::actuator::ActuatorParams;
 use crate::scenario::optimize::Optimum;
-use crate::sim::leg::Target;
+use crate::sim::leg::{HopRun, Target};
 
 fn pretty(v: &impl serde::Serialize) -> String {
     // Structs of numbers, strings and flags with derived Serialize: no error case.
@@ -21,68 +21,57 @@ fn object(v: Value) -> Map<String, Value> {
     }
 }
 
-/// The numbers of a JumpResult, as the node publishes them for `r` (SI units, no trace
-/// range): what `jump --json` and `jump --velocity/--auto-precharge --json` share.
-fn result_fields(r: &HopReport) -> Map<String, Value> {
-    let h = &r.hop;
-    object(json!({
-        "end_reason": h.takeoff_reason.as_str(),
-        "takeoff_velocity": h.takeoff_velocity,
-        "kinetic_energy": h.kinetic_energy,
-        "supply_energy": h.supply_energy,
-        "energy_residual": r.energy_residual,
-        "work_amplification": r.work_amplification,
-        "separation_time": h.takeoff_time,
-        "separation_position": h.takeoff_extension,
-        "peak_power": h.peak_power,
-        "peak_chamber_a_pressure": h.peak_chamber_a_pressure,
-        "peak_chamber_b_pressure": h.peak_chamber_b_pressure,
-        "peak_gas_pressure": h.peak_gas_pressure,
-        "accumulator_enabled": r.accumulator.enabled,
-        "precharge_pressure": r.accumulator.precharge_pressure,
-        "accumulator_volume": r.accumulator.volume,
-    }))
+/// The fields of a JumpResult message without `header`, `jump_id`, `success`,
+/// `message`, `sample_count`, `hops` and those in `without`: the numbers the node
+/// publishes, under their names in the message.
+fn result_fields(m: &JumpResult, without: &[&str]) -> Map<String, Value> {
+    let mut o = object(serde_json::to_value(m).expect("plain numbers serialise"));
+    for key in [
+        "header",
+        "jump_id",
+        "success",
+        "message",
+        "sample_count",
+        "hops",
+    ]
+    .iter()
+    .chain(without)
+    {
+        o.remove(*key);
+    }
+    o
 }
 
 /// `hopper_sim jump --json`: the paper's jump (its JumpResult's numbers with the energy
 /// audit, the switch events and the accumulator's oil) and its work amplification.
-pub fn jump(r: &JumpReport) -> String {
-    let s = &r.jump.summary;
-    let mut o = result_fields(&HopReport::of_jump(r));
+pub fn jump(run: &HopRun) -> String {
+    let m = JumpResult::of_hop(run, 0, None, 0, Header::default());
+    let per_command = ["mode", "target", "hop", "apex_height"];
+    let landing = ["peak_landing_force", "landing_energy_recovered"];
+    let mut o = result_fields(&m, &[&per_command[..], &landing[..]].concat());
     o.extend(object(json!({
-        "energy": s.energy,
-        "peak_oil_volume": s.peak_oil_volume,
-        "accumulator_empty_time": s.accumulator_empty_time,
-        "baseline_kinetic_energy": r.baseline_kinetic_energy,
-        "events": s.events,
-        "steps": s.steps,
+        "energy": run.energy,
+        "peak_oil_volume": run.peak_oil_volume,
+        "accumulator_empty_time": run.accumulator_empty_time(),
+        "baseline_kinetic_energy": run.baseline_kinetic_energy,
+        "events": run.events,
+        "steps": run.steps,
     })));
     pretty(&o)
 }
 
 /// `hopper_sim jump --velocity/--auto-precharge --json`: the node's JumpResult for the
 /// command, without the trace range, with the command's `mode` and `target`.
-pub fn commanded(c: &Commanded) -> String {
-    let (mode, target) = c.command.mode_target();
-    let r = c.result();
-    let mut o = result_fields(r);
-    o.extend(object(json!({
-        "hop": r.hop.index,
-        "apex_height": r.hop.apex_height,
-        // 0 when there was no landing, as in the message.
-        "peak_landing_force": r.hop.peak_landing_force.unwrap_or(0.0),
-        "landing_energy_recovered": r.hop.landing_energy_recovered.unwrap_or(0.0),
-        "mode": mode,
-        "target": target,
-    })));
-    pretty(&o)
+pub fn commanded(c: &Command, run: &HopRun) -> String {
+    let mut m = JumpResult::of_hop(run, 0, None, 0, Header::default());
+    (m.mode, m.target) = c.mode_target();
+    pretty(&result_fields(&m, &[]))
 }
 
 /// `hopper_sim hop --json`: the target, every hop and the run's energy.
-pub fn hops(h: &Hops) -> String {
-    let (params, run) = (&h.params, &h.run);
+pub fn hops(target: Target, params: &ActuatorParams, run: &HopRun) -> String {
     let v = json!({
-        "target": match h.target {
+        "target": match target {
             Target::MaxEffort => json!({"mode": "max_effort"}),
             Target::Velocity(v) => json!({"mode": "target_velocity", "value": v}),
             Target::Height(h) => json!({"mode": "target_height", "value": h}),

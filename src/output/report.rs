@@ -4,10 +4,10 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use super::runs::{Commanded, Hops};
-use crate::scenario::jump::JumpReport;
+use super::runs::Command;
+use crate::params::actuator::ActuatorParams;
 use crate::scenario::optimize::Optimum;
-use crate::sim::leg::Target;
+use crate::sim::leg::{HopRun, Target};
 
 /// Where a sampled trace went: its CSV file and sample rate (Hz).
 #[derive(Debug, Clone, Copy)]
@@ -23,10 +23,10 @@ fn text(f: impl FnOnce(&mut String) -> std::fmt::Result) -> String {
 }
 
 /// `hopper_sim jump`: the paper's jump, its energy balance and peaks.
-pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
+pub fn jump(r: &HopRun, trace: Option<TraceFile>) -> String {
     text(|o| {
-        let s = &r.jump.summary;
-        let (h, acc) = (&s.push, &s.accumulator);
+        let s = r;
+        let (h, acc) = (&r.hops[0], &r.accumulator);
         if acc.enabled {
             writeln!(
                 o,
@@ -41,7 +41,9 @@ pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
         writeln!(
             o,
             "  kinetic energy     {:.2} J (work amplification {:.4}; without accumulator {:.2} J)",
-            h.kinetic_energy, r.work_amplification, r.baseline_kinetic_energy
+            h.kinetic_energy,
+            r.work_amplification(0),
+            r.baseline_kinetic_energy.unwrap_or(f64::NAN)
         )?;
         writeln!(
             o,
@@ -50,7 +52,7 @@ pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
             h.takeoff_time,
             h.takeoff_extension * 1e3
         )?;
-        if let Some(t) = s.accumulator_empty_time {
+        if let Some(t) = s.accumulator_empty_time() {
             writeln!(
                 o,
                 "  accumulator empty  at {t:.5} s (held at most {:.3} mL of oil)",
@@ -80,16 +82,15 @@ pub fn jump(r: &JumpReport, trace: Option<TraceFile>) -> String {
             h.peak_chamber_b_pressure / 1e5,
             h.peak_gas_pressure / 1e5
         )?;
-        trace_line(o, r.jump.trace.len(), trace)
+        trace_line(o, r.trace.len(), trace)
     })
 }
 
 /// `hopper_sim jump --velocity/--auto-precharge`: the node's JumpResult for the command.
-pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
+pub fn commanded(c: &Command, run: &HopRun, trace: Option<TraceFile>) -> String {
     text(|o| {
-        let r = c.result();
-        let (h, acc) = (&r.hop, &r.accumulator);
-        match c.command.velocity {
+        let (h, acc) = (&run.hops[0], &run.accumulator);
+        match c.velocity {
             Some(v) => writeln!(o, "jump to a takeoff velocity of {v:.4} m/s")?,
             None => writeln!(o, "jump at full effort")?,
         }
@@ -98,7 +99,7 @@ pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
             "  accumulator        {:.1} mL at {:.2} bar{}",
             acc.volume * 1e6,
             acc.precharge_pressure / 1e5,
-            if c.command.auto_precharge {
+            if c.auto_precharge {
                 " (auto precharge)"
             } else {
                 ""
@@ -108,7 +109,8 @@ pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
         writeln!(
             o,
             "  kinetic energy     {:.2} J (work amplification {:.4})",
-            h.kinetic_energy, r.work_amplification
+            h.kinetic_energy,
+            run.work_amplification(0)
         )?;
         writeln!(
             o,
@@ -120,12 +122,12 @@ pub fn commanded(c: &Commanded, trace: Option<TraceFile>) -> String {
         writeln!(
             o,
             "  supply energy      {:.2} J (residual {:.2e} J)",
-            h.supply_energy, r.energy_residual
+            h.supply_energy, run.energy.residual
         )?;
         if h.apex_height > 0.0 {
             writeln!(o, "  apex height        {:.2} mm", h.apex_height * 1e3)?;
         }
-        trace_line(o, c.run.trace.len(), trace)
+        trace_line(o, run.trace.len(), trace)
     })
 }
 
@@ -144,14 +146,19 @@ fn trace_line(o: &mut String, samples: usize, trace: Option<TraceFile>) -> std::
 }
 
 /// `hopper_sim hop`: a heading, a table row per hop and the run's energy.
-pub fn hops(h: &Hops, trace: Option<TraceFile>) -> String {
+/// `params` is the actuator it ran with, `auto_precharge` whether its precharge was picked.
+pub fn hops(
+    target: Target,
+    (params, auto_precharge): (&ActuatorParams, bool),
+    run: &HopRun,
+    trace: Option<TraceFile>,
+) -> String {
     text(|o| {
-        let (params, run) = (&h.params, &h.run);
         writeln!(
             o,
             "{} hop(s) of the vertical leg, {}, {}{}",
             run.hops.len(),
-            match h.target {
+            match target {
                 Target::MaxEffort => "max effort".to_string(),
                 Target::Velocity(v) => format!("takeoff velocity {v:.4} m/s"),
                 Target::Height(h) => format!("apex height {:.1} mm", h * 1e3),
@@ -161,7 +168,7 @@ pub fn hops(h: &Hops, trace: Option<TraceFile>) -> String {
             } else {
                 "paper fidelity"
             },
-            if h.auto_precharge {
+            if auto_precharge {
                 format!(
                     ", precharge {:.2} bar",
                     params.accumulator.precharge_pressure / 1e5

@@ -4,32 +4,23 @@
 
 use crate::params::actuator::ActuatorParams;
 use crate::params::table::Settings;
-use crate::scenario::actuator::{Actuator, HopReport, JumpRequest, JumpRun, SimulatedActuator};
+use crate::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use crate::scenario::hop::{check_target, simulate_hops};
 use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
 use crate::sim::leg::{HopRun, Target};
 use crate::sim::options::SimOptions;
 
-/// A run of hop cycles with the parameters it ran with.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Hops {
-    pub target: Target,
-    /// The settings' actuator, with the picked precharge under `auto_precharge`.
-    pub params: ActuatorParams,
-    pub auto_precharge: bool,
-    pub run: HopRun,
-}
-
 /// `hops` cycles of the leg of `s` toward `target`; with `auto_precharge` the precharge
 /// for the motion is picked first (the accumulator must be enabled). `opts.sample_rate`
-/// sets the trace.
+/// sets the trace. The run and the settings' actuator it ran with (with the picked
+/// precharge under `auto_precharge`).
 pub fn hops(
     s: &Settings,
     target: Target,
     hops: u32,
     auto_precharge: bool,
     opts: &SimOptions,
-) -> Result<Hops, String> {
+) -> Result<(ActuatorParams, HopRun), String> {
     // The precharge search and the reach check run untraced.
     let untraced = SimOptions {
         sample_rate: None,
@@ -52,12 +43,7 @@ pub fn hops(
     }
     check_target(&params, &s.leg, target, &untraced)?;
     let run = simulate_hops(&params, &s.leg, target, hops, opts).map_err(|e| e.to_string())?;
-    Ok(Hops {
-        target,
-        params,
-        auto_precharge,
-        run,
-    })
+    Ok((params, run))
 }
 
 /// A single jump as a JumpCommand asks for it: to a takeoff velocity, or at full effort,
@@ -81,26 +67,12 @@ impl Command {
     }
 }
 
-/// A commanded jump and its result.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Commanded {
-    pub command: Command,
-    pub run: JumpRun,
-}
-
-impl Commanded {
-    /// The jump's JumpResult.
-    pub fn result(&self) -> &HopReport {
-        &self.run.hops[0]
-    }
-}
-
 /// Trace rate when the caller wants none (Hz).
 const SPARSE_RATE: f64 = 100.0;
 
 /// One commanded jump through the same [`Actuator`] the node drives, so its numbers are
-/// the node's JumpResult for that command.
-pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<Commanded, String> {
+/// the node's JumpResult for that command: a run of at least one hop.
+pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<HopRun, String> {
     let (mode, target) = c.mode_target();
     let request = JumpRequest::new(
         mode,
@@ -115,5 +87,5 @@ pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<Com
     if run.hops.is_empty() {
         return Err("the jump produced no result".into());
     }
-    Ok(Commanded { command: c, run })
+    Ok(run)
 }

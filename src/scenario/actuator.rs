@@ -7,11 +7,10 @@ use serde::Serialize;
 use crate::params::leg::Orientation;
 use crate::params::table::Settings;
 use crate::scenario::hop::{check_target, simulate_hops, stop_hops};
-use crate::scenario::jump::{simulate_with_baseline, JumpReport};
+use crate::scenario::jump::simulate_with_baseline;
 use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
-use crate::sim::leg::{HopResult, HopRun, HopSample, Phase, Target};
+use crate::sim::leg::{HopRun, Target};
 use crate::sim::options::SimOptions;
-use crate::sim::outcome::AccumulatorSetting;
 use crate::sim::SimError;
 
 /// Jump modes of `JumpCommand.mode`.
@@ -110,43 +109,6 @@ impl JumpRequest {
     }
 }
 
-/// One hop (or the single jump) with what the node reports beside it: one JumpResult
-/// message each.
-#[derive(Debug, Clone, PartialEq)]
-pub struct HopReport {
-    /// The hop: its push, takeoff, apex and landing, supply work and peaks (located on
-    /// the dense output, whatever the sample rate).
-    pub hop: HopResult,
-    pub accumulator: AccumulatorSetting,
-    /// J: the energy balance error (of the whole run, for hop sequences)
-    pub energy_residual: f64,
-    /// Kinetic energy over that of the max-effort push without accumulator.
-    pub work_amplification: f64,
-    /// The trace samples that belong to this hop: [first, end).
-    pub samples: std::ops::Range<usize>,
-}
-
-impl HopReport {
-    /// The paper's jump as the node reports it: its push, with all its samples.
-    pub fn of_jump(r: &JumpReport) -> Self {
-        let s = &r.jump.summary;
-        HopReport {
-            hop: s.push,
-            accumulator: s.accumulator,
-            energy_residual: s.energy.residual,
-            work_amplification: r.work_amplification,
-            samples: 0..r.jump.trace.len(),
-        }
-    }
-}
-
-/// What a command produced: the trace and one report per hop.
-#[derive(Debug, Clone, PartialEq)]
-pub struct JumpRun {
-    pub trace: Vec<HopSample>,
-    pub hops: Vec<HopReport>,
-}
-
 /// Why an actuator did not run a command: the caller answers a refusal differently from
 /// a failure (the node refuses the one with a warning and reports the other as an error).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -184,7 +146,7 @@ impl ActuatorError {
 pub trait Actuator: Send + Sync {
     /// Runs a command with `settings` and returns its sampled trace and results, or why it
     /// cannot run.
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, ActuatorError>;
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<HopRun, ActuatorError>;
 
     /// The run of `request` (which [`Actuator::jump`] gave as `run`) stopped safely at
     /// `t_stop` (s since its start): the trace from the start and the hops completed,
@@ -194,9 +156,9 @@ pub trait Actuator: Send + Sync {
         &self,
         _settings: &Settings,
         _request: &JumpRequest,
-        run: &JumpRun,
+        run: &HopRun,
         t_stop: f64,
-    ) -> Result<JumpRun, ActuatorError> {
+    ) -> Result<HopRun, ActuatorError> {
         Ok(run.until_hop_end(t_stop))
     }
 }
@@ -208,7 +170,7 @@ pub struct SimulatedActuator {
 }
 
 impl Actuator for SimulatedActuator {
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<JumpRun, ActuatorError> {
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<HopRun, ActuatorError> {
         let opts = SimOptions {
             sample_rate: Some(request.sample_rate),
             ..self.options
@@ -237,31 +199,26 @@ impl Actuator for SimulatedActuator {
             && leg.orientation == Orientation::Horizontal;
         if paper_jump {
             // The paper's jump, at whatever fidelity the settings ask for.
-            let r = simulate_with_baseline(&params, &opts).map_err(ActuatorError::of_simulation)?;
-            return Ok(run_of_jump(r));
+            return simulate_with_baseline(&params, &opts).map_err(ActuatorError::of_simulation);
         }
         check_target(&params, &leg, target, &opts).map_err(ActuatorError::Refused)?;
         let run = simulate_hops(&params, &leg, target, request.hops, &opts)
             .map_err(ActuatorError::of_simulation)?;
-        let baseline = baseline_energy(&params, &leg, &opts);
-        Ok(JumpRun {
-            hops: reports_of(&run, baseline, &params),
-            trace: run.trace,
-        })
+        Ok(run.with_baseline(baseline_energy(&params, &leg, &opts)))
     }
 
     fn stop(
         &self,
         settings: &Settings,
         request: &JumpRequest,
-        run: &JumpRun,
+        run: &HopRun,
         t_stop: f64,
-    ) -> Result<JumpRun, ActuatorError> {
+    ) -> Result<HopRun, ActuatorError> {
         let mut params = settings.actuator;
         if request.auto_precharge {
             // The precharge the command ran with (the optimiser's, in every report).
-            if let Some(h) = run.hops.first() {
-                params.accumulator.precharge_pressure = h.accumulator.precharge_pressure;
+            if !run.hops.is_empty() {
+                params.accumulator.precharge_pressure = run.accumulator.precharge_pressure;
             }
         }
         let opts = SimOptions {
@@ -277,11 +234,7 @@ impl Actuator for SimulatedActuator {
             t_stop,
         )
         .map_err(ActuatorError::of_simulation)?;
-        let baseline = baseline_energy(&params, &settings.leg, &opts);
-        Ok(JumpRun {
-            hops: reports_of(&stopped, baseline, &params),
-            trace: stopped.trace,
-        })
+        Ok(stopped.with_baseline(baseline_energy(&params, &settings.leg, &opts)))
     }
 }
 
@@ -307,104 +260,10 @@ fn baseline_energy(
     .unwrap_or(f64::NAN)
 }
 
-/// One report per hop of `run`.
-fn reports_of(
-    run: &HopRun,
-    baseline: f64,
-    params: &crate::params::actuator::ActuatorParams,
-) -> Vec<HopReport> {
-    let mut hops = Vec::with_capacity(run.hops.len());
-    for (k, h) in run.hops.iter().enumerate() {
-        // A hop's samples run until the next push starts; the last one takes the rest.
-        let end_time = run
-            .hops
-            .get(k + 1)
-            .map_or(f64::INFINITY, |n| n.push_start_time);
-        hops.push(report_of(
-            h,
-            &run.trace,
-            end_time,
-            baseline,
-            run.energy.residual,
-            params,
-        ));
-    }
-    hops
-}
-
-impl JumpRun {
-    /// The run cut at the end of the hop in progress at `t` (s): its landing's bottom,
-    /// where the next push would start. The whole run when `t` is past its last hop.
-    pub fn until_hop_end(&self, t: f64) -> JumpRun {
-        let k = self.trace.partition_point(|s| s.sample.time <= t);
-        let Some(last) = self
-            .hops
-            .iter()
-            .position(|h| h.samples.end > k.saturating_sub(1))
-        else {
-            return self.clone();
-        };
-        let end = self.hops[last].samples.end;
-        JumpRun {
-            trace: self.trace[..end].to_vec(),
-            hops: self.hops[..=last].to_vec(),
-        }
-    }
-}
-
-/// A single jump of the core as the node reports it.
-fn run_of_jump(r: JumpReport) -> JumpRun {
-    JumpRun {
-        hops: vec![HopReport::of_jump(&r)],
-        trace: r
-            .jump
-            .trace
-            .into_iter()
-            .map(|sample| HopSample {
-                sample,
-                phase: Phase::Stance,
-                height: sample.position,
-                body_velocity: sample.velocity,
-            })
-            .collect(),
-    }
-}
-
-fn report_of(
-    h: &HopResult,
-    trace: &[HopSample],
-    end_time: f64,
-    baseline: f64,
-    residual: f64,
-    params: &crate::params::actuator::ActuatorParams,
-) -> HopReport {
-    let first = trace.partition_point(|s| s.sample.time < h.push_start_time);
-    let end = trace.partition_point(|s| s.sample.time < end_time);
-    hop_report(h, first..end.max(first), baseline, residual, params)
-}
-
-/// One hop's result as the node reports it, with the trace samples that belong to it,
-/// the max-effort kinetic energy without accumulator (`baseline`, J) and the energy
-/// balance error (J).
-pub(crate) fn hop_report(
-    h: &HopResult,
-    samples: std::ops::Range<usize>,
-    baseline: f64,
-    residual: f64,
-    params: &crate::params::actuator::ActuatorParams,
-) -> HopReport {
-    HopReport {
-        hop: *h,
-        accumulator: AccumulatorSetting::of(&params.accumulator),
-        energy_residual: residual,
-        work_amplification: h.kinetic_energy / baseline,
-        samples,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::leg::Phase;
 
     #[test]
     fn requests() {
@@ -432,8 +291,8 @@ mod tests {
             .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
             .unwrap();
         assert_eq!(r.hops.len(), 1);
-        assert!((r.hops[0].hop.takeoff_velocity - 1.1518).abs() < 1e-3);
-        assert_eq!(r.hops[0].samples, 0..r.trace.len());
+        assert!((r.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
+        assert_eq!(r.samples_of(0), 0..r.trace.len());
         // A target above the reachable maximum says the maximum.
         let err = act
             .jump(&s, &JumpRequest::new(1, 3.0, 1, false, 1000.0).unwrap())
@@ -484,30 +343,30 @@ mod tests {
             .unwrap();
         assert_eq!(r.hops.len(), 3);
         for (k, h) in r.hops.iter().enumerate() {
-            assert_eq!(h.hop.index, k as u32 + 1);
-            assert!((h.hop.apex_height - 0.03).abs() < 1e-3);
-            assert!(!h.samples.is_empty());
-            assert!(h.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0);
+            assert_eq!(h.index, k as u32 + 1);
+            assert!((h.apex_height - 0.03).abs() < 1e-3);
+            assert!(!r.samples_of(k).is_empty());
+            assert!(h.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         }
-        assert_eq!(r.hops[2].samples.end, r.trace.len());
+        assert_eq!(r.samples_of(2).end, r.trace.len());
         // Auto precharge picks one for the motion.
         let r = act
             .jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap())
             .unwrap();
-        assert!((r.hops[0].hop.apex_height - 0.03).abs() < 1e-3);
+        assert!((r.hops[0].apex_height - 0.03).abs() < 1e-3);
         assert_ne!(
-            r.hops[0].accumulator.precharge_pressure,
+            r.accumulator.precharge_pressure,
             s.actuator.accumulator.precharge_pressure
         );
     }
 
     /// A 3-hop vertical command stopped at `t`.
-    fn stopped_at(frac: impl Fn(&JumpRun) -> f64) -> (JumpRun, JumpRun) {
+    fn stopped_at(frac: impl Fn(&HopRun) -> f64) -> (HopRun, HopRun) {
         stopped_with(Settings::default(), frac)
     }
 
     /// [`stopped_at`] with the settings `s` (vertical leg).
-    fn stopped_with(mut s: Settings, frac: impl Fn(&JumpRun) -> f64) -> (JumpRun, JumpRun) {
+    fn stopped_with(mut s: Settings, frac: impl Fn(&HopRun) -> f64) -> (HopRun, HopRun) {
         let act = SimulatedActuator::default();
         s.leg.orientation = Orientation::Vertical;
         let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
@@ -521,29 +380,29 @@ mod tests {
         // Mid-flight of hop 2: between its takeoff and the apex.
         let (full, stopped) = stopped_at(|r| {
             let h = &r.hops[1];
-            h.hop.takeoff_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.hop.takeoff_time)
+            h.takeoff_time + 0.3 * (r.trace[r.samples_of(1).end - 1].sample.time - h.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
         // Hop 1 was over before the stop: the same to the integrator's noise.
         let (a, b) = (&full.hops[0], &stopped.hops[0]);
-        assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
-        assert!((a.hop.apex_height - b.hop.apex_height).abs() < 1e-9);
+        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+        assert!((a.apex_height - b.apex_height).abs() < 1e-9);
         // Hop 2 took off as before and landed with its leg held where it took off.
         let (a, b) = (&full.hops[1], &stopped.hops[1]);
-        assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
-        assert!((a.hop.apex_height - 0.03).abs() < 1e-3);
-        assert!(b.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0);
+        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+        assert!((a.apex_height - 0.03).abs() < 1e-3);
+        assert!(b.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         // The gas took the landing without a pressure above the full run's worst
         // (a longer leg lands over a longer stroke).
         let worst = full
             .hops
             .iter()
-            .map(|h| h.hop.peak_gas_pressure)
+            .map(|h| h.peak_gas_pressure)
             .fold(0.0, f64::max);
         assert!(
-            b.hop.peak_gas_pressure <= worst * 1.05,
+            b.peak_gas_pressure <= worst * 1.05,
             "{} vs {worst}",
-            b.hop.peak_gas_pressure
+            b.peak_gas_pressure
         );
         // It ends at rest on the ground, the valve closed, no third push.
         let end = stopped.trace.last().unwrap();
@@ -551,23 +410,19 @@ mod tests {
         assert_eq!(end.sample.velocity, 0.0);
         assert_eq!(end.sample.valve_opening, 0.0);
         assert!(end.sample.time < full.trace.last().unwrap().sample.time);
-        assert_eq!(stopped.hops[1].samples.end, stopped.trace.len());
+        assert_eq!(stopped.samples_of(1).end, stopped.trace.len());
     }
 
     #[test]
     fn a_stop_in_stance_cuts_the_push() {
         // 10 ms into hop 2's push.
-        let (full, stopped) = stopped_at(|r| r.trace[r.hops[1].samples.start].sample.time + 0.01);
+        let (full, stopped) = stopped_at(|r| r.trace[r.samples_of(1).start].sample.time + 0.01);
         assert_eq!(stopped.hops.len(), 2);
         let h = &stopped.hops[1];
-        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
+        assert_eq!(h.takeoff_reason.as_str(), "valve_cutoff");
+        assert!(h.takeoff_velocity > 0.0 && h.takeoff_velocity < full.hops[1].takeoff_velocity);
         assert!(
-            h.hop.takeoff_velocity > 0.0
-                && h.hop.takeoff_velocity < full.hops[1].hop.takeoff_velocity
-        );
-        assert!(
-            (h.hop.takeoff_time - (full.trace[full.hops[1].samples.start].sample.time + 0.01))
-                .abs()
+            (h.takeoff_time - (full.trace[full.samples_of(1).start].sample.time + 0.01)).abs()
                 < 1e-9
         );
         assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
@@ -589,12 +444,9 @@ mod tests {
         let stopped = act.stop(&s, &req, &full, 0.03).unwrap();
         assert_eq!(stopped.hops.len(), 1);
         let h = &stopped.hops[0];
-        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
-        assert!((h.hop.takeoff_time - 0.03).abs() < 1e-9);
-        assert!(
-            h.hop.takeoff_velocity > 0.1
-                && h.hop.takeoff_velocity < full.hops[0].hop.takeoff_velocity
-        );
+        assert_eq!(h.takeoff_reason.as_str(), "valve_cutoff");
+        assert!((h.takeoff_time - 0.03).abs() < 1e-9);
+        assert!(h.takeoff_velocity > 0.1 && h.takeoff_velocity < full.hops[0].takeoff_velocity);
         // Until the stop the trace is the paper's jump's (the same engine and steps).
         let k = stopped.trace.partition_point(|x| x.sample.time < 0.03);
         for (a, b) in full.trace[..k].iter().zip(&stopped.trace[..k]) {
@@ -616,17 +468,17 @@ mod tests {
         // Mid-flight of hop 2.
         let (full, stopped) = stopped_with(compressible(), |r| {
             let h = &r.hops[1];
-            h.hop.takeoff_time + 0.3 * (r.trace[h.samples.end - 1].sample.time - h.hop.takeoff_time)
+            h.takeoff_time + 0.3 * (r.trace[r.samples_of(1).end - 1].sample.time - h.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
         for (a, b) in full.hops.iter().zip(&stopped.hops).take(2) {
             // Until the stop: the same run (same engine, same controller, same steps).
-            assert!((a.hop.takeoff_velocity - b.hop.takeoff_velocity).abs() < 1e-9);
-            assert!((a.hop.takeoff_time - b.hop.takeoff_time).abs() < 1e-9);
+            assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
+            assert!((a.takeoff_time - b.takeoff_time).abs() < 1e-9);
         }
-        assert!((full.hops[1].hop.apex_height - 0.03).abs() < 1e-3);
+        assert!((full.hops[1].apex_height - 0.03).abs() < 1e-3);
         let h = &stopped.hops[1];
-        assert!(h.hop.landing_energy_recovered.unwrap_or(0.0) > 0.0, "{h:?}");
+        assert!(h.landing_energy_recovered.unwrap_or(0.0) > 0.0, "{h:?}");
         let end = stopped.trace.last().unwrap();
         assert_eq!(end.phase, Phase::Landing);
         assert_eq!(end.sample.velocity, 0.0);
@@ -638,26 +490,18 @@ mod tests {
         );
         assert!(end.sample.time < full.trace.last().unwrap().sample.time);
         // The landing on the closed valve stays below the supply pressure.
-        assert!(
-            h.hop.peak_gas_pressure < s_supply(),
-            "{}",
-            h.hop.peak_gas_pressure
-        );
+        assert!(h.peak_gas_pressure < s_supply(), "{}", h.peak_gas_pressure);
 
         // 10 ms into hop 2's push: the cutoff comes at once, the body flies off slower.
         let (full, stopped) = stopped_with(compressible(), |r| {
-            r.trace[r.hops[1].samples.start].sample.time + 0.01
+            r.trace[r.samples_of(1).start].sample.time + 0.01
         });
         assert_eq!(stopped.hops.len(), 2);
         let h = &stopped.hops[1];
-        let t_stop = full.trace[full.hops[1].samples.start].sample.time + 0.01;
-        assert_eq!(h.hop.takeoff_reason.as_str(), "valve_cutoff");
-        assert!(
-            h.hop.takeoff_time >= t_stop,
-            "{} {t_stop}",
-            h.hop.takeoff_time
-        );
-        assert!(h.hop.takeoff_velocity < full.hops[1].hop.takeoff_velocity);
+        let t_stop = full.trace[full.samples_of(1).start].sample.time + 0.01;
+        assert_eq!(h.takeoff_reason.as_str(), "valve_cutoff");
+        assert!(h.takeoff_time >= t_stop, "{} {t_stop}", h.takeoff_time);
+        assert!(h.takeoff_velocity < full.hops[1].takeoff_velocity);
         assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
     }
 
@@ -672,10 +516,10 @@ mod tests {
         s.leg.orientation = Orientation::Vertical;
         let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
         let full = act.jump(&s, &req).unwrap();
-        let t = full.trace[full.hops[1].samples.start + 5].sample.time;
+        let t = full.trace[full.samples_of(1).start + 5].sample.time;
         let cut = full.until_hop_end(t);
         assert_eq!(cut.hops, full.hops[..2]);
-        assert_eq!(cut.trace.len(), full.hops[1].samples.end);
+        assert_eq!(cut.trace.len(), full.samples_of(1).end);
         assert_eq!(full.until_hop_end(1e9), full);
     }
 }

@@ -172,7 +172,7 @@ pub fn simulate_hops(
     if sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
         return Err(SimError::Timeout(t_limit));
     }
-    Ok(hop_run(&sim, rec))
+    Ok(hop_run(params, &sim, rec))
 }
 
 type PaperSim = Simulation<
@@ -206,11 +206,21 @@ fn paper_sim(
 
 /// The run `sim` has made, from what it recorded.
 fn hop_run(
+    params: &ActuatorParams,
     sim: &PaperSim,
     rec: Record<PaperLeg, { crate::sim::paper_leg::N }, { crate::sim::paper_leg::K }>,
 ) -> HopRun {
     let end = sim.model().energy(sim.state(), sim.ctx());
-    HopRun::from_reports(&rec.reports, rec.samples, end, sim.ctx().impact, sim.time())
+    let (impact, t) = (sim.ctx().impact, (sim.time(), sim.steps()));
+    HopRun::from_reports(
+        &rec.reports,
+        rec.samples,
+        end,
+        impact,
+        t,
+        sim.peaks(),
+        &params.accumulator,
+    )
 }
 
 /// [`simulate_hops`] stopped safely at `t_stop` (s): the run as it went
@@ -261,5 +271,5 @@ pub fn stop_hops(
             m.stop(t, y, ctx, peaks, reports)
         })?;
     }
-    Ok(hop_run(&sim, rec))
+    Ok(hop_run(params, &sim, rec))
 }

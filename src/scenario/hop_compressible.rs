@@ -357,6 +357,8 @@ pub(crate) fn stop_hops(
         rec.samples,
         end,
         sim.ctx().impact,
-        sim.time(),
+        (sim.time(), sim.steps()),
+        sim.peaks(),
+        &params.accumulator,
     ))
 }

@@ -12,47 +12,21 @@
 //!   switch): the jump ends, the load keeps its velocity;
 //! - the stroke ends (x_p = stroke): the jump ends.
 
-use serde::Serialize;
-
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::LegParams;
 use crate::sim::compressible_leg::CompressibleLeg;
-use crate::sim::driver::Simulation;
-use crate::sim::hybrid::{peak, Peaks};
-use crate::sim::leg::{HopResult, HopSample, LegReport};
+use crate::sim::driver::{Record, Simulation};
+use crate::sim::hybrid::Peaks;
+use crate::sim::leg::{HopRun, HopSample, LegReport, Phase};
 use crate::sim::options::SimOptions;
-use crate::sim::outcome::{
-    AccumulatorSetting, EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind,
-};
+use crate::sim::outcome::EnergyAudit;
 use crate::sim::paper_leg::PaperLeg;
 use crate::sim::SimError;
 
-/// The outcome of one jump.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct JumpSummary {
-    /// The push: its takeoff (velocity, kinetic energy, time and extension at separation,
-    /// why it ended), supply work and peaks (power, chamber and gas pressures).
-    pub push: HopResult,
-    pub accumulator: AccumulatorSetting,
-    pub energy: EnergyAudit,
-    /// Largest oil volume held by the accumulator (m^3)
-    pub peak_oil_volume: f64,
-    /// Time the accumulator first gave back all its oil (s), if it did.
-    pub accumulator_empty_time: Option<f64>,
-    pub events: Vec<SwitchEvent>,
-    pub steps: usize,
-}
-
-/// A simulated jump: its summary and (when asked for) its trace.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Jump {
-    pub summary: JumpSummary,
-    pub trace: Vec<Sample>,
-}
-
 /// Simulates one jump of the actuator from rest with the valve held at
-/// `opts.valve_opening`.
-pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
+/// `opts.valve_opening`: a run of one hop (its baseline NaN; [`simulate_with_baseline`]
+/// gives it).
+pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<HopRun, SimError> {
     params
         .check_physical()
         .map_err(SimError::InvalidParameters)?;
@@ -104,11 +78,10 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
         let (energy, _) = model.energy(sim.state(), sim.ctx());
         return Ok(jump_of(
             params,
-            &rec.reports,
-            sim.peaks(),
+            rec,
             energy,
-            sim.steps(),
-            rec.samples,
+            (sim.time(), sim.steps()),
+            sim.peaks(),
         ));
     }
     let model = PaperLeg::new(params, &leg, 1, u);
@@ -125,76 +98,52 @@ pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimE
     let (energy, _) = model.energy(sim.state(), sim.ctx());
     Ok(jump_of(
         params,
-        &rec.reports,
-        sim.peaks(),
+        rec,
         energy,
-        sim.steps(),
-        rec.samples,
+        (sim.time(), sim.steps()),
+        sim.peaks(),
     ))
 }
 
-/// The jump's summary from a horizontal one-hop run of either leg model.
-fn jump_of(
+/// The jump's run record from a horizontal one-hop run of either leg model. The load
+/// rides on the piston until it leaves: every sample is in stance at the piston's
+/// position and velocity.
+fn jump_of<M, const N: usize, const K: usize>(
     params: &ActuatorParams,
-    reports: &[LegReport],
-    peaks: &Peaks,
+    rec: Record<M, N, K>,
     energy: EnergyAudit,
-    steps: usize,
-    samples: Vec<HopSample>,
-) -> Jump {
-    let mut events = Vec::new();
-    let mut push_result = None;
-    for r in reports {
-        match r {
-            LegReport::Switch(e) => events.push(*e),
-            LegReport::HopDone(h) => {
-                events.push(SwitchEvent {
-                    time: h.takeoff_time,
-                    kind: match h.takeoff_reason {
-                        EndReason::Separation => SwitchKind::Separation,
-                        EndReason::StrokeEnd => SwitchKind::StrokeEnd,
-                        EndReason::ValveCutoff => SwitchKind::ValveCutoff,
-                    },
-                    position: h.takeoff_extension,
-                    velocity: h.takeoff_velocity,
-                });
-                push_result = Some(*h);
-            }
-            LegReport::Takeoff(_) | LegReport::Apex(_) => {}
-        }
-    }
-    let push = push_result.expect("a horizontal run ends with its push");
-    Jump {
-        summary: JumpSummary {
-            push,
-            accumulator: AccumulatorSetting::of(&params.accumulator),
-            energy,
-            peak_oil_volume: peaks[peak::OIL],
-            accumulator_empty_time: events
-                .iter()
-                .find(|e| e.kind == SwitchKind::AccumulatorEmpty)
-                .map(|e| e.time),
-            events,
-            steps,
-        },
-        trace: samples.into_iter().map(|s| s.sample).collect(),
-    }
-}
-
-/// A jump together with its work amplification: kinetic energy over that of the same
-/// settings without accumulator (1 when the accumulator is off).
-#[derive(Debug, Clone, PartialEq)]
-pub struct JumpReport {
-    pub jump: Jump,
-    pub baseline_kinetic_energy: f64,
-    pub work_amplification: f64,
+    end: (f64, usize),
+    peaks: &Peaks,
+) -> HopRun
+where
+    M: crate::sim::hybrid::HybridModel<N, K, Report = LegReport, Sample = HopSample>,
+{
+    let trace = rec
+        .samples
+        .into_iter()
+        .map(|s| HopSample {
+            sample: s.sample,
+            phase: Phase::Stance,
+            height: s.sample.position,
+            body_velocity: s.sample.velocity,
+        })
+        .collect();
+    HopRun::from_reports(
+        &rec.reports,
+        trace,
+        (energy, 0.0),
+        0.0,
+        end,
+        peaks,
+        &params.accumulator,
+    )
 }
 
 /// Simulates the jump and its no-accumulator baseline.
 pub fn simulate_with_baseline(
     params: &ActuatorParams,
     opts: &SimOptions,
-) -> Result<JumpReport, SimError> {
+) -> Result<HopRun, SimError> {
     let jump = simulate(params, opts)?;
     // The baseline is the paper's jump without accumulator: valve open, no cutoff.
     let base_opts = SimOptions {
@@ -202,17 +151,9 @@ pub fn simulate_with_baseline(
         ..*opts
     };
     let baseline = if params.accumulator.enabled {
-        simulate(&params.without_accumulator(), &base_opts)?
-            .summary
-            .push
-            .kinetic_energy
+        simulate(&params.without_accumulator(), &base_opts)?.hops[0].kinetic_energy
     } else {
-        jump.summary.push.kinetic_energy
+        jump.hops[0].kinetic_energy
     };
-    let work_amplification = jump.summary.push.kinetic_energy / baseline;
-    Ok(JumpReport {
-        jump,
-        baseline_kinetic_energy: baseline,
-        work_amplification,
-    })
+    Ok(jump.with_baseline(baseline))
 }

@@ -26,14 +26,14 @@ use crate::numerics::stepper::{StepControl, Stepper};
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::Orientation;
 use crate::params::table::Settings;
-use crate::scenario::actuator::{hop_report, HopReport};
 use crate::scenario::hop::simulate_hops;
 use crate::sim::compressible_leg::{self as comp, CompressibleLeg};
 use crate::sim::driver::{Frozen, Record, Simulation, Status};
 use crate::sim::hybrid::HybridModel;
 use crate::sim::leg::LegReport;
-use crate::sim::leg::{HopResult, HopSample, Phase, Target};
+use crate::sim::leg::{HopResult, HopRun, HopSample, Phase, Target};
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::{AccumulatorSetting, EnergyAudit};
 use crate::sim::paper_leg::{self, PaperLeg};
 use crate::sim::SimError;
 
@@ -176,9 +176,11 @@ pub fn check_opening(u: f64) -> Result<f64, String> {
 pub struct StepOut {
     /// The state at the period's end.
     pub sample: HopSample,
-    /// A report for every takeoff in the period (vertical: each hop's takeoff,
-    /// horizontal: the one separation).
-    pub takeoffs: Vec<HopReport>,
+    /// Every takeoff in the period (vertical: each hop's takeoff, horizontal: the one
+    /// separation), as the run's record at that takeoff: its one hop, the supply work and
+    /// energy residual so far (the rest of the audit 0), the peaks, the accumulator and
+    /// the baseline (no trace: a live run keeps none); and the control periods of its push.
+    pub takeoffs: Vec<(HopRun, usize)>,
 }
 
 /// A live run of the leg.
@@ -208,7 +210,7 @@ struct Books<'a> {
     /// This period's index.
     k: u64,
     push_start: &'a mut u64,
-    takeoffs: Vec<HopReport>,
+    takeoffs: Vec<(HopRun, usize)>,
 }
 
 impl LiveRun {
@@ -418,15 +420,26 @@ fn on_report<L, S, const N: usize, const K: usize>(
         h.supply_energy = L::supply_energy(sim.state()) - L::supply_at_push(sim.ctx());
         h.book_peaks(sim.peaks());
     }
-    let residual = sim.model().residual(sim.state(), sim.ctx());
-    let samples: Range<usize> = *books.push_start as usize..(books.k + 1) as usize;
-    books.takeoffs.push(hop_report(
-        &h,
-        samples,
-        books.baseline,
-        residual,
-        books.params,
-    ));
+    let energy = EnergyAudit {
+        supply: L::supply_energy(sim.state()),
+        residual: sim.model().residual(sim.state(), sim.ctx()),
+        ..EnergyAudit::default()
+    };
+    let periods: Range<usize> = *books.push_start as usize..(books.k + 1) as usize;
+    let run = HopRun {
+        hops: vec![h],
+        trace: Vec::new(),
+        energy,
+        potential_energy: 0.0,
+        impact_loss: 0.0,
+        end_time: sim.time(),
+        events: Vec::new(),
+        steps: sim.steps(),
+        peak_oil_volume: sim.peaks()[crate::sim::hybrid::peak::OIL],
+        accumulator: AccumulatorSetting::of(&books.params.accumulator),
+        baseline_kinetic_energy: Some(books.baseline),
+    };
+    books.takeoffs.push((run, periods.len()));
 }
 
 /// Continues a vertical run that the jump would end here (too weak to push again, or
@@ -499,9 +512,9 @@ mod tests {
 
     /// Full opening from outside until the first takeoff, against the run to completion:
     /// the takeoff, and the relative velocity and absolute time differences.
-    fn full_opening(s: &Settings) -> (HopReport, f64, f64) {
+    fn full_opening(s: &Settings) -> (HopRun, f64, f64) {
         let opts = SimOptions::default();
-        let whole = simulate(&s.actuator, &opts).unwrap().summary;
+        let whole = simulate(&s.actuator, &opts).unwrap().hops[0];
         let mut run = LiveRun::new(s, 1000.0, &opts).unwrap();
         assert_eq!(run.is_compressible(), s.actuator.needs_compressible_model());
         let mut got = Vec::new();
@@ -512,22 +525,22 @@ mod tests {
         // The load has left: the run holds.
         assert!(run.step(1.0).unwrap().takeoffs.is_empty());
         assert!(run.is_over());
-        let h = got[0].clone();
-        let dv = rel(h.hop.takeoff_velocity, whole.push.takeoff_velocity);
-        let dt = (h.hop.takeoff_time - whole.push.takeoff_time).abs();
+        let h = got[0].0.clone();
+        let dv = rel(h.hops[0].takeoff_velocity, whole.takeoff_velocity);
+        let dt = (h.hops[0].takeoff_time - whole.takeoff_time).abs();
         (h, dv, dt)
     }
 
     /// The takeoffs of 3 s under an open/close controller: open until takeoff, retract to
     /// the landing extension in flight, closed otherwise (the jump controller's
     /// max-effort hops, commanded from outside).
-    fn open_close_hops(s: &Settings) -> Vec<HopReport> {
+    fn open_close_hops(s: &Settings) -> Vec<HopRun> {
         let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let mut hops = Vec::new();
         let mut u = 1.0;
         for _ in 0..3000 {
             let out = run.step(u).unwrap();
-            hops.extend(out.takeoffs.clone());
+            hops.extend(out.takeoffs.iter().map(|t| t.0.clone()));
             let x = &out.sample;
             u = match x.phase {
                 Phase::Stance if x.body_velocity >= 0.0 => 1.0,
@@ -560,9 +573,9 @@ mod tests {
         let (h, dv, dt) = full_opening(&Settings::default());
         // The same stepping as tests/engine.rs: 1e-9.
         assert!(dv < 1e-9 && dt < 1e-9, "{dv:e} {dt:e}");
-        assert!((h.hop.takeoff_velocity - 1.1518).abs() < 1e-3);
+        assert!((h.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
         // Amplification against the push without accumulator, as the jump reports it.
-        assert!(h.work_amplification > 1.0, "{}", h.work_amplification);
+        assert!(h.work_amplification(0) > 1.0, "{}", h.work_amplification(0));
     }
 
     #[test]
@@ -576,7 +589,7 @@ mod tests {
             // Measured: 5.7e-9 (compressible oil only) and 7.8e-8 (every effect).
             assert!(dv < 1e-6 && dt < 1e-6, "all effects {all}: {dv:e} {dt:e}");
             assert!(
-                h.energy_residual.abs() < 1e-6 * h.hop.supply_energy,
+                h.energy.residual.abs() < 1e-6 * h.hops[0].supply_energy,
                 "{h:?}"
             );
         }
@@ -588,7 +601,7 @@ mod tests {
             let hops = open_close_hops(&vertical(model));
             assert!(hops.len() >= 3, "{model:?}: {}", hops.len());
             for h in &hops {
-                assert!(h.hop.takeoff_velocity > 0.5, "{h:?}");
+                assert!(h.hops[0].takeoff_velocity > 0.5, "{h:?}");
             }
         }
     }
@@ -596,7 +609,7 @@ mod tests {
     /// The valve fully open for `pulse` periods, then closed for `secs` s of 1 kHz
     /// periods (a watchdog's close after one command): the takeoffs, the last takeoff's
     /// time, and the run.
-    fn pulse_then_closed(s: &Settings, pulse: u32, secs: f64) -> (Vec<HopReport>, f64, LiveRun) {
+    fn pulse_then_closed(s: &Settings, pulse: u32, secs: f64) -> (Vec<HopRun>, f64, LiveRun) {
         let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let mut hops = Vec::new();
         let mut last = 0.0;
@@ -605,7 +618,7 @@ mod tests {
             if !out.takeoffs.is_empty() {
                 last = run.time();
             }
-            hops.extend(out.takeoffs);
+            hops.extend(out.takeoffs.into_iter().map(|t| t.0));
         }
         (hops, last, run)
     }
@@ -621,10 +634,10 @@ mod tests {
             assert!(!hops.is_empty(), "{model:?}: no hop at all");
             assert!(hops.len() < 200, "{model:?}: {} hops", hops.len());
             for w in hops.windows(2) {
-                let (a, b) = (w[0].hop.takeoff_velocity, w[1].hop.takeoff_velocity);
+                let (a, b) = (w[0].hops[0].takeoff_velocity, w[1].hops[0].takeoff_velocity);
                 assert!(b < a, "{model:?}: the bounces grow, {a} -> {b}");
             }
-            let slowest = hops.last().unwrap().hop.takeoff_velocity;
+            let slowest = hops.last().unwrap().hops[0].takeoff_velocity;
             assert!(slowest >= s.leg.rest_velocity, "{model:?}: {slowest}");
             // At rest for the last half of the run: no takeoff, no motion, in stance.
             assert!(last < 10.0, "{model:?}: a hop at {last} s");
@@ -649,7 +662,7 @@ mod tests {
             eprintln!(
                 "{model:?}: {} hops, {:.4} -> {:.4} m/s, the last at {last:.3} s; at rest at x = {:.6} m, v = {:.2e} m/s",
                 hops.len(),
-                hops[0].hop.takeoff_velocity,
+                hops[0].hops[0].takeoff_velocity,
                 slowest,
                 x0.sample.position,
                 run.sample().sample.velocity

@@ -59,8 +59,8 @@ fn kinetic_energy(
     p0: f64,
     opts: &SimOptions,
 ) -> Result<(f64, f64), SimError> {
-    let s = simulate(&base.with_accumulator(volume, p0), opts)?.summary;
-    Ok((s.push.kinetic_energy, s.push.takeoff_velocity))
+    let s = simulate(&base.with_accumulator(volume, p0), opts)?;
+    Ok((s.hops[0].kinetic_energy, s.hops[0].takeoff_velocity))
 }
 
 /// Finds the precharge in [min, max] that maximises the load's kinetic energy for an
@@ -101,10 +101,7 @@ pub fn optimal_precharge(
         opts.tolerance,
     )?;
     let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
-    let baseline = simulate(&base.without_accumulator(), &sim)?
-        .summary
-        .push
-        .kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), &sim)?.hops[0].kinetic_energy;
     evaluations += 2;
     Ok(Optimum {
         volume,
@@ -148,10 +145,7 @@ pub fn sweep(
         peaks: false,
         ..*sim
     };
-    let baseline = simulate(&base.without_accumulator(), &sim)?
-        .summary
-        .push
-        .kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), &sim)?.hops[0].kinetic_energy;
     let grid: Vec<(f64, f64)> = volumes
         .iter()
         .flat_map(|&v| precharges.iter().map(move |&p| (v, p)))
@@ -159,15 +153,15 @@ pub fn sweep(
     grid.par_iter()
         .with_min_len(16)
         .map(|&(volume, precharge)| {
-            let s = simulate(&base.with_accumulator(volume, precharge), &sim)?.summary;
+            let s = simulate(&base.with_accumulator(volume, precharge), &sim)?;
             Ok(SweepPoint {
                 volume,
                 precharge,
-                kinetic_energy: s.push.kinetic_energy,
-                takeoff_velocity: s.push.takeoff_velocity,
-                work_amplification: s.push.kinetic_energy / baseline,
-                end_reason: s.push.takeoff_reason,
-                separation_time: s.push.takeoff_time,
+                kinetic_energy: s.hops[0].kinetic_energy,
+                takeoff_velocity: s.hops[0].takeoff_velocity,
+                work_amplification: s.hops[0].kinetic_energy / baseline,
+                end_reason: s.hops[0].takeoff_reason,
+                separation_time: s.hops[0].takeoff_time,
             })
         })
         .collect()

@@ -1,10 +1,22 @@
 //! The leg and what a run of hops produces: its settings, the command's target, the
 //! hop cycle's phases, one hop's result and a run's.
+//!
+//! Words: a *hop* is one push and, on a vertical leg, its flight and landing
+//! ([`HopResult`]); a *run* is what one command or scenario produces ([`HopRun`]): its
+//! hops, trace, energy audit, events, the accumulator it had and the baseline of its work
+//! amplification. The paper's jump is a run of one hop on the horizontal leg. The chain:
+//! the leg models report [`LegReport`]s and sample [`HopSample`]s; [`HopRun::from_reports`]
+//! makes the run record; every output is a view of it: the ROS `JumpResult` message (one
+//! hop's result, `crate::interfaces::messages`), the JSON and text of `hopper_sim`
+//! (`crate::output`), the CSV trace (serde of [`HopSample`]).
+
+use std::ops::Range;
 
 use serde::Serialize;
 
 use super::hybrid::{peak, Peaks};
-use super::outcome::{EndReason, EnergyAudit, Sample, SwitchEvent};
+use super::outcome::{AccumulatorSetting, EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind};
+use crate::params::actuator::AccumulatorParams;
 
 /// What the command asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,7 +88,7 @@ pub struct HopResult {
     pub peak_gas_pressure: f64,
 }
 
-/// A run of one or more hops.
+/// A run: what one command or scenario produces (the paper's jump is a run of one hop).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HopRun {
     pub hops: Vec<HopResult>,
@@ -89,6 +101,17 @@ pub struct HopRun {
     /// (compressible model; 0 at paper fidelity, whose leg is massless).
     pub impact_loss: f64,
     pub end_time: f64,
+    /// The located switches and each push's end, in time order.
+    pub events: Vec<SwitchEvent>,
+    /// Accepted integration steps.
+    pub steps: usize,
+    /// Largest oil volume held by the accumulator (m^3).
+    pub peak_oil_volume: f64,
+    pub accumulator: AccumulatorSetting,
+    /// Kinetic energy of the same leg's max-effort push without accumulator (J): the
+    /// work amplification's denominator, once [`HopRun::with_baseline`] gave it (NaN
+    /// when it could not be computed).
+    pub baseline_kinetic_energy: Option<f64>,
 }
 
 impl HopResult {
@@ -157,22 +180,42 @@ impl HopResult {
 }
 
 impl HopRun {
-    /// A run's result from what its simulation reported and sampled, and its state at the
-    /// end (energy audit, potential energy, impact losses, time).
+    /// A run's record from what its simulation reported and sampled, its state at the
+    /// end (energy audit, potential energy, impact losses, time and steps), its peaks and
+    /// the accumulator it had.
     pub fn from_reports(
         reports: &[LegReport],
         trace: Vec<HopSample>,
         (energy, potential_energy): (EnergyAudit, f64),
         impact_loss: f64,
-        end_time: f64,
+        (end_time, steps): (f64, usize),
+        peaks: &Peaks,
+        accumulator: &AccumulatorParams,
     ) -> Self {
-        let hops = reports
-            .iter()
-            .filter_map(|r| match r {
-                LegReport::HopDone(h) => Some(*h),
-                _ => None,
-            })
-            .collect();
+        let mut hops = Vec::new();
+        let mut events = Vec::new();
+        for r in reports {
+            match r {
+                LegReport::Switch(e) => events.push(*e),
+                LegReport::HopDone(h) => {
+                    events.push(SwitchEvent {
+                        time: h.takeoff_time,
+                        kind: match h.takeoff_reason {
+                            EndReason::Separation => SwitchKind::Separation,
+                            EndReason::StrokeEnd => SwitchKind::StrokeEnd,
+                            EndReason::ValveCutoff => SwitchKind::ValveCutoff,
+                        },
+                        position: h.takeoff_extension,
+                        velocity: h.takeoff_velocity,
+                    });
+                    hops.push(*h);
+                }
+                LegReport::Takeoff(_) | LegReport::Apex(_) => {}
+            }
+        }
+        // A vertical hop is reported after its landing: its takeoff goes back in order
+        // (stable: simultaneous events keep the order they were located in).
+        events.sort_by(|a, b| a.time.total_cmp(&b.time));
         HopRun {
             hops,
             trace,
@@ -180,6 +223,72 @@ impl HopRun {
             potential_energy,
             impact_loss,
             end_time,
+            events,
+            steps,
+            peak_oil_volume: peaks[peak::OIL],
+            accumulator: AccumulatorSetting::of(accumulator),
+            baseline_kinetic_energy: None,
+        }
+    }
+
+    /// The trace's samples without the leg's phase and the body's height and velocity.
+    pub fn samples(&self) -> Vec<Sample> {
+        self.trace.iter().map(|h| h.sample).collect()
+    }
+
+    /// The run with the work amplification's denominator `baseline` (J).
+    pub fn with_baseline(mut self, baseline: f64) -> Self {
+        self.baseline_kinetic_energy = Some(baseline);
+        self
+    }
+
+    /// Hop `k`'s kinetic energy over the baseline's (NaN without a baseline).
+    pub fn work_amplification(&self, k: usize) -> f64 {
+        self.hops[k].kinetic_energy / self.baseline_kinetic_energy.unwrap_or(f64::NAN)
+    }
+
+    /// Time the accumulator first gave back all its oil (s), if it did.
+    pub fn accumulator_empty_time(&self) -> Option<f64> {
+        self.events
+            .iter()
+            .find(|e| e.kind == SwitchKind::AccumulatorEmpty)
+            .map(|e| e.time)
+    }
+
+    /// The trace samples of hop `k`: from its push's start until the next push starts
+    /// (the last hop takes the rest).
+    pub fn samples_of(&self, k: usize) -> Range<usize> {
+        let start = self.hops[k].push_start_time;
+        let end_time = self
+            .hops
+            .get(k + 1)
+            .map_or(f64::INFINITY, |n| n.push_start_time);
+        let first = self.trace.partition_point(|s| s.sample.time < start);
+        let end = self.trace.partition_point(|s| s.sample.time < end_time);
+        first..end.max(first)
+    }
+
+    /// The run cut at the end of the hop in progress at `t` (s): its landing's bottom,
+    /// where the next push would start. The whole run when `t` is past its last hop.
+    pub fn until_hop_end(&self, t: f64) -> HopRun {
+        let k = self.trace.partition_point(|s| s.sample.time <= t);
+        let Some(last) =
+            (0..self.hops.len()).find(|&h| self.samples_of(h).end > k.saturating_sub(1))
+        else {
+            return self.clone();
+        };
+        let end = self.samples_of(last).end;
+        let t_end = self.trace[..end].last().map_or(0.0, |s| s.sample.time);
+        HopRun {
+            trace: self.trace[..end].to_vec(),
+            hops: self.hops[..=last].to_vec(),
+            events: self
+                .events
+                .iter()
+                .filter(|e| e.time <= t_end)
+                .copied()
+                .collect(),
+            ..self.clone()
         }
     }
 }
