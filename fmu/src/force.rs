@@ -15,7 +15,7 @@
 use hopper_actuator::model::paper_actuator::{AccumulatorMode, Outputs, PaperActuator};
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::sim::hybrid::{peak, HybridModel, Peaks, Transition};
-use hopper_actuator::sim::outcome::{SwitchEvent, SwitchKind};
+use hopper_actuator::sim::outcome::{Sample, SwitchEvent, SwitchKind};
 use hopper_actuator::sim::SimError;
 use nalgebra::SVector;
 
@@ -102,7 +102,7 @@ impl HybridModel<N, K> for ForceElement {
     type Ctx = Ctx;
     type Event = AccumulatorSwitch;
     type Outputs = Outputs;
-    type Sample = ();
+    type Sample = Sample;
     type Report = SwitchEvent;
 
     const EVENTS: [AccumulatorSwitch; K] = [AccumulatorSwitch];
@@ -161,7 +161,35 @@ impl HybridModel<N, K> for ForceElement {
         Ok(Transition::Continue)
     }
 
-    fn sample(&self, _t: f64, _y: &State, _o: &Outputs, _ctx: &Ctx) {}
+    /// The element's state as a trace sample: the load moves with the piston (no
+    /// acceleration output: the position and velocity are inputs).
+    fn sample(&self, t: f64, y: &State, o: &Outputs, ctx: &Ctx) -> Sample {
+        Sample {
+            time: t,
+            p_supply: self.sys.supply_pressure,
+            p_tank: self.sys.tank_pressure,
+            p_a: o.p_a,
+            p_b: o.p_b,
+            p_gas: o.p_gas,
+            q_valve: o.q_v,
+            q_accumulator: o.q_c,
+            q_a: o.q_a,
+            q_b: o.q_b,
+            gas_volume: if self.sys.accumulator.is_some() {
+                y[GAS]
+            } else {
+                0.0
+            },
+            position: ctx.x,
+            velocity: ctx.v,
+            acceleration: 0.0,
+            force: o.force,
+            power: o.force * ctx.v,
+            valve_opening: ctx.u,
+            in_contact: true,
+            accumulator_holding: ctx.mode == AccumulatorMode::Holding,
+        }
+    }
 
     const TRACKS_PEAKS: bool = false;
 

@@ -25,8 +25,9 @@ use hopper_actuator::model::paper_actuator::AccumulatorMode;
 use hopper_actuator::numerics::control::Tolerances;
 use hopper_actuator::numerics::rosenbrock::Rosenbrock;
 use hopper_actuator::params::actuator::ActuatorParams;
+use hopper_actuator::sim::compressible_leg;
 use hopper_actuator::sim::hybrid::{peak, HybridJacobian, HybridModel, Peaks, Transition};
-use hopper_actuator::sim::outcome::{SwitchEvent, SwitchKind};
+use hopper_actuator::sim::outcome::{Sample, SwitchEvent, SwitchKind};
 use hopper_actuator::sim::SimError;
 use nalgebra::SMatrix;
 
@@ -142,7 +143,7 @@ impl HybridModel<N, K> for CompressibleForce {
     type Ctx = Ctx;
     type Event = AccumulatorSwitch;
     type Outputs = Outputs;
-    type Sample = ();
+    type Sample = Sample;
     type Report = SwitchEvent;
 
     const EVENTS: [AccumulatorSwitch; K] = [AccumulatorSwitch];
@@ -199,7 +200,9 @@ impl HybridModel<N, K> for CompressibleForce {
         Ok(Transition::Continue)
     }
 
-    fn sample(&self, _t: f64, _y: &State, _o: &Outputs, _ctx: &Ctx) {}
+    fn sample(&self, t: f64, y: &State, o: &Outputs, ctx: &Ctx) -> Sample {
+        compressible_leg::sample_of(&self.sys, t, y, o, ctx.mode)
+    }
 
     const TRACKS_PEAKS: bool = false;
 

@@ -4,7 +4,6 @@
 //! into `fmi3Error`; a refused value changes nothing.
 
 use hopper_actuator::model::compressible_actuator::{self as cm, idx as cidx};
-use hopper_actuator::model::paper_actuator::AccumulatorMode;
 use hopper_actuator::numerics::dopri5::Dopri5;
 use hopper_actuator::numerics::rosenbrock::Rosenbrock;
 use hopper_actuator::params::leg::LegParams;
@@ -621,34 +620,10 @@ impl Instance {
                 load_values(s, o.supply_power, o.seal_force, e, takeoff)
             }
             Engine::Force(sim) => {
-                let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
+                let (o, y, m) = (sim.outputs(), sim.state(), sim.model());
                 let [supply, tank, throttling] = ForceElement::energies(y);
                 Values {
-                    s: Sample {
-                        time: sim.time(),
-                        p_supply: m.sys.supply_pressure,
-                        p_tank: m.sys.tank_pressure,
-                        p_a: o.p_a,
-                        p_b: o.p_b,
-                        p_gas: o.p_gas,
-                        q_valve: o.q_v,
-                        q_accumulator: o.q_c,
-                        q_a: o.q_a,
-                        q_b: o.q_b,
-                        gas_volume: if m.sys.accumulator.is_some() {
-                            y[0]
-                        } else {
-                            0.0
-                        },
-                        position: ctx.x,
-                        velocity: ctx.v,
-                        acceleration: 0.0,
-                        force: o.force,
-                        power: o.force * ctx.v,
-                        valve_opening: ctx.u,
-                        in_contact: true,
-                        accumulator_holding: ctx.mode == AccumulatorMode::Holding,
-                    },
+                    s: sim.sample_now(),
                     supply_power: o.supply_power,
                     seal_friction: 0.0,
                     energy: EnergyAudit {
@@ -665,7 +640,7 @@ impl Instance {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
                 let e = |i: usize| y[i];
                 Values {
-                    s: compressible_leg::sample_of(&m.sys, sim.time(), y, &o, ctx.mode),
+                    s: sim.sample_now(),
                     supply_power: o.supply_power,
                     seal_friction: o.seal_force,
                     energy: EnergyAudit {
