@@ -63,6 +63,14 @@ pub fn recorded_jumps(bag: &Bag) -> Result<Vec<RecordedJump>, String> {
 }
 
 impl RecordedJump {
+    /// The JumpResult of a single jump (not of a hop sequence).
+    pub fn single_result(&self) -> Option<&JumpResult> {
+        match self.results.as_slice() {
+            [r] if r.hops <= 1 => Some(r),
+            _ => None,
+        }
+    }
+
     /// Legend label: the jump id and its accumulator (from the first JumpResult), the
     /// hops of a hop sequence.
     pub fn label(&self) -> String {
@@ -90,22 +98,53 @@ impl RecordedJump {
     /// The hop cycle's series when the jump has a flight phase (vertical leg), else `None`.
     pub fn hop_series(&self) -> Option<HopSeries> {
         let n = self.pressures.len().min(self.piston.len());
-        if !self.piston[..n]
-            .iter()
-            .any(|s| s.phase == PistonState::PHASE_FLIGHT)
-        {
+        let (p, x) = (&self.pressures[..n], &self.piston[..n]);
+        if !x.iter().any(|s| s.phase == PistonState::PHASE_FLIGHT) {
             return None;
         }
-        Some(HopSeries::of_messages(
-            self.label(),
-            &self.pressures,
-            &self.piston,
-        ))
+        Some(HopSeries {
+            label: self.label(),
+            time: x.iter().map(|s| s.time).collect(),
+            body_height: x.iter().map(|s| s.height).collect(),
+            foot_height: x.iter().map(|s| s.height - s.position).collect(),
+            p_a: p.iter().map(|s| s.chamber_a).collect(),
+            p_b: p.iter().map(|s| s.chamber_b).collect(),
+            p_gas: p.iter().map(|s| s.gas).collect(),
+            flight: x
+                .iter()
+                .map(|s| s.phase == PistonState::PHASE_FLIGHT)
+                .collect(),
+        })
     }
 
-    /// Plot series.
+    /// Plot series. The three streams carry the same samples; a stream cut short by a
+    /// stop mid-jump shortens all of them to the common length.
     pub fn series(&self) -> JumpSeries {
-        let streams = (&self.pressures[..], &self.flows[..], &self.piston[..]);
-        JumpSeries::of_messages(self.label(), streams, &self.results)
+        let n = self
+            .pressures
+            .len()
+            .min(self.flows.len())
+            .min(self.piston.len());
+        let (p, f, x) = (&self.pressures[..n], &self.flows[..n], &self.piston[..n]);
+        JumpSeries {
+            label: self.label(),
+            time: x.iter().map(|s| s.time).collect(),
+            velocity: x.iter().map(|s| s.velocity).collect(),
+            q_valve: f.iter().map(|s| s.valve).collect(),
+            q_accumulator: f.iter().map(|s| s.accumulator).collect(),
+            q_a: f.iter().map(|s| s.chamber_a).collect(),
+            power: x.iter().map(|s| s.power).collect(),
+            p_a: p.iter().map(|s| s.chamber_a).collect(),
+            // The free load at its takeoff velocity: a single jump only.
+            takeoff: self
+                .single_result()
+                .map(|r| (r.separation_time, r.takeoff_velocity)),
+            peak_power: (!self.results.is_empty()).then(|| {
+                self.results
+                    .iter()
+                    .map(|r| r.peak_power)
+                    .fold(0.0, f64::max)
+            }),
+        }
     }
 }

@@ -3,7 +3,6 @@
 use serde_json::{json, Map, Value};
 
 use super::runs::Command;
-use crate::interfaces::messages::{Header, JumpResult};
 use crate::params::actuator::ActuatorParams;
 use crate::scenario::optimize::Optimum;
 use crate::sim::leg::{HopRun, Target};
@@ -21,34 +20,44 @@ fn object(v: Value) -> Map<String, Value> {
     }
 }
 
-/// The fields of a JumpResult message without `header`, `jump_id`, `success`,
-/// `message`, `sample_count`, `hops` and those in `without`: the numbers the node
-/// publishes, under their names in the message.
-fn result_fields(m: &JumpResult, without: &[&str]) -> Map<String, Value> {
-    let mut o = object(serde_json::to_value(m).expect("plain numbers serialise"));
-    for key in [
-        "header",
-        "jump_id",
-        "success",
-        "message",
-        "sample_count",
-        "hops",
-    ]
-    .iter()
-    .chain(without)
-    {
-        o.remove(*key);
+/// Hop `k`'s fields that its JumpResult message publishes, under the message's names,
+/// without the trace range: serde of the hop's result and of the accumulator setting.
+fn result_fields(run: &HopRun, k: usize) -> Map<String, Value> {
+    let mut hop = object(json!(run.hops[k]));
+    // The message's names for the push's end.
+    for (from, to) in [
+        ("takeoff_reason", "end_reason"),
+        ("takeoff_time", "separation_time"),
+        ("takeoff_extension", "separation_position"),
+    ] {
+        let v = hop.remove(from).expect("a hop's result has it");
+        hop.insert(to.into(), v);
     }
-    o
+    let published = [
+        "end_reason",
+        "takeoff_velocity",
+        "kinetic_energy",
+        "supply_energy",
+        "separation_time",
+        "separation_position",
+        "peak_power",
+        "peak_chamber_a_pressure",
+        "peak_chamber_b_pressure",
+        "peak_gas_pressure",
+    ];
+    hop.retain(|key, _| published.contains(&key.as_str()));
+    hop.extend(object(json!(run.accumulator)));
+    hop.extend(object(json!({
+        "energy_residual": run.energy.residual,
+        "work_amplification": run.work_amplification(k),
+    })));
+    hop
 }
 
 /// `hopper_sim jump --json`: the paper's jump (its JumpResult's numbers with the energy
 /// audit, the switch events and the accumulator's oil) and its work amplification.
 pub fn jump(run: &HopRun) -> String {
-    let m = JumpResult::of_hop(run, 0, None, 0, Header::default());
-    let per_command = ["mode", "target", "hop", "apex_height"];
-    let landing = ["peak_landing_force", "landing_energy_recovered"];
-    let mut o = result_fields(&m, &[&per_command[..], &landing[..]].concat());
+    let mut o = result_fields(run, 0);
     o.extend(object(json!({
         "energy": run.energy,
         "peak_oil_volume": run.peak_oil_volume,
@@ -63,9 +72,19 @@ pub fn jump(run: &HopRun) -> String {
 /// `hopper_sim jump --velocity/--auto-precharge --json`: the node's JumpResult for the
 /// command, without the trace range, with the command's `mode` and `target`.
 pub fn commanded(c: &Command, run: &HopRun) -> String {
-    let mut m = JumpResult::of_hop(run, 0, None, 0, Header::default());
-    (m.mode, m.target) = c.mode_target();
-    pretty(&result_fields(&m, &[]))
+    let (mode, target) = c.mode_target();
+    let h = &run.hops[0];
+    let mut o = result_fields(run, 0);
+    o.extend(object(json!({
+        "hop": h.index,
+        "apex_height": h.apex_height,
+        // 0 when there was no landing, as in the message.
+        "peak_landing_force": h.peak_landing_force.unwrap_or(0.0),
+        "landing_energy_recovered": h.landing_energy_recovered.unwrap_or(0.0),
+        "mode": mode,
+        "target": target,
+    })));
+    pretty(&o)
 }
 
 /// `hopper_sim hop --json`: the target, every hop and the run's energy.

@@ -5,9 +5,6 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use crate::interfaces::messages::{
-    state_messages, Flows, Header, JumpResult, PistonState, Pressures,
-};
 use crate::model::valve::ServoValve;
 use crate::params::actuator::ActuatorParams;
 use crate::scenario::jump::simulate;
@@ -244,27 +241,20 @@ pub struct HopSeries {
 }
 
 impl HopSeries {
-    /// The trace of a simulated hop run: the state messages the node publishes for it.
+    /// The trace of a simulated hop run.
     pub fn from_run(label: impl Into<String>, run: &HopRun) -> Self {
-        let (p, _, x) = state_streams(run);
-        Self::of_messages(label.into(), &p, &x)
-    }
-
-    /// The series of a run's Pressures and PistonState streams (cut to the shorter).
-    pub fn of_messages(label: String, p: &[Pressures], x: &[PistonState]) -> Self {
-        let n = p.len().min(x.len());
-        let (p, x) = (&p[..n], &x[..n]);
+        let t = &run.trace;
         HopSeries {
-            label,
-            time: x.iter().map(|s| s.time).collect(),
-            body_height: x.iter().map(|s| s.height).collect(),
-            foot_height: x.iter().map(|s| s.height - s.position).collect(),
-            p_a: p.iter().map(|s| s.chamber_a).collect(),
-            p_b: p.iter().map(|s| s.chamber_b).collect(),
-            p_gas: p.iter().map(|s| s.gas).collect(),
-            flight: x
+            label: label.into(),
+            time: t.iter().map(|s| s.sample.time).collect(),
+            body_height: t.iter().map(|s| s.height).collect(),
+            foot_height: t.iter().map(|s| s.height - s.sample.position).collect(),
+            p_a: t.iter().map(|s| s.sample.p_a).collect(),
+            p_b: t.iter().map(|s| s.sample.p_b).collect(),
+            p_gas: t.iter().map(|s| s.sample.p_gas).collect(),
+            flight: t
                 .iter()
-                .map(|s| s.phase == PistonState::PHASE_FLIGHT)
+                .map(|s| s.phase == crate::sim::leg::Phase::Flight)
                 .collect(),
         }
     }
@@ -469,53 +459,25 @@ pub struct JumpSeries {
     pub peak_power: Option<f64>,
 }
 
-/// The three state streams the node publishes for `run`'s trace (jump_id 0, no stamps).
-fn state_streams(run: &HopRun) -> (Vec<Pressures>, Vec<Flows>, Vec<PistonState>) {
-    let header = Header::default();
-    let mut streams = (Vec::new(), Vec::new(), Vec::new());
-    for s in &run.trace {
-        let (p, f, x) = state_messages(s, 0, &header);
-        streams.0.push(p);
-        streams.1.push(f);
-        streams.2.push(x);
-    }
-    streams
-}
-
 impl JumpSeries {
-    /// The traces of a simulated jump: the messages the node publishes for it.
+    /// The traces of a simulated jump.
     pub fn from_jump(label: impl Into<String>, jump: &HopRun) -> Self {
-        let (p, f, x) = state_streams(jump);
-        let result = JumpResult::of_hop(jump, 0, None, 0, Header::default());
-        Self::of_messages(label.into(), (&p, &f, &x), &[result])
-    }
-
-    /// The series of a jump's state streams (cut to the shortest: a stream cut short by a
-    /// stop mid-jump shortens all of them) and its JumpResults.
-    pub fn of_messages(
-        label: String,
-        (p, f, x): (&[Pressures], &[Flows], &[PistonState]),
-        results: &[JumpResult],
-    ) -> Self {
-        let n = p.len().min(f.len()).min(x.len());
-        let (p, f, x) = (&p[..n], &f[..n], &x[..n]);
+        let t = &jump.trace;
+        let col = |f: fn(&crate::sim::outcome::Sample) -> f64| {
+            t.iter().map(|h| f(&h.sample)).collect::<Vec<f64>>()
+        };
+        let s = &jump.hops[0];
         JumpSeries {
-            label,
-            time: x.iter().map(|s| s.time).collect(),
-            velocity: x.iter().map(|s| s.velocity).collect(),
-            q_valve: f.iter().map(|s| s.valve).collect(),
-            q_accumulator: f.iter().map(|s| s.accumulator).collect(),
-            q_a: f.iter().map(|s| s.chamber_a).collect(),
-            power: x.iter().map(|s| s.power).collect(),
-            p_a: p.iter().map(|s| s.chamber_a).collect(),
-            // The free load at its takeoff velocity: a single jump only (not a hop
-            // sequence).
-            takeoff: match results {
-                [r] if r.hops <= 1 => Some((r.separation_time, r.takeoff_velocity)),
-                _ => None,
-            },
-            peak_power: (!results.is_empty())
-                .then(|| results.iter().map(|r| r.peak_power).fold(0.0, f64::max)),
+            label: label.into(),
+            time: col(|s| s.time),
+            velocity: col(|s| s.velocity),
+            q_valve: col(|s| s.q_valve),
+            q_accumulator: col(|s| s.q_accumulator),
+            q_a: col(|s| s.q_a),
+            power: col(|s| s.power),
+            p_a: col(|s| s.p_a),
+            takeoff: Some((s.takeoff_time, s.takeoff_velocity)),
+            peak_power: Some(s.peak_power),
         }
     }
 
