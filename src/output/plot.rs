@@ -7,8 +7,9 @@ use plotters::prelude::*;
 
 use crate::model::valve::ServoValve;
 use crate::params::actuator::ActuatorParams;
-use crate::scenario::jump::{simulate, Jump};
+use crate::scenario::jump::simulate;
 use crate::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
+use crate::sim::leg::HopRun;
 use crate::sim::options::SimOptions;
 
 /// One line on a chart.
@@ -241,7 +242,7 @@ pub struct HopSeries {
 
 impl HopSeries {
     /// The trace of a simulated hop run.
-    pub fn from_run(label: impl Into<String>, run: &crate::sim::leg::HopRun) -> Self {
+    pub fn from_run(label: impl Into<String>, run: &HopRun) -> Self {
         let t = &run.trace;
         HopSeries {
             label: label.into(),
@@ -460,11 +461,12 @@ pub struct JumpSeries {
 
 impl JumpSeries {
     /// The traces of a simulated jump.
-    pub fn from_jump(label: impl Into<String>, jump: &Jump) -> Self {
+    pub fn from_jump(label: impl Into<String>, jump: &HopRun) -> Self {
         let t = &jump.trace;
-        let col =
-            |f: fn(&crate::sim::outcome::Sample) -> f64| t.iter().map(f).collect::<Vec<f64>>();
-        let s = &jump.summary;
+        let col = |f: fn(&crate::sim::outcome::Sample) -> f64| {
+            t.iter().map(|h| f(&h.sample)).collect::<Vec<f64>>()
+        };
+        let s = &jump.hops[0];
         JumpSeries {
             label: label.into(),
             time: col(|s| s.time),
@@ -474,8 +476,8 @@ impl JumpSeries {
             q_a: col(|s| s.q_a),
             power: col(|s| s.power),
             p_a: col(|s| s.p_a),
-            takeoff: Some((s.push.takeoff_time, s.push.takeoff_velocity)),
-            peak_power: Some(s.push.peak_power),
+            takeoff: Some((s.takeoff_time, s.takeoff_velocity)),
+            peak_power: Some(s.peak_power),
         }
     }
 
@@ -672,11 +674,7 @@ pub fn paper_figures(
     // Fig. 3: kinetic energy over precharge for each volume.
     let pres: Vec<f64> = (10..=200).map(|b| b as f64 * BAR).collect();
     let grid = sweep(base, fig3_volumes, &pres, opts).map_err(e)?;
-    let baseline = simulate(&base.without_accumulator(), opts)
-        .map_err(e)?
-        .summary
-        .push
-        .kinetic_energy;
+    let baseline = simulate(&base.without_accumulator(), opts).map_err(e)?.hops[0].kinetic_energy;
     let mut series: Vec<Series> = fig3_volumes
         .iter()
         .map(|&v| {
