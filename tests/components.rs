@@ -8,6 +8,7 @@
 use hopper_actuator::model::P_ATM;
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::fidelity::FidelityParams;
+use hopper_actuator::scenario::build::LegModel;
 use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline, JumpSummary};
 use hopper_actuator::sim::options::SimOptions;
 
@@ -64,7 +65,7 @@ fn each_component_alone_switches_to_the_compressible_model() {
     ] {
         let mut alone = ActuatorParams::default();
         set(&mut alone);
-        assert!(alone.needs_compressible_model(), "{name}");
+        assert_eq!(LegModel::of(&alone), LegModel::Compressible, "{name}");
         let mut with = compressible();
         set(&mut with);
         let (a, b) = (run(&alone, 1e-8), run(&with, 1e-8));
@@ -78,7 +79,7 @@ fn each_component_alone_switches_to_the_compressible_model() {
     // Off, nothing is booked.
     let off = run(&compressible(), 1e-8);
     assert_eq!((off.energy.seal_friction, off.energy.gas_heat), (0.0, 0.0));
-    // fidelity.check() still guards the effects that need compressible oil.
+    // The cross-field rules still guard the effects that need compressible oil.
     let mut bad = ActuatorParams::default();
     bad.cylinder.coulomb_friction = 100.0;
     bad.fidelity.spool.enabled = true;

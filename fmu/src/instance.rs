@@ -7,38 +7,28 @@ use hopper_actuator::model::compressible_actuator::{self as cm, idx as cidx};
 use hopper_actuator::model::paper_actuator::AccumulatorMode;
 use hopper_actuator::numerics::dopri5::Dopri5;
 use hopper_actuator::numerics::rosenbrock::Rosenbrock;
-use hopper_actuator::params::leg::LegParams;
 use hopper_actuator::params::table::{ParamValue, Settings};
-use hopper_actuator::sim::compressible_leg::{self, CompressibleLeg};
+use hopper_actuator::scenario::build::{Build, Engine, LegModel};
+use hopper_actuator::sim::compressible_leg;
 use hopper_actuator::sim::driver::{Simulation, Status};
 use hopper_actuator::sim::hybrid::HybridModel;
 use hopper_actuator::sim::leg::{HopResult, LegReport, Phase};
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
-use hopper_actuator::sim::paper_leg::{self, PaperLeg};
 use hopper_actuator::sim::SimError;
 
 use crate::force::{self, ForceElement};
 use crate::force_compressible::{self as fc, CompressibleForce};
 use crate::variables::{variables, Causality, Input, Role, Type, Values, Var, Variant};
 
-type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
-type CSim = Simulation<
-    CompressibleLeg,
-    compressible_leg::LegStepper,
-    { compressible_leg::N },
-    { compressible_leg::K },
->;
 type FSim = Simulation<ForceElement, Dopri5<{ force::N }>, { force::N }, { force::K }>;
 type FCSim = Simulation<CompressibleForce, Rosenbrock<{ cm::N }, { cm::ND }>, { cm::N }, { fc::K }>;
 
-/// The engine of a variant: the paper model or, with any `fidelity.*` effect (or seal
-/// friction, gas heat exchange), the compressible one; the leg with its load (variant 1)
-/// or the force element (variant 2).
+/// What a variant runs: the leg with its load (variant 1, the core's [`Engine`], built by
+/// [`Build`]) or the force element (variant 2), each on the model [`LegModel::of`] selects.
 #[derive(Debug, Clone)]
-enum Engine {
-    Paper(Box<PSim>),
-    Compressible(Box<CSim>),
+enum Running {
+    Leg(Engine),
     Force(Box<FSim>),
     ForceCompressible(Box<FCSim>),
 }
@@ -79,7 +69,7 @@ pub struct Instance {
     settings: Settings,
     inputs: Inputs,
     time: f64,
-    engine: Option<Engine>,
+    engine: Option<Running>,
     /// The push's end (variant 1), once it happened.
     takeoff: Option<HopResult>,
     /// Variant 1's outputs frozen at the push's end.
@@ -290,47 +280,28 @@ impl Instance {
         if self.engine.is_some() {
             return Ok(());
         }
-        // The actuator's own cross-field checks: the FMUs have no leg (no `leg.*`
-        // parameter), so the leg's checks against the cylinder do not apply.
-        self.settings.validate_actuator()?;
+        // The actuator's checks, once: the FMUs have no leg (no `leg.*` parameter), so
+        // the leg's checks against the cylinder do not apply.
+        let b = Build::from_actuator_settings(&self.settings.actuator, &SimOptions::default())
+            .map_err(sim_err)?;
         let x = if self.variant == Variant::Force {
             self.engine_position()?
         } else {
             self.inputs.x
         };
-        let s = &self.settings;
-        let p = &s.actuator;
-        let o = SimOptions::default();
+        let p = b.params();
+        let o = b.opts();
         let u = self.inputs.u;
-        let leg = LegParams::default();
-        let engine = match self.variant {
-            Variant::Load if p.needs_compressible_model() => {
-                p.fidelity.check()?;
-                // The push opening only seeds the controller; the input overrides it.
-                let model = CompressibleLeg::new(p, &leg, 1, 1.0).map_err(sim_err)?;
-                let (y, ctx) = model.initial(None);
-                let stepper = model.stepper(o.stiff_rtol, o.max_step);
-                let mut sim = Simulation::new(model, y, ctx, stepper, None);
-                sim.set_valve(Some(u));
-                Engine::Compressible(Box::new(sim))
-            }
-            Variant::Load => {
-                let model = PaperLeg::new(p, &leg, 1, 1.0);
-                let (y, ctx, _) = model.initial(None);
-                let stepper = model.stepper(o.rtol, o.paper_max_step);
-                let mut sim = Simulation::new(model, y, ctx, stepper, None);
-                sim.set_valve(Some(u));
-                Engine::Paper(Box::new(sim))
-            }
-            Variant::Force if p.needs_compressible_model() => {
-                p.fidelity.check()?;
+        let engine = match (self.variant, b.model()) {
+            (Variant::Load, _) => Running::Leg(b.external(1, u).map_err(sim_err)?),
+            (Variant::Force, LegModel::Compressible) => {
                 let model = CompressibleForce::new(p);
                 let (mut y, ctx) = model.initial(u);
                 CompressibleForce::set_kinematics(&mut y, x, self.inputs.v);
                 let stepper = model.stepper(o.stiff_rtol, o.max_step);
-                Engine::ForceCompressible(Box::new(Simulation::new(model, y, ctx, stepper, None)))
+                Running::ForceCompressible(Box::new(Simulation::new(model, y, ctx, stepper, None)))
             }
-            Variant::Force => {
+            (Variant::Force, LegModel::Paper) => {
                 let model = ForceElement::new(p);
                 let (y, mut ctx) = model.initial(u);
                 model.set_kinematics(&y, &mut ctx, x, self.inputs.v);
@@ -341,7 +312,7 @@ impl Instance {
                     },
                     o.max_step,
                 );
-                Engine::Force(Box::new(Simulation::new(model, y, ctx, stepper, None)))
+                Running::Force(Box::new(Simulation::new(model, y, ctx, stepper, None)))
             }
         };
         self.engine = Some(engine);
@@ -539,16 +510,16 @@ impl Instance {
             self.inputs.x
         };
         match self.engine.as_mut().expect("built") {
-            Engine::Paper(sim) => sim.set_valve(Some(u)),
-            Engine::Compressible(sim) => sim.set_valve(Some(u)),
-            Engine::Force(sim) => {
+            Running::Leg(Engine::Paper(sim)) => sim.set_valve(Some(u)),
+            Running::Leg(Engine::Compressible(sim)) => sim.set_valve(Some(u)),
+            Running::Force(sim) => {
                 let (m, y, ctx) = (*sim.model(), *sim.state(), sim.ctx());
                 if (ctx.x, ctx.v) != (x, v) {
                     sim.edit(|_, _, ctx| m.set_kinematics(&y, ctx, x, v));
                 }
                 sim.set_valve(Some(u));
             }
-            Engine::ForceCompressible(sim) => {
+            Running::ForceCompressible(sim) => {
                 let y = sim.state();
                 if (y[cidx::X], y[cidx::V]) != (x, v) {
                     sim.edit(|_, y, _| CompressibleForce::set_kinematics(y, x, v));
@@ -563,14 +534,18 @@ impl Instance {
         self.apply_inputs()?;
         let u = self.inputs.u;
         let reports = match self.engine.as_mut().expect("built") {
-            Engine::Paper(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
-            Engine::Compressible(sim) => sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports,
-            Engine::Force(sim) => {
+            Running::Leg(Engine::Paper(sim)) => {
+                sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports
+            }
+            Running::Leg(Engine::Compressible(sim)) => {
+                sim.advance_to(t1, Some(u)).map_err(sim_err)?.1.reports
+            }
+            Running::Force(sim) => {
                 let (status, _) = sim.advance_to(t1, Some(u)).map_err(sim_err)?;
                 debug_assert_eq!(status, Status::Reached);
                 Vec::new()
             }
-            Engine::ForceCompressible(sim) => {
+            Running::ForceCompressible(sim) => {
                 let (status, _) = sim.advance_to(t1, Some(u)).map_err(sim_err)?;
                 debug_assert_eq!(status, Status::Reached);
                 Vec::new()
@@ -602,7 +577,7 @@ impl Instance {
         let values = match engine {
             // After the push's end the outputs are those at the separation: the state
             // still is, read in the phase the push ended in.
-            Engine::Paper(sim) => {
+            Running::Leg(Engine::Paper(sim)) => {
                 let (m, y) = (sim.model(), sim.state());
                 let mut ctx = sim.ctx().clone();
                 ctx.phase = Phase::Stance;
@@ -611,7 +586,7 @@ impl Instance {
                 let s = m.sample(sim.time(), y, &o, &ctx).sample;
                 load_values(s, o.o.supply_power, 0.0, e, takeoff)
             }
-            Engine::Compressible(sim) => {
+            Running::Leg(Engine::Compressible(sim)) => {
                 let (m, y) = (sim.model(), sim.state());
                 let mut ctx = sim.ctx().clone();
                 ctx.phase = Phase::Stance;
@@ -620,7 +595,7 @@ impl Instance {
                 let s = m.sample(sim.time(), y, &o, &ctx).sample;
                 load_values(s, o.supply_power, o.seal_force, e, takeoff)
             }
-            Engine::Force(sim) => {
+            Running::Force(sim) => {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
                 let [supply, tank, throttling] = ForceElement::energies(y);
                 Values {
@@ -661,7 +636,7 @@ impl Instance {
                     takeoff: None,
                 }
             }
-            Engine::ForceCompressible(sim) => {
+            Running::ForceCompressible(sim) => {
                 let (o, y, m, ctx) = (sim.outputs(), sim.state(), sim.model(), sim.ctx());
                 let e = |i: usize| y[i];
                 Values {

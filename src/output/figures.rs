@@ -50,7 +50,9 @@ pub fn hop_cycle(s: &Settings, opts: &SimOptions, out: &Path) -> Result<PathBuf,
     } else {
         "no accumulator".into()
     };
-    let fidelity = if s.actuator.needs_compressible_model() {
+    let fidelity = if crate::scenario::build::LegModel::of(&s.actuator)
+        == crate::scenario::build::LegModel::Compressible
+    {
         "compressible model"
     } else {
         "paper fidelity"

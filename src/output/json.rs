@@ -88,7 +88,7 @@ pub fn hops(h: &Hops) -> String {
             Target::Height(h) => json!({"mode": "target_height", "value": h}),
         },
         "precharge_pressure": params.accumulator.precharge_pressure,
-        "fidelity": if params.needs_compressible_model() { "compressible" } else { "paper" },
+        "fidelity": crate::scenario::build::LegModel::of(params).name(),
         "hops": run.hops,
         "energy": run.energy,
         "potential_energy": run.potential_energy,

@@ -156,7 +156,9 @@ pub fn hops(h: &Hops, trace: Option<TraceFile>) -> String {
                 Target::Velocity(v) => format!("takeoff velocity {v:.4} m/s"),
                 Target::Height(h) => format!("apex height {:.1} mm", h * 1e3),
             },
-            if params.needs_compressible_model() {
+            if crate::scenario::build::LegModel::of(params)
+                == crate::scenario::build::LegModel::Compressible
+            {
                 "compressible model"
             } else {
                 "paper fidelity"

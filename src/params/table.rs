@@ -13,7 +13,7 @@ use std::fmt;
 use serde::Serialize;
 
 use crate::params::actuator::ActuatorParams;
-use crate::params::leg::Orientation;
+use crate::params::leg::{LegParams, Orientation};
 
 /// Settings of the node that are not physics.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -87,7 +87,7 @@ impl Default for NodeSettings {
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Settings {
     pub actuator: ActuatorParams,
-    pub leg: crate::params::leg::LegParams,
+    pub leg: LegParams,
     pub node: NodeSettings,
 }
 
@@ -120,9 +120,48 @@ pub enum ParamKind {
     String,
 }
 
+/// Which part of [`Settings`] a setting belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Group {
+    Actuator,
+    Leg,
+    Node,
+}
+
+impl Group {
+    /// The group of a field path's first name (`actuator`, `leg`, `node`).
+    const fn of(first: &str) -> Group {
+        match first.as_bytes() {
+            b"actuator" => Group::Actuator,
+            b"leg" => Group::Leg,
+            _ => Group::Node,
+        }
+    }
+}
+
+/// What a double's range bounds: a guard for user-facing settings (the equations hold
+/// beyond it, up to the sign its lower bound implies, for limit studies through the
+/// library), or the physics itself (the model is not defined outside it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bounds {
+    Guard,
+    Physical,
+}
+
+/// How far settings are checked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Strictness {
+    /// User-facing settings (parameter files, the node, the FMU, the live run): every
+    /// table range and every cross-field rule.
+    Settings,
+    /// The model can be evaluated (the library's scenarios on raw parameters): each
+    /// value in its domain ([`ParamSpec::check_domain`]) and the rules the equations need.
+    Model,
+}
+
 #[derive(Clone, Copy)]
 enum Access {
-    Double(fn(&Settings) -> f64, fn(&mut Settings, f64)),
+    Double(fn(&Settings) -> f64, fn(&mut Settings, f64), Group, Bounds),
     Bool(fn(&Settings) -> bool, fn(&mut Settings, bool)),
     /// Getter, and a setter that refuses values it does not know.
     Str(
@@ -166,7 +205,7 @@ impl ParamSpec {
     /// The value of this setting in `s`.
     pub fn get(&self, s: &Settings) -> ParamValue {
         match self.access {
-            Access::Double(get, _) => ParamValue::Double(get(s)),
+            Access::Double(get, _, _, _) => ParamValue::Double(get(s)),
             Access::Bool(get, _) => ParamValue::Bool(get(s)),
             Access::Str(get, _) => ParamValue::String(get(s)),
         }
@@ -186,24 +225,60 @@ impl ParamSpec {
         }
     }
 
+    /// The range check of a double: finite and in [min, max]. The one place a
+    /// parameter's range is checked.
+    pub fn check(&self, value: f64) -> Result<(), ParamError> {
+        if !value.is_finite() {
+            return Err(ParamError::NotFinite {
+                name: self.name,
+                value,
+            });
+        }
+        if value < self.min || value > self.max {
+            return Err(ParamError::OutOfRange {
+                name: self.name,
+                value,
+                unit: self.unit,
+                min: self.min,
+                max: self.max,
+            });
+        }
+        Ok(())
+    }
+
+    /// The model's domain of a double: its table range where the range is physical,
+    /// else finite and of the sign the range's lower bound implies (> 0 for a positive
+    /// bound, at or above it otherwise).
+    pub fn check_domain(&self, value: f64) -> Result<(), ParamError> {
+        if matches!(self.access, Access::Double(_, _, _, Bounds::Physical)) {
+            return self.check(value);
+        }
+        let (ok, bound) = if self.min > 0.0 {
+            (value > 0.0, "> 0")
+        } else {
+            (value >= self.min, ">= 0")
+        };
+        if value.is_finite() && ok {
+            Ok(())
+        } else {
+            Err(ParamError::Domain {
+                name: self.name,
+                value,
+                bound,
+            })
+        }
+    }
+
     /// Type and range check of one value, then writes it into `s`.
     fn apply(&self, s: &mut Settings, value: &ParamValue) -> Result<(), String> {
         match (self.access, value) {
-            (Access::Double(_, set), ParamValue::Double(_) | ParamValue::Integer(_)) => {
+            (Access::Double(_, set, _, _), ParamValue::Double(_) | ParamValue::Integer(_)) => {
                 let v = match value {
                     ParamValue::Double(d) => *d,
                     ParamValue::Integer(i) => *i as f64,
                     _ => unreachable!(),
                 };
-                if !v.is_finite() {
-                    return Err(format!("{} must be a finite number, got {v}", self.name));
-                }
-                if v < self.min || v > self.max {
-                    return Err(format!(
-                        "{} = {v} {} is out of range [{}, {}] {}",
-                        self.name, self.unit, self.min, self.max, self.unit
-                    ));
-                }
+                self.check(v).map_err(|e| e.to_string())?;
                 set(s, v);
                 Ok(())
             }
@@ -228,14 +303,25 @@ impl ParamSpec {
 }
 
 macro_rules! double {
-    ($name:literal, $($field:ident).+, $unit:literal, $min:expr, $max:expr, $desc:literal) => {
+    ($name:literal, $first:ident $(. $field:ident)+, $unit:literal, $min:expr, $max:expr, $desc:literal) => {
+        double!(@ Bounds::Guard, $name, $first $(. $field)+, $unit, $min, $max, $desc)
+    };
+    (physical $name:literal, $first:ident $(. $field:ident)+, $unit:literal, $min:expr, $max:expr, $desc:literal) => {
+        double!(@ Bounds::Physical, $name, $first $(. $field)+, $unit, $min, $max, $desc)
+    };
+    (@ $bounds:expr, $name:literal, $first:ident $(. $field:ident)+, $unit:literal, $min:expr, $max:expr, $desc:literal) => {
         ParamSpec {
             name: $name,
             unit: $unit,
             description: $desc,
             min: $min,
             max: $max,
-            access: Access::Double(|s| s.$($field).+, |s, v| s.$($field).+ = v),
+            access: Access::Double(
+                |s| s.$first$(.$field)+,
+                |s, v| s.$first$(.$field)+ = v,
+                Group::of(stringify!($first)),
+                $bounds,
+            ),
         }
     };
 }
@@ -284,7 +370,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Accumulator size V0: gas volume at precharge (40 mL = 4e-5); a miniature accumulator, at most 1 L"),
     double!("accumulator.precharge_pressure", actuator.accumulator.precharge_pressure, "Pa", 1e4, 1e8,
         "Gas precharge pressure P0; must be below supply_pressure while the accumulator is enabled"),
-    double!("accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
+    double!(physical "accumulator.polytropic_index", actuator.accumulator.polytropic_index, "", 1.0, 1.67,
         "Polytropic index n of the gas, P*V^n = const (1.0 isothermal, 1.4 adiabatic)"),
     double!("accumulator.thermal_time_constant", actuator.accumulator.thermal_time_constant, "s", 0.0, 1e4,
         "Thermal time constant tau of the gas-to-shell heat exchange (seconds for small accumulators); 0 = off, P*V^n = const as in the paper. Above 0 the compressible model runs and accumulator.polytropic_index is the gas's c_p/c_v (> 1)"),
@@ -300,9 +386,9 @@ pub static PARAMETERS: &[ParamSpec] = &[
     },
     double!("fidelity.compressibility.bulk_modulus", actuator.fidelity.compressibility.bulk_modulus, "Pa", 1e8, 1e10,
         "Bulk modulus of the air-free oil (mineral oil ~1.4e9)"),
-    double!("fidelity.compressibility.air_fraction", actuator.fidelity.compressibility.air_fraction, "", 0.0, 0.2,
+    double!(physical "fidelity.compressibility.air_fraction", actuator.fidelity.compressibility.air_fraction, "", 0.0, 0.2,
         "Entrained air volume fraction at atmospheric pressure (0.005 = 0.5 %)"),
-    double!("fidelity.compressibility.air_polytropic_index", actuator.fidelity.compressibility.air_polytropic_index, "", 1.0, 1.67,
+    double!(physical "fidelity.compressibility.air_polytropic_index", actuator.fidelity.compressibility.air_polytropic_index, "", 1.0, 1.67,
         "Polytropic index of the entrained air (1.0 isothermal, 1.4 adiabatic)"),
     double!("fidelity.dead_volume_a", actuator.fidelity.dead_volume_a, "m^3", 1e-9, 1e-3,
         "Oil volume of chamber A at x = 0, with its passage to the valve"),
@@ -369,7 +455,7 @@ pub static PARAMETERS: &[ParamSpec] = &[
         "Gravitational acceleration on the body when the leg is vertical"),
     double!("leg.landing_extension", leg.landing_extension, "m", 1e-3, 2.0,
         "Leg extension the controller retracts to during flight, ready to land; at most the stroke"),
-    double!("leg.reposition_opening", leg.reposition_opening, "", 0.01, 1.0,
+    double!(physical "leg.reposition_opening", leg.reposition_opening, "", 0.01, 1.0,
         "Valve opening |u| used to retract the leg during flight (and to land without accumulator)"),
     double!("leg.foot_mass", leg.foot_mass, "kg", 1e-3, 100.0,
         "Moving mass below the cylinder (piston, rod and foot), in flight and at touchdown; compressible model (any fidelity.* effect) only, the paper-fidelity leg is massless"),
@@ -507,35 +593,19 @@ pub fn spec(name: &str) -> Option<&'static ParamSpec> {
 }
 
 impl Settings {
-    /// Cross-field checks for user-facing settings (on top of each value's range): the
-    /// actuator's ([`Settings::validate_actuator`]) and the leg's against the cylinder.
-    pub fn validate(&self) -> Result<(), String> {
-        self.validate_actuator()?;
-        let a = &self.actuator;
-        if self.leg.landing_extension > a.cylinder.stroke {
-            return Err(format!(
-                "leg.landing_extension ({} m) must not exceed cylinder.stroke ({} m)",
-                self.leg.landing_extension, a.cylinder.stroke
-            ));
-        }
-        Ok(())
+    /// Every check of user-facing settings: each double's range from the table, then the
+    /// cross-field rules ([`check_rules`]), the leg's against the cylinder included.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let all = [Group::Actuator, Group::Leg, Group::Node];
+        check_values(self, &all, Strictness::Settings)?;
+        check_rules(&self.actuator, Some(&self.leg), Strictness::Settings)
     }
 
-    /// The cross-field checks of the actuator alone (valve, cylinder, load, accumulator,
-    /// fidelity values), without the leg's: what a model without the leg (the FMUs, whose
-    /// parameters have no `leg.*`) must satisfy.
-    pub fn validate_actuator(&self) -> Result<(), String> {
-        self.actuator.check_physical()?;
-        let a = &self.actuator;
-        if a.accumulator.enabled && a.accumulator.precharge_pressure >= a.supply_pressure {
-            return Err(format!(
-                "accumulator.precharge_pressure ({:.2} bar) must be below supply_pressure ({:.2} bar): \
-                 at or above it the accumulator never takes oil (set accumulator.enabled to false instead)",
-                a.accumulator.precharge_pressure / 1e5,
-                a.supply_pressure / 1e5
-            ));
-        }
-        Ok(())
+    /// The checks of the actuator alone (its ranges and its cross-field rules), without
+    /// the leg's: what a model without the leg (the FMUs, whose parameters have no
+    /// `leg.*`) must satisfy.
+    pub fn validate_actuator(&self) -> Result<(), ParamError> {
+        check_actuator(&self.actuator, None, Strictness::Settings)
     }
 
     /// The value of a named setting.
@@ -566,7 +636,7 @@ impl Settings {
             let p = spec(name).ok_or_else(|| format!("unknown parameter '{name}'"))?;
             p.apply(&mut next, value)?;
         }
-        next.validate()?;
+        next.validate().map_err(|e| e.to_string())?;
         Ok(next)
     }
 
@@ -574,6 +644,148 @@ impl Settings {
     pub fn to_map(&self) -> BTreeMap<&'static str, ParamValue> {
         PARAMETERS.iter().map(|p| (p.name, p.get(self))).collect()
     }
+}
+
+/// Why settings were refused: a value outside its table range, or a cross-field rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParamError {
+    #[error("{name} must be a finite number, got {value}")]
+    NotFinite { name: &'static str, value: f64 },
+    #[error("{name} must be a finite number {bound}, got {value}")]
+    Domain {
+        name: &'static str,
+        value: f64,
+        bound: &'static str,
+    },
+    #[error("{name} = {value} {unit} is out of range [{min}, {max}] {unit}")]
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        unit: &'static str,
+        min: f64,
+        max: f64,
+    },
+    /// A cross-field rule ([`check_rules`]), or a value an optimiser was asked about.
+    #[error("{0}")]
+    Rule(String),
+}
+
+/// Every double in `groups` against its table entry: its range ([`ParamSpec::check`])
+/// or its domain ([`ParamSpec::check_domain`]).
+fn check_values(s: &Settings, groups: &[Group], how: Strictness) -> Result<(), ParamError> {
+    for p in PARAMETERS {
+        if let Access::Double(get, _, g, _) = p.access {
+            if groups.contains(&g) {
+                match how {
+                    Strictness::Settings => p.check(get(s))?,
+                    Strictness::Model => p.check_domain(get(s))?,
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The actuator's values (from the table) and the cross-field rules, with `leg` its
+/// values and its rule against the cylinder too: the one check of settings.
+pub fn check_actuator(
+    p: &ActuatorParams,
+    leg: Option<&LegParams>,
+    how: Strictness,
+) -> Result<(), ParamError> {
+    let s = Settings {
+        actuator: *p,
+        leg: leg.copied().unwrap_or_default(),
+        ..Settings::default()
+    };
+    let groups: &[Group] = match leg {
+        Some(_) => &[Group::Actuator, Group::Leg],
+        None => &[Group::Actuator],
+    };
+    check_values(&s, groups, how)?;
+    check_rules(p, leg, how)
+}
+
+/// The cross-field rules, the only ones: each value's own range is the table's. `leg`
+/// adds the leg's rule against the cylinder (none for a model without a leg). The
+/// precharge's rule against the supply is for settings only: the model runs a precharge
+/// at or above supply as no accumulator.
+fn check_rules(
+    a: &ActuatorParams,
+    leg: Option<&LegParams>,
+    how: Strictness,
+) -> Result<(), ParamError> {
+    let rule = |m: String| Err(ParamError::Rule(m));
+    let (c, acc) = (&a.cylinder, &a.accumulator);
+    if c.rod_diameter >= c.piston_diameter {
+        return rule(format!(
+            "cylinder.rod_diameter ({} m) must be smaller than cylinder.piston_diameter ({} m)",
+            c.rod_diameter, c.piston_diameter
+        ));
+    }
+    if a.tank_pressure >= a.supply_pressure {
+        return rule(format!(
+            "tank_pressure ({} Pa) must be below supply_pressure ({} Pa)",
+            a.tank_pressure, a.supply_pressure
+        ));
+    }
+    if acc.enabled && acc.thermal_time_constant > 0.0 && acc.polytropic_index <= 1.0 {
+        return rule(format!(
+            "accumulator.polytropic_index must be above 1 while \
+             accumulator.thermal_time_constant > 0 ({} s): the heat exchange reads it as \
+             the gas's heat capacity ratio c_p/c_v (1.4 for nitrogen), got {}; for a \
+             nearly isothermal gas make the time constant short instead",
+            acc.thermal_time_constant, acc.polytropic_index
+        ));
+    }
+    if c.stribeck_friction > 0.0 && c.friction_smoothing_velocity >= c.stribeck_velocity {
+        return rule(format!(
+            "cylinder.friction_smoothing_velocity ({} m/s) must be below \
+             cylinder.stribeck_velocity ({} m/s) while cylinder.stribeck_friction > 0: \
+             otherwise the Stribeck excess has decayed before the smoothed friction rises \
+             and the breakaway peak is lost (a tenth or less keeps 93 % of it)",
+            c.friction_smoothing_velocity, c.stribeck_velocity
+        ));
+    }
+    let f = &a.fidelity;
+    if f.any_enabled() && !f.compressibility.enabled {
+        let on: Vec<&str> = [
+            (f.spool.enabled, "fidelity.spool.enabled"),
+            (
+                f.accumulator_throttle.enabled,
+                "fidelity.accumulator_throttle.enabled",
+            ),
+            (f.leakage.enabled, "fidelity.leakage.enabled"),
+        ]
+        .iter()
+        .filter(|(b, _)| *b)
+        .map(|(_, n)| *n)
+        .collect();
+        return rule(format!(
+            "{} needs fidelity.compressibility.enabled = true: with incompressible oil, spool \
+             dynamics, an accumulator throttle or leakage make the chamber pressures implicit \
+             algebraic equations that only the compressible model (pressure states) resolves",
+            on.join(", ")
+        ));
+    }
+    if how == Strictness::Settings && acc.enabled && acc.precharge_pressure >= a.supply_pressure {
+        return rule(format!(
+            "accumulator.precharge_pressure ({:.2} bar) must be below supply_pressure ({:.2} bar): \
+             at or above it the accumulator never takes oil (set accumulator.enabled to false instead)",
+            acc.precharge_pressure / 1e5,
+            a.supply_pressure / 1e5
+        ));
+    }
+    if let Some(leg) = leg {
+        if leg.landing_extension > c.stroke {
+            return rule(format!(
+                "leg.landing_extension ({} m) must not exceed cylinder.stroke ({} m)",
+                leg.landing_extension, c.stroke
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A number as a person reads it: 2.1e7 rather than 21000000, 0.025 as it is.
@@ -895,12 +1107,12 @@ mod tests {
         s.actuator.cylinder.stroke = 0.05;
         assert!(s.leg.landing_extension > 0.05);
         assert_eq!(s.validate_actuator(), Ok(()));
-        let err = s.validate().unwrap_err();
+        let err = s.validate().unwrap_err().to_string();
         assert!(err.contains("leg.landing_extension"), "{err}");
         // The actuator's own cross-field checks stay in both.
         s.actuator.accumulator.precharge_pressure = 250e5;
         for e in [s.validate_actuator(), s.validate()] {
-            assert!(e.unwrap_err().contains("below supply_pressure"));
+            assert!(e.unwrap_err().to_string().contains("below supply_pressure"));
         }
     }
 
@@ -943,15 +1155,17 @@ mod tests {
             d("cylinder.stribeck_velocity", 0.05),
         ])
         .unwrap();
-        assert!(s.actuator.needs_compressible_model());
+        let model = crate::scenario::build::LegModel::of;
+        let compressible = crate::scenario::build::LegModel::Compressible;
+        assert_eq!(model(&s.actuator), compressible);
         let mut t = Settings::default();
         t.set_all(&[
             d("accumulator.thermal_time_constant", 2.0),
             d("accumulator.gas_temperature", 310.0),
         ])
         .unwrap();
-        assert!(t.actuator.needs_compressible_model());
-        assert!(!Settings::default().actuator.needs_compressible_model());
+        assert_eq!(model(&t.actuator), compressible);
+        assert_ne!(model(&Settings::default().actuator), compressible);
     }
 
     #[test]

@@ -28,7 +28,8 @@
 //! about the actuator, and touchdown stays an exactly located event.
 
 use crate::params::actuator::ActuatorParams;
-use crate::sim::driver::{Record, Simulation, Status};
+use crate::scenario::build::{Build, LegModel, PaperSim};
+use crate::sim::driver::{Record, Status};
 use crate::sim::options::SimOptions;
 use crate::sim::paper_leg::PaperLeg;
 use crate::sim::SimError;
@@ -70,18 +71,25 @@ pub fn reachable_maximum(
     leg: &LegParams,
     opts: &SimOptions,
 ) -> Result<(f64, f64), SimError> {
-    let run = simulate_hops(
-        params,
-        leg,
-        Target::MaxEffort,
-        1,
-        &SimOptions {
-            sample_rate: None,
-            ..*opts
-        },
-    )?;
+    reachable(&Build::new(params, leg, opts)?)
+}
+
+fn reachable(b: &Build) -> Result<(f64, f64), SimError> {
+    let run = run_hops(&b.untraced(), Target::MaxEffort, 1, f64::INFINITY)?;
     let v = run.hops[0].takeoff_velocity;
     Ok((v, run.hops[0].apex_height))
+}
+
+/// Kinetic energy (J) of the same leg's max-effort first push without accumulator: the
+/// work amplification's denominator, computed here only.
+pub fn baseline_kinetic_energy(b: &Build) -> Result<f64, SimError> {
+    let run = run_hops(
+        &b.without_accumulator().untraced(),
+        Target::MaxEffort,
+        1,
+        f64::INFINITY,
+    )?;
+    Ok(run.hops[0].kinetic_energy)
 }
 
 /// Checks a target against what the actuator can reach, before any jump; the error
@@ -95,16 +103,17 @@ pub fn check_target(
     let Some(v_cut) = cutoff_velocity(target, leg)? else {
         return Ok(());
     };
-    let (v_max, h_max) = reachable_maximum(params, leg, opts).map_err(|e| e.to_string())?;
+    let b = Build::new(params, leg, opts).map_err(|e| e.to_string())?;
+    let (v_max, h_max) = reachable(&b).map_err(|e| e.to_string())?;
     // Heights against the reachable apex (with a foot mass the apex is not v^2/(2g)).
     let too_high = match target {
         Target::Height(h) => h > h_max,
         _ => v_cut > v_max,
     };
-    if params.needs_compressible_model() && !too_high {
+    if b.model() == LegModel::Compressible && !too_high {
         // Spool lag and oil compliance: even a cutoff at once gives a small hop.
-        let (v_min, h_min) = crate::scenario::hop_compressible::smallest_hop(params, leg, opts)
-            .map_err(|e| e.to_string())?;
+        let (v_min, h_min) =
+            crate::scenario::hop_compressible::smallest_hop(&b).map_err(|e| e.to_string())?;
         match target {
             Target::Height(h) if h < h_min - 1e-3 => {
                 return Err(format!(
@@ -141,67 +150,42 @@ pub fn simulate_hops(
     hops: u32,
     opts: &SimOptions,
 ) -> Result<HopRun, SimError> {
-    params
-        .check_physical()
-        .map_err(SimError::InvalidParameters)?;
+    run_hops(&Build::new(params, leg, opts)?, target, hops, f64::INFINITY)
+}
+
+/// [`simulate_hops`] on checked settings, stopped at `t_stop` (s; infinite: the whole
+/// run) as [`stop_hops`] says.
+fn run_hops(b: &Build, target: Target, hops: u32, t_stop: f64) -> Result<HopRun, SimError> {
+    let leg = b.leg();
     let vertical = leg.orientation == Orientation::Vertical;
     let hops = hops.max(1);
     if !vertical && hops > 1 {
-        return Err(SimError::InvalidOptions(
-            "continuous hopping needs leg.orientation = vertical".into(),
+        return Err(SimError::scenario(
+            "continuous hopping needs leg.orientation = vertical",
         ));
     }
-    if vertical && !(leg.landing_extension > 0.0 && leg.landing_extension <= params.cylinder.stroke)
-    {
-        return Err(SimError::InvalidParameters(format!(
-            "leg.landing_extension must be in (0, stroke], got {} m",
-            leg.landing_extension
-        )));
+    let v_cut = cutoff_velocity(target, leg).map_err(SimError::scenario)?;
+    if b.model() == LegModel::Compressible {
+        return crate::scenario::hop_compressible::stop_hops(b, target, hops, t_stop);
     }
-    let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-    if params.needs_compressible_model() {
-        params
-            .fidelity
-            .check()
-            .map_err(SimError::InvalidParameters)?;
-        return crate::scenario::hop_compressible::simulate_hops(params, leg, target, hops, opts);
-    }
-    let mut sim = paper_sim(params, leg, v_cut, hops, opts)?;
-    let t_limit = opts.max_time * hops as f64;
+    let mut sim = b.paper(b.controlled(hops, v_cut), b.opts().valve_opening)?;
     let mut rec = Record::default();
+    if t_stop.is_finite() {
+        if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
+            crate::sim::leg::finish_stop(
+                &mut sim,
+                &mut rec,
+                b.opts(),
+                |m, t, y, ctx, peaks, reports| m.stop(t, y, ctx, peaks, reports),
+            )?;
+        }
+        return Ok(hop_run(&sim, rec));
+    }
+    let t_limit = b.opts().max_time * hops as f64;
     if sim.advance(t_limit, &mut rec, |_| false)? != Status::Ended {
         return Err(SimError::Timeout(t_limit));
     }
     Ok(hop_run(&sim, rec))
-}
-
-type PaperSim = Simulation<
-    PaperLeg,
-    crate::sim::paper_leg::LegStepper,
-    { crate::sim::paper_leg::N },
-    { crate::sim::paper_leg::K },
->;
-
-/// The paper-fidelity leg at rest at the start of its first push, cutting off at
-/// `v_cut`; an error when the push cannot lift the load.
-fn paper_sim(
-    params: &ActuatorParams,
-    leg: &LegParams,
-    v_cut: Option<f64>,
-    hops: u32,
-    opts: &SimOptions,
-) -> Result<PaperSim, SimError> {
-    let model = PaperLeg::new(params, leg, hops, opts.valve_opening);
-    let (y, ctx, push) = model.initial(v_cut);
-    if push <= 0.0 {
-        return Err(SimError::NoMotion(push));
-    }
-    let stepper = model.stepper(opts.rtol, opts.paper_max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-    if !opts.peaks {
-        sim.without_peaks();
-    }
-    Ok(sim)
 }
 
 /// The run `sim` has made, from what it recorded.
@@ -228,38 +212,9 @@ pub fn stop_hops(
     t_stop: f64,
 ) -> Result<HopRun, SimError> {
     if !(t_stop.is_finite() && t_stop >= 0.0) {
-        return Err(SimError::InvalidOptions(format!(
+        return Err(SimError::scenario(format!(
             "stop time must be a finite number >= 0 s, got {t_stop}"
         )));
     }
-    if params.needs_compressible_model() {
-        params
-            .check_physical()
-            .map_err(SimError::InvalidParameters)?;
-        params
-            .fidelity
-            .check()
-            .map_err(SimError::InvalidParameters)?;
-        cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-        return crate::scenario::hop_compressible::stop_hops(
-            params,
-            leg,
-            target,
-            hops.max(1),
-            opts,
-            t_stop,
-        );
-    }
-    params
-        .check_physical()
-        .map_err(SimError::InvalidParameters)?;
-    let v_cut = cutoff_velocity(target, leg).map_err(SimError::InvalidOptions)?;
-    let mut sim = paper_sim(params, leg, v_cut, hops.max(1), opts)?;
-    let mut rec = Record::default();
-    if sim.advance(t_stop, &mut rec, |_| false)? == Status::Reached {
-        crate::sim::leg::finish_stop(&mut sim, &mut rec, opts, |m, t, y, ctx, peaks, reports| {
-            m.stop(t, y, ctx, peaks, reports)
-        })?;
-    }
-    Ok(hop_run(&sim, rec))
+    run_hops(&Build::new(params, leg, opts)?, target, hops, t_stop)
 }

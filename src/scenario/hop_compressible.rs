@@ -10,8 +10,7 @@
 use crate::numerics::control::Tolerances;
 use crate::numerics::events::find_root;
 use crate::numerics::rosenbrock::RosStep;
-use crate::params::actuator::ActuatorParams;
-use crate::params::leg::LegParams;
+use crate::scenario::build::{Build, Start};
 use crate::sim::compressible_leg::{Command, CompressibleLeg, LegStepper, K, N, V, VB};
 use crate::sim::driver::{Record, Simulation, Status};
 use crate::sim::leg::LegReport as Report;
@@ -279,59 +278,38 @@ where
 /// The smallest first hop the controller can make (takeoff velocity m/s, apex height m):
 /// the valve opens and is cut off at once. Spool lag and the oil's compliance make it
 /// larger than zero; targets below it cannot be reached.
-pub(crate) fn smallest_hop(
-    params: &ActuatorParams,
-    leg: &LegParams,
-    opts: &SimOptions,
-) -> Result<(f64, f64), SimError> {
-    let model = CompressibleLeg::new(params, leg, 1, opts.valve_opening)?;
-    let (y, ctx) = model.initial(Some(1e-9));
-    let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, None);
-    let until = if model.vertical {
+pub(crate) fn smallest_hop(b: &Build) -> Result<(f64, f64), SimError> {
+    let start = Start {
+        hops: 1,
+        v_cut: Some(1e-9),
+        sample_rate: None,
+        peaks: true,
+        needs_motion: false,
+    };
+    let mut sim = b.compressible(start, b.opts().valve_opening)?;
+    let until = if sim.model().vertical {
         Until::Apex
     } else {
         Until::Takeoff
     };
-    run_until(&mut sim, until, opts.max_time)?;
+    run_until(&mut sim, until, b.opts().max_time)?;
     let cur = &sim.ctx().hop;
     Ok((cur.takeoff_velocity, cur.apex_height))
-}
-
-/// [`crate::scenario::hop::simulate_hops`] on the compressible model; the arguments are checked.
-pub(crate) fn simulate_hops(
-    params: &ActuatorParams,
-    leg: &LegParams,
-    target: Target,
-    hops: u32,
-    opts: &SimOptions,
-) -> Result<HopRun, SimError> {
-    stop_hops(params, leg, target, hops, opts, f64::INFINITY)
 }
 
 /// [`crate::scenario::hop::stop_hops`] on the compressible model: the run until `t_stop` (s), then
 /// [`CompressibleLeg::stop`] (the valve closes and stays closed, a vertical leg lands on
 /// it, no further push). An infinite `t_stop` is the whole run.
 pub(crate) fn stop_hops(
-    params: &ActuatorParams,
-    leg: &LegParams,
+    b: &Build,
     target: Target,
     hops: u32,
-    opts: &SimOptions,
     t_stop: f64,
 ) -> Result<HopRun, SimError> {
-    let model = CompressibleLeg::new(params, leg, hops, opts.valve_opening)?;
-    let stall = model.stall_margin();
-    if stall <= 0.0 {
-        return Err(SimError::NoMotion(stall));
-    }
+    let opts = b.opts();
     let t_limit = opts.max_time * hops as f64;
-    let (y, ctx) = model.initial(None);
-    let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-    if !opts.peaks {
-        sim.without_peaks();
-    }
+    let mut sim = b.compressible(b.controlled(hops, None), opts.valve_opening)?;
+    let model = *sim.model();
     let mut rec = Record::default();
     let (mut hint, mut slope) = (None, None);
     loop {

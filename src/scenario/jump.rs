@@ -15,16 +15,14 @@
 use serde::Serialize;
 
 use crate::params::actuator::ActuatorParams;
-use crate::params::leg::LegParams;
-use crate::sim::compressible_leg::CompressibleLeg;
-use crate::sim::driver::Simulation;
+use crate::scenario::build::{Build, LegModel};
+use crate::scenario::hop::baseline_kinetic_energy;
 use crate::sim::hybrid::{peak, Peaks};
 use crate::sim::leg::{HopResult, HopSample, LegReport};
 use crate::sim::options::SimOptions;
 use crate::sim::outcome::{
     AccumulatorSetting, EndReason, EnergyAudit, Sample, SwitchEvent, SwitchKind,
 };
-use crate::sim::paper_leg::PaperLeg;
 use crate::sim::SimError;
 
 /// The outcome of one jump.
@@ -53,84 +51,34 @@ pub struct Jump {
 /// Simulates one jump of the actuator from rest with the valve held at
 /// `opts.valve_opening`.
 pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Jump, SimError> {
-    params
-        .check_physical()
-        .map_err(SimError::InvalidParameters)?;
-    let u = opts.valve_opening;
-    if !(u.is_finite() && u > 0.0 && u <= 1.0) {
-        return Err(SimError::InvalidOptions(format!(
-            "valve opening must be in (0, 1], got {u}"
-        )));
+    run(&Build::actuator_only(params, opts)?)
+}
+
+/// The paper's jump on checked settings: the leg's horizontal, one-hop, full-effort
+/// scenario, on either model.
+pub fn run(b: &Build) -> Result<Jump, SimError> {
+    let (start, u) = (b.controlled(1, None), b.opts().valve_opening);
+    // The same run on either model's simulation.
+    macro_rules! jump {
+        ($sim:expr) => {{
+            let mut sim = $sim;
+            let rec = sim.run(b.opts().max_time)?;
+            let (energy, _) = sim.model().energy(sim.state(), sim.ctx());
+            let (peaks, steps) = (sim.peaks(), sim.steps());
+            Ok(jump_of(
+                b.params(),
+                &rec.reports,
+                peaks,
+                energy,
+                steps,
+                rec.samples,
+            ))
+        }};
     }
-    if !(opts.rtol.is_finite() && opts.rtol > 0.0 && opts.rtol < 1e-2) {
-        return Err(SimError::InvalidOptions(format!(
-            "rtol must be in (0, 1e-2), got {}",
-            opts.rtol
-        )));
+    match b.model() {
+        LegModel::Compressible => jump!(b.compressible(start, u)?),
+        LegModel::Paper => jump!(b.paper(start, u)?),
     }
-    if !(opts.stiff_rtol.is_finite() && opts.stiff_rtol > 0.0 && opts.stiff_rtol < 1e-2) {
-        return Err(SimError::InvalidOptions(format!(
-            "stiff_rtol must be in (0, 1e-2), got {}",
-            opts.stiff_rtol
-        )));
-    }
-    if let Some(rate) = opts.sample_rate {
-        if !(rate.is_finite() && rate > 0.0 && rate <= 1e7) {
-            return Err(SimError::InvalidOptions(format!(
-                "sample rate must be in (0, 10 MHz], got {rate} Hz"
-            )));
-        }
-    }
-    // The paper's jump is the leg's horizontal, one-hop, full-effort scenario, on either
-    // model.
-    let leg = LegParams::default();
-    if params.needs_compressible_model() {
-        params
-            .fidelity
-            .check()
-            .map_err(SimError::InvalidParameters)?;
-        let model = CompressibleLeg::new(params, &leg, 1, u)?;
-        let stall = model.stall_margin();
-        if stall <= 0.0 {
-            return Err(SimError::NoMotion(stall));
-        }
-        let (y, ctx) = model.initial(None);
-        let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
-        let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-        if !opts.peaks {
-            sim.without_peaks();
-        }
-        let rec = sim.run(opts.max_time)?;
-        let (energy, _) = model.energy(sim.state(), sim.ctx());
-        return Ok(jump_of(
-            params,
-            &rec.reports,
-            sim.peaks(),
-            energy,
-            sim.steps(),
-            rec.samples,
-        ));
-    }
-    let model = PaperLeg::new(params, &leg, 1, u);
-    let (y, ctx, push) = model.initial(None);
-    if push <= 0.0 {
-        return Err(SimError::NoMotion(push));
-    }
-    let stepper = model.stepper(opts.rtol, opts.paper_max_step);
-    let mut sim = Simulation::new(model, y, ctx, stepper, opts.sample_rate);
-    if !opts.peaks {
-        sim.without_peaks();
-    }
-    let rec = sim.run(opts.max_time)?;
-    let (energy, _) = model.energy(sim.state(), sim.ctx());
-    Ok(jump_of(
-        params,
-        &rec.reports,
-        sim.peaks(),
-        energy,
-        sim.steps(),
-        rec.samples,
-    ))
 }
 
 /// The jump's summary from a horizontal one-hop run of either leg model.
@@ -195,17 +143,10 @@ pub fn simulate_with_baseline(
     params: &ActuatorParams,
     opts: &SimOptions,
 ) -> Result<JumpReport, SimError> {
-    let jump = simulate(params, opts)?;
-    // The baseline is the paper's jump without accumulator: valve open, no cutoff.
-    let base_opts = SimOptions {
-        sample_rate: None,
-        ..*opts
-    };
+    let b = Build::actuator_only(params, opts)?;
+    let jump = run(&b)?;
     let baseline = if params.accumulator.enabled {
-        simulate(&params.without_accumulator(), &base_opts)?
-            .summary
-            .push
-            .kinetic_energy
+        baseline_kinetic_energy(&b)?
     } else {
         jump.summary.push.kinetic_energy
     };

@@ -25,20 +25,18 @@ use crate::model::paper_actuator::AccumulatorMode;
 use crate::numerics::stepper::{StepControl, Stepper};
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::Orientation;
-use crate::params::table::Settings;
+use crate::params::table::{spec, Settings};
 use crate::scenario::actuator::{hop_report, HopReport};
-use crate::scenario::hop::simulate_hops;
+use crate::scenario::build::{resumed, Build, Engine};
+use crate::scenario::hop::baseline_kinetic_energy;
 use crate::sim::compressible_leg::{self as comp, CompressibleLeg};
 use crate::sim::driver::{Frozen, Record, Simulation, Status};
 use crate::sim::hybrid::HybridModel;
 use crate::sim::leg::LegReport;
-use crate::sim::leg::{HopResult, HopSample, Phase, Target};
+use crate::sim::leg::{HopResult, HopSample, Phase};
 use crate::sim::options::SimOptions;
 use crate::sim::paper_leg::{self, PaperLeg};
 use crate::sim::SimError;
-
-type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
-type CSim = Simulation<CompressibleLeg, comp::LegStepper, { comp::N }, { comp::K }>;
 
 /// What a live run needs of a leg model beyond [`HybridModel`]: where its state keeps
 /// the supply work, and the rules of the module docs.
@@ -140,13 +138,6 @@ impl LiveLeg<{ comp::N }, { comp::K }> for CompressibleLeg {
     }
 }
 
-/// The simulation a live run steps: one of the two leg models.
-#[derive(Debug, Clone)]
-enum Engine {
-    Paper(Box<PSim>),
-    Compressible(Box<CSim>),
-}
-
 /// `$body` with `$sim` bound to the engine's simulation, whichever model it runs.
 macro_rules! on_engine {
     ($engine:expr, $sim:ident => $body:expr) => {
@@ -215,43 +206,14 @@ impl LiveRun {
     /// The leg at rest at x = 0 (valve closed), stepped at `rate_hz`, on the model the
     /// settings select.
     pub fn new(settings: &Settings, rate_hz: f64, opts: &SimOptions) -> Result<Self, String> {
-        let params = settings.actuator;
-        let leg = settings.leg;
-        settings.validate()?;
-        if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(format!("state_rate_hz must be > 0, got {rate_hz}"));
-        }
-        let baseline = simulate_hops(
-            &params.without_accumulator(),
-            &leg,
-            Target::MaxEffort,
-            1,
-            &SimOptions {
-                sample_rate: None,
-                ..*opts
-            },
-        )
-        .map(|b| b.hops[0].kinetic_energy)
-        .unwrap_or(f64::NAN);
-        // The jump controller's opening is never used: the valve is external from t = 0.
-        let engine = if params.needs_compressible_model() {
-            let model =
-                CompressibleLeg::new(&params, &leg, u32::MAX, 1.0).map_err(|e| e.to_string())?;
-            let (y, ctx) = model.initial(None);
-            let stepper = model.stepper(opts.stiff_rtol, opts.max_step);
-            let mut sim = Simulation::new(model, y, ctx, stepper, None);
-            sim.without_trace();
-            sim.set_valve(Some(0.0));
-            Engine::Compressible(Box::new(sim))
-        } else {
-            let model = PaperLeg::new(&params, &leg, u32::MAX, 1.0);
-            let (y, ctx, _) = model.initial(None);
-            let stepper = model.stepper(opts.rtol, opts.paper_max_step);
-            let mut sim = Simulation::new(model, y, ctx, stepper, None);
-            sim.without_trace();
-            sim.set_valve(Some(0.0));
-            Engine::Paper(Box::new(sim))
-        };
+        let b = Build::from_settings(settings, opts).map_err(|e| e.to_string())?;
+        spec("state_rate_hz")
+            .expect("state_rate_hz is in the table")
+            .check(rate_hz)
+            .map_err(|e| e.to_string())?;
+        let (params, leg) = (*b.params(), *b.leg());
+        let baseline = baseline_kinetic_energy(&b).unwrap_or(f64::NAN);
+        let engine = b.external(u32::MAX, 0.0).map_err(|e| e.to_string())?;
         Ok(LiveRun {
             engine,
             params,
@@ -442,10 +404,7 @@ where
     let mut ctx = sim.ctx().clone();
     model.rearm(t, &mut y, &mut ctx);
     let stepper = sim.stepper_mut().clone();
-    let mut next = Simulation::new(model, y, ctx, stepper, None);
-    next.without_trace();
-    next.resume_at(t, y, |_, _| {});
-    *sim = next;
+    *sim = resumed(model, t, y, ctx, stepper);
 }
 
 #[cfg(test)]
@@ -503,7 +462,11 @@ mod tests {
         let opts = SimOptions::default();
         let whole = simulate(&s.actuator, &opts).unwrap().summary;
         let mut run = LiveRun::new(s, 1000.0, &opts).unwrap();
-        assert_eq!(run.is_compressible(), s.actuator.needs_compressible_model());
+        let model = crate::scenario::build::LegModel::of(&s.actuator);
+        assert_eq!(
+            run.is_compressible(),
+            model == crate::scenario::build::LegModel::Compressible
+        );
         let mut got = Vec::new();
         while got.is_empty() {
             got = run.step(1.0).unwrap().takeoffs;

@@ -6,7 +6,10 @@ use serde::Serialize;
 
 use crate::numerics::search::scan_golden_max;
 use crate::params::actuator::ActuatorParams;
-use crate::scenario::jump::simulate;
+use crate::params::table::{spec, ParamSpec};
+use crate::scenario::build::Build;
+use crate::scenario::hop::baseline_kinetic_energy;
+use crate::scenario::jump::run;
 use crate::sim::options::SimOptions;
 use crate::sim::outcome::EndReason;
 use crate::sim::SimError;
@@ -53,13 +56,8 @@ pub struct Optimum {
     pub evaluations: usize,
 }
 
-fn kinetic_energy(
-    base: &ActuatorParams,
-    volume: f64,
-    p0: f64,
-    opts: &SimOptions,
-) -> Result<(f64, f64), SimError> {
-    let s = simulate(&base.with_accumulator(volume, p0), opts)?.summary;
+fn kinetic_energy(b: &Build, volume: f64, p0: f64) -> Result<(f64, f64), SimError> {
+    let s = run(&b.with_params(&b.params().with_accumulator(volume, p0))?)?.summary;
     Ok((s.push.kinetic_energy, s.push.takeoff_velocity))
 }
 
@@ -73,38 +71,27 @@ pub fn optimal_precharge(
     sim: &SimOptions,
     opts: &OptimizeOptions,
 ) -> Result<Optimum, SimError> {
-    if !(volume.is_finite() && volume > 0.0) {
-        return Err(SimError::InvalidParameters(format!(
-            "accumulator volume must be a finite number > 0 m^3, got {volume}"
-        )));
-    }
+    volume_spec().check(volume)?;
     // Only the takeoff is read: no trace, no peaks.
-    let sim = SimOptions {
-        sample_rate: None,
-        peaks: false,
-        ..*sim
-    };
+    let b = Build::actuator_only(base, &takeoff_only(sim))?;
     let lo = opts.min_precharge.max(1.0);
     // At or above supply the accumulator never takes oil: no point searching there.
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
     let ordered = matches!(lo.partial_cmp(&hi), Some(std::cmp::Ordering::Less));
     if !ordered || opts.scan_points < 3 || opts.tolerance.is_nan() || opts.tolerance <= 0.0 {
-        return Err(SimError::InvalidOptions(format!(
+        return Err(SimError::scenario(format!(
             "precharge search needs min < max (< supply), >= 3 scan points and tolerance > 0; got [{lo}, {hi}] Pa"
         )));
     }
     let (p_opt, _, mut evaluations) = scan_golden_max(
-        |p| kinetic_energy(base, volume, p, &sim).map(|(e, _)| e),
+        |p| kinetic_energy(&b, volume, p).map(|(e, _)| e),
         lo,
         hi,
         opts.scan_points,
         opts.tolerance,
     )?;
-    let (e_opt, v_opt) = kinetic_energy(base, volume, p_opt, &sim)?;
-    let baseline = simulate(&base.without_accumulator(), &sim)?
-        .summary
-        .push
-        .kinetic_energy;
+    let (e_opt, v_opt) = kinetic_energy(&b, volume, p_opt)?;
+    let baseline = baseline_kinetic_energy(&b)?;
     evaluations += 2;
     Ok(Optimum {
         volume,
@@ -115,6 +102,20 @@ pub fn optimal_precharge(
         work_amplification: e_opt / baseline,
         evaluations,
     })
+}
+
+/// The options of a run that reads only its takeoff: no trace, no peaks.
+fn takeoff_only(sim: &SimOptions) -> SimOptions {
+    SimOptions {
+        sample_rate: None,
+        peaks: false,
+        ..*sim
+    }
+}
+
+/// The table's entry of the accumulator volume (its range).
+fn volume_spec() -> &'static ParamSpec {
+    spec("accumulator.volume").expect("accumulator.volume is in the table")
 }
 
 /// One point of the Fig. 3 grid.
@@ -143,15 +144,8 @@ pub fn sweep(
     sim: &SimOptions,
 ) -> Result<Vec<SweepPoint>, SimError> {
     // Only the takeoff is read: no trace, no peaks.
-    let sim = SimOptions {
-        sample_rate: None,
-        peaks: false,
-        ..*sim
-    };
-    let baseline = simulate(&base.without_accumulator(), &sim)?
-        .summary
-        .push
-        .kinetic_energy;
+    let b = Build::actuator_only(base, &takeoff_only(sim))?;
+    let baseline = baseline_kinetic_energy(&b)?;
     let grid: Vec<(f64, f64)> = volumes
         .iter()
         .flat_map(|&v| precharges.iter().map(move |&p| (v, p)))
@@ -159,7 +153,7 @@ pub fn sweep(
     grid.par_iter()
         .with_min_len(16)
         .map(|&(volume, precharge)| {
-            let s = simulate(&base.with_accumulator(volume, precharge), &sim)?.summary;
+            let s = run(&b.with_params(&base.with_accumulator(volume, precharge))?)?.summary;
             Ok(SweepPoint {
                 volume,
                 precharge,
@@ -198,11 +192,7 @@ pub fn optimal_precharge_for_motion(
     use crate::scenario::hop::simulate_hops;
     use crate::sim::leg::Target;
     // Only takeoffs, apexes and energies are read: no trace, no peaks.
-    let sim = SimOptions {
-        sample_rate: None,
-        peaks: false,
-        ..*sim
-    };
+    let sim = takeoff_only(sim);
     let volume = base.accumulator.volume;
     // Score to maximise; unreachable targets score -inf.
     let score = |p0: f64| -> Result<f64, SimError> {
@@ -224,8 +214,8 @@ pub fn optimal_precharge_for_motion(
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
     let (p, s, evaluations) = scan_golden_max(score, lo, hi, opts.scan_points, opts.tolerance)?;
     if s == f64::NEG_INFINITY {
-        return Err(SimError::InvalidOptions(
-            "no precharge reaches the target with these settings".into(),
+        return Err(SimError::scenario(
+            "no precharge reaches the target with these settings",
         ));
     }
     Ok(MotionOptimum {
@@ -254,17 +244,13 @@ pub fn optimal_precharge_for_leg(
         return optimal_precharge(base, volume, sim, opts);
     }
     // Only takeoffs, apexes and energies are read: no trace, no peaks.
-    let sim = SimOptions {
-        sample_rate: None,
-        peaks: false,
-        ..*sim
-    };
+    let sim = takeoff_only(sim);
     let with_volume = base.with_accumulator(volume, base.accumulator.precharge_pressure);
     let best = optimal_precharge_for_motion(&with_volume, leg, Target::MaxEffort, &sim, opts)?;
     let hop =
         |p: &ActuatorParams| simulate_hops(p, leg, Target::MaxEffort, 1, &sim).map(|r| r.hops[0]);
     let at_best = hop(&base.with_accumulator(volume, best.precharge))?;
-    let baseline = hop(&base.without_accumulator())?.kinetic_energy;
+    let baseline = baseline_kinetic_energy(&Build::new(base, leg, &sim)?)?;
     Ok(Optimum {
         volume,
         optimal_precharge: best.precharge,

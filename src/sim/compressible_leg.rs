@@ -217,16 +217,6 @@ impl CompressibleLeg {
         push_opening: f64,
     ) -> Result<Self, SimError> {
         let vertical = leg.orientation == Orientation::Vertical;
-        for (name, v) in [
-            ("leg.foot_mass", leg.foot_mass),
-            ("leg.position_gain", leg.position_gain),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(SimError::InvalidParameters(format!(
-                    "{name} must be a finite number > 0, got {v}"
-                )));
-            }
-        }
         let sys = CompressibleActuator::new(p, 0.0);
         let m = p.load.mass;
         let x = sys.cylinder.stroke;

@@ -13,20 +13,32 @@ pub mod outcome;
 pub mod paper_leg;
 pub mod peaks;
 
+use crate::params::table::ParamError;
+use crate::sim::options::OptionError;
+
 /// Event times are located to this absolute tolerance (s).
 pub const EVENT_TIME_TOL: f64 = 1e-12;
 
 /// Why a simulation could not be run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     #[error("invalid parameters: {0}")]
-    InvalidParameters(String),
+    InvalidParameters(#[from] ParamError),
     #[error("invalid options: {0}")]
-    InvalidOptions(String),
+    InvalidOptions(#[from] OptionError),
     #[error("the actuator cannot move the load: net push at rest is {0:.3} N")]
     NoMotion(f64),
     #[error("the load did not leave the piston within {0} s")]
     Timeout(f64),
     #[error("the integrator could not make progress at t = {t} s (step {h} s)")]
     StepFailure { t: f64, h: f64 },
+}
+
+impl SimError {
+    /// A request the scenario cannot run (a target, a stop time, a search), as
+    /// [`SimError::InvalidOptions`].
+    pub fn scenario(message: impl Into<String>) -> SimError {
+        SimError::InvalidOptions(OptionError::Scenario(message.into()))
+    }
 }

@@ -51,3 +51,69 @@ impl SimOptions {
         self
     }
 }
+
+/// Why options (or a scenario's request) were refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OptionError {
+    /// An option outside its allowed range (`allowed` as a person reads it).
+    #[error("{name} must be in {allowed}, got {value}{unit}")]
+    OutOfRange {
+        name: &'static str,
+        value: f64,
+        allowed: &'static str,
+        /// " Hz" or "" (printed after the value).
+        unit: &'static str,
+    },
+    /// A request the scenario cannot run (a target, a stop time, a search).
+    #[error("{0}")]
+    Scenario(String),
+}
+
+/// Each checked option: its name, value, the test and the allowed range as printed.
+type Bound = (
+    &'static str,
+    f64,
+    fn(f64) -> bool,
+    &'static str,
+    &'static str,
+);
+
+impl SimOptions {
+    /// The one check of the options, made by [`crate::scenario::build::Build`] for every
+    /// path (jump, hops, live run, FMU, optimisers).
+    pub fn check(&self) -> Result<(), OptionError> {
+        let tol = |x: f64| x > 0.0 && x < 1e-2;
+        let mut bounds: Vec<Bound> = vec![
+            (
+                "valve opening",
+                self.valve_opening,
+                |u| u > 0.0 && u <= 1.0,
+                "(0, 1]",
+                "",
+            ),
+            ("rtol", self.rtol, tol, "(0, 1e-2)", ""),
+            ("stiff_rtol", self.stiff_rtol, tol, "(0, 1e-2)", ""),
+        ];
+        if let Some(rate) = self.sample_rate {
+            bounds.push((
+                "sample rate",
+                rate,
+                |r| r > 0.0 && r <= 1e7,
+                "(0, 10 MHz]",
+                " Hz",
+            ));
+        }
+        for (name, value, ok, allowed, unit) in bounds {
+            if !(value.is_finite() && ok(value)) {
+                return Err(OptionError::OutOfRange {
+                    name,
+                    value,
+                    allowed,
+                    unit,
+                });
+            }
+        }
+        Ok(())
+    }
+}
