@@ -283,7 +283,7 @@ impl Instance {
         // The actuator's checks, once: the FMUs have no leg (no `leg.*` parameter), so
         // the leg's checks against the cylinder do not apply.
         let b = Build::from_actuator_settings(&self.settings.actuator, &SimOptions::default())
-            .map_err(sim_err)?;
+            .map_err(|e| e.detail())?;
         let x = if self.variant == Variant::Force {
             self.engine_position()?
         } else {
@@ -821,6 +821,28 @@ mod tests {
     fn output(inst: &mut Instance, name: &str) -> f64 {
         let i = inst.variant.outputs().iter().position(|o| o.name == name);
         inst.outputs().unwrap()[i.expect(name)]
+    }
+
+    /// Both variants refuse settings that break a cross-field rule at initialization's
+    /// end, with the reason the library's builder gives (the one check).
+    #[test]
+    fn a_broken_rule_is_refused_with_the_builders_reason() {
+        use hopper_actuator::scenario::build::Build;
+        for variant in Variant::ALL {
+            let mut a = Instance::new(variant);
+            let vr = |name: &str| a.vars.iter().find(|v| v.name == name).unwrap().vr;
+            let (rod, piston) = (vr("cylinder.rod_diameter"), vr("cylinder.piston_diameter"));
+            a.set_f64(&[rod, piston], &[0.02, 0.02]).unwrap();
+            a.enter_initialization_mode(0.0).unwrap();
+            let err = a.exit_initialization_mode().unwrap_err();
+            let want = Build::from_actuator_settings(&a.settings.actuator, &SimOptions::default())
+                .unwrap_err();
+            assert_eq!(err, want.detail());
+            assert_eq!(
+                err,
+                "cylinder.rod_diameter (0.02 m) must be smaller than cylinder.piston_diameter (0.02 m)"
+            );
+        }
     }
 
     #[test]

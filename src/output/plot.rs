@@ -672,11 +672,9 @@ pub fn paper_figures(
     // Fig. 3: kinetic energy over precharge for each volume.
     let pres: Vec<f64> = (10..=200).map(|b| b as f64 * BAR).collect();
     let grid = sweep(base, fig3_volumes, &pres, opts).map_err(e)?;
-    let baseline = simulate(&base.without_accumulator(), opts)
-        .map_err(e)?
-        .summary
-        .push
-        .kinetic_energy;
+    let baseline = crate::scenario::build::Build::actuator_only(base, opts)
+        .and_then(|b| crate::scenario::hop::baseline_kinetic_energy(&b))
+        .map_err(e)?;
     let mut series: Vec<Series> = fig3_volumes
         .iter()
         .map(|&v| {

@@ -945,6 +945,87 @@ pub fn load_params_file(
 mod tests {
     use super::*;
 
+    /// The table's ranges are the only ones: at each bound of each physical double both
+    /// checks take the value, and just outside it both refuse it with the table's range;
+    /// a guard's bounds are taken by both, and outside them only the settings' check
+    /// refuses (the model's domain is the sign its lower bound implies).
+    #[test]
+    fn each_table_range_is_what_the_checks_accept_at_its_bounds() {
+        let mut physical = 0;
+        for p in PARAMETERS {
+            let Access::Double(_, set, _, bounds) = p.access else {
+                continue;
+            };
+            let at = |v: f64| {
+                let mut s = Settings::default();
+                set(&mut s, v);
+                let all = [Group::Actuator, Group::Leg, Group::Node];
+                (
+                    check_values(&s, &all, Strictness::Settings),
+                    check_values(&s, &all, Strictness::Model),
+                )
+            };
+            for v in [p.min, p.max] {
+                let (settings, model) = at(v);
+                assert_eq!(settings, Ok(()), "{} at {v}", p.name);
+                assert_eq!(model, Ok(()), "{} at {v}", p.name);
+            }
+            let step = |v: f64| (v.abs() * 1e-6).max(1e-12);
+            for v in [p.min - step(p.min), p.max + step(p.max)] {
+                let (settings, model) = at(v);
+                let range = ParamError::OutOfRange {
+                    name: p.name,
+                    value: v,
+                    unit: p.unit,
+                    min: p.min,
+                    max: p.max,
+                };
+                assert_eq!(settings, Err(range.clone()), "{}", p.name);
+                match bounds {
+                    Bounds::Physical => assert_eq!(model, Err(range), "{}", p.name),
+                    Bounds::Guard if v < 0.0 || (p.min > 0.0 && v <= 0.0) => {
+                        assert!(model.is_err(), "{} at {v}", p.name)
+                    }
+                    Bounds::Guard => assert_eq!(model, Ok(()), "{} at {v}", p.name),
+                }
+            }
+            if bounds == Bounds::Physical {
+                physical += 1;
+            }
+        }
+        assert_eq!(physical, 4);
+    }
+
+    /// Entrained air: one range, [0, 0.2], for a parameter set, the settings' check and
+    /// the model's; the compressible jump runs at its top.
+    #[test]
+    fn air_fraction_has_one_range() {
+        let name = "fidelity.compressibility.air_fraction";
+        let p = spec(name).unwrap();
+        assert_eq!((p.min, p.max), (0.0, 0.2));
+        let mut s = Settings::default();
+        s.actuator.fidelity.compressibility.enabled = true;
+        s.actuator.fidelity.compressibility.air_fraction = 0.25;
+        let text = "fidelity.compressibility.air_fraction = 0.25  is out of range [0, 0.2] ";
+        assert_eq!(s.validate().unwrap_err().to_string(), text);
+        let model = check_actuator(&s.actuator, None, Strictness::Model);
+        assert_eq!(model.unwrap_err().to_string(), text);
+        let mut t = Settings::default();
+        let err = t.set_all(&[(name.into(), ParamValue::Double(0.25))]);
+        assert_eq!(err.unwrap_err(), text);
+        s.actuator.fidelity.compressibility.air_fraction = 0.2;
+        assert_eq!(s.validate(), Ok(()));
+        let o = crate::sim::options::SimOptions::default();
+        let jump = crate::scenario::jump::simulate(&s.actuator, &o)
+            .unwrap()
+            .summary;
+        assert!(
+            jump.push.takeoff_velocity > 0.5,
+            "{}",
+            jump.push.takeoff_velocity
+        );
+    }
+
     const DEFAULT_YAML: &str = include_str!("../../params/default.yaml");
 
     #[test]

@@ -292,19 +292,9 @@ fn baseline_energy(
     leg: &crate::params::leg::LegParams,
     opts: &SimOptions,
 ) -> f64 {
-    let base_opts = SimOptions {
-        sample_rate: None,
-        ..*opts
-    };
-    simulate_hops(
-        &params.without_accumulator(),
-        leg,
-        Target::MaxEffort,
-        1,
-        &base_opts,
-    )
-    .map(|b| b.hops[0].kinetic_energy)
-    .unwrap_or(f64::NAN)
+    crate::scenario::build::Build::new(params, leg, opts)
+        .and_then(|b| crate::scenario::hop::baseline_kinetic_energy(&b))
+        .unwrap_or(f64::NAN)
 }
 
 /// One report per hop of `run`.

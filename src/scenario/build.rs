@@ -183,6 +183,13 @@ impl Build {
         b
     }
 
+    /// The same build for a run that reads only its takeoff: no trace, no peaks.
+    pub fn takeoff_only(&self) -> Self {
+        let mut b = self.untraced();
+        b.opts.peaks = false;
+        b
+    }
+
     /// The controller's run: `hops` from rest at the options' opening, traced at their
     /// rate, peaks as they say, a push that cannot lift the load refused.
     pub fn controlled(&self, hops: u32, v_cut: Option<f64>) -> Start {
@@ -311,44 +318,159 @@ mod tests {
         assert!(check_actuator(&v, None, Strictness::Settings).is_ok());
     }
 
+    /// Bad options and the one message every path gives for each.
+    fn bad_options() -> Vec<(SimOptions, &'static str)> {
+        let o = SimOptions::default();
+        vec![
+            (
+                SimOptions { rtol: 0.1, ..o },
+                "invalid options: rtol must be in (0, 1e-2), got 0.1",
+            ),
+            (
+                SimOptions {
+                    stiff_rtol: f64::NAN,
+                    ..o
+                },
+                "invalid options: stiff_rtol must be in (0, 1e-2), got NaN",
+            ),
+            (
+                SimOptions {
+                    valve_opening: 0.0,
+                    ..o
+                },
+                "invalid options: valve opening must be in (0, 1], got 0",
+            ),
+            (
+                SimOptions {
+                    valve_opening: 1.5,
+                    ..o
+                },
+                "invalid options: valve opening must be in (0, 1], got 1.5",
+            ),
+            (
+                o.with_rate(2e7),
+                "invalid options: sample rate must be in (0, 10 MHz], got 20000000 Hz",
+            ),
+        ]
+    }
+
     #[test]
     fn every_builder_refuses_the_same_bad_options() {
         let p = ActuatorParams::default();
-        let bad = [
-            SimOptions {
-                rtol: 0.1,
-                ..Default::default()
-            },
-            SimOptions {
-                stiff_rtol: f64::NAN,
-                ..Default::default()
-            },
-            SimOptions {
-                valve_opening: 0.0,
-                ..Default::default()
-            },
-            SimOptions {
-                sample_rate: Some(2e7),
-                ..Default::default()
-            },
-        ];
-        let texts = [
-            "invalid options: rtol must be in (0, 1e-2), got 0.1",
-            "invalid options: stiff_rtol must be in (0, 1e-2), got NaN",
-            "invalid options: valve opening must be in (0, 1], got 0",
-            "invalid options: sample rate must be in (0, 10 MHz], got 20000000 Hz",
-        ];
-        for (o, text) in bad.iter().zip(texts) {
+        for (o, text) in bad_options() {
             let all = [
-                Build::new(&p, &LegParams::default(), o),
-                Build::actuator_only(&p, o),
-                Build::from_actuator_settings(&p, o),
-                Build::from_settings(&Settings::default(), o),
+                Build::new(&p, &LegParams::default(), &o),
+                Build::actuator_only(&p, &o),
+                Build::from_actuator_settings(&p, &o),
+                Build::from_settings(&Settings::default(), &o),
             ];
             for b in all {
                 assert_eq!(b.unwrap_err().to_string(), text);
             }
         }
         assert!(Build::new(&p, &LegParams::default(), &SimOptions::default()).is_ok());
+    }
+
+    /// The jump, the hops (run, stopped, checked against a target), the optimisers and
+    /// the live run, on either model and leg, refuse each bad option with its message.
+    #[test]
+    fn every_scenario_refuses_the_same_bad_options() {
+        use crate::params::leg::Orientation;
+        use crate::scenario::{hop, jump, live_run::LiveRun, optimize};
+        use crate::sim::leg::Target;
+        let mut vertical = Settings::default();
+        vertical.leg.orientation = Orientation::Vertical;
+        let mut compressible = vertical.clone();
+        compressible.actuator.fidelity.compressibility.enabled = true;
+        for s in [Settings::default(), vertical, compressible] {
+            let (p, leg) = (&s.actuator, &s.leg);
+            for (o, text) in bad_options() {
+                let opt = optimize::OptimizeOptions::default();
+                let got = [
+                    jump::simulate(p, &o).map(|_| ()).unwrap_err().to_string(),
+                    jump::simulate_with_baseline(p, &o)
+                        .map(|_| ())
+                        .unwrap_err()
+                        .to_string(),
+                    hop::simulate_hops(p, leg, Target::MaxEffort, 1, &o)
+                        .map(|_| ())
+                        .unwrap_err()
+                        .to_string(),
+                    hop::stop_hops(p, leg, Target::MaxEffort, 1, &o, 0.01)
+                        .map(|_| ())
+                        .unwrap_err()
+                        .to_string(),
+                    hop::check_target(p, leg, Target::Velocity(0.5), &o).unwrap_err(),
+                    optimize::optimal_precharge(p, 40e-6, &o, &opt)
+                        .map(|_| ())
+                        .unwrap_err()
+                        .to_string(),
+                    optimize::sweep(p, &[40e-6], &[50e5], &o)
+                        .map(|_| ())
+                        .unwrap_err()
+                        .to_string(),
+                ];
+                for (i, g) in got.iter().enumerate() {
+                    assert_eq!(g, text, "path {i}");
+                }
+                // The live run names its refusals itself, as the parameter services do.
+                let live = LiveRun::new(&s, 1000.0, &o).map(|_| ()).unwrap_err();
+                assert_eq!(Some(live.as_str()), text.strip_prefix("invalid options: "));
+            }
+        }
+    }
+
+    /// A bad parameter is refused with one message on the library's paths, and the
+    /// settings' paths (the live run, the FMU's build) give the table's for a rule.
+    #[test]
+    fn every_path_refuses_the_same_bad_parameters() {
+        use crate::scenario::{hop, jump, live_run::LiveRun};
+        use crate::sim::leg::Target;
+        let o = SimOptions::default();
+        let mut s = Settings::default();
+        s.actuator.cylinder.rod_diameter = s.actuator.cylinder.piston_diameter;
+        let text = "invalid parameters: cylinder.rod_diameter (0.025 m) must be smaller than \
+                    cylinder.piston_diameter (0.025 m)";
+        let (p, leg) = (&s.actuator, &s.leg);
+        let got = [
+            jump::simulate(p, &o).map(|_| ()).unwrap_err().to_string(),
+            hop::simulate_hops(p, leg, Target::MaxEffort, 1, &o)
+                .map(|_| ())
+                .unwrap_err()
+                .to_string(),
+            Build::from_actuator_settings(p, &o)
+                .unwrap_err()
+                .to_string(),
+        ];
+        for g in got {
+            assert_eq!(g, text);
+        }
+        // The live run names its refusals itself, as the parameter services do.
+        let live = LiveRun::new(&s, 1000.0, &o).map(|_| ()).unwrap_err();
+        assert_eq!(
+            Some(live.as_str()),
+            text.strip_prefix("invalid parameters: ")
+        );
+        // A value outside a physical bound: the table's range, on every path.
+        let mut a = ActuatorParams::default();
+        a.fidelity.compressibility.enabled = true;
+        a.fidelity.compressibility.air_fraction = 0.3;
+        let text = "invalid parameters: fidelity.compressibility.air_fraction = 0.3  is out of \
+                    range [0, 0.2] ";
+        assert_eq!(jump::simulate(&a, &o).unwrap_err().to_string(), text);
+        assert_eq!(
+            Build::from_actuator_settings(&a, &o)
+                .unwrap_err()
+                .to_string(),
+            text
+        );
+        let mut t = Settings::default();
+        let err = t
+            .set_all(&[(
+                "fidelity.compressibility.air_fraction".into(),
+                crate::params::table::ParamValue::Double(0.3),
+            )])
+            .unwrap_err();
+        assert_eq!(format!("invalid parameters: {err}"), text);
     }
 }

@@ -206,7 +206,7 @@ impl LiveRun {
     /// The leg at rest at x = 0 (valve closed), stepped at `rate_hz`, on the model the
     /// settings select.
     pub fn new(settings: &Settings, rate_hz: f64, opts: &SimOptions) -> Result<Self, String> {
-        let b = Build::from_settings(settings, opts).map_err(|e| e.to_string())?;
+        let b = Build::from_settings(settings, opts).map_err(|e| e.detail())?;
         spec("state_rate_hz")
             .expect("state_rate_hz is in the table")
             .check(rate_hz)

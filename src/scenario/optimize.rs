@@ -73,7 +73,7 @@ pub fn optimal_precharge(
 ) -> Result<Optimum, SimError> {
     volume_spec().check(volume)?;
     // Only the takeoff is read: no trace, no peaks.
-    let b = Build::actuator_only(base, &takeoff_only(sim))?;
+    let b = Build::actuator_only(base, sim)?.takeoff_only();
     let lo = opts.min_precharge.max(1.0);
     // At or above supply the accumulator never takes oil: no point searching there.
     let hi = opts.max_precharge.min(base.supply_pressure * (1.0 - 1e-9));
@@ -102,15 +102,6 @@ pub fn optimal_precharge(
         work_amplification: e_opt / baseline,
         evaluations,
     })
-}
-
-/// The options of a run that reads only its takeoff: no trace, no peaks.
-fn takeoff_only(sim: &SimOptions) -> SimOptions {
-    SimOptions {
-        sample_rate: None,
-        peaks: false,
-        ..*sim
-    }
 }
 
 /// The table's entry of the accumulator volume (its range).
@@ -144,7 +135,7 @@ pub fn sweep(
     sim: &SimOptions,
 ) -> Result<Vec<SweepPoint>, SimError> {
     // Only the takeoff is read: no trace, no peaks.
-    let b = Build::actuator_only(base, &takeoff_only(sim))?;
+    let b = Build::actuator_only(base, sim)?.takeoff_only();
     let baseline = baseline_kinetic_energy(&b)?;
     let grid: Vec<(f64, f64)> = volumes
         .iter()
@@ -192,7 +183,7 @@ pub fn optimal_precharge_for_motion(
     use crate::scenario::hop::simulate_hops;
     use crate::sim::leg::Target;
     // Only takeoffs, apexes and energies are read: no trace, no peaks.
-    let sim = takeoff_only(sim);
+    let sim = *Build::new(base, leg, sim)?.takeoff_only().opts();
     let volume = base.accumulator.volume;
     // Score to maximise; unreachable targets score -inf.
     let score = |p0: f64| -> Result<f64, SimError> {
@@ -244,13 +235,14 @@ pub fn optimal_precharge_for_leg(
         return optimal_precharge(base, volume, sim, opts);
     }
     // Only takeoffs, apexes and energies are read: no trace, no peaks.
-    let sim = takeoff_only(sim);
+    let b = Build::new(base, leg, sim)?.takeoff_only();
+    let sim = *b.opts();
     let with_volume = base.with_accumulator(volume, base.accumulator.precharge_pressure);
     let best = optimal_precharge_for_motion(&with_volume, leg, Target::MaxEffort, &sim, opts)?;
     let hop =
         |p: &ActuatorParams| simulate_hops(p, leg, Target::MaxEffort, 1, &sim).map(|r| r.hops[0]);
     let at_best = hop(&base.with_accumulator(volume, best.precharge))?;
-    let baseline = baseline_kinetic_energy(&Build::new(base, leg, &sim)?)?;
+    let baseline = baseline_kinetic_energy(&b)?;
     Ok(Optimum {
         volume,
         optimal_precharge: best.precharge,

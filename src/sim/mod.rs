@@ -41,4 +41,15 @@ impl SimError {
     pub fn scenario(message: impl Into<String>) -> SimError {
         SimError::InvalidOptions(OptionError::Scenario(message.into()))
     }
+
+    /// The reason alone, without the "invalid parameters:" or "invalid options:" that
+    /// says which: the text of a refusal where the caller names it (the live run, the
+    /// FMU), as the parameter services give it.
+    pub fn detail(&self) -> String {
+        match self {
+            SimError::InvalidParameters(e) => e.to_string(),
+            SimError::InvalidOptions(e) => e.to_string(),
+            e => e.to_string(),
+        }
+    }
 }
