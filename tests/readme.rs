@@ -533,10 +533,6 @@ fn python_repr() {
     assert_eq!(py_repr(0.0), "0.0");
 }
 
-/// Relative links that may point to a page not written yet (repository-relative paths).
-/// Empty it once the page exists.
-const NOT_YET_WRITTEN: &[&str] = &["docs/architecture.md"];
-
 /// The targets of a page's Markdown links and images, `[text](target)`, outside code.
 fn link_targets(text: &str) -> Vec<String> {
     let mut out = vec![];
@@ -593,7 +589,7 @@ fn every_relative_link_points_to_a_file() {
             });
             checked += 1;
             let relative = shown(&normal);
-            if !normal.exists() && !NOT_YET_WRITTEN.contains(&relative.as_str()) {
+            if !normal.exists() {
                 broken.push(format!("{}: ({target}) -> {relative}", shown(&page)));
             }
         }
@@ -607,12 +603,6 @@ fn every_relative_link_points_to_a_file() {
         "links to no file:\n{}",
         broken.join("\n")
     );
-    for waiting in NOT_YET_WRITTEN {
-        assert!(
-            !root.join(waiting).exists(),
-            "{waiting} exists now: take it out of NOT_YET_WRITTEN"
-        );
-    }
 }
 
 /// Words of work tracking, which user docs never carry: issue numbers and work stops.
