@@ -713,6 +713,123 @@ impl CompressibleLeg {
             SwitchKind::AccumulatorEmpty
         }
     }
+
+    /// Liftoff under the rest rule (`leg.rest_velocity`, see [`LegParams`]): too slow
+    /// a liftoff for a hop. The foot stays down and the body stops on the oil: its
+    /// kinetic energy goes to the impact loss (a plastic settle).
+    #[inline]
+    fn slow_liftoff(
+        &self,
+        t: f64,
+        y: &mut St,
+        ctx: &mut Ctx,
+        peaks: &Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        ctx.impact += 0.5 * self.m * y[V] * y[V];
+        y[V] = 0.0;
+        y[VB] = 0.0;
+        if ctx.cut_done || ctx.stopping {
+            // After the controller's cutoff: the hop ends at rest, as at RestOnOil.
+            self.rest_on_oil(t, y, ctx, peaks, reports);
+            return Transition::End;
+        }
+        // A live run: the leg stands on its closed oil and gas spring, re-armed once
+        // the ground reaction is back above 0 (`after_step`).
+        ctx.armed = false;
+        Transition::Continue
+    }
+
+    /// End stop in flight (top when `top`, else bottom): plastic impact of body and
+    /// foot (momentum kept).
+    #[inline]
+    fn hit_end_stop(&self, top: bool, y: &mut St, ctx: &mut Ctx) {
+        let (vb, vf) = (y[VB], self.foot_velocity(y, Phase::Flight));
+        let before = self.kinetic(y, Phase::Flight);
+        let vc = (self.m * vb + self.m_f * vf) / (self.m + self.m_f);
+        y[VB] = vc;
+        y[V] = 0.0;
+        let (x, lock) = if top {
+            (self.sys.cylinder.stroke, Lock::Top)
+        } else {
+            (0.0, Lock::Bottom)
+        };
+        y[X] = x;
+        ctx.lock = lock;
+        ctx.impact += before - self.kinetic(y, Phase::Flight);
+    }
+
+    /// Touchdown: the foot stops on the rigid ground; the body keeps its speed.
+    #[inline]
+    fn touchdown(
+        &self,
+        t: f64,
+        y: &mut St,
+        ctx: &mut Ctx,
+        peaks: &mut Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        let vf = self.foot_velocity(y, Phase::Flight);
+        ctx.impact += 0.5 * self.m_f * vf * vf;
+        ctx.hop.touchdown_time = Some(t);
+        ctx.hop.touchdown_velocity = Some(y[VB]);
+        y[V] = y[VB];
+        y[Z] = y[X];
+        ctx.phase = Phase::Landing;
+        ctx.lock = Lock::Free;
+        ctx.cmd = Command::Hold(if self.sys.accumulator.is_some() {
+            0.0
+        } else {
+            -self.u_r
+        });
+        ctx.gas_at_touchdown = self.gas_energy(y, ctx.mode);
+        let f = self.leg_outputs(y, ctx).force;
+        peaks[peak::LEG_FORCE] = f;
+        ctx.hop.peak_landing_force = Some(f);
+        if y[X] <= 0.0 {
+            ctx.hop.landing_bottom_extension = Some(0.0);
+            self.finish_hop(y, ctx, peaks, reports);
+            return Transition::End;
+        }
+        if y[V] > 0.0 && !ctx.stopping {
+            // The foot is down while the body still rises (an external valve that
+            // extends the leg in flight): no fall to catch. The hop ends here and the
+            // next push starts at once, with the stance's stroke end and liftoff armed
+            // (a landing has neither: the leg ran through its stop).
+            ctx.hop.landing_energy_recovered = Some(0.0);
+            ctx.hop.landing_bottom_extension = Some(y[X]);
+            self.finish_hop(y, ctx, peaks, reports);
+            if ctx.hops_done >= self.hops {
+                return Transition::End;
+            }
+            self.next_push(t, y, ctx, peaks);
+        }
+        Transition::Continue
+    }
+
+    /// Bottom of the landing: the hop is complete; the next push starts.
+    #[inline]
+    fn landing_bottom(
+        &self,
+        t: f64,
+        y: &mut St,
+        ctx: &mut Ctx,
+        peaks: &mut Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        y[V] = 0.0;
+        y[VB] = 0.0;
+        ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+        ctx.hop.landing_energy_recovered =
+            Some(self.gas_energy(y, ctx.mode) - ctx.gas_at_touchdown);
+        ctx.hop.landing_bottom_extension = Some(y[X]);
+        self.finish_hop(y, ctx, peaks, reports);
+        if ctx.hops_done >= self.hops || ctx.stopping {
+            return Transition::End;
+        }
+        self.next_push(t, y, ctx, peaks);
+        Transition::Continue
+    }
 }
 
 impl HybridModel<N, K> for CompressibleLeg {
@@ -861,21 +978,7 @@ impl HybridModel<N, K> for CompressibleLeg {
                 self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
             }
             (Phase::Stance, Event::Liftoff) if self.vertical && y[V] < self.rest_velocity => {
-                // The rest rule (`leg.rest_velocity`, see [`LegParams`]): too slow a
-                // liftoff for a hop. The foot stays down and the body stops on the oil:
-                // its kinetic energy goes to the impact loss (a plastic settle).
-                ctx.impact += 0.5 * self.m * y[V] * y[V];
-                y[V] = 0.0;
-                y[VB] = 0.0;
-                if ctx.cut_done || ctx.stopping {
-                    // After the controller's cutoff: the hop ends at rest, as at RestOnOil.
-                    self.rest_on_oil(t, y, ctx, peaks, reports);
-                    return Ok(End);
-                }
-                // A live run: the leg stands on its closed oil and gas spring, re-armed
-                // once the ground reaction is back above 0 (`after_step`).
-                ctx.armed = false;
-                Continue
+                self.slow_liftoff(t, y, ctx, peaks, reports)
             }
             (Phase::Stance, Event::Liftoff) => {
                 let reason = if ctx.cut_done {
@@ -910,20 +1013,7 @@ impl HybridModel<N, K> for CompressibleLeg {
                 Continue
             }
             (Phase::Flight, Event::HitTopStop | Event::HitBottomStop) => {
-                // End stop: plastic impact of body and foot (momentum kept).
-                let (vb, vf) = (y[VB], self.foot_velocity(y, Phase::Flight));
-                let before = self.kinetic(y, Phase::Flight);
-                let vc = (self.m * vb + self.m_f * vf) / (self.m + self.m_f);
-                y[VB] = vc;
-                y[V] = 0.0;
-                let (x, lock) = if event == Event::HitTopStop {
-                    (stroke, Lock::Top)
-                } else {
-                    (0.0, Lock::Bottom)
-                };
-                y[X] = x;
-                ctx.lock = lock;
-                ctx.impact += before - self.kinetic(y, Phase::Flight);
+                self.hit_end_stop(event == Event::HitTopStop, y, ctx);
                 Continue
             }
             (Phase::Flight, Event::Apex) => {
@@ -933,60 +1023,9 @@ impl HybridModel<N, K> for CompressibleLeg {
                 reports.push(Report::Apex(ctx.hop));
                 Continue
             }
-            (Phase::Flight, Event::Touchdown) => {
-                // Touchdown: the foot stops on the rigid ground; the body keeps its speed.
-                let vf = self.foot_velocity(y, Phase::Flight);
-                ctx.impact += 0.5 * self.m_f * vf * vf;
-                ctx.hop.touchdown_time = Some(t);
-                ctx.hop.touchdown_velocity = Some(y[VB]);
-                y[V] = y[VB];
-                y[Z] = y[X];
-                ctx.phase = Phase::Landing;
-                ctx.lock = Lock::Free;
-                ctx.cmd = Command::Hold(if self.sys.accumulator.is_some() {
-                    0.0
-                } else {
-                    -self.u_r
-                });
-                ctx.gas_at_touchdown = self.gas_energy(y, ctx.mode);
-                let f = self.leg_outputs(y, ctx).force;
-                peaks[peak::LEG_FORCE] = f;
-                ctx.hop.peak_landing_force = Some(f);
-                if y[X] <= 0.0 {
-                    ctx.hop.landing_bottom_extension = Some(0.0);
-                    self.finish_hop(y, ctx, peaks, reports);
-                    return Ok(End);
-                }
-                if y[V] > 0.0 && !ctx.stopping {
-                    // The foot is down while the body still rises (an external valve that
-                    // extends the leg in flight): no fall to catch. The hop ends here and
-                    // the next push starts at once, with the stance's stroke end and
-                    // liftoff armed (a landing has neither: the leg ran through its stop).
-                    ctx.hop.landing_energy_recovered = Some(0.0);
-                    ctx.hop.landing_bottom_extension = Some(y[X]);
-                    self.finish_hop(y, ctx, peaks, reports);
-                    if ctx.hops_done >= self.hops {
-                        return Ok(End);
-                    }
-                    self.next_push(t, y, ctx, peaks);
-                    return Ok(Continue);
-                }
-                Continue
-            }
+            (Phase::Flight, Event::Touchdown) => self.touchdown(t, y, ctx, peaks, reports),
             (Phase::Landing, Event::LandingBottom) => {
-                // Bottom of the landing: the hop is complete; the next push starts.
-                y[V] = 0.0;
-                y[VB] = 0.0;
-                ctx.hop.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
-                ctx.hop.landing_energy_recovered =
-                    Some(self.gas_energy(y, ctx.mode) - ctx.gas_at_touchdown);
-                ctx.hop.landing_bottom_extension = Some(y[X]);
-                self.finish_hop(y, ctx, peaks, reports);
-                if ctx.hops_done >= self.hops || ctx.stopping {
-                    return Ok(End);
-                }
-                self.next_push(t, y, ctx, peaks);
-                Continue
+                self.landing_bottom(t, y, ctx, peaks, reports)
             }
             (Phase::Landing, Event::BottomedOut) => {
                 y[X] = 0.0;
