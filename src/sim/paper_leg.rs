@@ -445,6 +445,124 @@ impl PaperLeg {
             Phase::Landing => Transition::Continue,
         }
     }
+
+    /// Accumulator empty or charging: switch the right-hand side.
+    #[inline]
+    fn switch_accumulator(
+        &self,
+        t: f64,
+        y: &mut State,
+        ctx: &mut Ctx,
+        peaks: &Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        let switch = |kind, y: &State| {
+            Report::Switch(SwitchEvent {
+                time: t,
+                kind,
+                position: y[X],
+                velocity: y[V],
+            })
+        };
+        let v = self.outputs(y, ctx).v;
+        if ctx.mode == AccumulatorMode::Holding {
+            // Exactly empty: gas back at V0 and P0.
+            if let Some(a) = self.sys.accumulator {
+                y[GAS] = a.volume;
+            }
+            ctx.mode = AccumulatorMode::Empty;
+            reports.push(switch(SwitchKind::AccumulatorEmpty, y));
+            if ctx.phase == Phase::Stance
+                && self.hydraulics(y, v, ctx.mode, ctx.opening()).net_push <= 0.0
+            {
+                // The valve alone cannot keep chamber A above zero, or cannot push:
+                // the load leaves here.
+                return self.takeoff(y, ctx, t, EndReason::Separation, peaks, reports);
+            }
+        } else {
+            ctx.mode = AccumulatorMode::Holding;
+            reports.push(switch(SwitchKind::AccumulatorCharging, y));
+        }
+        Transition::Continue
+    }
+
+    /// Touchdown: the massless leg takes the body's velocity.
+    #[inline]
+    fn touchdown(&self, t: f64, y: &mut State, ctx: &mut Ctx, peaks: &mut Peaks) {
+        ctx.hop.touchdown_time = Some(t);
+        ctx.hop.touchdown_velocity = Some(y[VB]);
+        y[V] = y[VB];
+        y[Z] = y[X];
+        ctx.phase = Phase::Landing;
+        // Closed valve: the accumulator catches the body. Without one, land through
+        // the valve to tank.
+        ctx.u = if self.sys.accumulator.is_some() {
+            0.0
+        } else {
+            -self.leg.reposition_opening
+        };
+        ctx.mode = self.mode_for(y, y[V], ctx.opening());
+        ctx.gas_at_touchdown = self.gas_energy(y);
+        let f = self.hydraulics(y, y[V], ctx.mode, ctx.opening()).force;
+        peaks[peak::LEG_FORCE] = f;
+        ctx.hop.peak_landing_force = Some(f);
+    }
+
+    /// Bottom of the landing: energy recovered, then the next push (unless the run is
+    /// done, stopping, or too weak to lift the body again).
+    #[inline]
+    fn landing_bottom(
+        &self,
+        t: f64,
+        y: &mut State,
+        ctx: &mut Ctx,
+        peaks: &mut Peaks,
+        reports: &mut Vec<Report>,
+    ) -> Transition {
+        y[V] = 0.0;
+        y[VB] = 0.0;
+        let cur = &mut ctx.hop;
+        cur.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
+        cur.landing_energy_recovered = Some(self.gas_energy(y) - ctx.gas_at_touchdown);
+        cur.landing_bottom_extension = Some(y[X]);
+        cur.supply_energy = y[ES] - ctx.supply_at_push;
+        cur.book_peaks(peaks);
+        ctx.hops_done += 1;
+        let done = ctx.hop;
+        if ctx.hops_done >= self.hops || ctx.stopping {
+            reports.push(Report::HopDone(done));
+            return Transition::End;
+        }
+        let next = HopResult {
+            index: done.index + 1,
+            push_start_time: t,
+            touchdown_time: None,
+            touchdown_velocity: None,
+            peak_landing_force: None,
+            landing_energy_recovered: None,
+            landing_bottom_extension: None,
+            apex_height: 0.0,
+            ..done
+        };
+        ctx.hop = next;
+        ctx.supply_at_push = y[ES];
+        ctx.phase = Phase::Stance;
+        ctx.u = self.push_opening;
+        ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+        ctx.leg_locked = false;
+        ctx.apex_seen = false;
+        ctx.cut_done = false;
+        Self::restart_push_peaks(peaks);
+        peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
+        let push = self.hydraulics(y, 0.0, ctx.mode, ctx.opening()).net_push;
+        if push <= self.sys.load.mass * self.g {
+            // Too weak to lift the body again: the run ends here.
+            reports.push(Report::HopDone(done));
+            return Transition::End;
+        }
+        reports.push(Report::HopDone(done));
+        Transition::Continue
+    }
 }
 
 impl HybridModel<N, K> for PaperLeg {
@@ -559,39 +677,9 @@ impl HybridModel<N, K> for PaperLeg {
         peaks: &mut Peaks,
         reports: &mut Vec<Report>,
     ) -> Result<Transition, SimError> {
-        let switch = |kind, y: &State| {
-            Report::Switch(SwitchEvent {
-                time: t,
-                kind,
-                position: y[X],
-                velocity: y[V],
-            })
-        };
         use Transition::{Continue, End};
         Ok(match (ctx.phase, event) {
-            (_, Event::Accumulator) => {
-                // Accumulator empty or charging: switch the right-hand side.
-                let v = self.outputs(y, ctx).v;
-                if ctx.mode == AccumulatorMode::Holding {
-                    // Exactly empty: gas back at V0 and P0.
-                    if let Some(a) = self.sys.accumulator {
-                        y[GAS] = a.volume;
-                    }
-                    ctx.mode = AccumulatorMode::Empty;
-                    reports.push(switch(SwitchKind::AccumulatorEmpty, y));
-                    if ctx.phase == Phase::Stance
-                        && self.hydraulics(y, v, ctx.mode, ctx.opening()).net_push <= 0.0
-                    {
-                        // The valve alone cannot keep chamber A above zero, or cannot
-                        // push: the load leaves here.
-                        return Ok(self.takeoff(y, ctx, t, EndReason::Separation, peaks, reports));
-                    }
-                } else {
-                    ctx.mode = AccumulatorMode::Holding;
-                    reports.push(switch(SwitchKind::AccumulatorCharging, y));
-                }
-                Continue
-            }
+            (_, Event::Accumulator) => self.switch_accumulator(t, y, ctx, peaks, reports),
             (Phase::Stance, Event::StrokeEnd) => {
                 y[X] = self.sys.cylinder.stroke;
                 self.takeoff(y, ctx, t, EndReason::StrokeEnd, peaks, reports)
@@ -623,71 +711,11 @@ impl HybridModel<N, K> for PaperLeg {
                 Continue
             }
             (Phase::Flight, Event::Touchdown) => {
-                // Touchdown: the massless leg takes the body's velocity.
-                ctx.hop.touchdown_time = Some(t);
-                ctx.hop.touchdown_velocity = Some(y[VB]);
-                y[V] = y[VB];
-                y[Z] = y[X];
-                ctx.phase = Phase::Landing;
-                // Closed valve: the accumulator catches the body. Without one, land
-                // through the valve to tank.
-                ctx.u = if self.sys.accumulator.is_some() {
-                    0.0
-                } else {
-                    -self.leg.reposition_opening
-                };
-                ctx.mode = self.mode_for(y, y[V], ctx.opening());
-                ctx.gas_at_touchdown = self.gas_energy(y);
-                let f = self.hydraulics(y, y[V], ctx.mode, ctx.opening()).force;
-                peaks[peak::LEG_FORCE] = f;
-                ctx.hop.peak_landing_force = Some(f);
+                self.touchdown(t, y, ctx, peaks);
                 Continue
             }
             (Phase::Landing, Event::LandingBottom) => {
-                // Bottom of the landing: energy recovered, then the next push.
-                y[V] = 0.0;
-                y[VB] = 0.0;
-                let cur = &mut ctx.hop;
-                cur.peak_landing_force = Some(peaks[peak::LEG_FORCE]);
-                cur.landing_energy_recovered = Some(self.gas_energy(y) - ctx.gas_at_touchdown);
-                cur.landing_bottom_extension = Some(y[X]);
-                cur.supply_energy = y[ES] - ctx.supply_at_push;
-                cur.book_peaks(peaks);
-                ctx.hops_done += 1;
-                let done = ctx.hop;
-                if ctx.hops_done >= self.hops || ctx.stopping {
-                    reports.push(Report::HopDone(done));
-                    return Ok(End);
-                }
-                let next = HopResult {
-                    index: done.index + 1,
-                    push_start_time: t,
-                    touchdown_time: None,
-                    touchdown_velocity: None,
-                    peak_landing_force: None,
-                    landing_energy_recovered: None,
-                    landing_bottom_extension: None,
-                    apex_height: 0.0,
-                    ..done
-                };
-                ctx.hop = next;
-                ctx.supply_at_push = y[ES];
-                ctx.phase = Phase::Stance;
-                ctx.u = self.push_opening;
-                ctx.mode = self.mode_for(y, 0.0, ctx.opening());
-                ctx.leg_locked = false;
-                ctx.apex_seen = false;
-                ctx.cut_done = false;
-                Self::restart_push_peaks(peaks);
-                peaks[peak::LEG_FORCE] = f64::NEG_INFINITY;
-                let push = self.hydraulics(y, 0.0, ctx.mode, ctx.opening()).net_push;
-                if push <= self.sys.load.mass * self.g {
-                    // Too weak to lift the body again: the run ends here.
-                    reports.push(Report::HopDone(done));
-                    return Ok(End);
-                }
-                reports.push(Report::HopDone(done));
-                Continue
+                self.landing_bottom(t, y, ctx, peaks, reports)
             }
             (Phase::Landing, Event::BottomedOut) => {
                 // Bottomed out: the leg hit its end stop. The run ends here.
