@@ -364,12 +364,7 @@ where
         mut on_step: impl FnMut(&Self, &S::Step, f64),
         observed: bool,
     ) -> Result<Status, SimError> {
-        if !self.started {
-            self.started = true;
-            if self.grid.is_some() {
-                rec.samples.push(self.sample_now());
-            }
-        }
+        self.start(rec);
         if self.ended {
             return Ok(Status::Ended);
         }
@@ -388,22 +383,13 @@ where
                 Ok(step) => step,
                 Err(f) => return Err(SimError::StepFailure { t: f.t, h: f.h }),
             };
-            let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
             let track_peaks = self.track_peaks;
             // The start's values: the last step's end, or from one evaluation of the
             // outputs there (after an event or a change of input).
             let (g0, qa, ra) = if std::mem::replace(&mut self.prev_valid, false) {
                 self.prev
             } else {
-                let y0 = step.y0();
-                let o0 = model.outputs(y0, ctx);
-                let g0 = model.events(y0, &o0, ctx);
-                if track_peaks {
-                    let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
-                    (g0, model.peak_quantities(y0, &o0, ctx), ra)
-                } else {
-                    (g0, [f64::NEG_INFINITY; super::hybrid::peak::COUNT], None)
-                }
+                Self::start_values(&frozen, step, track_peaks)
             };
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.
@@ -418,52 +404,25 @@ where
                 &o1_fresh
             };
             let g1 = model.events(step.y1(), o1, ctx);
-            // The dense output now if anything below reads it before the peaks (whose
-            // need is known only at the step's end values).
-            let dense = !S::LAZY_DENSE
-                || observed
-                || crossing_possible(&g0, &g1)
-                || self.grid.as_ref().is_some_and(|g| g.due(step.t1()));
+            let dense = self.dense_first(observed, &g0, &g1, step.t1());
             if dense {
                 self.stepper.make_dense(&frozen, step);
             }
-            // A phase that starts exactly on its boundary (the accumulator has just begun
-            // to take oil at V0) can leave it again within the first step;
-            // earliest_crossing brackets that from inside the step.
-            let hit = earliest_crossing(
-                step.t0(),
-                step.t1(),
-                &g0,
-                &g1,
-                |tt, i| ev(&step.eval(tt))[i],
-                EVENT_TIME_TOL,
-            );
+            let hit = Self::first_event(&frozen, step, &g0, &g1);
             let t_end = hit.map_or(step.t1(), |(te, _)| te);
             on_step(self, step, t_end);
-            let (model, ctx) = (&self.model, &self.ctx);
             if let Some(g) = self.grid.as_mut() {
-                g.until(t_end, |ts| {
-                    let ys = step.eval(ts);
-                    let o = model.outputs(&ys, ctx);
-                    rec.samples.push(model.sample(ts, &ys, &o, ctx));
-                });
+                Self::sample_step(&frozen, g, step, t_end, &mut rec.samples);
             }
             // A step cut at an event ends inside it (its dense output is made: the
             // crossing was searched on it).
-            let cut = hit.map(|_| {
-                let y = step.truncated_state(t_end);
-                let o = model.outputs(&y, ctx);
-                (y, o)
-            });
+            let cut = hit.map(|_| Self::state_at(&frozen, step, t_end));
+            // The end state by reference until it becomes the simulation's (one copy).
+            let (y_end, o): (&V<N>, &M::Outputs) =
+                cut.as_ref().map_or((step.y1(), o1), |(y, o)| (y, o));
             let (q_end, r_end) = if track_peaks {
-                let (y, o) = cut.as_ref().map_or((step.y1(), o1), |(y, o)| (y, o));
-                let q_end = model.peak_quantities(y, o, ctx);
                 // The end's slopes are f(y1)'s; a step cut at an event has no f there.
-                let r_end = match hit {
-                    None => model.peak_rates(y, o, step.f1(), ctx),
-                    Some(_) => None,
-                };
-                (q_end, r_end)
+                Self::end_peaks(&frozen, y_end, o, hit.is_none().then(|| step.f1()))
             } else {
                 ([f64::NEG_INFINITY; super::hybrid::peak::COUNT], None)
             };
@@ -474,13 +433,8 @@ where
                 if !dense {
                     self.stepper.make_dense(&frozen, step);
                 }
-                peaks::search_step(step, t_end, &mut self.peaks, Some(qa), q_end, |y| {
-                    model.peak_quantities_at(y, ctx)
-                });
+                Self::search_peaks(&frozen, step, t_end, &mut self.peaks, qa, q_end);
             }
-            // The end state by reference until it becomes the simulation's (one copy).
-            let (y_end, o): (&V<N>, &M::Outputs) =
-                cut.as_ref().map_or((step.y1(), o1), |(y, o)| (y, o));
             self.t = t_end;
             self.y = *y_end;
             peaks::raise(&mut self.peaks, &q_end);
@@ -495,39 +449,178 @@ where
                 }
                 continue;
             };
-            self.events_since_report += 1;
-            if self.events_since_report > MAX_EVENTS {
-                return Err(SimError::StepFailure {
-                    t: self.t,
-                    h: self.stepper.next_step_size(),
-                });
-            }
-            self.stepper.reset();
-            let event = M::EVENTS[slot];
-            rec.events.push(EventAt {
-                time: self.t,
-                event,
-            });
-            let before = rec.reports.len();
-            let flow = self.model.on_event(
-                event,
-                self.t,
-                &mut self.y,
-                &mut self.ctx,
-                &mut self.peaks,
-                &mut rec.reports,
-            )?;
-            if rec.reports.len() > before {
-                self.events_since_report = 0;
-            }
-            if flow == Transition::End {
-                self.ended = true;
-                return Ok(Status::Ended);
-            }
-            if rec.reports[before..].iter().any(&mut stop) {
-                return Ok(Status::Stopped);
+            if let Some(status) = self.on_hit(slot, rec, &mut stop)? {
+                return Ok(status);
             }
         }
         Ok(Status::Reached)
+    }
+
+    /// The first event in a step from its event functions at the start (g0) and end
+    /// (g1): its time and slot. A phase that starts exactly on its boundary (the
+    /// accumulator has just begun to take oil at V0) can leave it again within the
+    /// first step; earliest_crossing brackets that from inside the step.
+    #[inline]
+    fn first_event(
+        frozen: &Frozen<M, N, K>,
+        step: &S::Step,
+        g0: &[f64; K],
+        g1: &[f64; K],
+    ) -> Option<(f64, usize)> {
+        let (model, ctx) = (frozen.model, frozen.ctx);
+        let ev = |y: &V<N>| model.events(y, &model.outputs(y, ctx), ctx);
+        earliest_crossing(
+            step.t0(),
+            step.t1(),
+            g0,
+            g1,
+            |tt, i| ev(&step.eval(tt))[i],
+            EVENT_TIME_TOL,
+        )
+    }
+
+    /// Whether a step's dense output is made before its peaks are known (whose need is
+    /// known only at the step's end values): always for a stepper that has it with
+    /// every step, else when observed, when an event may be inside the step (g0, g1)
+    /// or when a sample is due by its end `t1`.
+    #[inline]
+    fn dense_first(&self, observed: bool, g0: &[f64; K], g1: &[f64; K], t1: f64) -> bool {
+        !S::LAZY_DENSE
+            || observed
+            || crossing_possible(g0, g1)
+            || self.grid.as_ref().is_some_and(|g| g.due(t1))
+    }
+
+    /// The state in a step at `t` (y1 at or past its end) and its outputs.
+    #[inline]
+    fn state_at(frozen: &Frozen<M, N, K>, step: &S::Step, t: f64) -> (V<N>, M::Outputs) {
+        let y = step.truncated_state(t);
+        let o = frozen.model.outputs(&y, frozen.ctx);
+        (y, o)
+    }
+
+    /// Searches a step's interpolant, up to `t_end`, for peaks inside it, from the
+    /// peak quantities at its start (`qa`) and end (`q_end`).
+    #[inline]
+    fn search_peaks(
+        frozen: &Frozen<M, N, K>,
+        step: &S::Step,
+        t_end: f64,
+        peaks: &mut Peaks,
+        qa: Peaks,
+        q_end: Peaks,
+    ) {
+        let (model, ctx) = (frozen.model, frozen.ctx);
+        peaks::search_step(step, t_end, peaks, Some(qa), q_end, |y| {
+            model.peak_quantities_at(y, ctx)
+        });
+    }
+
+    /// The grid's samples in a step, up to `t_end`, from its dense output.
+    #[inline]
+    fn sample_step(
+        frozen: &Frozen<M, N, K>,
+        grid: &mut SampleGrid,
+        step: &S::Step,
+        t_end: f64,
+        samples: &mut Vec<M::Sample>,
+    ) {
+        let (model, ctx) = (frozen.model, frozen.ctx);
+        grid.until(t_end, |ts| {
+            let ys = step.eval(ts);
+            let o = model.outputs(&ys, ctx);
+            samples.push(model.sample(ts, &ys, &o, ctx));
+        });
+    }
+
+    /// The first advance samples the start (t = 0) when the run is sampled.
+    #[inline]
+    fn start(&mut self, rec: &mut Record<M, N, K>) {
+        if !self.started {
+            self.started = true;
+            if self.grid.is_some() {
+                rec.samples.push(self.sample_now());
+            }
+        }
+    }
+
+    /// A step's start values from one evaluation of the outputs at y0 (after an event
+    /// or a change of input): the event functions, and the peak quantities and their
+    /// rates when the peaks are tracked.
+    #[inline]
+    fn start_values(frozen: &Frozen<M, N, K>, step: &S::Step, track_peaks: bool) -> EndValues<K> {
+        let (model, ctx) = (frozen.model, frozen.ctx);
+        let y0 = step.y0();
+        let o0 = model.outputs(y0, ctx);
+        let g0 = model.events(y0, &o0, ctx);
+        if track_peaks {
+            let ra = model.peak_rates(y0, &o0, step.f0(), ctx);
+            (g0, model.peak_quantities(y0, &o0, ctx), ra)
+        } else {
+            (g0, [f64::NEG_INFINITY; super::hybrid::peak::COUNT], None)
+        }
+    }
+
+    /// The peak quantities at a step's end (y, o), and their rates from the slopes `f`
+    /// there (`None`: no rates).
+    #[inline]
+    fn end_peaks(
+        frozen: &Frozen<M, N, K>,
+        y: &V<N>,
+        o: &M::Outputs,
+        f: Option<&V<N>>,
+    ) -> (Peaks, Option<Peaks>) {
+        let (model, ctx) = (frozen.model, frozen.ctx);
+        let q_end = model.peak_quantities(y, o, ctx);
+        let r_end = match f {
+            Some(f) => model.peak_rates(y, o, f, ctx),
+            None => None,
+        };
+        (q_end, r_end)
+    }
+
+    /// The event in `slot` at the current time (the step was cut there): it is recorded
+    /// and handled by the model, and the stepper restarts. `Some`: the advance stops
+    /// here (the run ended, or a new report is one `stop` asked for).
+    #[inline]
+    fn on_hit(
+        &mut self,
+        slot: usize,
+        rec: &mut Record<M, N, K>,
+        stop: &mut impl FnMut(&M::Report) -> bool,
+    ) -> Result<Option<Status>, SimError> {
+        self.events_since_report += 1;
+        if self.events_since_report > MAX_EVENTS {
+            return Err(SimError::StepFailure {
+                t: self.t,
+                h: self.stepper.next_step_size(),
+            });
+        }
+        self.stepper.reset();
+        let event = M::EVENTS[slot];
+        rec.events.push(EventAt {
+            time: self.t,
+            event,
+        });
+        let before = rec.reports.len();
+        let flow = self.model.on_event(
+            event,
+            self.t,
+            &mut self.y,
+            &mut self.ctx,
+            &mut self.peaks,
+            &mut rec.reports,
+        )?;
+        if rec.reports.len() > before {
+            self.events_since_report = 0;
+        }
+        if flow == Transition::End {
+            self.ended = true;
+            return Ok(Some(Status::Ended));
+        }
+        if rec.reports[before..].iter().any(stop) {
+            return Ok(Some(Status::Stopped));
+        }
+        Ok(None)
     }
 }
