@@ -158,6 +158,17 @@ fn orifice(k: f64, dp: f64, p_lam: f64) -> f64 {
     k * dp / (dp * dp + p_lam * p_lam).sqrt().sqrt()
 }
 
+/// A chamber's pressure rate dp/dt at gauge pressure p, clipped at 0 while p <= 0 (the
+/// oil cavitates: p >= 0, as the paper's p_t = 0), and whether it was.
+#[inline(always)]
+fn cavitation_clipped(p: f64, dp: f64) -> (f64, bool) {
+    if p <= 0.0 && dp < 0.0 {
+        (0.0, true)
+    } else {
+        (dp, false)
+    }
+}
+
 /// (q, dq/d(dp)) of [`orifice`]: with w = (dp^2 + p_lam^2)^(-1/4),
 /// q = K*dp*w and dq/d(dp) = K*w*(dp^2/2 + p_lam^2)/(dp^2 + p_lam^2).
 #[inline]
@@ -588,19 +599,15 @@ impl CompressibleActuator {
         (dp_a, dp_b, dp_gas, dv_gas)
     }
 
-    /// All algebraic quantities at state y in accumulator `mode`.
+    /// Valve edges (eq. 1-3 with the laminar region): u >= 0 P->A, B->T; u < 0 A->T,
+    /// P->B, at opening u and chamber pressures (p_a, p_b). Returns (q_v into A, q_b out
+    /// of B, supply flow, tank flow, the power the edges dissipate).
     #[inline(always)]
-    pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {
-        let (x, v) = (y[idx::X], y[idx::V]);
+    fn valve_edges(&self, u: f64, p_a: f64, p_b: f64) -> (f64, f64, f64, f64, f64) {
         let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
-        let p_a = y[idx::P_A].max(0.0);
-        let p_b = y[idx::P_B].max(0.0);
-        let u = y[idx::SPOOL].clamp(-1.0, 1.0);
         let (k, pl) = (self.k_valve, self.p_lam_valve);
         let au = u.abs();
-
-        // Valve edges: u >= 0 P->A, B->T; u < 0 A->T, P->B.
-        let (q_v, q_b, q_supply, q_tank, valve_power) = if u >= 0.0 {
+        if u >= 0.0 {
             let q_v = au * orifice(k, p_s - p_a, pl);
             let q_b = au * orifice(k, p_b - p_t, pl);
             (q_v, q_b, q_v, q_b, (p_s - p_a) * q_v + (p_b - p_t) * q_b)
@@ -614,19 +621,22 @@ impl CompressibleActuator {
                 q_at,
                 (p_a - p_t) * q_at + (p_s - p_b) * q_pb,
             )
-        };
-        let q_leak = self.leakage * (p_a - p_b);
+        }
+    }
 
-        let (v_a, v_b) = self.chamber_volumes(x);
-        let (air_a, air_b) = (self.oil.air_ratio_at(p_a), self.oil.air_ratio_at(p_b));
-        let c_oil_a = v_a / self.oil.bulk_modulus_with_ratio(p_a, air_a);
-        let c_oil_b = v_b / self.oil.bulk_modulus_with_ratio(p_b, air_b);
-        let area_a = self.cylinder.area_a;
-        let area_b = self.cylinder.area_b();
-
-        // Accumulator: gas pressure, volume, throttled flow and gas compliance.
-        let (p_gas, gas_volume) = self.gas_state(y, mode);
-        let temp = y[idx::TEMPERATURE];
+    /// The accumulator's inlet while it holds oil (eq. 9-12), at chamber pressure p_a
+    /// and the gas's pressure, volume and temperature: (q_c, the gas compliance C_gas, the
+    /// throttle's power, the heat exchange's thermal flow q_th). All 0 when empty or
+    /// absent; with no throttle q_c is set from dp_a/dt afterwards.
+    #[inline(always)]
+    fn accumulator_inlet(
+        &self,
+        mode: AccumulatorMode,
+        p_a: f64,
+        p_gas: f64,
+        gas_volume: f64,
+        temp: f64,
+    ) -> (f64, f64, f64, f64) {
         let (mut q_c, mut c_gas, mut inlet_power, mut q_th) = (0.0, 0.0, 0.0, 0.0);
         if let Some(acc) = self.accumulator {
             if mode == AccumulatorMode::Holding {
@@ -645,29 +655,37 @@ impl CompressibleActuator {
                 }
             }
         }
+        (q_c, c_gas, inlet_power, q_th)
+    }
 
-        // Node pressures.
-        let (mut cav_a, mut cav_b) = (false, false);
-        let net_a = if self.throttle.is_some() {
+    /// The net oil flow into chamber A (C_A*dp_a/dt, the chamber node in the module
+    /// notes): valve flow, the throttled gas flow or the heat exchange's thermal flow,
+    /// leakage and the piston's displacement at velocity v.
+    #[inline(always)]
+    fn net_inflow_a(&self, q_v: f64, q_c: f64, q_th: f64, q_leak: f64, v: f64) -> f64 {
+        let area_a = self.cylinder.area_a;
+        if self.throttle.is_some() {
             q_v + q_c - q_leak - area_a * v
         } else if q_th != 0.0 {
             q_v + q_th - q_leak - area_a * v
         } else {
             q_v - q_leak - area_a * v
-        };
-        let mut dp_a = net_a / (c_oil_a + c_gas);
-        if y[idx::P_A] <= 0.0 && dp_a < 0.0 {
-            dp_a = 0.0;
-            cav_a = true;
         }
-        if self.throttle.is_none() && c_gas > 0.0 {
-            q_c = if self.gas_heat.is_some() {
-                -c_gas * dp_a + q_th
-            } else {
-                -c_gas * dp_a
-            };
-        }
-        // The gas temperature and its heat flow to the shell.
+    }
+
+    /// The gas's heat flow to the shell and its temperature rate (0, 0 with the heat
+    /// exchange off), in `mode` at gas pressure, volume, inflow q_c, temperature and
+    /// chamber A's pressure rate.
+    #[inline(always)]
+    fn gas_heat_rates(
+        &self,
+        mode: AccumulatorMode,
+        p_gas: f64,
+        gas_volume: f64,
+        q_c: f64,
+        temp: f64,
+        dp_a: f64,
+    ) -> (f64, f64) {
         let (mut heat_flow, mut temperature_rate) = (0.0, 0.0);
         if let Some(h) = self.gas_heat {
             heat_flow = h.heat_flow(temp);
@@ -677,12 +695,13 @@ impl CompressibleActuator {
                 _ => h.temperature_rate(h.volume, 0.0, temp),
             };
         }
-        let mut dp_b = (q_leak + area_b * v - q_b) / c_oil_b;
-        if y[idx::P_B] <= 0.0 && dp_b < 0.0 {
-            dp_b = 0.0;
-            cav_b = true;
-        }
+        (heat_flow, temperature_rate)
+    }
 
+    /// The load (eq. 13, 14) at extension x, velocity v and chamber pressures: (piston
+    /// force, seal friction force and power, net push, acceleration).
+    #[inline(always)]
+    fn load_forces(&self, x: f64, v: f64, p_a: f64, p_b: f64) -> (f64, f64, f64, f64, f64) {
         let force = self.cylinder.force(p_a, p_b);
         let (seal_force, seal_power) = match self.seal {
             Some(f) => (f.force(v), f.power(v)),
@@ -699,6 +718,49 @@ impl CompressibleActuator {
         } else {
             net_push / self.load.mass
         };
+        (force, seal_force, seal_power, net_push, acceleration)
+    }
+
+    /// All algebraic quantities at state y in accumulator `mode`.
+    #[inline(always)]
+    pub fn outputs(&self, y: &State, mode: AccumulatorMode) -> Outputs {
+        let (x, v) = (y[idx::X], y[idx::V]);
+        let (p_s, p_t) = (self.supply_pressure, self.tank_pressure);
+        let p_a = y[idx::P_A].max(0.0);
+        let p_b = y[idx::P_B].max(0.0);
+        let u = y[idx::SPOOL].clamp(-1.0, 1.0);
+        let (q_v, q_b, q_supply, q_tank, valve_power) = self.valve_edges(u, p_a, p_b);
+        let q_leak = self.leakage * (p_a - p_b);
+
+        let (v_a, v_b) = self.chamber_volumes(x);
+        let (air_a, air_b) = (self.oil.air_ratio_at(p_a), self.oil.air_ratio_at(p_b));
+        let c_oil_a = v_a / self.oil.bulk_modulus_with_ratio(p_a, air_a);
+        let c_oil_b = v_b / self.oil.bulk_modulus_with_ratio(p_b, air_b);
+        let area_b = self.cylinder.area_b();
+
+        // Accumulator: gas pressure, volume, throttled flow and gas compliance.
+        let (p_gas, gas_volume) = self.gas_state(y, mode);
+        let temp = y[idx::TEMPERATURE];
+        let (mut q_c, c_gas, inlet_power, q_th) =
+            self.accumulator_inlet(mode, p_a, p_gas, gas_volume, temp);
+
+        // Node pressures: chamber A over its oil and the gas, then the gas's inflow
+        // (eq. 10, 12) that the chamber's rate sets when there is no throttle.
+        let net_a = self.net_inflow_a(q_v, q_c, q_th, q_leak, v);
+        let (dp_a, cav_a) = cavitation_clipped(y[idx::P_A], net_a / (c_oil_a + c_gas));
+        if self.throttle.is_none() && c_gas > 0.0 {
+            q_c = if self.gas_heat.is_some() {
+                -c_gas * dp_a + q_th
+            } else {
+                -c_gas * dp_a
+            };
+        }
+        let (heat_flow, temperature_rate) =
+            self.gas_heat_rates(mode, p_gas, gas_volume, q_c, temp, dp_a);
+        let (dp_b, cav_b) = cavitation_clipped(y[idx::P_B], (q_leak + area_b * v - q_b) / c_oil_b);
+
+        let (force, seal_force, seal_power, net_push, acceleration) =
+            self.load_forces(x, v, p_a, p_b);
         Outputs {
             p_a,
             p_b,
