@@ -105,110 +105,142 @@ fn cutoff_for(
     if target == Target::MaxEffort {
         return Ok(None);
     }
-    let lg = *run.model();
-    // Every trial follows the full-effort push until its cutoff: record that push once
-    // and start each trial where it parts from it. Trials run at up to 10x the tolerance
-    // (capped at 1e-6, where the apex is still within ~4e-7 m of a 1e-10 run: far inside
-    // the shooting tolerance); the hop itself then runs at the full tolerance.
-    let mut full = run.snapshot();
-    full.without_trace();
-    let rtol = (10.0 * opts.stiff_rtol).min(1e-6).max(opts.stiff_rtol);
-    full.stepper_mut().tol = Tolerances {
-        rtol,
-        atol: lg.scales * rtol,
-    };
-    full.edit(|m, y, ctx| m.start_push(y, ctx, None));
-    let mut rec = Vec::new();
-    let mut steps = Record::default();
-    let st = full.advance_observed(
-        t_limit,
-        &mut steps,
-        |r| matches!(r, Report::Takeoff(_) | Report::HopDone(_)),
-        |sim, step, t_end| {
-            rec.push(Snapshot {
-                sim: sim.snapshot(),
-                step: *step,
-                t_end,
-            })
-        },
-    )?;
-    if st == Status::Reached {
-        return Err(SimError::Timeout(t_limit));
-    }
-    let took_off = st == Status::Stopped
-        && !steps
-            .reports
-            .iter()
-            .any(|r| matches!(r, Report::HopDone(_)));
-    let trial = |vc: f64, until: Until| -> Result<CSim, SimError> {
-        match cut_point(&rec, vc) {
-            Some(mut r) => {
-                run_until(&mut r, until, t_limit)?;
-                Ok(r)
-            }
-            None => {
-                // Never that fast: the full-effort push itself.
-                let mut r = full.snapshot();
-                if took_off && until == Until::Apex {
-                    run_until(&mut r, until, t_limit)?;
-                }
-                Ok(r)
-            }
-        }
-    };
+    let push = FullPush::record(run, opts, t_limit)?;
     match target {
         Target::MaxEffort => Ok(None),
         Target::Velocity(v) => {
             let guess = hint.map_or(v, |(vc, _)| vc);
             let vc = shoot(v, VELOCITY_RTOL * v, guess, 1.0, slope, |vc| {
-                let r = trial(vc, Until::Takeoff)?;
+                let r = push.trial(vc, Until::Takeoff)?;
                 Ok((r.ctx().hop.takeoff_velocity, r.ctx().cut_done))
             })?;
             *hint = vc.map(|c| (c, 0.0));
             Ok(vc)
         }
-        Target::Height(h) => {
-            let predicted = |r: &CSim| {
-                let y = r.state();
-                let cur = &r.ctx().hop;
-                let big_m = lg.m + lg.m_f;
-                let vcm = (lg.m * y[VB] + lg.m_f * lg.foot_velocity(y, r.ctx().phase)) / big_m;
-                let x_ref = lg.landing_extension.min(cur.takeoff_extension);
-                vcm * vcm / (2.0 * lg.g) + lg.m_f / big_m * (x_ref - cur.takeoff_extension)
-            };
-            // The first hop checks the prediction against the real apex (it is good to
-            // ~1e-7 m); later hops reuse that hop's correction.
-            let verified = hint.is_some();
-            let (mut guess, mut goal) =
-                hint.map_or(((2.0 * lg.g * h).sqrt(), h), |(vc, dg)| (vc, h + dg));
-            for _ in 0..3 {
-                let Some(vc) = shoot(goal, 0.25 * HEIGHT_ATOL, guess, 0.5, slope, |vc| {
-                    let r = trial(vc, Until::Takeoff)?;
-                    Ok((predicted(&r), r.ctx().cut_done))
-                })?
-                else {
-                    *hint = None;
-                    return Ok(None);
-                };
-                guess = vc;
-                *hint = Some((vc, goal - h));
-                if verified {
-                    break;
-                }
-                let r = trial(vc, Until::Apex)?;
-                let cur = &r.ctx().hop;
-                let miss = cur.apex_height - h;
-                if miss.abs() <= HEIGHT_ATOL || cur.apex_time <= cur.takeoff_time {
-                    break;
-                }
-                goal -= miss;
-                if goal <= 0.0 {
-                    break;
-                }
+        Target::Height(h) => cutoff_for_height(run.model(), h, &push, hint, slope),
+    }
+}
+
+/// The full-effort push from a run's current state, recorded step by step: every trial
+/// follows it until its cutoff and starts where it parts from it.
+struct FullPush {
+    /// The push, run to its takeoff or the hop's end.
+    sim: CSim,
+    steps: Vec<Snapshot>,
+    /// Whether the push stopped at a takeoff (rather than at the hop's end).
+    took_off: bool,
+    t_limit: f64,
+}
+
+impl FullPush {
+    /// Records the push. Trials run at up to 10x the tolerance (capped at 1e-6, where
+    /// the apex is still within ~4e-7 m of a 1e-10 run: far inside the shooting
+    /// tolerance); the hop itself then runs at the full tolerance.
+    fn record(run: &CSim, opts: &SimOptions, t_limit: f64) -> Result<Self, SimError> {
+        let mut full = run.snapshot();
+        full.without_trace();
+        let rtol = (10.0 * opts.stiff_rtol).min(1e-6).max(opts.stiff_rtol);
+        full.stepper_mut().tol = Tolerances {
+            rtol,
+            atol: run.model().scales * rtol,
+        };
+        full.edit(|m, y, ctx| m.start_push(y, ctx, None));
+        let mut rec = Vec::new();
+        let mut steps = Record::default();
+        let st = full.advance_observed(
+            t_limit,
+            &mut steps,
+            |r| matches!(r, Report::Takeoff(_) | Report::HopDone(_)),
+            |sim, step, t_end| {
+                rec.push(Snapshot {
+                    sim: sim.snapshot(),
+                    step: *step,
+                    t_end,
+                })
+            },
+        )?;
+        if st == Status::Reached {
+            return Err(SimError::Timeout(t_limit));
+        }
+        let took_off = st == Status::Stopped
+            && !steps
+                .reports
+                .iter()
+                .any(|r| matches!(r, Report::HopDone(_)));
+        Ok(FullPush {
+            sim: full,
+            steps: rec,
+            took_off,
+            t_limit,
+        })
+    }
+
+    /// A trial push with cutoff `vc`, run to its takeoff (or apex).
+    fn trial(&self, vc: f64, until: Until) -> Result<CSim, SimError> {
+        match cut_point(&self.steps, vc) {
+            Some(mut r) => {
+                run_until(&mut r, until, self.t_limit)?;
+                Ok(r)
             }
-            Ok(Some(guess))
+            None => {
+                // Never that fast: the full-effort push itself.
+                let mut r = self.sim.snapshot();
+                if self.took_off && until == Until::Apex {
+                    run_until(&mut r, until, self.t_limit)?;
+                }
+                Ok(r)
+            }
         }
     }
+}
+
+/// The cutoff for an apex height `h` (see [`cutoff_for`]): shooting on the apex
+/// predicted at each trial's takeoff, the first hop checked against its real apex.
+fn cutoff_for_height(
+    lg: &CompressibleLeg,
+    h: f64,
+    push: &FullPush,
+    hint: &mut Option<(f64, f64)>,
+    slope: &mut Option<f64>,
+) -> Result<Option<f64>, SimError> {
+    let predicted = |r: &CSim| {
+        let y = r.state();
+        let cur = &r.ctx().hop;
+        let big_m = lg.m + lg.m_f;
+        let vcm = (lg.m * y[VB] + lg.m_f * lg.foot_velocity(y, r.ctx().phase)) / big_m;
+        let x_ref = lg.landing_extension.min(cur.takeoff_extension);
+        vcm * vcm / (2.0 * lg.g) + lg.m_f / big_m * (x_ref - cur.takeoff_extension)
+    };
+    // The first hop checks the prediction against the real apex (it is good to ~1e-7
+    // m); later hops reuse that hop's correction.
+    let verified = hint.is_some();
+    let (mut guess, mut goal) = hint.map_or(((2.0 * lg.g * h).sqrt(), h), |(vc, dg)| (vc, h + dg));
+    for _ in 0..3 {
+        let Some(vc) = shoot(goal, 0.25 * HEIGHT_ATOL, guess, 0.5, slope, |vc| {
+            let r = push.trial(vc, Until::Takeoff)?;
+            Ok((predicted(&r), r.ctx().cut_done))
+        })?
+        else {
+            *hint = None;
+            return Ok(None);
+        };
+        guess = vc;
+        *hint = Some((vc, goal - h));
+        if verified {
+            break;
+        }
+        let r = push.trial(vc, Until::Apex)?;
+        let cur = &r.ctx().hop;
+        let miss = cur.apex_height - h;
+        if miss.abs() <= HEIGHT_ATOL || cur.apex_time <= cur.takeoff_time {
+            break;
+        }
+        goal -= miss;
+        if goal <= 0.0 {
+            break;
+        }
+    }
+    Ok(Some(guess))
 }
 
 /// Solves achieved(vc) = goal to `tol` for the cutoff vc, from `guess`: the second point
