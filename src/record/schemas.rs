@@ -380,129 +380,23 @@ fn field_type(ty: &str, package: &str) -> Result<FieldType, UnknownType> {
     })
 }
 
+/// A message's fields: (name, type) in order.
+type Fields = Vec<(String, FieldType)>;
+
 /// The fields (name, type) of a message, a service's `_Request` / `_Response` /
 /// `_Event` part or a service itself (its three parts), the way rosidl describes them.
-fn fields(full: &str) -> Result<Vec<(String, FieldType)>, UnknownType> {
+fn fields(full: &str) -> Result<Fields, UnknownType> {
     let unknown = || UnknownType(full.to_string());
     let package = full.split('/').next().unwrap_or("");
-    let nested = |id: u8, capacity: u64, name: String| FieldType {
-        id,
-        capacity,
-        string_capacity: 0,
-        nested: name,
-    };
-    let parse = |text: &str| -> Result<Vec<(String, FieldType)>, UnknownType> {
-        let mut out = Vec::new();
-        for (ty, name, is_const) in msg_lines(text) {
-            if !is_const {
-                out.push((name.to_string(), field_type(ty, package)?));
-            }
-        }
-        if out.is_empty() {
-            // rosidl gives an empty structure this one placeholder member.
-            out.push((
-                "structure_needs_at_least_one_member".to_string(),
-                field_type("uint8", package)?,
-            ));
-        }
-        Ok(out)
-    };
     if let Some(text) = definition(full) {
-        return parse(text);
+        return parse_fields(text, package);
     }
-    let three = |base: &str| {
-        vec![
-            (
-                "request_message".into(),
-                nested(1, 0, format!("{base}_Request")),
-            ),
-            (
-                "response_message".into(),
-                nested(1, 0, format!("{base}_Response")),
-            ),
-            (
-                "event_message".into(),
-                nested(1, 0, format!("{base}_Event")),
-            ),
-        ]
-    };
-    let event = |srv: &str| {
-        vec![
-            (
-                "info".into(),
-                nested(1, 0, "service_msgs/msg/ServiceEventInfo".into()),
-            ),
-            ("request".into(), nested(97, 1, format!("{srv}_Request"))),
-            ("response".into(), nested(97, 1, format!("{srv}_Response"))),
-        ]
-    };
-    // An action's parts (rosidl_generator_type_description's action expansion).
-    for (action, text) in ACTIONS {
-        if full == *action {
-            let part = |name: &str, suffix: &str| {
-                (name.to_string(), nested(1, 0, format!("{action}{suffix}")))
-            };
-            return Ok(vec![
-                part("goal", "_Goal"),
-                part("result", "_Result"),
-                part("feedback", "_Feedback"),
-                part("send_goal_service", "_SendGoal"),
-                part("get_result_service", "_GetResult"),
-                part("feedback_message", "_FeedbackMessage"),
-            ]);
-        }
-        let Some(part) = full.strip_prefix(action).and_then(|r| r.strip_prefix('_')) else {
-            continue;
-        };
-        let sections: Vec<&str> = text.split("\n---\n").collect();
-        let [goal, result, feedback] = sections[..] else {
-            return Err(unknown());
-        };
-        let uuid = || {
-            (
-                "goal_id".to_string(),
-                nested(1, 0, "unique_identifier_msgs/msg/UUID".into()),
-            )
-        };
-        let scalar = |name: &str, ty: &str| {
-            Ok::<_, UnknownType>((name.to_string(), field_type(ty, package)?))
-        };
-        return Ok(match part {
-            "Goal" => parse(goal)?,
-            "Result" => parse(result)?,
-            "Feedback" => parse(feedback)?,
-            "SendGoal_Request" => vec![
-                uuid(),
-                ("goal".into(), nested(1, 0, format!("{action}_Goal"))),
-            ],
-            "SendGoal_Response" => vec![
-                scalar("accepted", "bool")?,
-                (
-                    "stamp".into(),
-                    nested(1, 0, "builtin_interfaces/msg/Time".into()),
-                ),
-            ],
-            "GetResult_Request" => vec![uuid()],
-            "GetResult_Response" => vec![
-                scalar("status", "int8")?,
-                ("result".into(), nested(1, 0, format!("{action}_Result"))),
-            ],
-            "FeedbackMessage" => vec![
-                uuid(),
-                (
-                    "feedback".into(),
-                    nested(1, 0, format!("{action}_Feedback")),
-                ),
-            ],
-            "SendGoal" | "GetResult" => three(full),
-            "SendGoal_Event" => event(&format!("{action}_SendGoal")),
-            "GetResult_Event" => event(&format!("{action}_GetResult")),
-            _ => return Err(unknown()),
-        });
+    if let Some(action) = action_fields(full, package) {
+        return action;
     }
     let service = |name: &str| SERVICES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t);
     if service(full).is_some() {
-        return Ok(three(full));
+        return Ok(service_parts(full));
     }
     let (srv, part) = full.rsplit_once('_').ok_or_else(unknown)?;
     let text = service(srv).ok_or_else(unknown)?;
@@ -511,12 +405,170 @@ fn fields(full: &str) -> Result<Vec<(String, FieldType)>, UnknownType> {
         .or_else(|| text.strip_prefix("---").map(|r| ("", r)))
         .ok_or_else(unknown)?;
     match part {
-        "Request" => parse(request),
-        "Response" => parse(response),
+        "Request" => parse_fields(request, package),
+        "Response" => parse_fields(response, package),
         // What a service introspection event carries (rosidl_generator_type_description).
-        "Event" => Ok(event(srv)),
+        "Event" => Ok(service_event(srv)),
         _ => Err(unknown()),
     }
+}
+
+/// A field of a nested type `name` (type id, array capacity).
+fn nested_field(id: u8, capacity: u64, name: String) -> FieldType {
+    FieldType {
+        id,
+        capacity,
+        string_capacity: 0,
+        nested: name,
+    }
+}
+
+/// The fields of a `.msg` text (or a section of a `.srv` / `.action`) in `package`.
+fn parse_fields(text: &str, package: &str) -> Result<Fields, UnknownType> {
+    let mut out = Vec::new();
+    for (ty, name, is_const) in msg_lines(text) {
+        if !is_const {
+            out.push((name.to_string(), field_type(ty, package)?));
+        }
+    }
+    if out.is_empty() {
+        // rosidl gives an empty structure this one placeholder member.
+        out.push((
+            "structure_needs_at_least_one_member".to_string(),
+            field_type("uint8", package)?,
+        ));
+    }
+    Ok(out)
+}
+
+/// A service's three parts.
+fn service_parts(base: &str) -> Fields {
+    vec![
+        (
+            "request_message".into(),
+            nested_field(1, 0, format!("{base}_Request")),
+        ),
+        (
+            "response_message".into(),
+            nested_field(1, 0, format!("{base}_Response")),
+        ),
+        (
+            "event_message".into(),
+            nested_field(1, 0, format!("{base}_Event")),
+        ),
+    ]
+}
+
+/// A service's introspection event.
+fn service_event(srv: &str) -> Fields {
+    vec![
+        (
+            "info".into(),
+            nested_field(1, 0, "service_msgs/msg/ServiceEventInfo".into()),
+        ),
+        (
+            "request".into(),
+            nested_field(97, 1, format!("{srv}_Request")),
+        ),
+        (
+            "response".into(),
+            nested_field(97, 1, format!("{srv}_Response")),
+        ),
+    ]
+}
+
+/// An action's, or an action part's, fields (rosidl_generator_type_description's action
+/// expansion); `None` when `full` is neither.
+fn action_fields(full: &str, package: &str) -> Option<Result<Fields, UnknownType>> {
+    let unknown = || UnknownType(full.to_string());
+    for (action, text) in ACTIONS {
+        if full == *action {
+            let part = |name: &str, suffix: &str| {
+                (
+                    name.to_string(),
+                    nested_field(1, 0, format!("{action}{suffix}")),
+                )
+            };
+            return Some(Ok(vec![
+                part("goal", "_Goal"),
+                part("result", "_Result"),
+                part("feedback", "_Feedback"),
+                part("send_goal_service", "_SendGoal"),
+                part("get_result_service", "_GetResult"),
+                part("feedback_message", "_FeedbackMessage"),
+            ]));
+        }
+        let Some(part) = full.strip_prefix(action).and_then(|r| r.strip_prefix('_')) else {
+            continue;
+        };
+        let sections: Vec<&str> = text.split("\n---\n").collect();
+        let [goal, result, feedback] = sections[..] else {
+            return Some(Err(unknown()));
+        };
+        return Some(action_part(
+            full,
+            action,
+            part,
+            [goal, result, feedback],
+            package,
+        ));
+    }
+    None
+}
+
+/// The fields of `full`, `part` of `action` (its goal, result and feedback texts in
+/// `sections`).
+fn action_part(
+    full: &str,
+    action: &str,
+    part: &str,
+    sections: [&str; 3],
+    package: &str,
+) -> Result<Fields, UnknownType> {
+    let [goal, result, feedback] = sections;
+    let uuid = || {
+        (
+            "goal_id".to_string(),
+            nested_field(1, 0, "unique_identifier_msgs/msg/UUID".into()),
+        )
+    };
+    let scalar =
+        |name: &str, ty: &str| Ok::<_, UnknownType>((name.to_string(), field_type(ty, package)?));
+    Ok(match part {
+        "Goal" => parse_fields(goal, package)?,
+        "Result" => parse_fields(result, package)?,
+        "Feedback" => parse_fields(feedback, package)?,
+        "SendGoal_Request" => vec![
+            uuid(),
+            ("goal".into(), nested_field(1, 0, format!("{action}_Goal"))),
+        ],
+        "SendGoal_Response" => vec![
+            scalar("accepted", "bool")?,
+            (
+                "stamp".into(),
+                nested_field(1, 0, "builtin_interfaces/msg/Time".into()),
+            ),
+        ],
+        "GetResult_Request" => vec![uuid()],
+        "GetResult_Response" => vec![
+            scalar("status", "int8")?,
+            (
+                "result".into(),
+                nested_field(1, 0, format!("{action}_Result")),
+            ),
+        ],
+        "FeedbackMessage" => vec![
+            uuid(),
+            (
+                "feedback".into(),
+                nested_field(1, 0, format!("{action}_Feedback")),
+            ),
+        ],
+        "SendGoal" | "GetResult" => service_parts(full),
+        "SendGoal_Event" => service_event(&format!("{action}_SendGoal")),
+        "GetResult_Event" => service_event(&format!("{action}_GetResult")),
+        _ => return Err(UnknownType(full.to_string())),
+    })
 }
 
 /// One type's `{"type_name": ..., "fields": [...]}` in the hash's JSON form
