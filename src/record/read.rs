@@ -79,12 +79,42 @@ pub fn read_bag(dir: &Path) -> Result<Bag, ReadError> {
     } else {
         dir
     };
-    let meta_path = dir.join("metadata.yaml");
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |source| ReadError::Io { path, source }
+    let info = read_metadata(dir)?;
+    let files: Vec<PathBuf> = info
+        .relative_file_paths
+        .iter()
+        .map(|rel| {
+            let name = Path::new(rel)
+                .file_name()
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from(rel));
+            dir.join(name)
+        })
+        .collect();
+    let mut bag = Bag {
+        dir: dir.to_path_buf(),
+        info,
+        channels: BTreeMap::new(),
+        records: BTreeMap::new(),
+        profile: String::new(),
+        messages: Vec::new(),
     };
-    let text = std::fs::read_to_string(&meta_path).map_err(io(&meta_path))?;
+    for path in &files {
+        read_mcap(path, &mut bag)?;
+    }
+    Ok(bag)
+}
+
+/// An I/O error on `path`.
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReadError {
+    let path = path.to_path_buf();
+    move |source| ReadError::Io { path, source }
+}
+
+/// The bag's metadata.yaml in `dir`; only MCAP storage is read.
+fn read_metadata(dir: &Path) -> Result<BagInformation, ReadError> {
+    let meta_path = dir.join("metadata.yaml");
+    let text = std::fs::read_to_string(&meta_path).map_err(io_error(&meta_path))?;
     let meta: MetadataFile = serde_yaml_ng::from_str(&text).map_err(|e| ReadError::Metadata {
         path: meta_path.clone(),
         reason: e.to_string(),
@@ -96,85 +126,62 @@ pub fn read_bag(dir: &Path) -> Result<Bag, ReadError> {
             storage: info.storage_identifier,
         });
     }
-    let mut channels = BTreeMap::new();
-    let mut records = BTreeMap::new();
-    let mut messages = Vec::new();
-    let mut profile = String::new();
-    for rel in &info.relative_file_paths {
-        let name = Path::new(rel)
-            .file_name()
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from(rel));
-        let path = dir.join(name);
-        let bytes = std::fs::read(&path).map_err(io(&path))?;
-        let err = |source| ReadError::Mcap {
-            path: path.clone(),
-            source,
-        };
-        for record in mcap::read::LinearReader::new(&bytes).map_err(err)? {
-            match record.map_err(err)? {
-                mcap::records::Record::Header(h) => profile = h.profile,
-                mcap::records::Record::Metadata(m) => {
-                    records.insert(m.name, m.metadata);
-                }
-                _ => {}
+    Ok(info)
+}
+
+/// Appends one MCAP file's header profile, metadata records, channels and messages to
+/// `bag`.
+fn read_mcap(path: &Path, bag: &mut Bag) -> Result<(), ReadError> {
+    let bytes = std::fs::read(path).map_err(io_error(path))?;
+    let err = |source| ReadError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    };
+    for record in mcap::read::LinearReader::new(&bytes).map_err(err)? {
+        match record.map_err(err)? {
+            mcap::records::Record::Header(h) => bag.profile = h.profile,
+            mcap::records::Record::Metadata(m) => {
+                bag.records.insert(m.name, m.metadata);
             }
-        }
-        for m in mcap::MessageStream::new(&bytes).map_err(err)? {
-            let m = m.map_err(err)?;
-            let schema = m.channel.schema.as_ref();
-            let type_name = schema.map(|s| s.name.clone()).unwrap_or_default();
-            channels.entry(m.channel.id).or_insert_with(|| BagChannel {
-                topic: m.channel.topic.clone(),
-                type_name: type_name.clone(),
-                message_encoding: m.channel.message_encoding.clone(),
-                schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
-                schema: schema
-                    .map(|s| String::from_utf8_lossy(&s.data).into_owned())
-                    .unwrap_or_default(),
-                metadata: m.channel.metadata.clone(),
-            });
-            messages.push(BagMessage {
-                topic: m.channel.topic.clone(),
-                type_name,
-                sequence: m.sequence,
-                log_time: m.log_time,
-                publish_time: m.publish_time,
-                data: m.data.into_owned(),
-            });
-        }
-        // Channels without messages are only in the summary.
-        if let Some(summary) = mcap::Summary::read(&bytes).map_err(err)? {
-            for (id, c) in &summary.channels {
-                channels.entry(*id).or_insert_with(|| BagChannel {
-                    topic: c.topic.clone(),
-                    type_name: c
-                        .schema
-                        .as_ref()
-                        .map(|s| s.name.clone())
-                        .unwrap_or_default(),
-                    message_encoding: c.message_encoding.clone(),
-                    schema_encoding: c
-                        .schema
-                        .as_ref()
-                        .map(|s| s.encoding.clone())
-                        .unwrap_or_default(),
-                    schema: c
-                        .schema
-                        .as_ref()
-                        .map(|s| String::from_utf8_lossy(&s.data).into_owned())
-                        .unwrap_or_default(),
-                    metadata: c.metadata.clone(),
-                });
-            }
+            _ => {}
         }
     }
-    Ok(Bag {
-        dir: dir.to_path_buf(),
-        info,
-        channels,
-        records,
-        profile,
-        messages,
-    })
+    for m in mcap::MessageStream::new(&bytes).map_err(err)? {
+        let m = m.map_err(err)?;
+        let schema = m.channel.schema.as_ref();
+        let type_name = schema.map(|s| s.name.clone()).unwrap_or_default();
+        bag.channels
+            .entry(m.channel.id)
+            .or_insert_with(|| bag_channel(&m.channel));
+        bag.messages.push(BagMessage {
+            topic: m.channel.topic.clone(),
+            type_name,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+            data: m.data.into_owned(),
+        });
+    }
+    // Channels without messages are only in the summary.
+    if let Some(summary) = mcap::Summary::read(&bytes).map_err(err)? {
+        for (id, c) in &summary.channels {
+            bag.channels.entry(*id).or_insert_with(|| bag_channel(c));
+        }
+    }
+    Ok(())
+}
+
+/// A channel as the bag lists it (its schema's name, encoding and text; empty without).
+fn bag_channel(c: &mcap::Channel) -> BagChannel {
+    let schema = c.schema.as_ref();
+    BagChannel {
+        topic: c.topic.clone(),
+        type_name: schema.map(|s| s.name.clone()).unwrap_or_default(),
+        message_encoding: c.message_encoding.clone(),
+        schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+        schema: schema
+            .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+            .unwrap_or_default(),
+        metadata: c.metadata.clone(),
+    }
 }
