@@ -4,7 +4,7 @@
 //! Arguments and dispatch only: the runs, CSV, JSON, text and figures are
 //! `hopper_actuator::output`'s; this prints what they return.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
@@ -307,18 +307,7 @@ fn run(cli: Cli) -> Result<(), String> {
             velocity,
             auto_precharge,
         } => {
-            let mut extra = vec![];
-            if let Some(p) = precharge {
-                extra.push(("accumulator.precharge_pressure", ParamValue::Double(p)));
-            }
-            if let Some(v) = volume {
-                extra.push(("accumulator.volume", ParamValue::Double(v)));
-            }
-            if no_accumulator {
-                extra.push(("accumulator.enabled", ParamValue::Bool(false)));
-            } else if precharge.is_some() || volume.is_some() {
-                extra.push(("accumulator.enabled", ParamValue::Bool(true)));
-            }
+            let extra = accumulator_overrides(no_accumulator, precharge, volume);
             let s = settings(&model, extra)?;
             let trace = csv.as_deref().map(|path| TraceFile { path, rate });
             if velocity.is_some() || auto_precharge {
@@ -328,31 +317,9 @@ fn run(cli: Cli) -> Result<(), String> {
                     auto_precharge,
                     rate: trace.map(|t| t.rate),
                 };
-                let c = runs::commanded_jump(&s, &sim_options(&model), command)?;
-                if let Some(path) = &csv {
-                    output::csv::write_file(path, &c.run.trace)?;
-                }
-                if json {
-                    println!("{}", output::json::commanded(&c));
-                } else {
-                    print!("{}", output::report::commanded(&c, trace));
-                }
-                return Ok(());
+                return commanded_jump(&s, &model, command, json, trace);
             }
-            let mut opts = sim_options(&model);
-            if csv.is_some() {
-                opts.sample_rate = Some(rate);
-            }
-            let report = simulate_with_baseline(&s.actuator, &opts).map_err(|e| e.to_string())?;
-            if let Some(path) = &csv {
-                output::csv::write_file(path, &report.jump.trace)?;
-            }
-            if json {
-                println!("{}", output::json::jump(&report));
-            } else {
-                print!("{}", output::report::jump(&report, trace));
-            }
-            Ok(())
+            jump(&s, &model, json, trace)
         }
         Command::Hop(a) => hop(&a),
         Command::Optimize {
@@ -361,99 +328,20 @@ fn run(cli: Cli) -> Result<(), String> {
             min,
             max,
             json,
-        } => {
-            let s = settings(&model, vec![])?;
-            let vol = volume.unwrap_or(s.actuator.accumulator.volume);
-            let o = optimal_precharge(
-                &s.actuator,
-                vol,
-                &sim_options(&model),
-                &OptimizeOptions {
-                    min_precharge: min,
-                    max_precharge: max.unwrap_or(f64::INFINITY),
-                    ..OptimizeOptions::default()
-                },
-            )
-            .map_err(|e| e.to_string())?;
-            if json {
-                println!("{}", output::json::optimum(&o));
-            } else {
-                print!("{}", output::report::optimum(&o));
-            }
-            Ok(())
-        }
+        } => optimize(&model, volume, min, max, json),
         Command::Sweep {
             model,
             volumes,
             precharge,
             csv,
-        } => {
-            let s = settings(&model, vec![])?;
-            let vols =
-                parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
-            let pres = parse_range(&precharge, Dimension::Pressure)
-                .map_err(|e| format!("--precharge: {e}"))?;
-            if let Some(v) = vols.iter().find(|v| **v <= 0.0) {
-                return Err(format!("--volumes: volumes must be > 0, got {v} m^3"));
-            }
-            if let Some(p) = pres.iter().find(|p| **p <= 0.0) {
-                return Err(format!("--precharge: precharges must be > 0, got {p} Pa"));
-            }
-            let grid = sweep(&s.actuator, &vols, &pres, &sim_options(&model))
-                .map_err(|e| e.to_string())?;
-            match &csv {
-                Some(p) => {
-                    let file = std::fs::File::create(p)
-                        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-                    output::csv::write(file, &grid).map_err(|e| e.to_string())?;
-                    eprint!(
-                        "{}",
-                        output::report::sweep(grid.len(), vols.len(), pres.len(), p)
-                    );
-                }
-                None => output::csv::write(std::io::stdout(), &grid).map_err(|e| e.to_string())?,
-            }
-            Ok(())
-        }
+        } => sweep_grid(&model, &volumes, &precharge, csv.as_deref()),
         Command::Plot {
             bag: Some(bag),
             model,
             out,
             ..
-        } => {
-            let s = settings(&model, vec![])?;
-            let jumps = BagJumps::read(&bag)?;
-            eprint!("{}", jumps.summary());
-            for f in jumps.figures(&s, model.supply, &out)? {
-                println!("{}", f.display());
-            }
-            Ok(())
-        }
-        Command::Bag(BagCommand::Recover { dir }) => {
-            let r = hopper_actuator::record::recover::recover(&dir).map_err(|e| e.to_string())?;
-            for f in &r.files {
-                if f.was_finished {
-                    println!("{}: finished, kept: {} messages", f.name, f.messages);
-                } else {
-                    println!(
-                        "{}: recovered {} messages ({} -> {} bytes)",
-                        f.name, f.messages, f.bytes_before, f.bytes_after
-                    );
-                }
-            }
-            println!(
-                "{}: {} messages in {} file(s), metadata.yaml rewritten{}",
-                dir.display(),
-                r.info.message_count,
-                r.files.len(),
-                if r.repaired() {
-                    ""
-                } else {
-                    " (nothing needed recovering)"
-                }
-            );
-            Ok(())
-        }
+        } => plot_bag(&bag, &model, &out),
+        Command::Bag(BagCommand::Recover { dir }) => recover_bag(&dir),
         Command::Plot {
             bag: None,
             model,
@@ -461,17 +349,191 @@ fn run(cli: Cli) -> Result<(), String> {
             volume,
             precharge,
             volumes,
-        } => {
-            let s = settings(&model, vec![])?;
-            let vols =
-                parse_list(&volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
-            let opts = sim_options(&model);
-            for f in output::figures::simulated(&s, &opts, volume, precharge, &vols, &out)? {
-                println!("{}", f.display());
-            }
-            Ok(())
+        } => plot_simulated(&model, &out, volume, precharge, &volumes),
+    }
+}
+
+/// `hopper_sim jump`'s accumulator flags as parameter overrides: `--precharge` and
+/// `--volume` set it (and connect it), `--no-accumulator` disconnects it.
+fn accumulator_overrides(
+    no_accumulator: bool,
+    precharge: Option<f64>,
+    volume: Option<f64>,
+) -> Vec<(&'static str, ParamValue)> {
+    let mut extra = vec![];
+    if let Some(p) = precharge {
+        extra.push(("accumulator.precharge_pressure", ParamValue::Double(p)));
+    }
+    if let Some(v) = volume {
+        extra.push(("accumulator.volume", ParamValue::Double(v)));
+    }
+    if no_accumulator {
+        extra.push(("accumulator.enabled", ParamValue::Bool(false)));
+    } else if precharge.is_some() || volume.is_some() {
+        extra.push(("accumulator.enabled", ParamValue::Bool(true)));
+    }
+    extra
+}
+
+/// `hopper_sim jump --velocity` / `--auto-precharge`: the jump the node runs for that
+/// JumpCommand.
+fn commanded_jump(
+    s: &Settings,
+    model: &ModelArgs,
+    command: runs::Command,
+    json: bool,
+    trace: Option<TraceFile>,
+) -> Result<(), String> {
+    let c = runs::commanded_jump(s, &sim_options(model), command)?;
+    if let Some(t) = trace {
+        output::csv::write_file(t.path, &c.run.trace)?;
+    }
+    if json {
+        println!("{}", output::json::commanded(&c));
+    } else {
+        print!("{}", output::report::commanded(&c, trace));
+    }
+    Ok(())
+}
+
+/// `hopper_sim jump`: the paper's jump at full effort, beside its no-accumulator baseline.
+fn jump(
+    s: &Settings,
+    model: &ModelArgs,
+    json: bool,
+    trace: Option<TraceFile>,
+) -> Result<(), String> {
+    let mut opts = sim_options(model);
+    if let Some(t) = trace {
+        opts.sample_rate = Some(t.rate);
+    }
+    let report = simulate_with_baseline(&s.actuator, &opts).map_err(|e| e.to_string())?;
+    if let Some(t) = trace {
+        output::csv::write_file(t.path, &report.jump.trace)?;
+    }
+    if json {
+        println!("{}", output::json::jump(&report));
+    } else {
+        print!("{}", output::report::jump(&report, trace));
+    }
+    Ok(())
+}
+
+/// `hopper_sim optimize`: the precharge that maximises the kinetic energy for a volume.
+fn optimize(
+    model: &ModelArgs,
+    volume: Option<f64>,
+    min: f64,
+    max: Option<f64>,
+    json: bool,
+) -> Result<(), String> {
+    let s = settings(model, vec![])?;
+    let vol = volume.unwrap_or(s.actuator.accumulator.volume);
+    let o = optimal_precharge(
+        &s.actuator,
+        vol,
+        &sim_options(model),
+        &OptimizeOptions {
+            min_precharge: min,
+            max_precharge: max.unwrap_or(f64::INFINITY),
+            ..OptimizeOptions::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    if json {
+        println!("{}", output::json::optimum(&o));
+    } else {
+        print!("{}", output::report::optimum(&o));
+    }
+    Ok(())
+}
+
+/// `hopper_sim sweep`: the kinetic energy over a volume x precharge grid, as CSV.
+fn sweep_grid(
+    model: &ModelArgs,
+    volumes: &str,
+    precharge: &str,
+    csv: Option<&Path>,
+) -> Result<(), String> {
+    let s = settings(model, vec![])?;
+    let vols = parse_list(volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+    let pres =
+        parse_range(precharge, Dimension::Pressure).map_err(|e| format!("--precharge: {e}"))?;
+    if let Some(v) = vols.iter().find(|v| **v <= 0.0) {
+        return Err(format!("--volumes: volumes must be > 0, got {v} m^3"));
+    }
+    if let Some(p) = pres.iter().find(|p| **p <= 0.0) {
+        return Err(format!("--precharge: precharges must be > 0, got {p} Pa"));
+    }
+    let grid = sweep(&s.actuator, &vols, &pres, &sim_options(model)).map_err(|e| e.to_string())?;
+    match csv {
+        Some(p) => {
+            let file = std::fs::File::create(p)
+                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            output::csv::write(file, &grid).map_err(|e| e.to_string())?;
+            eprint!(
+                "{}",
+                output::report::sweep(grid.len(), vols.len(), pres.len(), p)
+            );
+        }
+        None => output::csv::write(std::io::stdout(), &grid).map_err(|e| e.to_string())?,
+    }
+    Ok(())
+}
+
+/// `hopper_sim plot BAG_DIR`: the figures of a recorded bag's jumps.
+fn plot_bag(bag: &Path, model: &ModelArgs, out: &Path) -> Result<(), String> {
+    let s = settings(model, vec![])?;
+    let jumps = BagJumps::read(bag)?;
+    eprint!("{}", jumps.summary());
+    for f in jumps.figures(&s, model.supply, out)? {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+/// `hopper_sim bag recover`: finishes a killed node's bag.
+fn recover_bag(dir: &Path) -> Result<(), String> {
+    let r = hopper_actuator::record::recover::recover(dir).map_err(|e| e.to_string())?;
+    for f in &r.files {
+        if f.was_finished {
+            println!("{}: finished, kept: {} messages", f.name, f.messages);
+        } else {
+            println!(
+                "{}: recovered {} messages ({} -> {} bytes)",
+                f.name, f.messages, f.bytes_before, f.bytes_after
+            );
         }
     }
+    println!(
+        "{}: {} messages in {} file(s), metadata.yaml rewritten{}",
+        dir.display(),
+        r.info.message_count,
+        r.files.len(),
+        if r.repaired() {
+            ""
+        } else {
+            " (nothing needed recovering)"
+        }
+    );
+    Ok(())
+}
+
+/// `hopper_sim plot`: the paper's figures from simulations.
+fn plot_simulated(
+    model: &ModelArgs,
+    out: &Path,
+    volume: Option<f64>,
+    precharge: Option<f64>,
+    volumes: &str,
+) -> Result<(), String> {
+    let s = settings(model, vec![])?;
+    let vols = parse_list(volumes, Dimension::Volume).map_err(|e| format!("--volumes: {e}"))?;
+    let opts = sim_options(model);
+    for f in output::figures::simulated(&s, &opts, volume, precharge, &vols, out)? {
+        println!("{}", f.display());
+    }
+    Ok(())
 }
 
 /// `hopper_sim hop`: the leg mounted vertically, `hops` cycles toward the target.
