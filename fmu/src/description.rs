@@ -73,6 +73,72 @@ fn causality_attrs(v: &Var) -> &'static str {
     }
 }
 
+/// The `<UnitDefinitions>` of the variables' units, in first-use order.
+fn unit_definitions(w: &mut String, vars: &[Var]) {
+    let mut units: Vec<&str> = Vec::new();
+    for v in vars {
+        if !v.unit.is_empty() && !units.contains(&v.unit) {
+            units.push(v.unit);
+        }
+    }
+    let _ = writeln!(w, "  <UnitDefinitions>");
+    for u in &units {
+        let b = base_units(u).unwrap_or_else(|| panic!("no base units for '{u}'"));
+        let mut attrs = String::new();
+        for (k, e) in ["kg", "m", "s", "K"].iter().zip(b) {
+            if e != 0 {
+                let _ = write!(attrs, r#" {k}="{e}""#);
+            }
+        }
+        let _ = writeln!(w, r#"    <Unit name="{}">"#, xml_escape(u));
+        let _ = writeln!(w, r#"      <BaseUnit{attrs}/>"#);
+        for (d, f) in display_units(u) {
+            let _ = writeln!(
+                w,
+                r#"      <DisplayUnit name="{}" factor="{}"/>"#,
+                xml_escape(d),
+                xs_double(*f)
+            );
+        }
+        let _ = writeln!(w, "    </Unit>");
+    }
+    let _ = writeln!(w, "  </UnitDefinitions>");
+}
+
+/// One variable's `<Float64 .../>` or `<Boolean .../>` element.
+fn variable_element(v: &Var) -> String {
+    let tag = match v.ty {
+        Type::Float64 => "Float64",
+        Type::Boolean => "Boolean",
+    };
+    let mut attrs = format!(
+        r#"name="{}" valueReference="{}" {} description="{}""#,
+        xml_escape(&v.name),
+        v.vr,
+        causality_attrs(v),
+        xml_escape(&v.description)
+    );
+    if v.ty == Type::Float64 {
+        if !v.unit.is_empty() {
+            let _ = write!(attrs, r#" unit="{}""#, xml_escape(v.unit));
+        }
+        if v.min.is_finite() {
+            let _ = write!(attrs, r#" min="{}""#, xs_double(v.min));
+        }
+        if v.max.is_finite() {
+            let _ = write!(attrs, r#" max="{}""#, xs_double(v.max));
+        }
+    }
+    if let Some(s) = v.start {
+        let start = match v.ty {
+            Type::Float64 => xs_double(s),
+            Type::Boolean => (s != 0.0).to_string(),
+        };
+        let _ = write!(attrs, r#" start="{start}""#);
+    }
+    format!("<{tag} {attrs}/>")
+}
+
 /// The FMI 3.0 modelDescription.xml of `variant`.
 pub fn model_description(variant: Variant) -> String {
     let vars = variables(variant);
@@ -103,35 +169,7 @@ pub fn model_description(variant: Variant) -> String {
         r#"  <CoSimulation modelIdentifier="{}" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUState="true" canSerializeFMUState="true" hasEventMode="false" providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false" maxOutputDerivativeOrder="0"/>"#,
         variant.model_identifier()
     );
-    // Units, in first-use order.
-    let mut units: Vec<&str> = Vec::new();
-    for v in &vars {
-        if !v.unit.is_empty() && !units.contains(&v.unit) {
-            units.push(v.unit);
-        }
-    }
-    let _ = writeln!(w, "  <UnitDefinitions>");
-    for u in &units {
-        let b = base_units(u).unwrap_or_else(|| panic!("no base units for '{u}'"));
-        let mut attrs = String::new();
-        for (k, e) in ["kg", "m", "s", "K"].iter().zip(b) {
-            if e != 0 {
-                let _ = write!(attrs, r#" {k}="{e}""#);
-            }
-        }
-        let _ = writeln!(w, r#"    <Unit name="{}">"#, xml_escape(u));
-        let _ = writeln!(w, r#"      <BaseUnit{attrs}/>"#);
-        for (d, f) in display_units(u) {
-            let _ = writeln!(
-                w,
-                r#"      <DisplayUnit name="{}" factor="{}"/>"#,
-                xml_escape(d),
-                xs_double(*f)
-            );
-        }
-        let _ = writeln!(w, "    </Unit>");
-    }
-    let _ = writeln!(w, "  </UnitDefinitions>");
+    unit_definitions(w, &vars);
     let _ = writeln!(w, "  <LogCategories>");
     let _ = writeln!(
         w,
@@ -154,36 +192,7 @@ pub fn model_description(variant: Variant) -> String {
     );
     let _ = writeln!(w, "  <ModelVariables>");
     for v in &vars {
-        let tag = match v.ty {
-            Type::Float64 => "Float64",
-            Type::Boolean => "Boolean",
-        };
-        let mut attrs = format!(
-            r#"name="{}" valueReference="{}" {} description="{}""#,
-            xml_escape(&v.name),
-            v.vr,
-            causality_attrs(v),
-            xml_escape(&v.description)
-        );
-        if v.ty == Type::Float64 {
-            if !v.unit.is_empty() {
-                let _ = write!(attrs, r#" unit="{}""#, xml_escape(v.unit));
-            }
-            if v.min.is_finite() {
-                let _ = write!(attrs, r#" min="{}""#, xs_double(v.min));
-            }
-            if v.max.is_finite() {
-                let _ = write!(attrs, r#" max="{}""#, xs_double(v.max));
-            }
-        }
-        if let Some(s) = v.start {
-            let start = match v.ty {
-                Type::Float64 => xs_double(s),
-                Type::Boolean => (s != 0.0).to_string(),
-            };
-            let _ = write!(attrs, r#" start="{start}""#);
-        }
-        let _ = writeln!(w, "    <{tag} {attrs}/>");
+        let _ = writeln!(w, "    {}", variable_element(v));
     }
     let _ = writeln!(w, "  </ModelVariables>");
     let _ = writeln!(w, "  <ModelStructure>");
