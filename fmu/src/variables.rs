@@ -237,7 +237,16 @@ pub const VR_PARAM: u32 = 1000;
 
 /// Every variable of `variant`, in value-reference order.
 pub fn variables(variant: Variant) -> Vec<Var> {
-    let mut v = vec![Var {
+    let mut v = vec![time_variable()];
+    v.extend(input_variables(variant));
+    v.extend(output_variables(variant));
+    v.extend(parameter_variables(variant));
+    v
+}
+
+/// The independent variable.
+fn time_variable() -> Var {
+    Var {
         vr: 0,
         name: "time".into(),
         ty: Type::Float64,
@@ -248,7 +257,12 @@ pub fn variables(variant: Variant) -> Vec<Var> {
         min: f64::NEG_INFINITY,
         max: f64::INFINITY,
         role: Role::Time,
-    }];
+    }
+}
+
+/// The inputs: u, and for the force element x and v.
+fn input_variables(variant: Variant) -> Vec<Var> {
+    let mut v = Vec::new();
     let input = |vr, name: &str, unit, description: &str, start, min, max, which| Var {
         vr,
         name: name.into(),
@@ -298,6 +312,12 @@ pub fn variables(variant: Variant) -> Vec<Var> {
             Input::Velocity,
         ));
     }
+    v
+}
+
+/// The outputs, from [`VR_OUTPUT`].
+fn output_variables(variant: Variant) -> Vec<Var> {
+    let mut v = Vec::new();
     for (i, o) in variant.outputs().iter().enumerate() {
         v.push(Var {
             vr: VR_OUTPUT + i as u32,
@@ -312,6 +332,13 @@ pub fn variables(variant: Variant) -> Vec<Var> {
             role: Role::Output(i),
         });
     }
+    v
+}
+
+/// The parameter table's entries the variant exposes, from [`VR_PARAM`] + table index,
+/// started at their defaults.
+fn parameter_variables(variant: Variant) -> Vec<Var> {
+    let mut v = Vec::new();
     let defaults = Settings::default();
     for (i, p) in PARAMETERS.iter().enumerate() {
         if !is_parameter(variant, p) {
