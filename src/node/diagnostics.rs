@@ -11,6 +11,7 @@ use super::common::Common;
 use super::endpoints::command_qos;
 use crate::interfaces::messages::*;
 use crate::sim::leg::HopSample;
+use crate::sim::pressure_check;
 
 /// What `/diagnostics` reports beside the settings: refusals (of `~/jump` and `~/hop`)
 /// and the last run.
@@ -137,7 +138,7 @@ impl RunStats {
     pub fn sample(&mut self, s: &HopSample) {
         let x = &s.sample;
         self.peak_pressure = self.peak_pressure.max(x.p_a).max(x.p_b).max(x.p_gas);
-        if x.in_contact && x.velocity > 0.0 && x.p_a <= x.p_tank {
+        if pressure_check::cavitating(x) {
             self.cavitation_samples += 1;
         }
     }
@@ -166,9 +167,6 @@ pub struct DiagnosticInput {
     pub running: bool,
 }
 
-/// Above this share of the rated pressure the status is WARN.
-pub const PRESSURE_WARN_SHARE: f64 = 0.9;
-
 impl DiagnosticInput {
     /// Level, message and values: ERROR when the supply or the last run's peak pressure
     /// is above the rating, WARN above 90 % of it, when the last run cavitated or the
@@ -177,34 +175,20 @@ impl DiagnosticInput {
         let rated = self.rated_pressure;
         let peak = self.last.map_or(0.0, |l| l.peak_pressure);
         let cavitation = self.last.map_or(0, |l| l.cavitation_samples);
-        let bar = |p: f64| format!("{:.2} bar", p / 1e5);
         let mut level = DiagnosticStatus::OK;
         let mut why = Vec::new();
         let mut raise = |l: u8, what: String| {
             level = level.max(l);
             why.push(what);
         };
-        for (what, p) in [
-            ("supply pressure", self.supply_pressure),
-            ("peak pressure", peak),
-        ] {
-            if p > rated {
-                raise(
-                    DiagnosticStatus::ERROR,
-                    format!("{what} {} above the rated {}", bar(p), bar(rated)),
-                );
-            } else if p > PRESSURE_WARN_SHARE * rated {
-                raise(
-                    DiagnosticStatus::WARN,
-                    format!("{what} {} above 90 % of the rated {}", bar(p), bar(rated)),
-                );
-            }
-        }
-        if cavitation > 0 {
-            raise(
-                DiagnosticStatus::WARN,
-                format!("chamber A cavitated in the last run ({cavitation} samples)"),
-            );
+        for (l, what) in
+            pressure_check::pressure_findings(self.supply_pressure, rated, peak, cavitation)
+        {
+            let l = match l {
+                pressure_check::Level::Warn => DiagnosticStatus::WARN,
+                pressure_check::Level::Error => DiagnosticStatus::ERROR,
+            };
+            raise(l, what);
         }
         if self.watchdog.starts_with("tripped") {
             raise(

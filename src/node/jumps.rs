@@ -23,6 +23,7 @@ use crate::interfaces::messages::*;
 use crate::params::table::{spec, ParamValue, Settings};
 use crate::scenario::actuator::{Actuator, ActuatorError, HopReport, JumpRequest, JumpRun};
 use crate::scenario::optimize::{optimal_precharge_for_leg, OptimizeOptions};
+use crate::scenario::safe_stop;
 use crate::sim::leg::HopSample;
 use crate::sim::options::SimOptions;
 
@@ -353,16 +354,12 @@ impl JumpCommands {
         clock: Option<f64>,
         out: &mut Published,
     ) -> (JumpRun, usize) {
-        let published = out.last.map_or(0.0, |s| s.sample.time);
-        let t_stop = clock.unwrap_or(published).max(published);
+        let published = out.last.map(|s| s.sample.time);
+        let t_stop = safe_stop::stop_time(published, clock);
         let run = self.stopped_run(run, job, t_stop).await;
         out.stopped = Some((cause, t_stop));
         // Go on after the last sample out (the stop's trace is the same before t_stop).
-        let k = if out.last.is_none() {
-            0
-        } else {
-            run.trace.partition_point(|s| s.sample.time <= published)
-        };
+        let k = safe_stop::resume_index(&run.trace, published);
         (run, k)
     }
 

@@ -11,3 +11,4 @@ mod hop_compressible;
 pub mod jump;
 pub mod live_run;
 pub mod optimize;
+pub mod safe_stop;

@@ -12,6 +12,7 @@ pub mod options;
 pub mod outcome;
 pub mod paper_leg;
 pub mod peaks;
+pub mod pressure_check;
 
 /// Event times are located to this absolute tolerance (s).
 pub const EVENT_TIME_TOL: f64 = 1e-12;
