@@ -566,7 +566,6 @@ fn link_targets(text: &str) -> Vec<String> {
 
 #[test]
 fn every_relative_link_points_to_a_file() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut broken = vec![];
     let mut checked = 0;
     for page in doc_paths() {

@@ -12,6 +12,7 @@ pub mod options;
 pub mod outcome;
 pub mod paper_leg;
 pub mod peaks;
+pub mod pressure_check;
 
 use crate::params::table::ParamError;
 use crate::sim::options::OptionError;
