@@ -10,8 +10,8 @@ use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::fidelity::FidelityParams;
 use hopper_actuator::scenario::build::LegModel;
 use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
-use hopper_actuator::sim::leg::HopRun;
 use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::Run;
 
 fn opts(rtol: f64) -> SimOptions {
     SimOptions {
@@ -29,7 +29,7 @@ fn compressible() -> ActuatorParams {
     }
 }
 
-fn run(p: &ActuatorParams, rtol: f64) -> HopRun {
+fn run(p: &ActuatorParams, rtol: f64) -> Run {
     simulate(p, &opts(rtol)).unwrap()
 }
 
@@ -47,7 +47,7 @@ fn seal(coulomb: f64, stribeck: f64) -> ActuatorParams {
 }
 
 /// |residual|/supply of a run.
-fn residual(s: &HopRun) -> f64 {
+fn residual(s: &Run) -> f64 {
     (s.energy.residual / s.energy.supply).abs()
 }
 

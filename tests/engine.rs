@@ -10,19 +10,19 @@ use hopper_actuator::scenario::cases::all_effects;
 use hopper_actuator::scenario::jump::simulate;
 use hopper_actuator::sim::compressible_leg::{self, CompressibleLeg};
 use hopper_actuator::sim::driver::{Simulation, Status};
-use hopper_actuator::sim::leg::{HopResult, LegReport};
 use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::{Hop, LegEvent};
 use hopper_actuator::sim::paper_leg::{self, PaperLeg};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
-fn push_of(reports: &[LegReport]) -> HopResult {
+fn push_of(reports: &[LegEvent]) -> Hop {
     reports
         .iter()
         .find_map(|r| match r {
-            LegReport::HopDone(h) => Some(*h),
+            LegEvent::HopDone(h) => Some(*h),
             _ => None,
         })
         .expect("the push ends")

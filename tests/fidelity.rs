@@ -13,8 +13,8 @@ use hopper_actuator::model::valve::ServoValve;
 use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::fidelity::FidelityParams;
 use hopper_actuator::scenario::jump::simulate;
-use hopper_actuator::sim::leg::HopRun;
 use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::Run;
 use hopper_actuator::sim::outcome::{EndReason, Sample, SwitchKind};
 
 fn paper() -> ActuatorParams {
@@ -58,7 +58,7 @@ fn opts(rtol: f64) -> SimOptions {
     }
 }
 
-fn run(p: &ActuatorParams, rtol: f64) -> HopRun {
+fn run(p: &ActuatorParams, rtol: f64) -> Run {
     simulate(p, &opts(rtol)).unwrap()
 }
 

@@ -26,8 +26,9 @@ use hopper_actuator::scenario::cases::{
 use hopper_actuator::scenario::hop::{reachable_maximum, simulate_hops};
 use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
 use hopper_actuator::scenario::optimize::{optimal_precharge, OptimizeOptions};
-use hopper_actuator::sim::leg::{HopRun, Target};
+use hopper_actuator::sim::leg::Target;
 use hopper_actuator::sim::options::SimOptions;
+use hopper_actuator::sim::outcome::Run;
 
 /// Relative tolerance of the comparison. The file is written and checked on the same kind
 /// of machine (x86-64, the same compiler and flags) and the code is deterministic (no
@@ -71,7 +72,7 @@ impl Golden {
     }
 }
 
-fn jump_report(g: &mut Golden, prefix: &str, r: &HopRun) {
+fn jump_report(g: &mut Golden, prefix: &str, r: &Run) {
     let s = &r;
     g.num(
         format!("{prefix}.takeoff_velocity"),
@@ -114,7 +115,7 @@ fn jump_report(g: &mut Golden, prefix: &str, r: &HopRun) {
 }
 
 /// A JumpResult as the node and `hopper_sim jump --velocity/--auto-precharge` give it.
-fn hop_report(g: &mut Golden, prefix: &str, run: &HopRun) {
+fn hop_report(g: &mut Golden, prefix: &str, run: &Run) {
     let h = &run.hops[0];
     g.num(format!("{prefix}.takeoff_velocity"), h.takeoff_velocity);
     g.text(format!("{prefix}.end_reason"), h.takeoff_reason.as_str());

@@ -4,9 +4,10 @@ use hopper_actuator::params::actuator::ActuatorParams;
 use hopper_actuator::params::leg::{LegParams, Orientation};
 use hopper_actuator::scenario::hop::{check_target, reachable_maximum, simulate_hops};
 use hopper_actuator::scenario::jump::simulate;
-use hopper_actuator::sim::leg::{Phase, Target};
+use hopper_actuator::sim::leg::Target;
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::EndReason as TakeoffReason;
+use hopper_actuator::sim::outcome::Phase;
 
 mod common;
 use common::golden;

@@ -14,9 +14,10 @@ use hopper_actuator::params::fidelity::FidelityParams;
 use hopper_actuator::params::leg::{LegParams, Orientation};
 use hopper_actuator::scenario::hop::{check_target, reachable_maximum, simulate_hops};
 use hopper_actuator::scenario::jump::simulate;
-use hopper_actuator::sim::leg::{HopRun, Phase, Target};
+use hopper_actuator::sim::leg::Target;
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::EndReason as TakeoffReason;
+use hopper_actuator::sim::outcome::{Phase, Run};
 
 fn vertical() -> LegParams {
     LegParams {
@@ -46,7 +47,7 @@ fn opts() -> SimOptions {
     SimOptions::default()
 }
 
-fn hops(p: &ActuatorParams, leg: &LegParams, target: Target, n: u32, o: &SimOptions) -> HopRun {
+fn hops(p: &ActuatorParams, leg: &LegParams, target: Target, n: u32, o: &SimOptions) -> Run {
     simulate_hops(p, leg, target, n, o).unwrap()
 }
 

@@ -167,7 +167,8 @@ fn hop_sequence_bag_gets_its_hop_cycle() {
     use hopper_actuator::interfaces::messages::state_messages;
     use hopper_actuator::params::leg::{LegParams, Orientation};
     use hopper_actuator::scenario::hop::simulate_hops;
-    use hopper_actuator::sim::leg::{Phase, Target};
+    use hopper_actuator::sim::leg::Target;
+    use hopper_actuator::sim::outcome::Phase;
     let dir = tmp("hops");
     let p = ActuatorParams {
         fidelity: hopper_actuator::params::fidelity::FidelityParams::compressible(),

@@ -10,9 +10,9 @@ use hopper_actuator::params::table::{ParamValue, Settings};
 use hopper_actuator::scenario::build::{Build, Engine, LegModel};
 use hopper_actuator::sim::driver::{Simulation, Status};
 use hopper_actuator::sim::hybrid::HybridModel;
-use hopper_actuator::sim::leg::{HopResult, LegReport, Phase};
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
+use hopper_actuator::sim::outcome::{Hop, LegEvent, Phase};
 use hopper_actuator::sim::SimError;
 
 use crate::force::{self, ForceElement};
@@ -69,7 +69,7 @@ pub struct Instance {
     time: f64,
     engine: Option<Running>,
     /// The push's end (variant 1), once it happened.
-    takeoff: Option<HopResult>,
+    takeoff: Option<Hop>,
     /// Variant 1's outputs frozen at the push's end.
     frozen: Option<Vec<f64>>,
     steps: Vec<StepCall>,
@@ -552,7 +552,7 @@ impl Instance {
         self.time = t1;
         if self.takeoff.is_none() {
             if let Some(h) = reports.iter().find_map(|r| match r {
-                LegReport::HopDone(h) => Some(*h),
+                LegEvent::HopDone(h) => Some(*h),
                 _ => None,
             }) {
                 self.takeoff = Some(h);
@@ -772,7 +772,7 @@ fn load_values(
     supply_power: f64,
     seal_friction: f64,
     energy: EnergyAudit,
-    takeoff: Option<HopResult>,
+    takeoff: Option<Hop>,
 ) -> Values {
     if let Some(h) = &takeoff {
         s.position = h.takeoff_extension;

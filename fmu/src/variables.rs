@@ -3,7 +3,7 @@
 //! the FMU, the ROS 2 node and `hopper_sim` name, bound and describe them alike.
 
 use hopper_actuator::params::table::{ParamKind, ParamSpec, ParamValue, Settings, PARAMETERS};
-use hopper_actuator::sim::leg::HopResult;
+use hopper_actuator::sim::outcome::Hop;
 use hopper_actuator::sim::outcome::{EnergyAudit, Sample};
 
 /// Which FMU: one binary serves both, told apart by the instantiation token.
@@ -105,7 +105,7 @@ pub struct Values {
     pub seal_friction: f64,
     pub energy: EnergyAudit,
     /// The push's end (variant 1), once it happened.
-    pub takeoff: Option<HopResult>,
+    pub takeoff: Option<Hop>,
 }
 
 /// An output: name, unit, description, type, which FMUs have it, how it is read.
@@ -136,7 +136,7 @@ fn flag(b: bool) -> f64 {
     f64::from(u8::from(b))
 }
 
-fn takeoff(v: &Values, f: fn(&HopResult) -> f64) -> f64 {
+fn takeoff(v: &Values, f: fn(&Hop) -> f64) -> f64 {
     v.takeoff.as_ref().map_or(0.0, f)
 }
 

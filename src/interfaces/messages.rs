@@ -6,7 +6,7 @@ use ros2_client::Message;
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::actuator::JumpRequest;
-use crate::sim::leg::{HopRun, HopSample, Phase};
+use crate::sim::outcome::{HopSample, Phase, Run};
 
 /// ROS 2 package that owns the interfaces.
 pub const PACKAGE: &str = "hopper_actuator";
@@ -215,7 +215,7 @@ impl JumpResult {
     /// Hop `k` of `run`, with the command that asked for it (`None`: a live run, which
     /// has none: `mode`, `target` and `hops` 0).
     pub fn of_hop(
-        run: &HopRun,
+        run: &Run,
         k: usize,
         command: Option<&JumpRequest>,
         jump_id: u32,

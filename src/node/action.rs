@@ -31,7 +31,7 @@ use super::endpoints::{command_qos, ros_name, service_qos, trigger_server};
 use super::reply::ReaderWait;
 use super::ros_args::NameKind;
 use crate::interfaces::messages::*;
-use crate::sim::leg::HopSample;
+use crate::sim::outcome::HopSample;
 
 /// Why a run stops early.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -10,7 +10,7 @@ use ros2_client::{MessageTypeName, Publisher, QosProfile};
 use super::common::Common;
 use super::endpoints::command_qos;
 use crate::interfaces::messages::*;
-use crate::sim::leg::HopSample;
+use crate::sim::outcome::HopSample;
 use crate::sim::pressure_check;
 
 /// What `/diagnostics` reports beside the settings: refusals (of `~/jump` and `~/hop`)
@@ -302,7 +302,7 @@ mod tests {
         let mut r = RunStats::default();
         let mut s = HopSample {
             sample: crate::sim::outcome::Sample::default(),
-            phase: crate::sim::leg::Phase::Stance,
+            phase: crate::sim::outcome::Phase::Stance,
             height: 0.0,
             body_velocity: 0.0,
         };

@@ -24,8 +24,8 @@ use crate::params::table::{spec, ParamValue, Settings};
 use crate::scenario::actuator::{Actuator, ActuatorError, JumpRequest};
 use crate::scenario::optimize::{optimal_precharge_for_leg, OptimizeOptions};
 use crate::scenario::safe_stop;
-use crate::sim::leg::{HopRun, HopSample};
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::{HopSample, Run};
 
 /// The accumulator volume (m^3) an ~/optimize_precharge request optimises for: the
 /// requested one, or the current accumulator.volume for 0; refused (with the reason)
@@ -265,7 +265,7 @@ impl JumpCommands {
     /// ([`Actuator::stop`]), published on the same clock.
     async fn publish_run(
         &self,
-        mut run: HopRun,
+        mut run: Run,
         job: &mut Job,
         jump_id: u32,
         hop: &HopAction,
@@ -346,12 +346,12 @@ impl JumpCommands {
     /// its sample to go on with.
     async fn stop_run(
         &self,
-        run: HopRun,
+        run: Run,
         job: &Job,
         cause: StopCause,
         clock: Option<f64>,
         out: &mut Published,
-    ) -> (HopRun, usize) {
+    ) -> (Run, usize) {
         let published = out.last.map(|s| s.sample.time);
         let t_stop = safe_stop::stop_time(published, clock);
         let run = self.stopped_run(run, job, t_stop).await;
@@ -363,7 +363,7 @@ impl JumpCommands {
 
     /// `run` stopped safely at `t_stop` (the engine's continuation; the run to the end of
     /// the current hop if that fails).
-    async fn stopped_run(&self, run: HopRun, job: &Job, t_stop: f64) -> HopRun {
+    async fn stopped_run(&self, run: Run, job: &Job, t_stop: f64) -> Run {
         let actuator = Arc::clone(&self.actuator);
         let settings = job.settings().clone();
         let request = job.request();
@@ -403,7 +403,7 @@ impl JumpCommands {
     /// Publishes hop `k` of `run`'s JumpResult.
     async fn publish_hop(
         &self,
-        run: &HopRun,
+        run: &Run,
         k: usize,
         request: &JumpRequest,
         jump_id: u32,

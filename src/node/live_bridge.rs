@@ -487,7 +487,7 @@ impl LiveBridge {
     }
 
     /// The state topics of one live sample (and `/clock` in lock-step).
-    async fn publish_live(&self, s: &crate::sim::leg::HopSample, run_id: u32, lockstep: bool) {
+    async fn publish_live(&self, s: &crate::sim::outcome::HopSample, run_id: u32, lockstep: bool) {
         let t = s.sample.time;
         if lockstep {
             if let Some(c) = &self.clock {

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 use super::endpoints::topic;
 use super::ros_args::NodeIdentity;
 use crate::interfaces::messages::Header;
-use crate::sim::leg::HopSample;
+use crate::sim::outcome::HopSample;
 
 /// The leg's URDF, as installed in `share/hopper_actuator/urdf/`.
 pub const URDF: &str = include_str!("../../urdf/hopper_leg.urdf");
@@ -289,7 +289,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::leg::Phase;
+    use crate::sim::outcome::Phase;
 
     #[test]
     fn the_urdf_has_the_leg_and_its_stroke() {

@@ -11,7 +11,7 @@ use super::endpoints::{result_qos, state_qos, topic};
 use super::robot::RobotTopics;
 use super::ros_args::NodeIdentity;
 use crate::interfaces::messages::*;
-use crate::sim::leg::HopSample;
+use crate::sim::outcome::HopSample;
 
 /// The state and result publishers, and the robot topics.
 pub struct StateTopics {

@@ -9,7 +9,7 @@
 //! enum variants by their serde name.
 //!
 //! [`Sample`]: crate::sim::outcome::Sample
-//! [`HopSample`]: crate::sim::leg::HopSample
+//! [`HopSample`]: crate::sim::outcome::HopSample
 //! [`SweepPoint`]: crate::scenario::optimize::SweepPoint
 
 use std::fmt::Display;
@@ -251,9 +251,9 @@ mod tests {
     use crate::params::actuator::ActuatorParams;
     use crate::scenario::jump::simulate;
     use crate::scenario::optimize::SweepPoint;
-    use crate::sim::leg::{HopSample, Phase};
     use crate::sim::options::SimOptions;
     use crate::sim::outcome::{EndReason, Sample};
+    use crate::sim::outcome::{HopSample, Phase};
 
     fn text<T: Serialize>(rows: &[T]) -> String {
         let mut out = Vec::new();

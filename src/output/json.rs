@@ -5,7 +5,8 @@ use serde_json::{json, Map, Value};
 use super::runs::Command;
 use crate::params::actuator::ActuatorParams;
 use crate::scenario::optimize::Optimum;
-use crate::sim::leg::{HopRun, Target};
+use crate::sim::leg::Target;
+use crate::sim::outcome::Run;
 
 fn pretty(v: &impl serde::Serialize) -> String {
     // Structs of numbers, strings and flags with derived Serialize: no error case.
@@ -22,7 +23,7 @@ fn object(v: Value) -> Map<String, Value> {
 
 /// Hop `k`'s fields that its JumpResult message publishes, under the message's names,
 /// without the trace range: serde of the hop's result and of the accumulator setting.
-fn result_fields(run: &HopRun, k: usize) -> Map<String, Value> {
+fn result_fields(run: &Run, k: usize) -> Map<String, Value> {
     let mut hop = object(json!(run.hops[k]));
     // The message's names for the push's end.
     for (from, to) in [
@@ -56,7 +57,7 @@ fn result_fields(run: &HopRun, k: usize) -> Map<String, Value> {
 
 /// `hopper_sim jump --json`: the paper's jump (its JumpResult's numbers with the energy
 /// audit, the switch events and the accumulator's oil) and its work amplification.
-pub fn jump(run: &HopRun) -> String {
+pub fn jump(run: &Run) -> String {
     let mut o = result_fields(run, 0);
     o.extend(object(json!({
         "energy": run.energy,
@@ -71,7 +72,7 @@ pub fn jump(run: &HopRun) -> String {
 
 /// `hopper_sim jump --velocity/--auto-precharge --json`: the node's JumpResult for the
 /// command, without the trace range, with the command's `mode` and `target`.
-pub fn commanded(c: &Command, run: &HopRun) -> String {
+pub fn commanded(c: &Command, run: &Run) -> String {
     let (mode, target) = c.mode_target();
     let h = &run.hops[0];
     let mut o = result_fields(run, 0);
@@ -88,7 +89,7 @@ pub fn commanded(c: &Command, run: &HopRun) -> String {
 }
 
 /// `hopper_sim hop --json`: the target, every hop and the run's energy.
-pub fn hops(target: Target, params: &ActuatorParams, run: &HopRun) -> String {
+pub fn hops(target: Target, params: &ActuatorParams, run: &Run) -> String {
     let v = json!({
         "target": match target {
             Target::MaxEffort => json!({"mode": "max_effort"}),

@@ -9,8 +9,8 @@ use crate::model::valve::ServoValve;
 use crate::params::actuator::ActuatorParams;
 use crate::scenario::jump::simulate;
 use crate::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
-use crate::sim::leg::HopRun;
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::Run;
 
 /// One line on a chart.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,7 +242,7 @@ pub struct HopSeries {
 
 impl HopSeries {
     /// The trace of a simulated hop run.
-    pub fn from_run(label: impl Into<String>, run: &HopRun) -> Self {
+    pub fn from_run(label: impl Into<String>, run: &Run) -> Self {
         let t = &run.trace;
         HopSeries {
             label: label.into(),
@@ -254,7 +254,7 @@ impl HopSeries {
             p_gas: t.iter().map(|s| s.sample.p_gas).collect(),
             flight: t
                 .iter()
-                .map(|s| s.phase == crate::sim::leg::Phase::Flight)
+                .map(|s| s.phase == crate::sim::outcome::Phase::Flight)
                 .collect(),
         }
     }
@@ -461,7 +461,7 @@ pub struct JumpSeries {
 
 impl JumpSeries {
     /// The traces of a simulated jump.
-    pub fn from_jump(label: impl Into<String>, jump: &HopRun) -> Self {
+    pub fn from_jump(label: impl Into<String>, jump: &Run) -> Self {
         let t = &jump.trace;
         let col = |f: fn(&crate::sim::outcome::Sample) -> f64| {
             t.iter().map(|h| f(&h.sample)).collect::<Vec<f64>>()

@@ -7,7 +7,8 @@ use std::path::Path;
 use super::runs::Command;
 use crate::params::actuator::ActuatorParams;
 use crate::scenario::optimize::Optimum;
-use crate::sim::leg::{HopRun, Target};
+use crate::sim::leg::Target;
+use crate::sim::outcome::Run;
 
 /// Where a sampled trace went: its CSV file and sample rate (Hz).
 #[derive(Debug, Clone, Copy)]
@@ -23,7 +24,7 @@ fn text(f: impl FnOnce(&mut String) -> std::fmt::Result) -> String {
 }
 
 /// `hopper_sim jump`: the paper's jump, its energy balance and peaks.
-pub fn jump(r: &HopRun, trace: Option<TraceFile>) -> String {
+pub fn jump(r: &Run, trace: Option<TraceFile>) -> String {
     text(|o| {
         let s = r;
         let (h, acc) = (&r.hops[0], &r.accumulator);
@@ -87,7 +88,7 @@ pub fn jump(r: &HopRun, trace: Option<TraceFile>) -> String {
 }
 
 /// `hopper_sim jump --velocity/--auto-precharge`: the node's JumpResult for the command.
-pub fn commanded(c: &Command, run: &HopRun, trace: Option<TraceFile>) -> String {
+pub fn commanded(c: &Command, run: &Run, trace: Option<TraceFile>) -> String {
     text(|o| {
         let (h, acc) = (&run.hops[0], &run.accumulator);
         match c.velocity {
@@ -150,7 +151,7 @@ fn trace_line(o: &mut String, samples: usize, trace: Option<TraceFile>) -> std::
 pub fn hops(
     target: Target,
     (params, auto_precharge): (&ActuatorParams, bool),
-    run: &HopRun,
+    run: &Run,
     trace: Option<TraceFile>,
 ) -> String {
     text(|o| {

@@ -7,8 +7,9 @@ use crate::params::table::Settings;
 use crate::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
 use crate::scenario::hop::{check_target, simulate_hops};
 use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
-use crate::sim::leg::{HopRun, Target};
+use crate::sim::leg::Target;
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::Run;
 
 /// `hops` cycles of the leg of `s` toward `target`; with `auto_precharge` the precharge
 /// for the motion is picked first (the accumulator must be enabled). `opts.sample_rate`
@@ -20,7 +21,7 @@ pub fn hops(
     hops: u32,
     auto_precharge: bool,
     opts: &SimOptions,
-) -> Result<(ActuatorParams, HopRun), String> {
+) -> Result<(ActuatorParams, Run), String> {
     // The precharge search and the reach check run untraced.
     let untraced = SimOptions {
         sample_rate: None,
@@ -72,7 +73,7 @@ const SPARSE_RATE: f64 = 100.0;
 
 /// One commanded jump through the same [`Actuator`] the node drives, so its numbers are
 /// the node's JumpResult for that command: a run of at least one hop.
-pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<HopRun, String> {
+pub fn commanded_jump(s: &Settings, opts: &SimOptions, c: Command) -> Result<Run, String> {
     let (mode, target) = c.mode_target();
     let request = JumpRequest::new(
         mode,

@@ -9,8 +9,9 @@ use crate::params::table::Settings;
 use crate::scenario::hop::{check_target, simulate_hops, stop_hops};
 use crate::scenario::jump::simulate_with_baseline;
 use crate::scenario::optimize::{optimal_precharge_for_motion, OptimizeOptions};
-use crate::sim::leg::{HopRun, Target};
+use crate::sim::leg::Target;
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::Run;
 use crate::sim::SimError;
 
 /// Jump modes of `JumpCommand.mode`.
@@ -146,7 +147,7 @@ impl ActuatorError {
 pub trait Actuator: Send + Sync {
     /// Runs a command with `settings` and returns its sampled trace and results, or why it
     /// cannot run.
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<HopRun, ActuatorError>;
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<Run, ActuatorError>;
 
     /// The run of `request` (which [`Actuator::jump`] gave as `run`) stopped safely at
     /// `t_stop` (s since its start): the trace from the start and the hops completed,
@@ -156,9 +157,9 @@ pub trait Actuator: Send + Sync {
         &self,
         _settings: &Settings,
         _request: &JumpRequest,
-        run: &HopRun,
+        run: &Run,
         t_stop: f64,
-    ) -> Result<HopRun, ActuatorError> {
+    ) -> Result<Run, ActuatorError> {
         Ok(run.until_hop_end(t_stop))
     }
 }
@@ -170,7 +171,7 @@ pub struct SimulatedActuator {
 }
 
 impl Actuator for SimulatedActuator {
-    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<HopRun, ActuatorError> {
+    fn jump(&self, settings: &Settings, request: &JumpRequest) -> Result<Run, ActuatorError> {
         let opts = SimOptions {
             sample_rate: Some(request.sample_rate),
             ..self.options
@@ -211,9 +212,9 @@ impl Actuator for SimulatedActuator {
         &self,
         settings: &Settings,
         request: &JumpRequest,
-        run: &HopRun,
+        run: &Run,
         t_stop: f64,
-    ) -> Result<HopRun, ActuatorError> {
+    ) -> Result<Run, ActuatorError> {
         let mut params = settings.actuator;
         if request.auto_precharge {
             // The precharge the command ran with (the optimiser's, in every report).
@@ -253,7 +254,7 @@ fn baseline_energy(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::leg::Phase;
+    use crate::sim::outcome::Phase;
 
     #[test]
     fn requests() {
@@ -351,12 +352,12 @@ mod tests {
     }
 
     /// A 3-hop vertical command stopped at `t`.
-    fn stopped_at(frac: impl Fn(&HopRun) -> f64) -> (HopRun, HopRun) {
+    fn stopped_at(frac: impl Fn(&Run) -> f64) -> (Run, Run) {
         stopped_with(Settings::default(), frac)
     }
 
     /// [`stopped_at`] with the settings `s` (vertical leg).
-    fn stopped_with(mut s: Settings, frac: impl Fn(&HopRun) -> f64) -> (HopRun, HopRun) {
+    fn stopped_with(mut s: Settings, frac: impl Fn(&Run) -> f64) -> (Run, Run) {
         let act = SimulatedActuator::default();
         s.leg.orientation = Orientation::Vertical;
         let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();

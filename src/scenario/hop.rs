@@ -35,7 +35,8 @@ use crate::sim::paper_leg::PaperLeg;
 use crate::sim::SimError;
 
 use crate::params::leg::{LegParams, Orientation};
-use crate::sim::leg::{HopRun, Target};
+use crate::sim::leg::Target;
+use crate::sim::outcome::Run;
 
 /// The takeoff velocity the controller closes the valve at, or `None` for max effort.
 fn cutoff_velocity(target: Target, leg: &LegParams) -> Result<Option<f64>, String> {
@@ -149,13 +150,13 @@ pub fn simulate_hops(
     target: Target,
     hops: u32,
     opts: &SimOptions,
-) -> Result<HopRun, SimError> {
+) -> Result<Run, SimError> {
     run_hops(&Build::new(params, leg, opts)?, target, hops, f64::INFINITY)
 }
 
 /// [`simulate_hops`] on checked settings, stopped at `t_stop` (s; infinite: the whole
 /// run) as [`stop_hops`] says.
-fn run_hops(b: &Build, target: Target, hops: u32, t_stop: f64) -> Result<HopRun, SimError> {
+fn run_hops(b: &Build, target: Target, hops: u32, t_stop: f64) -> Result<Run, SimError> {
     let leg = b.leg();
     let vertical = leg.orientation == Orientation::Vertical;
     let hops = hops.max(1);
@@ -193,10 +194,10 @@ fn hop_run(
     params: &ActuatorParams,
     sim: &PaperSim,
     rec: Record<PaperLeg, { crate::sim::paper_leg::N }, { crate::sim::paper_leg::K }>,
-) -> HopRun {
+) -> Run {
     let end = sim.model().energy(sim.state(), sim.ctx());
     let (impact, t) = (sim.ctx().impact, (sim.time(), sim.steps()));
-    HopRun::from_reports(
+    Run::from_reports(
         &rec.reports,
         rec.samples,
         end,
@@ -220,7 +221,7 @@ pub fn stop_hops(
     hops: u32,
     opts: &SimOptions,
     t_stop: f64,
-) -> Result<HopRun, SimError> {
+) -> Result<Run, SimError> {
     if !(t_stop.is_finite() && t_stop >= 0.0) {
         return Err(SimError::scenario(format!(
             "stop time must be a finite number >= 0 s, got {t_stop}"

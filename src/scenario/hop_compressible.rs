@@ -13,9 +13,10 @@ use crate::numerics::rosenbrock::RosStep;
 use crate::scenario::build::{Build, Start};
 use crate::sim::compressible_leg::{Command, CompressibleLeg, LegStepper, K, N, V, VB};
 use crate::sim::driver::{Record, Simulation, Status};
-use crate::sim::leg::LegReport as Report;
-use crate::sim::leg::{HopRun, Phase, Target};
+use crate::sim::leg::Target;
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::LegEvent as Report;
+use crate::sim::outcome::{Phase, Run};
 use crate::sim::{SimError, EVENT_TIME_TOL};
 
 /// The compressible leg's simulation.
@@ -337,7 +338,7 @@ pub(crate) fn stop_hops(
     target: Target,
     hops: u32,
     t_stop: f64,
-) -> Result<HopRun, SimError> {
+) -> Result<Run, SimError> {
     let opts = b.opts();
     let t_limit = opts.max_time * hops as f64;
     let mut sim = b.compressible(b.controlled(hops, None), opts.valve_opening)?;
@@ -362,7 +363,7 @@ pub(crate) fn stop_hops(
         }
     }
     let end = model.energy(sim.state(), sim.ctx());
-    Ok(HopRun::from_reports(
+    Ok(Run::from_reports(
         &rec.reports,
         rec.samples,
         end,

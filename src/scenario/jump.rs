@@ -17,21 +17,21 @@ use crate::scenario::build::{Build, LegModel};
 use crate::scenario::hop::baseline_kinetic_energy;
 use crate::sim::driver::Record;
 use crate::sim::hybrid::Peaks;
-use crate::sim::leg::{HopRun, HopSample, LegReport, Phase};
 use crate::sim::options::SimOptions;
 use crate::sim::outcome::EnergyAudit;
+use crate::sim::outcome::{HopSample, LegEvent, Phase, Run};
 use crate::sim::SimError;
 
 /// Simulates one jump of the actuator from rest with the valve held at
 /// `opts.valve_opening`: a run of one hop (its baseline NaN; [`simulate_with_baseline`]
 /// gives it).
-pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<HopRun, SimError> {
+pub fn simulate(params: &ActuatorParams, opts: &SimOptions) -> Result<Run, SimError> {
     run(&Build::actuator_only(params, opts)?)
 }
 
 /// The paper's jump on checked settings: the leg's horizontal, one-hop, full-effort
 /// scenario, on either model.
-pub fn run(b: &Build) -> Result<HopRun, SimError> {
+pub fn run(b: &Build) -> Result<Run, SimError> {
     let (start, u) = (b.controlled(1, None), b.opts().valve_opening);
     // The same run on either model's simulation.
     macro_rules! jump {
@@ -63,9 +63,9 @@ fn jump_of<M, const N: usize, const K: usize>(
     energy: EnergyAudit,
     end: (f64, usize),
     peaks: &Peaks,
-) -> HopRun
+) -> Run
 where
-    M: crate::sim::hybrid::HybridModel<N, K, Report = LegReport, Sample = HopSample>,
+    M: crate::sim::hybrid::HybridModel<N, K, Report = LegEvent, Sample = HopSample>,
 {
     let trace = rec
         .samples
@@ -77,7 +77,7 @@ where
             body_velocity: s.sample.velocity,
         })
         .collect();
-    HopRun::from_reports(
+    Run::from_reports(
         &rec.reports,
         trace,
         (energy, 0.0),
@@ -89,10 +89,7 @@ where
 }
 
 /// Simulates the jump and its no-accumulator baseline.
-pub fn simulate_with_baseline(
-    params: &ActuatorParams,
-    opts: &SimOptions,
-) -> Result<HopRun, SimError> {
+pub fn simulate_with_baseline(params: &ActuatorParams, opts: &SimOptions) -> Result<Run, SimError> {
     let b = Build::actuator_only(params, opts)?;
     let jump = run(&b)?;
     let baseline = if params.accumulator.enabled {

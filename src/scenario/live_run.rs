@@ -31,17 +31,17 @@ use crate::scenario::hop::baseline_kinetic_energy;
 use crate::sim::compressible_leg::{self as comp, CompressibleLeg};
 use crate::sim::driver::{Frozen, Record, Simulation, Status};
 use crate::sim::hybrid::HybridModel;
-use crate::sim::leg::LegReport;
-use crate::sim::leg::{HopResult, HopRun, HopSample, Phase};
 use crate::sim::options::SimOptions;
+use crate::sim::outcome::LegEvent;
 use crate::sim::outcome::{AccumulatorSetting, EnergyAudit};
+use crate::sim::outcome::{Hop, HopSample, Phase, Run};
 use crate::sim::paper_leg::{self, PaperLeg};
 use crate::sim::SimError;
 
 /// What a live run needs of a leg model beyond [`HybridModel`]: where its state keeps
 /// the supply work, and the rules of the module docs.
 trait LiveLeg<const N: usize, const K: usize>:
-    HybridModel<N, K, Report = LegReport, Sample = HopSample> + Copy
+    HybridModel<N, K, Report = LegEvent, Sample = HopSample> + Copy
 {
     fn supply_energy(y: &nalgebra::SVector<f64, N>) -> f64;
     fn phase(ctx: &Self::Ctx) -> Phase;
@@ -97,7 +97,7 @@ impl LiveLeg<{ paper_leg::N }, { paper_leg::K }> for PaperLeg {
         y[paper_leg::idx::V] = 0.0;
         y[paper_leg::idx::VB] = 0.0;
         ctx.phase = Phase::Stance;
-        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        ctx.hop = Hop::starting(ctx.hop.index + 1, t);
         ctx.supply_at_push = y[paper_leg::idx::ES];
         ctx.leg_locked = false;
         ctx.apex_seen = false;
@@ -127,7 +127,7 @@ impl LiveLeg<{ comp::N }, { comp::K }> for CompressibleLeg {
     fn rearm(&self, t: f64, y: &mut comp::St, ctx: &mut comp::Ctx) {
         y[comp::V] = 0.0;
         y[comp::VB] = 0.0;
-        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        ctx.hop = Hop::starting(ctx.hop.index + 1, t);
         // On the bottom stop until the push exceeds the weight, as at t = 0.
         ctx.lock = if y[comp::X] <= 0.0 {
             comp::Lock::Bottom
@@ -171,7 +171,7 @@ pub struct StepOut {
     /// separation), as the run's record at that takeoff: its one hop, the supply work and
     /// energy residual so far (the rest of the audit 0), the peaks, the accumulator and
     /// the baseline (no trace: a live run keeps none); and the control periods of its push.
-    pub takeoffs: Vec<(HopRun, usize)>,
+    pub takeoffs: Vec<(Run, usize)>,
 }
 
 /// A live run of the leg.
@@ -201,7 +201,7 @@ struct Books<'a> {
     /// This period's index.
     k: u64,
     push_start: &'a mut u64,
-    takeoffs: Vec<(HopRun, usize)>,
+    takeoffs: Vec<(Run, usize)>,
 }
 
 impl LiveRun {
@@ -326,7 +326,7 @@ where
         };
         sim.set_valve(Some(u_eff));
         let mut rec = Record::default();
-        let status = sim.advance(t1, &mut rec, |r| matches!(r, LegReport::Takeoff(_)))?;
+        let status = sim.advance(t1, &mut rec, |r| matches!(r, LegEvent::Takeoff(_)))?;
         for r in &rec.reports {
             on_report(sim, r, books);
         }
@@ -360,23 +360,23 @@ const MAX_RESTARTS: usize = 1000;
 
 fn on_report<L, S, const N: usize, const K: usize>(
     sim: &Simulation<L, S, N, K>,
-    r: &LegReport,
+    r: &LegEvent,
     books: &mut Books,
 ) where
     L: LiveLeg<N, K>,
     S: StepControl<N> + for<'a> Stepper<N, Frozen<'a, L, N, K>>,
 {
     let (h, done) = match r {
-        LegReport::Takeoff(h) => (h, false),
+        LegEvent::Takeoff(h) => (h, false),
         // Horizontal: the push's end is its takeoff.
-        LegReport::HopDone(h) if !books.vertical => (h, true),
-        LegReport::HopDone(_) => {
+        LegEvent::HopDone(h) if !books.vertical => (h, true),
+        LegEvent::HopDone(_) => {
             *books.push_start = books.k + 1;
             return;
         }
         _ => return,
     };
-    let mut h: HopResult = *h;
+    let mut h: Hop = *h;
     if !done {
         // The hop's supply work and peaks so far (booked at its end otherwise).
         h.supply_energy = L::supply_energy(sim.state()) - L::supply_at_push(sim.ctx());
@@ -388,7 +388,7 @@ fn on_report<L, S, const N: usize, const K: usize>(
         ..EnergyAudit::default()
     };
     let periods: Range<usize> = *books.push_start as usize..(books.k + 1) as usize;
-    let run = HopRun {
+    let run = Run {
         hops: vec![h],
         trace: Vec::new(),
         energy,
@@ -471,7 +471,7 @@ mod tests {
 
     /// Full opening from outside until the first takeoff, against the run to completion:
     /// the takeoff, and the relative velocity and absolute time differences.
-    fn full_opening(s: &Settings) -> (HopRun, f64, f64) {
+    fn full_opening(s: &Settings) -> (Run, f64, f64) {
         let opts = SimOptions::default();
         let whole = simulate(&s.actuator, &opts).unwrap().hops[0];
         let mut run = LiveRun::new(s, 1000.0, &opts).unwrap();
@@ -497,7 +497,7 @@ mod tests {
     /// The takeoffs of 3 s under an open/close controller: open until takeoff, retract to
     /// the landing extension in flight, closed otherwise (the jump controller's
     /// max-effort hops, commanded from outside).
-    fn open_close_hops(s: &Settings) -> Vec<HopRun> {
+    fn open_close_hops(s: &Settings) -> Vec<Run> {
         let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let mut hops = Vec::new();
         let mut u = 1.0;
@@ -572,7 +572,7 @@ mod tests {
     /// The valve fully open for `pulse` periods, then closed for `secs` s of 1 kHz
     /// periods (a watchdog's close after one command): the takeoffs, the last takeoff's
     /// time, and the run.
-    fn pulse_then_closed(s: &Settings, pulse: u32, secs: f64) -> (Vec<HopRun>, f64, LiveRun) {
+    fn pulse_then_closed(s: &Settings, pulse: u32, secs: f64) -> (Vec<Run>, f64, LiveRun) {
         let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
         let mut hops = Vec::new();
         let mut last = 0.0;

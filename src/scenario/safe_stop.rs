@@ -4,7 +4,7 @@
 //! from the simulated time reached, and the replay goes on in the stopped run after the
 //! last sample out (the two runs' traces are the same before the stop).
 
-use crate::sim::leg::HopSample;
+use crate::sim::outcome::HopSample;
 
 /// The simulated time the stop takes effect at (s since the run's start): the replay's
 /// `clock` (`None`: an unpaced replay, which has reached what is out), never before

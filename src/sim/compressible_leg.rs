@@ -41,7 +41,7 @@ use crate::numerics::control::Tolerances;
 use crate::numerics::rosenbrock::Rosenbrock;
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::{LegParams, Orientation};
-use crate::sim::leg::{HopResult, HopSample, Phase};
+use crate::sim::outcome::{Hop, HopSample, Phase};
 
 /// The compressible model's dynamic states (HD) and energy integrals (HE).
 pub const HD: usize = c_nd::ND;
@@ -155,7 +155,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 13;
 
-use super::leg::LegReport as Report;
+use crate::sim::outcome::LegEvent as Report;
 
 /// Phase, accumulator mode, stop, valve command, the controller's flags and the hop's
 /// bookkeeping.
@@ -177,7 +177,7 @@ pub struct Ctx {
     pub cut_done: bool,
     /// Energy lost in plastic impacts so far (J).
     pub impact: f64,
-    pub hop: HopResult,
+    pub hop: Hop,
     pub supply_at_push: f64,
     pub gas_at_touchdown: f64,
     pub hops_done: u32,
@@ -507,7 +507,7 @@ impl CompressibleLeg {
             v_cut: None,
             cut_done: false,
             impact: 0.0,
-            hop: HopResult::starting(1, 0.0),
+            hop: Hop::starting(1, 0.0),
             supply_at_push: 0.0,
             gas_at_touchdown: 0.0,
             hops_done: 0,
@@ -661,7 +661,7 @@ impl CompressibleLeg {
 
     /// The next hop's push from (t, y), its peaks from scratch.
     fn next_push(&self, t: f64, y: &St, ctx: &mut Ctx, peaks: &mut Peaks) {
-        ctx.hop = HopResult::starting(ctx.hop.index + 1, t);
+        ctx.hop = Hop::starting(ctx.hop.index + 1, t);
         let v_cut = ctx.v_cut;
         self.start_push(y, ctx, v_cut);
         for k in [peak::POWER, peak::P_A, peak::P_B, peak::P_GAS, peak::OIL] {

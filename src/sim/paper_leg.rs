@@ -27,7 +27,7 @@ use crate::numerics::control::Tolerances;
 use crate::numerics::dop853::Dop853;
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::{LegParams, Orientation};
-use crate::sim::leg::{HopResult, HopSample, Phase};
+use crate::sim::outcome::{Hop, HopSample, Phase};
 
 /// State size.
 pub const N: usize = 9;
@@ -78,7 +78,7 @@ pub enum Event {
 /// Number of event kinds.
 pub const K: usize = 9;
 
-use super::leg::LegReport as Report;
+use crate::sim::outcome::LegEvent as Report;
 
 /// The discrete state of the leg and its controller.
 #[derive(Debug, Clone, PartialEq)]
@@ -97,7 +97,7 @@ pub struct Ctx {
     /// Flight: the foot has been above the ground (arms touchdown; see `after_step`).
     pub foot_clear: bool,
     /// The hop in progress.
-    pub hop: HopResult,
+    pub hop: Hop,
     pub supply_at_push: f64,
     pub gas_at_touchdown: f64,
     pub hops_done: u32,
@@ -188,7 +188,7 @@ impl PaperLeg {
             leg_locked: false,
             apex_seen: false,
             foot_clear: false,
-            hop: HopResult::starting(1, 0.0),
+            hop: Hop::starting(1, 0.0),
             supply_at_push: 0.0,
             gas_at_touchdown: 0.0,
             hops_done: 0,
@@ -533,7 +533,7 @@ impl PaperLeg {
             reports.push(Report::HopDone(done));
             return Transition::End;
         }
-        let next = HopResult {
+        let next = Hop {
             index: done.index + 1,
             push_start_time: t,
             touchdown_time: None,
