@@ -385,3 +385,48 @@ fn a_hundred_target_hops_keep_the_foot_above_the_ground() {
         );
     }
 }
+
+/// The stroke's ends are hard stops in flight too. With a 250 kg body and 60 mL at
+/// 110 bar, hop 2 ends at the stroke end with the gas still at ~135 bar, above
+/// alpha*p_s = 124 bar: in flight it out-pushes the reversed valve, and the massless
+/// piston rests on its outer stop while chamber A drains to tank (it once went on to
+/// 101.24 mm of the 100 mm stroke, p_b to 217.7 bar, above the supply).
+#[test]
+fn the_piston_rests_on_the_stroke_end_in_flight() {
+    let mut p = ActuatorParams::default();
+    p.load.mass = 250.0;
+    p.accumulator.volume = 60e-6;
+    p.accumulator.precharge_pressure = 110e5;
+    let o = SimOptions {
+        sample_rate: Some(10_000.0),
+        ..opts()
+    };
+    let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &o).unwrap();
+    assert_eq!(run.hops[1].takeoff_reason, TakeoffReason::StrokeEnd);
+    let flight: Vec<_> = run
+        .trace
+        .iter()
+        .filter(|s| s.phase == Phase::Flight && s.sample.time > run.hops[1].takeoff_time)
+        .collect();
+    // On the stop for a while (the reference: 8.6 ms), then retracting.
+    let held = flight
+        .iter()
+        .filter(|s| s.sample.position == p.cylinder.stroke)
+        .count();
+    assert!(held >= 50, "{held} samples on the stop");
+    let x_max = run
+        .trace
+        .iter()
+        .map(|s| s.sample.position)
+        .fold(0.0, f64::max);
+    let pb_max = run.trace.iter().map(|s| s.sample.p_b).fold(0.0, f64::max);
+    assert!(x_max <= p.cylinder.stroke, "{x_max}");
+    assert!(pb_max <= p.supply_pressure * (1.0 + 1e-12), "{pb_max}");
+    // The energy audit closes across the stop (the valve's flow out of chamber A is
+    // throttling, not friction: the piston does not move): measured -1.3e-7 J of 1333 J.
+    assert!(
+        run.energy.residual.abs() < 1e-9 * run.energy.supply,
+        "{:?}",
+        run.energy
+    );
+}

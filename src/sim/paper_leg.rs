@@ -12,7 +12,11 @@
 //!     two edges' dp*q and B v^2
 //! events (slot order = tie priority within a phase):
 //!   stance:  stroke end L - x | separation F - B v | accumulator | cutoff v_cut - v
-//!   flight:  retracted x - x_land | touchdown z - x | accumulator | apex vb
+//!   flight:  stroke end L - x (onto the stop) | retracted x - x_land | leaves the stop
+//!            F(0) (in the separation slot) | touchdown z - x | accumulator | apex vb
+//!     The stroke's ends are hard stops in flight too: charged gas above alpha*p_s
+//!     out-pushes the reversed valve at x = L, and the piston rests on the stop (v = 0)
+//!     while chamber A drains to tank, until its push F(0) falls to zero.
 //!   landing: bottom -v | bottomed out x | accumulator
 //!   accumulator: holding V0 - V_gas (empty), empty P0 - p_a(valve only) (charging)
 //! ```
@@ -93,6 +97,8 @@ pub struct Ctx {
     pub v_cut: Option<f64>,
     /// Flight: the leg has reached its landing extension and is held there.
     pub leg_locked: bool,
+    /// Flight: the piston rests on its outer stop (x = L), pushed out by the gas.
+    pub at_stroke_end: bool,
     pub apex_seen: bool,
     /// Flight: the foot has been above the ground (arms touchdown; see `after_step`).
     pub foot_clear: bool,
@@ -186,6 +192,7 @@ impl PaperLeg {
             external: None,
             v_cut,
             leg_locked: false,
+            at_stroke_end: false,
             apex_seen: false,
             foot_clear: false,
             hop: Hop::starting(1, 0.0),
@@ -367,6 +374,11 @@ impl PaperLeg {
         ctx.leg_locked = ctx.u == 0.0;
         y[V] = 0.0;
         ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+        // A takeoff at the stroke end whose gas still out-pushes the valve starts the
+        // flight on the stop (the stroke-end event cannot fire at its own zero).
+        ctx.at_stroke_end = !ctx.leg_locked
+            && y[X] >= self.sys.cylinder.stroke
+            && self.free_piston_velocity(y, ctx.mode, ctx.opening()) > 0.0;
         reports.push(Report::Takeoff(ctx.hop));
         Transition::Continue
     }
@@ -439,6 +451,7 @@ impl PaperLeg {
             Phase::Flight => {
                 ctx.u = 0.0;
                 ctx.leg_locked = true;
+                ctx.at_stroke_end = false;
                 ctx.mode = self.mode_for(y, 0.0, ctx.opening());
                 Transition::Continue
             }
@@ -491,6 +504,7 @@ impl PaperLeg {
     fn touchdown(&self, t: f64, y: &mut State, ctx: &mut Ctx, peaks: &mut Peaks) {
         ctx.hop.touchdown_time = Some(t);
         ctx.hop.touchdown_velocity = Some(y[VB]);
+        ctx.at_stroke_end = false;
         y[V] = y[VB];
         y[Z] = y[X];
         ctx.phase = Phase::Landing;
@@ -588,6 +602,7 @@ impl HybridModel<N, K> for PaperLeg {
     fn outputs(&self, y: &State, ctx: &Ctx) -> LegOutputs {
         let u = ctx.opening();
         let v = match ctx.phase {
+            Phase::Flight if ctx.at_stroke_end => 0.0,
             Phase::Flight => self.free_piston_velocity(y, ctx.mode, u),
             _ => y[V],
         };
@@ -650,7 +665,11 @@ impl HybridModel<N, K> for PaperLeg {
                 }
             }
             Phase::Flight => {
-                if !ctx.leg_locked {
+                if ctx.at_stroke_end {
+                    // Leaves the stop when the push at rest falls to zero.
+                    g[3] = lo.o.net_push;
+                } else if !ctx.leg_locked {
+                    g[0] = self.sys.cylinder.stroke - y[X];
                     g[1] = y[X] - self.leg.landing_extension;
                 }
                 if ctx.foot_clear {
@@ -694,6 +713,19 @@ impl HybridModel<N, K> for PaperLeg {
             }
             (Phase::Stance, Event::ValveCutoff) => {
                 self.takeoff(y, ctx, t, EndReason::ValveCutoff, peaks, reports)
+            }
+            (Phase::Flight, Event::StrokeEnd) => {
+                // The free piston reaches its outer stop: it rests there.
+                y[X] = self.sys.cylinder.stroke;
+                ctx.at_stroke_end = true;
+                ctx.mode = self.mode_for(y, 0.0, ctx.opening());
+                Continue
+            }
+            (Phase::Flight, Event::Separation) => {
+                // Chamber A has drained enough: the piston leaves the stop.
+                ctx.at_stroke_end = false;
+                ctx.mode = self.mode_for(y, self.outputs(y, ctx).v, ctx.opening());
+                Continue
             }
             (Phase::Flight, Event::LegRetracted) => {
                 // Leg at its landing extension: close the valve and hold it there.

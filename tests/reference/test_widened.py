@@ -63,6 +63,12 @@ CASES = {
     "hop_tank_5bar_velocity_0.9_3": (["hop", "--hops", "3", "--velocity", "0.9"],
                                      PAPER.replace(tank_pressure=5e5),
                                      lambda p: PaperLeg(p, vertical=True, hops=3, target_velocity=0.9)),
+    # Hop 2 ends at the stroke end with the gas above alpha*p_s: in flight the piston
+    # rests on its outer stop while chamber A drains, then retracts (the stroke end is a
+    # hard stop in every phase).
+    "hop_stroke_stop_250kg_2": (["hop", "--hops", "2"],
+                                PAPER.replace(mass=250.0, volume=60e-6, precharge=110e5),
+                                lambda p: PaperLeg(p, vertical=True, hops=2)),
     "compressible_tank_5bar": (["jump"], COMP.replace(tank_pressure=5e5), CompressibleModel),
     "compressible_heat_0.5s": (["jump"], COMP.replace(thermal_time_constant=0.5), CompressibleModel),
     "compressible_seal_50N_25N": (["jump"], COMP.replace(coulomb_friction=50.0, stribeck_friction=25.0),
@@ -122,6 +128,14 @@ BOUNDS = {
     #  takeoff_extension), apex 3.7e-11 (hop 1 landing_bottom_extension), peaks 4.8e-12 (hop 1
     #  peak_chamber_a_pressure), energy 1.2e-11 (hop 1 supply_energy), trace 4.4e-11 (power_W)
     ('hop_tank_5bar_velocity_0.9_3', 'tight'): dict(events=2e-10, takeoff=3e-10, apex=4e-10, peaks=5e-11, energy=2e-10, trace=5e-10),
+    # measured 2026-12-24: events 1.6e-10 (hop 1 takeoff_time), takeoff 2.5e-10 (hop 2
+    #  kinetic_energy), apex 6.2e-10 (hop 1 landing_energy_recovered), peaks 2.0e-10 (hop 1
+    #  peak_chamber_a_pressure), energy 2.9e-10 (hop 1 supply_energy), trace 2.8e-09 (velocity_m_per_s)
+    ('hop_stroke_stop_250kg_2', 'default'): dict(events=2e-9, takeoff=3e-9, apex=7e-9, peaks=2e-9, energy=3e-9, trace=3e-8),
+    # measured 2026-12-24: events 1.3e-12 (hop 1 takeoff_time), takeoff 5.5e-12 (hop 2
+    #  gas_energy_at_takeoff), apex 2.8e-12 (hop 2 landing_energy_recovered), peaks 3.0e-12 (hop 1
+    #  peak_power), energy 2.8e-12 (hop 2 supply_energy), trace 2.0e-11 (velocity_m_per_s)
+    ('hop_stroke_stop_250kg_2', 'tight'): dict(events=2e-11, takeoff=6e-11, apex=3e-11, peaks=3e-11, energy=3e-11, trace=2e-10),
     # measured 2026-12: events 5.8e-08 (separation), takeoff 1.0e-07 (kinetic_energy), peaks
     #  1.4e-07 (peak_power), energy 6.5e-08 (supply_energy), trace 5.8e-06 (p_b_Pa)
     ('compressible_tank_5bar', 'default'): dict(events=6e-7, takeoff=2e-6, peaks=2e-6, energy=7e-7, trace=6e-5),
