@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Import cycles in the crate: between files, and between top-level modules.
+"""Import cycles in the crate, between files and between top-level modules, and re-exports.
 
     python3 tests/check_imports.py [--verbose]
 
@@ -13,7 +13,8 @@ counted as their own files too.
 
 Prints every cycle (each strongly connected component of more than one file, with the
 edges inside it and the lines that make them) and exits 1 if there is any, between files
-or between the top-level modules (`crate::a` for `src/a.rs` or `src/a/`).
+or between the top-level modules (`crate::a` for `src/a.rs` or `src/a/`). Also exits 1
+on any re-export (`pub use`): every item has one import path, where it is defined.
 """
 
 import argparse
@@ -299,6 +300,11 @@ def main():
           f"import cycles: {len(file_cycles)} between files, {len(top_cycles)} between top-level "
           f"modules; {n_loose} files loose in src/; {n_exports} re-exported names, "
           f"{n_facade} paths through one")
+    # One import path per item: a `pub use` would give a second name.
+    for m, names in sorted(exports.items()):
+        for n in sorted(names):
+            failed = True
+            print(f"a re-export gives {n} a second path: {name(m)} (pub use); import it from where it is defined")
     return 1 if failed else 0
 
 
