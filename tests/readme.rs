@@ -647,9 +647,8 @@ struct SimLine {
     expected: String,
 }
 
-/// Arguments that name a bag the node recorded: the command needs one, which
-/// tests/plot_bag.rs (`hopper_sim plot BAG`) and tests/test_recording_durability.py
-/// (`hopper_sim bag recover`) write and run it on.
+/// Arguments that name a bag the node recorded (`BAG_DIR`, `bags/run1`): the test
+/// records one there first, as the node would.
 fn names_a_recorded_bag(arg: &str) -> bool {
     arg == "BAG_DIR" || arg.starts_with("bags/")
 }
@@ -753,8 +752,11 @@ fn every_hopper_sim_command_in_the_docs_runs_and_prints_what_it_quotes() {
     let mut failures = vec![];
     let mut ran = 0;
     for l in &lines {
-        if l.args.iter().any(|a| names_a_recorded_bag(a)) {
-            continue;
+        for bag in l.args.iter().filter(|a| names_a_recorded_bag(a)) {
+            if !dir.join(bag).exists() {
+                std::fs::create_dir_all(dir.join(bag).parent().unwrap()).unwrap();
+                common::bag::write_bag(&dir.join(bag));
+            }
         }
         let out = Command::new(env!("CARGO_BIN_EXE_hopper_sim"))
             .args(&l.args)

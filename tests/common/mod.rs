@@ -3,4 +3,6 @@
 // Each test crate uses only part of this.
 #![allow(dead_code)]
 
+#[cfg(feature = "ros")]
+pub mod bag;
 pub mod golden;
