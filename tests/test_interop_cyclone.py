@@ -42,7 +42,7 @@ def test_cyclone_dds_commands_and_receives(hopper):
         cyc_r.extend(r for r in results.take(N=100) if r.jump_id > 0)
 
     # A warm-up jump first: right after Cyclone DDS matches the node's writer, the first
-    # jump loses one or two of its samples to this reader in about one run in five, and
+    # jump loses one or two of its samples to this reader in about one run in three, and
     # they are not repaired (a known defect, under investigation); later jumps arrive
     # whole. The jump compared below is the second.
     jump.write(JumpCommand(Header(Time(0, 0), ""), 0, 0.0625, 0, False))
