@@ -26,6 +26,7 @@ import time
 
 import rclpy
 import yaml
+from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -233,7 +234,9 @@ def main():
         if a.cmd == "service":
             return service_call(node, a)
         return param(node, a)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
+        # Ctrl-C, as ros2cli takes it: rclpy's handler shuts the context down, and a
+        # spin that is waiting then raises ExternalShutdownException (seen under load).
         return 0
     finally:
         node.destroy_node()
