@@ -6,3 +6,4 @@
 #[cfg(feature = "ros")]
 pub mod bag;
 pub mod golden;
+pub mod accuracy;
