@@ -340,3 +340,25 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
     let (code, _, err) = sim(&["jump", "--auto-precharge", "--no-accumulator"]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn a_partly_open_valve_is_a_valve_of_that_much_less_rated_flow() {
+    // Eq. 1-5: the opening u multiplies the rated flow q_n on both metering edges, so a
+    // push at --opening 0.5 is the push of a valve rated 0.5*q_n (15 L/min). At rtol 1e-12
+    // the two agree to 6.5e-13 .. 1.4e-12 (the step control's scales differ).
+    let q_n = 30e-3 / 60.0;
+    let tight = ["--rtol", "1e-12", "--json"];
+    let half = json(&[&["jump", "--opening", "0.5"][..], &tight].concat());
+    let flow = format!("valve.rated_flow:={}", 0.5 * q_n);
+    let rated = json(&[&["jump", "-p", &flow][..], &tight].concat());
+    for key in ["takeoff_velocity", "separation_time", "supply_energy", "work_amplification"] {
+        let (a, b) = (half[key].as_f64().unwrap(), rated[key].as_f64().unwrap());
+        common::accuracy::close(key, a, b, 1e-11);
+    }
+    // Metering less flow, the load leaves slower than with the valve fully open.
+    let full = json(&["jump", "--rtol", "1e-12", "--json"]);
+    assert!(half["takeoff_velocity"].as_f64() < full["takeoff_velocity"].as_f64());
+    let (code, _, err) = sim(&["jump", "--opening", "0"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("valve opening must be in (0, 1], got 0"), "{err}");
+}

@@ -212,17 +212,33 @@ fn parameter() -> impl Strategy<Value = Parameter> {
         any::<bool>(),
         ".{0,20}",
     )
-        .prop_map(|(name, ty, d, i, b, s)| Parameter {
-            name,
-            value: ParameterValue {
-                r#type: ty % 12,
-                bool_value: b,
-                integer_value: i,
-                double_value: d,
-                string_value: s,
-                ..Default::default()
-            },
+        .prop_map(|(name, ty, d, i, b, s)| {
+            let string_value = scratch_path(&name, s);
+            Parameter {
+                name,
+                value: ParameterValue {
+                    r#type: ty % 12,
+                    bool_value: b,
+                    integer_value: i,
+                    double_value: d,
+                    string_value,
+                    ..Default::default()
+                },
+            }
         })
+}
+
+/// An accepted `record.path` is created (the set checks that a bag can go there): a fuzzed
+/// path goes under a scratch directory, not into the directory the tests run in. Its odd
+/// characters stay; `/` and `..` cannot climb out.
+fn scratch_path(name: &str, s: String) -> String {
+    if name != "record.path" || s.is_empty() {
+        return s;
+    }
+    let dir = std::env::temp_dir().join(format!("hopper_fuzz_paths_{}", std::process::id()));
+    dir.join(s.replace(['/', '.'], "_"))
+        .to_string_lossy()
+        .into_owned()
 }
 
 /// The largest allocation while decoding `bytes` as `T` (little-endian CDR).

@@ -52,6 +52,10 @@ struct ModelArgs {
     /// fidelity.* effect is on
     #[arg(long, value_name = "RTOL", default_value_t = 1e-7)]
     stiff_rtol: f64,
+    /// Valve opening u held through each push (0 < u <= 1; 1 = fully open, the paper's
+    /// jump): a partly open valve meters the flow, q = u*q_n*sqrt(dp/p_n)
+    #[arg(long, value_name = "U", default_value_t = 1.0)]
+    opening: f64,
     /// Set any node parameter, as the node's `-p` does (SI units; repeatable; applied
     /// last), e.g. -p fidelity.compressibility.enabled:=true -p leg.foot_mass:=1.0
     #[arg(short = 'p', long = "param", value_name = "NAME:=VALUE", value_parser = param_override)]
@@ -88,7 +92,8 @@ struct HopArgs {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Simulate one jump from rest with the valve fully open and print its result
+    /// Simulate one jump from rest with the valve open (fully, or at --opening) and print its
+    /// result
     Jump {
         #[command(flatten)]
         model: ModelArgs,
@@ -255,6 +260,7 @@ fn sim_options(m: &ModelArgs) -> SimOptions {
     SimOptions {
         rtol: m.rtol,
         stiff_rtol: m.stiff_rtol,
+        valve_opening: m.opening,
         ..SimOptions::default()
     }
 }

@@ -18,7 +18,8 @@ Valve (valve.rs header; eq. 1-5): each metering edge q = u*q_n*sign(dp)*sqrt(|dp
   Supply flow: u > 0 the P->A edge, u < 0 the P->B edge (-alpha*A_p*v).
 Load (eq. 13, 14): F = p_a*A_p - p_b*alpha*A_p; horizontal m*dv/dt = F - B*v;
   vertical stance m*dv/dt = F - B*v - m*g.
-Controller (hop.rs header, hopping.md): valve fully open (u = 1) from the push's start;
+Controller (hop.rs header, hopping.md): valve open at the push opening (u = 1, fully
+  open, unless hopper_sim's --opening says less) from the push's start;
   target velocity v_c (target height h: v_c = sqrt(2*g*h)): it closes when the load's
   velocity reaches v_c and the load leaves at v_c ("valve_cutoff").
   The push ends at separation (F - B*v falls to 0, or chamber A cavitates when the
@@ -74,8 +75,9 @@ class Segment:
 class PaperLeg:
     def __init__(self, p: Params, vertical=False, target_velocity=None, target_height=None,
                  hops=1, landing_extension=0.08, reposition_opening=1.0, gravity=GRAVITY,
-                 stroke_stops=True):
+                 stroke_stops=True, push_opening=1.0):
         self.p = p
+        self.push_opening = push_opening
         self.vertical = vertical
         self.g = gravity if vertical else 0.0
         self.area = math.pi * p.piston_diameter**2 / 4.0
@@ -211,8 +213,9 @@ class PaperLeg:
         e_scale = p.supply_pressure * self.area * p.stroke
         atol = np.array([p.stroke, v_scale, p.volume, p.stroke, v_scale, e_scale, e_scale]) * rtol * 1e-2
         has_acc = p.accumulator
-        m = dict(phase="stance", u=1.0,
-                 holding=has_acc and self.valve_only_pa(0.0, 1.0) > p.precharge)
+        u0 = self.push_opening
+        m = dict(phase="stance", u=u0,
+                 holding=has_acc and self.valve_only_pa(0.0, u0) > p.precharge)
         hop = dict(index=1, push_start_time=0.0, e_supply0=0.0)
         apex_done = False
         while True:
@@ -312,8 +315,8 @@ class PaperLeg:
                 if hop["index"] == self.hops:
                     break
                 hop = dict(index=hop["index"] + 1, push_start_time=t, e_supply0=y[E_SUPPLY])
-                m = dict(phase="stance", u=1.0, holding=y[GAS] < p.volume or
-                         self.valve_only_pa(0.0, 1.0) > p.precharge)
+                m = dict(phase="stance", u=u0, holding=y[GAS] < p.volume or
+                         self.valve_only_pa(0.0, u0) > p.precharge)
             elif kind == "bottomed":
                 raise RuntimeError("the leg bottomed out in the landing")
             else:

@@ -60,6 +60,11 @@ CASES = {
     "jump_velocity_1.0": (["jump", "--velocity", "1.0"], PAPER,
                           lambda p: PaperLeg(p, target_velocity=1.0)),
     "jump_tank_5bar": (["jump"], PAPER.replace(tank_pressure=5e5), lambda p: PaperLeg(p)),
+    # A partly open valve through the push (--opening): both metering edges at u.
+    "jump_opening_0.5": (["jump", "--opening", "0.5"], PAPER,
+                         lambda p: PaperLeg(p, push_opening=0.5)),
+    "hop_opening_0.7_3": (["hop", "--hops", "3", "--opening", "0.7"], PAPER,
+                          lambda p: PaperLeg(p, vertical=True, hops=3, push_opening=0.7)),
     "hop_tank_5bar_velocity_0.9_3": (["hop", "--hops", "3", "--velocity", "0.9"],
                                      PAPER.replace(tank_pressure=5e5),
                                      lambda p: PaperLeg(p, vertical=True, hops=3, target_velocity=0.9)),
@@ -120,6 +125,20 @@ BOUNDS = {
     # measured 2026-12: events 3.7e-13 (separation_time), takeoff 4.2e-13 (kinetic_energy), peaks
     #  1.7e-12 (peak_power), energy 4.2e-13 (supply_energy), trace 4.4e-12 (velocity_m_per_s)
     ('jump_tank_5bar', 'tight'): dict(events=4e-12, takeoff=5e-12, peaks=2e-11, energy=5e-12, trace=5e-11),
+    # measured 2026-12-24: events 1.6e-11 (separation_time), takeoff 2.7e-11 (kinetic_energy),
+    #  peaks 2.7e-11 (peak_chamber_b_pressure), energy 2.1e-11 (friction), trace 3.9e-10 (p_b_Pa)
+    ('jump_opening_0.5', 'default'): dict(events=2e-10, takeoff=3e-10, peaks=3e-10, energy=3e-10, trace=4e-9),
+    # measured 2026-12-24: events 5.6e-13 (separation_time), takeoff 1.3e-12 (kinetic_energy),
+    #  peaks 5.0e-12 (peak_power), energy 5.9e-13 (supply_energy), trace 7.7e-12 (p_b_Pa)
+    ('jump_opening_0.5', 'tight'): dict(events=6e-12, takeoff=2e-11, peaks=5e-11, energy=6e-12, trace=8e-11),
+    # measured 2026-12-24: events 2.9e-10 (hop 1 takeoff_time), takeoff 3.9e-09 (hop 2
+    #  gas_energy_at_takeoff), apex 4.1e-10 (hop 1 landing_energy_recovered), peaks 2.5e-08 (hop 3
+    #  peak_chamber_b_pressure), energy 5.7e-10 (run friction), trace 8.5e-09 (power_W)
+    ('hop_opening_0.7_3', 'default'): dict(events=3e-9, takeoff=4e-8, apex=5e-9, peaks=3e-7, energy=6e-9, trace=9e-8),
+    # measured 2026-12-24: events 1.3e-12 (hop 2 push_start_time), takeoff 7.4e-12 (hop 3
+    #  gas_energy_at_takeoff), apex 6.1e-12 (hop 1 landing_energy_recovered), peaks 1.3e-08 (hop 3
+    #  peak_chamber_b_pressure), energy 1.0e-12 (hop 1 supply_energy), trace 4.1e-11 (velocity_m_per_s)
+    ('hop_opening_0.7_3', 'tight'): dict(events=2e-11, takeoff=8e-11, apex=7e-11, peaks=2e-7, energy=2e-11, trace=5e-10),
     # measured 2026-12: events 7.4e-10 (hop 1 takeoff_time), takeoff 1.5e-09 (hop 1
     #  takeoff_extension), apex 2.2e-09 (hop 1 landing_bottom_extension), peaks 2.8e-10 (hop 1
     #  peak_power), energy 9.8e-10 (run friction), trace 6.2e-09 (q_valve_m3_per_s)
