@@ -1,5 +1,8 @@
 //! Root finding for event location on a step's dense output.
 
+#[cfg(test)]
+mod brent_tests;
+
 /// Brent's method (zeroin): a root of g in [a, b] where g(a) and g(b) differ in sign,
 /// to an absolute tolerance `xtol` in the argument.
 pub fn find_root<G: FnMut(f64) -> f64>(mut g: G, a: f64, b: f64, xtol: f64) -> f64 {
