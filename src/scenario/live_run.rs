@@ -421,6 +421,9 @@ where
 }
 
 #[cfg(test)]
+mod books_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::scenario::jump::simulate;

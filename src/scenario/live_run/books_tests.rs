@@ -1,0 +1,92 @@
+//! The live run's books and rules that its other tests reach only through the node: each
+//! takeoff's share of the supply work, the hop count across re-armed pushes, and the rest
+//! rule against a charged accumulator.
+
+use super::*;
+
+fn vertical(fidelity: Option<crate::params::fidelity::FidelityParams>) -> Settings {
+    let mut s = Settings::default();
+    s.leg.orientation = Orientation::Vertical;
+    if let Some(f) = fidelity {
+        s.actuator.fidelity = f;
+    }
+    s
+}
+
+/// The takeoffs of 3 s of the jump controller's max-effort hops commanded from outside
+/// (open in stance, retract in flight past the landing extension, closed otherwise), and
+/// the run's cumulative supply work at each (J).
+fn hops_with_supply(s: &Settings) -> Vec<(Hop, f64)> {
+    let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
+    let mut hops = Vec::new();
+    let mut u = 1.0;
+    for _ in 0..3000 {
+        let out = run.step(u).unwrap();
+        hops.extend(
+            out.takeoffs
+                .iter()
+                .map(|t| (t.0.hops[0], t.0.energy.supply)),
+        );
+        let x = &out.sample;
+        u = match x.phase {
+            Phase::Stance if x.body_velocity >= 0.0 => 1.0,
+            Phase::Flight if x.sample.position > s.leg.landing_extension => -1.0,
+            _ => 0.0,
+        };
+    }
+    hops
+}
+
+#[test]
+fn each_takeoff_books_its_own_push_and_the_hops_count_on() {
+    for f in [
+        None,
+        Some(crate::params::fidelity::FidelityParams::compressible()),
+    ] {
+        let compressible = f.is_some();
+        let hops = hops_with_supply(&vertical(f));
+        assert!(
+            hops.len() >= 3,
+            "compressible {compressible}: {} hops",
+            hops.len()
+        );
+        let mut shares = 0.0;
+        for (k, (h, spent)) in hops.iter().enumerate() {
+            // Re-armed pushes count on: 1, 2, 3, ... each after the last takeoff.
+            assert_eq!(h.index as usize, k + 1, "compressible {compressible}");
+            if k > 0 {
+                assert!(h.push_start_time > hops[k - 1].0.takeoff_time, "{h:?}");
+            }
+            // A takeoff's supply work is its own push's: positive, and the pushes'
+            // shares never add up to more than the run has spent (flights and landings
+            // spend the rest).
+            assert!(h.supply_energy > 0.0, "{h:?}");
+            shares += h.supply_energy;
+            assert!(
+                shares <= spent * (1.0 + 1e-12),
+                "compressible {compressible}, hop {}: shares {shares} J > spent {spent} J",
+                k + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn a_closed_valve_rests_on_an_empty_accumulator_but_not_on_charged_gas() {
+    let s = vertical(None);
+    let leg = PaperLeg::new(&s.actuator, &s.leg, 3, 1.0);
+    let (mut y, ctx, _) = leg.initial(None);
+    y[paper_leg::idx::X] = 0.03;
+    y[paper_leg::idx::V] = 0.0;
+    assert_eq!(ctx.phase, Phase::Stance);
+    // The gas at its precharge volume: a closed valve holds the load where it stands.
+    y[paper_leg::idx::GAS] = s.actuator.accumulator.volume;
+    assert!(leg.rests(&y, &ctx, 0.0));
+    // Compressed to half its volume (2.64 x 92.3 bar on the piston, 12 kN against the
+    // body's 2 kN): the gas pushes through the closed valve, so the leg is not at rest.
+    y[paper_leg::idx::GAS] = 0.5 * s.actuator.accumulator.volume;
+    assert!(!leg.rests(&y, &ctx, 0.0));
+    // Moving, or in flight, the rule does not apply.
+    y[paper_leg::idx::V] = 0.1;
+    assert!(!leg.rests(&y, &ctx, 0.0));
+}
