@@ -351,7 +351,12 @@ fn a_partly_open_valve_is_a_valve_of_that_much_less_rated_flow() {
     let half = json(&[&["jump", "--opening", "0.5"][..], &tight].concat());
     let flow = format!("valve.rated_flow:={}", 0.5 * q_n);
     let rated = json(&[&["jump", "-p", &flow][..], &tight].concat());
-    for key in ["takeoff_velocity", "separation_time", "supply_energy", "work_amplification"] {
+    for key in [
+        "takeoff_velocity",
+        "separation_time",
+        "supply_energy",
+        "work_amplification",
+    ] {
         let (a, b) = (half[key].as_f64().unwrap(), rated[key].as_f64().unwrap());
         common::accuracy::close(key, a, b, 1e-11);
     }
@@ -360,5 +365,8 @@ fn a_partly_open_valve_is_a_valve_of_that_much_less_rated_flow() {
     assert!(half["takeoff_velocity"].as_f64() < full["takeoff_velocity"].as_f64());
     let (code, _, err) = sim(&["jump", "--opening", "0"]);
     assert_eq!(code, 1);
-    assert!(err.contains("valve opening must be in (0, 1], got 0"), "{err}");
+    assert!(
+        err.contains("valve opening must be in (0, 1], got 0"),
+        "{err}"
+    );
 }

@@ -3,7 +3,7 @@
 // Each test crate uses only part of this.
 #![allow(dead_code)]
 
+pub mod accuracy;
 #[cfg(feature = "ros")]
 pub mod bag;
 pub mod golden;
-pub mod accuracy;

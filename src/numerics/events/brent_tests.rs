@@ -130,15 +130,39 @@ fn cases() -> Vec<Case> {
     vec![
         ("linear, symmetric (a tie)", |x| x, -1.0, 1.0, 1e-12),
         ("linear", |x| x - 0.3, 0.0, 1.0, 1e-12),
-        ("cubic x^3 - 2x - 5", |x| x * x * x - 2.0 * x - 5.0, 2.0, 3.0, 1e-12),
+        (
+            "cubic x^3 - 2x - 5",
+            |x| x * x * x - 2.0 * x - 5.0,
+            2.0,
+            3.0,
+            1e-12,
+        ),
         ("exp(x) - 2", |x| x.exp() - 2.0, -4.0, 4.0, 1e-12),
         ("triple root", |x| (x - 0.7).powi(3), 0.0, 1.0, 1e-12),
-        ("ninth-order root", |x| (x - 1.0 / 3.0).powi(9), 0.0, 1.0, 1e-14),
-        ("step", |x| if x < 0.37 { -1.0 } else { 1.0 }, 0.0, 1.0, 1e-12),
+        (
+            "ninth-order root",
+            |x| (x - 1.0 / 3.0).powi(9),
+            0.0,
+            1.0,
+            1e-14,
+        ),
+        (
+            "step",
+            |x| if x < 0.37 { -1.0 } else { 1.0 },
+            0.0,
+            1.0,
+            1e-12,
+        ),
         ("shelf", |x| (1e4 * (x - 0.6)).atan(), 0.0, 1.0, 1e-12),
         ("near-step cubic root", |x| x.cbrt() - 0.1, -1.0, 2.0, 1e-12),
         ("wide xtol", |x| x * x - 0.2, 0.0, 1.0, 0.05),
-        ("exact root at a bisection point", |x| x - 0.5, 0.0, 1.0, 1e-12),
+        (
+            "exact root at a bisection point",
+            |x| x - 0.5,
+            0.0,
+            1.0,
+            1e-12,
+        ),
         ("reversed bracket", |x| 0.3 - x, 1.0, 0.0, 1e-12),
         ("tiny values", |x| 1e-300 * (x - 0.25), 0.0, 1.0, 1e-12),
     ]
@@ -162,7 +186,10 @@ fn find_root_takes_zeroins_every_decision_on_brackets_that_trip_each_safeguard()
         let mut n = Decisions::default();
         let reference = trace(|f| zeroin(f, a, b, xtol, &mut n), g);
         let ours = trace(|f| find_root(f, a, b, xtol), g);
-        assert_eq!(ours, reference, "{name}: the evaluation points differ ({n:?})");
+        assert_eq!(
+            ours, reference,
+            "{name}: the evaluation points differ ({n:?})"
+        );
         // The root is a sign change of g within the tolerance (or an exact zero).
         let root = f64::from_bits(*ours.last().unwrap());
         let tol = 4.0 * f64::EPSILON * root.abs() + xtol;
@@ -175,8 +202,14 @@ fn find_root_takes_zeroins_every_decision_on_brackets_that_trip_each_safeguard()
             (&mut total.swap, n.swap),
             (&mut total.secant, n.secant),
             (&mut total.inverse_quadratic, n.inverse_quadratic),
-            (&mut total.bisect_small_step_before, n.bisect_small_step_before),
-            (&mut total.reject_outside_three_quarters, n.reject_outside_three_quarters),
+            (
+                &mut total.bisect_small_step_before,
+                n.bisect_small_step_before,
+            ),
+            (
+                &mut total.reject_outside_three_quarters,
+                n.reject_outside_three_quarters,
+            ),
             (&mut total.reject_not_halving, n.reject_not_halving),
             (&mut total.accept_interpolation, n.accept_interpolation),
             (&mut total.minimum_step, n.minimum_step),
@@ -192,13 +225,22 @@ fn find_root_takes_zeroins_every_decision_on_brackets_that_trip_each_safeguard()
         ("secant", t.secant),
         ("inverse quadratic", t.inverse_quadratic),
         ("bisection after a small step", t.bisect_small_step_before),
-        ("rejected: outside 3/4 of the bracket", t.reject_outside_three_quarters),
-        ("rejected: not halving the step before last", t.reject_not_halving),
+        (
+            "rejected: outside 3/4 of the bracket",
+            t.reject_outside_three_quarters,
+        ),
+        (
+            "rejected: not halving the step before last",
+            t.reject_not_halving,
+        ),
         ("accepted interpolation", t.accept_interpolation),
         ("minimum step", t.minimum_step),
         ("new bracket", t.new_bracket),
     ] {
-        assert!(count > 0, "no bracket takes zeroin's '{what}' decision: {t:?}");
+        assert!(
+            count > 0,
+            "no bracket takes zeroin's '{what}' decision: {t:?}"
+        );
     }
 }
 
