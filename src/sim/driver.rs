@@ -389,7 +389,11 @@ where
             let (g0, qa, ra) = if std::mem::replace(&mut self.prev_valid, false) {
                 self.prev
             } else {
-                Self::start_values(&frozen, step, track_peaks)
+                let start = Self::start_values(&frozen, step, track_peaks);
+                // After an event or a new input the outputs can jump (a reversed valve's
+                // p_b at a stroke-end takeoff): the first instant's values are the run's.
+                peaks::raise(&mut self.peaks, &start.1);
+                start
             };
             // The outputs at the step's end serve its events, and (no event in the step)
             // its peaks, the latches and the next step's start.

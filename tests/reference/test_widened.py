@@ -84,15 +84,14 @@ CASES = {
 
 # (case, tolerance) -> {category: bound}: ~10x the measured figure, rounded up.
 BOUNDS = {
-    # measured 2026-12: events 1.0e-10 (hop 2 push_start_time), takeoff 2.9e-10 (hop 3
-    #  gas_energy_at_takeoff), apex 1.4e-10 (hop 1 landing_energy_recovered), peaks 1.6e-08 (hop 3
-    #  peak_chamber_b_pressure), energy 2.4e-10 (run friction), trace 5.9e-09 (power_W)
-    ('hop_max_effort_3', 'default'): dict(events=2e-9, takeoff=3e-9, apex=2e-9, peaks=2e-7, energy=3e-9, trace=6e-8),
-    # measured 2026-12: events 3.5e-12 (hop 1 takeoff_time), takeoff 7.2e-12 (hop 3
-    #  gas_energy_at_takeoff), apex 7.3e-12 (hop 1 landing_energy_recovered), peaks 8.5e-09 (hop 3
-    #  peak_chamber_b_pressure), energy 6.0e-12 (hop 1 supply_energy), trace 7.8e-11
-    #  (velocity_m_per_s)
-    ('hop_max_effort_3', 'tight'): dict(events=4e-11, takeoff=8e-11, apex=8e-11, peaks=9e-8, energy=6e-11, trace=8e-10),
+    # measured 2026-12-24: events 1.0e-10 (hop 2 push_start_time), takeoff 2.9e-10 (hop 3
+    #  gas_energy_at_takeoff), apex 1.4e-10 (hop 1 landing_energy_recovered), peaks 4.7e-10 (hop 3
+    #  peak_power), energy 2.4e-10 (run friction), trace 5.9e-09 (power_W)
+    ('hop_max_effort_3', 'default'): dict(events=2e-9, takeoff=3e-9, apex=2e-9, peaks=5e-9, energy=3e-9, trace=6e-8),
+    # measured 2026-12-24: events 3.5e-12 (hop 1 takeoff_time), takeoff 7.2e-12 (hop 3
+    #  gas_energy_at_takeoff), apex 7.3e-12 (hop 1 landing_energy_recovered), peaks 4.4e-11 (hop 3
+    #  peak_power), energy 6.0e-12 (hop 1 supply_energy), trace 7.8e-11 (velocity_m_per_s)
+    ('hop_max_effort_3', 'tight'): dict(events=4e-11, takeoff=8e-11, apex=8e-11, peaks=5e-10, energy=6e-11, trace=8e-10),
     # measured 2026-12: events 2.9e-11 (hop 3 takeoff_time), takeoff 5.9e-10 (hop 3
     #  takeoff_extension), apex 8.0e-10 (hop 3 landing_bottom_extension), peaks 9.8e-11 (hop 3
     #  peak_power), energy 1.8e-09 (hop 3 supply_energy), trace 1.6e-09 (q_valve_m3_per_s)
@@ -101,15 +100,14 @@ BOUNDS = {
     #  takeoff_extension), apex 1.5e-11 (hop 2 landing_bottom_extension), peaks 4.8e-12 (hop 2
     #  peak_power), energy 7.3e-12 (hop 3 supply_energy), trace 2.6e-11 (power_W)
     ('hop_height_30mm_3', 'tight'): dict(events=2e-11, takeoff=2e-10, apex=2e-10, peaks=5e-11, energy=8e-11, trace=3e-10),
-    # measured 2026-12: events 1.0e-10 (hop 2 push_start_time), takeoff 2.9e-10 (hop 3
-    #  gas_energy_at_takeoff), apex 1.4e-10 (hop 1 landing_energy_recovered), peaks 1.7e-08 (hop 3
-    #  peak_chamber_b_pressure), energy 2.5e-10 (run friction), trace 5.9e-09 (power_W)
-    ('hop_reversed_half_opening_3', 'default'): dict(events=2e-9, takeoff=3e-9, apex=2e-9, peaks=2e-7, energy=3e-9, trace=6e-8),
-    # measured 2026-12: events 3.5e-12 (hop 1 takeoff_time), takeoff 5.7e-12 (hop 2
-    #  gas_energy_at_takeoff), apex 7.3e-12 (hop 1 landing_energy_recovered), peaks 9.2e-09 (hop 3
-    #  peak_chamber_b_pressure), energy 6.0e-12 (hop 1 supply_energy), trace 8.2e-11
-    #  (velocity_m_per_s)
-    ('hop_reversed_half_opening_3', 'tight'): dict(events=4e-11, takeoff=6e-11, apex=8e-11, peaks=1e-7, energy=6e-11, trace=9e-10),
+    # measured 2026-12-24: events 1.0e-10 (hop 2 push_start_time), takeoff 2.9e-10 (hop 3
+    #  gas_energy_at_takeoff), apex 1.4e-10 (hop 1 landing_energy_recovered), peaks 1.2e-09 (hop 3
+    #  peak_power), energy 2.5e-10 (run friction), trace 5.9e-09 (power_W)
+    ('hop_reversed_half_opening_3', 'default'): dict(events=2e-9, takeoff=3e-9, apex=2e-9, peaks=2e-8, energy=3e-9, trace=6e-8),
+    # measured 2026-12-24: events 3.5e-12 (hop 1 takeoff_time), takeoff 5.7e-12 (hop 2
+    #  gas_energy_at_takeoff), apex 7.3e-12 (hop 1 landing_energy_recovered), peaks 1.3e-11 (hop 3
+    #  peak_power), energy 6.0e-12 (hop 1 supply_energy), trace 8.2e-11 (velocity_m_per_s)
+    ('hop_reversed_half_opening_3', 'tight'): dict(events=4e-11, takeoff=6e-11, apex=8e-11, peaks=2e-10, energy=6e-11, trace=9e-10),
     # measured 2026-12: events 1.5e-12 (separation_time), takeoff 1.5e-11 (separation_position),
     #  peaks 1.1e-11 (peak_power), energy 6.8e-12 (supply_energy), trace 4.5e-10
     #  (velocity_m_per_s)
@@ -132,13 +130,14 @@ BOUNDS = {
     #  peaks 5.0e-12 (peak_power), energy 5.9e-13 (supply_energy), trace 7.7e-12 (p_b_Pa)
     ('jump_opening_0.5', 'tight'): dict(events=6e-12, takeoff=2e-11, peaks=5e-11, energy=6e-12, trace=8e-11),
     # measured 2026-12-24: events 2.9e-10 (hop 1 takeoff_time), takeoff 3.9e-09 (hop 2
-    #  gas_energy_at_takeoff), apex 4.1e-10 (hop 1 landing_energy_recovered), peaks 2.5e-08 (hop 3
-    #  peak_chamber_b_pressure), energy 5.7e-10 (run friction), trace 8.5e-09 (power_W)
-    ('hop_opening_0.7_3', 'default'): dict(events=3e-9, takeoff=4e-8, apex=5e-9, peaks=3e-7, energy=6e-9, trace=9e-8),
+    #  gas_energy_at_takeoff), apex 4.1e-10 (hop 1 landing_energy_recovered), peaks 1.5e-10 (hop 2
+    #  peak_chamber_a_pressure), energy 5.7e-10 (run friction), trace 8.5e-09 (power_W)
+    ('hop_opening_0.7_3', 'default'): dict(events=3e-9, takeoff=4e-8, apex=5e-9, peaks=2e-9, energy=6e-9, trace=9e-8),
     # measured 2026-12-24: events 1.3e-12 (hop 2 push_start_time), takeoff 7.4e-12 (hop 3
-    #  gas_energy_at_takeoff), apex 6.1e-12 (hop 1 landing_energy_recovered), peaks 1.3e-08 (hop 3
-    #  peak_chamber_b_pressure), energy 1.0e-12 (hop 1 supply_energy), trace 4.1e-11 (velocity_m_per_s)
-    ('hop_opening_0.7_3', 'tight'): dict(events=2e-11, takeoff=8e-11, apex=7e-11, peaks=2e-7, energy=2e-11, trace=5e-10),
+    #  gas_energy_at_takeoff), apex 6.1e-12 (hop 1 landing_energy_recovered), peaks 1.0e-11 (hop 1
+    #  peak_chamber_b_pressure), energy 1.0e-12 (hop 1 supply_energy), trace 4.1e-11
+    #  (velocity_m_per_s)
+    ('hop_opening_0.7_3', 'tight'): dict(events=2e-11, takeoff=8e-11, apex=7e-11, peaks=1e-10, energy=2e-11, trace=5e-10),
     # measured 2026-12: events 7.4e-10 (hop 1 takeoff_time), takeoff 1.5e-09 (hop 1
     #  takeoff_extension), apex 2.2e-09 (hop 1 landing_bottom_extension), peaks 2.8e-10 (hop 1
     #  peak_power), energy 9.8e-10 (run friction), trace 6.2e-09 (q_valve_m3_per_s)
