@@ -18,7 +18,6 @@ Subdirectories (tests/reference/, which needs no ROS) keep pytest's ordinary rul
 """
 
 import importlib
-import math
 import os
 import queue
 import signal
@@ -28,6 +27,7 @@ import threading
 import time
 from pathlib import Path
 
+import accuracy
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -374,6 +374,7 @@ pytest_plugins = ["pytester"]  # tests/test_node.py checks these hooks in a chil
 
 _NOT_RUN = []  # (nodeid, what, reason): skips and xfails seen while REQUIRED
 _ROOT = [HERE.parent]  # the session's rootdir (report node ids are relative to it)
+_CONFIG = [None]
 
 
 def _strict(path):
@@ -393,6 +394,7 @@ def _reason(longrepr):
 @pytest.hookimpl(tryfirst=True)  # before the terminal reporter reads reportchars
 def pytest_configure(config):
     _ROOT[0] = Path(config.rootpath)
+    _CONFIG[0] = config
     if not REQUIRED:
         # Print every skip and xfail reason in the summary, so none goes unnoticed.
         chars = config.option.reportchars or ""
@@ -444,6 +446,24 @@ def _record(report):
 
 def pytest_runtest_logreport(report):
     _record(report)
+    if report.when == "teardown":
+        _accuracy_line(report.nodeid)
+
+
+def _accuracy_line(nodeid):
+    """pytest -v: one line per test that recorded accuracy assertions (tests/accuracy.py),
+    with their count and the loosest bound over the error achieved."""
+    config = _CONFIG[0]
+    summary = accuracy.summary_of(nodeid)
+    if config is None or config.option.verbose <= 0 or summary is None:
+        return
+    count, loosest = summary
+    tr = config.pluginmanager.get_plugin("terminalreporter")
+    if tr is None:
+        return
+    worst = f"loosest bound {loosest[0]:.1f}x the error ({loosest[1]})" if loosest else "plausibility checks only"
+    tr.ensure_newline()
+    tr.write(f"    accuracy: {count} recorded, {worst}")  # the next line starts with a newline
 
 
 def pytest_collectreport(report):
@@ -508,6 +528,3 @@ def sim_jump(*args):
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 
-
-def isclose(a, b, rel=1e-9, abs_=0.0):
-    return math.isclose(a, b, rel_tol=rel, abs_tol=abs_)

@@ -25,6 +25,7 @@ from rcl_interfaces.msg import Log  # noqa: E402
 from rclpy.action import ActionClient  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
+from accuracy import close, within  # noqa: E402
 from conftest import (  # noqa: E402
     COMMAND_QOS,
     JumpCommand,
@@ -131,7 +132,10 @@ def test_goal_feedback_and_result_equal_the_topic_path(start_node):
         r = res.result
         assert r.success, r.message
         assert [x.hop for x in r.hops] == [1, 2, 3]
-        assert all(abs(x.apex_height - 0.03) < 1e-9 for x in r.hops), [x.apex_height for x in r.hops]
+        # Each hop's cutoff is searched to the target height: hop 1 from rest to 1 ulp, the
+        # later ones, shot from their landing, to 1.1e-11 relative (measured).
+        worst = max(abs(x.apex_height - 0.03) for x in r.hops)
+        within("apex height at the 0.03 m target, worst hop, relative", worst / 0.03, 1e-10)
         # Feedback at feedback_rate_hz (50) on the wall clock, over the whole run: throttled,
         # not one per 1 kHz state sample, and not absent. The bounds are 10x either side of
         # 50 Hz, which a loaded machine meets (its rate is measured by
@@ -185,7 +189,7 @@ def test_cancel_mid_flight_lands_safely(start_node):
         assert "cancelled" in r.message and "2 of 6 hop(s) done" in r.message, r.message
         # Hop 2 was in flight: it lands (on the closed valve) and counts; no third push.
         assert [x.hop for x in r.hops] == [1, 2]
-        assert abs(r.hops[0].apex_height - 0.03) < 1e-9
+        close("hop 1's apex height at the 0.03 m target", r.hops[0].apex_height, 0.03, 2e-15)  # measured 1 ulp
         assert r.hops[1].landing_energy_recovered > 0
         # No excess pressure: the closed valve keeps the oil the accumulator still held at
         # takeoff (a full hop's retraction vents it to tank), so the gas takes the landing

@@ -25,6 +25,7 @@ require("hopper_actuator.msg")
 require("cyclonedds", hint="bash launch_scripts/setup_ros_env.sh installs it (cyclonedds==11.0.1)")
 
 import faults  # noqa: E402
+from accuracy import plausible  # noqa: E402
 
 STREAMS = ("pressures", "flows", "piston_state")
 
@@ -137,7 +138,9 @@ def test_lossy_both_ways(workdir, started, vendor):
     for f in (nf, cf):
         s = f.stats()
         n, sd = s["sent"], (s["sent"] * 0.2 * 0.8) ** 0.5
-        assert n > 50 and abs(s["dropped"] - 0.2 * n) <= 4 * sd, s
+        assert n > 50, s
+        plausible("dropped datagrams off 20 %, in binomial standard deviations", abs(s["dropped"] - 0.2 * n) / sd,
+                  0.0, 4.0)
         assert s["dup"] > 0 and s["reordered"] > 0 and s["recv_dropped"] > 0, s
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from accuracy import close, close_over, plausible, within
 from conftest import REPO, require, sim_jump
 
 fmpy = require("fmpy")
@@ -113,6 +114,20 @@ JUMP_OUTPUTS = ["takeoff_velocity", "takeoff_kinetic_energy", "takeoff_time", "e
                 "energy.residual", "pushing"]
 
 
+# (accumulator, communication step) -> relative bounds against `hopper_sim jump`, ~10x the
+# measured differences (DOP853 in the FMU stops at each communication point):
+#   40 mL:     velocity 2.5e-11 / 2.5e-11, kinetic energy 5.1e-11 / 4.9e-11, time 3.7e-11 /
+#              3.4e-11, supply energy 4.1e-11 / 3.8e-11, residual 4.9e-13 / 1.8e-13 (0.1 / 5 ms);
+#   no accumulator: velocity 4.0e-12, kinetic energy 8.0e-12, time 7.6e-13 / 4.9e-14,
+#              supply energy 1.1e-12 / 2.2e-16, residual 4.4e-16 / 1.3e-12.
+FMU_JUMP_TOL = {
+    (True, 1e-4): dict(velocity=2.5e-10, energy=5e-10, time=4e-10, supply=4e-10, residual=5e-12),
+    (True, 5e-3): dict(velocity=2.5e-10, energy=5e-10, time=4e-10, supply=4e-10, residual=5e-12),
+    (False, 1e-4): dict(velocity=4e-11, energy=8e-11, time=8e-12, supply=1e-11, residual=5e-15),
+    (False, 5e-3): dict(velocity=4e-11, energy=8e-11, time=5e-13, supply=2e-15, residual=1.2e-11),
+}
+
+
 @pytest.mark.parametrize("accumulator", [True, False], ids=["40mL", "no_accumulator"])
 @pytest.mark.parametrize("step", [1e-4, 5e-3], ids=["0.1ms", "5ms"])
 def test_simulate_fmu_gives_hopper_sims_jump(accumulator, step):
@@ -126,13 +141,16 @@ def test_simulate_fmu_gives_hopper_sims_jump(accumulator, step):
     )
     end = r[-1]
     assert not end["pushing"]
-    # The separation is located inside doStep: the communication step does not enter.
-    # Measured 2.9e-11 / 2.8e-11 m/s off at 0.1 / 5 ms with the accumulator (DOP853).
-    assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6
-    assert abs(end["takeoff_kinetic_energy"] - ref["kinetic_energy"]) < 1e-6 * ref["kinetic_energy"]
-    assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6
-    assert abs(end["energy.supply"] - ref["supply_energy"]) < 1e-6 * ref["supply_energy"]
-    assert abs(end["energy.residual"]) < 1e-6 * ref["supply_energy"]
+    # The separation is located inside doStep: the communication step does not enter
+    # beyond the integration error (FMU_JUMP_TOL; 2.9e-11 / 2.8e-11 m/s at 0.1 / 5 ms with
+    # the accumulator).
+    tol = FMU_JUMP_TOL[(accumulator, step)]
+    close("takeoff velocity vs hopper_sim", end["takeoff_velocity"], ref["takeoff_velocity"], tol["velocity"])
+    close("takeoff kinetic energy vs hopper_sim", end["takeoff_kinetic_energy"], ref["kinetic_energy"], tol["energy"])
+    close("takeoff time vs hopper_sim", end["takeoff_time"], ref["separation_time"], tol["time"])
+    close("supply energy vs hopper_sim", end["energy.supply"], ref["supply_energy"], tol["supply"])
+    within("energy residual over the supply energy", abs(end["energy.residual"]) / ref["supply_energy"],
+           tol["residual"])
     # Before the separation the load is pushed and the takeoff outputs are 0.
     before = r[r["time"] < ref["separation_time"] - step]
     assert before["pushing"].all() and (before["takeoff_velocity"] == 0).all()
@@ -141,9 +159,9 @@ def test_simulate_fmu_gives_hopper_sims_jump(accumulator, step):
 @pytest.mark.parametrize("step", [1e-3, 5e-3], ids=["1ms", "5ms"])
 def test_compressible_model_through_the_fmu_gives_hopper_sims_jump(step):
     # A fidelity switch (a structural parameter) selects the compressible model, RODAS3 at
-    # stiff_rtol 1e-7: the communication steps clip its steps, which moves the result at
-    # the level of that tolerance (tests/engine.rs), so 1e-6 relative here. Measured 5.7e-9
-    # and 1.0e-9 relative at 1 / 5 ms.
+    # stiff_rtol 1e-7: the communication steps clip its steps, which moves the result below
+    # the level of that tolerance (tests/engine.rs). Measured 5.7e-9 and 1.0e-9 relative on
+    # the takeoff velocity at 1 / 5 ms, 5.3e-9 and 1.4e-9 on the takeoff time.
     ref = sim_jump("-p", "fidelity.compressibility.enabled:=true")
     r = simulate_fmu(
         fmu_path(LOAD),
@@ -154,10 +172,12 @@ def test_compressible_model_through_the_fmu_gives_hopper_sims_jump(step):
     )
     end = r[-1]
     assert not end["pushing"]
-    assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6 * ref["takeoff_velocity"]
-    assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6
+    tol = {1e-3: 6e-8, 5e-3: 1.5e-8}[step]
+    close("takeoff velocity vs hopper_sim", end["takeoff_velocity"], ref["takeoff_velocity"], tol)
+    close("takeoff time vs hopper_sim", end["takeoff_time"], ref["separation_time"], tol)
     # Oil compressibility: not the paper model's jump.
-    assert abs(end["takeoff_velocity"] - sim_jump()["takeoff_velocity"]) > 1e-4
+    moved = abs(end["takeoff_velocity"] - sim_jump()["takeoff_velocity"])
+    plausible("takeoff velocity moved from the paper model's (m/s)", moved, 1e-4, float("inf"))
 
 
 def sim_args(params):
@@ -182,24 +202,36 @@ SEAL_AND_HEAT = dict(COMPRESSIBLE, **{
 })
 
 
+# Relative bounds on the takeoff velocity, takeoff time and supply energy per switch, about
+# 10x the measured (at most 1e-6): spool 9.5e-8, 6.2e-8, 2.4e-7; inlet throttle 4.7e-8,
+# 1.4e-7, 1.4e-7; leakage 5.3e-9, 3.6e-9, 5.6e-9.
+SWITCH_TOL = {
+    "fidelity.spool.enabled": (1e-6, 6e-7, 1e-6),
+    "fidelity.accumulator_throttle.enabled": (5e-7, 1e-6, 1e-6),
+    "fidelity.leakage.enabled": (5e-8, 4e-8, 6e-8),
+}
+
+
 @pytest.mark.parametrize("switch", ["fidelity.spool.enabled",
                                     "fidelity.accumulator_throttle.enabled",
                                     "fidelity.leakage.enabled"])
 def test_each_fidelity_switch_through_the_fmu_gives_hopper_sims_jump(switch):
-    # Each switch (with the compressibility it needs) at 1 ms steps. Measured at most
-    # 9.5e-8 (spool) relative on the takeoff velocity, 2.4e-7 on the supply energy.
+    # Each switch (with the compressibility it needs) at 1 ms steps, relative to hopper_sim
+    # (SWITCH_TOL).
     params = dict(COMPRESSIBLE, **{switch: True})
     ref = sim_jump(*sim_args(params))
     r = simulate_fmu(fmu_path(LOAD), stop_time=0.15, output_interval=1e-3,
                      start_values=params, output=JUMP_OUTPUTS)
     end = r[-1]
     assert not end["pushing"]
-    assert abs(end["takeoff_velocity"] - ref["takeoff_velocity"]) < 1e-6 * ref["takeoff_velocity"]
-    assert abs(end["takeoff_time"] - ref["separation_time"]) < 1e-6
-    assert abs(end["energy.supply"] - ref["supply_energy"]) < 1e-6 * ref["supply_energy"]
+    tol_v, tol_t, tol_e = SWITCH_TOL[switch]
+    close("takeoff velocity vs hopper_sim", end["takeoff_velocity"], ref["takeoff_velocity"], tol_v)
+    close("takeoff time vs hopper_sim", end["takeoff_time"], ref["separation_time"], tol_t)
+    close("supply energy vs hopper_sim", end["energy.supply"], ref["supply_energy"], tol_e)
     # The switch acts: not the jump with compressibility alone.
     alone = sim_jump(*sim_args(COMPRESSIBLE))["takeoff_velocity"]
-    assert abs(end["takeoff_velocity"] - alone) > 1e-4
+    plausible("takeoff velocity moved from compressibility alone's (m/s)",
+              abs(end["takeoff_velocity"] - alone), 1e-4, float("inf"))
 
 
 def readme_coupling():
@@ -236,11 +268,13 @@ def push_a_mass():
 STEPS = (1e-3, 3e-4, 1e-4)
 
 
-def first_order(errors):
+def first_order(errors, quantity="takeoff velocity"):
     """The errors fall in proportion to the step: each ratio within 0.6..1.6 of the
-    steps' ratio (second order would be ~10 and no convergence ~1 for 3.3x and 3x)."""
+    steps' ratio (second order would be ~10 and no convergence ~1 for 3.3x and 3x): wide on
+    purpose, it tells the order apart."""
     for a, b in zip(STEPS, STEPS[1:]):
-        assert 0.6 * a / b < errors[a] / errors[b] < 1.6 * a / b, errors
+        plausible(f"first order, {quantity}: error ratio {a:g}/{b:g} s over the step ratio",
+                  errors[a] / errors[b] / (a / b), 0.6, 1.6)
 
 
 def test_force_element_coupled_to_a_mass_as_the_readme_does_converges_to_the_jump(push_a_mass):
@@ -255,8 +289,9 @@ def test_force_element_coupled_to_a_mass_as_the_readme_does_converges_to_the_jum
     velocity = {h: (got[h][0] - ref["takeoff_velocity"]) / ref["takeoff_velocity"] for h in STEPS}
     print("coupling errors: energy", energy, "velocity", velocity)
     assert all(e > 0 for e in energy.values())
-    assert energy[1e-4] < 0.003 and velocity[1e-4] < 0.0015
-    first_order(energy)
+    within("coupling error at 0.1 ms: takeoff energy", energy[1e-4], 0.003)
+    within("coupling error at 0.1 ms: takeoff velocity", velocity[1e-4], 0.0015)
+    first_order(energy, "takeoff energy")
     first_order(velocity)
 
 
@@ -280,13 +315,13 @@ def test_compressible_force_element_coupled_to_a_mass_converges_to_its_jump(para
     got = {h: couple(h, params) for h in STEPS}
     errors = {h: abs(got[h] - ref) / ref for h in STEPS}
     print("coupling errors:", params, errors)
-    assert errors[1e-4] < 0.005
-    assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+    within("coupling error at 0.1 ms: takeoff velocity", errors[1e-4], 0.005)
+    first_order(errors)
     # The effects act in the FMU, not only in the reference: the coupled run moves from
     # the paper model's coupled run as hopper_sim's jump moves from the paper jump.
     paper = sim_jump()["takeoff_velocity"]
     shift, want = got[1e-4] - couple(1e-4), ref - paper
-    assert abs(shift - want) < 0.3 * abs(want), (shift, want)
+    close_over("coupled run's shift from the paper model's vs hopper_sim's", shift, want, abs(want), 0.3)
 
 
 def rolls_back_and_replays(f, run):
@@ -505,8 +540,8 @@ def test_force_element_takes_a_stroke_below_the_legs_landing_extension(push_a_ma
     errors = {h: abs(got[h] - ref["takeoff_velocity"]) / ref["takeoff_velocity"] for h in STEPS}
     # Measured 0.79 %, 0.18 %, 0.059 % at 1, 0.3, 0.1 ms.
     print("stroke-end coupling errors:", errors)
-    assert errors[1e-4] < 0.002
-    assert errors[1e-3] > errors[3e-4] > errors[1e-4]
+    within("coupling error at 0.1 ms: takeoff velocity", errors[1e-4], 0.002)
+    first_order(errors)
 
 
 @pytest.mark.parametrize("x, stop", [(0.1 + 1e-9, 0.1), (-1e-12, 0.0), (0.1 + 1e-3, 0.1)],

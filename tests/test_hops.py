@@ -9,9 +9,11 @@ from conftest import require
 require("rclpy")
 require("hopper_actuator.msg")
 
-from conftest import JumpCommand, PistonState, isclose, sim_jump, wait_for  # noqa: E402
+from accuracy import close, plausible, within  # noqa: E402
+from conftest import JumpCommand, PistonState, sim_jump, wait_for  # noqa: E402
 
 G = 9.80665
+DT = 1e-3  # the state streams' sample period at state_rate_hz 1000 (s)
 
 
 def vertical(start_node, *extra):
@@ -23,29 +25,31 @@ def test_target_height_jump(start_node):
     for target in (0.01, 0.03):
         r, pressures, flows, piston = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=target)
         assert r.success, r.message
-        # The cutoff is searched to the target: measured 1.7e-15 and 1.6e-13 m off (was < 1e-3).
-        assert abs(r.apex_height - target) < 1.5e-12, r
+        # The cutoff is searched to the target: measured 3.5e-18 and 6.9e-18 m off, i.e. 1-2
+        # ulp (relative 3.5e-16, 2.3e-16; was < 1e-3).
+        close(f"apex height at the {target} m target", r.apex_height, target, 2e-15)
         assert r.mode == JumpCommand.MODE_TARGET_HEIGHT and r.target == target
         assert r.end_reason == "valve_cutoff"
-        # Ballistic flight: the apex follows from the takeoff velocity (measured rel 3.5e-16;
+        # Ballistic flight: the apex follows from the takeoff velocity (measured rel 1.7e-16;
         # was abs 1e-6).
-        assert isclose(r.apex_height, r.takeoff_velocity**2 / (2 * G), rel=4e-15), r
+        close("apex height = v^2/(2g)", r.apex_height, r.takeoff_velocity**2 / (2 * G), 2e-15)
         # The single hop has its flight and landing on the stream, in that order.
         phases = [p.phase for p in piston]
         order = [phases[0]] + [b for a, b in zip(phases, phases[1:]) if a != b]
         assert order == [PistonState.PHASE_STANCE, PistonState.PHASE_FLIGHT, PistonState.PHASE_LANDING]
         # Every flight sample on the parabola from the separation point: height
-        # x_sep + v*(t - t_sep) - g/2*(t - t_sep)^2 (measured max 5.6e-17 m off).
+        # x_sep + v*(t - t_sep) - g/2*(t - t_sep)^2 (measured 1.2e-15 of the highest sample).
         flight = [p for p in piston if p.phase == PistonState.PHASE_FLIGHT]
         t_sep, x_sep, v = r.separation_time, r.separation_position, r.takeoff_velocity
-        assert flight[0].time - 1e-3 < t_sep < flight[0].time
-        for p in flight:
-            dt = p.time - t_sep
-            assert abs(p.height - (x_sep + v * dt - G / 2 * dt**2)) < 5e-16, (p.time, p.height)
+        assert flight[0].time - DT < t_sep < flight[0].time
+        samples = [(p.height, p.time - t_sep) for p in flight]
+        worst = max(abs(x - (x_sep + v * dt - G / 2 * dt**2)) for x, dt in samples)
+        top = max(p.height for p in flight)
+        within("flight samples on the parabola, relative to the highest", worst / top, 1e-14)
         # The highest sample is below the apex by at most g*dt^2/8 (samples 1 ms apart
         # around the apex): a bound, not a tolerance (measured 1.1e-6 and 4.8e-7 of 1.23e-6).
         below = target - (max(p.height for p in piston) - x_sep)
-        assert -1e-12 <= below <= G * 1e-3**2 / 8, below
+        plausible("highest sample below the apex (m), at most g*dt^2/8", below, -1e-12, G * DT**2 / 8)
         # Plausibility (wide): a hard landing of several body weights (measured 3.3-4.0 mg),
         # some energy back in the gas.
         assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0
@@ -63,10 +67,8 @@ def test_three_hops(start_node):
     piston = h.piston.snapshot()
     assert len(piston) == total
     # No gaps in time over the whole sequence: one time grid from 0, hop after hop
-    # (measured: sample k at exactly k*1e-3 s, steps 1 ms to 1.1e-16 s; was
-    # 0.5 ms < dt < 1.5 ms).
-    for k, p in enumerate(piston):
-        assert abs(p.time - k * 1e-3) <= 1e-15 * max(1.0, p.time), (k, p.time)
+    # (measured: sample k at exactly k*1e-3 s; was 0.5 ms < dt < 1.5 ms).
+    assert [p.time for p in piston] == [k * DT for k in range(len(piston))]
     phases = [p.phase for p in piston]
     order = [phases[0]] + [b for a, b in zip(phases, phases[1:]) if a != b]
     assert order == [PistonState.PHASE_STANCE, PistonState.PHASE_FLIGHT, PistonState.PHASE_LANDING] * 3
@@ -84,8 +86,9 @@ def test_three_hops(start_node):
 def test_target_velocity_and_auto_precharge(start_node):
     h = start_node("-p", "real_time_factor:=0")
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_VELOCITY, target=0.9)
-    # The cutoff is searched to the target velocity: measured 1.4e-12 m/s off (was < 0.009).
-    assert r.success and abs(r.takeoff_velocity - 0.9) < 1e-11, r
+    # The cutoff is searched to the target velocity: measured 0 off (was < 0.009).
+    assert r.success, r
+    close("takeoff velocity at the 0.9 m/s target", r.takeoff_velocity, 0.9, 2e-15)
     # `hopper_sim jump --velocity` is the same command offline: the same numbers, bit for
     # bit (measured difference 0; was rel 1e-9).
     sim = sim_jump("--velocity", "0.9")  # fails if hopper_sim is not built
@@ -96,8 +99,9 @@ def test_target_velocity_and_auto_precharge(start_node):
     # 92.3924 bar (242 Pa off the README's 92.39; was < 0.5e5) and amplification 1.68685
     # (the paper's 1.686; was 1.66 <= . <= 1.70).
     r, *_ = h.jump(auto_precharge=True)
-    assert r.success and abs(r.precharge_pressure - 92.39e5) < 2.5e3, r
-    assert abs(r.work_amplification - 1.686) < 0.005
+    assert r.success, r
+    close("auto precharge vs the README's 92.39 bar", r.precharge_pressure, 92.39e5, 2.5e3 / 92.39e5)
+    close("amplification vs the paper's 1.686", r.work_amplification, 1.686, 0.005 / 1.686)
     sim = sim_jump("--auto-precharge")
     assert sim["precharge_pressure"] == r.precharge_pressure
     assert r.kinetic_energy == sim["kinetic_energy"]  # measured difference 0; was rel 1e-9
@@ -118,12 +122,14 @@ def test_compressible_leg_target_height_hops(start_node):
     assert [r.hop for r in results] == [1, 2, 3]
     for r in results:
         assert r.success, r.message
-        # Measured 0.50, 1.26, 0.46 um off (RODAS3 at stiff_rtol 1e-7; was < 1e-3).
-        assert abs(r.apex_height - 0.03) < 1.2e-5, r
         assert r.end_reason == "valve_cutoff"
         assert r.peak_landing_force > 200 * G and r.landing_energy_recovered > 0  # plausibility (wide)
-        # Measured 8.1e-8 of the supply energy (was < 1e-6).
-        assert abs(r.energy_residual) < 8e-7 * sum(x.supply_energy for x in results)
+    # Measured 0.50, 1.26, 0.46 um off (RODAS3 at stiff_rtol 1e-7; was < 1e-3).
+    worst = max(abs(r.apex_height - 0.03) for r in results)
+    within("apex height at the 0.03 m target, worst hop, relative", worst / 0.03, 1.2e-5 / 0.03)
+    # Measured 8.1e-8 of the supply energy (was < 1e-6).
+    supply = sum(x.supply_energy for x in results)
+    within("energy residual over the supply, worst hop", max(abs(r.energy_residual) for r in results) / supply, 8e-7)
     total = sum(r.sample_count for r in results)
     wait_for(lambda: len(h.piston) >= total, 10, f"{total} piston samples")
     phases = [p.phase for p in h.piston.snapshot()]
@@ -133,4 +139,5 @@ def test_compressible_leg_target_height_hops(start_node):
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.5)
     assert not r.success and "reachable maximum" in r.message, r
     r, *_ = h.jump(mode=JumpCommand.MODE_TARGET_HEIGHT, target=0.02)
-    assert r.success and abs(r.apex_height - 0.02) < 2e-5, r  # measured 2.1 um off (was < 1e-3)
+    assert r.success, r
+    close("apex height at the 0.02 m target", r.apex_height, 0.02, 1e-3)  # measured 2.1 um off (was < 1e-3)

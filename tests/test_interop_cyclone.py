@@ -12,6 +12,7 @@ require("rclpy")
 require("hopper_actuator.msg")
 require("cyclonedds", hint="bash launch_scripts/setup_ros_env.sh installs it (cyclonedds==11.0.1)")
 
+from accuracy import within  # noqa: E402
 from conftest import DOMAIN_ID, wait_for  # noqa: E402
 from cyclone_client import Header, JumpCommand, JumpResult, Pressures, Time, qos  # noqa: E402
 from cyclonedds.core import Policy  # noqa: E402
@@ -74,5 +75,8 @@ def test_cyclone_dds_commands_and_receives(hopper):
             b.time, b.supply, b.chamber_a, b.chamber_b, b.gas, b.tank)
     # The paper's supply and tank pressures (Table II), samples 1 ms apart, in order.
     assert all(p.supply == 210e5 and p.tank == 0.0 for p in ours)
-    assert all(abs((b.time - a.time) - 1e-3) < 1e-12 for a, b in zip(ours, ours[1:]))
+    # Each step is 1 ms to the rounding of the difference of two times (~1 ulp of 0.07 s;
+    # measured 1.3e-14 of a step).
+    steps = [(b.time - a.time) for a, b in zip(ours, ours[1:])]
+    within("sample steps off 1 ms, relative", max(abs(dt - 1e-3) for dt in steps) / 1e-3, 1e-13)
     assert 0.5 < r.takeoff_velocity < 10.0 and r.end_reason

@@ -2,7 +2,6 @@
 through ~/piston_state and ~/valve_command, free-running and in lock-step (/clock),
 with the watchdog, refusals of bad openings and ~/reset."""
 
-import math
 import os
 import subprocess
 import sys
@@ -17,6 +16,7 @@ require("hopper_actuator.msg")
 require("std_srvs.srv")
 require("rosgraph_msgs.msg")
 
+from accuracy import close, plausible, within  # noqa: E402
 from conftest import (  # noqa: E402
     COMMAND_QOS,
     DOMAIN_ID,
@@ -119,10 +119,6 @@ def live_results(h, n=1, timeout=20.0):
     return got()
 
 
-def rel(a, b):
-    return abs(a - b) / abs(b)
-
-
 def test_lockstep_full_open_equals_the_internal_jump(start_node):
     # Started internal with lock-step set: the jump first, then the same node external.
     h = start_node(*LOCKSTEP, "-p", "real_time_factor:=0.0")
@@ -136,13 +132,16 @@ def test_lockstep_full_open_equals_the_internal_jump(start_node):
     assert resp.success, resp.message
     assert "lock-step" in resp.message
     (live,) = live_results(h)[:1]
-    # The same engine stepped at 1 ms with u = 1 (tests/engine.rs: 1e-9).
-    assert rel(live.takeoff_velocity, internal.takeoff_velocity) < 1e-9, (live, internal)
-    assert abs(live.separation_time - internal.separation_time) < 1e-9
-    assert rel(live.kinetic_energy, internal.kinetic_energy) < 1e-9
-    assert rel(live.supply_energy, internal.supply_energy) < 1e-8
-    assert rel(live.work_amplification, internal.work_amplification) < 1e-9
-    assert rel(live.peak_chamber_a_pressure, internal.peak_chamber_a_pressure) < 1e-9
+    # The same engine stepped at 1 ms with u = 1: DOP853 stops at each period, so the jump
+    # moves at the level of its rtol 1e-10. Measured 2.5e-11 (velocity), 3.5e-11 (time),
+    # 5.0e-11 (kinetic energy, amplification), 3.9e-11 (supply energy), 5.5e-12 (peak p_a).
+    close("takeoff velocity vs the internal jump", live.takeoff_velocity, internal.takeoff_velocity, 3e-10)
+    close("separation time vs the internal jump", live.separation_time, internal.separation_time, 4e-10)
+    close("kinetic energy vs the internal jump", live.kinetic_energy, internal.kinetic_energy, 5e-10)
+    close("supply energy vs the internal jump", live.supply_energy, internal.supply_energy, 4e-10)
+    close("amplification vs the internal jump", live.work_amplification, internal.work_amplification, 5e-10)
+    close("peak chamber A pressure vs the internal jump", live.peak_chamber_a_pressure,
+          internal.peak_chamber_a_pressure, 6e-11)
     assert live.end_reason == internal.end_reason == "separation"
     # Lock-step stamps are simulated time.
     s = loop.snapshot()[5]
@@ -167,12 +166,14 @@ def test_lockstep_full_open_on_the_compressible_model(start_node):
     resp = reset(h)
     assert resp.success, resp.message
     (live,) = live_results(h)[:1]
-    # RODAS3 restarted every 1 ms takes other steps than the run to completion: equal to
-    # its tolerance (src/live.rs measures 5.7e-9), and unlike the paper model's 1.1518.
-    assert rel(live.takeoff_velocity, internal.takeoff_velocity) < 1e-6, (live, internal)
-    assert abs(live.separation_time - internal.separation_time) < 1e-6
-    assert rel(live.supply_energy, internal.supply_energy) < 1e-6
-    assert abs(live.takeoff_velocity - 1.1518) > 1e-3
+    # RODAS3 restarted every 1 ms takes other steps than the run to completion: equal well
+    # within its tolerance (measured 5.7e-9 on the velocity, 5.3e-9 on the time, 6.6e-9 on
+    # the supply energy), and unlike the paper model's 1.1518.
+    close("takeoff velocity vs the internal jump", live.takeoff_velocity, internal.takeoff_velocity, 6e-8)
+    close("separation time vs the internal jump", live.separation_time, internal.separation_time, 6e-8)
+    close("supply energy vs the internal jump", live.supply_energy, internal.supply_energy, 7e-8)
+    plausible("takeoff velocity moved from the paper model's 1.1518 (m/s)",
+              abs(live.takeoff_velocity - 1.1518), 1e-3, float("inf"))
     assert live.end_reason == internal.end_reason == "separation"
 
 
@@ -184,11 +185,12 @@ def test_free_running_full_open_within_the_hold(start_node):
     live = live_results(h)[0]
     paper = sim_jump()
     # The push starts at the period the first command arrives in and holds u = 1 (ZOH):
-    # the same push, shifted by whole periods.
-    assert rel(live.takeoff_velocity, paper["takeoff_velocity"]) < 1e-8, live.message
+    # the same push, shifted by whole periods (measured 2.5e-11 on the velocity, 2.6e-9
+    # of a period on the shift, as in lock-step).
+    close("takeoff velocity vs hopper_sim's jump", live.takeoff_velocity, paper["takeoff_velocity"], 3e-10)
     shift = live.separation_time - paper["separation_time"]
     assert shift > 0.0
-    assert abs(shift * 1000.0 - round(shift * 1000.0)) < 1e-6, shift
+    within("separation shift off whole 1 ms periods (periods)", abs(shift * 1000.0 - round(shift * 1000.0)), 3e-8)
 
 
 def test_pd_controller_example_holds_50_mm(start_node):
@@ -205,7 +207,10 @@ def test_pd_controller_example_holds_50_mm(start_node):
     assert "pd: x = 0.04" in out.stdout or "pd: x = 0.05" in out.stdout, out.stdout
     x = h.piston.snapshot()
     late = [s for s in x if s.time >= 0.5]
-    assert late and max(abs(s.position - 0.05) for s in late) < 1e-3
+    # Within 1 mm of 50 mm (measured 0.11 mm).
+    assert late
+    within("PD hold after 0.5 s: position off 50 mm, over 50 mm", max(abs(s.position - 0.05) for s in late) / 0.05,
+           0.02)
 
 
 def test_paper_jump_example(start_node):
@@ -306,7 +311,8 @@ def test_no_clock_topic_and_bad_settings_refused(start_node):
     resp = reset(h)
     assert not resp.success and "internal" in resp.message
     result, *_ = h.jump()
-    assert result.success and math.isclose(result.takeoff_velocity, 1.1518, abs_tol=1e-3)
+    assert result.success  # 1.15177 m/s: 2.3e-5 relative off the 5 digits
+    close("takeoff velocity vs the paper model's 1.1518 m/s", result.takeoff_velocity, 1.1518, 2.5e-4)
     # A change to lock-step needs a restart (the /clock publisher exists only then).
     assert all(r.successful for r in set_params(h, control__source="external", control__lockstep=True))
     resp = reset(h)
@@ -345,7 +351,7 @@ def test_joint_states_between_jumps(start_node):
     assert last.position[0] == piston[-1].position and last.position[0] > 0.05
     now = time.time()
     stamp = last.header.stamp.sec + last.header.stamp.nanosec * 1e-9
-    assert abs(now - stamp) < 5.0, (now, stamp)
+    plausible("joint state stamp's age (s), fresh", abs(now - stamp), 0.0, 5.0)
 
 
 
@@ -402,11 +408,16 @@ def test_a_51_ms_pulse_comes_to_rest_free_running(start_node, model):
     h.piston.clear()
     h.wait(lambda: len(h.piston) >= 50, 10, "states at rest")
     x = h.piston.snapshot()
-    # (Compressible oil: the closed leg's last ripple on its oil spring, which decays
-    # over seconds: 7e-5 m/s seen 2 s after the last hop.)
-    still = 1e-9 if model == "paper" else 1e-3
-    assert all(s.in_contact and abs(s.velocity) < still for s in x), x[-1]
-    assert max(s.position for s in x) - min(s.position for s in x) < still
+    assert all(s.in_contact for s in x), x[-1]
+    if model == "paper":
+        assert all(s.velocity == 0.0 and s.position == x[0].position for s in x), x[-1]  # measured exactly
+    else:
+        # Compressible oil: the closed leg's last ripple on its oil spring, which decays over
+        # seconds, its size set by the free-running pulse: 4.8e-4 m/s and 6.8 um seen 2 s
+        # after the last hop. Nearly still, wide on purpose.
+        plausible("velocity at rest, the oil spring's ripple (m/s)", max(abs(s.velocity) for s in x), 0.0, 1e-3)
+        plausible("position range at rest, the ripple (m)", max(s.position for s in x) - min(s.position for s in x),
+                  0.0, 1e-4)
     # Hop lines on /rosout: at most 5 a second, the rest counted; each hop a JumpResult.
     msgs = [m.msg for m in log.snapshot() if m.msg.startswith("live run")]
     lines = [m for m in msgs if ", hop " in m]
@@ -436,8 +447,12 @@ def test_a_51_ms_pulse_comes_to_rest_in_lockstep(start_node, model):
     assert all(b < a for a, b in zip(speeds, speeds[1:])), speeds
     assert all(r.separation_time < 5.0 for r in hops)
     late = [s for s in loop.snapshot() if s.time >= 5.0]
-    still = 1e-9 if model == "paper" else 1e-5
-    assert late and all(s.in_contact and abs(s.velocity) < still for s in late), late[-1]
+    assert late and all(s.in_contact for s in late), late[-1]
+    if model == "paper":
+        assert all(s.velocity == 0.0 for s in late), late[-1]  # measured exactly
+    else:
+        # The oil spring's ripple after 5 s (the last hop at 0.72 s): measured 1.5e-6 m/s.
+        within("velocity at rest after 5 s (m/s)", max(abs(s.velocity) for s in late), 1e-5)
 
 
 def test_reset_during_a_bounce_then_a_parameter_change(start_node):

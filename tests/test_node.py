@@ -15,6 +15,7 @@ from conftest import require
 require("rclpy")
 require("hopper_actuator.msg")
 
+from accuracy import close, plausible, within  # noqa: E402
 from conftest import (  # noqa: E402
     DOMAIN_ID,
     RESULT_QOS,
@@ -59,31 +60,31 @@ ALPHA = (PAPER["piston_d"] ** 2 - PAPER["rod_d"] ** 2) / PAPER["piston_d"] ** 2
 
 # Largest errors allowed in check_streams for the default jump (40 mL, 92.3 bar, 1 kHz),
 # about 10x the largest measured (in the comments; 0 = bit-equal: the node evaluates the
-# same expression, and 1e-15 leaves room for the arithmetic to be reordered). Relative:
-# to the expected value (with a floor far below its scale), and for the two integrals
-# to one sample's largest step (v_max/rate, a_max/rate).
+# same expression, and 1e-15, 4.5 ulp, leaves room for the arithmetic to be reordered).
+# Relative: to the expected value (with a floor far below its scale), and for the two
+# integrals to one sample's largest step (v_max/rate, a_max/rate).
 STREAM_TOL = {
     "time": 2e-15,  # sample k at k/rate, relative to 1/rate; measured 2.0e-16
-    "q_sum": 1e-14,  # by construction: q_a = q_v + q_c; measured 1.2e-15 (2 kHz; 9.1e-16 here)
+    "q_sum": 1e-14,  # by construction: q_a = q_v + q_c; measured 1.7e-15 (1.2e-15 at 2 kHz)
     "power": 1e-15,  # by construction: P = F*v; measured 0
-    "p0": 1e-9,  # chamber A at P0 as the accumulator starts taking oil (no such sample in these jumps: kept as it was)
-    "force": 3e-15,  # F vs p_a*A_p - p_b*alpha*A_p; measured 3.4e-16 (2.4e-16 here)
-    "valve": 1.5e-13,  # q_v vs q_n*sqrt((p_s - p_a)/p_n); measured 1.4e-14 (no accumulator; 0 here)
-    "chamber_b": 3e-15,  # q_b vs q_n*sqrt((p_b - p_t)/p_n); measured 3.4e-16
+    "force": 3e-15,  # F vs p_a*A_p - p_b*alpha*A_p; measured 2.5e-16 (3.6e-16 at 2 kHz)
+    "valve": 2e-15,  # q_v vs q_n*sqrt((p_s - p_a)/p_n); measured 1.6e-16
+    "chamber_b": 3e-15,  # q_b vs q_n*sqrt((p_b - p_t)/p_n); measured 2.3e-16
     "q_a": 1e-15,  # q_a vs A_p*v (incompressible oil); measured 0
     "q_b": 1e-15,  # q_b vs alpha*A_p*v; measured 0
     # P_gas vs P0*(V0/V_gas)^n while holding oil (eq. 9). The model computes it as
     # P0*exp(n*(ln V0 - ln V_gas)) (no division on its critical path): the two logarithms'
     # rounding (~1 ulp of ln V ~ -10, 1.8e-15 each) times n; measured 1.5e-15 (0 before).
     "gas": 6e-15,
-    "acceleration": 1e-15,  # a vs (F - B*v)/m; measured 0
-    "position": 5e-8,  # x step vs the corrected trapezoid of v and a; measured 7.8e-9
+    "acceleration": 1e-15,  # a vs (F - B*v)/m; measured 2.2e-16
+    "position": 5e-8,  # x step vs the corrected trapezoid of v and a; measured 6.7e-9
     "velocity": 5e-4,  # v step vs the trapezoid of a; measured 7.4e-5
 }
 # The integrals' errors depend on the motion (largest at the first step, where the
-# acceleration jumps from its start value): per jump, also ~10x the measured.
-NO_ACCUMULATOR_TOL = dict(STREAM_TOL, position=5e-7, velocity=5e-3)  # measured 6.3e-8, 5.1e-4
-RATE_2KHZ_TOL = dict(STREAM_TOL, position=1e-7, velocity=2e-4)  # 150 kg, 80 bar; measured 1.0e-8, 2.3e-5
+# acceleration jumps from its start value): per jump, also ~10x the measured. Without
+# accumulator chamber A runs at the valve's edge: q_v measured 3.6e-15.
+NO_ACCUMULATOR_TOL = dict(STREAM_TOL, valve=4e-14, position=5e-7, velocity=5e-3)  # measured 5.7e-8, 5.1e-4
+RATE_2KHZ_TOL = dict(STREAM_TOL, position=7e-8, velocity=2e-4)  # 150 kg, 80 bar; measured 7.5e-9, 2.3e-5
 
 
 def stamp(msg):
@@ -100,11 +101,12 @@ def check_streams(result, pressures, flows, piston, rate=RATE, leg=PAPER, accumu
     each other across the three streams and successive samples. Returns the largest
     error of each check (the figures STREAM_TOL is set from; HOPPER_PRINT_ERRORS=1 prints
     them)."""
-    err = dict.fromkeys(tol, 0.0)
+    worst = {}  # key -> (largest error, where)
 
     def record(key, e, where):
-        err[key] = max(err[key], e)
-        assert e <= tol[key], (key, e, tol[key], where)
+        old = worst.get(key)
+        if old is None or not (e <= old[0] or math.isnan(old[0])):  # a NaN is kept, and fails
+            worst[key] = (e, where)
 
     n = math.floor(result.separation_time * rate) + 1
     assert result.sample_count == n
@@ -119,10 +121,11 @@ def check_streams(result, pressures, flows, piston, rate=RATE, leg=PAPER, accumu
 
     qn, pn = leg["rated_flow"], leg["rated_drop"]
     p0, v0, ng = leg["precharge"], leg["volume"], leg["polytropic"]
+    gas_volume_max = 0.0
     for p, f, x in zip(pressures, flows, piston):
         assert p.time == f.time == x.time
         assert p.supply == leg["supply"] and p.tank == leg["tank"]
-        assert 0.0 < p.chamber_a <= p.supply * (1 + 1e-12)
+        assert p.chamber_a > 0.0
         assert p.chamber_b >= p.tank
         assert x.in_contact and x.phase == PistonState.PHASE_STANCE
         assert 0.0 <= x.position <= 0.1
@@ -159,12 +162,14 @@ def check_streams(result, pressures, flows, piston, rate=RATE, leg=PAPER, accumu
             record("gas", rel_err(p.gas, p0 * (v0 / f.gas_volume) ** ng), where)
             assert p.gas == p.chamber_a, where
         else:
-            # Full of gas (V_gas = V0, P_gas = P0): empty (no flow), or just starting to
-            # take oil as chamber A reaches P0.
-            assert f.gas_volume <= v0 * (1 + 1e-12) and math.isclose(p.gas, p0, rel_tol=1e-12), where
+            # Full of gas (V_gas = V0, P_gas = P0 exactly): empty (no flow), or just starting
+            # to take oil as chamber A reaches P0, where the model sets it to exactly P0
+            # (both measured difference 0; were rel 1e-12 and 1e-9).
+            assert p.gas == p0, where
+            gas_volume_max = max(gas_volume_max, f.gas_volume)
             assert f.accumulator <= 0.0, where
             if f.accumulator < 0:
-                record("p0", rel_err(p.chamber_a, p0), where)
+                assert p.chamber_a == p0, where
 
     # Successive samples: x is the integral of v and v the integral of a, at the sample
     # rate. x: the trapezoid rule with its end correction (dt^2/12*(a1 - a2), exact for a
@@ -180,6 +185,20 @@ def check_streams(result, pressures, flows, piston, rate=RATE, leg=PAPER, accumu
         record("velocity", abs((x2.velocity - x1.velocity) - step) / (a_max * dt), where)
     positions = [x.position for x in piston]
     assert positions == sorted(positions)
+    # Physical limits (with a rounding allowance): chamber A at most the supply, the gas
+    # volume at most V0.
+    plausible("chamber A pressure over the supply, highest", max(p.chamber_a for p in pressures) / leg["supply"],
+              0.0, 1 + 1e-12)
+    plausible("gas volume over V0 while full, largest", gas_volume_max / v0, 0.0, 1 + 1e-12)
+    # The largest error of each check against its bound (the accumulator's only where
+    # there is one).
+    assert set(worst) == set(tol) - ({"gas"} if not accumulator else set()), sorted(worst)
+    for key, (e, where) in worst.items():
+        try:
+            within(f"stream {key}", e, tol[key])
+        except AssertionError as failed:
+            raise AssertionError(f"{failed}; the largest at {where}") from None
+    err = {k: e for k, (e, _) in worst.items()}
     if os.environ.get("HOPPER_PRINT_ERRORS"):
         print("stream errors", rate, {k: f"{v:.2g}" for k, v in err.items()})
     return err
@@ -203,9 +222,9 @@ def test_default_jump_is_the_papers(hopper):
     assert result.end_reason == "separation"
     # The paper's model figures (README table), to ~10x the rounding of the paper's digits
     # off what the node gets: 1.15177 m/s (2.3e-4 off), 132.658 J (0.042), 1.68685 (8.5e-4).
-    assert abs(result.takeoff_velocity - 1.152) < 0.002
-    assert abs(result.kinetic_energy - 132.7) < 0.2
-    assert abs(result.work_amplification - 1.686) < 0.005  # was 1.66 <= . <= 1.70
+    close("takeoff velocity vs the paper's 1.152 m/s", result.takeoff_velocity, 1.152, 0.002 / 1.152)
+    close("kinetic energy vs the paper's 132.7 J", result.kinetic_energy, 132.7, 0.2 / 132.7)
+    close("amplification vs the paper's 1.686", result.work_amplification, 1.686, 0.005 / 1.686)  # was 1.66..1.70
     assert result.accumulator_enabled
     assert result.precharge_pressure == 92.3e5 and result.accumulator_volume == 40e-6
     assert result.supply_energy > result.kinetic_energy
@@ -223,7 +242,8 @@ def test_no_accumulator(start_node):
     h = start_node("-p", "real_time_factor:=0.0", "-p", "accumulator.enabled:=false")
     result, p, f, x = h.jump()
     assert result.success, result.message
-    assert abs(result.takeoff_velocity - 0.887) < 0.002  # the paper's 0.887; 0.88681 here (1.9e-4 off)
+    # The paper's 0.887; 0.88681 here (1.9e-4 off).
+    close("takeoff velocity vs the paper's 0.887 m/s", result.takeoff_velocity, 0.887, 0.002 / 0.887)
     assert result.work_amplification == 1.0
     assert not result.accumulator_enabled
     check_streams(result, p, f, x, accumulator=False, tol=NO_ACCUMULATOR_TOL)
@@ -331,10 +351,10 @@ def test_optimizer_service(hopper):
     assert resp.success, resp.message
     # The paper's 92.3 bar / 132.7 J / 1.686; measured 92.392 bar (9.2e3 Pa off), 132.658 J,
     # 1.68685. hopper_sim optimize --volume 40mL gives 92.39 bar: that to 10x its 242 Pa.
-    assert abs(resp.optimal_precharge - 92.3e5) < 0.5e5
-    assert abs(resp.optimal_precharge - 92.39e5) < 2.5e3
-    assert abs(resp.kinetic_energy - 132.7) < 0.2
-    assert abs(resp.work_amplification - 1.686) < 0.005  # was 1.66 <= . <= 1.70
+    close("optimal precharge vs the paper's 92.3 bar", resp.optimal_precharge, 92.3e5, 0.5e5 / 92.3e5)
+    close("optimal precharge vs hopper_sim's 92.39 bar", resp.optimal_precharge, 92.39e5, 2.5e3 / 92.39e5)
+    close("kinetic energy vs the paper's 132.7 J", resp.kinetic_energy, 132.7, 0.2 / 132.7)
+    close("amplification vs the paper's 1.686", resp.work_amplification, 1.686, 0.005 / 1.686)  # was 1.66..1.70
     # Not applied: the next jump still uses 92.3 bar.
     r, *_ = hopper.jump()
     assert r.precharge_pressure == 92.3e5
@@ -343,7 +363,7 @@ def test_optimizer_service(hopper):
 # The node's six parameter services must be discoverable within this many seconds of
 # the node's topics and ~/optimize_precharge (conftest's wait_ready): they are created with
 # them. (This was a pytest.xfail after 5 s: the regression went unnoticed as an "xfail".)
-# Measured: 6e-5 s (they are already there when wait_ready returns); the bound is a
+# Measured: 3.4e-5 s (they are already there when wait_ready returns); the bound is a
 # liveness bound, with room for a loaded 2-core CI machine.
 PARAM_SERVICES_BOUND = 2.0
 
@@ -377,7 +397,7 @@ def test_parameter_services_appear_within_bound(start_node):
     client, took = parameter_client(h.node, "/hopper_actuator")
     if os.environ.get("HOPPER_PRINT_ERRORS"):
         print("param services took", took)
-    assert took < PARAM_SERVICES_BOUND, took
+    plausible("parameter services discovered after the node (s)", took, 0.0, PARAM_SERVICES_BOUND)
     services = dict(h.node.get_service_names_and_types_by_node("hopper_actuator", "/"))
     for srv in ("list_parameters", "describe_parameters", "get_parameters", "get_parameter_types",
                 "set_parameters", "set_parameters_atomically"):
@@ -393,7 +413,8 @@ def test_optimizer_apply_sets_parameters(hopper):
     assert resp.success, resp.message
     assert "applied" in resp.message
     assert 1e5 < resp.optimal_precharge < 210e5  # plausibility (wide): inside the search range
-    assert abs(resp.optimal_precharge - 92.3e5) > 1e5  # another volume, another optimum (86.0 bar)
+    # Another volume, another optimum (86.0 bar).
+    plausible("optimum moved from 92.3 bar (Pa)", abs(resp.optimal_precharge - 92.3e5), 1e5, float("inf"))
     r, *_ = hopper.jump()
     assert r.success
     assert r.precharge_pressure == resp.optimal_precharge
@@ -431,13 +452,12 @@ def test_pacing_real_time(start_node):
     s0 = stamp(p[0])
     lag = [stamp(m) - s0 - m.time for m in p]
     drift = statistics.median(lag[-10:]) - statistics.median(lag[:10])
-    assert abs(drift) < 0.05, (drift, lag)
-    assert max(abs(v) for v in lag) < 0.2, max(lag)
-    span = stamp(p[-1]) - s0
-    assert 0.070 <= span <= 0.073 + 0.2, span
-    assert 0.07 < wall < 5.0, wall
+    plausible("pacing: drift of the publish lag (s)", abs(drift), 0.0, 0.05)
+    plausible("pacing: largest publish lag (s)", max(abs(v) for v in lag), 0.0, 0.2)
+    plausible("pacing: span of the stamps (s)", stamp(p[-1]) - s0, 0.070, 0.073 + 0.2)
+    plausible("pacing: wall time of the jump (s)", wall, 0.07, 5.0)
     rx = h.pressures.stamps
-    assert 0.05 < rx[-1] - rx[0] < 2.0
+    plausible("pacing: span of the receive times (s)", rx[-1] - rx[0], 0.05, 2.0)
 
 
 def test_sigterm_exits_zero_and_leaves_the_graph(start_node):
@@ -511,8 +531,8 @@ def test_log_level(start_node):
 
 
 # ---------------------------------------------------------------- conftest's HOPPER_REQUIRE_ROS hooks
-# A child pytest (pytester, in a subprocess) with a copy of tests/conftest.py and small
-# modules that skip, xfail and miss imports in each way the suite could.
+# A child pytest (pytester, in a subprocess) with a copy of tests/conftest.py (and the
+# accuracy.py it imports) and small modules that skip, xfail and miss imports in each way the suite could.
 
 CHILD_MODULES = {
     "test_runtime": """
@@ -567,6 +587,7 @@ def child_pytest(pytester, monkeypatch, required, conftest_extra="", args=()):
     else:
         monkeypatch.delenv("HOPPER_REQUIRE_ROS", raising=False)
     pytester.makeconftest((HERE / "conftest.py").read_text() + textwrap.dedent(conftest_extra))
+    (pytester.path / "accuracy.py").write_text((HERE / "accuracy.py").read_text())  # conftest imports it
     for name, source in CHILD_MODULES.items():
         path = pytester.path / f"{name}.py"
         path.parent.mkdir(parents=True, exist_ok=True)

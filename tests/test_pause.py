@@ -24,6 +24,7 @@ from conftest import require
 require("rclpy")
 require("hopper_actuator.msg")
 
+from accuracy import close  # noqa: E402
 from conftest import DOMAIN_ID, NODE_BIN, REPO, sim_jump, wait_for  # noqa: E402
 
 # (signal, seconds stopped, cycles): each cycle stops the node, waits until the kernel
@@ -112,7 +113,8 @@ def test_idle_node_answers_after_a_pause(start_node, kind):
     after = fresh_jump()
     # The same jump on the same core: bit for bit hopper_sim's (132.658 J), the second jump.
     assert float(after["kinetic_energy"]) == paper["kinetic_energy"], after
-    assert abs(paper["kinetic_energy"] - 132.658) < 1e-3
+    # 132.65829 J: 2.9e-4 J off the README's 6 digits.
+    close("hopper_sim's kinetic energy vs the README's 132.658 J", paper["kinetic_energy"], 132.658, 1e-3 / 132.658)
     assert after["jump_id"] == "2" and after["success"] == "True"
     check_no_error(h)
 
@@ -147,9 +149,8 @@ def test_streaming_node_answers_after_a_pause(start_node, kind):
     live = [r for r in h.wait_results(1) if r.success and r.hop >= 1]
     assert live, h.results.snapshot()
     paper = sim_jump()
-    # The same push, shifted by whole periods (tests/test_live.py: takeoff velocity to
-    # 1e-8, so the energy to 2e-8).
-    assert abs(live[0].kinetic_energy / paper["kinetic_energy"] - 1.0) < 1e-7, live[0]
+    # The same push, shifted by whole periods (tests/test_live.py): measured 5.0e-11.
+    close("live kinetic energy vs hopper_sim's jump", live[0].kinetic_energy, paper["kinetic_energy"], 5e-10)
     check_no_error(h)
 
 

@@ -3,7 +3,7 @@
 Every case runs `target/release/hopper_sim jump|optimize ... --json` with all model
 parameters given as `-p NAME:=VALUE`, solves the same jump with the reference, and
 compares the results by relative difference |sim - ref|/|ref|. The tolerances are about
-10x the agreement measured on 2026-12 (scipy 1.17.1, numpy 2.4.6); each says so.
+10x the agreement measured on 2026-12-24 (scipy 1.17.1, numpy 2.4.6); each says so.
 `python tests/reference/test_reference.py` prints the measured differences per case.
 
 hopper_sim runs at tight tolerances (paper model --rtol 1e-12, compressible model
@@ -28,14 +28,16 @@ except ImportError as e:  # no importorskip: the reference is a required test
     ) from e
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: accuracy.py
 
 import compressible_model  # noqa: E402
 import paper_model  # noqa: E402
+from accuracy import close, plausible, within  # noqa: E402
 from params import Params  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 SIM = REPO / "target" / "release" / "hopper_sim"
-SIM_RTOL = "1e-12"  # --rtol (paper model, DOPRI5) and --stiff-rtol (compressible, RODAS3)
+SIM_RTOL = "1e-12"  # --rtol (paper model, DOP853) and --stiff-rtol (compressible, RODAS3)
 BAR = 1e5
 
 
@@ -111,31 +113,33 @@ PAPER = Params()
 COMP = Params(compressible=True)
 
 # (case, parameters, relative tolerance, largest relative difference measured over all the
-# quantities); the tolerance is ~10x the measured figure.
+# quantities); the tolerance is ~10x the measured figure and bounds the largest of them.
 JUMP_CASES = [
-    # paper model (eq. 1-14), DOP853 at rtol 1e-12 against DOPRI5 at 1e-12
-    ("paper_no_accumulator", PAPER.replace(accumulator=False), 1e-11, "7.2e-13"),
-    ("paper_40mL_92.3bar", PAPER, 5e-11, "4.5e-12"),
-    ("paper_mass_100kg", PAPER.replace(mass=100.0), 1e-11, "9.3e-13"),
-    ("paper_mass_400kg", PAPER.replace(mass=400.0), 5e-11, "4.5e-12"),
-    ("paper_supply_160bar", PAPER.replace(supply_pressure=160 * BAR), 1.5e-10, "1.1e-11"),
-    ("paper_isothermal_gas", PAPER.replace(polytropic_index=1.0), 3e-11, "2.1e-12"),
+    # paper model (eq. 1-14), the reference's DOP853 at rtol 1e-12 against hopper_sim's
+    # DOP853 at 1e-12
+    ("paper_no_accumulator", PAPER.replace(accumulator=False), 6e-13, "5.6e-14"),
+    ("paper_40mL_92.3bar", PAPER, 3e-11, "2.7e-12"),
+    ("paper_mass_100kg", PAPER.replace(mass=100.0), 1.5e-11, "1.5e-12"),
+    ("paper_mass_400kg", PAPER.replace(mass=400.0), 1e-11, "9.3e-13"),
+    ("paper_supply_160bar", PAPER.replace(supply_pressure=160 * BAR), 3e-12, "2.3e-13"),
+    ("paper_isothermal_gas", PAPER.replace(polytropic_index=1.0), 5e-11, "4.6e-12"),
     # compressible model, Radau at rtol 1e-11 against RODAS3 at 1e-12
-    ("compressible", COMP, 3e-11, "3.0e-12"),
-    ("compressible_spool", COMP.replace(spool=True), 1.5e-10, "1.1e-11"),
-    ("compressible_throttle", COMP.replace(throttle=True), 2e-11, "1.9e-12"),
-    ("compressible_leakage", COMP.replace(leakage=True), 5e-11, "4.6e-12"),
-    ("compressible_air", COMP.replace(air_fraction=0.005), 6e-11, "5.7e-12"),
+    ("compressible", COMP, 4e-11, "3.9e-12"),
+    ("compressible_spool", COMP.replace(spool=True), 2e-10, "1.8e-11"),
+    ("compressible_throttle", COMP.replace(throttle=True), 3e-11, "2.5e-12"),
+    ("compressible_leakage", COMP.replace(leakage=True), 8e-11, "8.0e-12"),
+    ("compressible_air", COMP.replace(air_fraction=0.005), 5e-11, "4.2e-12"),
     ("compressible_all", COMP.replace(air_fraction=0.005, spool=True, throttle=True, leakage=True),
-     3e-11, "2.9e-12"),
+     3e-11, "2.2e-12"),
 ]
 
 
 @pytest.mark.parametrize("name,p,tol,measured", JUMP_CASES, ids=[c[0] for c in JUMP_CASES])
 def test_jump_matches_reference(name, p, tol, measured):
     diffs, sim, ref = differences(p)
-    bad = {k: f"{d:.2e} (sim {sim[k]!r}, ref {ref[k]!r})" for k, d in diffs.items() if d > tol}
-    assert not bad, f"{name}: relative differences above {tol:g} (measured {measured}): {bad}"
+    worst = max(diffs, key=diffs.get)
+    print(f"{name}: {worst} sim {sim[worst]!r}, ref {ref[worst]!r} (measured {measured})")
+    within(f"largest relative difference of the takeoff figures ({worst})", diffs[worst], tol)
 
 
 def test_paper_numbers():
@@ -143,12 +147,15 @@ def test_paper_numbers():
     numerical model (not its co-simulation) is meant: 0.887 m/s and 78.7 J without
     accumulator, amplification ~1.66-1.69 with 40 mL at 92.3 bar."""
     base = ref_jump(PAPER.replace(accumulator=False))
-    assert abs(base.takeoff_velocity - 0.887) < 0.0005
-    assert abs(base.kinetic_energy - 78.7) < 0.1
+    # The paper's digits: 0.886806 m/s (1.9e-4 off) and 78.6425 J (0.058 off).
+    close("takeoff velocity vs the paper's 0.887 m/s", base.takeoff_velocity, 0.887, 0.0005 / 0.887)
+    close("kinetic energy vs the paper's 78.7 J", base.kinetic_energy, 78.7, 0.1 / 78.7)
     assert base.end_reason == "stroke_end"
     r = ref_report(PAPER)
-    assert 1.66 <= r["work_amplification"] <= 1.69
-    assert r["accumulator_empty_time"] == pytest.approx(r["separation_time"], abs=1e-12)
+    plausible("amplification in the paper's range", r["work_amplification"], 1.66, 1.69)
+    # The accumulator empties as the load separates: chamber A cavitating is held at 0
+    # in F, so the load separates at once (measured difference 0; was abs 1e-12).
+    assert r["accumulator_empty_time"] == r["separation_time"]
 
 
 # --- optimal precharge ---------------------------------------------------------------
@@ -156,13 +163,14 @@ def test_paper_numbers():
 # (volume, tolerance on the optimal precharge (Pa), on its kinetic energy and amplification)
 # hopper_sim's golden-section search stops at a 0.01 bar bracket; at the optimum
 # dE/dP0 = 0, so its precharge is only good to about that, while the energy there is
-# second-order in the precharge error. So: the precharge to the search's 1e3 Pa (measured
-# up to 114 Pa), the energy and amplification at the optimum to ~10x the measured 1.5e-10.
+# second-order in the precharge error (dE ~ 1.3e-14 * dP^2 here). Where the search ends in
+# its bracket is fixed for each volume: each bound is ~10x the measured, the precharge's
+# at most the bracket's 1e3 Pa.
 OPT_CASES = [
-    (10e-6, 1e3, 2e-9, "dP 19 Pa, dE 2.7e-12"),
-    (20e-6, 1e3, 2e-9, "dP 114 Pa, dE 1.5e-10"),
-    (40e-6, 1e3, 2e-9, "dP 67 Pa, dE 5.7e-11"),
-    (80e-6, 1e3, 2e-9, "dP 9 Pa, dE 6.0e-13"),
+    (10e-6, 200.0, 5e-11, "dP 19 Pa, dE 5.0e-12"),
+    (20e-6, 1e3, 2e-9, "dP 113 Pa, dE 1.6e-10"),
+    (40e-6, 700.0, 7e-10, "dP 67 Pa, dE 6.1e-11"),
+    (80e-6, 100.0, 2e-11, "dP 9 Pa, dE 1.8e-12"),
 ]
 
 
@@ -186,9 +194,10 @@ def optimum_differences(volume):
                          ids=[f"{round(c[0] * 1e6)}mL" for c in OPT_CASES])
 def test_optimal_precharge_matches_reference(volume, tol_p, tol_e, measured):
     diffs, d, (p0, e) = optimum_differences(volume)
-    assert diffs["optimal_precharge_pa"] <= tol_p, (d["optimal_precharge"], p0, measured)
-    assert diffs["kinetic_energy"] <= tol_e, (d["kinetic_energy"], e, measured)
-    assert diffs["work_amplification"] <= tol_e, (d["work_amplification"], measured)
+    print(f"{volume * 1e6:.0f} mL: sim {d['optimal_precharge']!r} Pa, ref {p0!r} Pa (measured {measured})")
+    within("optimal precharge off the reference, over 1 Pa", diffs["optimal_precharge_pa"], tol_p)
+    within("kinetic energy at the optimum, relative", diffs["kinetic_energy"], tol_e)
+    within("amplification at the optimum, relative", diffs["work_amplification"], tol_e)
 
 
 if __name__ == "__main__":  # the measured agreement, for the README table and the tolerances

@@ -37,7 +37,9 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: accuracy.py
 
+from accuracy import within  # noqa: E402
 from compressible_model import CompressibleModel  # noqa: E402
 from paper_leg import PaperLeg  # noqa: E402
 from params import Params  # noqa: E402
@@ -322,9 +324,11 @@ def measure(name, tol):
 def test_matches_reference(name, tol):
     got = measure(name, tol)
     bounds = BOUNDS[(name, tol)]
-    assert set(got) <= set(bounds), (set(got) - set(bounds))
-    bad = {c: f"{e:.2e} ({q}) > {bounds[c]:g}" for c, (e, q) in got.items() if e > bounds[c]}
-    assert not bad, f"{name} at {tol} tolerances: {bad}"
+    print(f"{name} at {tol} tolerances: " + ", ".join(f"{c} {e:.2e} ({q})" for c, (e, q) in got.items()))
+    # Every category measured has its bound, and every bound is used.
+    assert sorted(got) == sorted(bounds), (sorted(got), sorted(bounds))
+    for c, (e, q) in got.items():
+        within(f"{c}: largest difference ({q})", e, bounds[c])
 
 
 if __name__ == "__main__":  # the measured figures, for BOUNDS and the README
