@@ -2,8 +2,9 @@
 # Every check of hopper_actuator, as CI runs it (`.ci/run` calls this):
 #   1. the ROS 2 Python environment from PyPI and the interfaces built with colcon
 #      (launch_scripts/setup_ros_env.sh; uses a sourced ROS 2 install if ROS_DISTRO is set),
-#   2. cargo fmt --check, cargo clippy -D warnings, and no import cycles between the
-#      crate's files or top-level modules (tests/check_imports.py),
+#   2. cargo fmt --check, cargo clippy -D warnings, no import cycles between the
+#      crate's files or top-level modules (tests/check_imports.py), and no accuracy
+#      assertion outside the recording helpers (tests/check_bounds.py),
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests), and the unit tests
 #      of the vendored RustDDS (its own workspace and lock file),
 #   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, the
@@ -11,7 +12,10 @@
 #      launch_scripts/build_fmu.sh) through FMPy in tests/test_fmu.py. HOPPER_REQUIRE_ROS=1 makes
 #      any skip, xfail or missing module a failure (tests/conftest.py).
 #   5. a 1-minute soak (tests/soak.py): 5 jumps a second at 1 kHz with recording on,
-#      nothing lost, the bag holding what was published.
+#      nothing lost, the bag holding what was published,
+#   6. the accuracy report (tests/accuracy_report.py): every assertion the tests recorded
+#      in target/accuracy/ (cleared first), bound against the error achieved, written to
+#      target/accuracy/report.md; it fails on a bound over 100x its error.
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -37,8 +41,11 @@ step "format and lint"
 cargo fmt --all -- --check
 cargo clippy --locked --workspace --all-targets -- -D warnings
 python3 tests/check_imports.py
+python3 tests/check_bounds.py
 
 step "cargo test"
+# The recording helpers append to target/accuracy/: this run's records only.
+rm -rf target/accuracy
 cargo test --locked --release --workspace
 
 step "the vendored RustDDS's own unit tests (they cover its patches, vendor/rustdds/PATCHED.md)"
@@ -57,3 +64,6 @@ python -m pytest tests -q -p no:cacheprovider "$@"
 
 step "soak, 1 minute"
 python tests/soak.py --minutes 1
+
+step "accuracy report"
+python3 tests/accuracy_report.py
