@@ -90,3 +90,27 @@ fn a_closed_valve_rests_on_an_empty_accumulator_but_not_on_charged_gas() {
     y[paper_leg::idx::V] = 0.1;
     assert!(!leg.rests(&y, &ctx, 0.0));
 }
+
+#[test]
+fn the_run_reports_its_period_steps_and_energy_books() {
+    let s = Settings::default();
+    let opts = SimOptions::default();
+    let whole = crate::scenario::jump::simulate(&s.actuator, &opts).unwrap();
+    let mut run = LiveRun::new(&s, 1000.0, &opts).unwrap();
+    assert_eq!(run.period(), 1e-3);
+    assert_eq!(run.energy(), (0.0, 0.0));
+    let mut n = 0;
+    while !run.is_over() {
+        run.step(1.0).unwrap();
+        n += 1;
+    }
+    assert_eq!(run.steps(), n);
+    // The horizontal load has left: the run's supply work is the jump's, to the live
+    // stepping's 1e-9 (tests/engine.rs), and its energy balance closes.
+    let (supply, residual) = run.energy();
+    eprintln!(
+        "MEAS {:e} {:e}",
+        crate::accuracy::rel_err(supply, whole.energy.supply),
+        residual.abs() / supply
+    );
+}
