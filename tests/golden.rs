@@ -30,13 +30,14 @@ use hopper_actuator::sim::leg::Target;
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::Run;
 
-/// Relative tolerance of the comparison. The file is written and checked on the same kind
-/// of machine (x86-64, the same compiler and flags) and the code is deterministic (no
-/// threads, clocks or randomness in these runs), so the numbers repeat bit for bit; the
-/// margin only absorbs the last-digit noise of a harmless reordering of floating-point
-/// operations, while any change to the physics, the integrators or a tolerance moves them
-/// by far more (an rtol 1e-10 stepper changes results at ~1e-11 and above).
-const RTOL: f64 = 1e-12;
+// RTOL (tests/common/golden.rs) is the relative tolerance of the comparison. The file is
+// written and checked on the same kind of machine (x86-64, the same compiler and flags)
+// and the code is deterministic (no threads, clocks or randomness in these runs), so the
+// numbers repeat bit for bit; the margin only absorbs the last-digit noise of a harmless
+// reordering of floating-point operations, while any change to the physics, the
+// integrators or a tolerance moves them by far more (an rtol 1e-10 stepper changes
+// results at ~1e-11 and above).
+use common::golden::RTOL;
 
 /// Energy residuals are the round-off and truncation left in a balance of terms ~1e2-1e3 J:
 /// their digits (and sign) change with any reordering of the audit's sums. They are pinned
@@ -223,6 +224,14 @@ fn compute() -> Golden {
         p.cylinder.stribeck_friction = fst;
         cases.push((format!("seal_{fc}n_{fst}n"), p));
     }
+    // The heat exchange near the push's own time scale, and the isothermal gas it tends
+    // to as tau -> 0 (docs/physics.md).
+    let mut p = compressible;
+    p.accumulator.thermal_time_constant = 0.01;
+    cases.push(("heat_tau_0.01s".to_string(), p));
+    let mut p = compressible;
+    p.accumulator.polytropic_index = 1.0;
+    cases.push(("isothermal".to_string(), p));
     for (case, p) in cases {
         let r = simulate_with_baseline(&p, &opts).unwrap();
         let s = &r;
@@ -235,6 +244,11 @@ fn compute() -> Golden {
         g.num(format!("{k}.seal_friction"), s.energy.seal_friction);
         g.num(format!("{k}.energy_residual"), s.energy.residual);
         g.int(format!("{k}.steps"), s.steps);
+        g.num(format!("{k}.supply_energy"), s.energy.supply);
+        g.num(
+            format!("{k}.separation_position"),
+            s.hops[0].takeoff_extension,
+        );
     }
     for (case, rows) in [
         ("accumulator_40ml", fidelity_rows(&paper)),
@@ -259,6 +273,7 @@ fn compute() -> Golden {
             g.text(format!("{k}.end_reason"), s.hops[0].takeoff_reason.as_str());
             g.num(format!("{k}.energy_residual"), s.energy.residual);
             g.int(format!("{k}.steps"), s.steps);
+            g.num(format!("{k}.supply_energy"), s.energy.supply);
         }
     }
 
@@ -330,7 +345,154 @@ fn compute() -> Golden {
         let (v, _) = reachable_maximum(&p, &horizontal, &defaults).unwrap();
         g.num(format!("target.reachable_maximum.{case}"), v);
     }
+    docs_paper_numbers(&mut g);
+    docs_fidelity_numbers(&mut g);
+    docs_hop_numbers(&mut g);
+    docs_long_hop_runs(&mut g);
+    docs_live_runs(&mut g);
+    docs_recorded_hops(&mut g);
     g
+}
+
+/// The hopping leg: the default leg, vertical.
+fn vertical_leg() -> LegParams {
+    LegParams {
+        orientation: Orientation::Vertical,
+        ..LegParams::default()
+    }
+}
+
+/// More of the paper model's numbers that docs/physics.md and docs/hopping.md quote.
+fn docs_paper_numbers(g: &mut Golden) {
+    let paper = ActuatorParams::default();
+    let defaults = SimOptions::default();
+    // Fig. 4: the part of the push in which the gas gives oil back (chamber A's flow is
+    // then above the valve's limit), on a 100 kHz trace.
+    let r = simulate(&paper, &defaults.with_rate(1e5)).unwrap();
+    let t_sep = r.hops[0].takeoff_time;
+    let giving = r
+        .samples()
+        .iter()
+        .find(|s| s.q_accumulator > 0.0)
+        .unwrap()
+        .time;
+    g.num(
+        "paper.accumulator_40ml.gas_gives_oil_fraction",
+        (t_sep - giving) / t_sep,
+    );
+    // The accumulator-empty event against a run at rtol 1e-14.
+    let tight = SimOptions {
+        rtol: 1e-14,
+        ..defaults
+    };
+    let r = simulate(&paper, &tight).unwrap();
+    g.opt(
+        "paper.accumulator_40ml_rtol_1e-14.accumulator_empty_time",
+        r.accumulator_empty_time(),
+    );
+    // The energy balance over the settings of tests/physics.rs (energy_balance_closes).
+    for (case, volume, precharge) in [
+        ("10ml_50bar", 10e-6, 50e5),
+        ("80ml_150bar", 80e-6, 150e5),
+        ("40ml_15bar", 40e-6, 15e5),
+    ] {
+        let r = simulate(&paper.with_accumulator(volume, precharge), &defaults).unwrap();
+        g.num(
+            format!("energy_balance.{case}.energy_residual"),
+            r.energy.residual,
+        );
+        g.num(
+            format!("energy_balance.{case}.supply_energy"),
+            r.energy.supply,
+        );
+    }
+    // Target modes: velocities at every tenth of the reachable range (horizontal),
+    // heights at every eighth (vertical), the largest miss of each (tests/hop.rs).
+    let horizontal = LegParams::default();
+    let (v_max, _) = reachable_maximum(&paper, &horizontal, &defaults).unwrap();
+    let worst_v = (1..=10)
+        .map(|k| {
+            let target = v_max * k as f64 / 10.0;
+            let run =
+                simulate_hops(&paper, &horizontal, Target::Velocity(target), 1, &defaults).unwrap();
+            (run.hops[0].takeoff_velocity - target).abs() / target
+        })
+        .fold(0.0, f64::max);
+    g.num(
+        "target.accuracy.velocity_tenths_max_relative_error",
+        worst_v,
+    );
+    let vertical = vertical_leg();
+    let (_, h_max) = reachable_maximum(&paper, &vertical, &defaults).unwrap();
+    let worst_h = (1..=8)
+        .map(|k| {
+            let target = h_max * k as f64 / 8.0;
+            let run =
+                simulate_hops(&paper, &vertical, Target::Height(target), 1, &defaults).unwrap();
+            (run.hops[0].apex_height - target).abs()
+        })
+        .fold(0.0, f64::max);
+    g.num("target.accuracy.height_eighths_max_error", worst_h);
+    // The node's JumpResult sample count at 10 kHz (the 10 kHz bursts and recordings).
+    let settings = Settings::default();
+    let run = SimulatedActuator::default()
+        .jump(&settings, &JumpRequest::new(0, 0.0, 1, false, 1e4).unwrap())
+        .unwrap();
+    g.int(
+        "node.jump_result_10khz.sample_count",
+        run.samples_of(0).len(),
+    );
+}
+
+/// Compressible-model numbers of docs/physics.md and docs/benchmarks.md.
+fn docs_fidelity_numbers(g: &mut Golden) {
+    use hopper_actuator::params::fidelity::FidelityParams;
+    use hopper_actuator::scenario::cases::all_effects;
+    let paper = ActuatorParams::default();
+    // A 30 Hz spool (fidelity table's options, rtol 1e-8).
+    let mut p = paper;
+    p.fidelity = FidelityParams::compressible();
+    p.fidelity.spool.enabled = true;
+    p.fidelity.spool.natural_frequency = 30.0;
+    let r = simulate(&p, &fidelity_table_options()).unwrap();
+    let k = "fidelity_extra.accumulator_40ml.spool_30hz";
+    g.num(format!("{k}.takeoff_velocity"), r.hops[0].takeoff_velocity);
+    g.num(format!("{k}.separation_time"), r.hops[0].takeoff_time);
+    // Stiff oil in tiny dead volumes (tests/fidelity.rs), rtol = stiff_rtol = 1e-7.
+    let mut p = paper;
+    p.fidelity = FidelityParams::compressible();
+    p.fidelity.compressibility.bulk_modulus = 1e10;
+    p.fidelity.dead_volume_a = 1e-9;
+    p.fidelity.dead_volume_b = 1e-9;
+    p.fidelity.line_volume = 0.0;
+    let o = SimOptions {
+        rtol: 1e-7,
+        stiff_rtol: 1e-7,
+        ..SimOptions::default()
+    };
+    let r = simulate(&p, &o).unwrap();
+    g.int(
+        "fidelity_extra.accumulator_40ml.stiff_oil_10gpa.steps",
+        r.steps,
+    );
+    // Every effect at the default stiff_rtol, and at 1e-10.
+    let mut p = paper;
+    p.fidelity = all_effects();
+    let r = simulate(&p, &SimOptions::default()).unwrap();
+    let k = "compressible_all_effects.accumulator_40ml";
+    g.num(format!("{k}.takeoff_velocity"), r.hops[0].takeoff_velocity);
+    g.num(format!("{k}.energy_residual"), r.energy.residual);
+    g.num(format!("{k}.supply_energy"), r.energy.supply);
+    g.int(format!("{k}.steps"), r.steps);
+    let tight = SimOptions {
+        stiff_rtol: 1e-10,
+        ..SimOptions::default()
+    };
+    let r = simulate(&p, &tight).unwrap();
+    g.num(
+        "compressible_all_effects.accumulator_40ml_stiff_rtol_1e-10.takeoff_velocity",
+        r.hops[0].takeoff_velocity,
+    );
 }
 
 /// Why `now` does not match `golden` for `key`, if it does not.
@@ -423,4 +585,209 @@ fn the_golden_file_format_round_trips() {
     m.insert("t".into(), Value::Text("a \"b\"\\ {c: 1.0}, d".into()));
     m.insert("z".into(), Value::Null);
     assert_eq!(golden::parse(&golden::render(&m)).unwrap(), m);
+}
+
+/// Hopping numbers of docs/hopping.md, docs/node.md and docs/benchmarks.md.
+fn docs_hop_numbers(g: &mut Golden) {
+    let paper = ActuatorParams::default();
+    let vertical = vertical_leg();
+    // Five 3 cm target-height hops at each fidelity, as benches/fidelity.rs runs them.
+    for (fidelity, f) in hop_fidelities() {
+        let mut p = paper;
+        p.fidelity = f;
+        let run = simulate_hops(
+            &p,
+            &vertical,
+            Target::Height(0.03),
+            5,
+            &SimOptions::default(),
+        )
+        .unwrap();
+        let k = format!("hops.{fidelity}.height_30mm");
+        g.int(format!("{k}.hop_count"), run.hops.len());
+        g.num(format!("{k}.end_time"), run.end_time);
+    }
+    // The compressible leg with stiff oil, tiny dead volumes and a light foot
+    // (tests/hop_fidelity.rs): it tends to the paper-fidelity leg.
+    let mut p = paper;
+    p.fidelity = hopper_actuator::params::fidelity::FidelityParams::compressible();
+    p.fidelity.compressibility.bulk_modulus = 2e10;
+    p.fidelity.dead_volume_a = 1e-7;
+    p.fidelity.dead_volume_b = 1e-7;
+    p.fidelity.line_volume = 0.0;
+    let leg = LegParams {
+        foot_mass: 0.05,
+        ..vertical
+    };
+    let run = simulate_hops(&p, &leg, Target::MaxEffort, 2, &SimOptions::default()).unwrap();
+    g.num(
+        "hops.compressible_stiff_oil.max_effort.hop1.apex_height",
+        run.hops[0].apex_height,
+    );
+    // The safe stop in hop 2's flight of a 3-hop 30 mm command: the landing on the
+    // closed valve against the hop's own (src/scenario/actuator.rs's test).
+    let settings = Settings {
+        leg: vertical,
+        ..Settings::default()
+    };
+    let node = SimulatedActuator::default();
+    let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
+    let full = node.jump(&settings, &req).unwrap();
+    g.int("node.height_30mm_3_hops.sample_count", full.trace.len());
+    let h = &full.hops[1];
+    let t = h.takeoff_time
+        + 0.3 * (full.trace[full.samples_of(1).end - 1].sample.time - h.takeoff_time);
+    let stopped = node.stop(&settings, &req, &full, t).unwrap();
+    for h in &full.hops[..2] {
+        g.num(
+            format!("stop.height_30mm.hop{}.peak_gas_pressure", h.index),
+            h.peak_gas_pressure,
+        );
+    }
+    g.num(
+        "stop.height_30mm.stopped_in_hop2_flight.peak_gas_pressure",
+        stopped.hops[1].peak_gas_pressure,
+    );
+}
+
+/// 100-hop runs of the paper-fidelity leg (tests/hop.rs, tests/test_action.py).
+fn docs_long_hop_runs(g: &mut Golden) {
+    let paper = ActuatorParams::default();
+    let vertical = vertical_leg();
+    let o = SimOptions::default();
+    let run = simulate_hops(&paper, &vertical, Target::MaxEffort, 100, &o).unwrap();
+    g.num("hops.paper.max_effort_100_hops.end_time", run.end_time);
+    for mm in [20, 30] {
+        let h = mm as f64 * 1e-3;
+        let run = simulate_hops(&paper, &vertical, Target::Height(h), 100, &o).unwrap();
+        let k = format!("hops.paper.height_{mm}mm_100_hops");
+        g.int(format!("{k}.hop_count"), run.hops.len());
+        let lowest = run
+            .hops
+            .iter()
+            .map(|x| x.apex_height / h)
+            .fold(f64::INFINITY, f64::min);
+        g.num(format!("{k}.lowest_apex_ratio"), lowest);
+        // The first hop that falls short of its target, and how.
+        let short = run
+            .hops
+            .iter()
+            .find(|x| x.apex_height < h * (1.0 - 1e-6))
+            .unwrap();
+        g.int(format!("{k}.first_short_hop.index"), short.index as usize);
+        g.num(
+            format!("{k}.first_short_hop.takeoff_velocity"),
+            short.takeoff_velocity,
+        );
+        g.num(
+            format!("{k}.first_short_hop.apex_height"),
+            short.apex_height,
+        );
+        // How much longer the leg rests after each landing before that.
+        let bottoms: Vec<f64> = run.hops[..short.index as usize - 1]
+            .iter()
+            .map(|x| x.landing_bottom_extension.unwrap())
+            .collect();
+        g.num(
+            format!("{k}.landing_bottom_drift_per_hop"),
+            (bottoms[bottoms.len() - 1] - bottoms[0]) / (bottoms.len() - 1) as f64,
+        );
+    }
+}
+
+/// The live run under an external valve (docs/node.md; src/scenario/live_run.rs's tests).
+fn docs_live_runs(g: &mut Golden) {
+    use hopper_actuator::scenario::live_run::LiveRun;
+    let vertical = |compressible: bool| {
+        let mut s = Settings::default();
+        s.leg.orientation = Orientation::Vertical;
+        if compressible {
+            s.actuator.fidelity = hopper_actuator::params::fidelity::FidelityParams::compressible();
+        }
+        s
+    };
+    // A standing opening of 0.2 after 1 s of the docs' PD at 50 mm.
+    let s = vertical(false);
+    let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    let mut x = run.sample().sample;
+    for _ in 0..1000 {
+        let u = (20.0 * (0.05 - x.position) - 0.5 * x.velocity).clamp(-1.0, 1.0);
+        x = run.step(u).unwrap().sample.sample;
+    }
+    let (mut hops, mut at_top, mut last) = (0, None, 0.0);
+    for k in 1..=6000 {
+        let out = run.step(0.2).unwrap();
+        if !out.takeoffs.is_empty() {
+            last = k as f64 * 1e-3;
+        }
+        hops += out.takeoffs.len();
+        if at_top.is_none() && out.sample.sample.position >= s.actuator.cylinder.stroke {
+            at_top = Some(k as f64 * 1e-3);
+        }
+    }
+    let k = "live.standing_opening_0.2.paper";
+    g.num(format!("{k}.top_stop_time"), at_top.unwrap());
+    g.int(format!("{k}.hop_count"), hops);
+    g.num(format!("{k}.last_takeoff_time"), last);
+    // 51 ms fully open, then closed: the bounces until the rest rule holds the leg, and
+    // without the rule.
+    let pulse = |s: &Settings, secs: f64| {
+        let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
+        let mut takeoffs = vec![];
+        for k in 0..(secs * 1000.0) as u32 {
+            let out = run.step(if k < 51 { 1.0 } else { 0.0 }).unwrap();
+            for (r, _) in out.takeoffs {
+                takeoffs.push((run.time(), r.hops[0].takeoff_velocity));
+            }
+        }
+        takeoffs
+    };
+    for (model, compressible) in [("paper", false), ("compressible", true)] {
+        let t = pulse(&vertical(compressible), 10.0);
+        let k = format!("live.pulse_51ms.{model}");
+        g.int(format!("{k}.hop_count"), t.len());
+        g.num(format!("{k}.first_takeoff_velocity"), t[0].1);
+        g.num(format!("{k}.last_takeoff_velocity"), t[t.len() - 1].1);
+        g.num(format!("{k}.last_takeoff_time"), t[t.len() - 1].0);
+    }
+    let mut s = vertical(false);
+    s.leg.rest_velocity = 0.0;
+    let t = pulse(&s, 11.0);
+    let k = "live.pulse_51ms_without_rest_rule.paper";
+    g.int(format!("{k}.hop_count_in_11s"), t.len());
+    let last = t[t.len() - 1].0;
+    g.num(format!("{k}.last_takeoff_time"), last);
+    g.int(
+        format!("{k}.hops_in_the_last_second"),
+        t.iter().filter(|(time, _)| *time > last - 1.0).count(),
+    );
+}
+
+/// The recorded hop cycle of docs/recording.md (launch_scripts/record_hops.sh: the node's
+/// 5 max-effort hops with compressibility and the spool, 1 kHz).
+fn docs_recorded_hops(g: &mut Golden) {
+    use hopper_actuator::sim::outcome::Phase;
+    let mut s = Settings::default();
+    s.leg.orientation = Orientation::Vertical;
+    s.actuator.fidelity = hopper_actuator::params::fidelity::FidelityParams::compressible();
+    s.actuator.fidelity.spool.enabled = true;
+    let req = JumpRequest::new(0, 0.0, 5, false, 1000.0).unwrap();
+    let run = SimulatedActuator::default().jump(&s, &req).unwrap();
+    let k = "hops.compressible_spool.max_effort";
+    for h in &run.hops {
+        g.num(
+            format!("{k}.hop{}.peak_gas_pressure", h.index),
+            h.peak_gas_pressure,
+        );
+        // Chamber B while the position loop holds the leg in flight.
+        let flight: Vec<f64> = run.trace[run.samples_of(h.index as usize - 1)]
+            .iter()
+            .filter(|x| x.phase == Phase::Flight)
+            .map(|x| x.sample.p_b)
+            .collect();
+        g.num(
+            format!("{k}.hop{}.flight_median_chamber_b_pressure", h.index),
+            flight[flight.len() / 2],
+        );
+    }
 }

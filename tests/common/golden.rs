@@ -50,9 +50,29 @@
 //!   `separation_time`, `precharge_pressure`; `target.horizontal_velocity_1ms.takeoff_velocity`
 //!   (`simulate_hops`, no trace); `target.reachable_maximum.{accumulator_40ml,no_accumulator}`
 //!   (`hop::reachable_maximum`, the limit a refused target quotes).
+//! - The numbers the docs' prose quotes (tests/golden.rs, `docs_*`):
+//!   `paper.accumulator_40ml.gas_gives_oil_fraction` (Fig. 4), `paper.accumulator_40ml_rtol_1e-14.*`,
+//!   `energy_balance.<case>.*` (tests/physics.rs's settings), `target.accuracy.*` (the worst
+//!   target miss at paper fidelity), `node.jump_result_10khz.sample_count`,
+//!   `node.height_30mm_3_hops.sample_count`, `fidelity_extra.*` (a 30 Hz spool, stiff oil),
+//!   `compressible_all_effects.*` (every effect at the default stiff_rtol and at 1e-10),
+//!   `components.accumulator_40ml.{heat_tau_0.01s,isothermal}.*` and every components
+//!   case's `supply_energy`, `separation_position`; `fidelity_table.*.supply_energy`;
+//!   `hops.<fidelity>.height_30mm.*` (5 hops at 3 cm, as benches/fidelity.rs),
+//!   `hops.compressible_stiff_oil.*`, `hops.compressible_spool.*` (launch_scripts/record_hops.sh),
+//!   `hops.paper.max_effort_100_hops.*`, `hops.paper.height_{20,30}mm_100_hops.*`;
+//!   `stop.height_30mm.*` (the safe stop in hop 2's flight), `live.*` (the live run under an
+//!   external valve: a standing opening, a 51 ms pulse with and without the rest rule).
 
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
+
+/// Relative tolerance of tests/golden.rs's comparison of the code with the file (why so
+/// tight: there).
+pub const RTOL: f64 = 1e-12;
+
+/// Relative tolerance of [`assert_near`].
+pub const NEAR_RTOL: f64 = 1e-9;
 
 /// The command that rewrites `tests/golden.json` from the code.
 pub const UPDATE_COMMAND: &str = "UPDATE_GOLDEN=1 cargo test --release --test golden";
@@ -171,14 +191,14 @@ pub fn text(name: &str) -> &'static str {
     }
 }
 
-/// Asserts that `x`, the code's own number now, is the golden `key` to 1e-9 relative:
-/// what a change that is meant to keep the physics must keep (tests/golden.rs itself
-/// holds the file to 1e-12).
+/// Asserts that `x`, the code's own number now, is the golden `key` to [`NEAR_RTOL`]
+/// relative: what a change that is meant to keep the physics must keep (tests/golden.rs
+/// itself holds the file to [`RTOL`]).
 #[track_caller]
 pub fn assert_near(x: f64, key: &str) {
     let g = value(key);
     assert!(
-        (x - g).abs() <= 1e-9 * g.abs(),
+        (x - g).abs() <= NEAR_RTOL * g.abs(),
         "{key}: {x} vs golden {g} ({:.3e} relative); after an intended change: {UPDATE_COMMAND}",
         (x - g) / g
     );
