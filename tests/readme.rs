@@ -336,7 +336,70 @@ fn golden_regions() -> Vec<Region> {
         ),
         block("fidelity table", fidelity_table()),
         block("components table", components_table()),
+        inline("fig4 fraction", fig4_fraction()),
+        inline("energy balance", energy_balance()),
+        inline("separation flow", separation_flow()),
+        inline("stiff oil steps", stiff_oil_steps()),
+        inline("fidelity energy balance", fidelity_energy_balance()),
+        inline("fidelity table rtol", fidelity_table_rtol()),
+        inline("fidelity discussion", fidelity_discussion()),
+        inline("components discussion", components_discussion()),
+        inline("paper jump numerics", paper_jump_numerics()),
+        inline("reference agreement", reference_agreement()),
+        inline("golden count physics", golden_count()),
+        inline(
+            "golden rtol",
+            format!("{:e} relative", common::golden::RTOL),
+        ),
+        inline("target accuracy", target_accuracy()),
+        inline("refused target", refused_target()),
+        inline("energetic bounce", energetic_bounce()),
+        inline("target drift", target_drift()),
+        inline("hops at fidelity discussion", hops_at_fidelity_discussion()),
+        inline("readme paper jump", readme_paper_jump()),
+        block("fmpy example readme", fmpy_example()),
+        block("fmpy example fmu", fmpy_example()),
+        inline("jump burst", jump_burst()),
+        inline("stop peak", stop_peak()),
+        inline("standing opening", standing_opening()),
+        inline("rest rule flight", rest_rule_flight()),
+        inline("rest rule pulse", rest_rule_pulse()),
+        inline("bag index", bag_index()),
+        inline("fig6 values", fig6_values()),
+        inline("recorded hop pressures", recorded_hop_pressures()),
+        inline("burst samples", burst_samples()),
+        inline("held position", held_position()),
+        inline("stall force", stall_force()),
+        inline("fmu parameter count", fmu_parameter_count()),
+        inline("fmu coupling reference", fmu_coupling_reference()),
+        inline("fmu figure separation", fmu_figure_separation()),
+        inline("golden count development", golden_count()),
+        inline(
+            "golden rtol development",
+            format!("{:e} relative", common::golden::RTOL),
+        ),
+        inline(
+            "golden near rtol",
+            format!("{:e}", common::golden::NEAR_RTOL),
+        ),
+        inline("paper jump steps", paper_jump_steps()),
+        inline(
+            "all effects at the default stiff_rtol",
+            all_effects_at_default_stiff_rtol(),
+        ),
+        inline(
+            "fmu stiff rtol",
+            format!(
+                "{:e}",
+                hopper_actuator::sim::options::SimOptions::default().stiff_rtol
+            ),
+        ),
     ]
+}
+
+/// How many values tests/golden.json holds.
+fn golden_count() -> String {
+    format!("{} values", common::golden::all().len())
 }
 
 /// The user docs: README.md, then docs/*.md by name (not drafts, whose names start with
@@ -428,11 +491,11 @@ fn same(kind: Kind, readme: &str, rendered: &str) -> bool {
 }
 
 /// `new`'s words with `old`'s line breaks where both have as many words (a changed number
-/// keeps the paragraph's wrapping), else `new` as it is.
-fn keep_line_breaks(old: &str, new: &str) -> String {
+/// keeps the paragraph's wrapping), else `None`.
+fn keep_line_breaks(old: &str, new: &str) -> Option<String> {
     let words: Vec<&str> = new.split_whitespace().collect();
     if old.split_whitespace().count() != words.len() {
-        return new.to_string();
+        return None;
     }
     let mut out = String::new();
     let mut rest = old;
@@ -443,15 +506,36 @@ fn keep_line_breaks(old: &str, new: &str) -> String {
         rest = rest.trim_start();
         rest = &rest[rest.find(char::is_whitespace).unwrap_or(rest.len())..];
     }
-    out + rest
+    Some(out + rest)
 }
+
+/// `text`'s words in lines of at most `width` characters, the first starting at `column`.
+fn wrap_from(column: usize, text: &str, width: usize) -> String {
+    let mut out = String::new();
+    let mut at = column;
+    for (i, w) in text.split_whitespace().enumerate() {
+        if i > 0 {
+            if at + 1 + w.len() > width {
+                out.push('\n');
+                at = 0;
+            } else {
+                out.push(' ');
+                at += 1;
+            }
+        }
+        out += w;
+        at += w.len();
+    }
+    out
+}
+
+/// The tests of this file run in parallel; one at a time reads and rewrites the pages.
+static PAGES: Mutex<()> = Mutex::new(());
 
 /// Checks the regions against the page that holds each, or with UPDATE_README set
 /// rewrites those that differ.
 fn check(regions: &[Region]) {
-    // The tests of this file run in parallel; one at a time reads and rewrites the pages.
-    static README: Mutex<()> = Mutex::new(());
-    let _guard = README.lock().unwrap_or_else(|e| e.into_inner());
+    let _guard = PAGES.lock().unwrap_or_else(|e| e.into_inner());
     let mut docs: Vec<(PathBuf, String)> = doc_paths()
         .into_iter()
         .map(|p| {
@@ -471,7 +555,20 @@ fn check(regions: &[Region]) {
         if update {
             let text = match r.kind {
                 Kind::Block => r.text.clone(),
-                Kind::Inline => keep_line_breaks(&now, &r.text),
+                Kind::Inline => {
+                    let line = docs[i].1[..range.start].rsplit('\n').next().unwrap_or("");
+                    // Continuation lines keep the paragraph's indent (a list item's too).
+                    let lead = line.len() - line.trim_start().len();
+                    let item = if line.trim_start().starts_with("- ") {
+                        2
+                    } else {
+                        0
+                    };
+                    keep_line_breaks(&now, &r.text).unwrap_or_else(|| {
+                        wrap_from(line.len(), &r.text, 90)
+                            .replace('\n', &format!("\n{}", " ".repeat(lead + item)))
+                    })
+                }
             };
             docs[i].1.replace_range(range, &text);
             changed[i] = true;
@@ -516,11 +613,12 @@ fn readme_tables_are_the_golden_numbers() {
 #[test]
 fn rewrites_keep_the_wrapping() {
     assert_eq!(
-        keep_line_breaks("1.0 m/s\ncosts 372.4 J", "1.0 m/s costs 372.3 J"),
+        keep_line_breaks("1.0 m/s\ncosts 372.4 J", "1.0 m/s costs 372.3 J").unwrap(),
         "1.0 m/s\ncosts 372.3 J"
     );
-    assert_eq!(keep_line_breaks(" a\nb ", "a c"), " a\nc ");
-    assert_eq!(keep_line_breaks("a b", "a b c"), "a b c");
+    assert_eq!(keep_line_breaks(" a\nb ", "a c").unwrap(), " a\nc ");
+    assert_eq!(keep_line_breaks("a b", "a b c"), None);
+    assert_eq!(wrap_from(6, "aa bb cc", 11), "aa bb\ncc");
 }
 
 #[test]
@@ -794,4 +892,1213 @@ fn every_hopper_sim_command_in_the_docs_runs_and_prints_what_it_quotes() {
     let _ = std::fs::remove_dir_all(&dir);
     assert!(ran >= 10, "ran only {ran} hopper_sim lines");
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}
+
+#[path = "common/doc_numbers.rs"]
+mod doc_numbers;
+
+/// The parameter table's non-trivial defaults (not 0 or 1), SI, with their units.
+fn parameter_defaults() -> Vec<(f64, &'static str)> {
+    use hopper_actuator::params::table::{ParamValue, Settings, PARAMETERS};
+    let s = Settings::default();
+    PARAMETERS
+        .iter()
+        .filter_map(|p| match p.get(&s) {
+            ParamValue::Double(d) if d != 0.0 && d != 1.0 => Some((d, p.unit)),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn every_number_in_the_docs_is_checked() {
+    let allow = doc_numbers::parse_allow_list(include_str!("common/doc_numbers.allow")).unwrap();
+    let defaults = parameter_defaults();
+    let mut used = std::collections::BTreeMap::new();
+    let mut unchecked = vec![];
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for page in doc_paths() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        let name = shown(&page);
+        for n in doc_numbers::classify(&name, &text, &defaults, &allow, &mut used) {
+            let kind = n
+                .kind
+                .as_ref()
+                .map_or("unchecked".to_string(), |k| match k {
+                    doc_numbers::Kind::Allowed(c) => format!("allowed: {c}"),
+                    k => format!("{k:?}"),
+                });
+            *counts.entry(kind).or_default() += 1;
+            if n.kind.is_none() {
+                let line = text.lines().nth(n.line - 1).unwrap_or("");
+                unchecked.push(format!(
+                    "{name}:{}: {}    | {}",
+                    n.line,
+                    n.text,
+                    line.trim()
+                ));
+            }
+        }
+    }
+    eprintln!("numbers in the user docs, by kind: {counts:#?}");
+    let stale: Vec<String> = allow
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !used.contains_key(k))
+        .map(|(_, p)| format!("{}: {}", p.page, p.text))
+        .collect();
+    assert!(
+        stale.is_empty(),
+        "allow-list phrases that match nothing (tests/common/doc_numbers.allow):\n{}",
+        stale.join("\n")
+    );
+    assert!(
+        unchecked.is_empty(),
+        "{} number(s) in the user docs that nothing checks: generate them in a marked \
+         region (tests/readme.rs), or, if one is not a result, add its phrase to \
+         tests/common/doc_numbers.allow under its category:\n{}",
+        unchecked.len(),
+        unchecked.join("\n")
+    );
+}
+
+#[path = "common/mutants.rs"]
+mod mutants;
+
+fn mutation_summary() -> mutants::Summary {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mutants/summary.json");
+    mutants::read(&std::fs::read_to_string(path).unwrap()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn the_mutation_score_is_the_summary_of_the_runs() {
+    let s = mutation_summary();
+    check(&[
+        block("mutation score", mutants::render(&s)),
+        inline("mutation run time", format!("it takes {}", s.duration)),
+    ]);
+}
+
+#[test]
+fn a_mutation_summary_that_does_not_add_up_is_refused() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mutants/summary.json");
+    let good = std::fs::read_to_string(path).unwrap();
+    assert!(mutants::read(&good).is_ok());
+    for (from, to) in [
+        ("\"caught\": 219", "\"caught\": 218"),
+        ("\"missed\": 21", "\"missed\": 20"),
+        ("\"unviable\": 3,", "\"unviable\": 4,"),
+        ("\"timeout\": 6", "\"timeout\": 300"),
+        ("\"count\": 11", "\"count\": 10"),
+        ("\"caught_or_unviable\": 207", "\"caught_or_unviable\": 206"),
+    ] {
+        assert!(good.contains(from), "{from}");
+        let bad = good.replacen(from, to, 1);
+        assert!(mutants::read(&bad).is_err(), "{from} -> {to} accepted");
+    }
+}
+
+#[path = "common/measured.rs"]
+mod measured;
+
+#[test]
+fn measured_figures_are_their_records() {
+    quoted_figures_are_their_records();
+    // The regions computed from records: every entry of a `_` part is read by one.
+    READ.with(|s| s.borrow_mut().clear());
+    check(&measured_rendered_regions());
+    let read = READ.with(|s| s.borrow().clone());
+    let unread: Vec<String> = records()
+        .iter()
+        .flat_map(|(r, rec)| {
+            rec.regions
+                .iter()
+                .filter(|(p, _)| p.starts_with('_'))
+                .flat_map(move |(p, figures)| {
+                    figures
+                        .iter()
+                        .map(move |(n, _)| (r.clone(), p.clone(), n.clone()))
+                })
+        })
+        .filter(|k| !read.contains(k))
+        .map(|(r, p, n)| format!("tests/measured/{r}.json, `{p}`: `{n}`"))
+        .collect();
+    assert!(
+        unread.is_empty(),
+        "figures no region shows:\n{}",
+        unread.join("\n")
+    );
+}
+
+/// The `measured <record> <part>` regions: their numbers are their record's, in order.
+fn quoted_figures_are_their_records() {
+    let _guard = PAGES.lock().unwrap_or_else(|e| e.into_inner());
+    let records = records();
+    let update = std::env::var_os("UPDATE_README").is_some();
+    let mut used = std::collections::BTreeMap::<(String, String), Vec<String>>::new();
+    let mut problems = vec![];
+    for page in doc_paths() {
+        let mut text = std::fs::read_to_string(&page).unwrap();
+        let mut rewrites = vec![];
+        for m in doc_numbers::regions(&text) {
+            let Some((record, part)) = measured::region_of(&m.name) else {
+                continue;
+            };
+            let at = format!("{}: `{}`", shown(&page), m.name);
+            used.entry((record.to_string(), part.to_string()))
+                .or_default()
+                .push(shown(&page));
+            let Some(figures) = records.get(record).and_then(|r| r.regions.get(part)) else {
+                problems.push(format!(
+                    "{at}: no part `{part}` in tests/measured/{record}.json"
+                ));
+                continue;
+            };
+            match measured::compare(&text[m.content.clone()], figures) {
+                Ok(None) => {}
+                Ok(Some(new)) if update => rewrites.push((m.content.clone(), new)),
+                Ok(Some(new)) => problems.push(format!(
+                    "{at} differs from tests/measured/{record}.json:\n{}\n-- should be --\n{new}",
+                    &text[m.content.clone()]
+                )),
+                Err(e) => problems.push(format!("{at}, tests/measured/{record}.json: {e}")),
+            }
+        }
+        if !rewrites.is_empty() {
+            for (range, new) in rewrites.into_iter().rev() {
+                text.replace_range(range, &new);
+            }
+            std::fs::write(&page, text).unwrap();
+            eprintln!("{}: rewrote measured figures", shown(&page));
+        }
+    }
+    for (name, r) in records {
+        for part in r.regions.keys().filter(|p| !p.starts_with('_')) {
+            match used.get(&(name.clone(), part.clone())).map(Vec::len) {
+                Some(1) => {}
+                n => problems.push(format!(
+                    "tests/measured/{name}.json: part `{part}` is quoted by {} regions, not 1",
+                    n.unwrap_or(0)
+                )),
+            }
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "measured figures in the docs against tests/measured/ ({UPDATE_COMMAND} rewrites \
+         changed values):\n\n{}",
+        problems.join("\n\n")
+    );
+}
+
+/// The records of tests/measured/, read once.
+fn records() -> &'static std::collections::BTreeMap<String, measured::Record> {
+    static RECORDS: std::sync::OnceLock<std::collections::BTreeMap<String, measured::Record>> =
+        std::sync::OnceLock::new();
+    RECORDS.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/measured");
+        measured::load(&dir).unwrap_or_else(|e| panic!("{e}"))
+    })
+}
+
+thread_local! {
+    /// The record entries a rendered region read, (record, part, name).
+    static READ: std::cell::RefCell<std::collections::BTreeSet<(String, String, String)>> =
+        Default::default();
+}
+
+/// A measured figure, as its record writes it (`record/part/name`).
+fn m_text(path: &str) -> &'static str {
+    let mut it = path.splitn(3, '/');
+    let (r, p, n) = (it.next().unwrap(), it.next().unwrap(), it.next().unwrap());
+    let figures = records()
+        .get(r)
+        .and_then(|x| x.regions.get(p))
+        .unwrap_or_else(|| panic!("tests/measured/{r}.json has no part `{p}`"));
+    let (_, value) = figures
+        .iter()
+        .find(|(name, _)| name == n)
+        .unwrap_or_else(|| panic!("tests/measured/{r}.json, `{p}`: no figure `{n}`"));
+    READ.with(|s| s.borrow_mut().insert((r.into(), p.into(), n.into())));
+    value
+}
+
+/// A measured figure as a number.
+fn m(path: &str) -> f64 {
+    m_text(path).replace(',', "").parse().unwrap()
+}
+
+/// A record's date or conditions.
+fn m_about(record: &str) -> &'static measured::Record {
+    &records()[record]
+}
+
+/// `lo-hi` as the figures are written.
+fn range(lo: &str, hi: &str) -> String {
+    if lo == hi {
+        lo.to_string()
+    } else {
+        format!("{lo}-{hi}")
+    }
+}
+
+/// What a 1 kHz loop of `advance_to` costs, from the benchmark's time per call.
+fn advance_to_loop_cost() -> String {
+    let t = |row: &str| m(&format!("bench_physics/table/{row} | time")) * 1e-6;
+    format!(
+        "A 1 kHz loop of `advance_to` costs {:.1} % of a core on the paper model, {:.1} % \
+         compressible",
+        100.0 * 1e3 * t("advance_to 1 ms with a new opening at t = 30 ms, paper model"),
+        100.0 * 1e3 * t("the same, compressible with every effect"),
+    )
+}
+
+/// The compressible leg's benchmark against the time it simulates.
+fn fidelity_bench_hops() -> String {
+    let mut out = String::from(
+        "| 5 hops of the vertical leg, default stiff_rtol | compute | simulated | faster than real time |\n\
+         |---|---|---|---|\n",
+    );
+    for (label, case) in [
+        ("max effort", "max_effort"),
+        ("3 cm target height", "height_30mm"),
+    ] {
+        for (effects, key) in [
+            ("compressibility", "compressible"),
+            ("all effects", "all_effects"),
+        ] {
+            let row = format!("{label}, {effects}");
+            let (lo, hi) = (
+                m_text(&format!("bench_fidelity/_hops/{row}: low (ms)")),
+                m_text(&format!("bench_fidelity/_hops/{row}: high (ms)")),
+            );
+            let sim = v(&format!("hops.{key}.{case}.end_time"));
+            let x = |ms: &str| sim / (ms.parse::<f64>().unwrap() * 1e-3);
+            out += &format!(
+                "| {row} | {} ms | {sim:.3} s | {:.0}-{:.0}x |\n",
+                range(lo, hi),
+                x(hi),
+                x(lo)
+            );
+        }
+    }
+    out
+}
+
+/// The FMU's step against the engine's, and through FMPy.
+fn fmu_bench() -> String {
+    let f = |n: &str| m(&format!("bench_fmu/_fmu/{n}"));
+    let t = |n: &str| m_text(&format!("bench_fmu/_fmu/{n}"));
+    // 1 ms communication steps until the paper jump's separation.
+    let steps = (v("paper.accumulator_40ml.separation_time") / 1e-3).ceil();
+    let (engine, fmu) = (
+        f("engine advance_to, paper model, 1 ms steps to the separation (us per jump)"),
+        f("the FMU's doStep, paper model (us per jump)"),
+    );
+    let (engine_c, fmu_c) = (
+        f("engine advance_to, compressible model (us per jump)"),
+        f("the FMU's doStep, compressible model (us per jump)"),
+    );
+    let fmpy_run = t("the whole fmpy.simulate_fmu run (ms per run)");
+    let r = m_about("bench_fmu");
+    format!(
+        "The 40 mL jump at 1 ms communication steps, measured in {} on {},\n\
+         the paper model on DOP853:\n\n\
+         | what | time |\n|---|---|\n\
+         | engine `advance_to`, {steps} steps of 1 ms to the separation (`cargo bench -p hopper_actuator_fmu --bench dostep`) | {engine} us per jump, {:.3} us per step |\n\
+         | the FMU's doStep (`Instance::do_step`, the same {steps} steps, same bench) | {fmu} us per jump, {:.3} us per step: {:.2}x the engine |\n\
+         | doStep as FMPy calls it, timed inside the library (`python tests/bench_fmu.py`, logged at fmi3Terminate with debug logging on) | {} us per call (median of {} runs) |\n\
+         | the whole `fmpy.simulate_fmu` run of those {steps} steps (same script: unzip, XML, load, record) | {fmpy_run} ms per run |\n\
+         | compressible model (`fidelity.compressibility.enabled`, RODAS3): engine `advance_to`, the same {steps} steps of 1 ms (same bench, group `jump_compressible_1ms_steps`) | {engine_c} us per jump, {:.2} us per step |\n\
+         | compressible model: the FMU's doStep, the same {steps} steps (same bench, same run) | {fmu_c} us per jump, {:.2} us per step: {:.2}x the engine |\n\n\
+         The FMU adds little to the engine's step (its bookkeeping is a few copies); through\n\
+         FMPy the step costs more (cold caches between Python calls), and FMPy's own work\n\
+         (reading the FMU, recording outputs) is the rest of the {fmpy_run} ms. All six rows are\n\
+         one run; earlier runs at other loads put the FMU's overhead at {}-{}x the engine, so\n\
+         read the ratios as \"about 1x\". The compressible step costs {:.1}x the paper model's\n\
+         (RODAS3 with its Jacobian, stiff pressure states; the paper model's DOP853 takes one\n\
+         step of its 12 stages per 1 ms period) and the FMU adds {:.0} % to it.\n",
+        r.conditions,
+        r.date,
+        engine / steps,
+        fmu / steps,
+        fmu / engine,
+        t("doStep as FMPy calls it, inside the library (us per call)"),
+        t("bench_fmu.py runs (the median of)"),
+        engine_c / steps,
+        fmu_c / steps,
+        fmu_c / engine_c,
+        t("earlier runs at other loads: the FMU's overhead, lowest (x the engine)"),
+        t("earlier runs at other loads: the FMU's overhead, highest (x the engine)"),
+        engine_c / engine,
+        100.0 * (fmu_c / engine_c - 1.0),
+    )
+}
+
+/// The recorder's rates, what the flush costs per jump, and the 10 kHz recording.
+fn recording_bench() -> String {
+    let rate = |n: &str| m_text(&format!("bench_recorder/_recorder/{n}"));
+    let per_s = |n: &str| rate(n).parse::<f64>().unwrap() * 1e6;
+    // One jump's messages: a Pressures, Flows and PistonState per sample.
+    let messages = 3.0 * v("node.jump_result.sample_count");
+    let raw = messages / per_s("into an open bag (M messages/s)");
+    let flush = |n: &str| 1e3 * (messages / per_s(n) - raw);
+    let rec = |n: &str| m_text(&format!("bench_recording/_recording/{n}"));
+    let jumps: f64 = rec("jumps per run").parse().unwrap();
+    format!(
+        "The recorder writes {} M messages/s into an open bag, {} M/s with CDR serialisation, \
+         and {} M/s as the node writes a jump: {} samples of 3 messages, then the flush that \
+         makes the jump durable (the chunk closed and handed to the OS, metadata.yaml \
+         rewritten: {:.1} ms per jump); {} M/s with `record.sync` (an fsync per flush: {:.1} ms \
+         per jump) (`cargo bench --bench recorder`, {}, {}). At 3 streams x 10 kHz in real \
+         time (`python tests/bench_recording.py`, {}) every one of {} messages per stream per \
+         {jumps} jumps is in the bag, and recording adds {} ms of node CPU per jump (at the \
+         noise floor of /proc's {} ms ticks; {} ms without, on that machine under load)",
+        rate("into an open bag (M messages/s)"),
+        rate("with CDR serialisation (M messages/s)"),
+        rate("as the node writes a jump, with the flush (M messages/s)"),
+        v("node.jump_result.sample_count"),
+        flush("as the node writes a jump, with the flush (M messages/s)"),
+        rate("the same with record.sync (M messages/s)"),
+        flush("the same with record.sync (M messages/s)"),
+        m_about("bench_recorder").conditions,
+        m_about("bench_recorder").date,
+        m_about("bench_recording").date,
+        jumps * v("node.jump_result_10khz.sample_count"),
+        rec("node CPU added by recording (ms per jump)"),
+        rec("/proc's CPU tick (ms)"),
+        rec("node CPU without recording (ms per jump)"),
+    )
+}
+
+/// The node's latency on loopback; the sample counts are the jump's.
+fn node_latency_bench() -> String {
+    let l = |n: &str| m_text(&format!("bench_latency/_latency/{n}"));
+    let jumps: f64 = l("jumps").parse().unwrap();
+    format!(
+        "Node latency on loopback (`python tests/bench_latency.py`, rclpy single-threaded \
+         executor, {jumps} jumps, {}): from publishing the jump command to the first \
+         Pressures sample in the rclpy callback, p50 {} ms, p99 {} ms at real_time_factor 0 \
+         (this includes simulating the jump and its no-accumulator baseline). At 1 kHz in \
+         real time: {} samples per stream and none lost, publish-to-callback p50 {} ms, p99 \
+         {} ms, inter-arrival p50 {} ms, p99 {} ms. A 10 kHz burst at real_time_factor 0 \
+         ({} samples per stream) arrives without loss in ~{} ms",
+        m_about("bench_latency").date,
+        l("jump command to the first Pressures sample, real_time_factor 0: p50 (ms)"),
+        l("jump command to the first Pressures sample, real_time_factor 0: p99 (ms)"),
+        jumps * v("node.jump_result.sample_count"),
+        l("1 kHz in real time, publish to callback: p50 (ms)"),
+        l("1 kHz in real time, publish to callback: p99 (ms)"),
+        l("1 kHz in real time, inter-arrival: p50 (ms)"),
+        l("1 kHz in real time, inter-arrival: p99 (ms)"),
+        10.0 * v("node.jump_result_10khz.sample_count"),
+        l("10 kHz burst at real_time_factor 0, arrived whole in (ms)"),
+    )
+}
+
+/// The live node's loop, per rate and executor.
+fn live_bench() -> String {
+    let l = |n: &str| m_text(&format!("bench_live/_live/{n}"));
+    let r = m_about("bench_live");
+    let mut out = format!(
+        "Measured {} with `--seconds {}` per loop, on {}:\n\n\
+         | loop | executor | state -> command (controller side) p50 / p99 | missed periods |\n\
+         |---|---|---|---|\n",
+        r.date,
+        l("seconds per measurement"),
+        r.conditions
+    );
+    for rate in ["1 kHz", "500 Hz"] {
+        for ex in ["single-threaded", "events"] {
+            let k = |q: &str| l(&format!("{rate}, {ex}: {q}"));
+            let (missed, periods): (f64, f64) = (
+                k("missed periods").parse().unwrap(),
+                k("periods").parse().unwrap(),
+            );
+            out += &format!(
+                "| free-running, {rate}, real time | {ex} | {} ms / {} ms | {:.1} % ({} of {}) |\n",
+                k("p50 (ms)"),
+                k("p99 (ms)"),
+                100.0 * missed / periods,
+                k("missed periods"),
+                k("periods")
+            );
+        }
+    }
+    for ex in ["single-threaded", "events"] {
+        out += &format!(
+            "| lock-step | {ex} | {} steps/s, every step with its answer | 0 |\n",
+            l(&format!("lock-step, {ex} (steps/s)"))
+        );
+    }
+    out
+}
+
+/// What the live bench says about a Python controller.
+fn live_bench_discussion() -> String {
+    let p50 = |ex: &str| m(&format!("bench_live/_live/1 kHz, {ex}: p50 (ms)"));
+    let steps = |ex: &str| m(&format!("bench_live/_live/lock-step, {ex} (steps/s)"));
+    let (a, b) = (p50("events"), p50("single-threaded"));
+    let (c, d) = (steps("single-threaded"), steps("events"));
+    format!(
+        "A Python controller's round trip through rclpy is {:.1}-{:.1} ms here (the 1 kHz \
+         p50s), so a 1 kHz free-running loop misses periods and a 500 Hz one mostly does not; \
+         the EventsExecutor halves the latency and its tail. Lock-step is the mode for a \
+         controller that slow: its runs are identical whatever the load, at {:.1}-{:.1} k \
+         steps a second",
+        a.min(b),
+        a.max(b),
+        c.min(d) / 1e3,
+        c.max(d) / 1e3
+    )
+}
+
+/// The paper jump's time in the physics benchmark, for docs/physics.md.
+fn paper_jump_time() -> String {
+    let row = "one paper jump, 40 mL at 92.3 bar (jump/paper_40mL_92.3bar) | time";
+    let (lo, hi) = (
+        m_text(&format!("bench_physics/table/{row}")),
+        m_text(&format!("bench_physics/table/{row} #2")),
+    );
+    format!("{} us per jump", range(lo, hi))
+}
+
+/// The regions rendered from measured records (and the code's numbers).
+fn measured_rendered_regions() -> Vec<Region> {
+    vec![
+        inline("advance_to loop cost", advance_to_loop_cost()),
+        block("fidelity bench hops", fidelity_bench_hops()),
+        block("fmu bench", fmu_bench()),
+        inline("recording bench", recording_bench()),
+        inline("node latency bench", node_latency_bench()),
+        block("live bench", live_bench()),
+        inline("live bench discussion", live_bench_discussion()),
+        inline("paper jump time", paper_jump_time()),
+        inline("hundred hops", hundred_hops()),
+        inline("soak", soak()),
+        inline("soak memory", soak_memory()),
+        inline("live run agreement", live_run_agreement()),
+    ]
+}
+
+// The paper's own numbers (its Section III, Table III and Fig. 6), which the docs compare
+// the code's with: quoted from the paper, not computed here.
+const PAPER_NO_ACC_VELOCITY: &str = "0.887";
+const PAPER_NO_ACC_ENERGY: &str = "78.7";
+const PAPER_COSIM_VELOCITY: &str = "1.144";
+const PAPER_COSIM_ENERGY: &str = "130.9";
+const PAPER_COSIM_SEPARATION: &str = "0.084";
+
+/// The least and the largest of `xs`.
+fn span(xs: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    xs.into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        })
+}
+
+fn paper_params() -> hopper_actuator::params::actuator::ActuatorParams {
+    hopper_actuator::params::actuator::ActuatorParams::default()
+}
+
+/// Fig. 4: the part of the push in which chamber A's flow exceeds the valve's limit.
+fn fig4_fraction() -> String {
+    format!(
+        "last {:.0} % of the push",
+        100.0 * v("paper.accumulator_40ml.gas_gives_oil_fraction")
+    )
+}
+
+/// The paper jump's energy balance, and the worst of the settings tests/physics.rs runs.
+fn energy_balance() -> String {
+    let rel = |k: &str, supply: &str| (v(&format!("{k}.energy_residual")) / v(supply)).abs();
+    let paper = rel(
+        "paper.accumulator_40ml",
+        "paper.accumulator_40ml.supply_energy",
+    );
+    let worst = ["10ml_50bar", "80ml_150bar", "40ml_15bar"]
+        .iter()
+        .map(|c| {
+            rel(
+                &format!("energy_balance.{c}"),
+                &format!("energy_balance.{c}.supply_energy"),
+            )
+        })
+        .chain([rel(
+            "paper.no_accumulator",
+            "paper.no_accumulator.supply_energy",
+        )])
+        .fold(paper, f64::max);
+    format!(
+        "{paper:.1e} of the supply work on the paper jump ({worst:.1e} at worst over five \
+         settings of volume and precharge, tests/physics.rs)"
+    )
+}
+
+/// Why the accumulator jump separates: the valve alone cannot feed the piston.
+fn separation_flow() -> String {
+    let p = paper_params();
+    let area = std::f64::consts::PI / 4.0 * p.cylinder.piston_diameter.powi(2);
+    let v_takeoff = v("paper.accumulator_40ml.takeoff_velocity");
+    let lpm = 60e3;
+    let valve = p.valve.rated_flow
+        * ((p.supply_pressure - p.tank_pressure) / p.valve.rated_pressure_drop).sqrt();
+    format!(
+        "A_p*v = {:.0} L/min, above its {:.0} L/min at zero back-pressure, so chamber A would \
+         cavitate and the piston can no longer push: the load leaves at {v_takeoff:.3} m/s",
+        area * v_takeoff * lpm,
+        valve * lpm
+    )
+}
+
+/// Stiff oil in tiny dead volumes.
+fn stiff_oil_steps() -> String {
+    format!(
+        "oil at 10 GPa with 1e-9 m^3 dead volumes integrates in {} steps",
+        integer("fidelity_extra.accumulator_40ml.stiff_oil_10gpa.steps")
+    )
+}
+
+/// The compressible model's energy balance over the fidelity table's rows.
+fn fidelity_energy_balance() -> String {
+    let rtol = hopper_actuator::scenario::cases::fidelity_table_options().stiff_rtol;
+    let worst = hopper_actuator::scenario::cases::fidelity_rows(&paper_params())
+        .iter()
+        .filter(|r| r.key != "paper")
+        .map(|r| {
+            let k = format!("fidelity_table.accumulator_40ml.{}", r.key);
+            (v(&format!("{k}.energy_residual")) / v(&format!("{k}.supply_energy"))).abs()
+        })
+        .fold(0.0, f64::max);
+    format!(
+        "closes to {worst:.1e} of the supply work at worst over the fidelity table's rows at \
+         rtol {rtol:e} (tests/fidelity.rs)"
+    )
+}
+
+fn fidelity_table_rtol() -> String {
+    format!(
+        "rtol {:e}",
+        hopper_actuator::scenario::cases::fidelity_table_options().stiff_rtol
+    )
+}
+
+/// What the fidelity table says.
+fn fidelity_discussion() -> String {
+    let f = |row: &str, q: &str| v(&format!("fidelity_table.accumulator_40ml.{row}.{q}"));
+    let n = |row: &str, q: &str| v(&format!("fidelity_table.no_accumulator.{row}.{q}"));
+    let rows = hopper_actuator::scenario::cases::fidelity_rows_without_accumulator(&paper_params());
+    let (v0, v1) = span(rows.iter().map(|r| n(r.key, "takeoff_velocity")));
+    let (e0, e1) = span(rows.iter().map(|r| n(r.key, "kinetic_energy")));
+    let off = |x: f64, paper: &str| 100.0 * (x / paper.parse::<f64>().unwrap() - 1.0).abs();
+    let k_c = f("compressible", "kinetic_energy");
+    format!(
+        "With all effects on the jump lands {:.2} % from the co-simulation's velocity and \
+         {:.2} % from its energy. The valve's bandwidth matters most (a 150 Hz spool costs \
+         {:.1} J against compressible oil alone); compressible oil alone adds {:.1} J (the \
+         compressed oil column still pushes for {:.2} ms after the gas is empty); the inlet \
+         throttle costs {:.1} J. Without accumulator every variant gives {v0:.4}-{v1:.4} m/s \
+         and {e0:.2}-{e1:.2} J (paper: {PAPER_NO_ACC_VELOCITY} m/s, {PAPER_NO_ACC_ENERGY} J). \
+         The separation time does not move toward the co-simulation's \
+         ~{PAPER_COSIM_SEPARATION} s with any plausible setting (a 30 Hz spool gives {:.3} m/s \
+         and separates at {:.4} s, earlier than at 150 Hz): the gap is most likely in the \
+         co-simulation itself (start-up offset, ADAMS contact, or reading the time off \
+         Fig. 6).",
+        off(f("all_effects", "takeoff_velocity"), PAPER_COSIM_VELOCITY),
+        off(f("all_effects", "kinetic_energy"), PAPER_COSIM_ENERGY),
+        k_c - f("spool_150hz", "kinetic_energy"),
+        k_c - f("paper", "kinetic_energy"),
+        1e3 * (f("compressible", "separation_time") - f("compressible", "accumulator_empty_time")),
+        k_c - f("throttle", "kinetic_energy"),
+        v("fidelity_extra.accumulator_40ml.spool_30hz.takeoff_velocity"),
+        v("fidelity_extra.accumulator_40ml.spool_30hz.separation_time"),
+    )
+}
+
+/// What the components table says.
+fn components_discussion() -> String {
+    let k = |case: &str, q: &str| v(&format!("components.accumulator_40ml.{case}.{q}"));
+    let base = k("compressible", "kinetic_energy");
+    let drops: Vec<f64> = ["heat_tau_0.5s", "heat_tau_2s", "heat_tau_10s"]
+        .iter()
+        .map(|c| base - k(c, "kinetic_energy"))
+        .collect();
+    let (d0, d1) = span(drops);
+    let seal = |c: &str| (base - k(c, "kinetic_energy"), k(c, "seal_friction"));
+    let ((s50, f50), (s200, f200)) = (seal("seal_50n_0n"), seal("seal_200n_0n"));
+    let more = |c: &str| k(c, "supply_energy") - k("compressible", "supply_energy");
+    format!(
+        "Time constants of 0.5-10 s (typical ones are 1-10 s) are far longer than the {:.0} ms \
+         push, so the gas stays almost adiabatic: the takeoff energy drops by {d0:.2}-{d1:.2} J \
+         ({:.2}-{:.2} %). The gas warms as it is compressed, gives that heat to the shell, and \
+         is below T0 when it is back at V0, so the gas's stored energy ends negative. The most \
+         hysteresis comes with tau near the push's own time scale (tau = 10 ms loses {:.0} J \
+         of heat). As tau -> 0 the run approaches the isothermal gas (n = 1: {:.2} J). The seal \
+         dissipates F_c times the travel ({f50:.2} J = 50 N x {:.1} mm), but the takeoff \
+         energy drops by only {:.0} % and {:.0} % of that ({s50:.2} J, {s200:.2} J): the slower \
+         push goes on longer and draws more from the supply (+{:.1} J, +{:.0} J). The Stribeck \
+         excess barely counts, because the piston passes v_s = {:.0} mm/s within the first \
+         few millimetres",
+        1e3 * v("paper.accumulator_40ml.separation_time"),
+        100.0 * d0 / base,
+        100.0 * d1 / base,
+        k("heat_tau_0.01s", "gas_heat"),
+        k("isothermal", "kinetic_energy"),
+        1e3 * k("seal_50n_0n", "separation_position"),
+        100.0 * s50 / f50,
+        100.0 * s200 / f200,
+        more("seal_50n_0n"),
+        more("seal_200n_0n"),
+        1e3 * paper_params().cylinder.stribeck_velocity,
+    )
+}
+
+/// The paper model's step control on the paper jump.
+fn paper_jump_numerics() -> String {
+    let o = hopper_actuator::sim::options::SimOptions::default();
+    format!(
+        "Default relative tolerance {:e}, largest step {:.0} ms (`SimOptions::paper_max_step`); \
+         the paper jump takes {} steps, its accumulator empties within {:.1e} s of a run at \
+         rtol 1e-14, its energy balance closes to {:.0e} J",
+        o.rtol,
+        1e3 * o.paper_max_step,
+        integer("paper.accumulator_40ml.steps"),
+        (v("paper.accumulator_40ml.accumulator_empty_time")
+            - v("paper.accumulator_40ml_rtol_1e-14.accumulator_empty_time"))
+        .abs(),
+        v("paper.accumulator_40ml.energy_residual").abs(),
+    )
+}
+
+/// tests/reference/README.md's measured agreement: its first table's largest relative
+/// differences, and the optimal precharges' differences in Pa.
+fn reference_agreement() -> String {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/reference/README.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let section = |title: &str| {
+        let s = text
+            .find(title)
+            .unwrap_or_else(|| panic!("{path}: no `{title}`"));
+        text[s..]
+            .lines()
+            .skip_while(|l| !l.starts_with('|'))
+            .take_while(|l| l.starts_with('|'))
+            .skip(2)
+            .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let lead = |cell: &str| -> f64 { cell.split_whitespace().next().unwrap().parse().unwrap() };
+    let rel: Vec<f64> = section("## Measured agreement")
+        .iter()
+        .map(|c| lead(c[2]))
+        .collect();
+    let pa: Vec<f64> = section("Optimal precharge (")
+        .iter()
+        .map(|c| lead(c[4]))
+        .collect();
+    let (lo, hi) = span(rel.iter().cloned());
+    format!(
+        "Measured agreement {lo:.1e} to {hi:.1e} relative over its {} cases (optimal \
+         precharges within {:.0} Pa, the optimiser's bracket being {:.0} Pa)",
+        rel.len(),
+        span(pa).1,
+        hopper_actuator::scenario::optimize::OptimizeOptions::default().tolerance
+    )
+}
+
+/// Target modes at paper fidelity hit their targets to the event tolerance.
+fn target_accuracy() -> String {
+    format!(
+        "tests: velocities at every tenth of the reachable range, within {:.1e} relative; \
+         heights at every eighth, within {:.1e} m",
+        v("target.accuracy.velocity_tenths_max_relative_error"),
+        v("target.accuracy.height_eighths_max_error")
+    )
+}
+
+/// The refusal of a target above the reachable maximum, as `jump --velocity 5` prints it.
+fn refused_target() -> String {
+    format!(
+        "`target takeoff velocity 5.0000 m/s is above the reachable maximum {:.4} m/s`",
+        v("target.reachable_maximum.accumulator_40ml")
+    )
+}
+
+/// The paper's energetic bounce in the five max-effort hops.
+fn energetic_bounce() -> String {
+    let h = |n: u64, q: &str| hop("paper", n, q);
+    let count = hop_numbers("paper");
+    let back: Vec<f64> = (2..=count)
+        .map(|n| h(n, "landing_energy_recovered"))
+        .collect();
+    let (lo, hi) = span(back);
+    format!(
+        "from the second hop on, the landing puts {lo:.0}-{hi:.0} J into the gas and the next \
+         push starts from it, so by hop {count} the body goes {:.0} % higher for {:.0} % of the \
+         first hop's supply energy. The energy balance over the whole run (supply = throttling \
+         + friction + tank + gas + kinetic + potential) closes to {:.1e} J of {:.0} J",
+        100.0 * (h(count, "apex_height") / h(1, "apex_height") - 1.0),
+        100.0 * h(count, "supply_energy") / h(1, "supply_energy"),
+        v("hops.paper.max_effort.energy_residual").abs(),
+        v("hops.paper.max_effort.energy_supply"),
+    )
+}
+
+/// A hundred target-height hops at paper fidelity.
+fn target_drift() -> String {
+    let k = |mm: u32, q: &str| v(&format!("hops.paper.height_{mm}mm_100_hops.{q}"));
+    let n = integer("hops.paper.height_30mm_100_hops.first_short_hop.index");
+    let g = hopper_actuator::params::leg::LegParams::default().gravity;
+    format!(
+        "{:.1} mm a hop at 30 mm, on average until hop {}). Near hop {n} it takes off longer \
+         than the landing extension, and the controller reverses the valve to retract it. A \
+         charged accumulator can then out-feed the reversed valve: the leg goes on pushing on \
+         the ground (the body's push is spent only later, at the separation event), so the \
+         body leaves slower than the cutoff asked for ({:.4} m/s instead of {:.4} m/s, {:.1} \
+         mm instead of 30 mm in hop {n}; over {} hops at least {:.3} of the target at 20 mm, \
+         {:.3} at 30 mm",
+        1e3 * k(30, "landing_bottom_drift_per_hop"),
+        n - 1,
+        k(30, "first_short_hop.takeoff_velocity"),
+        (2.0 * g * 0.03_f64).sqrt(),
+        1e3 * k(30, "first_short_hop.apex_height"),
+        integer("hops.paper.height_30mm_100_hops.hop_count"),
+        k(20, "lowest_apex_ratio"),
+        k(30, "lowest_apex_ratio"),
+    )
+}
+
+/// The five hops at the three fidelities: landings, forces, the energy balance, the stiff
+/// limit.
+fn hops_at_fidelity_discussion() -> String {
+    let over_hops = |f: &str, q: &str| span((1..=hop_numbers(f)).map(|n| hop(f, n, q)));
+    let (a0, a1) = over_hops("all_effects", "landing_energy_recovered");
+    let (p0, p1) = over_hops("paper", "landing_energy_recovered");
+    let (f0, f1) = over_hops("all_effects", "peak_landing_force");
+    let all = |q: &str| v(&format!("hops.all_effects.max_effort.{q}"));
+    let paper_apex = hop("paper", 1, "apex_height");
+    format!(
+        "With every effect on the landings put {a0:.0}-{a1:.0} J back into the gas (paper \
+         fidelity {p0:.0}-{p1:.0} J) at peak leg forces of {:.1}-{:.1} kN. The energy balance \
+         over the {} hops, now with the oil's compression work, the throttle and leakage \
+         losses, the foot's kinetic and potential energy and {:.1} J of impact losses, closes \
+         to {:.1e} J of {:.0} J ({:.1e}). With stiff oil (20 GPa, 0.1 mL dead volumes, 0.05 kg \
+         foot) the first hop's apex is within {:.2} mm of the paper-fidelity leg's, against \
+         {:.1} mm at the defaults",
+        f0 / 1e3,
+        f1 / 1e3,
+        hop_numbers("all_effects"),
+        all("impact_loss"),
+        all("energy_residual").abs(),
+        all("energy_supply"),
+        (all("energy_residual") / all("energy_supply")).abs(),
+        1e3 * (v("hops.compressible_stiff_oil.max_effort.hop1.apex_height") - paper_apex).abs(),
+        1e3 * (hop("compressible", 1, "apex_height") - paper_apex).abs(),
+    )
+}
+
+/// The paper jump in README.md's overview.
+fn readme_paper_jump() -> String {
+    format!(
+        "takeoff {:.3} m/s with the {:.0} mL accumulator against {:.3} m/s without, a work \
+         amplification of {:.2}",
+        v("paper.accumulator_40ml.takeoff_velocity"),
+        paper_params().accumulator.volume * 1e6,
+        v("paper.no_accumulator.takeoff_velocity"),
+        v("paper.accumulator_40ml.work_amplification"),
+    )
+}
+
+/// The FMPy example: the paper's jump through the FMU, which gives hopper_sim's takeoff.
+fn fmpy_example() -> String {
+    let a = paper_params().accumulator;
+    let v_takeoff = format!("{:.9}", v("paper.accumulator_40ml.takeoff_velocity"));
+    format!(
+        "```python\n\
+         from fmpy import simulate_fmu\n\
+         r = simulate_fmu(\"target/fmu/HopperActuator.fmu\", stop_time=0.15, output_interval=1e-3,\n\
+         \x20                start_values={{\"accumulator.volume\": {:.0}e-6, \"accumulator.precharge_pressure\": {:.1}e5}},\n\
+         \x20                output=[\"position\", \"velocity\", \"p_a\", \"p_gas\", \"takeoff_velocity\"])\n\
+         print(r[-1][\"takeoff_velocity\"])   # {}... m/s, as `hopper_sim jump`\n\
+         ```\n",
+        a.volume * 1e6,
+        a.precharge_pressure / 1e5,
+        &v_takeoff[..v_takeoff.len() - 1],
+    )
+}
+
+/// A jump's samples as the node publishes them at the default rate.
+fn jump_burst() -> String {
+    let rate = hopper_actuator::params::table::Settings::default()
+        .node
+        .state_rate_hz;
+    let n = integer("node.jump_result.sample_count");
+    format!(
+        "{n} samples per topic at the default {:.0} kHz, spread over {:.0} ms at \
+         real_time_factor 1",
+        rate / 1e3,
+        1e3 * (n - 1) as f64 / rate
+    )
+}
+
+/// A landing cancelled in flight against the same hop uncancelled and hop 1.
+fn stop_peak() -> String {
+    let (full, stopped) = (
+        v("stop.height_30mm.hop2.peak_gas_pressure"),
+        v("stop.height_30mm.stopped_in_hop2_flight.peak_gas_pressure"),
+    );
+    // What the page says: the cancelled landing peaks where the uncancelled hop does.
+    assert!(
+        (stopped - full).abs() <= 1e-6 * full,
+        "the cancelled landing peaks at {stopped} Pa, hop 2 at {full} Pa: docs/node.md says they are the same"
+    );
+    format!(
+        "{:.1} bar, against {:.1} bar in hop 1 (which starts from the precharge), below the \
+         {:.0} bar supply",
+        stopped / 1e5,
+        v("stop.height_30mm.hop1.peak_gas_pressure") / 1e5,
+        paper_params().supply_pressure / 1e5
+    )
+}
+
+/// A 100-hop command: its simulated time, and its compute time from the 5-hop benchmark.
+fn hundred_hops() -> String {
+    let row = "bench_physics/table/5 hops of the vertical leg | time";
+    let five = 0.5 * (m(row) + m(&format!("{row} #2"))) * 1e-6;
+    format!(
+        "100-hop max-effort command ({:.1} s of simulated time) stops within the current hop; \
+         re-running the engine to the stop time costs little: the 100 hops compute in about \
+         {:.0} ms (twenty times the 5-hop benchmark)",
+        v("hops.paper.max_effort_100_hops.end_time"),
+        20.0 * five * 1e3
+    )
+}
+
+/// A standing opening of 0.2 on the live vertical leg after the PD held it at 50 mm.
+fn standing_opening() -> String {
+    let k = |q: &str| format!("live.standing_opening_0.2.paper.{q}");
+    format!(
+        "in {:.2} s, bounces there ever lower ({} hops) and rests there from {:.1} s on",
+        v(&k("top_stop_time")),
+        integer(&k("hop_count")),
+        v(&k("last_takeoff_time"))
+    )
+}
+
+/// The bounce the rest rule stops: its flight time and height at the default.
+fn rest_rule_flight() -> String {
+    let leg = hopper_actuator::params::leg::LegParams::default();
+    let (v0, g) = (leg.rest_velocity, leg.gravity);
+    format!(
+        "a {:.0} ms flight to {:.2} mm at the default",
+        1e3 * 2.0 * v0 / g,
+        1e3 * v0 * v0 / (2.0 * g)
+    )
+}
+
+/// A 51 ms pulse then closed, with and without the rest rule.
+fn rest_rule_pulse() -> String {
+    let p = |q: &str| format!("live.pulse_51ms.paper.{q}");
+    let off = |q: &str| format!("live.pulse_51ms_without_rest_rule.paper.{q}");
+    format!(
+        "after {} hops ({:.2} down to {:.3} m/s, the last at {:.2} s) on the paper model and \
+         {} with compressible oil; without the rule the bounces come ever faster and lower, \
+         {} of them in {:.1} s, {} in its last second",
+        integer(&p("hop_count")),
+        v(&p("first_takeoff_velocity")),
+        v(&p("last_takeoff_velocity")),
+        v(&p("last_takeoff_time")),
+        integer("live.pulse_51ms.compressible.hop_count"),
+        integer(&off("hop_count_in_11s")),
+        v(&off("last_takeoff_time")),
+        integer(&off("hops_in_the_last_second")),
+    )
+}
+
+/// The bag index a node holds until a split at `record.max_bag_duration:=600`, 5 jumps a
+/// second, at the index size per jump that `record.max_bag_size`'s description gives.
+fn bag_index() -> String {
+    let per_jump = 0.2e3;
+    let spec = hopper_actuator::params::table::spec("record.max_bag_size").unwrap();
+    assert!(
+        spec.description.contains("about 0.2 kB per jump"),
+        "record.max_bag_size's description no longer says 0.2 kB per jump"
+    );
+    format!(
+        "~{:.1} MiB of it",
+        600.0 * 5.0 * per_jump / (1024.0 * 1024.0)
+    )
+}
+
+/// Fig. 6's takeoffs against the paper's.
+fn fig6_values() -> String {
+    format!(
+        "{:.3} m/s with the accumulator (paper {PAPER_COSIM_VELOCITY}), {:.3} m/s without \
+         (paper {PAPER_NO_ACC_VELOCITY})",
+        v("paper.accumulator_40ml.takeoff_velocity"),
+        v("paper.no_accumulator.takeoff_velocity"),
+    )
+}
+
+/// The recorded hop cycle's pressures (5 hops, compressibility and the spool).
+fn recorded_hop_pressures() -> String {
+    let k = |n: u32, q: &str| v(&format!("hops.compressible_spool.max_effort.hop{n}.{q}"));
+    let (p0, p1) = span((1..=5).map(|n| k(n, "peak_gas_pressure") / 1e5));
+    let (b0, b1) = span((2..=5).map(|n| k(n, "flight_median_chamber_b_pressure") / 1e5));
+    let b = range(&format!("{b0:.0}"), &format!("{b1:.0}"));
+    let leg = hopper_actuator::params::leg::LegParams::default();
+    format!(
+        "{p0:.0}-{p1:.0} bar, and the next push starts from it; in flight the position loop \
+         holds the leg at its {:.0} mm landing extension against the accumulator's pressure \
+         in chamber A (chamber B at {b} bar from hop 2 on",
+        1e3 * leg.landing_extension
+    )
+}
+
+/// The 30-minute soak: the record's counts, and what they must add up to (every sample of
+/// every jump, 3 state topics of the jump's samples each).
+fn soak() -> String {
+    let s = |n: &str| m_text(&format!("soak/_soak/{n}"));
+    let f = |n: &str| m(&format!("soak/_soak/{n}"));
+    let samples = v("node.jump_result.sample_count");
+    let (jumps, minutes) = (f("jumps"), f("minutes"));
+    let published = jumps * 3.0 * samples;
+    let received = f("samples received");
+    let rate = jumps / (minutes * 60.0);
+    let thousands = |x: f64| {
+        let digits = format!("{x:.0}");
+        let mut out = String::new();
+        for (i, c) in digits.chars().enumerate() {
+            if i > 0 && (digits.len() - i) % 3 == 0 {
+                out.push(',');
+            }
+            out.push(c);
+        }
+        out
+    };
+    format!(
+        "an rclpy subscriber keeps up with about {} samples a second, less than 5 jumps' {}). \
+         Every sample is counted by its `jump_id`. **{} minutes**: {} jumps ({rate:.2} a \
+         second), {} samples published and {} received, **{} lost**; the bag holds exactly \
+         what was published ({} messages on each state topic, {} JumpResults, {} MB in {} \
+         files); the node's CPU {} ms per jump ({:.1} % of a core); its resident memory stayed \
+         between {} and {} MiB, **+{} MiB per hour** (the least-squares slope over minutes \
+         {}-{}; the soak fails above {})",
+        s("an rclpy subscriber keeps up with about (samples/s)"),
+        thousands(5.0 * 3.0 * samples),
+        s("minutes"),
+        s("jumps"),
+        thousands(published),
+        s("samples received"),
+        published - received,
+        thousands(jumps * samples),
+        s("jumps"),
+        s("bag size (MB)"),
+        s("bag files"),
+        s("node CPU (ms per jump)"),
+        f("node CPU (ms per jump)") * 1e-3 * rate * 100.0,
+        s("resident memory, lowest (MiB)"),
+        s("resident memory, highest (MiB)"),
+        s("resident memory growth, least-squares slope (MiB per hour)"),
+        s("the slope's window: from minute"),
+        s("minutes"),
+        s("the soak's limit on the slope (MiB per hour)"),
+    )
+}
+
+/// The soak's memory, for docs/recording.md.
+fn soak_memory() -> String {
+    let f = |n: &str| m(&format!("soak/_soak/{n}"));
+    format!(
+        "{:.1}-{:.1} MiB for {} minutes",
+        f("resident memory, lowest (MiB)"),
+        f("resident memory, highest (MiB)"),
+        m_text("soak/_soak/minutes")
+    )
+}
+
+/// A 3-hop 30 mm command's samples, published at once at real_time_factor 0.
+fn burst_samples() -> String {
+    format!(
+        "A 3-hop TARGET_HEIGHT command (3 cm, vertical leg) at real_time_factor 0 publishes {} \
+         samples per stream",
+        integer("node.height_30mm_3_hops.sample_count")
+    )
+}
+
+/// What holding `x` over a step costs the chamber volumes: A_a*v*h at 1 m/s and 1 ms.
+fn held_position() -> String {
+    let area = std::f64::consts::PI / 4.0 * paper_params().cylinder.piston_diameter.powi(2);
+    format!("{:.1e} m^3 at 1 m/s and 1 ms", area * 1.0 * 1e-3)
+}
+
+/// The stall force (supply on chamber A, B at tank) and a stiff end stop's penetration.
+fn stall_force() -> String {
+    let p = paper_params();
+    let area = std::f64::consts::PI / 4.0 * p.cylinder.piston_diameter.powi(2);
+    let force = (p.supply_pressure - p.tank_pressure) * area;
+    format!(
+        "the {:.1} kN stall force on a 1e7 N/m stop is {:.0} mm",
+        force / 1e3,
+        1e3 * force / 1e7
+    )
+}
+
+/// The parameter table's physical settings (the actuator's; the FMUs' parameters).
+fn fmu_parameter_count() -> String {
+    let physical = [
+        "supply_pressure",
+        "tank_pressure",
+        "valve.",
+        "cylinder.",
+        "load.",
+        "accumulator.",
+        "fidelity.",
+    ];
+    let n = hopper_actuator::params::table::PARAMETERS
+        .iter()
+        .filter(|p| physical.iter().any(|x| p.name.starts_with(x)))
+        .count();
+    format!("the {n} physical parameters of our table")
+}
+
+/// hopper_sim's paper jump, which the coupled FMU converges to.
+fn fmu_coupling_reference() -> String {
+    format!(
+        "{:.5} m/s, {:.2} J",
+        v("paper.accumulator_40ml.takeoff_velocity"),
+        v("paper.accumulator_40ml.kinetic_energy")
+    )
+}
+
+fn fmu_figure_separation() -> String {
+    format!(
+        "{:.1} ms",
+        1e3 * v("paper.accumulator_40ml.separation_time")
+    )
+}
+
+/// The live run against the run to completion, as docs/node.md quotes it.
+fn live_run_agreement() -> String {
+    let r = "live_run_tests/full_opening";
+    format!(
+        "{}, {} with every effect",
+        m_text(&format!(
+            "{r}/compressible oil: takeoff velocity, relative difference"
+        )),
+        m_text(&format!(
+            "{r}/every effect: takeoff velocity, relative difference"
+        )),
+    )
+}
+
+/// The paper jump's steps at the default tolerance, for docs/benchmarks.md.
+fn paper_jump_steps() -> String {
+    format!(
+        "{} DOP853 steps at the default rtol {:e}",
+        integer("paper.accumulator_40ml.steps"),
+        hopper_actuator::sim::options::SimOptions::default().rtol
+    )
+}
+
+/// Every effect at the compressible model's default tolerance against a tight run.
+fn all_effects_at_default_stiff_rtol() -> String {
+    let k = "compressible_all_effects.accumulator_40ml";
+    let o = hopper_actuator::sim::options::SimOptions::default();
+    format!(
+        "default {:e}, `hopper_sim --stiff-rtol`), where the 40 mL jump with every effect on \
+         is within {:.1e} m/s of a run at 1e-10 and its energy balance closes to {:.1e} of the \
+         supply work, in {} steps",
+        o.stiff_rtol,
+        (v(&format!("{k}.takeoff_velocity"))
+            - v(&format!("{k}_stiff_rtol_1e-10.takeoff_velocity")))
+        .abs(),
+        (v(&format!("{k}.energy_residual")) / v(&format!("{k}.supply_energy"))).abs(),
+        integer(&format!("{k}.steps")),
+    )
+}
+
+/// Every marked region of the docs is one that a test of this file (or
+/// `fmu/tests/readme.rs`, for the FMU's variables) renders and compares.
+#[test]
+fn every_marked_region_is_checked() {
+    let mut known: Vec<String> = golden_regions()
+        .into_iter()
+        .chain(measured_rendered_regions())
+        .map(|r| r.name.to_string())
+        .collect();
+    known.extend(
+        [
+            "parameter table",
+            "mutation score",
+            "mutation run time",
+            "fmu variables",
+        ]
+        .map(String::from),
+    );
+    let mut unknown = vec![];
+    for page in doc_paths() {
+        let text = std::fs::read_to_string(&page).unwrap();
+        for m in doc_numbers::regions(&text) {
+            if measured::region_of(&m.name).is_none() && !known.contains(&m.name) {
+                unknown.push(format!("{}: `{}`", shown(&page), m.name));
+            }
+        }
+    }
+    assert!(
+        unknown.is_empty(),
+        "marked regions that no test renders:\n{}",
+        unknown.join("\n")
+    );
+}
+
+#[test]
+fn the_number_checker_tells_results_from_the_rest() {
+    let page = "The jump leaves at 1.152 m/s (eq. 14, ROS 2, 0.12.1, 2026-12-24) with\n\
+                `--hops 5` and 200 kg, after 25 ms; 0 = off; <!-- r start -->7.5 us<!-- r end -->;\n\
+                a heartbeat every 3 s.\n\n\
+                ```bash\n\
+                hopper_sim hop --hops 5   # -> supply 2649.3 J\n\
+                echo 4   # prints 4\n\
+                ```\n";
+    let allow =
+        doc_numbers::parse_allow_list("## design\np.md: every 3 s\np.md: no such words\n").unwrap();
+    let mut used = std::collections::BTreeMap::new();
+    let numbers = doc_numbers::classify("p.md", page, &parameter_defaults(), &allow, &mut used);
+    let unchecked: Vec<&str> = numbers
+        .iter()
+        .filter(|n| n.kind.is_none())
+        .map(|n| n.text.as_str())
+        .collect();
+    // The result, 25 ms (not the 0.025 m piston diameter: units differ), and the claim in a
+    // code block's comment that no command test checks.
+    assert_eq!(unchecked, ["1.152", "25", "4"]);
+    let kind = |t: &str| numbers.iter().find(|n| n.text == t).unwrap().kind.clone();
+    assert_eq!(kind("14"), Some(doc_numbers::Kind::Reference));
+    assert_eq!(kind("200"), Some(doc_numbers::Kind::Default));
+    assert_eq!(kind("7.5"), Some(doc_numbers::Kind::Region));
+    assert_eq!(kind("2649.3"), Some(doc_numbers::Kind::QuotedOutput));
+    assert_eq!(kind("0"), Some(doc_numbers::Kind::Definition));
+    assert_eq!(kind("3"), Some(doc_numbers::Kind::Allowed("design".into())));
+    // The phrase that matches nothing is seen as unused.
+    assert_eq!(used.keys().collect::<Vec<_>>(), [&0]);
+}
+
+#[test]
+fn measured_regions_follow_their_records() {
+    let figures = |v: &[&str]| -> Vec<(String, String)> {
+        v.iter()
+            .map(|x| (format!("f {x}"), x.to_string()))
+            .collect()
+    };
+    let text = "measured 2026-12-24: 7.54-7.75 us (variant 2, FMI 3.0)";
+    assert_eq!(
+        measured::compare(text, &figures(&["2026-12-24", "7.54", "7.75"])),
+        Ok(None)
+    );
+    assert_eq!(
+        measured::compare(text, &figures(&["2026-12-24", "7.50", "7.75"])).unwrap(),
+        Some("measured 2026-12-24: 7.50-7.75 us (variant 2, FMI 3.0)".to_string())
+    );
+    assert!(measured::compare(text, &figures(&["7.54", "7.75"])).is_err());
 }
