@@ -15,8 +15,8 @@ fn vertical(fidelity: Option<crate::params::fidelity::FidelityParams>) -> Settin
 
 /// The takeoffs of 3 s of the jump controller's max-effort hops commanded from outside
 /// (open in stance, retract in flight past the landing extension, closed otherwise), and
-/// the run's cumulative supply work at each (J).
-fn hops_with_supply(s: &Settings) -> Vec<(Hop, f64)> {
+/// the run's cumulative supply work at each (J), and the control periods of its push.
+fn hops_with_supply(s: &Settings) -> Vec<(Hop, f64, usize)> {
     let mut run = LiveRun::new(s, 1000.0, &SimOptions::default()).unwrap();
     let mut hops = Vec::new();
     let mut u = 1.0;
@@ -25,7 +25,7 @@ fn hops_with_supply(s: &Settings) -> Vec<(Hop, f64)> {
         hops.extend(
             out.takeoffs
                 .iter()
-                .map(|t| (t.0.hops[0], t.0.energy.supply)),
+                .map(|t| (t.0.hops[0], t.0.energy.supply, t.1)),
         );
         let x = &out.sample;
         u = match x.phase {
@@ -51,12 +51,20 @@ fn each_takeoff_books_its_own_push_and_the_hops_count_on() {
             hops.len()
         );
         let mut shares = 0.0;
-        for (k, (h, spent)) in hops.iter().enumerate() {
+        for (k, (h, spent, periods)) in hops.iter().enumerate() {
             // Re-armed pushes count on: 1, 2, 3, ... each after the last takeoff.
             assert_eq!(h.index as usize, k + 1, "compressible {compressible}");
             if k > 0 {
                 assert!(h.push_start_time > hops[k - 1].0.takeoff_time, "{h:?}");
             }
+            // The push's control periods: from the one it started in to the takeoff's.
+            let first = (h.push_start_time * 1e3).floor() as usize;
+            let last = (h.takeoff_time * 1e3).ceil() as usize;
+            assert!(
+                (last - first).abs_diff(*periods) <= 1,
+                "hop {}: {periods} periods for {first}..{last} ms",
+                k + 1
+            );
             // A takeoff's supply work is its own push's: positive, and the pushes'
             // shares never add up to more than the run has spent (flights and landings
             // spend the rest).
@@ -105,12 +113,33 @@ fn the_run_reports_its_period_steps_and_energy_books() {
         n += 1;
     }
     assert_eq!(run.steps(), n);
-    // The horizontal load has left: the run's supply work is the jump's, to the live
-    // stepping's 1e-9 (tests/engine.rs), and its energy balance closes.
+    // The horizontal load has left: the run's supply work is the jump's to the live
+    // stepping's accuracy (measured 3.8e-11), and its energy balance closes (4.2e-16).
     let (supply, residual) = run.energy();
-    eprintln!(
-        "MEAS {:e} {:e}",
-        crate::accuracy::rel_err(supply, whole.energy.supply),
-        residual.abs() / supply
+    let e = crate::accuracy::rel_err(supply, whole.energy.supply);
+    crate::accuracy::within("live supply work against the jump's", e, 4e-10);
+    crate::accuracy::within(
+        "live energy residual / supply",
+        residual.abs() / supply,
+        4e-15,
     );
+}
+
+#[test]
+fn a_rest_on_the_top_stop_books_its_impact() {
+    // A standing opening of 0.2 from rest: the compressible leg extends to its stroke's
+    // end and bounces there on the gas, ever lower, until the rest rule stops the body on
+    // the top stop (a plastic impact): the energy balance, impacts included, closes.
+    let s = vertical(Some(crate::params::fidelity::FidelityParams::compressible()));
+    let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    for _ in 0..6000 {
+        run.step(0.2).unwrap();
+    }
+    let x = run.sample().sample;
+    let stroke = s.actuator.cylinder.stroke;
+    // On the stop to round-off (measured 8.3e-15 of the stroke).
+    crate::accuracy::close_over("on the top stop", x.position, stroke, stroke, 1e-13);
+    let (supply, residual) = run.energy();
+    // Closes to the compressible model's stiff_rtol (measured 1.1e-7 of the supply).
+    crate::accuracy::within("energy residual / supply", residual.abs() / supply, 1.2e-6);
 }
