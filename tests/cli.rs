@@ -1,11 +1,13 @@
 //! `hopper_sim` as a user runs it. The code's own numbers are compared with
-//! tests/golden.json; accuracy bounds sit at a few times the error the code achieves (the
-//! measured figure is in a comment).
+//! tests/golden.json; accuracy bounds sit at about 10x the error the code achieves (the
+//! measured figure is in a comment; `common::accuracy` records each and fails one over
+//! 100x).
 
 mod common;
 
 use std::process::Command;
 
+use common::accuracy::{close, within};
 use common::golden;
 
 fn sim(args: &[&str]) -> (i32, String, String) {
@@ -55,8 +57,12 @@ fn jump_json_has_the_documented_fields() {
         num(&v, "kinetic_energy"),
         "paper.accumulator_40ml.kinetic_energy",
     );
-    // Measured: residual 1.3e-10 of the supply.
-    assert!(num(&v, "energy_residual").abs() < 1e-9 * num(&v, "supply_energy"));
+    // Measured: residual 1.6e-12 of the supply.
+    within(
+        "jump --json: energy residual (of the supply)",
+        (num(&v, "energy_residual") / num(&v, "supply_energy")).abs(),
+        2e-11,
+    );
     assert_eq!(v["precharge_pressure"].as_f64().unwrap(), 92.3e5);
     assert_eq!(v["accumulator_volume"].as_f64().unwrap(), 40e-6);
     let none = json(&["jump", "--no-accumulator", "--json"]);
@@ -91,10 +97,20 @@ fn units_on_flags() {
         "--json",
     ]);
     let e = |v: &serde_json::Value| v["kinetic_energy"].as_f64().unwrap();
-    // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only: measured 8.6e-16
+    // 92.3bar is 92.3*1e5, which differs from 9.23e6 in the last bit only: measured 1.1e-15
     // relative.
-    assert!((e(&a) - e(&b)).abs() < 1e-14 * e(&a));
-    assert!((e(&a) - e(&c)).abs() < 1e-14 * e(&a));
+    close(
+        "kinetic energy, 9.23MPa/0.04L against 92.3bar/40mL",
+        e(&b),
+        e(&a),
+        1e-14,
+    );
+    close(
+        "kinetic energy, 9.23e6/4e-5 against 92.3bar/40mL",
+        e(&c),
+        e(&a),
+        1e-14,
+    );
     let other = json(&["jump", "--precharge", "120bar", "--json"]);
     assert!(other["kinetic_energy"].as_f64().unwrap() < a["kinetic_energy"].as_f64().unwrap());
 }
@@ -192,11 +208,11 @@ fn plot_draws_the_paper_figures_and_the_hop_cycle() {
 
 #[test]
 fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
-    // (extra arguments, apex bound, residual bound): measured |apex - target| 3.3e-13 m
-    // and residual 2.3e-10 of the supply at paper fidelity; 1.3e-6 m and 8.1e-8 with
+    // (extra arguments, apex bound, residual bound): measured |apex - target| 3.2e-13 m
+    // and residual 7.5e-11 of the supply at paper fidelity; 1.3e-6 m and 8.1e-8 with
     // compressible oil and the spool.
     for (extra, apex_tol, residual_tol) in [
-        (vec![], 3e-12, 2e-9),
+        (vec![], 3e-12, 8e-10),
         (
             vec![
                 "-p",
@@ -213,9 +229,9 @@ fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
         let v = json(&args);
         let hops = v["hops"].as_array().unwrap();
         assert_eq!(hops.len(), 3, "{v}");
+        let mut worst: f64 = 0.0;
         for h in hops {
-            let apex = h["apex_height"].as_f64().unwrap();
-            assert!((apex - 0.03).abs() < apex_tol, "{extra:?}: {apex}");
+            worst = worst.max((h["apex_height"].as_f64().unwrap() - 0.03).abs());
             assert_eq!(h["takeoff_reason"], "valve_cutoff");
         }
         let fidelity = if extra.is_empty() {
@@ -224,14 +240,20 @@ fn hop_runs_the_vertical_leg_to_a_target_at_either_fidelity() {
             "compressible"
         };
         assert_eq!(v["fidelity"], fidelity);
+        within(
+            &format!("hop --json, {fidelity}: |apex - 30 mm| (m)"),
+            worst,
+            apex_tol,
+        );
         let e = &v["energy"];
         let (residual, supply) = (
             e["residual"].as_f64().unwrap(),
             e["supply"].as_f64().unwrap(),
         );
-        assert!(
-            residual.abs() < residual_tol * supply,
-            "{extra:?}: residual {residual} of {supply}"
+        within(
+            &format!("hop --json, {fidelity}: energy residual (of the supply)"),
+            (residual / supply).abs(),
+            residual_tol,
         );
     }
     // The trace has the leg's columns, and every phase.
@@ -287,18 +309,17 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
     let max = json(&["jump", "--json"])["takeoff_velocity"]
         .as_f64()
         .unwrap();
+    let (mut dv, mut residual): (f64, f64) = (0.0, 0.0);
     for v in [0.5, 0.9, 1.0, 1.1] {
         assert!(v < max);
         let arg = v.to_string();
         let r = json(&["jump", "--velocity", &arg, "--json"]);
         let got = r["takeoff_velocity"].as_f64().unwrap();
-        // Measured: <= 1.5e-12 relative.
-        assert!((got - v).abs() < 2e-11 * v, "{v}: {got}");
+        dv = dv.max(common::accuracy::rel_err(got, v));
         assert_eq!(r["end_reason"], "valve_cutoff");
         assert_eq!(r["mode"], 1);
-        // Energy balance of the cut-off push: measured <= 1.4e-10 of the supply.
         let supply = r["supply_energy"].as_f64().unwrap();
-        assert!(r["energy_residual"].as_f64().unwrap().abs() < 1e-9 * supply);
+        residual = residual.max((r["energy_residual"].as_f64().unwrap() / supply).abs());
         if v == 1.0 {
             // 372.3 J.
             golden::assert_near(supply, "target.velocity_1ms.supply_energy");
@@ -306,6 +327,18 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
         // A slower push costs less supply energy than the full one.
         assert!(supply < json(&["jump", "--json"])["supply_energy"].as_f64().unwrap());
     }
+    // Measured: <= 9.0e-14 relative; the energy balance of the cut-off push <= 3.1e-11 of
+    // the supply.
+    within(
+        "jump --velocity: takeoff velocity against the target",
+        dv,
+        9e-13,
+    );
+    within(
+        "jump --velocity: energy residual (of the supply)",
+        residual,
+        3e-10,
+    );
     // Auto precharge at full effort picks the optimiser's precharge and its jump.
     let opt = json(&["optimize", "--json"]);
     let auto = json(&["jump", "--auto-precharge", "--json"]);
@@ -313,13 +346,23 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
         opt["optimal_precharge"].as_f64().unwrap(),
         auto["precharge_pressure"].as_f64().unwrap(),
     );
-    // Measured: the same precharge and energy to the last digits.
-    assert!((p_opt - p_auto).abs() < 1e-9 * p_opt, "{p_opt} {p_auto}");
+    // Measured: the same precharge and energy, bit for bit.
+    close(
+        "auto precharge against the optimiser's",
+        p_auto,
+        p_opt,
+        2e-15,
+    );
     let (e_opt, e_auto) = (
         opt["kinetic_energy"].as_f64().unwrap(),
         auto["kinetic_energy"].as_f64().unwrap(),
     );
-    assert!((e_auto - e_opt).abs() < 1e-9 * e_opt, "{e_opt} {e_auto}");
+    close(
+        "auto precharge's kinetic energy against the optimiser's",
+        e_auto,
+        e_opt,
+        2e-15,
+    );
     golden::assert_near(p_auto, "target.auto_precharge.precharge_pressure");
     golden::assert_near(e_auto, "target.auto_precharge.kinetic_energy");
     // Out of reach, or not a velocity: the node's reasons, one line.
@@ -331,8 +374,13 @@ fn jump_to_a_target_velocity_and_with_auto_precharge_as_the_node_does() {
     assert!(err.contains("target must be > 0 m/s"), "{err}");
     // Without the accumulator the reach is the valve's alone.
     let r = json(&["jump", "--velocity", "0.8", "--no-accumulator", "--json"]);
-    // Measured: 2.4e-12 relative.
-    assert!((r["takeoff_velocity"].as_f64().unwrap() - 0.8).abs() < 2e-11 * 0.8);
+    // Measured: 7.1e-14 relative.
+    close(
+        "jump --velocity 0.8 --no-accumulator: takeoff velocity",
+        r["takeoff_velocity"].as_f64().unwrap(),
+        0.8,
+        7e-13,
+    );
     assert_eq!(r["accumulator_enabled"], false);
     let (code, _, err) = sim(&["jump", "--velocity", "1.0", "--no-accumulator"]);
     assert_eq!(code, 1);

@@ -13,6 +13,9 @@ use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::Run;
 
+mod common;
+use common::accuracy::{close_over, plausible, within};
+
 fn opts(rtol: f64) -> SimOptions {
     SimOptions {
         rtol,
@@ -98,8 +101,13 @@ fn heat_exchange_energy_balance_closes_with_the_heat_booked() {
     // compressed (warm) and takes some back while it expands: net > 0, and the gas ends
     // empty below T0 (stored energy m_g*c_v*(T - T0) < 0), less than the heat in magnitude.
     let adiabatic = run(&compressible(), 1e-8);
-    assert!(residual(&adiabatic) < 1e-8);
+    within(
+        "adiabatic run: energy residual at rtol 1e-8 (of the supply)",
+        residual(&adiabatic),
+        1e-8,
+    );
     let mut last_heat = f64::INFINITY;
+    let mut worst: f64 = 0.0;
     for tau in [0.5, 2.0, 10.0] {
         let s = run(&heat(tau), 1e-8);
         eprintln!(
@@ -108,7 +116,7 @@ fn heat_exchange_energy_balance_closes_with_the_heat_booked() {
             s.energy.gas_stored,
             residual(&s)
         );
-        assert!(residual(&s) < 1e-8, "tau {tau}: {:e}", residual(&s));
+        worst = worst.max(residual(&s));
         assert!(s.energy.gas_heat > 0.0 && s.energy.gas_stored < 0.0);
         assert!(-s.energy.gas_stored < s.energy.gas_heat);
         // Over a jump much shorter than tau the heat goes as 1/tau (4.78, 1.26, 0.256 J).
@@ -116,6 +124,11 @@ fn heat_exchange_energy_balance_closes_with_the_heat_booked() {
         last_heat = s.energy.gas_heat;
         assert!(s.hops[0].kinetic_energy < adiabatic.hops[0].kinetic_energy);
     }
+    within(
+        "heat exchange: energy residual at rtol 1e-8, worst of 3 (of the supply)",
+        worst,
+        1e-8,
+    );
 }
 
 #[test]
@@ -131,11 +144,21 @@ fn long_time_constant_is_the_adiabatic_gas_on_absolute_pressure() {
     let long = run(&heat(1e9), 1e-10);
     let longer = run(&heat(1e12), 1e-10);
     // The limit exists: heat ~t/tau.
-    assert!(
-        (long.hops[0].kinetic_energy - longer.hops[0].kinetic_energy).abs()
-            < 1e-6 * off.hops[0].kinetic_energy
+    close_over(
+        "kinetic energy at tau 1e9 s against 1e12 s (of the adiabatic one's)",
+        long.hops[0].kinetic_energy,
+        longer.hops[0].kinetic_energy,
+        off.hops[0].kinetic_energy,
+        1e-11,
     );
-    assert!(long.energy.gas_heat.abs() < 1e-6);
+    // Measured 9.6e-13 and 2.6e-9 J.
+    close_over(
+        "heat at tau 1e9 s (J)",
+        long.energy.gas_heat,
+        0.0,
+        1.0,
+        3e-8,
+    );
     let n = compressible().accumulator.polytropic_index;
     let v0 = compressible().accumulator.volume;
     let v_min = v0 - off.peak_oil_volume;
@@ -150,11 +173,19 @@ fn long_time_constant_is_the_adiabatic_gas_on_absolute_pressure() {
         dp / 1e5,
         long.hops[0].takeoff_velocity / off.hops[0].takeoff_velocity - 1.0
     );
-    assert!(dke.abs() < bound, "{dke} vs {bound}");
+    within(
+        "tau -> inf: |dKE| against the atmosphere's share (of that share)",
+        dke.abs() / bound,
+        1.0,
+    );
     // The stiffer gas peaks higher by about dp (the peak volume moves a little too).
-    assert!(
-        dpeak > 0.0 && (dpeak / dp - 1.0).abs() < 0.5,
-        "{dpeak} vs {dp}"
+    assert!(dpeak > 0.0, "{dpeak} vs {dp}");
+    close_over(
+        "tau -> inf: peak gas pressure rise against dp(V_min) (of dp)",
+        dpeak,
+        dp,
+        dp,
+        0.5,
     );
 }
 
@@ -171,6 +202,7 @@ fn short_time_constant_approaches_the_isothermal_gas() {
     let v_min = v0 - iso.peak_oil_volume;
     let bound = P_ATM * (v0 / v_min - 1.0) * iso.peak_oil_volume;
     let mut last = f64::INFINITY;
+    let mut worst: f64 = 0.0;
     for tau in [1e-2, 1e-3, 1e-4] {
         let s = run(&heat(tau), 1e-9);
         let d = (s.hops[0].kinetic_energy - iso.hops[0].kinetic_energy).abs();
@@ -183,40 +215,56 @@ fn short_time_constant_approaches_the_isothermal_gas() {
             s.energy.gas_heat,
             residual(&s)
         );
-        assert!(residual(&s) < 1e-8, "tau {tau}: {:e}", residual(&s));
+        worst = worst.max(residual(&s));
         assert!(s.energy.gas_heat < last);
         last = s.energy.gas_heat;
         // tau = 10 ms is near the push's own time scale: the most hysteresis (17 J of
         // heat, KE below the adiabatic run's); at 0.1 ms the isothermal gas to within the
         // atmosphere's share (measured 0.053 J against 0.100 J).
         if tau == 1e-4 {
-            assert!(d < bound, "{d} vs {bound}");
+            within(
+                "tau 0.1 ms: |dKE| against the isothermal gas (of the atmosphere's share)",
+                d / bound,
+                1.0,
+            );
         }
     }
+    within(
+        "short tau: energy residual at rtol 1e-9, worst of 3 (of the supply)",
+        worst,
+        8e-10,
+    );
 }
 
 #[test]
 fn heat_exchange_converges_in_tolerance() {
     // The takeoff velocity at rtol 1e-6, 1e-8 against 1e-10: the error falls with the
-    // tolerance.
+    // tolerance (measured 7.9e-7, 3.5e-9).
     let p = heat(2.0);
     let reference = run(&p, 1e-10).hops[0].takeoff_velocity;
     let e6 = (run(&p, 1e-6).hops[0].takeoff_velocity / reference - 1.0).abs();
     let e8 = (run(&p, 1e-8).hops[0].takeoff_velocity / reference - 1.0).abs();
     eprintln!("heat convergence: {e6:.2e} {e8:.2e}");
-    assert!(e8 < e6 && e8 < 1e-7, "{e6:e} {e8:e}");
+    assert!(e8 < e6, "{e6:e} {e8:e}");
+    within(
+        "heat exchange: takeoff velocity at rtol 1e-8 against 1e-10 (relative)",
+        e8,
+        4e-8,
+    );
 }
 
 #[test]
 fn seal_friction_energy_balance_and_takeoff() {
     // Well above v_eps the seal force is F_c (+ a Stribeck excess that has decayed within
     // the first few v_s = 10 mm/s), so it dissipates F_c*x_sep to within the travel at low
-    // speed: 1 % (measured 0.01 %). The audit closes with it booked (1.2e-9, 1.4e-9).
+    // speed (measured: 3.7e-7 of F_c*x_sep without the Stribeck term). The audit closes
+    // with it booked (1.2e-9, 1.4e-9).
     // The takeoff energy drops by at most F_c*x_sep: with the hydraulic force unchanged it
     // would be that; the slower push throttles less at the valve and draws more from the
     // supply, which gives back part of it (measured 29 %): the drop is of the same order,
     // between a tenth of F_c*x_sep and F_c*x_sep.
     let base = run(&compressible(), 1e-8);
+    let (mut worst, mut coulomb): (f64, f64) = (0.0, 0.0);
     for (fc, fst) in [(50.0, 0.0), (200.0, 0.0), (200.0, 100.0)] {
         let s = run(&seal(fc, fst), 1e-8);
         let w = fc * s.hops[0].takeoff_extension;
@@ -230,15 +278,30 @@ fn seal_friction_energy_balance_and_takeoff() {
             s.energy.throttling - base.energy.throttling,
             residual(&s)
         );
-        assert!(residual(&s) < 1e-8, "{:e}", residual(&s));
+        worst = worst.max(residual(&s));
         let excess = fst * 0.05; // at most F_st over a few v_s worth of travel (< 5 cm)
-        assert!(
-            s.energy.seal_friction > 0.99 * w && s.energy.seal_friction < 1.01 * w + excess,
-            "{} vs {w}",
-            s.energy.seal_friction
-        );
-        assert!(dke > 0.1 * w && dke < w, "{dke} vs {w}");
+        if fst == 0.0 {
+            coulomb = coulomb.max((s.energy.seal_friction / w - 1.0).abs());
+        } else {
+            plausible(
+                "seal friction with a Stribeck excess over F_c*x",
+                s.energy.seal_friction / w,
+                0.99,
+                1.01 + excess / w,
+            );
+        }
+        plausible("dKE over F_c*x", dke / w, 0.1, 1.0);
     }
+    within(
+        "seal friction: energy residual at rtol 1e-8, worst of 3 (of the supply)",
+        worst,
+        1e-8,
+    );
+    within(
+        "Coulomb seal friction booked against F_c*x (relative)",
+        coulomb,
+        4e-6,
+    );
 }
 
 #[test]
@@ -256,7 +319,11 @@ fn seal_smoothing_refinement_converges() {
     let d: Vec<f64> = kes.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
     eprintln!("seal smoothing: {kes:?} differences {d:?}");
     assert!(d[1] < 0.7 * d[0] && d[2] < 0.7 * d[1], "{d:?}");
-    assert!(d[2] < 1e-5 * kes[3], "{d:?}");
+    within(
+        "seal smoothing: kinetic energy change, v_eps 1 -> 0.5 mm/s (relative)",
+        d[2] / kes[3],
+        8e-5,
+    );
 }
 
 #[test]
@@ -269,7 +336,11 @@ fn work_amplification_with_both_components() {
     let r = simulate_with_baseline(&p, &opts(1e-8)).unwrap();
     let s = &r;
     let free = simulate_with_baseline(&compressible(), &opts(1e-8)).unwrap();
-    assert!(residual(s) < 1e-8);
+    within(
+        "heat and seal: energy residual at rtol 1e-8 (of the supply)",
+        residual(s),
+        1e-8,
+    );
     assert!(s.energy.seal_friction > 0.0 && s.energy.gas_heat > 0.0);
     assert!(r.work_amplification(0) > 1.0 && r.work_amplification(0) < free.work_amplification(0));
 }

@@ -14,9 +14,8 @@ use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{Hop, LegEvent};
 use hopper_actuator::sim::paper_leg::{self, PaperLeg};
 
-fn rel(a: f64, b: f64) -> f64 {
-    (a - b).abs() / b.abs()
-}
+mod common;
+use common::accuracy::{rel_err as rel, within};
 
 fn push_of(reports: &[LegEvent]) -> Hop {
     reports
@@ -26,6 +25,21 @@ fn push_of(reports: &[LegEvent]) -> Hop {
             _ => None,
         })
         .expect("the push ends")
+}
+
+/// The stepped push `h` takes off as the whole run's `whole`: the velocity to `dv`
+/// relative, the time to `dt` s.
+fn same_takeoff(what: &str, h: &Hop, whole: &Hop, dv: f64, dt: f64) {
+    within(
+        &format!("{what}: takeoff velocity (relative)"),
+        rel(h.takeoff_velocity, whole.takeoff_velocity),
+        dv,
+    );
+    within(
+        &format!("{what}: takeoff time (s)"),
+        (h.takeoff_time - whole.takeoff_time).abs(),
+        dt,
+    );
 }
 
 type PSim = Simulation<PaperLeg, paper_leg::LegStepper, { paper_leg::N }, { paper_leg::K }>;
@@ -74,11 +88,7 @@ macro_rules! step_1ms {
                 break;
             }
             assert_eq!(status, Status::Reached);
-            assert!(
-                (sim.time() - t).abs() < 1e-15,
-                "stopped at {} not {t}",
-                sim.time()
-            );
+            assert_eq!(sim.time(), t, "stopped at {} not {t}", sim.time());
             assert!(k < 10_000, "no end");
         }
         reports
@@ -88,6 +98,7 @@ macro_rules! step_1ms {
 #[test]
 fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
     // The paper model: the 40 mL jump and the one without accumulator.
+    let mut worst = [0.0f64; 3];
     for p in [
         ActuatorParams::default(),
         ActuatorParams::default().without_accumulator(),
@@ -95,16 +106,31 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
         let whole = simulate(&p, &SimOptions::default()).unwrap();
         let mut sim = paper_sim(&p);
         let h = push_of(&step_1ms!(sim, |_| 1.0));
-        // Measured: velocity 5.3e-12 relative, takeoff time 3.9e-11 s, supply energy
-        // 6.9e-10 relative (that time difference times the supply power).
-        assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
-        assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
-        assert!(rel(h.supply_energy, whole.energy.supply) < 1e-9);
+        for (w, e) in worst.iter_mut().zip([
+            rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity),
+            (h.takeoff_time - whole.hops[0].takeoff_time).abs(),
+            rel(h.supply_energy, whole.energy.supply),
+        ]) {
+            *w = w.max(e);
+        }
         assert_eq!(h.takeoff_reason, whole.hops[0].takeoff_reason);
     }
+    // Measured: velocity 2.5e-11 relative, takeoff time 2.6e-12 s, supply energy
+    // 3.8e-11 relative (that time difference times the supply power).
+    within(
+        "paper, 1 ms periods: takeoff velocity (relative)",
+        worst[0],
+        3e-10,
+    );
+    within("paper, 1 ms periods: takeoff time (s)", worst[1], 3e-11);
+    within(
+        "paper, 1 ms periods: supply energy (relative)",
+        worst[2],
+        4e-10,
+    );
     // The compressible model with every effect: the periods clip RODAS3's steps, which
     // moves the solution at the level of its tolerance; at stiff_rtol 1e-9 the two agree
-    // to 1e-9 (measured 2.6e-11 relative velocity, 6e-13 s).
+    // to 1e-10 (measured 2.6e-11 relative velocity, 6.1e-13 s).
     let p = all_effects_params();
     let opts = SimOptions {
         stiff_rtol: 1e-9,
@@ -113,8 +139,13 @@ fn stepping_in_1ms_periods_gives_the_run_to_completion_jump() {
     let whole = simulate(&p, &opts).unwrap();
     let mut sim = compressible_sim(&p, opts.stiff_rtol);
     let h = push_of(&step_1ms!(sim, |_| 1.0));
-    assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
+    same_takeoff(
+        "all effects, 1 ms periods",
+        &h,
+        &whole.hops[0],
+        3e-10,
+        6e-12,
+    );
     assert_eq!(h.takeoff_reason, whole.hops[0].takeoff_reason);
 }
 
@@ -147,18 +178,40 @@ fn dop853_and_dopri5_give_the_same_jump() {
     let (ref8, _) = run8(1e-13);
     let (d5, n5) = run5(o.rtol);
     let (d8, n8) = run8(o.rtol);
-    // The two tight runs agree to about their own tolerance.
-    assert!(rel(ref5.takeoff_velocity, ref8.takeoff_velocity) < 1e-12);
-    assert!((ref5.takeoff_time - ref8.takeoff_time).abs() < 1e-13);
+    // The two tight runs agree to about their own tolerance (measured 1.7e-13, 4.9e-14 s).
+    within(
+        "rtol 1e-13: DOPRI5 against DOP853, takeoff velocity (relative)",
+        rel(ref5.takeoff_velocity, ref8.takeoff_velocity),
+        1e-12,
+    );
+    within(
+        "rtol 1e-13: DOPRI5 against DOP853, takeoff time (s)",
+        (ref5.takeoff_time - ref8.takeoff_time).abs(),
+        5e-13,
+    );
     // Each within 1e-9 of the tight run (DOPRI5's supply energy is the farthest, 6.9e-10;
-    // DOP853's 3.9e-11), DOP853's event time 15x closer (2.6e-12 s against 3.9e-11 s).
-    for (d, name, tol, dt) in [(&d5, "DOPRI5", 1e-9, 1e-10), (&d8, "DOP853", 1e-10, 1e-11)] {
-        assert!(
-            rel(d.takeoff_velocity, ref8.takeoff_velocity) < tol,
-            "{name}"
+    // DOP853's 3.9e-11), DOP853's event time 15x closer (2.6e-12 s against 3.9e-11 s); the
+    // velocities 3.8e-12 (DOPRI5) and 2.5e-11 (DOP853) relative.
+    for (d, name, [dv, de, dt]) in [
+        (&d5, "DOPRI5", [4e-11, 7e-9, 4e-10]),
+        (&d8, "DOP853", [3e-10, 4e-10, 3e-11]),
+    ] {
+        let what = |q: &str| format!("{name} at its default rtol against rtol 1e-13: {q}");
+        within(
+            &what("takeoff velocity (relative)"),
+            rel(d.takeoff_velocity, ref8.takeoff_velocity),
+            dv,
         );
-        assert!(rel(d.supply_energy, ref8.supply_energy) < tol, "{name}");
-        assert!((d.takeoff_time - ref8.takeoff_time).abs() < dt, "{name}");
+        within(
+            &what("supply energy (relative)"),
+            rel(d.supply_energy, ref8.supply_energy),
+            de,
+        );
+        within(
+            &what("takeoff time (s)"),
+            (d.takeoff_time - ref8.takeoff_time).abs(),
+            dt,
+        );
     }
     assert!(4 * n8 <= n5 + 2, "DOP853 {n8} steps, DOPRI5 {n5}");
 }
@@ -201,9 +254,8 @@ fn an_external_valve_command_drives_the_push() {
     let whole = simulate(&p, &opts).unwrap();
     let mut sim = paper_sim(&p);
     let h = push_of(&step_1ms!(sim, |_| 0.7));
-    // Measured 1.3e-10 relative velocity, 7.3e-12 s.
-    assert!(rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity) < 1e-9);
-    assert!((h.takeoff_time - whole.hops[0].takeoff_time).abs() < 1e-9);
+    // Measured 4.9e-11 relative velocity, 2.7e-12 s.
+    same_takeoff("opening 0.7 from outside", &h, &whole.hops[0], 5e-10, 3e-11);
     assert!(
         whole.hops[0].takeoff_velocity
             < 0.95 * simulate(&p, &SimOptions::default()).unwrap().hops[0].takeoff_velocity
@@ -225,9 +277,17 @@ fn an_external_valve_command_drives_the_push() {
             let h = push_of(&step_1ms!(sim, step_down));
             (h, sim.model().energy(sim.state(), sim.ctx()).0)
         };
-        // Measured 8.8e-12 (paper) and 9.3e-9 (compressible, stiff_rtol 1e-7) of the supply.
-        let bound = if compressible { 1e-7 } else { 1e-10 };
-        assert!(e.residual.abs() < bound * e.supply, "{e:?}");
+        // Measured 2.5e-15 (paper) and 9.3e-9 (compressible, stiff_rtol 1e-7) of the supply.
+        let (name, bound) = if compressible {
+            ("all effects", 1e-7)
+        } else {
+            ("paper", 3e-14)
+        };
+        within(
+            &format!("{name}, valve throttled at 30 ms: energy residual (of the supply)"),
+            (e.residual / e.supply).abs(),
+            bound,
+        );
         assert!(h.takeoff_time > 0.03, "{}", h.takeoff_time);
         assert!(h.takeoff_velocity < open.hops[0].takeoff_velocity);
     }
@@ -270,11 +330,11 @@ fn target_mode_peaks_do_not_depend_on_the_sample_rate() {
 
 #[test]
 fn stepped_compressible_jump_converges_to_the_whole_one() {
-    // Measured velocity differences 7.8e-8, 2.6e-11, 1.0e-13 at stiff_rtol 1e-7, 1e-9,
+    // Measured velocity differences 7.8e-8, 2.6e-11, 8.0e-14 at stiff_rtol 1e-7, 1e-9,
     // 1e-11.
     let p = all_effects_params();
     let mut last = f64::INFINITY;
-    for rtol in [1e-7, 1e-9, 1e-11] {
+    for (rtol, bound) in [(1e-7, 8e-7), (1e-9, 3e-10), (1e-11, 8e-13)] {
         let opts = SimOptions {
             stiff_rtol: rtol,
             ..SimOptions::default()
@@ -283,10 +343,12 @@ fn stepped_compressible_jump_converges_to_the_whole_one() {
         let mut sim = compressible_sim(&p, rtol);
         let h = push_of(&step_1ms!(sim, |_| 1.0));
         let d = rel(h.takeoff_velocity, whole.hops[0].takeoff_velocity);
-        assert!(
-            d < 10.0 * rtol && d < 0.1 * last,
-            "{d} at {rtol} (before {last})"
+        within(
+            &format!("stepped against whole at stiff_rtol {rtol:e}: velocity (relative)"),
+            d,
+            bound,
         );
+        assert!(d < 0.1 * last, "{d} at {rtol} (before {last})");
         last = d;
     }
 }

@@ -2,11 +2,13 @@
 //! leakage): off = the paper model bit for bit; on = energy closes, converges, stays
 //! stable when stiff, and moves toward the paper's co-simulation.
 //!
-//! Accuracy bounds sit at a few times the error the code achieves (the measured figure is
-//! in a comment); the code's own numbers are compared with tests/golden.json.
+//! Accuracy bounds sit at about 10x the error the code achieves (the measured figure is
+//! in a comment; `common::accuracy` records each and fails one over 100x); the code's own
+//! numbers are compared with tests/golden.json.
 
 mod common;
 
+use common::accuracy::{close_over, plausible, rel_err, within};
 use common::golden;
 
 use hopper_actuator::model::valve::ServoValve;
@@ -133,26 +135,21 @@ fn refuses_effects_that_need_compressibility() {
 
 #[test]
 fn energy_balance_closes_with_each_effect() {
+    let (mut residual, mut negative, mut compression): (f64, f64, [f64; 2]) =
+        (0.0, 0.0, [f64::INFINITY, 0.0]);
     for (name, f) in effect_cases() {
         for p in [with(f), with(f).without_accumulator()] {
             let s = run(&p, 1e-8);
             let e = &s.energy;
-            // Measured at rtol 1e-8: |residual| <= 2.8e-9 of the supply (throttle and
-            // all effects with the accumulator; 3.7e-10 without it).
-            assert!(
-                e.residual.abs() < 2e-8 * e.supply,
-                "{name}: residual {} of supply {}",
-                e.residual,
-                e.supply
-            );
-            for (what, x) in [
-                ("throttling", e.throttling),
-                ("friction", e.friction),
-                ("gas", e.gas_stored),
-                ("inlet", e.inlet_throttling),
-                ("leakage", e.leakage),
+            residual = residual.max((e.residual / e.supply).abs());
+            for x in [
+                e.throttling,
+                e.friction,
+                e.gas_stored,
+                e.inlet_throttling,
+                e.leakage,
             ] {
-                assert!(x >= -1e-9 * e.supply, "{name}: {what} = {x}");
+                negative = negative.max(-x / e.supply);
             }
             // An effect that is on takes its share.
             if f.leakage.enabled {
@@ -163,21 +160,40 @@ fn energy_balance_closes_with_each_effect() {
             } else {
                 assert_eq!(e.inlet_throttling, 0.0);
             }
-            // Plausibility: the compressibility work is small next to the supply: it is the
-            // oil held compressed at separation, less what oil expanding in a larger
-            // volume gave back (it may be < 0). Measured 1.5e-5 .. 7.8e-4 of the supply.
-            assert!(
-                e.oil_compression != 0.0 && e.oil_compression.abs() < 3e-3 * e.supply,
-                "{name}: {} of {}",
-                e.oil_compression,
-                e.supply
-            );
+            assert!(e.oil_compression != 0.0, "{name}");
+            let c = (e.oil_compression / e.supply).abs();
+            compression = [compression[0].min(c), compression[1].max(c)];
         }
     }
+    // Measured at rtol 1e-8: |residual| <= 3.1e-9 of the supply (the throttle with the
+    // accumulator; all effects 2.4e-9; 3.7e-10 without it); no loss term below 0.
+    within(
+        "energy residual, worst effect (of the supply)",
+        residual,
+        2e-8,
+    );
+    within("most negative loss term (of the supply)", negative, 2e-15);
+    // Plausibility: the compressibility work is small next to the supply: it is the oil
+    // held compressed at separation, less what oil expanding in a larger volume gave back
+    // (it may be < 0). Measured 1.5e-5 .. 7.8e-4 of the supply.
+    plausible(
+        "|oil compression| of the supply, least",
+        compression[0],
+        0.0,
+        3e-3,
+    );
+    plausible(
+        "|oil compression| of the supply, most",
+        compression[1],
+        0.0,
+        3e-3,
+    );
 }
 
 #[test]
 fn converges_as_tolerance_tightens() {
+    // |dv| at rtol 1e-5, 1e-7, 1e-9 and |dt_sep| at 1e-9: the worse of the two models.
+    let mut worst = [0.0f64; 4];
     for f in [FidelityParams::compressible(), all_effects()] {
         let p = with(f);
         let reference = run(&p, 1e-11);
@@ -193,12 +209,36 @@ fn converges_as_tolerance_tightens() {
         for w in errs.windows(2) {
             assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{errs:?}");
         }
-        // Measured (compressible; all effects): |dv| 2.3e-5, 3.0e-5 m/s at 1e-5;
-        // 5.8e-8, 2.5e-7 m/s at 1e-7 (the README's "within 2.5e-7 m/s"); 2.9e-10,
-        // 4.4e-10 m/s and |dt_sep| 1.9e-11, 4.4e-11 s at 1e-9.
-        assert!(errs[0].0 < 2e-4 && errs[1].0 < 1e-6, "{errs:?}");
-        assert!(errs[2].1 < 3e-10 && errs[2].0 < 3e-9, "{errs:?}");
+        for (w, e) in worst
+            .iter_mut()
+            .zip([errs[0].0, errs[1].0, errs[2].0, errs[2].1])
+        {
+            *w = w.max(e);
+        }
     }
+    // Measured (compressible; all effects): |dv| 2.1e-5, 3.5e-5 m/s at 1e-5;
+    // 5.4e-8, 2.4e-7 m/s at 1e-7 (the README's "within 2.5e-7 m/s"); 3.0e-10,
+    // 3.6e-10 m/s and |dt_sep| 1.9e-11, 4.4e-11 s at 1e-9.
+    within(
+        "takeoff velocity at rtol 1e-5 against 1e-11 (m/s)",
+        worst[0],
+        2e-4,
+    );
+    within(
+        "takeoff velocity at rtol 1e-7 against 1e-11 (m/s)",
+        worst[1],
+        1e-6,
+    );
+    within(
+        "takeoff velocity at rtol 1e-9 against 1e-11 (m/s)",
+        worst[2],
+        3e-9,
+    );
+    within(
+        "separation time at rtol 1e-9 against 1e-11 (s)",
+        worst[3],
+        3e-10,
+    );
 }
 
 #[test]
@@ -208,21 +248,17 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
     f.dead_volume_a = 1e-9;
     f.dead_volume_b = 1e-9;
     f.line_volume = 0.0;
+    let mut residual: f64 = 0.0;
     for p in [with(f), with(f).without_accumulator()] {
         let s = run(&p, 1e-7);
         println!(
             "stiff: {} steps, v = {}",
             s.steps, s.hops[0].takeoff_velocity
         );
-        // Measured: 323 steps (accumulator), 491 (none); residual 9.9e-9, 7.2e-9 of the
+        // Measured: 313 steps (accumulator), 479 (none); residual 7.0e-9, 6.9e-9 of the
         // supply at rtol 1e-7.
         assert!(s.steps < 2_500, "{} steps", s.steps);
-        assert!(
-            s.energy.residual.abs() < 5e-8 * s.energy.supply,
-            "residual {} of {}",
-            s.energy.residual,
-            s.energy.supply
-        );
+        residual = residual.max((s.energy.residual / s.energy.supply).abs());
         // Nearly incompressible: close to the paper model (which it tends to).
         let incompressible = run(
             &ActuatorParams {
@@ -231,21 +267,31 @@ fn stiff_oil_and_tiny_dead_volumes_integrate_in_bounded_steps() {
             },
             1e-10,
         );
-        let dv = (s.hops[0].takeoff_velocity - incompressible.hops[0].takeoff_velocity).abs();
         // Measured: 3.0e-4 relative with the accumulator (its charging is the stiffest
         // part), 1.5e-7 without.
-        let tol = if p.accumulator.enabled { 1e-3 } else { 1e-6 };
-        assert!(
-            dv < tol * incompressible.hops[0].takeoff_velocity,
-            "{} vs {}",
-            s.hops[0].takeoff_velocity,
-            incompressible.hops[0].takeoff_velocity
+        let (case, bound) = if p.accumulator.enabled {
+            ("with the accumulator", 1e-3)
+        } else {
+            ("without accumulator", 1e-6)
+        };
+        within(
+            &format!("stiff oil against the paper model, {case}: takeoff velocity (relative)"),
+            rel_err(
+                s.hops[0].takeoff_velocity,
+                incompressible.hops[0].takeoff_velocity,
+            ),
+            bound,
         );
         assert_eq!(
             s.hops[0].takeoff_reason,
             incompressible.hops[0].takeoff_reason
         );
     }
+    within(
+        "stiff oil: energy residual, worse of two (of the supply)",
+        residual,
+        5e-8,
+    );
     // Stiffer still with the spool on: a stiff integrator keeps the step count bounded.
     f.spool.enabled = true;
     let s = run(&with(f), 1e-6);
@@ -283,18 +329,36 @@ fn moves_toward_the_co_simulation() {
         s.hops[0].takeoff_time,
         s.accumulator_empty_time()
     );
-    assert!(
-        (s.hops[0].takeoff_velocity - 1.144).abs()
-            < (paper_s.hops[0].takeoff_velocity - 1.144).abs()
+    // Closer to it than the paper model: the distances' ratio is below 1.
+    let dist = |v: f64, e: f64| ((v - 1.144).abs(), (e - 130.9).abs());
+    let (dv, de) = dist(s.hops[0].takeoff_velocity, s.hops[0].kinetic_energy);
+    let (pv, pe) = dist(
+        paper_s.hops[0].takeoff_velocity,
+        paper_s.hops[0].kinetic_energy,
     );
-    assert!(
-        (s.hops[0].kinetic_energy - 130.9).abs() < (paper_s.hops[0].kinetic_energy - 130.9).abs()
+    within(
+        "distance to the co-simulation's 1.144 m/s, over the paper model's",
+        dv / pv,
+        1.0,
+    );
+    within(
+        "distance to the co-simulation's 130.9 J, over the paper model's",
+        de / pe,
+        1.0,
     );
     // Agreement with the paper's co-simulation: measured 1.14331 m/s (6.9e-4 below
     // 1.144) and 130.717 J (0.18 J below 130.9); the bounds are that difference plus the
     // paper's rounding of its last digit.
-    assert!((s.hops[0].takeoff_velocity - 1.144).abs() < 6.9e-4 + 5e-4);
-    assert!((s.hops[0].kinetic_energy - 130.9).abs() < 0.184 + 0.05);
+    within(
+        "distance to the co-simulation's 1.144 m/s (m/s)",
+        dv,
+        6.9e-4 + 5e-4,
+    );
+    within(
+        "distance to the co-simulation's 130.9 J (J)",
+        de,
+        0.184 + 0.05,
+    );
     // The code's own numbers (the fidelity table's all-effects row, same settings and
     // tolerances).
     golden::assert_near(
@@ -317,15 +381,19 @@ fn moves_toward_the_co_simulation() {
     // that plus the paper's rounding.
     let none = run(&with(all_effects()).without_accumulator(), 1e-8);
     assert_eq!(none.hops[0].takeoff_reason, EndReason::StrokeEnd);
-    assert!(
-        (none.hops[0].takeoff_velocity - 0.887).abs() < 9.1e-5 + 5e-4,
-        "{}",
-        none.hops[0].takeoff_velocity
+    close_over(
+        "no accumulator: takeoff velocity against the paper's 0.887 m/s (m/s)",
+        none.hops[0].takeoff_velocity,
+        0.887,
+        1.0,
+        9.1e-5 + 5e-4,
     );
-    assert!(
-        (none.hops[0].kinetic_energy - 78.7).abs() < 0.039 + 0.05,
-        "{}",
-        none.hops[0].kinetic_energy
+    close_over(
+        "no accumulator: kinetic energy against the paper's 78.7 J (J)",
+        none.hops[0].kinetic_energy,
+        78.7,
+        1.0,
+        0.039 + 0.05,
     );
     golden::assert_near(
         none.hops[0].takeoff_velocity,
@@ -364,6 +432,9 @@ fn compressible_trace_is_consistent() {
     let (mass, friction) = (200.0, 1000.0);
     let (v0, p0, n_gas) = (40e-6_f64, 92.3e5_f64, 1.4);
     let stall = 210e5 * area_a;
+    // force, acceleration, q_v, q_b, adiabat, continuity A and B, wiring, valve excess,
+    // gas volume: the worst of the cases.
+    let mut worst = [0.0f64; 10];
     for (name, f) in effect_cases() {
         let p = with(f);
         let j = simulate(
@@ -394,11 +465,11 @@ fn compressible_trace_is_consistent() {
                 s.p_a,
                 s.time
             );
-            assert!(s.gas_volume <= 40e-6 * (1.0 + 1e-9), "{name}");
+            worst[9] = worst[9].max(s.gas_volume / 40e-6);
             // Invariants that hold by construction of the outputs (q_a is computed as
             // q_v + q_c; without throttle P_gas is p_a while holding; q_c = 0 while empty):
             // kept to pin the trace's sign conventions, they cannot fail on the physics.
-            assert!((s.q_a - (s.q_valve + s.q_accumulator)).abs() < 1e-15);
+            worst[7] = worst[7].max((s.q_a - (s.q_valve + s.q_accumulator)).abs() / q_n);
             if s.accumulator_holding && !f.accumulator_throttle.enabled {
                 assert_eq!(s.p_gas, s.p_a);
             }
@@ -407,7 +478,7 @@ fn compressible_trace_is_consistent() {
                 assert_eq!((s.p_gas, s.gas_volume), (p0, v0), "{name}: empty");
             }
             // The valve never passes more than its limit at the chamber's pressure.
-            assert!(s.q_valve <= valve.limit_flow(s.p_supply, s.p_a) * (1.0 + 1e-6) + 1e-12);
+            worst[8] = worst[8].max((s.q_valve - valve.limit_flow(s.p_supply, s.p_a)) / q_n);
             assert!((0.0..=1.0).contains(&s.valve_opening));
             // Checks against the equations, with the areas and coefficients from above:
             // eq. 13, F = p_a*A_p - p_b*alpha*A_p; eq. 14, m*a = F - B*v while pushing;
@@ -484,22 +555,41 @@ fn compressible_trace_is_consistent() {
             lhs_a / swept,
             lhs_b / swept
         );
-        // Measured: force, acceleration and flows to 2.2e-16 of their scale, the adiabat to
-        // 4.4e-16 (the model evaluates the same equations); continuity to 1.8e-6 (A) and
-        // 7.5e-8 (B) of the swept volume.
-        assert!(
-            e_force < 1e-12 && e_accel < 1e-12 && e_qv < 1e-12 && e_qb < 1e-12,
-            "{name}: force {e_force:e}, acceleration {e_accel:e}, q_v {e_qv:e}, q_b {e_qb:e}"
-        );
-        assert!(e_gas < 1e-12, "{name}: adiabat off by {e_gas:e}");
-        assert!(
-            e_cont_a < 1e-5 && e_cont_b < 5e-7,
-            "{name}: continuity A {e_cont_a:e}, B {e_cont_b:e} of the swept volume"
-        );
+        for (w, e) in worst
+            .iter_mut()
+            .zip([e_force, e_accel, e_qv, e_qb, e_gas, e_cont_a, e_cont_b])
+        {
+            *w = w.max(e);
+        }
         // The spool opens from 0; without it the valve is open from t = 0.
         let u0 = j.samples()[0].valve_opening;
         assert_eq!(u0, if f.spool.enabled { 0.0 } else { 1.0 }, "{name}");
     }
+    // Measured: force, acceleration and flows to 2.2e-16 of their scale, the adiabat to
+    // 4.4e-16 (the model evaluates the same equations); continuity to 1.8e-6 (A) and
+    // 7.5e-8 (B) of the swept volume; q_a = q_v + q_c exactly, no flow above the limit.
+    for (name, w, bound) in [
+        ("eq. 13, force (of the stall force)", worst[0], 2e-15),
+        ("eq. 14, acceleration (of stall/m)", worst[1], 2e-15),
+        ("valve edge P->A (of q_n)", worst[2], 2e-15),
+        ("valve edge B->T (of q_n)", worst[3], 2e-15),
+        ("gas on its adiabat (relative)", worst[4], 4e-15),
+        (
+            "continuity of chamber A (of the swept volume)",
+            worst[5],
+            1e-5,
+        ),
+        (
+            "continuity of chamber B (of the swept volume)",
+            worst[6],
+            5e-7,
+        ),
+        ("q_a = q_valve + q_accumulator (of q_n)", worst[7], 2e-15),
+        ("valve flow above its limit (of q_n)", worst[8], 2e-15),
+    ] {
+        within(&format!("compressible trace: {name}"), w, bound);
+    }
+    plausible("gas volume, largest (of V0)", worst[9], 0.0, 1.0 + 1e-9);
 }
 
 #[test]
@@ -509,6 +599,7 @@ fn robust_across_sizes_precharges_and_masses() {
     f.compressibility.air_fraction = 0.01;
     f.accumulator_throttle.rated_flow = 1e-5;
     f.leakage.coefficient = 1e-11;
+    let mut residual: f64 = 0.0;
     for vol in [1e-6, 40e-6, 200e-6] {
         for p0 in [2e5, 92.3e5, 209e5] {
             for mass in [20.0, 500.0] {
@@ -517,19 +608,19 @@ fn robust_across_sizes_precharges_and_masses() {
                 p.fidelity = f;
                 let s = run(&p, 1e-8);
                 let e = &s.energy;
-                // Measured: |residual| <= 2.3e-9 of the supply, <= 1830 steps.
-                assert!(
-                    e.residual.abs() < 2e-8 * e.supply,
-                    "{vol} m^3, {p0} Pa, {mass} kg: residual {} of {}",
-                    e.residual,
-                    e.supply
-                );
+                residual = residual.max((e.residual / e.supply).abs());
                 assert!(s.steps < 10_000, "{} steps", s.steps);
                 assert!(s.hops[0].takeoff_extension <= 0.1 && s.hops[0].takeoff_velocity > 0.0);
                 assert!(s.hops[0].kinetic_energy < e.supply);
             }
         }
     }
+    // Measured: |residual| <= 2.2e-9 of the supply, <= 1791 steps.
+    within(
+        "energy residual, worst of 18 (of the supply)",
+        residual,
+        2e-8,
+    );
 }
 
 #[test]
@@ -548,16 +639,19 @@ fn optimal_precharge_barely_moves_with_compressibility_and_spool() {
     // 0.81 bar lower and 0.013 lower.
     let paper_p0 = golden::value("optimize.volume_40ml.optimal_precharge");
     let paper_wa = golden::value("optimize.volume_40ml.work_amplification");
-    assert!(
-        (o.optimal_precharge - paper_p0).abs() < 1.5e5,
-        "{} bar vs {} bar",
-        o.optimal_precharge / 1e5,
-        paper_p0 / 1e5
+    close_over(
+        "optimum against the paper model's (bar)",
+        o.optimal_precharge,
+        paper_p0,
+        1e5,
+        1.5,
     );
-    assert!(
-        (o.work_amplification - paper_wa).abs() < 0.025,
-        "{} vs {paper_wa}",
-        o.work_amplification
+    close_over(
+        "amplification at the optimum against the paper model's",
+        o.work_amplification,
+        paper_wa,
+        1.0,
+        0.025,
     );
     // The code's own optimum at this fidelity, pinned.
     golden::assert_near(
@@ -589,26 +683,24 @@ fn target_velocity_with_compressibility_and_spool() {
         .unwrap()
         .hops[0]
         .takeoff_velocity;
+    let (mut dv, mut residual): (f64, f64) = (0.0, 0.0);
     for k in [2, 5, 8, 10] {
         let target = max * k as f64 / 10.0 * 0.999;
         let run = act
             .jump(&s, &JumpRequest::new(1, target, 1, false, 1000.0).unwrap())
             .unwrap();
         let h = &run.hops[0];
-        // Measured: 3.8e-5 relative at the largest target, 2.5e-5 at half of it, 7e-7 at
-        // the others (the README promises 1e-4); residual <= 1.3e-8 of the supply.
-        assert!(
-            (h.takeoff_velocity - target).abs() < 2e-4 * target,
-            "target {target}: got {}",
-            h.takeoff_velocity
-        );
-        assert!(
-            run.energy.residual.abs() < 1e-7 * h.supply_energy,
-            "residual {} of {}",
-            run.energy.residual,
-            h.supply_energy
-        );
+        dv = dv.max(rel_err(h.takeoff_velocity, target));
+        residual = residual.max((run.energy.residual / h.supply_energy).abs());
     }
+    // Measured: 3.8e-5 relative at the largest target, 2.5e-5 at half of it, 7e-7 at the
+    // others (the README promises 1e-4); residual <= 1.3e-8 of the supply.
+    within("target velocity, worst of 4 (relative)", dv, 2e-4);
+    within(
+        "target velocity: energy residual, worst of 4 (of the supply)",
+        residual,
+        1e-7,
+    );
     let err = act
         .jump(
             &s,
@@ -623,7 +715,10 @@ fn target_velocity_with_compressibility_and_spool() {
         .unwrap();
     assert_eq!(run.hops.len(), 3);
     // Measured: within 2.2e-6 m of the target (the README promises 0.02 mm).
-    for h in &run.hops {
-        assert!((h.apex_height - 0.02).abs() < 2e-5, "{}", h.apex_height);
-    }
+    let worst = run
+        .hops
+        .iter()
+        .map(|h| (h.apex_height - 0.02).abs())
+        .fold(0.0, f64::max);
+    within("20 mm target height, worst of 3 hops (m)", worst, 2e-5);
 }

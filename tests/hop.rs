@@ -10,6 +10,7 @@ use hopper_actuator::sim::outcome::EndReason as TakeoffReason;
 use hopper_actuator::sim::outcome::Phase;
 
 mod common;
+use common::accuracy::{plausible, rel_err, within};
 use common::golden;
 
 fn vertical() -> LegParams {
@@ -32,10 +33,10 @@ fn max_effort_horizontal_is_the_paper_jump() {
         let hop = simulate_hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).unwrap();
         let jump = simulate(&p, &opts()).unwrap();
         let h = &hop.hops[0];
-        // Two integrations of the same push (measured 1.2e-10 m/s, 1.2e-12 s, 2.7e-11).
-        assert!((h.takeoff_velocity - jump.hops[0].takeoff_velocity).abs() < 1e-9);
-        assert!((h.takeoff_time - jump.hops[0].takeoff_time).abs() < 1e-11);
-        assert!((h.supply_energy - jump.energy.supply).abs() < 3e-10 * jump.energy.supply);
+        // The same push on the same engine, the same steps: the same bits.
+        assert_eq!(h.takeoff_velocity, jump.hops[0].takeoff_velocity);
+        assert_eq!(h.takeoff_time, jump.hops[0].takeoff_time);
+        assert_eq!(h.supply_energy, jump.energy.supply);
     }
 }
 
@@ -43,9 +44,10 @@ fn max_effort_horizontal_is_the_paper_jump() {
 fn target_velocity_to_the_event_tolerance() {
     let p = ActuatorParams::default();
     let (v_max, _) = reachable_maximum(&p, &LegParams::default(), &opts()).unwrap();
-    // The reachable maximum is the paper's jump (1.2e-10 m/s apart: two integrations).
+    // The reachable maximum is the paper's jump, bit for bit (the same push).
     let paper_jump = simulate(&p, &opts()).unwrap().hops[0].takeoff_velocity;
-    assert!((v_max - paper_jump).abs() < 1e-9 * paper_jump, "{v_max}");
+    assert_eq!(v_max, paper_jump);
+    let mut worst: f64 = 0.0;
     for k in 1..=10 {
         let target = v_max * k as f64 / 10.0;
         let run = simulate_hops(
@@ -57,17 +59,14 @@ fn target_velocity_to_the_event_tolerance() {
         )
         .unwrap();
         let h = run.hops[0];
-        // The cutoff is an exactly located event: worst 3.5e-12 relative.
-        assert!(
-            (h.takeoff_velocity - target).abs() < 3e-11 * target,
-            "target {target}: got {}",
-            h.takeoff_velocity
-        );
+        worst = worst.max(rel_err(h.takeoff_velocity, target));
         if k < 10 {
             // Reached by closing the valve, with the accumulator's help still in.
             assert_eq!(h.takeoff_reason, TakeoffReason::ValveCutoff);
         }
     }
+    // The cutoff is an exactly located event: worst 2.3e-13 relative.
+    within("target velocity, worst of 10 (relative)", worst, 3e-12);
 }
 
 #[test]
@@ -105,24 +104,19 @@ fn target_height_to_the_event_tolerance() {
     let p = ActuatorParams::default();
     let (_, h_max) = reachable_maximum(&p, &vertical(), &opts()).unwrap();
     assert!(h_max > 0.03 && h_max < 0.07, "h_max {h_max}");
+    let (mut apex, mut ballistic): (f64, f64) = (0.0, 0.0);
     for k in 1..=8 {
         let target = h_max * k as f64 / 8.0;
         let run = simulate_hops(&p, &vertical(), Target::Height(target), 1, &opts()).unwrap();
         let h = run.hops[0];
-        // Worst 2.1e-13 m (the README: 3e-10 mm).
-        assert!(
-            (h.apex_height - target).abs() < 2e-12,
-            "target {target}: apex {}",
-            h.apex_height
-        );
+        apex = apex.max((h.apex_height - target).abs());
         // Ballistic flight: apex = v^2 / (2 g).
-        let ballistic = h.takeoff_velocity.powi(2) / (2.0 * 9.80665);
-        assert!(
-            (h.apex_height - ballistic).abs() < 1e-15,
-            "{}",
-            h.apex_height
-        );
+        let v2g = h.takeoff_velocity.powi(2) / (2.0 * 9.80665);
+        ballistic = ballistic.max((h.apex_height - v2g).abs());
     }
+    // Worst 1.8e-13 m; v^2/(2 g) to 2.1e-17 m.
+    within("target height, worst of 8 (m)", apex, 2e-12);
+    within("apex against v^2/(2 g) (m)", ballistic, 1e-15);
 }
 
 #[test]
@@ -155,12 +149,11 @@ fn five_hops_energy_and_phases() {
     .unwrap();
     assert_eq!(run.hops.len(), 5);
     let e = &run.energy;
-    // Measured 1.6e-10 of the supply over the five hops.
-    assert!(
-        e.residual.abs() < 2e-9 * e.supply,
-        "residual {} of {}",
-        e.residual,
-        e.supply
+    // Measured 4.6e-11 of the supply over the five hops.
+    within(
+        "five hops: energy residual (of the supply)",
+        (e.residual / e.supply).abs(),
+        5e-10,
     );
     // Phases run stance -> flight -> landing -> stance ..., with no other order.
     let mut order = vec![run.trace[0].phase];
@@ -199,13 +192,19 @@ fn five_hops_energy_and_phases() {
     assert!(run.hops[4].apex_height > run.hops[0].apex_height);
     assert!(run.hops[4].supply_energy < run.hops[0].supply_energy);
     // Flight samples are ballistic.
+    let mut worst: f64 = 0.0;
     for w in run.trace.windows(2) {
         if w[0].phase == Phase::Flight && w[1].phase == Phase::Flight {
             let dv = w[1].body_velocity - w[0].body_velocity;
-            // Rounding only: worst 1.2e-15 m/s.
-            assert!((dv + 9.80665 * (w[1].sample.time - w[0].sample.time)).abs() < 1e-14);
+            worst = worst.max((dv + 9.80665 * (w[1].sample.time - w[0].sample.time)).abs());
         }
     }
+    // Rounding only: worst 1.1e-15 m/s.
+    within(
+        "flight: body velocity change against -g*dt (m/s)",
+        worst,
+        1e-14,
+    );
 }
 
 #[test]
@@ -233,7 +232,7 @@ fn hops_converge_with_tolerance() {
         last = d;
     }
     // 2.5e-12 m at rtol 1e-10.
-    assert!(last < 3e-11, "{last}");
+    within("apex of hop 3 at rtol 1e-10 against 1e-12 (m)", last, 3e-11);
 }
 
 #[test]
@@ -241,8 +240,12 @@ fn without_accumulator_lands_through_the_valve() {
     let p = ActuatorParams::default().without_accumulator();
     let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &opts()).unwrap();
     assert!(!run.hops.is_empty());
-    // 5.8e-12 measured.
-    assert!(run.energy.residual.abs() < 6e-11 * run.energy.supply);
+    // 1.3e-12 measured.
+    within(
+        "no accumulator, two hops: energy residual (of the supply)",
+        (run.energy.residual / run.energy.supply).abs(),
+        1.3e-11,
+    );
     assert_eq!(run.hops[0].landing_energy_recovered.unwrap_or(0.0), 0.0);
 }
 
@@ -281,8 +284,12 @@ fn auto_precharge_for_the_motion() {
     )
     .unwrap()
     .hops[0];
-    // 2.6e-15 m measured; the objective is that very run's supply energy.
-    assert!((at_best.apex_height - 0.03).abs() < 3e-14);
+    // 1.7e-14 m measured; the objective is that very run's supply energy.
+    within(
+        "apex at the motion's best precharge against 30 mm (m)",
+        (at_best.apex_height - 0.03).abs(),
+        1.7e-13,
+    );
     assert!(
         at_best.supply_energy <= at_default.supply_energy,
         "{} > {}",
@@ -326,12 +333,11 @@ fn tank_pressure_is_booked_in_every_valve_direction() {
     let run = simulate_hops(&p, &vertical(), Target::MaxEffort, 2, &opts()).unwrap();
     assert_eq!(run.hops.len(), 2);
     let e = &run.energy;
-    // Measured 1.1e-10 of the supply.
-    assert!(
-        e.residual.abs() < 2e-9 * e.supply,
-        "residual {} of {}",
-        e.residual,
-        e.supply
+    // Measured 5.2e-11 of the supply.
+    within(
+        "tank pressure, two hops: energy residual (of the supply)",
+        (e.residual / e.supply).abs(),
+        5e-10,
     );
     // Oil returned to a pressurised tank is work the supply paid for: 29.0 J here.
     assert!(e.tank > 20.0 && e.tank < 40.0, "tank energy {}", e.tank);
@@ -348,41 +354,62 @@ fn tank_pressure_is_booked_in_every_valve_direction() {
 fn a_hundred_target_hops_keep_the_foot_above_the_ground() {
     let p = ActuatorParams::default();
     let o = opts().with_rate(10_000.0);
+    // Above the cutoff velocity, above the target, the first 30 hops off the target, the
+    // foot below the ground, the energy residual: the worse of the two heights.
+    let mut worst = [0.0f64; 5];
     for h in [0.02, 0.03] {
         let run = simulate_hops(&p, &vertical(), Target::Height(h), 100, &o).unwrap();
         assert_eq!(run.hops.len(), 100);
         let v_cut = (2.0 * vertical().gravity * h).sqrt();
-        let mut lowest = f64::INFINITY;
+        let (mut lowest, mut faster, mut higher) = (f64::INFINITY, 0.0f64, 0.0f64);
         for hop in &run.hops {
             // At most the cutoff velocity: pushing on with the valve reversed slows the
             // body (0.7466 m/s in hop 31 at 30 mm against 0.7671), it never adds speed.
-            assert!(hop.takeoff_velocity <= v_cut * (1.0 + 1e-9), "{hop:?}");
-            assert!(hop.apex_height <= h * (1.0 + 1e-6), "{hop:?}");
+            faster = faster.max(hop.takeoff_velocity / v_cut - 1.0);
+            higher = higher.max(hop.apex_height / h - 1.0);
             lowest = lowest.min(hop.apex_height / h);
         }
         // The shortfall of those hops (measured: 0.897 of the target at 20 mm, 0.947 at
         // 30 mm); the first 30 reach it.
         assert!(lowest > 0.85, "{lowest}");
-        assert!(run.hops[..30]
+        let first = run.hops[..30]
             .iter()
-            .all(|x| (x.apex_height - h).abs() < 1e-6 * h));
+            .map(|x| rel_err(x.apex_height, h))
+            .fold(0.0, f64::max);
         let stroke = p.cylinder.stroke;
+        let mut below: f64 = 0.0;
         for s in &run.trace {
             assert!(s.sample.position <= stroke, "{s:?}");
             if s.phase == Phase::Flight {
-                assert!(
-                    s.height - s.sample.position > -1e-9,
-                    "foot below the ground: {s:?}"
-                );
+                below = below.max(s.sample.position - s.height);
             }
         }
-        let e = &run.energy;
-        assert!(
-            e.residual.abs() < 1e-8 * e.supply,
-            "{} of {}",
-            e.residual,
-            e.supply
-        );
+        let residual = (run.energy.residual / run.energy.supply).abs();
+        for (w, e) in worst
+            .iter_mut()
+            .zip([faster, higher, first, below, residual])
+        {
+            *w = w.max(e);
+        }
+    }
+    // Measured: 5.3e-12 above the cutoff, 1.1e-11 above the target and off it in the
+    // first 30 hops, the foot never below the ground, residual 8.5e-10 of the supply.
+    for (q, w, bound) in [
+        (
+            "takeoff velocity above the cutoff (relative)",
+            worst[0],
+            5e-11,
+        ),
+        ("apex above the target (relative)", worst[1], 1e-10),
+        (
+            "first 30 apexes against the target (relative)",
+            worst[2],
+            1e-10,
+        ),
+        ("foot below the ground in flight (m)", worst[3], 2e-15),
+        ("energy residual (of the supply)", worst[4], 1e-8),
+    ] {
+        within(&format!("100 target-height hops: {q}"), w, bound);
     }
 }
 
@@ -421,12 +448,17 @@ fn the_piston_rests_on_the_stroke_end_in_flight() {
         .fold(0.0, f64::max);
     let pb_max = run.trace.iter().map(|s| s.sample.p_b).fold(0.0, f64::max);
     assert!(x_max <= p.cylinder.stroke, "{x_max}");
-    assert!(pb_max <= p.supply_pressure * (1.0 + 1e-12), "{pb_max}");
+    plausible(
+        "p_b, highest (of the supply)",
+        pb_max / p.supply_pressure,
+        0.0,
+        1.0 + 1e-12,
+    );
     // The energy audit closes across the stop (the valve's flow out of chamber A is
     // throttling, not friction: the piston does not move): measured -1.3e-7 J of 1333 J.
-    assert!(
-        run.energy.residual.abs() < 1e-9 * run.energy.supply,
-        "{:?}",
-        run.energy
+    within(
+        "on the stroke end in flight: energy residual (of the supply)",
+        (run.energy.residual / run.energy.supply).abs(),
+        1e-9,
     );
 }

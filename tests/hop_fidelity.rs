@@ -2,11 +2,13 @@
 //! phases in order, energy closing with gravity, contact, impacts and oil compression,
 //! the paper-fidelity leg as the stiff limit, target accuracy and refused targets.
 //!
-//! Accuracy bounds sit at a few times the error the code achieves (the measured figure is
-//! in a comment); the code's own numbers are compared with tests/golden.json.
+//! Accuracy bounds sit at about 10x the error the code achieves (the measured figure is
+//! in a comment; `common::accuracy` records each and fails one over 100x); the code's own
+//! numbers are compared with tests/golden.json.
 
 mod common;
 
+use common::accuracy::{plausible, rel_err, within};
 use common::golden;
 
 use hopper_actuator::params::actuator::ActuatorParams;
@@ -53,11 +55,12 @@ fn hops(p: &ActuatorParams, leg: &LegParams, target: Target, n: u32, o: &SimOpti
 
 #[test]
 fn five_hops_cycle_through_the_phases_and_close_the_energy_balance() {
-    // (name, settings, residual bound): measured |residual| 6.4e-8 (compressible) and
-    // 2.4e-7 (all effects, the README's figure) of the supply over the 5 hops.
-    for (name, p, residual_tol) in [
-        ("compressible", compressible(), 5e-7),
-        ("all_effects", all_effects(), 1e-6),
+    // (name, settings, residual bound, foot bound): measured |residual| 6.4e-8
+    // (compressible) and 2.4e-7 (all effects, the README's figure) of the supply over the
+    // 5 hops; the foot at most 1.3e-13 m and 7.7e-15 m below the ground.
+    for (name, p, residual_tol, foot_tol) in [
+        ("compressible", compressible(), 5e-7, 1.3e-12),
+        ("all_effects", all_effects(), 1e-6, 8e-14),
     ] {
         let run = hops(
             &p,
@@ -80,21 +83,23 @@ fn five_hops_cycle_through_the_phases_and_close_the_energy_balance() {
             assert_eq!(*ph, cycle[k % 3], "{name}: {phases:?}");
         }
         // The foot never goes below the ground, and the body stays above its start.
-        for s in &run.trace {
-            let foot = s.height - s.sample.position;
-            assert!(
-                foot > -1e-7,
-                "{name}: foot at {foot} m, t = {}",
-                s.sample.time
-            );
-        }
-        let supply = run.energy.supply;
-        assert!(
-            run.energy.residual.abs() < residual_tol * supply,
-            "{name}: residual {} of {supply} J",
-            run.energy.residual
+        let below = run
+            .trace
+            .iter()
+            .map(|s| s.sample.position - s.height)
+            .fold(0.0, f64::max);
+        within(
+            &format!("{name}: foot below the ground (m)"),
+            below,
+            foot_tol,
         );
-        // Plausibility: plastic impacts take a little (measured 0.11 %, 0.12 %); the
+        let supply = run.energy.supply;
+        within(
+            &format!("{name}, five hops: energy residual (of the supply)"),
+            (run.energy.residual / supply).abs(),
+            residual_tol,
+        );
+        // Plausibility: plastic impacts take a little (measured 0.12 %, 0.11 %); the
         // number itself is pinned below.
         assert!(run.impact_loss > 0.0 && run.impact_loss < 0.01 * supply);
         let key = |what: &str| format!("hops.{name}.max_effort.{what}");
@@ -167,8 +172,18 @@ fn compressible_leg_tends_to_the_paper_leg() {
     // Hop 1 from rest; hop 2 after a landing on the air spring. Measured (stiff): apex
     // 8.3e-5 m and velocity 6.1e-4 relative off the paper leg's on hop 1, 1.1e-4 m and
     // 1.0e-3 on hop 2.
-    assert!(stiff.0 .0 < 2.5e-4 && stiff.0 .1 < 2e-3, "{stiff:?}");
-    assert!(stiff.1 .0 < 4e-4 && stiff.1 .1 < 3e-3, "{stiff:?}");
+    for (q, w, bound) in [
+        ("hop 1 apex (m)", stiff.0 .0, 8e-4),
+        ("hop 1 takeoff velocity (relative)", stiff.0 .1, 6e-3),
+        ("hop 2 apex (m)", stiff.1 .0, 1.1e-3),
+        ("hop 2 takeoff velocity (relative)", stiff.1 .1, 1e-2),
+    ] {
+        within(
+            &format!("stiff compressible leg against the paper leg: {q}"),
+            w,
+            bound,
+        );
+    }
     // Measured: the stiff gap is 0.07 and 0.06 of the soft one.
     assert!(stiff.0 .0 < 0.25 * soft.0 .0, "{soft:?} -> {stiff:?}");
     assert!(stiff.0 .1 < 0.25 * soft.0 .1, "{soft:?} -> {stiff:?}");
@@ -180,13 +195,10 @@ fn horizontal_push_is_the_compressible_jump() {
     for p in [compressible(), all_effects()] {
         let hop = hops(&p, &LegParams::default(), Target::MaxEffort, 1, &opts()).hops[0];
         let jump = simulate(&p, &opts()).unwrap();
-        // Measured (compressible, all effects): velocity 3.5e-9, 1.2e-8 relative; time
-        // 3.5e-10, 1.6e-9 s; supply 5.6e-9, 2.9e-8 relative.
-        let dv = (hop.takeoff_velocity - jump.hops[0].takeoff_velocity).abs()
-            / jump.hops[0].takeoff_velocity;
-        let dt = (hop.takeoff_time - jump.hops[0].takeoff_time).abs();
-        let de = (hop.supply_energy - jump.energy.supply).abs() / jump.energy.supply;
-        assert!(dv < 1e-7 && dt < 1e-8 && de < 2e-7, "{dv:e} {dt:e} {de:e}");
+        // The same push on the same engine, the same steps: the same bits.
+        assert_eq!(hop.takeoff_velocity, jump.hops[0].takeoff_velocity);
+        assert_eq!(hop.takeoff_time, jump.hops[0].takeoff_time);
+        assert_eq!(hop.supply_energy, jump.energy.supply);
     }
 }
 
@@ -204,12 +216,23 @@ fn apex_converges_as_the_tolerance_tightens() {
     let e6 = (apex(1e-6) - reference).abs();
     let e8 = (apex(1e-8) - reference).abs();
     // Measured: 4.1e-7 m at 1e-6, 2.6e-9 m at 1e-8.
-    assert!(e6 < 3e-6, "{e6}");
-    assert!(e8 < 2e-8 && e8 < 0.05 * e6, "{e6} -> {e8}");
+    within(
+        "apex of hop 3 at stiff_rtol 1e-6 against 1e-10 (m)",
+        e6,
+        3e-6,
+    );
+    within(
+        "apex of hop 3 at stiff_rtol 1e-8 against 1e-10 (m)",
+        e8,
+        2e-8,
+    );
+    assert!(e8 < 0.05 * e6, "{e6} -> {e8}");
 }
 
 #[test]
 fn target_heights_within_0_02_mm_across_the_range() {
+    // |apex - target| (m), of the target, over three hops at 30 mm, the residual there.
+    let mut worst = [0.0f64; 4];
     for (name, p) in [
         ("compressible", compressible()),
         ("all_effects", all_effects()),
@@ -224,13 +247,9 @@ fn target_heights_within_0_02_mm_across_the_range() {
             let target = h_max * k as f64 / 10.0;
             check_target(&p, &leg, Target::Height(target), &opts()).unwrap();
             let h = hops(&p, &leg, Target::Height(target), 1, &opts()).hops[0];
-            // Measured: |apex - target| <= 4.6e-6 m (the README promises 0.02 mm), at most
-            // 3.2e-4 of the target (5.5e-7 m, 1.2e-4 at the smallest, 4.6 mm).
-            assert!(
-                (h.apex_height - target).abs() < 2e-5_f64.min(2e-3 * target),
-                "{name}: target {target} m, apex {}",
-                h.apex_height
-            );
+            let d = (h.apex_height - target).abs();
+            worst[0] = worst[0].max(d);
+            worst[1] = worst[1].max(d / target);
             assert_eq!(
                 h.takeoff_reason,
                 TakeoffReason::ValveCutoff,
@@ -238,22 +257,32 @@ fn target_heights_within_0_02_mm_across_the_range() {
             );
         }
         // Three hops at one height: each hop is shot from its own landing.
-        // Measured: within 1.2e-6 m; residual 6.8e-8, 2.6e-7 of the supply.
         let run = hops(&p, &leg, Target::Height(0.03), 3, &opts());
         for h in &run.hops {
-            assert!((h.apex_height - 0.03).abs() < 1e-5, "{name}: {:?}", h);
+            worst[2] = worst[2].max((h.apex_height - 0.03).abs());
         }
-        assert!(
-            run.energy.residual.abs() < 1e-6 * run.energy.supply,
-            "{name}: residual {} of {}",
-            run.energy.residual,
-            run.energy.supply
-        );
+        worst[3] = worst[3].max((run.energy.residual / run.energy.supply).abs());
     }
+    // Measured: |apex - target| <= 4.6e-6 m (the README promises 0.02 mm), at most 3.2e-4
+    // of the target (5.5e-7 m, 1.2e-4 at the smallest, 4.6 mm); the three hops at 30 mm
+    // within 1.2e-6 m; residual 6.8e-8, 2.6e-7 of the supply.
+    within("target heights, worst of 18 (m)", worst[0], 2e-5);
+    within(
+        "target heights, worst of 18 (of the target)",
+        worst[1],
+        2e-3,
+    );
+    within("three hops to 30 mm, worst (m)", worst[2], 1e-5);
+    within(
+        "three hops to 30 mm: energy residual (of the supply)",
+        worst[3],
+        1e-6,
+    );
 }
 
 #[test]
 fn target_velocities_within_2e_4_in_both_orientations() {
+    let mut worst: f64 = 0.0;
     for leg in [LegParams::default(), vertical()] {
         let p = all_effects();
         let (v_max, _) = reachable_maximum(&p, &leg, &opts()).unwrap();
@@ -261,16 +290,11 @@ fn target_velocities_within_2e_4_in_both_orientations() {
             let target = v_max * k as f64 / 10.0;
             check_target(&p, &leg, Target::Velocity(target), &opts()).unwrap();
             let h = hops(&p, &leg, Target::Velocity(target), 1, &opts()).hops[0];
-            // Measured: <= 4.2e-5 relative horizontal, 2.1e-5 vertical (the README
-            // promises 1e-4).
-            assert!(
-                (h.takeoff_velocity - target).abs() < 2e-4 * target,
-                "{:?}: target {target}, got {}",
-                leg.orientation,
-                h.takeoff_velocity
-            );
+            worst = worst.max(rel_err(h.takeoff_velocity, target));
         }
     }
+    // Measured: <= 4.2e-5 relative horizontal, 2.1e-5 vertical (the README promises 1e-4).
+    within("target velocities, worst of 16 (relative)", worst, 2e-4);
 }
 
 #[test]
@@ -291,10 +315,11 @@ fn refuses_targets_out_of_reach_with_the_limits_in_the_reason() {
     assert!(err.contains("smallest push"), "{err}");
     check_target(&p, &leg, Target::Height(1e-4), &opts()).unwrap();
     let h = hops(&p, &leg, Target::Height(1e-4), 1, &opts()).hops[0];
-    assert!(
-        h.apex_height > 1e-4 && h.apex_height < 1.1e-3,
-        "{}",
-        h.apex_height
+    plausible(
+        "apex for a 0.1 mm target: the smallest hop, within the 1 mm spec (m)",
+        h.apex_height,
+        1e-4,
+        1.1e-3,
     );
     for bad in [0.0, -0.01, f64::NAN] {
         assert!(check_target(&p, &leg, Target::Height(bad), &opts()).is_err());

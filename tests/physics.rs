@@ -6,9 +6,10 @@ use hopper_actuator::scenario::jump::{simulate, simulate_with_baseline};
 use hopper_actuator::scenario::optimize::{optimal_precharge, sweep, OptimizeOptions};
 use hopper_actuator::sim::options::SimOptions;
 use hopper_actuator::sim::outcome::{EndReason, SwitchKind};
-use proptest::prelude::*;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
 mod common;
+use common::accuracy::{close, close_over, plausible, within};
 use common::golden;
 
 fn paper() -> ActuatorParams {
@@ -23,21 +24,29 @@ fn rel(a: f64, b: f64) -> f64 {
 fn no_accumulator_matches_paper() {
     let s = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
     // Agreement with the paper (Sec. III-B), not our accuracy (the closed-form test below
-    // is that): 0.887 m/s to its last digit (+-0.0005; we are 2.3e-4 away). Its 78.7 J is
+    // is that): 0.887 m/s to its last digit (+-0.0005; we are 1.9e-4 away). Its 78.7 J is
     // 0.5*m*0.887^2, so it carries the velocity's rounding twice: +-1.1e-3 relative (we
-    // are 7.6e-4 away).
-    assert!(
-        (s.hops[0].takeoff_velocity - 0.887).abs() <= 0.0005,
-        "v = {}",
-        s.hops[0].takeoff_velocity
+    // are 7.3e-4 away). The bounds are the paper's rounding, not 10x our distance.
+    close_over(
+        "takeoff velocity against the paper's 0.887 m/s (m/s; its last digit)",
+        s.hops[0].takeoff_velocity,
+        0.887,
+        1.0,
+        0.0005,
     );
-    assert!(
-        rel(s.hops[0].kinetic_energy, 78.7) < 2.0 * 0.0005 / 0.887,
-        "E = {}",
-        s.hops[0].kinetic_energy
+    close(
+        "kinetic energy against the paper's 78.7 J (its velocity's rounding, twice)",
+        s.hops[0].kinetic_energy,
+        78.7,
+        2.0 * 0.0005 / 0.887,
     );
     assert_eq!(s.hops[0].takeoff_reason, EndReason::StrokeEnd);
-    assert!((s.hops[0].takeoff_extension - 0.1).abs() < 1e-12);
+    close(
+        "takeoff extension at the stroke end",
+        s.hops[0].takeoff_extension,
+        0.1,
+        2e-15,
+    );
     for (x, q) in [
         (s.hops[0].takeoff_velocity, "takeoff_velocity"),
         (s.hops[0].kinetic_energy, "kinetic_energy"),
@@ -56,10 +65,12 @@ fn optimal_accumulator_matches_paper() {
     // 130.9 J / 78.7 J = 1.663) against our 1.6869 from eq. 1-14. The numbers themselves are
     // checked against the scipy solution in tests/reference/ (to 1e-9) and pinned in
     // tests/golden.json.
-    assert!(
-        (r.work_amplification(0) - 1.66).abs() < 0.03,
-        "amplification {}",
-        r.work_amplification(0)
+    close_over(
+        "work amplification against the paper's about 1.66",
+        r.work_amplification(0),
+        1.66,
+        1.0,
+        0.03,
     );
     // Separation before the stroke end, once the accumulator is empty.
     assert_eq!(s.hops[0].takeoff_reason, EndReason::Separation);
@@ -86,7 +97,12 @@ fn optimal_accumulator_matches_paper() {
     // It separates because the valve alone cannot feed chamber A at that speed:
     // A_p*v > q_n, so chamber A would cavitate.
     let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
-    assert!(a_p * s.hops[0].takeoff_velocity > 5e-4);
+    plausible(
+        "A_p*v at separation over the valve's q_n (above 1)",
+        a_p * s.hops[0].takeoff_velocity / 5e-4,
+        1.0,
+        f64::INFINITY,
+    );
 }
 
 #[test]
@@ -101,10 +117,12 @@ fn optimal_precharge_for_40ml() {
     // Agreement with the paper's 92.3 bar: we find 92.39 bar (the optimiser's bracket is
     // 0.01 bar; the paper gives one decimal). The curve is flat there (1 bar either side
     // costs ~0.02 J), so 0.1 bar is a fair reading of "the same optimum".
-    assert!(
-        (o.optimal_precharge - 92.3e5).abs() < 0.15e5,
-        "P0* = {} bar",
-        o.optimal_precharge / 1e5
+    close_over(
+        "optimal precharge against the paper's 92.3 bar (bar)",
+        o.optimal_precharge,
+        92.3e5,
+        1e5,
+        0.15,
     );
     // The optimiser's jump is the plain jump at its precharge.
     let at = simulate_with_baseline(
@@ -129,7 +147,9 @@ fn optimal_precharge_for_40ml() {
 
 #[test]
 fn fig3_trends() {
-    let vols = [10e-6, 20e-6, 40e-6, 80e-6];
+    // The volumes as `--volume 80mL` reads them (80*1e-6 is not the literal 80e-6): the
+    // optimum moves by 5e-15 for a volume one ulp away.
+    let vols = [10.0, 20.0, 40.0, 80.0].map(|ml: f64| ml * 1e-6);
     let mut last_p = 0.0;
     let mut last_amp = 1.0;
     let mut gains = vec![];
@@ -193,18 +213,20 @@ fn fig3_trends() {
         assert_eq!(single.hops[0].kinetic_energy, p.kinetic_energy);
     }
     // Each row's best grid point is within one grid step (1 bar) of the optimiser's optimum.
+    let mut worst: f64 = 0.0;
     for (&v, opt) in vols.iter().zip(&optima) {
         let best = grid
             .iter()
             .filter(|p| p.volume == v)
             .max_by(|a, b| a.kinetic_energy.total_cmp(&b.kinetic_energy))
             .unwrap();
-        assert!(
-            (best.precharge - opt).abs() <= 1e5,
-            "{v} m^3: grid {} vs optimiser {opt}",
-            best.precharge
-        );
+        worst = worst.max((best.precharge - opt).abs() / 1e5);
     }
+    within(
+        "best grid point against the optimiser's optimum (grid steps of 1 bar)",
+        worst,
+        1.0,
+    );
 }
 
 #[test]
@@ -216,16 +238,19 @@ fn fig4_valve_limit() {
     // true by construction (p_a is obtained by inverting the valve law, so it holds for
     // any velocity); the closed-form test below checks the motion itself.
     let none = simulate(&paper().without_accumulator(), &opts).unwrap();
-    for s in &none.samples() {
-        let limit = valve.limit_flow(p_s, s.p_a);
-        assert!(
-            (s.q_a - limit).abs() < 1e-9 * 5e-4 + 1e-9 * limit,
-            "t={} q_a={} limit={}",
-            s.time,
-            s.q_a,
-            limit
-        );
-    }
+    let worst = none
+        .samples()
+        .iter()
+        .map(|s| {
+            let limit = valve.limit_flow(p_s, s.p_a);
+            (s.q_a - limit).abs() / (5e-4 + limit)
+        })
+        .fold(0.0, f64::max);
+    within(
+        "chamber-A flow on the valve's limit curve, no accumulator (of q_n + limit)",
+        worst,
+        5e-14,
+    );
     // With the accumulator it exceeds the limit for the last ~60 % of the push (the
     // README's figure): from the time the gas starts giving oil back to the separation.
     let with = simulate(&paper(), &opts).unwrap();
@@ -247,9 +272,15 @@ fn fig4_valve_limit() {
         .iter()
         .position(|s| s.q_a > valve.limit_flow(p_s, s.p_a))
         .unwrap();
-    assert!(with.samples()[first..]
+    let shortfall = with.samples()[first..]
         .iter()
-        .all(|s| s.q_a >= valve.limit_flow(p_s, s.p_a) * (1.0 - 1e-12)));
+        .map(|s| 1.0 - s.q_a / valve.limit_flow(p_s, s.p_a))
+        .fold(0.0, f64::max);
+    within(
+        "chamber-A flow below the limit after the crossing (relative)",
+        shortfall,
+        2e-15,
+    );
     assert!(with.samples()[..first]
         .iter()
         .all(|s| s.q_accumulator <= 0.0));
@@ -257,6 +288,7 @@ fn fig4_valve_limit() {
 
 #[test]
 fn energy_balance_closes() {
+    let (mut residual, mut negative): (f64, f64) = (0.0, 0.0);
     for p in [
         paper(),
         paper().without_accumulator(),
@@ -266,18 +298,23 @@ fn energy_balance_closes() {
     ] {
         let s = simulate(&p, &SimOptions::default()).unwrap();
         let e = &s.energy;
-        // Worst of these five: 4.6e-10 of the supply work (10 mL at 50 bar).
-        assert!(
-            e.residual.abs() < 5e-9 * e.supply,
-            "residual {} of supply {}",
-            e.residual,
-            e.supply
-        );
+        residual = residual.max((e.residual / e.supply).abs());
         // Every term is a loss or a store, so none is negative.
         for x in [e.throttling, e.friction, e.gas_stored, e.kinetic, e.tank] {
-            assert!(x >= -1e-9);
+            negative = negative.max(-x / e.supply);
         }
     }
+    // Worst of these five: 1.7e-11 of the supply work; no term below 0.
+    within(
+        "energy residual, worst of five (of the supply)",
+        residual,
+        2e-10,
+    );
+    within(
+        "most negative loss or store term (of the supply)",
+        negative,
+        2e-15,
+    );
 }
 
 #[test]
@@ -306,27 +343,43 @@ fn converges_as_tolerance_tightens() {
     }
     // At the default tolerance the event time is good to 1e-9 s.
     let d = run(1e-10);
-    // Measured: 3.8e-11 s at the default rtol 1e-10; 2.0e-12 m/s at rtol 1e-11.
-    assert!((d.hops[0].takeoff_time - reference.hops[0].takeoff_time).abs() < 4e-10);
-    assert!(errs[3].0 < 2e-11, "{errs:?}");
+    // Measured: 2.6e-12 s at the default rtol 1e-10; 6.3e-12 m/s at rtol 1e-11.
+    close_over(
+        "takeoff time at the default rtol against rtol 1e-13 (s)",
+        d.hops[0].takeoff_time,
+        reference.hops[0].takeoff_time,
+        1.0,
+        3e-11,
+    );
+    within(
+        "takeoff velocity at rtol 1e-11 against rtol 1e-13 (m/s)",
+        errs[3].0,
+        2e-11,
+    );
 }
 
 #[test]
 fn precharge_at_or_above_supply_is_no_accumulator() {
     let base = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
+    let (mut d_ke, mut residual): (f64, f64) = (0.0, 0.0);
     for p0 in [210e5, 250e5, 210e5 * (1.0 - 1e-9)] {
         let s = simulate(&paper().with_accumulator(40e-6, p0), &SimOptions::default()).unwrap();
-        // 2.8e-11: the idle accumulator changes only the step sequence (its volume enters
-        // the absolute tolerances).
-        assert!(
-            rel(s.hops[0].kinetic_energy, base.hops[0].kinetic_energy) < 3e-10,
-            "P0 = {p0}: {} vs {}",
-            s.hops[0].kinetic_energy,
-            base.hops[0].kinetic_energy
-        );
+        d_ke = d_ke.max(rel(s.hops[0].kinetic_energy, base.hops[0].kinetic_energy));
         assert_eq!(s.hops[0].takeoff_reason, EndReason::StrokeEnd);
-        assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
+        residual = residual.max((s.energy.residual / s.energy.supply).abs());
     }
+    // 4.2e-12: the idle accumulator changes only the step sequence (its volume enters
+    // the absolute tolerances); residual 7.1e-13 of the supply.
+    within(
+        "kinetic energy with an idle accumulator against none (relative)",
+        d_ke,
+        4e-11,
+    );
+    within(
+        "energy residual, idle accumulator (of the supply)",
+        residual,
+        7e-12,
+    );
 }
 
 #[test]
@@ -351,12 +404,16 @@ fn tiny_volume_tends_to_no_accumulator() {
         diffs.push(d);
     }
     // First order in V0 once the accumulator is small: each tenth of the volume leaves a
-    // tenth of the difference (measured ratios 0.0986 and 0.111), and at 1 nL it is
-    // 7.9e-10 of the energy.
+    // tenth of the difference (measured ratios 0.098 and 0.110), and at 1 nL it is
+    // 7.8e-10 of the energy.
     for w in diffs[1..].windows(2) {
         assert!((0.08..0.13).contains(&(w[1] / w[0])), "{diffs:?}");
     }
-    assert!(last / base < 8e-9, "{diffs:?}");
+    within(
+        "kinetic energy at 1 nL against no accumulator (relative)",
+        last / base,
+        8e-9,
+    );
 }
 
 #[test]
@@ -372,16 +429,19 @@ fn trace_is_uniform_and_consistent() {
     let (q_n, p_n, p_s, m, b) = (30e-3 / 60.0, 210e5, 210e5, 200.0, 1000.0);
     let (v0, p0, n) = (40e-6, 92.3e5, 1.4);
     let mut worst = [0.0f64; 7];
+    let (mut grid, mut wiring, mut p_a_max, mut p_a_min, mut gas_max) =
+        (0.0f64, 0.0f64, 0.0f64, f64::INFINITY, 0.0f64);
     for (k, s) in j.samples().iter().enumerate() {
-        assert!((s.time - k as f64 / rate).abs() < 1e-12);
-        assert!(s.p_a <= s.p_supply + 1e-6 && s.p_a >= 0.0);
+        grid = grid.max((s.time - k as f64 / rate).abs() * rate);
+        p_a_max = p_a_max.max(s.p_a - s.p_supply);
+        p_a_min = p_a_min.min(s.p_a);
         // Invariants that hold by construction of the model (eq. 7; chamber A is the gas
         // while the accumulator holds oil): kept to guard the sample's wiring.
-        assert!((s.q_a - (s.q_valve + s.q_accumulator)).abs() < 1e-15);
+        wiring = wiring.max((s.q_a - (s.q_valve + s.q_accumulator)).abs() / q_n);
         if s.accumulator_holding {
             assert_eq!(s.p_gas, s.p_a);
         }
-        assert!(s.gas_volume <= 40e-6 * (1.0 + 1e-12));
+        gas_max = gas_max.max(s.gas_volume / 40e-6);
         let v = s.velocity;
         let errs = [
             // eq. 8 and 6
@@ -400,9 +460,30 @@ fn trace_is_uniform_and_consistent() {
             *w = w.max(e);
         }
     }
-    // Measured: 0 for all but the force (8.8e-17 of p_s*A_p): rounding only.
-    for (k, w) in worst.iter().enumerate() {
-        assert!(*w < 1e-14, "equation {k}: {w} ({worst:?})");
+    // Measured 6.9e-14 of an interval; q_a = q_v + q_c to 5.4e-17 of q_n.
+    within("sample times on the grid (sample intervals)", grid, 7e-13);
+    plausible(
+        "p_a above the supply, highest (Pa)",
+        p_a_max,
+        f64::NEG_INFINITY,
+        1e-6,
+    );
+    plausible("p_a, lowest (Pa)", p_a_min, 0.0, f64::INFINITY);
+    within("q_a = q_valve + q_accumulator (of q_n)", wiring, 2e-15);
+    plausible("gas volume, largest (of V0)", gas_max, 0.0, 1.0 + 1e-12);
+    // Measured: 0 for q_a, q_b and p_b; 2.2e-16, 8.8e-17 and 6.9e-17 for the valve edge,
+    // the force and the acceleration; 8.0e-16 for the adiabat: rounding only.
+    let names = [
+        ("eq. 8, q_a (of q_n)", 2e-15),
+        ("eq. 6, q_b (of q_n)", 2e-15),
+        ("eq. 4, valve edge P->A (of q_n)", 2e-15),
+        ("eq. 5, p_b (of p_s)", 2e-15),
+        ("eq. 13, force (of p_s*A_p)", 2e-15),
+        ("eq. 14, acceleration (of p_s*A_p/m)", 2e-15),
+        ("eq. 9, gas on its adiabat (of p_s)", 8e-15),
+    ];
+    for ((name, bound), w) in names.iter().zip(worst) {
+        within(name, w, *bound);
     }
 }
 
@@ -424,31 +505,66 @@ fn invalid_parameters_are_refused() {
     assert!(simulate(&paper(), &opts).is_err());
 }
 
-proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
-
-    /// Across volumes, precharges and masses: the energy balance closes, the stroke
-    /// bounds the travel, the gas never exceeds supply pressure, and the load never
-    /// gets more energy than the supply delivered.
-    #[test]
-    fn balance_and_bounds(vol_ml in 1.0f64..200.0, p0_bar in 2.0f64..209.0, mass in 20.0f64..500.0) {
-        let mut p = paper().with_accumulator(vol_ml * 1e-6, p0_bar * 1e5);
-        p.load.mass = mass;
-        let s = simulate(&p, &SimOptions::default()).unwrap();
-        // Worst measured over 64 cases: 5.8e-10.
-        prop_assert!(s.energy.residual.abs() < 5e-9 * s.energy.supply);
-        prop_assert!(s.hops[0].takeoff_extension <= 0.1 + 1e-12);
-        prop_assert!(s.hops[0].takeoff_velocity > 0.0);
-        prop_assert!(s.hops[0].peak_gas_pressure <= p.supply_pressure * (1.0 + 1e-9));
-        // Kinetic energy cannot exceed what the supply delivered.
-        prop_assert!(s.hops[0].kinetic_energy < s.energy.supply);
-    }
+/// Across volumes, precharges and masses (64 cases drawn by proptest, from a fixed seed so
+/// that the worst case, which the bounds are set from, is the same in every run): the
+/// energy balance closes, the stroke bounds the travel, the gas never exceeds supply
+/// pressure, and the load never gets more energy than the supply delivered.
+#[test]
+fn balance_and_bounds() {
+    let mut runner = TestRunner::new_with_rng(
+        Config::with_cases(64),
+        TestRng::deterministic_rng(RngAlgorithm::ChaCha),
+    );
+    // (residual, extension over the stroke, peak gas pressure over the supply, kinetic
+    // over supply energy): the worst of the cases.
+    let worst = std::cell::Cell::new([0.0f64; 4]);
+    runner
+        .run(
+            &(1.0f64..200.0, 2.0f64..209.0, 20.0f64..500.0),
+            |(vol_ml, p0_bar, mass)| {
+                let mut p = paper().with_accumulator(vol_ml * 1e-6, p0_bar * 1e5);
+                p.load.mass = mass;
+                let s = simulate(&p, &SimOptions::default()).unwrap();
+                proptest::prop_assert!(s.hops[0].takeoff_velocity > 0.0);
+                let w = worst.get();
+                worst.set([
+                    w[0].max((s.energy.residual / s.energy.supply).abs()),
+                    w[1].max(s.hops[0].takeoff_extension / 0.1),
+                    w[2].max(s.hops[0].peak_gas_pressure / p.supply_pressure),
+                    w[3].max(s.hops[0].kinetic_energy / s.energy.supply),
+                ]);
+                Ok(())
+            },
+        )
+        .unwrap();
+    let [residual, extension, gas, kinetic] = worst.get();
+    // Worst over the 64 cases: 3.5e-10.
+    within(
+        "energy residual, worst of 64 cases (of the supply)",
+        residual,
+        5e-9,
+    );
+    plausible(
+        "takeoff extension, largest (of the stroke)",
+        extension,
+        0.0,
+        1.0 + 1e-11,
+    );
+    plausible(
+        "peak gas pressure, largest (of the supply)",
+        gas,
+        0.0,
+        1.0 + 1e-9,
+    );
+    // Kinetic energy cannot exceed what the supply delivered.
+    plausible("kinetic over supply energy, largest", kinetic, 0.0, 1.0);
 }
 
 #[test]
 fn peaks_do_not_depend_on_sampling() {
     // Several tolerances, so several step sequences: a peak close to a step's end must be
     // found whatever steps the integrator happens to take.
+    let mut excess = [0.0f64; 3];
     for rtol in [1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
         let opts = SimOptions {
             rtol,
@@ -467,21 +583,29 @@ fn peaks_do_not_depend_on_sampling() {
                 s.hops[0].peak_chamber_b_pressure,
                 plain.hops[0].peak_chamber_b_pressure
             );
-            // And the sampled trace never exceeds them by more than the dense output's
-            // error.
+            // And the sampled trace never exceeds them: the samples and the peak search
+            // read the same dense output (measured: no sample above its peak).
             for x in &traced.samples() {
-                let at = format!("rtol {rtol}, {rate} Hz, t = {} s", x.time);
-                assert!(x.power <= s.hops[0].peak_power * (1.0 + 1e-6), "power {at}");
-                assert!(
-                    x.p_a <= s.hops[0].peak_chamber_a_pressure * (1.0 + 1e-6),
-                    "p_a {at}"
-                );
-                assert!(
-                    x.p_b <= s.hops[0].peak_chamber_b_pressure * (1.0 + 1e-6),
-                    "p_b {at}"
-                );
+                let h = &s.hops[0];
+                for (w, (a, peak)) in excess.iter_mut().zip([
+                    (x.power, h.peak_power),
+                    (x.p_a, h.peak_chamber_a_pressure),
+                    (x.p_b, h.peak_chamber_b_pressure),
+                ]) {
+                    *w = w.max(a / peak - 1.0);
+                }
             }
         }
+    }
+    for (name, w) in [
+        "sampled power above the peak (relative)",
+        "sampled p_a above its peak (relative)",
+        "sampled p_b above its peak (relative)",
+    ]
+    .iter()
+    .zip(excess)
+    {
+        within(name, w, 2e-15);
     }
 }
 
@@ -609,12 +733,18 @@ fn no_accumulator_jump_equals_its_closed_form() {
             *w = w.max(e);
         }
     }
-    // Measured worst over the cases: 3.6e-11, 9.1e-13 s, 7.0e-13, 3e-18, 1.1e-11, 1.2e-11
-    // (before the engine, on a 7-state error norm: 7.2e-11, 1.3e-12 s, 3.6e-14, 0,
-    // 1.4e-11, 1.7e-11).
-    let bounds = [7e-10, 1.3e-11, 7e-12, 1e-15, 1.4e-10, 1.7e-10];
-    for (k, (w, b)) in worst.iter().zip(bounds).enumerate() {
-        assert!(w < &b, "quantity {k}: {w} >= {b} ({worst:?})");
+    // Measured worst over the cases: 9.1e-11, 1.7e-12 s, 6.6e-13, 3.4e-18, 1.5e-11,
+    // 3.9e-11 (on DOP853 at its default rtol).
+    let bounds = [
+        ("takeoff velocity (relative)", 7e-10),
+        ("takeoff time (s)", 1.3e-11),
+        ("supply energy (relative)", 7e-12),
+        ("tank energy (of the supply)", 1e-15),
+        ("friction energy (relative)", 1.4e-10),
+        ("throttling energy (relative)", 1.7e-10),
+    ];
+    for ((name, b), w) in bounds.iter().zip(worst) {
+        within(&format!("closed form: {name}"), w, *b);
     }
 }
 
@@ -622,6 +752,7 @@ fn no_accumulator_jump_equals_its_closed_form() {
 fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
     // The accumulator holds the most oil when its gas is most compressed: on the adiabat
     // (eq. 9) that is V0 - V0*(P0/P_peak)^(1/n), from the two peaks found independently.
+    let (mut from_peak, mut above, mut below) = (0.0f64, 0.0f64, 0.0f64);
     for (vol, p0, n) in [
         (40e-6, 92.3e5, 1.4),
         (10e-6, 50e5, 1.4),
@@ -632,22 +763,30 @@ fn peak_oil_volume_is_the_gas_compressed_to_its_peak_pressure() {
         let j = simulate(&p, &SimOptions::default().with_rate(100_000.0)).unwrap();
         let s = &j;
         let from_pressure = vol - vol * (p0 / s.hops[0].peak_gas_pressure).powf(1.0 / n);
-        assert!(
-            // Rounding only: the oil is V0 - V_gas, so its error is a few ulp of V0, not
-            // of itself (measured 0.75 ulp of V0 at most: 3.6e-15 relative at 80 mL, n = 1).
-            (s.peak_oil_volume - from_pressure).abs() < 4.0 * f64::EPSILON * vol,
-            "{vol} m^3: {} vs {from_pressure}",
-            s.peak_oil_volume
-        );
-        // And the trace never holds more, and at 100 kHz comes within 2e-8 of it.
+        from_peak = from_peak.max((s.peak_oil_volume - from_pressure).abs() / vol);
         let traced = j
             .samples()
             .iter()
             .map(|x| vol - x.gas_volume)
             .fold(0.0, f64::max);
-        assert!(traced <= s.peak_oil_volume * (1.0 + 1e-12), "{traced}");
-        assert!(traced > s.peak_oil_volume * (1.0 - 2e-7), "{traced}");
+        above = above.max(traced / s.peak_oil_volume - 1.0);
+        below = below.max(1.0 - traced / s.peak_oil_volume);
     }
+    // Rounding only: the oil is V0 - V_gas, so its error is a few ulp of V0, not of itself
+    // (measured 4.2e-16 of V0 at most).
+    within(
+        "peak oil volume against the gas at its peak pressure (of V0)",
+        from_peak,
+        4e-15,
+    );
+    // And the trace never holds more (measured: never), and at 100 kHz comes within 2e-8
+    // of it.
+    within("traced oil volume above the peak (relative)", above, 2e-15);
+    within(
+        "traced oil volume below the peak at 100 kHz (relative)",
+        below,
+        2e-7,
+    );
     // Without accumulator it holds nothing.
     let none = simulate(&paper().without_accumulator(), &SimOptions::default()).unwrap();
     assert_eq!(none.peak_oil_volume, 0.0);

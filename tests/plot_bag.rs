@@ -3,6 +3,7 @@
 #![cfg(feature = "ros")]
 
 mod common;
+use common::accuracy::within;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -165,14 +166,14 @@ fn hop_sequence_bag_gets_its_hop_cycle() {
     assert_eq!(h.time.len(), run.trace.len());
     let flights = h.flights();
     assert_eq!(flights.len(), 3);
+    // Flight runs from takeoff to touchdown, to the 1 ms sampling: in sample intervals.
+    let (mut start, mut end): (f64, f64) = (0.0, 0.0);
     for (f, hop) in flights.iter().zip(&run.hops) {
-        // Flight runs from takeoff to touchdown, to the 1 ms sampling.
-        assert!((f.0 - hop.takeoff_time).abs() <= 1e-3, "{f:?} {hop:?}");
-        assert!(
-            (f.1 - hop.touchdown_time.unwrap()).abs() <= 1e-3,
-            "{f:?} {hop:?}"
-        );
+        start = start.max((f.0 - hop.takeoff_time).abs() / 1e-3);
+        end = end.max((f.1 - hop.touchdown_time.unwrap()).abs() / 1e-3);
     }
+    within("flights' start against the takeoffs (samples)", start, 1.0);
+    within("flights' end against the touchdowns (samples)", end, 1.0);
     for (k, s) in run.trace.iter().enumerate() {
         assert_eq!(h.body_height[k], s.height);
         assert_eq!(h.foot_height[k], s.height - s.sample.position);

@@ -171,15 +171,21 @@ pub fn text(name: &str) -> &'static str {
     }
 }
 
-/// Asserts that `x`, the code's own number now, is the golden `key` to 1e-9 relative:
-/// what a change that is meant to keep the physics must keep (tests/golden.rs itself
-/// holds the file to 1e-12).
+/// Asserts that `x`, the code's own number now, is the golden `key` to rounding
+/// ([`PIN`]): what a change that is meant to keep the physics must keep. Recorded as an
+/// accuracy assertion (a looser pin would be stale: the numbers are met bit for bit).
 #[track_caller]
 pub fn assert_near(x: f64, key: &str) {
     let g = value(key);
-    assert!(
-        (x - g).abs() <= 1e-9 * g.abs(),
-        "{key}: {x} vs golden {g} ({:.3e} relative); after an intended change: {UPDATE_COMMAND}",
-        (x - g) / g
-    );
+    let e = super::accuracy::rel_err(x, g);
+    let what = if e <= PIN {
+        format!("{key} against tests/golden.json")
+    } else {
+        format!("{key}: {x} vs golden {g}; after an intended change: {UPDATE_COMMAND}")
+    };
+    super::accuracy::within(&what, e, PIN);
 }
+
+/// How far (relative) [`assert_near`] lets a golden number move: a few ulp. Measured:
+/// 0, or 1.9e-16 where `hopper_sim jump --json` prints a takeoff velocity.
+pub const PIN: f64 = 2e-15;
