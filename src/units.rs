@@ -193,11 +193,17 @@ pub fn parse_list(text: &str, dim: Dimension) -> Result<Vec<f64>, UnitError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::close;
+
+    /// `text` read as a `dim` is `want` to rounding.
+    fn reads_as(text: &str, dim: Dimension, want: f64) {
+        close(text, parse_quantity(text, dim).unwrap(), want, 1e-15);
+    }
 
     #[test]
     fn pressures() {
-        assert!((parse_quantity("92.3bar", Dimension::Pressure).unwrap() - 9.23e6).abs() < 1e-6);
-        assert!((parse_quantity("9.23MPa", Dimension::Pressure).unwrap() - 9.23e6).abs() < 1e-6);
+        reads_as("92.3bar", Dimension::Pressure, 9.23e6);
+        reads_as("9.23MPa", Dimension::Pressure, 9.23e6);
         assert_eq!(
             parse_quantity("9.23e6", Dimension::Pressure).unwrap(),
             9.23e6
@@ -210,12 +216,11 @@ mod tests {
 
     #[test]
     fn volumes_and_rates() {
-        assert!((parse_quantity("40mL", Dimension::Volume).unwrap() - 4e-5).abs() < 1e-18);
-        assert!((parse_quantity("0.04L", Dimension::Volume).unwrap() - 4e-5).abs() < 1e-18);
+        reads_as("40mL", Dimension::Volume, 4e-5);
+        reads_as("0.04L", Dimension::Volume, 4e-5);
         assert_eq!(parse_quantity("4e-5", Dimension::Volume).unwrap(), 4e-5);
         assert_eq!(parse_quantity("10kHz", Dimension::Frequency).unwrap(), 1e4);
-        let q = parse_quantity("30L/min", Dimension::VolumeFlow).unwrap();
-        assert!((q - 5e-4).abs() < 1e-15);
+        reads_as("30L/min", Dimension::VolumeFlow, 5e-4);
     }
 
     #[test]
@@ -232,7 +237,7 @@ mod tests {
     fn ranges() {
         let r = parse_range("10bar:200bar:1bar", Dimension::Pressure).unwrap();
         assert_eq!(r.len(), 191);
-        assert!((r[190] - 2e7).abs() < 1e-3);
+        close("the range's last point", r[190], 2e7, 1e-15);
         assert!(parse_range("10bar:5bar:1bar", Dimension::Pressure).is_err());
         let l = parse_list("10mL,20mL,40mL,80mL", Dimension::Volume).unwrap();
         assert_eq!(l.len(), 4);

@@ -242,12 +242,15 @@ impl HybridJacobian<N, K, ND> for CompressibleForce {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::within;
     use hopper_actuator::params::fidelity::FidelityParams;
 
     /// The Jacobian against central differences of the right-hand side, with every effect
     /// on and off, in both accumulator modes.
     #[test]
     fn jacobian_matches_finite_differences() {
+        // The worst relative error beyond the central difference's round-off.
+        let mut worst: f64 = 0.0;
         for (spool, throttle, leak, heat) in [
             (false, false, false, false),
             (true, false, false, false),
@@ -287,19 +290,21 @@ mod tests {
                     let fd = (f(&yp) - f(&ym)) / (2.0 * h);
                     for r in 0..N {
                         let noise = 1e3 * f64::EPSILON * f0[r].abs() / h;
-                        let scale = fd[r].abs().max(j[(r, c)].abs());
-                        assert!(
-                            (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
-                            "spool {spool} throttle {throttle} leak {leak} heat {heat} \
-                             {mode:?}: d f[{r}]/d y[{c}] = {} (FD {})",
-                            j[(r, c)],
-                            fd[r]
-                        );
+                        let excess = (fd[r] - j[(r, c)]).abs() - noise;
+                        if excess > 0.0 {
+                            worst = worst.max(excess / fd[r].abs().max(j[(r, c)].abs()));
+                        }
                     }
                 }
                 assert_eq!(f0[idx::X], 0.0);
                 assert_eq!(f0[idx::V], 0.0);
             }
         }
+        // Every entry within its difference's round-off (measured: none beyond it).
+        within(
+            "Jacobian against central differences (relative)",
+            worst,
+            2e-15,
+        );
     }
 }

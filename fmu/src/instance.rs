@@ -791,6 +791,7 @@ fn load_values(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{plausible, rel_err, within};
 
     fn output(inst: &mut Instance, name: &str) -> f64 {
         let i = inst.variant.outputs().iter().position(|o| o.name == name);
@@ -863,10 +864,18 @@ mod tests {
         };
         let (fine, coarse) = (run(40), run(1));
         // Charged: p_a above the precharge, gas below V0.
-        assert!(fine[0] > 92.3e5 && fine[2] < 40e-6, "{fine:?}");
-        for (f, c) in fine.iter().zip(coarse) {
-            assert!((f - c).abs() <= 1e-6 * f.abs(), "{fine:?} vs {coarse:?}");
-        }
+        plausible("p_a after 20 ms (Pa)", fine[0], 92.3e5, f64::INFINITY);
+        plausible("gas volume after 20 ms (m^3)", fine[2], 0.0, 40e-6);
+        let worst = fine
+            .iter()
+            .zip(coarse)
+            .map(|(f, c)| rel_err(c, *f))
+            .fold(0.0, f64::max);
+        within(
+            "one 20 ms step against 40 of 0.5 ms (relative)",
+            worst,
+            1e-6,
+        );
     }
 
     fn vr(a: &Instance, name: &str) -> u32 {

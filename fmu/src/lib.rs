@@ -9,6 +9,12 @@
 //! - [`abi`]: the exported `fmi3*` C functions.
 //! - [`description`]: modelDescription.xml and the variable table of docs/fmu.md.
 
+// The accuracy assertions of the tests (the main crate's tests/common/accuracy.rs).
+#[cfg(test)]
+#[path = "../../tests/common/accuracy.rs"]
+#[allow(dead_code)] // each test module uses part of it
+mod accuracy;
+
 pub mod abi;
 pub mod description;
 pub mod force;

@@ -397,11 +397,13 @@ mod tests {
         assert_eq!(r.accumulator_volume, 40e-6);
         assert!(r.accumulator_enabled);
         assert_eq!(r.sample_count as usize, report.trace.len());
-        // The paper's jump.
-        assert!(
-            (r.takeoff_velocity - 1.152).abs() < 0.005,
-            "{}",
-            r.takeoff_velocity
+        // The paper's jump, 1.152 m/s to its last digit.
+        crate::accuracy::close_over(
+            "the result's takeoff velocity against 1.152 m/s (m/s)",
+            r.takeoff_velocity,
+            1.152,
+            1.0,
+            5e-4,
         );
         assert!(
             r.message.contains("jump 3") && r.message.contains("m/s"),

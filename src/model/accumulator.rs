@@ -92,18 +92,25 @@ impl Accumulator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, rel_err, within};
 
     #[test]
     fn polytrope_and_energy() {
         let a = Accumulator::new(40e-6, 92.3e5, 1.4);
         assert_eq!(a.gas_pressure(40e-6), 92.3e5);
         assert_eq!(a.gas_pressure_fast(40e-6), 92.3e5);
-        for v in [39e-6, 30e-6, 20e-6, 10e-6, 41e-6] {
-            let (p, q) = (a.gas_pressure(v), a.gas_pressure_fast(v));
-            assert!((p - q).abs() <= 4e-15 * p, "{v}: {p} {q}");
-        }
+        let fast = [39e-6, 30e-6, 20e-6, 10e-6, 41e-6]
+            .map(|v| rel_err(a.gas_pressure_fast(v), a.gas_pressure(v)))
+            .into_iter()
+            .fold(0.0, f64::max);
+        within("fast gas pressure against powf (relative)", fast, 4e-15);
         let v = a.gas_volume_at(150e5);
-        assert!((a.gas_pressure(v) - 150e5).abs() < 1e-6);
+        close(
+            "pressure at the volume of 150 bar",
+            a.gas_pressure(v),
+            150e5,
+            2e-15,
+        );
         // Stored energy equals the numerical integral of P dV.
         let n = 20_000;
         let mut e = 0.0;
@@ -112,8 +119,19 @@ mod tests {
             let v1 = 40e-6 - (40e-6 - v) * (k + 1) as f64 / n as f64;
             e += 0.5 * (a.gas_pressure(v0) + a.gas_pressure(v1)) * (v0 - v1);
         }
-        assert!((a.stored_energy(v) - e).abs() < 1e-6 * e);
+        // The trapezoids' error: measured 8.7e-11.
+        close(
+            "stored energy against the trapezoids",
+            a.stored_energy(v),
+            e,
+            9e-10,
+        );
         let iso = Accumulator::new(a.volume, a.precharge, 1.0);
-        assert!((iso.stored_energy(20e-6) - 92.3e5 * 40e-6 * 2f64.ln()).abs() < 1e-9);
+        close(
+            "isothermal stored energy, P0*V0*ln 2",
+            iso.stored_energy(20e-6),
+            92.3e5 * 40e-6 * 2f64.ln(),
+            2e-15,
+        );
     }
 }

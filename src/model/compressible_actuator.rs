@@ -1228,6 +1228,8 @@ impl CompressibleActuator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, rel_err, within};
+    use crate::sim::peaks::fd_error;
 
     #[test]
     fn air_lowers_the_bulk_modulus_most_at_low_pressure() {
@@ -1253,8 +1255,12 @@ mod tests {
         let p = 20e5;
         let dp = 1.0;
         let beta_fd = -vol(p) * 2.0 * dp / (vol(p + dp) - vol(p - dp));
-        let rel = (beta_fd - airy.bulk_modulus_at(p)).abs() / beta_fd;
-        assert!(rel < 5e-3, "{beta_fd} vs {}", airy.bulk_modulus_at(p));
+        close(
+            "air-laden bulk modulus at 20 bar against -V*dp/dV",
+            airy.bulk_modulus_at(p),
+            beta_fd,
+            5e-3,
+        );
     }
 
     /// The analytic x, v and spool-rate columns agree with central differences.
@@ -1266,6 +1272,7 @@ mod tests {
         };
         p.fidelity.compressibility.air_fraction = 0.005;
         p.fidelity.spool.enabled = true;
+        let mut worst: f64 = 0.0;
         for throttle in [false, true] {
             p.fidelity.accumulator_throttle.enabled = throttle;
             let sys = CompressibleActuator::new(&p, 1.0);
@@ -1289,17 +1296,17 @@ mod tests {
                     for r in 0..N {
                         // Round-off of the central difference: ~eps*|f|/h.
                         let noise = 1e3 * f64::EPSILON * f0[r].abs() / h;
-                        let scale = fd[r].abs().max(j[(r, c)].abs());
-                        assert!(
-                            (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
-                            "throttle {throttle}, {mode:?}: d f[{r}]/d y[{c}] = {} (FD {})",
-                            j[(r, c)],
-                            fd[r]
-                        );
+                        worst = worst.max(fd_error(fd[r], j[(r, c)], noise));
                     }
                 }
             }
         }
+        // Every entry within its round-off (measured: none beyond it).
+        within(
+            "x, v, u' columns against central differences (relative)",
+            worst,
+            2e-15,
+        );
     }
 
     /// Every analytic Jacobian column (x, v, p_a, p_b, spool opening and rate, V_gas, T)
@@ -1325,6 +1332,7 @@ mod tests {
             [0.03, 2e-3, 130e5, 30e5, 0.7, 10.0, 28e-6, 340.0],
         ];
         let steps = [1e-7, 1e-6, 10.0, 10.0, 1e-6, 1e-3, 1e-11, 1e-4];
+        let mut worst: f64 = 0.0;
         for (air, heat, seal) in [
             (0.0, false, false),
             (0.005, false, false),
@@ -1352,7 +1360,7 @@ mod tests {
                             p.cylinder.stribeck_velocity = 0.01;
                             p.cylinder.friction_smoothing_velocity = 1e-3;
                         }
-                        for (si, st) in states.iter().enumerate() {
+                        for st in &states {
                             let cmd = if spool { 1.0 } else { st[4] };
                             let sys = CompressibleActuator::new(&p, cmd);
                             let mut y = sys.initial_state();
@@ -1388,16 +1396,7 @@ mod tests {
                                     for r in 0..N {
                                         // Round-off of the central difference: ~eps*|f|/h.
                                         let noise = 1e3 * f64::EPSILON * f0[r].abs() / h;
-                                        let scale = fd[r].abs().max(j[(r, c)].abs());
-                                        assert!(
-                                            (fd[r] - j[(r, c)]).abs() <= 1e-5 * scale + noise,
-                                            "state {si}, air {air}, throttle {throttle}, \
-                                             spool {spool}, leak {leak}, heat {heat}, \
-                                             seal {seal}, {mode:?}: \
-                                             d f[{r}]/d y[{c}] = {} (FD {})",
-                                            j[(r, c)],
-                                            fd[r]
-                                        );
+                                        worst = worst.max(fd_error(fd[r], j[(r, c)], noise));
                                     }
                                 }
                                 // Without a known mode the columns follow mode_for(y).
@@ -1412,6 +1411,12 @@ mod tests {
                 }
             }
         }
+        // Beyond the round-off: measured 6.4e-7 at most.
+        within(
+            "every column against central differences (relative)",
+            worst,
+            6e-6,
+        );
         let p = ActuatorParams {
             fidelity: crate::params::fidelity::FidelityParams::compressible(),
             ..ActuatorParams::default()
@@ -1442,16 +1447,20 @@ mod tests {
             air_ratio: 0.005 / 0.995,
             air_index: 1.4,
         };
+        let mut worst: f64 = 0.0;
         for p in [0.0, 1e5, 20e5, 200e5] {
             let (beta, slope) = oil.bulk_modulus_with_slope(p);
             assert_eq!(beta, oil.bulk_modulus_at(p));
             let h = 1.0;
             let fd = (oil.bulk_modulus_at(p + h) - oil.bulk_modulus_at(p - h)) / (2.0 * h);
-            assert!(
-                (fd - slope).abs() < 1e-6 * slope.abs(),
-                "{p}: {slope} vs {fd}"
-            );
+            worst = worst.max(rel_err(slope, fd));
         }
+        // Measured 3.0e-8.
+        within(
+            "d beta/dp against central differences (relative)",
+            worst,
+            3e-7,
+        );
     }
 
     #[test]
@@ -1459,9 +1468,21 @@ mod tests {
         let k = 5e-4 / 210e5f64.sqrt();
         let pl = LAMINAR_PRESSURE;
         let q = orifice(k, 210e5, pl);
-        assert!((q - 5e-4).abs() < 1e-6 * 5e-4);
+        close(
+            "orifice flow at 210 bar against the turbulent law",
+            q,
+            5e-4,
+            1e-6,
+        );
         assert_eq!(orifice(k, 0.0, pl), 0.0);
         let slope = (orifice(k, 1.0, pl) - orifice(k, -1.0, pl)) / 2.0;
-        assert!((slope - k / pl.sqrt()).abs() < 1e-6 * slope);
+        // Measured 5.7e-8 and 2.5e-9 (the laminar region's share at 210 bar; the central
+        // difference over +-1 Pa).
+        close(
+            "orifice slope at 0 against k/sqrt(p_lam)",
+            slope,
+            k / pl.sqrt(),
+            3e-8,
+        );
     }
 }

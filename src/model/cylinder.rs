@@ -58,6 +58,7 @@ impl Cylinder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::close;
 
     #[test]
     fn paper_geometry() {
@@ -67,8 +68,14 @@ mod tests {
             stroke: 0.1,
             ..crate::params::actuator::ActuatorParams::default().cylinder
         });
-        assert!((c.area_a - 4.908738521234052e-4).abs() < 1e-15);
-        assert!((c.alpha - 0.5904).abs() < 1e-12);
-        assert!((c.force(210e5, 0.0) - 10308.35).abs() < 0.01);
+        close("piston area", c.area_a, 4.908738521234052e-4, 2e-15);
+        close("area ratio", c.alpha, 0.5904, 2e-15);
+        // 10308.35 N to its last digit.
+        close(
+            "stall force at 210 bar",
+            c.force(210e5, 0.0),
+            10308.35,
+            0.005 / 10308.35,
+        );
     }
 }

@@ -263,6 +263,7 @@ impl GasHeat {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, close_over, rel_err, within};
     use crate::params::actuator::ActuatorParams;
 
     /// The paper's 40 mL at 92.3 bar, nitrogen at 20 degC.
@@ -319,11 +320,27 @@ mod tests {
     #[test]
     fn precharge_point_and_switch() {
         let g = gas(2.0);
-        assert!((g.pressure(40e-6, 293.15) - 92.3e5).abs() < 1e-6);
-        assert!((g.gas_volume_at(92.3e5, 293.15) - 40e-6).abs() < 1e-18);
+        close(
+            "pressure at the precharge point",
+            g.pressure(40e-6, 293.15),
+            92.3e5,
+            2e-15,
+        );
+        close(
+            "volume at the precharge point",
+            g.gas_volume_at(92.3e5, 293.15),
+            40e-6,
+            2e-15,
+        );
         assert_eq!(g.initial_temperature(), 293.15);
-        // Nitrogen: 40 mL at 93.3 bar abs and 20 degC hold 4.3 g.
-        assert!((g.gas_mass(R_NITROGEN) - 4.289e-3).abs() < 1e-6);
+        // Nitrogen: 40 mL at 93.3 bar abs and 20 degC hold 4.290 g (to its last digit).
+        close_over(
+            "nitrogen mass (g)",
+            g.gas_mass(R_NITROGEN),
+            4.290e-3,
+            1e-3,
+            5e-4,
+        );
         // tau = 0 (the default) is off, and so is a disabled accumulator.
         let mut p = ActuatorParams::default().accumulator;
         assert_eq!(p.thermal_time_constant, 0.0);
@@ -339,9 +356,9 @@ mod tests {
     #[test]
     fn tau_to_infinity_is_adiabatic() {
         // Halving the volume in 50 ms with tau = inf and tau = 1e9 s: p_abs*V^kappa and
-        // T*V^(kappa - 1) stay at their precharge values to 1e-9 (RK4's error ~1e-13,
-        // the heat of tau = 1e9 s ~t/tau = 5e-11).
-        for tau in [f64::INFINITY, 1e9] {
+        // T*V^(kappa - 1) stay at their precharge values: measured 3.1e-15 (RK4's error)
+        // and 5.6e-12 (the heat of tau = 1e9 s, ~t/tau).
+        for (tau, bound) in [(f64::INFINITY, 3e-14), (1e9, 6e-11)] {
             let g = gas(tau);
             let k = g.kappa;
             let pv0 = (g.precharge + P_ATM) * g.volume.powf(k);
@@ -353,10 +370,14 @@ mod tests {
                     .max((p_abs * v.powf(k) / pv0 - 1.0).abs())
                     .max((t * v.powf(k - 1.0) / tv0 - 1.0).abs());
             });
-            assert!(worst < 1e-9, "tau = {tau}: {worst:e}");
-            // The end point: 2^1.4 times the absolute precharge, T0*2^0.4 = 386.8 K.
+            within(
+                &format!("tau = {tau} s: off the adiabat (relative)"),
+                worst,
+                bound,
+            );
+            // The end point: 2^1.4 times the absolute precharge, T0*2^0.4 = 386.81 K.
             let t_end = g.temperature * 2f64.powf(0.4);
-            assert!((t_end - 386.82).abs() < 0.01);
+            close_over("T0*2^0.4 against 386.81 K (K)", t_end, 386.81, 1.0, 0.005);
             if tau.is_infinite() {
                 assert_eq!(g.heat_flow(t_end), 0.0);
             }
@@ -370,21 +391,33 @@ mod tests {
         let g = gas(1e-4);
         let pv0 = (g.precharge + P_ATM) * g.volume;
         let rate = -0.5 * g.volume;
-        let mut worst: f64 = 0.0;
+        let (mut worst, mut cooler): (f64, f64) = (0.0, 0.0);
         let mut last = (0.0, 0.0);
         compress(&g, 1.0, 100_000, &mut |v, t| {
             let dev = (g.pressure(v, t) + P_ATM) * v / pv0 - 1.0;
-            assert!(
-                dev >= -1e-12,
-                "a compressed gas is never cooler than its shell"
-            );
+            // A compressed gas is never cooler than its shell.
+            cooler = cooler.max(-dev);
             worst = worst.max(dev);
             last = (v, t);
         });
-        assert!(worst < 4.1e-5, "{worst:e}");
+        within(
+            "isothermal: p_abs*V below its start (relative)",
+            cooler,
+            2e-15,
+        );
+        within(
+            "isothermal: p_abs*V above its start, of the lag 4.1e-5",
+            worst / 4.1e-5,
+            1.0,
+        );
         let (v, t) = last;
         let lag = -g.time_constant * (g.kappa - 1.0) * rate / v;
-        assert!(((t / g.temperature - 1.0) / lag - 1.0).abs() < 1e-3);
+        close(
+            "the end temperature's lag against -tau*(kappa - 1)*V'/V",
+            (t / g.temperature - 1.0) / lag,
+            1.0,
+            1e-3,
+        );
     }
 
     #[test]
@@ -411,28 +444,46 @@ mod tests {
         let h = period / steps as f64;
         let mut y = [g.temperature, 0.0, 0.0, 0.0];
         let mut scale: f64 = 0.0;
+        let (mut absolute, mut gauge): (f64, f64) = (0.0, 0.0);
         for k in 0..steps {
             let t = k as f64 * h;
             y = rk4(&f, t, &y, h);
             scale = scale.max(y[1].abs());
             // The audit holds at every instant, not only around the cycle.
             let [temp, w_abs, w_gauge, q] = y;
-            let tol = 1e-9 * scale.max(1.0);
-            assert!(
-                (w_abs - q - g.internal_energy(temp)).abs() < tol,
-                "step {k}"
-            );
-            assert!(
-                (w_gauge - q - g.stored_energy(vol(t + h), temp)).abs() < tol,
-                "step {k}"
-            );
+            let of = scale.max(1.0);
+            absolute = absolute.max((w_abs - q - g.internal_energy(temp)).abs() / of);
+            gauge = gauge.max((w_gauge - q - g.stored_energy(vol(t + h), temp)).abs() / of);
         }
+        // Measured 9.1e-13 of the swing, and 3.9e-15, 2.5e-15 around the cycle.
+        within(
+            "W_abs = Q + U at every step (of the swing)",
+            absolute,
+            1e-11,
+        );
+        within(
+            "W_gauge = Q + stored energy at every step (of the swing)",
+            gauge,
+            1e-11,
+        );
         let [temp, w_abs, w_gauge, q] = y;
-        assert!((vol(period) - g.volume).abs() < 1e-18);
+        close("the volume after one period", vol(period), g.volume, 2e-15);
         // Around the cycle the atmosphere's share cancels, and the work the gas did not
         // give back is heat: W = Q + dU, W > 0, Q > 0 (of the ~300 J swing).
-        assert!((w_abs - w_gauge).abs() < 1e-9 * scale);
-        assert!((w_abs - (q + g.internal_energy(temp))).abs() < 1e-9 * scale);
+        close_over(
+            "around the cycle: W_abs against W_gauge",
+            w_abs,
+            w_gauge,
+            scale,
+            4e-14,
+        );
+        close_over(
+            "around the cycle: W against Q + dU",
+            w_abs,
+            q + g.internal_energy(temp),
+            scale,
+            3e-14,
+        );
         assert!(
             w_abs > 0.01 * scale && q > 0.0,
             "W = {w_abs}, Q = {q}, swing {scale}"
@@ -444,82 +495,63 @@ mod tests {
         (f(x + h) - f(x - h)) / (2.0 * h)
     }
 
-    fn close(a: f64, b: f64, what: &str) {
-        assert!(
-            (a - b).abs() <= 1e-6 * b.abs().max(1e-300) + 1e-12 * a.abs().max(b.abs()),
-            "{what}: analytic {a:e}, finite differences {b:e}"
-        );
+    /// The largest relative difference of analytic partials from their finite
+    /// differences.
+    #[derive(Default)]
+    struct Partials(f64);
+
+    impl Partials {
+        fn check(&mut self, analytic: f64, fd: f64) {
+            self.0 = self.0.max(rel_err(analytic, fd));
+        }
     }
 
     #[test]
     fn jacobian_entries_match_finite_differences() {
         let g = gas(1.5);
+        let mut parts = Partials::default();
         for (v, dv, t) in [
             (30e-6, -2e-4, 340.0),
             (22e-6, 3e-4, 290.0),
             (40e-6, 0.0, 250.0),
         ] {
             let j = g.temperature_rate_partials(v, dv, t);
-            close(
+            parts.check(
                 j.temperature,
                 fd(&|x| g.temperature_rate(v, dv, x), t, 1e-4 * t),
-                "df/dT",
             );
-            close(
-                j.volume,
-                fd(&|x| g.temperature_rate(x, dv, t), v, 1e-6 * v),
-                "df/dV",
-            );
-            close(
+            parts.check(j.volume, fd(&|x| g.temperature_rate(x, dv, t), v, 1e-6 * v));
+            parts.check(
                 j.volume_rate,
                 fd(&|x| g.temperature_rate(v, x, t), dv, 1e-7),
-                "df/dV'",
             );
             let (p, dp_t, dp_v) = g.pressure_with_partials(v, t);
             assert_eq!(p, g.pressure(v, t));
-            close(dp_t, fd(&|x| g.pressure(v, x), t, 1e-4 * t), "dp/dT");
-            close(dp_v, fd(&|x| g.pressure(x, t), v, 1e-6 * v), "dp/dV");
-            close(
-                g.heat_flow_slope(),
-                fd(&|x| g.heat_flow(x), t, 1e-3),
-                "dQ/dT",
-            );
+            parts.check(dp_t, fd(&|x| g.pressure(v, x), t, 1e-4 * t));
+            parts.check(dp_v, fd(&|x| g.pressure(x, t), v, 1e-6 * v));
+            parts.check(g.heat_flow_slope(), fd(&|x| g.heat_flow(x), t, 1e-3));
         }
         // The held gas.
         for (p, t, dp) in [(120e5, 330.0, 4e8), (95e5, 280.0, -2e8)] {
             let h = g.held(p, t);
             let hp = |x: f64| g.held(x, t);
             let ht = |x: f64| g.held(p, x);
-            close(
-                h.compliance_dp,
-                fd(&|x| hp(x).compliance, p, 1e-5 * p),
-                "dC/dp",
-            );
-            close(
-                h.compliance_dt,
-                fd(&|x| ht(x).compliance, t, 1e-4 * t),
-                "dC/dT",
-            );
-            close(
-                h.thermal_flow_dp,
-                fd(&|x| hp(x).thermal_flow, p, 1e-5 * p),
-                "dq_th/dp",
-            );
-            close(
-                h.thermal_flow_dt,
-                fd(&|x| ht(x).thermal_flow, t, 1e-4 * t),
-                "dq_th/dT",
-            );
+            parts.check(h.compliance_dp, fd(&|x| hp(x).compliance, p, 1e-5 * p));
+            parts.check(h.compliance_dt, fd(&|x| ht(x).compliance, t, 1e-4 * t));
+            parts.check(h.thermal_flow_dp, fd(&|x| hp(x).thermal_flow, p, 1e-5 * p));
+            parts.check(h.thermal_flow_dt, fd(&|x| ht(x).thermal_flow, t, 1e-4 * t));
             let r = g.held_temperature_rate_partials(p, t, dp);
             let rate = |p: f64, t: f64, dp: f64| g.held_temperature_rate(p, t, dp);
-            close(r.pressure, fd(&|x| rate(x, t, dp), p, 1e-5 * p), "dg/dp");
-            close(r.temperature, fd(&|x| rate(p, x, dp), t, 1e-4 * t), "dg/dT");
-            close(
-                r.pressure_rate,
-                fd(&|x| rate(p, t, x), dp, 1e-4 * dp.abs()),
-                "dg/dp'",
-            );
+            parts.check(r.pressure, fd(&|x| rate(x, t, dp), p, 1e-5 * p));
+            parts.check(r.temperature, fd(&|x| rate(p, x, dp), t, 1e-4 * t));
+            parts.check(r.pressure_rate, fd(&|x| rate(p, t, x), dp, 1e-4 * dp.abs()));
         }
+        // Measured 2.0e-10.
+        within(
+            "analytic partials against central differences (relative)",
+            parts.0,
+            2e-9,
+        );
     }
 
     #[test]
@@ -527,27 +559,46 @@ mod tests {
         // At the chamber pressure: V_gas = m_g*R*T/p_abs, V' = -C_gas*p' + q_th, and the
         // held dT/dt is the general one there; the pressure rate they imply is p'.
         let g = gas(0.8);
+        let (mut pressure, mut rate, mut implied_rate) = (0.0f64, 0.0f64, 0.0f64);
         for (p, t, dp) in [
             (120e5, 330.0, 4e8),
             (95e5, 280.0, -2e8),
             (150e5, 293.15, 0.0),
         ] {
             let h = g.held(p, t);
-            assert!((g.pressure(h.volume, t) - p).abs() < 1e-6);
+            pressure = pressure.max(rel_err(g.pressure(h.volume, t), p));
             let dv = -h.compliance * dp + h.thermal_flow;
             let dt = g.held_temperature_rate(p, t, dp);
-            close(dt, g.temperature_rate(h.volume, dv, t), "dT/dt");
+            rate = rate.max(rel_err(dt, g.temperature_rate(h.volume, dv, t)));
             let (_, dp_t, dp_v) = g.pressure_with_partials(h.volume, t);
             let implied = dp_v * dv + dp_t * dt;
-            assert!(
-                (implied - dp).abs() < 1e-9 * dp.abs().max(1e3),
-                "{implied} vs {dp}"
-            );
+            implied_rate = implied_rate.max((implied - dp).abs() / dp.abs().max(1e3));
         }
+        // Rounding only (measured 0, 1.4e-16, 1.5e-16).
+        within(
+            "held gas: pressure at its volume (relative)",
+            pressure,
+            2e-15,
+        );
+        within(
+            "held gas: dT/dt against the general law (relative)",
+            rate,
+            2e-15,
+        );
+        within(
+            "held gas: the implied p' against p' (relative)",
+            implied_rate,
+            2e-15,
+        );
         // Adiabatic held gas: the compliance of the polytrope on absolute pressure.
         let a = gas(f64::INFINITY).held(150e5, 380.0);
         assert_eq!(a.thermal_flow, 0.0);
-        assert!((a.compliance - a.volume / (1.4 * (150e5 + P_ATM))).abs() < 1e-24);
+        close(
+            "adiabatic compliance against V/(kappa*p_abs)",
+            a.compliance,
+            a.volume / (1.4 * (150e5 + P_ATM)),
+            2e-15,
+        );
     }
 
     #[test]
@@ -560,7 +611,13 @@ mod tests {
         let t = g.temperature * (g.volume / v).powf(g.kappa - 1.0);
         let offset = g.pressure(v, t) - acc.gas_pressure(v);
         let expected = P_ATM * ((40e-6 / v).powf(1.4) - 1.0);
-        assert!((offset - expected).abs() < 1e-6 * expected);
-        assert!((offset - 0.63e5).abs() < 0.01e5, "{offset}");
+        // Measured 8.7e-15.
+        close(
+            "offset against p_atm*((V0/V)^n - 1)",
+            offset,
+            expected,
+            9e-14,
+        );
+        close_over("offset against 0.63 bar (bar)", offset, 0.63e5, 1e5, 0.005);
     }
 }

@@ -128,6 +128,7 @@ impl SealFriction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, close_over, plausible, within};
     use crate::params::actuator::ActuatorParams;
 
     fn seal() -> SealFriction {
@@ -174,6 +175,7 @@ mod tests {
 
     #[test]
     fn odd_and_dissipative() {
+        let mut largest: f64 = 0.0;
         for f in [
             seal(),
             SealFriction {
@@ -193,26 +195,46 @@ mod tests {
                 assert_eq!(f.force_with_slope(-v).1, dfv, "even slope at {v}");
                 assert!(f.power(v) >= 0.0 && f.power_with_slope(v).0 == f.power(v));
                 assert!(fv * v >= 0.0, "opposes the motion at {v}");
-                assert!(fv.abs() <= f.breakaway_force(), "bounded at {v}");
+                largest = largest.max(fv.abs() / f.breakaway_force());
             }
         }
+        plausible("|F| over the breakaway force, largest", largest, 0.0, 1.0);
     }
 
     #[test]
     fn limits() {
         let f = seal();
         // |v| >> v_s: Coulomb, to rounding.
+        let (mut coulomb, mut slope): (f64, f64) = (0.0, 0.0);
         for v in [0.1, 0.5, 2.0] {
-            assert!((f.force(v) - 150.0).abs() < 1e-12, "{v}");
-            assert!((f.force(-v) + 150.0).abs() < 1e-12);
-            assert!(f.force_with_slope(v).1.abs() < 1e-9);
+            coulomb = coulomb
+                .max((f.force(v) - 150.0).abs())
+                .max((f.force(-v) + 150.0).abs());
+            slope = slope.max(f.force_with_slope(v).1.abs());
         }
+        within(
+            "|v| >> v_s: force against F_c (of F_c)",
+            coulomb / 150.0,
+            2e-15,
+        );
+        within("|v| >> v_s: slope (N s/m)", slope, 2e-15);
         // Near v = 0 a damper of (F_c + F_st)/v_eps ...
         let (_, slope0) = f.force_with_slope(0.0);
         assert_eq!(slope0, 250.0 / 1e-4);
-        assert!((f.force(1e-9) / 1e-9 - slope0).abs() < 1e-6 * slope0);
+        // tanh's cubic term, (v/v_eps)^2/3 = 3.3e-11 (measured the same).
+        close(
+            "F(1 nm/s)/v against the slope at 0",
+            f.force(1e-9) / 1e-9,
+            slope0,
+            4e-10,
+        );
         // ... and at v_eps << |v| << v_s the breakaway force.
-        assert!((f.force(2e-3) - (150.0 + 100.0 * (-0.04f64).exp())).abs() < 1e-9);
+        close(
+            "F(2 mm/s) against F_c + F_st*exp(-(v/v_s)^2)",
+            f.force(2e-3),
+            150.0 + 100.0 * (-0.04f64).exp(),
+            2e-15,
+        );
         // The peak with v_eps = v_s/10 and F_c = 0: 93 % of F_st (module header).
         let st = SealFriction {
             coulomb: 0.0,
@@ -222,12 +244,28 @@ mod tests {
         let peak = (1..20_000)
             .map(|k| st.force(k as f64 * 1e-6))
             .fold(0.0, f64::max);
-        assert!((peak / 100.0 - 0.9297).abs() < 1e-3, "{peak}");
+        close_over(
+            "the peak over F_st against 0.9297 (its last digit)",
+            peak / 100.0,
+            0.9297,
+            1.0,
+            5e-5,
+        );
     }
 
     #[test]
     fn slopes_match_finite_differences() {
         let f = seal();
+        // Relative error beyond the rounding allowance of the difference.
+        let beyond = |d: f64, rounding: f64, scale: f64| {
+            let excess = (d.abs() - rounding).max(0.0);
+            if excess == 0.0 {
+                0.0
+            } else {
+                excess / scale.abs()
+            }
+        };
+        let (mut force, mut power): (f64, f64) = (0.0, 0.0);
         for v in speeds() {
             if v == 0.0 {
                 continue;
@@ -237,16 +275,13 @@ mod tests {
             let rounding = 1e-15 / h;
             let (_, df) = f.force_with_slope(v);
             let fd = (f.force(v + h) - f.force(v - h)) / (2.0 * h);
-            assert!(
-                (df - fd).abs() <= 1e-6 * df.abs() + rounding * f.breakaway_force(),
-                "dF/dv at {v}: {df} vs {fd}"
-            );
+            force = force.max(beyond(df - fd, rounding * f.breakaway_force(), df));
             let (_, dp) = f.power_with_slope(v);
             let fd = (f.power(v + h) - f.power(v - h)) / (2.0 * h);
-            assert!(
-                (dp - fd).abs() <= 1e-6 * dp.abs() + rounding * f.power(v).abs().max(1.0),
-                "dP/dv at {v}: {dp} vs {fd}"
-            );
+            power = power.max(beyond(dp - fd, rounding * f.power(v).abs().max(1.0), dp));
         }
+        // Measured: none beyond the round-off.
+        within("dF/dv against central differences (relative)", force, 2e-15);
+        within("dP/dv against central differences (relative)", power, 2e-15);
     }
 }

@@ -85,6 +85,7 @@ impl ServoValve {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, rel_err, within};
 
     fn valve() -> ServoValve {
         ServoValve::new(5e-4, 210e5)
@@ -93,15 +94,16 @@ mod tests {
     #[test]
     fn rated_point_and_inverse() {
         let v = valve();
-        assert!((v.edge_flow(1.0, 210e5, 0.0) - 5e-4).abs() < 1e-15);
-        assert!((v.edge_flow(0.5, 210e5, 0.0) - 2.5e-4).abs() < 1e-15);
-        assert!((v.edge_flow(1.0, 0.0, 210e5) + 5e-4).abs() < 1e-15);
+        close("rated flow", v.edge_flow(1.0, 210e5, 0.0), 5e-4, 2e-15);
+        close("half open", v.edge_flow(0.5, 210e5, 0.0), 2.5e-4, 2e-15);
+        close("reversed", v.edge_flow(1.0, 0.0, 210e5), -5e-4, 2e-15);
         assert_eq!(v.edge_flow(0.0, 210e5, 0.0), 0.0);
+        let mut worst: f64 = 0.0;
         for &(u, q) in &[(1.0, 3e-4), (0.3, -1e-4), (-0.7, 2e-4)] {
             let dp = v.edge_pressure_drop(u, q);
-            let back = v.edge_flow(u, dp, 0.0);
-            assert!((back - q).abs() < 1e-15, "u={u} q={q} back={back}");
+            worst = worst.max(rel_err(v.edge_flow(u, dp, 0.0), q));
         }
+        within("flow -> pressure drop -> flow (relative)", worst, 2e-15);
         assert!(v.edge_pressure_drop(0.0, 1e-4).is_infinite());
     }
 }

@@ -318,6 +318,6 @@ mod tests {
         let body = tf.transforms[0].transform.translation.z;
         let foot = body + tf.transforms[1].transform.translation.z;
         // The foot 5 cm above the ground: height - extension.
-        assert!((foot - 0.05).abs() < 1e-12, "{foot}");
+        crate::accuracy::close("the foot's height", foot, 0.05, 3e-15);
     }
 }

@@ -175,6 +175,7 @@ impl SampleGrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, rel_err, within};
 
     /// DOP853's two mean squares, formed in one pass, against `err_norm` squared for each
     /// estimate alone, written out: the scale is atol + rtol*max(|y0|, |y1|) (components
@@ -204,11 +205,18 @@ mod tests {
                 .sum::<f64>()
                 / 3.0
         };
+        let (mut norm, mut hand): (f64, f64) = (0.0, 0.0);
         for (m, e) in [(ma, &a), (mb, &b)] {
             let n = tol.err_norm(&y0, &y1, e);
-            assert!((m - n * n).abs() <= 1e-14 * m, "{m} {}", n * n);
-            assert!((m - by_hand(e)).abs() <= 1e-14 * m, "{m} {}", by_hand(e));
+            norm = norm.max(rel_err(m, n * n));
+            hand = hand.max(rel_err(m, by_hand(e)));
         }
+        within("mean squares against err_norm^2 (relative)", norm, 2e-15);
+        within(
+            "mean squares against the sums by hand (relative)",
+            hand,
+            2e-15,
+        );
     }
 
     #[test]
@@ -241,28 +249,28 @@ mod tests {
         let f0 = V::<1>::new(-1.0);
         let h = tol.initial_step(5, 1.0, &mut f, 0.0, &y, &f0);
         let want = 2e-8f64.powf(0.2);
-        assert!((h - want).abs() < 1e-14 * want, "{h} vs {want}");
+        close("first step, y' = -y, p = 5", h, want, 2e-15);
         assert_eq!(calls.get(), 1, "one evaluation of f");
         // The order enters as the root: p = 4 gives 2e-8^(1/4).
         let h4 = tol.initial_step(4, 1.0, &mut f, 0.0, &y, &f0);
-        assert!((h4 - 2e-8f64.powf(0.25)).abs() < 1e-14, "{h4}");
+        close("first step, y' = -y, p = 4", h4, 2e-8f64.powf(0.25), 2e-15);
         // Capped by the largest step, and by 100*h0.
         assert_eq!(tol.initial_step(5, 1e-3, &mut f, 0.0, &y, &f0), 1e-3);
         // Nearly still, y' = -1e-12*y: d1 = 5e-7 < 1e-5, so h0 = 1e-6; d2 ~ 0 and
         // h1 = (0.01/5e-7)^(1/5) = 7.2, so 100*h0 = 1e-4 decides.
         let mut slow = |_t: f64, y: &V<1>| -y * 1e-12;
         let h = tol.initial_step(5, 1.0, &mut slow, 0.0, &y, &(-y * 1e-12));
-        assert!((h - 1e-4).abs() < 1e-18, "{h}");
+        close("first step, nearly still: 100*h0", h, 1e-4, 2e-15);
         // Still, y' = -1e-22*y: d1 = 5e-17 <= 1e-15 as well, so h1 = max(1e-3*h0, 1e-6).
         let mut still = |_t: f64, y: &V<1>| -y * 1e-22;
         let h = tol.initial_step(5, 1.0, &mut still, 0.0, &y, &(-y * 1e-22));
-        assert!((h - 1e-6).abs() < 1e-20, "{h}");
+        close("first step, still: 1e-6", h, 1e-6, 2e-15);
         // A large derivative: d0 = 5e5, d1 = 5e11, h0 = 1e-8; the curvature term d2 is tiny
         // next to d1 for y' = -1e6 (constant), so h1 = (0.01/5e11)^(1/5) and 100*h0 = 1e-6
         // caps it.
         let mut constant = |_t: f64, _y: &V<1>| V::<1>::new(-1e6);
         let h = tol.initial_step(5, 1.0, &mut constant, 0.0, &y, &V::<1>::new(-1e6));
-        assert!((h - 1e-6).abs() < 1e-20, "{h}");
+        close("first step, a large derivative: 100*h0", h, 1e-6, 2e-15);
     }
 
     /// The same by hand for two components and a right-hand side that depends on t and is
@@ -284,7 +292,7 @@ mod tests {
         let h0 = 0.01 * 2f64.sqrt();
         let d2 = (3.0 - h0) / (2e-6 * 2f64.sqrt());
         let want = (0.01 / d2).powf(0.2);
-        assert!((h - want).abs() < 1e-13 * want, "{h} vs {want}");
+        close("first step, two components, t-dependent", h, want, 6e-15);
     }
 
     #[test]
@@ -297,7 +305,12 @@ mod tests {
         let y1 = V::<2>::new(0.0, -20.0);
         // Scales 1 and 0.1*20 = 2: errors 1 and 2 are both at the limit.
         let e = V::<2>::new(1.0, 2.0);
-        assert!((tol.err_norm(&y0, &y1, &e) - 1.0).abs() < 1e-15);
+        close(
+            "errors at the limit: norm 1",
+            tol.err_norm(&y0, &y1, &e),
+            1.0,
+            2e-15,
+        );
     }
 
     #[test]

@@ -626,6 +626,7 @@ impl<const N: usize, const D: usize> StepControl<N> for Dop853<N, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::within;
 
     fn oscillator() -> impl FnMut(f64, &V<2>) -> V<2> {
         |_t: f64, y: &V<2>| V::<2>::new(y[1], -y[0])
@@ -638,6 +639,8 @@ mod tests {
     fn oscillator_accuracy_and_dense_output() {
         let mut errs = vec![];
         let mut steps = vec![];
+        // The global and the dense errors in units of rtol: the worst of the tolerances.
+        let (mut global, mut dense): (f64, f64) = (0.0, 0.0);
         for &rtol in &[1e-6, 1e-8, 1e-10, 1e-12] {
             let tol = Tolerances {
                 rtol,
@@ -662,15 +665,21 @@ mod tests {
                 y = st.y1;
             }
             let e = (y[0] - 10f64.cos()).abs().max((y[1] + 10f64.sin()).abs());
-            assert!(e < 100.0 * rtol, "rtol {rtol}: error {e}");
-            assert!(
-                worst_dense < 100.0 * rtol,
-                "rtol {rtol}: dense error {worst_dense}"
-            );
+            global = global.max(e / rtol);
+            dense = dense.max(worst_dense / rtol);
             errs.push(e);
             steps.push(s.accepted);
         }
-        assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
+        // Measured: 1.5 and 3.5 rtol at most; each 100x tighter rtol takes the error down
+        // by 100x (ratio 0.010 at most).
+        within("global error at t = 10 (of rtol)", global, 15.0);
+        within("dense output error (of rtol)", dense, 35.0);
+        let fall = errs.windows(2).map(|w| w[1] / w[0]).fold(0.0, f64::max);
+        within(
+            "global error ratio per 100x tighter rtol, largest",
+            fall,
+            0.1,
+        );
         // 8th order: the steps grow by 10^(1/8) ~ 1.33 per decade of tolerance (DOPRI5:
         // 10^(1/5) ~ 1.58); two decades from 1e-8 to 1e-10 then 1e-12.
         for w in steps[1..].windows(2) {
@@ -693,15 +702,32 @@ mod tests {
         let y0 = V::<2>::new(1.0, 0.5);
         let st = s.step(&mut f, 0.0, &y0, 10.0).unwrap();
         s.make_dense(&mut f, &st);
-        let close = |a: &V<2>, b: &V<2>, tol: f64| (a - b).amax() <= tol;
-        assert!(close(&st.eval(st.t0), &st.y0, 1e-15));
-        assert!(close(&st.eval(st.t1()), &st.y1, 1e-14));
+        let apart = |a: &V<2>, b: &V<2>| (a - b).amax();
+        within(
+            "dense output at t0 against y0",
+            apart(&st.eval(st.t0), &st.y0),
+            2e-15,
+        );
+        within(
+            "dense output at t1 against y1",
+            apart(&st.eval(st.t1()), &st.y1),
+            2e-15,
+        );
         assert_eq!(*st.f0(), f(0.0, &y0));
         assert_eq!(*st.f1(), f(st.t1(), &st.y1));
         let d = 1e-7 * st.h;
         let slope = |t: f64| (st.eval(t + d) - st.eval(t - d)) / (2.0 * d);
-        assert!(close(&slope(st.t0 + d), st.f0(), 1e-6));
-        assert!(close(&slope(st.t1() - d), st.f1(), 1e-6));
+        // Central differences over 1e-7 of the step: measured 5.8e-9, 3.2e-9.
+        within(
+            "dense slope at t0 against f0",
+            apart(&slope(st.t0 + d), st.f0()),
+            6e-8,
+        );
+        within(
+            "dense slope at t1 against f1",
+            apart(&slope(st.t1() - d), st.f1()),
+            4e-8,
+        );
         // A second call changes nothing and costs nothing.
         let (n, before) = (s.evaluations, st.eval(st.t0 + 0.5 * st.h));
         s.make_dense(&mut f, &st);

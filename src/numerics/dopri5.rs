@@ -281,12 +281,15 @@ impl<const N: usize, const D: usize> StepControl<N> for Dopri5<N, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::within;
 
     /// Harmonic oscillator: the solution and the dense output stay on the exact circle,
     /// and the global error shrinks with the tolerance at close to 5th order.
     #[test]
     fn oscillator_accuracy_and_dense_output() {
         let mut errs = vec![];
+        // The global and the dense errors in units of rtol: the worst of the tolerances.
+        let (mut global, mut dense): (f64, f64) = (0.0, 0.0);
         for &rtol in &[1e-6, 1e-8, 1e-10] {
             let tol = Tolerances {
                 rtol,
@@ -305,10 +308,19 @@ mod tests {
                 y = st.y1;
             }
             let e = (y[0] - 10f64.cos()).abs().max((y[1] + 10f64.sin()).abs());
-            assert!(e < 100.0 * rtol, "rtol {rtol}: error {e}");
-            assert!(worst_dense < 1000.0 * rtol, "dense error {worst_dense}");
+            global = global.max(e / rtol);
+            dense = dense.max(worst_dense / rtol);
             errs.push(e);
         }
-        assert!(errs[2] < errs[1] && errs[1] < errs[0]);
+        // Measured: 4.4 rtol at most, at the end and in the dense output; each 100x
+        // tighter rtol takes the error down by 100x (ratio 0.0093 at most).
+        within("global error at t = 10 (of rtol)", global, 40.0);
+        within("dense output error (of rtol)", dense, 40.0);
+        let fall = errs.windows(2).map(|w| w[1] / w[0]).fold(0.0, f64::max);
+        within(
+            "global error ratio per 100x tighter rtol, largest",
+            fall,
+            0.1,
+        );
     }
 }

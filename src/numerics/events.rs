@@ -126,6 +126,7 @@ pub fn earliest_crossing<const K: usize, G: FnMut(f64, usize) -> f64>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::close_over;
 
     /// find_root with a count of the evaluations it made.
     fn counted(g: impl Fn(f64) -> f64, a: f64, b: f64, xtol: f64) -> (f64, usize) {
@@ -144,15 +145,22 @@ mod tests {
 
     #[test]
     fn finds_roots_to_tolerance() {
+        // Root errors over the bracket's length.
         let r = find_root(|x| x * x - 2.0, 0.0, 2.0, 1e-14);
-        assert!((r - 2f64.sqrt()).abs() < 1e-13);
+        close_over("root of x^2 - 2", r, 2f64.sqrt(), 2.0, 2e-15);
         let r = find_root(|x| (x - 0.3).powi(3), 0.0, 1.0, 1e-12);
-        assert!((r - 0.3).abs() < 1e-11);
+        close_over("triple root at 0.3", r, 0.3, 1.0, 5e-13);
         let r = find_root(|x| 1.0 - x.exp(), -1.0, 3.0, 1e-13);
-        assert!(r.abs() < 1e-12);
+        close_over("root of 1 - e^x", r, 0.0, 4.0, 2e-15);
         // Either bracket order, and a falling or a rising function.
         let r = find_root(|x| 2.0 - x * x, 2.0, 0.0, 1e-14);
-        assert!((r - 2f64.sqrt()).abs() < 1e-13);
+        close_over(
+            "root of 2 - x^2, bracket upside down",
+            r,
+            2f64.sqrt(),
+            2.0,
+            2e-15,
+        );
     }
 
     #[test]
@@ -160,6 +168,7 @@ mod tests {
         // Bisection alone needs log2(2/1e-14) = 47 evaluations; Brent's interpolation
         // steps get there in 7 to 12 on smooth functions. The bounds are the counts
         // measured today: a change to the method that costs one more evaluation shows.
+        let mut smooth: f64 = 0.0;
         for (g, a, b, root, max_evals) in [
             (
                 (|x: f64| x * x - 2.0) as fn(f64) -> f64,
@@ -177,13 +186,21 @@ mod tests {
             (|x: f64| (x - 7.3).powi(3) + (x - 7.3), 5.0, 9.0, 7.3, 12),
         ] {
             let (r, n) = counted(g, a, b, 1e-14);
-            assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
+            smooth = smooth.max((r - root).abs());
             assert!(n <= max_evals, "{n} evaluations for the root at {root}");
         }
+        close_over(
+            "roots of smooth functions, worst of 7",
+            smooth,
+            0.0,
+            1.0,
+            2e-15,
+        );
         // Functions on which inverse interpolation misbehaves, so that Brent's safeguards
         // (fall back to bisection when the interpolated step is too long or shrinks too
         // slowly) decide the count: a triple root, a near-step, a flat shelf. Bounds: the
         // counts measured today.
+        let mut awkward: f64 = 0.0;
         for (g, root, max_evals) in [
             ((|x: f64| (x - 0.3).powi(3)) as fn(f64) -> f64, 0.3, 131),
             (|x: f64| (1e6 * (x - 0.3)).atan(), 0.3, 25),
@@ -194,15 +211,22 @@ mod tests {
             ),
         ] {
             let (r, n) = counted(g, 0.1, 2.0, 1e-13);
-            assert!((r - root).abs() < 1e-13, "root {r}, want {root}");
+            awkward = awkward.max((r - root).abs());
             assert!(n <= max_evals, "{n} evaluations for the root at {root}");
         }
+        close_over(
+            "roots behind the safeguards, worst of 3",
+            awkward,
+            0.0,
+            1.0,
+            1.8e-14,
+        );
         // A root at either end is returned as it is, after the two end evaluations.
         assert_eq!(counted(|x| x - 1.0, 1.0, 2.0, 1e-12), (1.0, 2));
         assert_eq!(counted(|x| x - 2.0, 1.0, 2.0, 1e-12), (2.0, 2));
         // A step function: the root is wherever it jumps, to the tolerance.
         let (r, _) = counted(|x| if x < 0.123 { 1.0 } else { -1.0 }, 0.0, 1.0, 1e-12);
-        assert!((r - 0.123).abs() <= 1e-12, "{r}");
+        close_over("the jump of a step function", r, 0.123, 1.0, 5e-12);
     }
 
     #[test]
@@ -217,7 +241,7 @@ mod tests {
         let at = |t: f64| [g(t, 0), g(t, 1), g(t, 2), g(t, 3)];
         let (te, i) = earliest_crossing(0.0, 1.0, &at(0.0), &at(1.0), g, 1e-13).unwrap();
         assert_eq!(i, 1);
-        assert!((te - 0.25).abs() < 1e-13, "{te}");
+        close_over("earliest of several crossings", te, 0.25, 1.0, 2e-15);
         // Two crossing at the same instant: the first function has priority.
         let same = |t: f64, _: usize| 0.5 - t;
         let hit = earliest_crossing(0.0, 1.0, &[0.5, 0.5], &[-0.5, -0.5], same, 1e-13);
@@ -238,11 +262,17 @@ mod tests {
         // not at the start.
         let g = |t: f64, _: usize| t * (0.75 - t);
         let (te, _) = earliest_crossing(0.0, 1.0, &[0.0], &[g(1.0, 0)], g, 1e-13).unwrap();
-        assert!((te - 0.75).abs() < 1e-12, "{te}");
+        close_over(
+            "crossing after a start on the boundary",
+            te,
+            0.75,
+            1.0,
+            2e-15,
+        );
         // Positive only very close to the start: still found by halving inward.
         let near = |t: f64, _: usize| t * (1e-9 - t);
         let (te, _) = earliest_crossing(0.0, 1.0, &[0.0], &[near(1.0, 0)], near, 1e-16).unwrap();
-        assert!((te - 1e-9).abs() < 1e-15, "{te}");
+        close_over("crossing 1 ns after the start", te, 1e-9, 1e-9, 1e-10);
         // The same away from t = 0, and the dense output is only asked inside the step: the
         // inward search halves towards t0, never past it.
         let seen = std::cell::RefCell::new(Vec::new());
@@ -251,13 +281,19 @@ mod tests {
             (t - 0.5) * (1.25 - t)
         };
         let (te, _) = earliest_crossing(0.5, 2.0, &[0.0], &[-1.125], g, 1e-13).unwrap();
-        assert!((te - 1.25).abs() < 1e-12, "{te}");
+        close_over("crossing after a start at 0.5", te, 1.25, 1.0, 2e-15);
         let near = |t: f64, _: usize| {
             seen.borrow_mut().push(t);
             (t - 1.0) * (1.0 + 1e-9 - t)
         };
         let (te, _) = earliest_crossing(1.0, 2.0, &[0.0], &[-1.0], near, 1e-16).unwrap();
-        assert!((te - (1.0 + 1e-9)).abs() < 1e-15, "{te}");
+        close_over(
+            "crossing 1 ns after a start at 1",
+            te,
+            1.0 + 1e-9,
+            1e-9,
+            2e-15,
+        );
         let seen = seen.into_inner();
         assert!(
             seen.iter().all(|t| (0.5..=2.0).contains(t)),

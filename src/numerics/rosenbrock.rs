@@ -556,6 +556,7 @@ impl<const N: usize, const D: usize, const L: usize, const R: usize> StepControl
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, close_over, plausible, within};
 
     /// One attempt of h = 0.1 from (0, y): Some((y1, e)), or None where it failed.
     macro_rules! attempt {
@@ -611,7 +612,12 @@ mod tests {
         // y_2' = 1/(1+t) - y_2, y_2(0) = 0: y_2 = e^{-t} * integral e^s/(1+s) ds;
         // reference from a very fine run.
         let reference = fixed_steps(f, V::<2>::new(1.0, 0.0), 4096, true);
-        assert!((reference[0] - 0.5).abs() < 1e-9);
+        close(
+            "the fine run's y_1(1) against 1/2",
+            reference[0],
+            0.5,
+            1.2e-12,
+        );
         let mut errs = vec![];
         for n in [8, 16, 32, 64] {
             let y = fixed_steps(f, V::<2>::new(1.0, 0.0), n, true);
@@ -632,11 +638,11 @@ mod tests {
     fn prothero_robinson_stiff() {
         let lam = -1e6;
         let f = move |t: f64, y: &V<1>| V::<1>::new(lam * (y[0] - t.sin()) + t.cos());
-        for n in [10, 20, 40] {
-            let y = fixed_steps(f, V::<1>::new(0.0), n, false);
-            let e = (y[0] - 1f64.sin()).abs();
-            assert!(e < 1e-6, "n = {n}: error {e}");
-        }
+        let worst = [10, 20, 40]
+            .map(|n| (fixed_steps(f, V::<1>::new(0.0), n, false)[0] - 1f64.sin()).abs())
+            .into_iter()
+            .fold(0.0, f64::max);
+        within("Prothero-Robinson: error at t = 1, worst of 3", worst, 3e-7);
     }
 
     /// Van der Pol, mu = 1000, over one relaxation period: the adaptive stepper finishes
@@ -654,21 +660,33 @@ mod tests {
                 |_t: f64, y: &V<2>| V::<2>::new(y[1], mu * (1.0 - y[0] * y[0]) * y[1] - y[0]);
             let mut jac = |f: &mut _, t, y: &V<2>, f0: &V<2>| fd(f, t, y, f0);
             let (mut t, mut y) = (0.0, V::<2>::new(2.0, 0.0));
+            let mut largest: f64 = 0.0;
             while t < 3000.0 {
                 let s = r.step(&mut f, &mut jac, t, &y, 3000.0).unwrap();
-                // The dense output stays between the step's ends' neighbourhood.
-                let ym = s.eval(s.t0 + 0.5 * s.h);
-                assert!(ym[0].abs() < 2.1);
+                largest = largest.max(s.eval(s.t0 + 0.5 * s.h)[0].abs());
                 t = s.t1();
                 y = s.y1;
             }
+            // The dense output stays between the step's ends' neighbourhood.
+            plausible(
+                "Van der Pol: |y_0| at mid-steps, largest",
+                largest,
+                0.0,
+                2.1,
+            );
             (y, r.accepted + r.rejected)
         };
         let (y6, n6) = run(1e-6);
         let (y8, n8) = run(1e-8);
         assert!(n6 < 5_000 && n8 < 20_000, "steps {n6}, {n8}");
-        assert!((y6[0] - y8[0]).abs() < 1e-2, "{} vs {}", y6[0], y8[0]);
-        assert!(y8[0].abs() < 2.1);
+        close_over(
+            "Van der Pol: y_0 at rtol 1e-6 against 1e-8",
+            y6[0],
+            y8[0],
+            2.0,
+            3e-4,
+        );
+        plausible("Van der Pol: |y_0| at the end", y8[0].abs(), 0.0, 2.1);
     }
 
     /// The split solve (LU of the dynamic block, quadrature rows explicit) gives the full
@@ -691,14 +709,19 @@ mod tests {
         );
         let full = attempt!(rf, 2, &mut f, &y0, &f0, &jf, &z).unwrap();
         let split = attempt!(rs, 1, &mut f, &y0, &f0, &js, &z).unwrap();
-        assert!(
-            (full.0 - split.0).amax() < 1e-14,
-            "{:?} vs {:?}",
-            full.0,
-            split.0
+        within(
+            "split against full solve: y1",
+            (full.0 - split.0).amax(),
+            2e-15,
         );
-        assert!((split.0[0] + split.0[1] - 1.0).abs() < 1e-14);
-        assert!((split.0[0] - 1.0 / 1.1).abs() < 1e-4);
+        close("y + e after the step", split.0[0] + split.0[1], 1.0, 2e-15);
+        // RODAS3's local error: measured 2.4e-11.
+        close(
+            "y after one step of 0.1 against 1/1.1",
+            split.0[0],
+            1.0 / 1.1,
+            3e-10,
+        );
     }
 
     /// An inert state (zero row and column: held constant) left out of the LU gives the
@@ -755,16 +778,21 @@ mod tests {
         let mut rs = Rosenbrock::<4, 3, 1>::new(tol, 1.0);
         let full = attempt!(rf, 4, &mut f, &y0, &f0, &jf, &z).unwrap();
         let split = attempt!(rs, 1, &mut f, &y0, &f0, &js, &z).unwrap();
-        assert!(
-            (full.0 - split.0).amax() < 1e-14 && (full.1 - split.1).amax() < 1e-14,
-            "{:?} vs {:?}",
-            full,
-            split
+        within(
+            "passive split against full solve: y1",
+            (full.0 - split.0).amax(),
+            2e-15,
+        );
+        within(
+            "passive split against full solve: error",
+            (full.1 - split.1).amax(),
+            2e-15,
         );
         // y0 = 1/(1 + t), vb = vb0 + t/(1 + t) and z = z0 + vb0*t + t - ln(1 + t).
         let t = 0.1f64;
         let z_exact = 0.3 - 0.2 * t + t - (1.0 + t).ln();
-        assert!((split.0[1] - z_exact).abs() < 1e-4, "{}", split.0[1]);
+        // Measured 2.3e-5.
+        close("z after one step of 0.1", split.0[1], z_exact, 3e-4);
     }
 
     /// The small LU agrees with nalgebra's on a pivoting-heavy 7 x 7 system.
@@ -779,9 +807,13 @@ mod tests {
         });
         let b = SVector::<f64, 7>::from_fn(|i, _| (i as f64).cos());
         let x = Lu::new(m).unwrap().solve(b);
-        assert!((m * x - b).amax() < 1e-12);
+        within("LU: residual m*x - b", (m * x - b).amax() / b.amax(), 1e-14);
         let x_ref = m.lu().solve(&b).unwrap();
-        assert!((x - x_ref).amax() < 1e-10 * x_ref.amax());
+        within(
+            "LU against nalgebra's (of |x|)",
+            (x - x_ref).amax() / x_ref.amax(),
+            2e-15,
+        );
         assert!(Lu::new(SMatrix::<f64, 7, 7>::zeros()).is_none());
     }
 

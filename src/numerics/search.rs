@@ -161,15 +161,17 @@ pub fn scan_golden_max<E, F: FnMut(f64) -> Result<f64, E>>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close_over, within};
 
     #[test]
     fn finds_maxima() {
         let g = |f: fn(f64) -> f64| golden(|x| Ok::<f64, ()>(f(x)), 0.0, 1.0, 1e-9).unwrap().0;
         let x = g(|x| -(x - 0.3) * (x - 0.3));
-        assert!((x - 0.3).abs() < 1e-8);
+        close_over("golden section: a parabola's vertex", x, 0.3, 1.0, 4e-10);
         // At either end of the interval too.
         let x = g(|x| x);
-        assert!(x > 1.0 - 1e-9 && x <= 1.0, "{x}");
+        assert!(x <= 1.0, "{x}");
+        within("golden section: a maximum at the upper end", 1.0 - x, 1e-9);
         let x = g(|x| -x);
         assert!((0.0..1e-9).contains(&x), "{x}");
         // Two humps: the scan finds the higher one.
@@ -178,11 +180,12 @@ mod tests {
         };
         let (x, v, n) = scan_golden_max(f, 0.0, 5.0, 11, 1e-6).unwrap();
         // The higher hump's top, to the bracket (the other hump shifts it off 4 by 2e-4).
-        assert!((x - 4.0).abs() < 1e-3 && v > 2.0 && n > 11, "{x} {v} {n}");
-        assert!(
-            v >= f(x - 2e-6).unwrap() && v >= f(x + 2e-6).unwrap(),
-            "{x}"
-        );
+        assert!(v > 2.0 && n > 11, "{x} {v} {n}");
+        close_over("scan: the higher hump's top", x, 4.0, 1.0, 1e-3);
+        // A maximum to the search's tolerance: nothing higher a little way either side.
+        let step = 2e-6;
+        let nearby = f(x - step).unwrap().max(f(x + step).unwrap());
+        assert!(v >= nearby, "{x}");
         assert_eq!(v, f(x).unwrap());
         // Errors propagate.
         assert!(scan_golden_max(|_| Err::<f64, _>("no"), 0.0, 1.0, 5, 1e-3).is_err());
@@ -210,23 +213,32 @@ mod tests {
         };
         // A parabola: the first parabolic step lands on its vertex.
         let (x, n) = count(&|x| -(x - 0.3) * (x - 0.3), 0.0, 1.0, 0.5, 1e-6);
-        assert!((x - 0.3).abs() < 1e-6 && n <= 6, "{x} {n}");
+        assert!(n <= 6, "{x} {n}");
+        close_over("Brent: a parabola's vertex", x, 0.3, 1.0, 2e-15);
         // A smooth asymmetric hump (like a pressure peak on a step): superlinear.
         let hump = |x: f64| x.powi(2) * (-3.0 * x).exp();
         let (x, n) = count(&hump, 0.0, 1.5, 0.75, 1e-8);
-        assert!((x - 2.0 / 3.0).abs() < 1e-7 && n <= 12, "{x} {n}");
+        assert!(n <= 12, "{x} {n}");
+        close_over("Brent: an asymmetric hump's top", x, 2.0 / 3.0, 1.0, 3e-8);
         let (_, _, golden_n) = golden(|x| Ok::<f64, ()>(hump(x)), 0.0, 1.5, 1e-8).unwrap();
         assert!(golden_n >= 2 * n, "golden {golden_n}, brent {n}");
         // Starting next to the edge, and with the maximum at the edge itself.
         let (x, _) = count(&hump, 0.6, 1.0, 0.99, 1e-8);
-        assert!((x - 2.0 / 3.0).abs() < 1e-7, "{x}");
+        close_over(
+            "Brent: the hump from next to the edge",
+            x,
+            2.0 / 3.0,
+            1.0,
+            1.2e-9,
+        );
         let (x, _) = count(&|x| x, 0.0, 1.0, 0.5, 1e-6);
-        assert!(x > 1.0 - 2e-6 && x <= 1.0, "{x}");
+        assert!(x <= 1.0, "{x}");
+        within("Brent: a maximum at the upper end", 1.0 - x, 2e-6);
         let (x, _) = count(&|x| -x, 0.0, 1.0, 0.5, 1e-6);
         assert!((0.0..2e-6).contains(&x), "{x}");
         // A bracket given upside down is the same bracket.
         let (x, _) = count(&|x| -(x - 0.3) * (x - 0.3), 1.0, 0.0, 0.5, 1e-6);
-        assert!((x - 0.3).abs() < 1e-6, "{x}");
+        close_over("Brent: a bracket upside down", x, 0.3, 1.0, 2e-15);
     }
 
     #[test]
@@ -245,7 +257,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!((n, calls), (31, 31));
-        assert!((x - 0.3).abs() < 1e-6, "{x}");
+        close_over("golden section to 1e-6: the vertex", x, 0.3, 1.0, 1e-6);
         assert_eq!(v, -(x - 0.3f64).powi(2));
     }
 
@@ -264,7 +276,7 @@ mod tests {
             1e-3,
         )
         .unwrap();
-        assert!((x - 7.2).abs() < 1e-3, "{x}");
+        close_over("scan: the maximum at 7.2", x, 7.2, 1.0, 1e-3);
         assert_eq!(n, seen.len());
         assert!(seen[11..].iter().all(|&t| (6.0..=8.0).contains(&t)));
         // Next to a feasibility edge (-inf beyond 3): the grid point at the edge, the true
@@ -285,7 +297,8 @@ mod tests {
         assert_eq!(n, calls);
         // The best grid point at the upper end: the bracket is the last grid interval.
         let (x, _, _) = scan_golden_max(Ok::<f64, ()>, 0.0, 10.0, 11, 1e-3).unwrap();
-        assert!(x > 10.0 - 1e-3 && x <= 10.0, "{x}");
+        assert!(x <= 10.0, "{x}");
+        close_over("scan: a maximum at the upper end", x, 10.0, 1.0, 2e-15);
         // On a plateau the scan keeps the first (lowest) of the equal points: the
         // optimiser's energy is flat for every precharge at or above supply, and the lowest
         // of those is the one to report.

@@ -254,6 +254,7 @@ fn baseline_energy(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close_over, plausible, within};
     use crate::sim::outcome::Phase;
 
     #[test]
@@ -282,7 +283,13 @@ mod tests {
             .jump(&s, &JumpRequest::new(0, 0.0, 1, false, 1000.0).unwrap())
             .unwrap();
         assert_eq!(r.hops.len(), 1);
-        assert!((r.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
+        close_over(
+            "the paper's jump against 1.1518 m/s (m/s, its last digit)",
+            r.hops[0].takeoff_velocity,
+            1.1518,
+            1.0,
+            5e-5,
+        );
         assert_eq!(r.samples_of(0), 0..r.trace.len());
         // A target above the reachable maximum says the maximum.
         let err = act
@@ -333,18 +340,27 @@ mod tests {
             .jump(&s, &JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap())
             .unwrap();
         assert_eq!(r.hops.len(), 3);
+        let mut apex: f64 = 0.0;
         for (k, h) in r.hops.iter().enumerate() {
             assert_eq!(h.index, k as u32 + 1);
-            assert!((h.apex_height - 0.03).abs() < 1e-3);
+            apex = apex.max((h.apex_height - 0.03).abs());
             assert!(!r.samples_of(k).is_empty());
             assert!(h.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         }
+        // The cutoff is located exactly: measured 3.2e-13 m.
+        within("three hops to 30 mm, worst (m)", apex, 4e-12);
         assert_eq!(r.samples_of(2).end, r.trace.len());
         // Auto precharge picks one for the motion.
         let r = act
             .jump(&s, &JumpRequest::new(2, 0.03, 1, true, 1000.0).unwrap())
             .unwrap();
-        assert!((r.hops[0].apex_height - 0.03).abs() < 1e-3);
+        close_over(
+            "auto precharge: apex against 30 mm (m)",
+            r.hops[0].apex_height,
+            0.03,
+            1.0,
+            1.7e-13,
+        );
         assert_ne!(
             r.accumulator.precharge_pressure,
             s.actuator.accumulator.precharge_pressure
@@ -374,14 +390,40 @@ mod tests {
             h.takeoff_time + 0.3 * (r.trace[r.samples_of(1).end - 1].sample.time - h.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
-        // Hop 1 was over before the stop: the same to the integrator's noise.
+        // Hop 1 was over before the stop: the same (measured: bit for bit; hop 2's apex
+        // 3.2e-13 m off the target).
         let (a, b) = (&full.hops[0], &stopped.hops[0]);
-        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-        assert!((a.apex_height - b.apex_height).abs() < 1e-9);
+        let stop = |q: &str| format!("a stop in flight: {q}");
+        close_over(
+            &stop("hop 1 takeoff velocity (m/s)"),
+            b.takeoff_velocity,
+            a.takeoff_velocity,
+            1.0,
+            2e-15,
+        );
+        close_over(
+            &stop("hop 1 apex (m)"),
+            b.apex_height,
+            a.apex_height,
+            1.0,
+            2e-15,
+        );
         // Hop 2 took off as before and landed with its leg held where it took off.
         let (a, b) = (&full.hops[1], &stopped.hops[1]);
-        assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-        assert!((a.apex_height - 0.03).abs() < 1e-3);
+        close_over(
+            &stop("hop 2 takeoff velocity (m/s)"),
+            b.takeoff_velocity,
+            a.takeoff_velocity,
+            1.0,
+            2e-15,
+        );
+        close_over(
+            &stop("hop 2 apex against 30 mm (m)"),
+            a.apex_height,
+            0.03,
+            1.0,
+            4e-12,
+        );
         assert!(b.landing_energy_recovered.unwrap_or(0.0) > 0.0);
         // The gas took the landing without a pressure above the full run's worst
         // (a longer leg lands over a longer stroke).
@@ -412,9 +454,12 @@ mod tests {
         let h = &stopped.hops[1];
         assert_eq!(h.takeoff_reason.as_str(), "valve_cutoff");
         assert!(h.takeoff_velocity > 0.0 && h.takeoff_velocity < full.hops[1].takeoff_velocity);
-        assert!(
-            (h.takeoff_time - (full.trace[full.samples_of(1).start].sample.time + 0.01)).abs()
-                < 1e-9
+        close_over(
+            "a stop in stance: the cutoff at the stop (s)",
+            h.takeoff_time,
+            full.trace[full.samples_of(1).start].sample.time + 0.01,
+            1.0,
+            2e-15,
         );
         assert_eq!(stopped.trace.last().unwrap().sample.velocity, 0.0);
         // At t = 0 the load is at rest: nothing happens.
@@ -436,14 +481,27 @@ mod tests {
         assert_eq!(stopped.hops.len(), 1);
         let h = &stopped.hops[0];
         assert_eq!(h.takeoff_reason.as_str(), "valve_cutoff");
-        assert!((h.takeoff_time - 0.03).abs() < 1e-9);
+        close_over(
+            "the paper's jump stopped: the cutoff at 30 ms (s)",
+            h.takeoff_time,
+            0.03,
+            1.0,
+            2e-15,
+        );
         assert!(h.takeoff_velocity > 0.1 && h.takeoff_velocity < full.hops[0].takeoff_velocity);
         // Until the stop the trace is the paper's jump's (the same engine and steps).
         let k = stopped.trace.partition_point(|x| x.sample.time < 0.03);
+        let mut worst: f64 = 0.0;
         for (a, b) in full.trace[..k].iter().zip(&stopped.trace[..k]) {
             assert_eq!(a.sample.time, b.sample.time);
-            assert!((a.sample.velocity - b.sample.velocity).abs() < 1e-9);
+            worst = worst.max((a.sample.velocity - b.sample.velocity).abs());
         }
+        // Measured 5.9e-13 m/s: the stop's run takes other steps near the stop.
+        within(
+            "the paper's jump stopped: the trace until the stop (m/s)",
+            worst,
+            6e-12,
+        );
     }
 
     /// Compressible oil and the 150 Hz spool.
@@ -462,22 +520,34 @@ mod tests {
             h.takeoff_time + 0.3 * (r.trace[r.samples_of(1).end - 1].sample.time - h.takeoff_time)
         });
         assert_eq!(stopped.hops.len(), 2);
+        let (mut dv, mut dt): (f64, f64) = (0.0, 0.0);
         for (a, b) in full.hops.iter().zip(&stopped.hops).take(2) {
             // Until the stop: the same run (same engine, same controller, same steps).
-            assert!((a.takeoff_velocity - b.takeoff_velocity).abs() < 1e-9);
-            assert!((a.takeoff_time - b.takeoff_time).abs() < 1e-9);
+            dv = dv.max((a.takeoff_velocity - b.takeoff_velocity).abs());
+            dt = dt.max((a.takeoff_time - b.takeoff_time).abs());
         }
-        assert!((full.hops[1].apex_height - 0.03).abs() < 1e-3);
+        let stop = |q: &str| format!("a stop on the compressible leg: {q}");
+        // Measured: bit for bit; hop 2's apex 1.3e-6 m off the target.
+        within(&stop("takeoff velocities until the stop (m/s)"), dv, 2e-15);
+        within(&stop("takeoff times until the stop (s)"), dt, 2e-15);
+        close_over(
+            &stop("hop 2 apex against 30 mm (m)"),
+            full.hops[1].apex_height,
+            0.03,
+            1.0,
+            1.3e-5,
+        );
         let h = &stopped.hops[1];
         assert!(h.landing_energy_recovered.unwrap_or(0.0) > 0.0, "{h:?}");
         let end = stopped.trace.last().unwrap();
         assert_eq!(end.phase, Phase::Landing);
         assert_eq!(end.sample.velocity, 0.0);
         // The spool has closed behind the command (150 Hz: within a few ms).
-        assert!(
-            end.sample.valve_opening.abs() < 1e-3,
-            "{}",
-            end.sample.valve_opening
+        plausible(
+            "the spool's opening at rest after the stop",
+            end.sample.valve_opening.abs(),
+            0.0,
+            1e-3,
         );
         assert!(end.sample.time < full.trace.last().unwrap().sample.time);
         // The landing on the closed valve stays below the supply pressure.

@@ -426,11 +426,8 @@ mod books_tests;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, close_over, plausible, rel_err as rel, within};
     use crate::scenario::jump::simulate;
-
-    fn rel(a: f64, b: f64) -> f64 {
-        (a - b).abs() / b.abs()
-    }
 
     #[test]
     fn openings_are_checked() {
@@ -454,7 +451,12 @@ mod tests {
                 assert_eq!(out.sample.sample.position, 0.0);
                 assert!(out.takeoffs.is_empty());
             }
-            assert!((run.time() - 0.1).abs() < 1e-12);
+            close(
+                "the clock after 100 periods of 1 ms",
+                run.time(),
+                0.1,
+                2e-15,
+            );
             assert!(run.step(2.0).is_err());
         }
     }
@@ -537,9 +539,24 @@ mod tests {
     #[test]
     fn full_opening_from_outside_is_the_paper_jump() {
         let (h, dv, dt) = full_opening(&Settings::default());
-        // The same stepping as tests/engine.rs: 1e-9.
-        assert!(dv < 1e-9 && dt < 1e-9, "{dv:e} {dt:e}");
-        assert!((h.hops[0].takeoff_velocity - 1.1518).abs() < 1e-3);
+        // The same stepping as tests/engine.rs: measured 2.5e-11, 2.6e-12 s.
+        within(
+            "paper, full opening from outside: takeoff velocity (relative)",
+            dv,
+            3e-10,
+        );
+        within(
+            "paper, full opening from outside: takeoff time (s)",
+            dt,
+            3e-11,
+        );
+        close_over(
+            "the paper's jump against 1.1518 m/s (m/s, its last digit)",
+            h.hops[0].takeoff_velocity,
+            1.1518,
+            1.0,
+            5e-5,
+        );
         // Amplification against the push without accumulator, as the jump reports it.
         assert!(h.work_amplification(0) > 1.0, "{}", h.work_amplification(0));
     }
@@ -552,11 +569,20 @@ mod tests {
             let (h, dv, dt) = full_opening(&s);
             // RODAS3 restarted at every 1 ms period takes other steps than the run to
             // completion: the two agree to its tolerance (stiff_rtol 1e-7), not to 1e-12.
-            // Measured: 5.7e-9 (compressible oil only) and 7.8e-8 (every effect).
-            assert!(dv < 1e-6 && dt < 1e-6, "all effects {all}: {dv:e} {dt:e}");
-            assert!(
-                h.energy.residual.abs() < 1e-6 * h.hops[0].supply_energy,
-                "{h:?}"
+            // Measured: velocity 5.7e-9 (compressible oil only) and 7.8e-8 (every effect);
+            // time 3.9e-10 s, 4.1e-9 s; residual 1.3e-8, 2.5e-8 of the supply.
+            let (name, [bv, bt, be]) = if all {
+                ("all effects", [8e-7, 4e-8, 3e-7])
+            } else {
+                ("compressible", [6e-8, 4e-9, 1.3e-7])
+            };
+            let what = |q: &str| format!("{name}, full opening from outside: {q}");
+            within(&what("takeoff velocity (relative)"), dv, bv);
+            within(&what("takeoff time (s)"), dt, bt);
+            within(
+                &what("energy residual (of the supply)"),
+                (h.energy.residual / h.hops[0].supply_energy).abs(),
+                be,
             );
         }
     }
@@ -608,22 +634,33 @@ mod tests {
             // At rest for the last half of the run: no takeoff, no motion, in stance.
             assert!(last < 10.0, "{model:?}: a hop at {last} s");
             let x0 = run.sample();
+            let (mut speed, mut drift): (f64, f64) = (0.0, 0.0);
             for _ in 0..100 {
                 let x = run.step(0.0).unwrap();
                 assert!(x.takeoffs.is_empty());
                 assert_eq!(x.sample.phase, Phase::Stance, "{model:?}");
-                // Every effect includes the leakage past the piston: the closed leg then
-                // creeps (measured 6.5e-4 m/s, extending: A leaks into the smaller B),
-                // the others hold still (0 and 4e-25 m/s).
-                let creep = if model == Some(true) { 2e-3 } else { 1e-9 };
-                assert!(x.sample.sample.velocity.abs() < creep, "{model:?}: {x:?}");
-                assert!((x.sample.sample.position - x0.sample.position).abs() < creep * 0.1);
+                speed = speed.max(x.sample.sample.velocity.abs());
+                drift = drift.max((x.sample.sample.position - x0.sample.position).abs());
             }
-            // The rest rule's settle is booked: the audit still closes.
+            // Every effect includes the leakage past the piston: the closed leg then creeps
+            // (measured 6.5e-4 m/s, extending: A leaks into the smaller B), the others hold
+            // still (0 and 5.4e-25 m/s).
+            let what = |q: &str| format!("{model:?} at rest: {q}");
+            if model == Some(true) {
+                plausible(&what("the leak's creep (m/s)"), speed, 0.0, 2e-3);
+                plausible(&what("its travel in 0.1 s (m)"), drift, 0.0, 2e-4);
+            } else {
+                within(&what("speed (m/s)"), speed, 2e-15);
+                within(&what("travel in 0.1 s (m)"), drift, 2e-15);
+            }
+            // The rest rule's settle is booked: the audit still closes (measured 2.4e-12,
+            // 1.4e-7, 2.9e-7 of the supply).
             let (supply, residual) = run.energy();
-            assert!(
-                residual.abs() < 1e-6 * supply,
-                "{model:?}: {residual} of {supply} J"
+            let bound = if model.is_none() { 3e-11 } else { 1.5e-6 };
+            within(
+                &what("energy residual (of the supply)"),
+                (residual / supply).abs(),
+                bound,
             );
             eprintln!(
                 "{model:?}: {} hops, {:.4} -> {:.4} m/s, the last at {last:.3} s; at rest at x = {:.6} m, v = {:.2e} m/s",
@@ -652,7 +689,12 @@ mod tests {
                 let u = (20.0 * (0.05 - x.position) - 0.5 * x.velocity).clamp(-1.0, 1.0);
                 x = run.step(u).unwrap().sample.sample;
             }
-            assert!((x.position - 0.05).abs() < 1e-3, "{model:?}: {x:?}");
+            plausible(
+                &format!("{model:?}: the PD's |x - 50 mm| after 1 s (m)"),
+                (x.position - 0.05).abs(),
+                0.0,
+                1e-3,
+            );
             let (mut hops, mut at_top, mut last_takeoff) = (0, None, 0.0);
             for k in 1..=6000 {
                 let out = run.step(0.2).unwrap();
@@ -665,8 +707,17 @@ mod tests {
                 }
             }
             let x = run.sample().sample;
-            assert!((x.position - stroke).abs() < 1e-9, "{model:?}: {x:?}");
-            assert!(x.velocity.abs() < 1e-9, "{model:?}: {x:?}");
+            let what = |q: &str| format!("{model:?} on the top stop: {q}");
+            // Measured: on it exactly (3.6e-14 of the stroke compressible), at rest.
+            let bound = if model.is_none() { 2e-15 } else { 4e-13 };
+            close_over(
+                &what("position (of the stroke)"),
+                x.position,
+                stroke,
+                stroke,
+                bound,
+            );
+            within(&what("speed (m/s)"), x.velocity.abs(), 2e-15);
             assert!(hops < 500, "{model:?}: {hops}");
             // docs/node.md: at the top stop within a second, at rest within 5 s.
             let at_top = at_top.unwrap();
@@ -698,7 +749,12 @@ mod tests {
                 }
             }
             eprintln!("delay {delay}: worst {worst_late:.3e} m over the last 0.25 s");
-            assert!(worst_late < 1e-3, "delay {delay}: {worst_late}");
+            plausible(
+                &format!("PD with commands {delay} periods late: |x - 50 mm| (m)"),
+                worst_late,
+                0.0,
+                1e-3,
+            );
         }
     }
 
@@ -714,14 +770,26 @@ mod tests {
 
     #[test]
     fn a_pd_controller_holds_the_leg_at_50_mm() {
-        // Measured: 1.1e-4 m worst over the last 0.5 s, 7.8e-8 m at 1 s.
+        // The docs' PD holds within 1 mm: a control spec, not an accuracy. Measured:
+        // 1.1e-4 m worst over the last 0.5 s, 7.8e-8 m at 1 s.
         let (worst_late, end) = pd_errors(&vertical(None));
-        assert!(worst_late < 1e-3, "{worst_late}");
-        assert!(end < 1e-4, "{end}");
+        plausible(
+            "paper leg, PD: |x - 50 mm| over the last 0.5 s (m)",
+            worst_late,
+            0.0,
+            1e-3,
+        );
+        plausible("paper leg, PD: |x - 50 mm| at 1 s (m)", end, 0.0, 1e-4);
         // The compressible leg with every effect: 7.2e-4 m and 6.2e-4 m. The leakage
         // past the piston needs a standing opening, which a P gain of 20 buys with
         // that much error.
         let (worst_late, end) = pd_errors(&vertical(Some(true)));
-        assert!(worst_late < 1e-3 && end < 1e-3, "{worst_late} {end}");
+        plausible(
+            "all effects, PD: |x - 50 mm| over the last 0.5 s (m)",
+            worst_late,
+            0.0,
+            1e-3,
+        );
+        plausible("all effects, PD: |x - 50 mm| at 1 s (m)", end, 0.0, 1e-3);
     }
 }

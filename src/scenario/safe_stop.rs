@@ -26,6 +26,7 @@ pub fn resume_index(trace: &[HopSample], published: Option<f64>) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::accuracy::{close, within};
     use crate::params::leg::Orientation;
     use crate::params::table::Settings;
     use crate::scenario::actuator::{Actuator, JumpRequest, SimulatedActuator};
@@ -53,19 +54,26 @@ mod tests {
         let req = JumpRequest::new(2, 0.03, 3, false, 1000.0).unwrap();
         let full = act.jump(&s, &req).unwrap();
         let out = full.trace[29].sample.time;
-        assert!((out - 0.029).abs() < 1e-12, "{out}");
+        close("the 30th sample's time", out, 0.029, 2e-15);
         let t_stop = stop_time(Some(out), None);
         let stopped = act.stop(&s, &req, &full, t_stop).unwrap();
         let k = resume_index(&stopped.trace, Some(out));
         // No sample twice, none skipped: the next one is the 1 ms grid's next point.
         assert_eq!(k, 30);
         assert!(stopped.trace.len() > k + 100, "{}", stopped.trace.len());
-        assert!((stopped.trace[k].sample.time - 0.030).abs() < 1e-12);
+        close(
+            "the next sample's time",
+            stopped.trace[k].sample.time,
+            0.030,
+            2e-15,
+        );
         // What went out is the stopped run's start too.
+        let mut worst: f64 = 0.0;
         for (a, b) in full.trace[..k].iter().zip(&stopped.trace[..k]) {
             assert_eq!(a.sample.time, b.sample.time);
-            assert!((a.sample.velocity - b.sample.velocity).abs() < 1e-9);
+            worst = worst.max((a.sample.velocity - b.sample.velocity).abs());
         }
+        within("the stopped run's trace until the stop (m/s)", worst, 1e-9);
         // Nothing out yet: from the start.
         assert_eq!(resume_index(&stopped.trace, None), 0);
     }

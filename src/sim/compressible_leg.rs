@@ -1094,6 +1094,8 @@ mod tests {
             orientation: Orientation::Vertical,
             ..LegParams::default()
         };
+        // The worst relative errors of the Jacobian and of the peak rates.
+        let (mut jacobian, mut rates) = (0.0f64, 0.0f64);
         for (spool, heat, seal, throttle) in [
             (false, false, false, false),
             (true, false, false, false),
@@ -1181,9 +1183,7 @@ mod tests {
                     // The peak rates are the peak quantities' derivatives along f.
                     let q = |y: &St| lg.peak_quantities(y, &lg.leg_outputs(y, &ctx), &ctx);
                     let r = lg.peak_rates(&y, &o, &f0, &ctx).unwrap();
-                    let case =
-                        format!("heat {heat}, throttle {throttle}, {mode:?} {phase:?} {lock:?}");
-                    super::super::peaks::assert_rates(q, &y, &f0, &r, &case);
+                    rates = rates.max(super::super::peaks::rate_errors(q, &y, &f0, &r).0);
                     for col in 0..ND {
                         // Inert states have an infinite scale (and zero columns).
                         let hh = 1e-7 * lg.scales[col].min(1e4);
@@ -1193,21 +1193,25 @@ mod tests {
                         let fd = (f(&yp) - f(&ym)) / (2.0 * hh);
                         for r in 0..N {
                             let noise = 1e3 * f64::EPSILON * f0[r].abs() / hh;
-                            let scale = fd[r].abs().max(j[(r, col)].abs());
-                            assert!(
-                                (fd[r] - j[(r, col)]).abs() <= 1e-5 * scale + noise,
-                                "spool {spool}, heat {heat}, seal {seal}, throttle {throttle}, \
-                                 {mode:?} {phase:?} \
-                                 {lock:?} {cmd:?}: \
-                                 d f[{r}]/d y[{col}] = {} (FD {})",
-                                j[(r, col)],
-                                fd[r]
-                            );
+                            let e = super::super::peaks::fd_error(fd[r], j[(r, col)], noise);
+                            jacobian = jacobian.max(e);
                         }
                     }
                 }
             }
         }
+        // Every entry within its difference's round-off (measured: none beyond it).
+        let within = crate::accuracy::within;
+        within(
+            "Jacobian against central differences (relative)",
+            jacobian,
+            2e-15,
+        );
+        within(
+            "peak rates against central differences (relative)",
+            rates,
+            2e-15,
+        );
     }
 
     #[test]

@@ -865,7 +865,7 @@ mod tests {
         let p = ActuatorParams::default();
         let model = PaperLeg::new(&p, &LegParams::default(), 1, 1.0);
         let (y0, ctx0, _) = model.initial(None);
-        let mut checked = 0;
+        let (mut checked, mut worst) = (0, 0.0f64);
         for phase in [Phase::Stance, Phase::Landing, Phase::Flight] {
             for mode in [
                 AccumulatorMode::Holding,
@@ -891,13 +891,20 @@ mod tests {
                             assert_eq!(phase, Phase::Flight);
                             continue;
                         };
-                        let case = format!("{phase:?} {mode:?} u {u} v {v}");
-                        checked += super::super::peaks::assert_rates(q, &y, &f, &r, &case);
+                        let (e, n) = super::super::peaks::rate_errors(q, &y, &f, &r);
+                        worst = worst.max(e);
+                        checked += n;
                     }
                 }
             }
         }
         assert!(checked > 100, "{checked}");
+        // Every rate within its difference's round-off (measured: none beyond it).
+        crate::accuracy::within(
+            "peak rates against central differences (relative)",
+            worst,
+            2e-15,
+        );
     }
 
     /// [`LegStepper`] forms its inner stages for the first [`ND`] states only, which is

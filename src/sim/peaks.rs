@@ -113,31 +113,38 @@ pub fn interior_maximum(qa: f64, qb: f64, ra: f64, rb: f64) -> bool {
     (ra > 0.0 && (rb < 0.0 || qa > qb)) || (rb < 0.0 && qb > qa)
 }
 
-/// Test support: asserts that `r` are the derivatives of `q` at y along `f` (central
-/// differences over 1 ns, to 1e-5 or the differences' rounding), for the slots `q`
-/// tracks there; returns how many of them were not 0.
+/// Test support: how far `r` are from the derivatives of `q` at y along `f` (central
+/// differences over 1 ns: the worst [`fd_error`]), for the slots `q` tracks there, and how
+/// many of them were not 0.
 #[cfg(test)]
-pub(crate) fn assert_rates<const N: usize>(
+pub(crate) fn rate_errors<const N: usize>(
     q: impl Fn(&SVector<f64, N>) -> Peaks,
     y: &SVector<f64, N>,
     f: &SVector<f64, N>,
     r: &Peaks,
-    case: &str,
-) -> usize {
+) -> (f64, usize) {
     let (q0, dt) = (q(y), 1e-9);
     let (qp, qm) = (q(&(y + f * dt)), q(&(y - f * dt)));
-    let mut nonzero = 0;
+    let (mut worst, mut nonzero) = (0.0f64, 0);
     for k in (0..peak::COUNT).filter(|&k| q0[k].is_finite()) {
         let fd = (qp[k] - qm[k]) / (2.0 * dt);
         let noise = 1e3 * f64::EPSILON * q0[k].abs() / dt;
-        assert!(
-            (fd - r[k]).abs() <= 1e-5 * fd.abs().max(r[k].abs()) + noise,
-            "{case}: peak {k} rate {} (FD {fd})",
-            r[k]
-        );
+        worst = worst.max(fd_error(fd, r[k], noise));
         nonzero += usize::from(r[k] != 0.0);
     }
-    nonzero
+    (worst, nonzero)
+}
+
+/// Test support: the relative error of an analytic derivative against its central
+/// difference `fd`, beyond the difference's round-off `noise` (0 within it).
+#[cfg(test)]
+pub(crate) fn fd_error(fd: f64, analytic: f64, noise: f64) -> f64 {
+    let excess = (fd - analytic).abs() - noise;
+    if excess <= 0.0 {
+        0.0
+    } else {
+        excess / fd.abs().max(analytic.abs())
+    }
 }
 
 /// Raises `peaks` to the quantities at one point.
