@@ -9,6 +9,11 @@ compares with a tolerance (a literal like 1e-9, an `.abs()`/`abs(`, or a name li
 `err`, `rel`, `bound`, `eps`), and any `pytest.approx`, `math.isclose`, `np.isclose`,
 `assert_allclose`. Wide checks on purpose (plausibility ranges, physical limits) go
 through `plausible(...)`, or sit in a function whose name says `plausib`: both are exempt.
+Rust: the test code is the files under tests/ and fmu/tests/, `#[cfg(test)]` modules
+and functions, and `#[cfg(test)] mod name;` files; string literals, turbofish generics,
+`is_err`/`unwrap_err`/`Err` and step counts (`steps`) are no tolerance; a call in an
+assert! to a local closure or function named like a helper (`let close = |a, b| ...`)
+is no recorded assertion.
 
     python3 tests/check_bounds.py          # lists each one with file:line; exit 1 if any
 """
@@ -65,15 +70,47 @@ def is_tolerance_check(cond):
         and not HELPER.search(cond)
 
 
+# A Rust condition's parts that are not tolerances: string literals ("> 0 m/s",
+# "float64<=3"), turbofish generics (`from_cdr::<T>`, `Err::<f64, _>`), the Result API
+# (`is_err`, `unwrap_err`, `Err`) and step counts (`s.steps < 2_500`, a cost, not an error).
+RUST_NOT_TOLERANCE = re.compile(
+    r'r#*"[^"]*"#*|"(\\.|[^"\\])*"|::<[^()]*?>|\b(is_err|unwrap_err|Err|\w*steps)\b')
+RUST_TEST_ITEM = re.compile(
+    r"#\[cfg\(test\)\]\s*(#\[[^\]]*\]\s*)*(pub(\(crate\))?\s+)?(mod\s+\w+\s*|fn\s+\w+[^{]*)\{")
+RUST_TEST_FILE_MOD = re.compile(r"#\[cfg\(test\)\]\s*(pub(\(crate\))?\s+)?mod\s+(\w+)\s*;")
+# A closure or function of the file that takes a helper's name (`let close = |a, b| ...`):
+# a call to it inside an assert! is no recorded assertion.
+RUST_SHADOW = re.compile(r"\blet\s+(mut\s+)?(within|close|close_over|plausible)\s*=\s*(move\s*)?\||"
+                         r"\bfn\s+(within|close|close_over|plausible)\s*[(<]")
+
+
+def rust_test_files():
+    """Files that are `#[cfg(test)] mod name;` of their parent: test code as a whole."""
+    found = set()
+    for root, dirs, names in (w for base in ("src", "fmu/src")
+                              for w in os.walk(os.path.join(REPO, base))):
+        for n in names:
+            if not n.endswith(".rs"):
+                continue
+            path = os.path.join(root, n)
+            text = open(path, encoding="utf-8").read()
+            here = root if n in ("mod.rs", "lib.rs", "main.rs") else os.path.join(root, n[:-3])
+            for m in RUST_TEST_FILE_MOD.finditer(text):
+                for child in (m.group(3) + ".rs", os.path.join(m.group(3), "mod.rs")):
+                    found.add(os.path.normpath(os.path.join(here, child)))
+    return found
+
+
 def rust_test_regions(path, text):
     """(start, end) offsets of the test code in a Rust file: all of it under tests/ and
-    fmu/tests/, the `#[cfg(test)]` modules elsewhere."""
+    fmu/tests/ and in a `#[cfg(test)] mod name;` file, the `#[cfg(test)]` modules and
+    functions elsewhere."""
     rel = os.path.relpath(path, REPO)
-    if rel.startswith("tests/") or rel.startswith("fmu/tests/"):
+    if rel.startswith("tests/") or rel.startswith("fmu/tests/") or path in TEST_FILES:
         return [(0, len(text))]
     regions = []
-    for m in re.finditer(r"#\[cfg\(test\)\]\s*(pub(\(crate\))?\s+)?mod\s+\w+\s*\{", text):
-        brace = text.index("{", m.start())
+    for m in RUST_TEST_ITEM.finditer(text):
+        brace = m.end() - 1
         depth = 0
         for i in range(brace, len(text)):
             if text[i] == "{":
@@ -98,11 +135,15 @@ def check_rust(path):
     text = open(path, encoding="utf-8").read()
     lines = text.split("\n")
     found = []
-    for start, end in rust_test_regions(path, text):
+    regions = rust_test_regions(path, text)
+    shadowed = {m.group(2) or m.group(4) for s, e in regions
+                for m in RUST_SHADOW.finditer(text, s, e)}
+    for start, end in regions:
         for m in RUST_ASSERT.finditer(text, start, end):
             args = balanced(text, m.end() - 1)
-            cond = condition(args)
-            if not is_tolerance_check(cond):
+            cond = RUST_NOT_TOLERANCE.sub(" ", condition(args))
+            local = {m.group(1) for m in HELPER.finditer(cond)} & shadowed
+            if not local and not is_tolerance_check(cond):
                 continue
             lineno = text.count("\n", 0, m.start()) + 1
             if "plausib" in enclosing(lines, lineno, RUST_FN, 3).lower():
@@ -145,6 +186,9 @@ def files():
             for n in sorted(names):
                 if n.endswith(exts) and n not in ("check_bounds.py", "accuracy.py", "accuracy.rs"):
                     yield os.path.join(root, n)
+
+
+TEST_FILES = rust_test_files()
 
 
 def main():

@@ -312,23 +312,21 @@ mod tests {
         let sys = PaperActuator::from(&p);
         let a_p = std::f64::consts::PI / 4.0 * 0.025f64.powi(2);
         let (q_n, p_n, p_s, p_t) = (5e-4, 210e5, 210e5, 3e5);
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs().max(1.0);
+        // The worst error over the cases, of the supply pressure.
+        let mut worst: f64 = 0.0;
+        let mut check = |got: f64, want: f64| worst = worst.max((got - want).abs() / p_s);
         // Extending with the valve open towards A: p_a = p_s - (A_p*v/(u*q_n))^2*p_n.
         for (v, u) in [(0.5, 1.0), (0.3, 0.6), (1.2, 1.0)] {
             let want = p_s - (a_p * v / (u * q_n)).powi(2) * p_n;
-            assert!(
-                close(sys.valve_only_chamber_a_pressure(v, u), want),
-                "{v} {u}"
-            );
+            check(sys.valve_only_chamber_a_pressure(v, u), want);
         }
         // Retracting with the valve reversed (A -> T): p_a = p_t + (A_p*|v|/(|u|*q_n))^2*p_n.
         for (v, u) in [(-0.5, -1.0), (-0.2, -0.4)] {
             let want = p_t + (a_p * v / (u * q_n)).powi(2) * p_n;
-            assert!(
-                close(sys.valve_only_chamber_a_pressure(v, u), want),
-                "{v} {u}"
-            );
+            check(sys.valve_only_chamber_a_pressure(v, u), want);
         }
+        // Measured: exact.
+        crate::accuracy::within("p_a against eq. 4 and its mirror (of p_s)", worst, 2e-15);
         // Closed: extending would cavitate, retracting locks, at rest the tank reference.
         assert_eq!(
             sys.valve_only_chamber_a_pressure(0.1, 0.0),
