@@ -780,7 +780,7 @@ mod tests {
             1e-3,
         );
         plausible("paper leg, PD: |x - 50 mm| at 1 s (m)", end, 0.0, 1e-4);
-        // The compressible leg with every effect: 7.2e-4 m and 6.2e-4 m. The leakage
+        // The compressible leg with every effect: 3.6e-4 m and 2.9e-4 m. The leakage
         // past the piston needs a standing opening, which a P gain of 20 buys with
         // that much error.
         let (worst_late, end) = pd_errors(&vertical(Some(true)));
