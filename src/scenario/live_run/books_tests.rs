@@ -39,6 +39,8 @@ fn hops_with_supply(s: &Settings) -> Vec<(Hop, f64)> {
 
 #[test]
 fn each_takeoff_books_its_own_push_and_the_hops_count_on() {
+    // The pushes' shares above the run's spending, relative: the worst takeoff.
+    let mut over: f64 = 0.0;
     for f in [
         None,
         Some(crate::params::fidelity::FidelityParams::compressible()),
@@ -62,13 +64,15 @@ fn each_takeoff_books_its_own_push_and_the_hops_count_on() {
             // spend the rest).
             assert!(h.supply_energy > 0.0, "{h:?}");
             shares += h.supply_energy;
-            assert!(
-                shares <= spent * (1.0 + 1e-12),
-                "compressible {compressible}, hop {}: shares {shares} J > spent {spent} J",
-                k + 1
-            );
+            over = over.max(shares / spent - 1.0);
         }
     }
+    // Measured: never above.
+    crate::accuracy::within(
+        "the pushes' shares above the supply spent (relative)",
+        over,
+        2e-15,
+    );
 }
 
 #[test]
