@@ -380,7 +380,7 @@ fn golden_regions() -> Vec<Region> {
         ),
         inline(
             "golden near rtol",
-            format!("{:e}", common::golden::NEAR_RTOL),
+            format!("{:e}", common::golden::PIN),
         ),
         inline("paper jump steps", paper_jump_steps()),
         inline(
