@@ -378,10 +378,7 @@ fn golden_regions() -> Vec<Region> {
             "golden rtol development",
             format!("{:e} relative", common::golden::RTOL),
         ),
-        inline(
-            "golden near rtol",
-            format!("{:e}", common::golden::PIN),
-        ),
+        inline("golden near rtol", format!("{:e}", common::golden::PIN)),
         inline("paper jump steps", paper_jump_steps()),
         inline(
             "all effects at the default stiff_rtol",
@@ -1747,10 +1744,13 @@ fn stop_peak() -> String {
         v("stop.height_30mm.hop2.peak_gas_pressure"),
         v("stop.height_30mm.stopped_in_hop2_flight.peak_gas_pressure"),
     );
-    // What the page says: the cancelled landing peaks where the uncancelled hop does.
-    assert!(
-        (stopped - full).abs() <= 1e-6 * full,
-        "the cancelled landing peaks at {stopped} Pa, hop 2 at {full} Pa: docs/node.md says they are the same"
+    // What the page says: the cancelled landing peaks where the uncancelled hop does (to
+    // the one decimal of bar it prints).
+    common::accuracy::plausible(
+        "docs/node.md: the cancelled landing peaks where hop 2 does (Pa)",
+        stopped - full,
+        -0.05e5,
+        0.05e5,
     );
     format!(
         "{:.1} bar, against {:.1} bar in hop 1 (which starts from the precharge), below the \
