@@ -513,6 +513,15 @@ mod tests {
     }
 
     #[test]
+    fn a_stop_at_rest_on_the_compressible_leg_ends_the_run_at_once() {
+        // At t = 0 the load is at rest on the bottom stop: nothing happens, as on the
+        // paper leg.
+        let (_, at_rest) = stopped_with(compressible(), |_| 0.0);
+        assert!(at_rest.hops.is_empty());
+        assert_eq!(at_rest.trace.len(), 1);
+    }
+
+    #[test]
     fn a_stop_on_the_compressible_leg_lands_on_the_closed_valve() {
         // Mid-flight of hop 2.
         let (full, stopped) = stopped_with(compressible(), |r| {

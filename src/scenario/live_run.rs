@@ -94,6 +94,9 @@ impl LiveLeg<{ paper_leg::N }, { paper_leg::K }> for PaperLeg {
         u.min(0.0)
     }
     fn rearm(&self, t: f64, y: &mut paper_leg::State, ctx: &mut paper_leg::Ctx) {
+        // A body still moving here stops on the leg (bottomed out, or landed on a leg
+        // retracted onto its stop): a plastic impact, its kinetic energy booked as lost.
+        ctx.impact += self.energy(y, ctx).0.kinetic;
         y[paper_leg::idx::V] = 0.0;
         y[paper_leg::idx::VB] = 0.0;
         ctx.phase = Phase::Stance;
@@ -125,6 +128,9 @@ impl LiveLeg<{ comp::N }, { comp::K }> for CompressibleLeg {
         u
     }
     fn rearm(&self, t: f64, y: &mut comp::St, ctx: &mut comp::Ctx) {
+        // As on the paper leg: a body still moving stops on the leg, its kinetic energy
+        // (and the foot's) booked as an impact loss.
+        ctx.impact += self.kinetic(y, ctx.phase);
         y[comp::V] = 0.0;
         y[comp::VB] = 0.0;
         ctx.hop = Hop::starting(ctx.hop.index + 1, t);

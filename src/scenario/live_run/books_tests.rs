@@ -147,3 +147,42 @@ fn a_rest_on_the_top_stop_books_its_impact() {
     // Closes to the compressible model's stiff_rtol (measured 1.1e-7 of the supply).
     crate::accuracy::within("energy residual / supply", residual.abs() / supply, 1.2e-6);
 }
+
+#[test]
+fn the_foot_retracted_onto_its_bottom_stop_in_flight_keeps_momentum_and_books_the_impact() {
+    // The compressible leg pushed until takeoff, then the valve fully reversed through the
+    // flight: the foot (it has mass) is pulled up onto the bottom end stop, a plastic
+    // impact of foot and body (momentum kept, the loss booked), then lands. The energy
+    // balance, impacts included, closes; the stroke stays within its stops.
+    let s = vertical(Some(crate::params::fidelity::FidelityParams::compressible()));
+    let stroke = s.actuator.cylinder.stroke;
+    let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+    let (mut flown, mut on_bottom_in_flight) = (false, false);
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for _ in 0..1500 {
+        let phase = run.sample().phase;
+        let out = run
+            .step(if phase == Phase::Stance { 1.0 } else { -1.0 })
+            .unwrap();
+        let x = out.sample.sample.position;
+        (lo, hi) = (lo.min(x), hi.max(x));
+        flown |= out.sample.phase == Phase::Flight;
+        // On the stop (to round-off: the locked foot's extension is integrated).
+        on_bottom_in_flight |= out.sample.phase == Phase::Flight && x.abs() < 1e-12;
+    }
+    assert!(
+        flown && on_bottom_in_flight,
+        "the foot never reached its stop in flight"
+    );
+    plausible_stroke(lo, hi, stroke);
+    let (supply, residual) = run.energy();
+    // Each landing on the retracted leg stops the body on its bottom stop (a plastic
+    // impact, 256 J from 1.6 m/s); booked, the balance closes to the stiff_rtol
+    // (measured 7.8e-9 of the supply; before the impact was booked, 0.137).
+    crate::accuracy::within("energy residual / supply", residual.abs() / supply, 8e-8);
+}
+
+fn plausible_stroke(lo: f64, hi: f64, stroke: f64) {
+    crate::accuracy::plausible("lowest extension (m)", lo, -1e-12, stroke);
+    crate::accuracy::plausible("highest extension (m)", hi, 0.0, stroke);
+}
