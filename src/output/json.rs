@@ -58,6 +58,11 @@ fn result_fields(run: &Run, k: usize) -> Map<String, Value> {
 /// `hopper_sim jump --json`: the paper's jump (its JumpResult's numbers with the energy
 /// audit, the switch events and the accumulator's oil) and its work amplification.
 pub fn jump(run: &Run) -> String {
+    pretty(&jump_value(run))
+}
+
+/// [`jump`]'s object as a value (the Python binding's result dict).
+pub fn jump_value(run: &Run) -> Value {
     let mut o = result_fields(run, 0);
     o.extend(object(json!({
         "energy": run.energy,
@@ -67,12 +72,17 @@ pub fn jump(run: &Run) -> String {
         "events": run.events,
         "steps": run.steps,
     })));
-    pretty(&o)
+    Value::Object(o)
 }
 
 /// `hopper_sim jump --velocity/--auto-precharge --json`: the node's JumpResult for the
 /// command, without the trace range, with the command's `mode` and `target`.
 pub fn commanded(c: &Command, run: &Run) -> String {
+    pretty(&commanded_value(c, run))
+}
+
+/// [`commanded`]'s object as a value.
+pub fn commanded_value(c: &Command, run: &Run) -> Value {
     let (mode, target) = c.mode_target();
     let h = &run.hops[0];
     let mut o = result_fields(run, 0);
@@ -85,12 +95,17 @@ pub fn commanded(c: &Command, run: &Run) -> String {
         "mode": mode,
         "target": target,
     })));
-    pretty(&o)
+    Value::Object(o)
 }
 
 /// `hopper_sim hop --json`: the target, every hop and the run's energy.
 pub fn hops(target: Target, params: &ActuatorParams, run: &Run) -> String {
-    let v = json!({
+    pretty(&hops_value(target, params, run))
+}
+
+/// [`hops`]'s object as a value.
+pub fn hops_value(target: Target, params: &ActuatorParams, run: &Run) -> Value {
+    json!({
         "target": match target {
             Target::MaxEffort => json!({"mode": "max_effort"}),
             Target::Velocity(v) => json!({"mode": "target_velocity", "value": v}),
@@ -103,8 +118,7 @@ pub fn hops(target: Target, params: &ActuatorParams, run: &Run) -> String {
         "potential_energy": run.potential_energy,
         "impact_loss": run.impact_loss,
         "end_time": run.end_time,
-    });
-    pretty(&v)
+    })
 }
 
 /// `hopper_sim optimize --json`.
