@@ -39,6 +39,14 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 )
 ament_export_dependencies(rosidl_default_runtime)
 
+# The generated Python package (hopper_actuator.msg, .srv, .action) has the name of the
+# Python package in python/ (pip install ./python): its __init__.py, written empty by
+# rosidl_generator_py, becomes one that lets both be imported, in either order on sys.path.
+set(_hopper_py_init "${CMAKE_CURRENT_BINARY_DIR}/rosidl_generator_py/${PROJECT_NAME}/__init__.py")
+if(EXISTS "${_hopper_py_init}")
+  configure_file("${CMAKE_CURRENT_SOURCE_DIR}/python/ros_package_init.py" "${_hopper_py_init}" COPYONLY)
+endif()
+
 # rosidl_generator_py adds the interpreter's Python and NumPy include directories to
 # the PUBLIC include directories of <pkg>__rosidl_generator_py. With the pip-installed
 # ROS 2 of launch_scripts/setup_ros_env.sh the interpreter is the repository's own

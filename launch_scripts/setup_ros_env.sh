@@ -205,7 +205,7 @@ want_build="$(
   {
     printf 'mode=%s\nrust=%s\nargs=%s\n' "$MODE" "$BUILD_RUST" "${HOPPER_COLCON_ARGS:-}"
     cd "$REPO"
-    find package.xml CMakeLists.txt msg srv action params launch_scripts -type f \
+    find package.xml CMakeLists.txt msg srv action params launch_scripts python/ros_package_init.py -type f \
       ! -name '*.pyc' ! -path '*/__pycache__/*' 2>/dev/null | LC_ALL=C sort |
       while IFS= read -r f; do sha256sum "$f"; done
   } | sha256_of_stdin

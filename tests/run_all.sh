@@ -6,11 +6,14 @@
 #      crate's files or top-level modules (tests/check_imports.py),
 #   3. cargo test (physics, CLI, controller, fidelity, node unit tests), and the unit tests
 #      of the vendored RustDDS (its own workspace and lock file),
-#   4. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, the
-#      scipy reference in tests/reference/ against hopper_sim, and the FMUs (built by
-#      launch_scripts/build_fmu.sh) through FMPy in tests/test_fmu.py. HOPPER_REQUIRE_ROS=1 makes
-#      any skip, xfail or missing module a failure (tests/conftest.py).
-#   5. a 1-minute soak (tests/soak.py): 5 jumps a second at 1 kHz with recording on,
+#   4. the Python package (python/: PyO3, built with maturin and pip-installed into the venv
+#      with gymnasium and dask, python/requirements-test.txt), its fmt and clippy,
+#   5. pytest: the rclpy integration tests in tests/*.py against the real hopper_node, the
+#      scipy reference in tests/reference/ against hopper_sim, the FMUs (built by
+#      launch_scripts/build_fmu.sh) through FMPy in tests/test_fmu.py, and the Python
+#      package in tests/python/ against hopper_sim. HOPPER_REQUIRE_ROS=1 makes
+#      any skip, xfail or missing module a failure (tests/conftest.py, tests/python/conftest.py).
+#   6. a 1-minute soak (tests/soak.py): 5 jumps a second at 1 kHz with recording on,
 #      nothing lost, the bag holding what was published.
 # Usage: bash tests/run_all.sh [extra pytest args]
 set -euo pipefail
@@ -35,6 +38,7 @@ bash launch_scripts/setup_ros_env.sh
 
 step "format and lint"
 cargo fmt --all -- --check
+cargo fmt --manifest-path python/Cargo.toml -- --check
 cargo clippy --locked --workspace --all-targets -- -D warnings
 python3 tests/check_imports.py
 
@@ -47,6 +51,14 @@ CARGO_TARGET_DIR="$REPO/target/vendor-rustdds" \
 
 step "the FMUs (target/fmu/, for tests/test_fmu.py)"
 bash launch_scripts/build_fmu.sh
+
+step "the Python package (python/, for tests/python/)"
+# Its own workspace and lock file (python/Cargo.toml): built in python/target by maturin.
+venv="${HOPPER_VENV:-$REPO/.venv}"
+if [[ -x "$venv/bin/python" ]]; then PY="$venv/bin/python"; else PY="$(command -v python3)"; fi
+"$PY" -m pip install -q -r python/requirements-test.txt
+cargo clippy --locked --release --manifest-path python/Cargo.toml -- -D warnings
+"$PY" -m pip install -q --no-build-isolation --no-deps --force-reinstall ./python
 
 step "rclpy integration tests"
 cargo build --locked --release --bins

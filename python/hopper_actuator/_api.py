@@ -3,6 +3,8 @@
 from ._native import (
     END_REASONS,
     PHASES,
+    SWEEP_PRECHARGES,
+    SWEEP_VOLUMES,
     HopsResult,
     JumpResult,
     Params,
@@ -28,6 +30,8 @@ except (AttributeError, TypeError):  # an immutable type: Params.table() still h
 __all__ = [
     "END_REASONS",
     "PHASES",
+    "SWEEP_PRECHARGES",
+    "SWEEP_VOLUMES",
     "HopsResult",
     "JumpResult",
     "Params",

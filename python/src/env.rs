@@ -149,7 +149,7 @@ impl EnvCore {
     /// One control period with the valve at `action` (in [-1, 1]): (observation,
     /// reward, terminated, info). A finished hop adds `hop`, `apex_height_m`,
     /// `supply_energy_J` to info; an episode ends after `max_hops` hops, on a fall (the
-    /// leg lands onto its bottom stop: info `fall`) or a refusal (an opening out of
+    /// leg lands onto its bottom stop or the piston goes below it: info `fall`) or a refusal (an opening out of
     /// range or a failed period: info `refused` with the reason).
     fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Step<'py>> {
         let info = PyDict::new(py);
@@ -195,9 +195,10 @@ impl EnvCore {
             }
             _ => {}
         }
-        // A fall: the body comes down onto the leg's bottom stop.
-        if self.last_phase != Phase::Stance && s.phase != Phase::Flight && s.sample.position <= 0.0
-        {
+        // A fall: the body comes down onto the leg's bottom stop, or the piston is
+        // pulled below it.
+        let landed_on_stop = self.last_phase != Phase::Stance && s.phase != Phase::Flight;
+        if s.sample.position < 0.0 || (landed_on_stop && s.sample.position <= 0.0) {
             info.set_item("fall", true)?;
             terminated = true;
         }

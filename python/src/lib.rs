@@ -26,6 +26,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(runs::sweep_grid, m)?)?;
     m.add_function(wrap_pyfunction!(runs::_time_rust_jump, m)?)?;
     m.add("PHASES", convert::PHASES.to_vec())?;
+    let (volumes, precharges) = runs::sweep_defaults();
+    m.add("SWEEP_VOLUMES", volumes)?;
+    m.add("SWEEP_PRECHARGES", precharges)?;
     m.add(
         "END_REASONS",
         vec!["separation", "stroke_end", "valve_cutoff"],

@@ -453,6 +453,16 @@ pub fn sweep_grid<'py>(
     grid_dict(py, &grid, (vols.len(), pres.len()))
 }
 
+/// `hopper_sim sweep`'s default grid, parsed as it parses it: volumes 10mL,20mL,40mL,80mL
+/// (m^3) and precharges 10bar:200bar:1bar (Pa).
+pub fn sweep_defaults() -> (Vec<f64>, Vec<f64>) {
+    use hopper_actuator::units::{parse_list, parse_range, Dimension};
+    let v = parse_list("10mL,20mL,40mL,80mL", Dimension::Volume).expect("the default list parses");
+    let p =
+        parse_range("10bar:200bar:1bar", Dimension::Pressure).expect("the default range parses");
+    (v, p)
+}
+
 fn run_sweep(
     actuator: &ActuatorParams,
     vols: &[f64],
