@@ -58,7 +58,8 @@ venv="${HOPPER_VENV:-$REPO/.venv}"
 if [[ -x "$venv/bin/python" ]]; then PY="$venv/bin/python"; else PY="$(command -v python3)"; fi
 "$PY" -m pip install -q -r python/requirements-test.txt
 cargo clippy --locked --release --manifest-path python/Cargo.toml -- -D warnings
-"$PY" -m pip install -q --no-build-isolation --no-deps --force-reinstall ./python
+# maturin's build hook runs the `maturin` next to the interpreter: put it on PATH.
+PATH="$(dirname "$PY"):$PATH" "$PY" -m pip install -q --no-build-isolation --no-deps --force-reinstall ./python
 
 step "rclpy integration tests"
 cargo build --locked --release --bins

@@ -147,6 +147,16 @@ impl Params {
         Ok(Params { settings })
     }
 
+    /// The defaults with every fidelity effect on, as the docs' fidelity table's last row
+    /// (compressible oil with 0.5 % entrained air, spool dynamics, the accumulator's inlet
+    /// throttle, leakage): the compressible model at its fullest.
+    #[staticmethod]
+    fn every_effect() -> Self {
+        let mut settings = Settings::default();
+        settings.actuator.fidelity = hopper_actuator::scenario::cases::all_effects();
+        Params { settings }
+    }
+
     /// These settings with `changes` and keyword arguments applied: a new Params, or
     /// ValueError and nothing changed.
     #[pyo3(signature = (changes=None, **kwargs))]

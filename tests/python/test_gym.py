@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 import hopper_actuator as ha
 from hopper_actuator.gym import HopperEnv
 
-# Every fidelity effect, as the docs' fidelity table's last row (scenario::cases::all_effects).
+# Every fidelity effect, as the docs' fidelity table's last row.
 ALL_EFFECTS = {
     "fidelity.compressibility.enabled": True,
     "fidelity.compressibility.air_fraction": 0.005,
@@ -21,6 +21,10 @@ ALL_EFFECTS = {
     "fidelity.accumulator_throttle.enabled": True,
     "fidelity.leakage.enabled": True,
 }
+
+
+def test_every_effect_is_the_docs_row():
+    assert ha.Params.every_effect() == ha.Params(ALL_EFFECTS)
 
 
 # The observation's quantities are unbounded (SI values, documented): the checker warns.
