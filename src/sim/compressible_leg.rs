@@ -1224,3 +1224,49 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod end_stop_tests {
+    use super::*;
+    use crate::params::leg::Orientation;
+
+    #[test]
+    fn an_end_stop_in_flight_keeps_momentum_and_loses_energy() {
+        // A plastic impact of body and foot (they move on together): the momentum
+        // m vb + m_f vf is kept, and the kinetic energy lost is what is booked.
+        let mut p = ActuatorParams::default();
+        p.fidelity = crate::params::fidelity::FidelityParams::compressible();
+        let leg = LegParams {
+            orientation: Orientation::Vertical,
+            ..LegParams::default()
+        };
+        let model = CompressibleLeg::new(&p, &leg, 1, 1.0).unwrap();
+        for (top, vb, v) in [(false, 0.8, -0.6), (true, -0.3, 0.9), (false, -1.2, -0.4)] {
+            let (mut y, mut ctx) = model.initial(None);
+            ctx.phase = Phase::Flight;
+            y[X] = if top { p.cylinder.stroke } else { 0.0 };
+            (y[VB], y[V]) = (vb, v);
+            let momentum =
+                |y: &St| model.m * y[VB] + model.m_f * model.foot_velocity(y, Phase::Flight);
+            let (p0, e0, i0) = (momentum(&y), model.kinetic(&y, Phase::Flight), ctx.impact);
+            model.hit_end_stop(top, &mut y, &mut ctx);
+            crate::accuracy::close_over(
+                "momentum kept (kg m/s)",
+                momentum(&y),
+                p0,
+                p0.abs(),
+                2e-15,
+            );
+            assert_eq!(y[V], 0.0, "the foot moves with the body");
+            let lost = ctx.impact - i0;
+            assert!(lost > 0.0, "a plastic impact loses energy: {lost}");
+            crate::accuracy::close_over(
+                "the loss booked is the kinetic energy lost (J)",
+                model.kinetic(&y, Phase::Flight) + lost,
+                e0,
+                e0,
+                2e-15,
+            );
+        }
+    }
+}
