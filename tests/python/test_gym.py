@@ -11,6 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hopper_actuator as ha
+from accuracy import plausible, rel_err, within
 from hopper_actuator.gym import HopperEnv
 
 # Every fidelity effect, as the docs' fidelity table's last row.
@@ -85,14 +86,17 @@ def test_policies(changes):
     obs, rewards, infos = episode(env, 0, pd, steps=1000)
     # The PD holds the leg at 50 mm (src/scenario/live_run.rs: within 1 mm over the
     # second half of 1 s, on both models).
-    assert np.max(np.abs(obs[500:, 0] - 0.05)) < 1e-3
+    plausible("the PD's worst |x - 50 mm| over the second half (m)",
+              np.max(np.abs(obs[500:, 0] - 0.05)), 0.0, 1e-3)
     obs, rewards, infos = episode(env, 0, bang)
     hops = [i for i in infos if "hop" in i]
     assert len(hops) == 3, infos
     # Each hop's reward is the documented formula of its info.
     m, g, h = 200.0, 9.80665, 0.03
     for i, r in zip(hops, rewards[np.nonzero(rewards)]):
-        assert r == pytest.approx(-abs(i["apex_height_m"] - h) / h - 0.01 * i["supply_energy_J"] / (m * g * h), rel=1e-12)
+        formula = -abs(i["apex_height_m"] - h) / h - 0.01 * i["supply_energy_J"] / (m * g * h)
+        # The same formula in Rust: equal to the last bits (measured 0).
+        within("the hop's reward against its documented formula", rel_err(r, formula), 2e-14)
         assert i["apex_height_m"] > 0.005 and i["supply_energy_J"] > 0
     assert env.core.model == ("compressible" if changes else "paper")
 

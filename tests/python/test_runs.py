@@ -14,6 +14,7 @@ from hopper_py_support import hopper_sim, require_package  # noqa: F401 (a fixtu
 require_package()
 
 import hopper_actuator as ha
+from accuracy import plausible, rel_err, within
 
 COMPRESSIBLE = {"fidelity.compressibility.enabled": True, "fidelity.spool.enabled": True}
 
@@ -53,7 +54,8 @@ def test_the_compressible_model_is_a_different_jump(hopper_sim):
     paper, comp = ha.jump(), ha.jump(ha.Params(COMPRESSIBLE))
     # Plausibility: the oil's compliance and the spool's lag cost takeoff speed
     # (1.1518 -> 1.1473 m/s), and the audit has an oil compression line.
-    assert comp.takeoff_velocity < paper.takeoff_velocity - 1e-3
+    plausible("the takeoff speed the compressible model costs (m/s)",
+              paper.takeoff_velocity - comp.takeoff_velocity, 1e-3, 0.1)
     assert comp.energy["oil_compression"] != 0.0 and paper.energy["oil_compression"] == 0.0
 
 
@@ -128,7 +130,9 @@ def test_sweep_equals_hopper_sim_csv(hopper_sim, tmp_path):
 def test_stepping_in_1ms_with_the_valve_open_is_the_jump():
     # The paper model: the periods clip DOP853's steps, so the two agree to the
     # integrator's tolerance, not to the bit (tests/engine.rs: measured 5.3e-12 relative).
-    for params, tol in [(ha.Params(), 1e-9), (ha.Params(COMPRESSIBLE), 1e-9)]:
+    # Measured: paper 2.5e-11 (velocity), 2.6e-12 s; compressible at stiff_rtol 1e-9
+    # 3.4e-10, 1.7e-11 s.
+    for params, tol, tol_t in [(ha.Params(), 3e-10, 3e-11), (ha.Params(COMPRESSIBLE), 4e-9, 2e-10)]:
         stiff = 1e-9  # RODAS3 at 1e-9: its clipped steps agree to 1e-9 (tests/engine.rs)
         whole = ha.jump(params, stiff_rtol=stiff)
         sim = ha.Simulation(params, stiff_rtol=stiff)
@@ -139,8 +143,10 @@ def test_stepping_in_1ms_with_the_valve_open_is_the_jump():
             samples += len(out["samples"]["time_s"])
             assert k < 1000
         hop = next(e["hop"] for e in sim.events if e["kind"] == "hop_done")
-        assert abs(hop["takeoff_velocity"] / whole.takeoff_velocity - 1) < tol
-        assert abs(hop["takeoff_time"] - whole.separation_time) < 1e-9
+        dv = rel_err(hop["takeoff_velocity"], whole.takeoff_velocity)
+        dt = abs(hop["takeoff_time"] - whole.separation_time)
+        within("stepped takeoff velocity against the whole jump", dv, tol)
+        within("stepped takeoff time against the whole jump (s)", dt, tol_t)
         assert sim.end_reason == whole.end_reason == "separation"
         assert samples == math.floor(whole.separation_time * 1000) + 1
 
