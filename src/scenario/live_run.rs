@@ -50,6 +50,14 @@ trait LiveLeg<const N: usize, const K: usize>:
     fn residual(&self, y: &nalgebra::SVector<f64, N>, ctx: &Self::Ctx) -> f64;
     /// In stance at rest, the command `u` cannot move the leg (paper leg only).
     fn rests(&self, y: &nalgebra::SVector<f64, N>, ctx: &Self::Ctx, u: f64) -> bool;
+    /// The state after `dt` of stance creep under a valve too nearly closed for the
+    /// load's inertia to matter, if this period is one (paper leg only).
+    fn creep(
+        &self,
+        y: &nalgebra::SVector<f64, N>,
+        ctx: &Self::Ctx,
+        dt: f64,
+    ) -> Option<nalgebra::SVector<f64, N>>;
     /// The opening that acts in flight when `u` is commanded.
     fn flight_opening(u: f64) -> f64;
     /// The next hop's push from (t, y), at rest in stance.
@@ -90,6 +98,14 @@ impl LiveLeg<{ paper_leg::N }, { paper_leg::K }> for PaperLeg {
         }
         self.sys.outputs(&core, mode, u).net_push <= weight
     }
+    fn creep(
+        &self,
+        y: &paper_leg::State,
+        ctx: &paper_leg::Ctx,
+        dt: f64,
+    ) -> Option<paper_leg::State> {
+        PaperLeg::creep(self, y, ctx, dt)
+    }
     fn flight_opening(u: f64) -> f64 {
         u.min(0.0)
     }
@@ -123,6 +139,10 @@ impl LiveLeg<{ comp::N }, { comp::K }> for CompressibleLeg {
     }
     fn rests(&self, _: &comp::St, _: &comp::Ctx, _: f64) -> bool {
         false
+    }
+    fn creep(&self, _: &comp::St, _: &comp::Ctx, _: f64) -> Option<comp::St> {
+        // The oil's stiffness and the foot's mass make it an ODE for RODAS3.
+        None
     }
     fn flight_opening(u: f64) -> f64 {
         u
@@ -322,6 +342,13 @@ where
         sim.resume_at(t1, y, |_, _| {});
         return Ok(());
     }
+    if L::phase(sim.ctx()) == Phase::Stance {
+        sim.set_valve(Some(u));
+        if let Some(y1) = sim.model().creep(sim.state(), sim.ctx(), t1 - sim.time()) {
+            sim.resume_at(t1, y1, |_, _| {});
+            return Ok(());
+        }
+    }
     // A period ends on its time or at rest; a model that ends its run again and again
     // without time advancing would hold the node here for ever.
     for _ in 0..MAX_RESTARTS {
@@ -428,6 +455,8 @@ where
 
 #[cfg(test)]
 mod books_tests;
+#[cfg(test)]
+mod pd_hold_tests;
 
 #[cfg(test)]
 mod tests {

@@ -56,6 +56,10 @@ pub const ND: usize = 5;
 /// The leg's stepper: DOP853 forming its inner stages for the first [`ND`] states.
 pub type LegStepper = Dop853<N, ND>;
 
+/// The largest load relaxation time, as a fraction of the period, at which a stance
+/// period is a creep ([`PaperLeg::creep`]): its initial layer then decays by e^-1000.
+pub const CREEP_RELAXATION: f64 = 1e-3;
+
 /// The leg's event kinds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
@@ -300,6 +304,83 @@ impl PaperLeg {
             ..EnergyAudit::default()
         };
         (audit, potential)
+    }
+
+    /// Stance for `dt` under a valve so nearly closed that the load's inertia plays no
+    /// part (a controller's hold at its set point): the state at its end, or `None` where
+    /// the leg must be integrated. The load's velocity relaxes to the valve's force
+    /// balance F(v) - B*v = m*g (eq. 14 with a = 0) with the time constant tau = m/c,
+    /// c = -d(F - B*v)/dv; the orifice makes c grow as 1/u^2 (p_b ~ (A_b v / (K u))^2),
+    /// so at u ~ 1e-8 tau is ~1 ns, and the explicit stepper, held to its stability
+    /// limit ~3 tau, takes ~10^6 steps a period (this once held the node in one period).
+    /// With tau below [`CREEP_RELAXATION`] of the period the initial layer decays as
+    /// exp(-dt/tau) < e^-1000: the load creeps at the balance velocity (the singular
+    /// limit, as the massless piston's `free_piston_velocity`), one Euler step over the
+    /// period (the creep's rates change on the hold's own time scale, ~0.07 s at the
+    /// docs' PD gains, so the step's error is ~1e-4 of a creep of ~1e-11 m). A period in
+    /// which an event could fire (a sign change of its function) is integrated.
+    pub fn creep(&self, y: &State, ctx: &Ctx, dt: f64) -> Option<State> {
+        let u = ctx.opening();
+        if ctx.phase != Phase::Stance || u == 0.0 {
+            return None;
+        }
+        let (m, mode) = (self.sys.load.mass, ctx.mode);
+        let excess = |y: &State, v: f64| self.hydraulics(y, v, mode, u).net_push - m * self.g;
+        let v0 = self.balance_velocity(y, mode, u)?;
+        // c from central differences over 0.1 % of the creep (the orifice's p_b is
+        // smooth in v there).
+        let dv = (1e-3 * v0.abs()).max(1e-18);
+        let c = (excess(y, v0 - dv) - excess(y, v0 + dv)) / (2.0 * dv);
+        if !(c > 0.0 && m / c < CREEP_RELAXATION * dt) {
+            return None;
+        }
+        let mut y0 = *y;
+        y0[V] = v0;
+        y0[VB] = v0;
+        let lo0 = self.outputs(&y0, ctx);
+        let mut y1 = y0 + self.rhs(&y0, &lo0, ctx) * dt;
+        let v1 = self.balance_velocity(&y1, mode, u)?;
+        y1[V] = v1;
+        y1[VB] = v1;
+        // The initial layer's and the period's change of kinetic energy is the valve's
+        // throttling (the balance holds: no other force does work on it).
+        let kinetic = |v: f64| self.sys.load.kinetic_energy(v);
+        y1[ETH] += kinetic(y[V]) - kinetic(v1);
+        let g0 = self.events(&y0, &lo0, ctx);
+        let g1 = self.events(&y1, &self.outputs(&y1, ctx), ctx);
+        if g0.iter().chain(&g1).any(|g| g.is_nan() || *g <= 0.0) {
+            return None;
+        }
+        Some(y1)
+    }
+
+    /// The load's velocity where the valve's push balances its weight, F(v) - B*v = m*g
+    /// (bisection to the last bit: the push falls monotonically with v); `None` outside
+    /// the valve's range.
+    fn balance_velocity(&self, y: &State, mode: AccumulatorMode, u: f64) -> Option<f64> {
+        let sys = &self.sys;
+        let vmax = 4.0 * sys.valve.rated_flow / sys.cylinder.area_b()
+            * (sys.supply_pressure / sys.valve.rated_pressure_drop)
+                .sqrt()
+                .max(1.0);
+        let weight = sys.load.mass * self.g;
+        let f = |v: f64| self.hydraulics(y, v, mode, u).net_push - weight;
+        let (mut lo, mut hi) = (-vmax, vmax);
+        if !(f(lo) > 0.0 && f(hi) < 0.0) {
+            return None;
+        }
+        for _ in 0..2200 {
+            let mid = 0.5 * (lo + hi);
+            if mid == lo || mid == hi {
+                break;
+            }
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
     }
 
     /// The push ends: takeoff bookkeeping, then flight (vertical) or the end (horizontal).
