@@ -1234,8 +1234,10 @@ mod end_stop_tests {
     fn an_end_stop_in_flight_keeps_momentum_and_loses_energy() {
         // A plastic impact of body and foot (they move on together): the momentum
         // m vb + m_f vf is kept, and the kinetic energy lost is what is booked.
-        let mut p = ActuatorParams::default();
-        p.fidelity = crate::params::fidelity::FidelityParams::compressible();
+        let p = ActuatorParams {
+            fidelity: crate::params::fidelity::FidelityParams::compressible(),
+            ..ActuatorParams::default()
+        };
         let leg = LegParams {
             orientation: Orientation::Vertical,
             ..LegParams::default()
