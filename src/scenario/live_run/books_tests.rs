@@ -62,11 +62,9 @@ fn each_takeoff_books_its_own_push_and_the_hops_count_on() {
             // The push's control periods: from the one it started in to the takeoff's.
             let first = (h.push_start_time * 1e3).floor() as usize;
             let last = (h.takeoff_time * 1e3).ceil() as usize;
-            assert!(
-                (last - first).abs_diff(*periods) <= 1,
-                "hop {}: {periods} periods for {first}..{last} ms",
-                k + 1
-            );
+            // Hop 1's push starts with period 0; a later one with the period after the one
+            // its predecessor's landing ended in, which holds push_start_time.
+            assert_eq!(last - first - usize::from(k > 0), *periods, "hop {}", k + 1);
             // A takeoff's supply work is its own push's: positive, and the pushes'
             // shares never add up to more than the run has spent (flights and landings
             // spend the rest).
@@ -185,4 +183,55 @@ fn the_foot_retracted_onto_its_bottom_stop_in_flight_keeps_momentum_and_books_th
 fn plausible_stroke(lo: f64, hi: f64, stroke: f64) {
     crate::accuracy::plausible("lowest extension (m)", lo, -1e-12, stroke);
     crate::accuracy::plausible("highest extension (m)", hi, 0.0, stroke);
+}
+
+#[test]
+fn a_push_after_a_rest_is_the_next_hop() {
+    // A 51 ms pulse, closed until the bounces end at rest (the rest rule), then the same
+    // pulse again: the run re-arms its push from rest, and the new takeoffs count on from
+    // the last hop, each with its own push's supply work.
+    for f in [
+        None,
+        Some(crate::params::fidelity::FidelityParams::compressible()),
+    ] {
+        let s = vertical(f);
+        let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
+        let mut hops: Vec<(Hop, f64)> = Vec::new();
+        for k in 0..12_000 {
+            let u = if k < 51 || (6000..6051).contains(&k) {
+                1.0
+            } else {
+                0.0
+            };
+            let out = run.step(u).unwrap();
+            hops.extend(
+                out.takeoffs
+                    .iter()
+                    .map(|t| (t.0.hops[0], t.0.energy.supply)),
+            );
+            if k == 5999 {
+                assert!(!hops.is_empty());
+                // At rest (the compressible leg: on its oil spring, a slow ripple left).
+                let v = run.sample().sample.velocity.abs();
+                crate::accuracy::plausible("the speed before the second pulse (m/s)", v, 0.0, 1e-3);
+            }
+        }
+        let before = hops.iter().filter(|(h, _)| h.takeoff_time < 6.0).count();
+        assert!(hops.len() > before, "no hop after the second pulse");
+        // The pulses' pushes draw on the supply; the bounces on the closed valve do not.
+        assert!(hops[0].0.supply_energy > 0.0 && hops[before].0.supply_energy > 0.0);
+        let (mut shares, mut over) = (0.0, 0.0f64);
+        for (k, (h, spent)) in hops.iter().enumerate() {
+            // The paper leg books the bounce that ended at rest as a hop without takeoff
+            // (HopDone), so the first takeoff after the rest is the hop after that one;
+            // the compressible leg's rest on the oil ends no hop. (The two differ here.)
+            let expected = k + 1 + usize::from(k >= before && f.is_none());
+            assert_eq!(h.index as usize, expected, "{h:?}");
+            assert!(h.supply_energy >= 0.0, "{h:?}");
+            shares += h.supply_energy;
+            over = over.max(shares / spent - 1.0);
+        }
+        // As in each_takeoff_books_its_own_push_and_the_hops_count_on: never above.
+        crate::accuracy::within("the shares above the supply spent (relative)", over, 2e-15);
+    }
 }
