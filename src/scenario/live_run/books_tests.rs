@@ -156,12 +156,14 @@ fn the_foot_retracted_onto_its_bottom_stop_in_flight_keeps_momentum_and_books_th
     let stroke = s.actuator.cylinder.stroke;
     let mut run = LiveRun::new(&s, 1000.0, &SimOptions::default()).unwrap();
     let (mut flown, mut on_bottom_in_flight) = (false, false);
+    let mut indices = Vec::new();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for _ in 0..1500 {
         let phase = run.sample().phase;
         let out = run
             .step(if phase == Phase::Stance { 1.0 } else { -1.0 })
             .unwrap();
+        indices.extend(out.takeoffs.iter().map(|t| t.0.hops[0].index));
         let x = out.sample.sample.position;
         (lo, hi) = (lo.min(x), hi.max(x));
         flown |= out.sample.phase == Phase::Flight;
@@ -172,6 +174,9 @@ fn the_foot_retracted_onto_its_bottom_stop_in_flight_keeps_momentum_and_books_th
         flown && on_bottom_in_flight,
         "the foot never reached its stop in flight"
     );
+    // Each landing on the stop ends its hop; the next push is the next hop.
+    let expected: Vec<u32> = (1..=indices.len() as u32).collect();
+    assert!(indices.len() >= 3 && indices == expected, "{indices:?}");
     plausible_stroke(lo, hi, stroke);
     let (supply, residual) = run.energy();
     // Each landing on the retracted leg stops the body on its bottom stop (a plastic
