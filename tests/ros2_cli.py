@@ -238,6 +238,13 @@ def main():
         # Ctrl-C, as ros2cli takes it: rclpy's handler shuts the context down, and a
         # spin that is waiting then raises ExternalShutdownException (seen under load).
         return 0
+    except Exception:
+        # The same Ctrl-C landing while a spin builds its wait set: rcl refuses the
+        # shut-down context with an RCLError ("context is not valid"; under load, 1
+        # run in 5). Anything else with the context still up is a real error.
+        if not rclpy.ok():
+            return 0
+        raise
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
