@@ -29,6 +29,7 @@ use super::SimError;
 use crate::model::paper_actuator::{AccumulatorMode, Outputs, PaperActuator};
 use crate::numerics::control::Tolerances;
 use crate::numerics::dop853::Dop853;
+use crate::numerics::events::find_root;
 use crate::params::actuator::ActuatorParams;
 use crate::params::leg::{LegParams, Orientation};
 use crate::sim::outcome::{Hop, HopSample, Phase};
@@ -355,8 +356,9 @@ impl PaperLeg {
     }
 
     /// The load's velocity where the valve's push balances its weight, F(v) - B*v = m*g
-    /// (bisection to the last bit: the push falls monotonically with v); `None` outside
-    /// the valve's range.
+    /// (the push falls monotonically with v; Brent's method to round-off: a handful of
+    /// evaluations, where bisection from the valve's range took up to ~1,100 in every
+    /// stance period of a live run); `None` outside the valve's range.
     fn balance_velocity(&self, y: &State, mode: AccumulatorMode, u: f64) -> Option<f64> {
         let sys = &self.sys;
         let vmax = 4.0 * sys.valve.rated_flow / sys.cylinder.area_b()
@@ -365,22 +367,10 @@ impl PaperLeg {
                 .max(1.0);
         let weight = sys.load.mass * self.g;
         let f = |v: f64| self.hydraulics(y, v, mode, u).net_push - weight;
-        let (mut lo, mut hi) = (-vmax, vmax);
-        if !(f(lo) > 0.0 && f(hi) < 0.0) {
+        if !(f(-vmax) > 0.0 && f(vmax) < 0.0) {
             return None;
         }
-        for _ in 0..2200 {
-            let mid = 0.5 * (lo + hi);
-            if mid == lo || mid == hi {
-                break;
-            }
-            if f(mid) > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        Some(0.5 * (lo + hi))
+        Some(find_root(f, -vmax, vmax, 0.0))
     }
 
     /// The push ends: takeoff bookkeeping, then flight (vertical) or the end (horizontal).
