@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import re
 import time
 
 import pytest
@@ -24,7 +25,7 @@ from conftest import require
 require("rclpy")
 require("hopper_actuator.msg")
 
-from accuracy import close  # noqa: E402
+from accuracy import close, plausible  # noqa: E402
 from conftest import DOMAIN_ID, NODE_BIN, REPO, sim_jump, wait_for  # noqa: E402
 
 # (signal, seconds stopped, cycles): each cycle stops the node, waits until the kernel
@@ -136,7 +137,11 @@ def test_streaming_node_answers_after_a_pause(start_node, kind):
         # A stall (src/node/live.rs, STALL = 0.1 s): simulated time goes on from where it
         # stopped, said once, instead of running the paused steps in a burst ahead of any
         # controller.
-        assert f"did not run for {seconds:.0f}." in h.output(), h.output()
+        # The stall the node measured: the pause, give or take the clocks' granularity
+        # (a 2 s SIGSTOP has been reported as 1.999 s).
+        m = re.search(r"did not run for ([0-9.]+) s", h.output())
+        assert m, h.output()
+        plausible("the stall the node reports (s)", float(m.group(1)), seconds - 0.05, seconds + 1.0)
     check_dds_alive(h)
     # A fresh controller process: the paper's jump from outside (valve fully open until the
     # load separates), answered with its JumpResult.
